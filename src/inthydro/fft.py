@@ -1,0 +1,239 @@
+"""Real FFTs over the last ``ndim`` axes, behind a small registry of backends.
+
+Backends register themselves with :func:`register_backend`; :func:`make_transforms` picks one by
+argument, else by the environment variable ``INTHYDRO_FFT``, else the available backend of highest
+priority (pyfftw, then scipy).  Physics never calls these directly: the :class:`~inthydro.Interpolant`
+does.
+
+Every transform object counts the single-field transforms it performs (``counts['forward']``,
+``counts['inverse']``; a batch of three fields counts three), so that tests can check the FFT
+budget stated in docstrings.
+"""
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import tempfile
+import threading
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ENV_BACKEND = "INTHYDRO_FFT"
+ENV_EFFORT = "INTHYDRO_FFTW_EFFORT"
+_REGISTRY: dict[str, tuple[int, type]] = {}
+
+
+def register_backend(name: str, priority: int = 0):
+    """Class decorator: make a :class:`Transforms` subclass selectable as ``name``."""
+    def deco(cls):
+        cls.name = name
+        _REGISTRY[name] = (priority, cls)
+        return cls
+    return deco
+
+
+def backends() -> list[str]:
+    """Names of the registered backends that can run here, best first."""
+    names = sorted(_REGISTRY, key=lambda n: -_REGISTRY[n][0])
+    return [n for n in names if _REGISTRY[n][1].available()]
+
+
+def default_backend() -> str:
+    """The backend chosen when none is named: ``$INTHYDRO_FFT`` or the best available."""
+    env = os.environ.get(ENV_BACKEND)
+    if env:
+        return env
+    return backends()[0]
+
+
+def make_transforms(shape, backend: str | None = None, threads: int | None = None) -> "Transforms":
+    """Transforms for real fields of spatial ``shape`` with the named (or default) backend."""
+    name = backend or default_backend()
+    if name not in _REGISTRY:
+        source = "backend" if backend else ENV_BACKEND
+        raise ValueError(f"{source}={name!r}: unknown FFT backend; known: {sorted(_REGISTRY)}")
+    cls = _REGISTRY[name][1]
+    if not cls.available():
+        raise ValueError(f"backend={name!r}: not importable on this machine")
+    return cls(shape, threads=threads)
+
+
+def available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+class Transforms:
+    """Forward (real → half spectrum) and inverse transforms over the last ``len(shape)`` axes.
+
+    Leading axes are a batch: ``forward`` of an array of shape ``(3, *shape)`` transforms three
+    fields.  ``inverse`` never modifies its argument.  ``out=`` may be given to either.
+    """
+
+    name = "abstract"
+
+    def __init__(self, shape, threads=None):
+        self.shape = tuple(int(n) for n in shape)
+        self.ndim = len(self.shape)
+        self.spectral_shape = self.shape[:-1] + (self.shape[-1] // 2 + 1,)
+        self.axes = tuple(range(-self.ndim, 0))
+        self.threads = threads or available_cores()
+        self.counts = {"forward": 0, "inverse": 0}
+
+    @classmethod
+    def available(cls) -> bool:
+        return True
+
+    def __repr__(self):
+        return f"{type(self).__name__}(shape={self.shape}, threads={self.threads})"
+
+    def _batch(self, arr, spatial):
+        if arr.shape[arr.ndim - self.ndim:] != spatial:
+            raise ValueError(f"array of shape {arr.shape} does not end in {spatial}")
+        return math.prod(arr.shape[: arr.ndim - self.ndim])
+
+    def forward(self, a, out=None):
+        a = np.asarray(a, dtype=np.float64)
+        self.counts["forward"] += self._batch(a, self.shape)
+        return self._forward(a, out)
+
+    def inverse(self, ahat, out=None):
+        ahat = np.asarray(ahat, dtype=np.complex128)
+        self.counts["inverse"] += self._batch(ahat, self.spectral_shape)
+        return self._inverse(ahat, out)
+
+    def reset_counts(self):
+        self.counts = {"forward": 0, "inverse": 0}
+
+    @staticmethod
+    def _deliver(result, out):
+        if out is None:
+            return result
+        np.copyto(out, result)
+        return out
+
+    def _forward(self, a, out):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _inverse(self, ahat, out):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+@register_backend("scipy", priority=10)
+class ScipyTransforms(Transforms):
+    """``scipy.fft.rfftn``/``irfftn`` with ``workers`` = available cores."""
+
+    def _forward(self, a, out):
+        import scipy.fft
+        return self._deliver(scipy.fft.rfftn(a, axes=self.axes, workers=self.threads), out)
+
+    def _inverse(self, ahat, out):
+        import scipy.fft
+        return self._deliver(
+            scipy.fft.irfftn(ahat, s=self.shape, axes=self.axes, workers=self.threads), out)
+
+
+@register_backend("numpy", priority=0)
+class NumpyTransforms(Transforms):
+    """Plain ``numpy.fft`` (single-threaded); kept as the baseline of the benchmarks."""
+
+    def _forward(self, a, out):
+        return self._deliver(np.fft.rfftn(a, axes=self.axes), out)
+
+    def _inverse(self, ahat, out):
+        return self._deliver(np.fft.irfftn(ahat, s=self.shape, axes=self.axes), out)
+
+
+def wisdom_path() -> Path:
+    """Where FFTW wisdom is kept: ``$XDG_CACHE_HOME/inthydro`` (default ``~/.cache/inthydro``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "inthydro" / "fftw-wisdom.pickle"
+
+
+_WISDOM_LOCK = threading.Lock()
+_WISDOM_LOADED = False
+
+
+def _load_wisdom(pyfftw):
+    global _WISDOM_LOADED
+    with _WISDOM_LOCK:
+        if _WISDOM_LOADED:
+            return
+        _WISDOM_LOADED = True
+        try:
+            with open(wisdom_path(), "rb") as fh:
+                pyfftw.import_wisdom(pickle.load(fh))
+        except FileNotFoundError:
+            pass
+        except Exception as exc:  # a corrupt cache must not stop a run
+            warnings.warn(f"ignoring unreadable FFTW wisdom {wisdom_path()}: {exc}")
+
+
+def _save_wisdom(pyfftw):
+    path = wisdom_path()
+    with _WISDOM_LOCK:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile("wb", dir=path.parent, delete=False) as fh:
+                pickle.dump(pyfftw.export_wisdom(), fh)
+            os.replace(fh.name, path)
+        except OSError as exc:
+            warnings.warn(f"could not save FFTW wisdom to {path}: {exc}")
+
+
+@register_backend("pyfftw", priority=20)
+class PyfftwTransforms(Transforms):
+    """FFTW through pyfftw: one plan per batch shape, built once (``FFTW_MEASURE`` unless
+    ``$INTHYDRO_FFTW_EFFORT`` names another effort), aligned buffers, threads = available cores,
+    wisdom loaded from and saved to :func:`wisdom_path`."""
+
+    def __init__(self, shape, threads=None):
+        super().__init__(shape, threads)
+        import pyfftw
+        self._pyfftw = pyfftw
+        self.effort = os.environ.get(ENV_EFFORT, "FFTW_MEASURE")
+        self._plans = {}
+        _load_wisdom(pyfftw)
+
+    @classmethod
+    def available(cls):
+        try:
+            import pyfftw  # noqa: F401
+        except ImportError:
+            return False
+        return True
+
+    def _plan(self, direction, lead):
+        key = (direction, lead)
+        plan = self._plans.get(key)
+        if plan is None:
+            pyfftw = self._pyfftw
+            real = pyfftw.empty_aligned(lead + self.shape, dtype=np.float64)
+            cplx = pyfftw.empty_aligned(lead + self.spectral_shape, dtype=np.complex128)
+            src, dst = (real, cplx) if direction == "forward" else (cplx, real)
+            plan = pyfftw.FFTW(src, dst, axes=self.axes,
+                               direction="FFTW_FORWARD" if direction == "forward" else "FFTW_BACKWARD",
+                               flags=(self.effort,), threads=self.threads)
+            self._plans[key] = plan
+            _save_wisdom(pyfftw)
+        return plan
+
+    def _forward(self, a, out):
+        plan = self._plan("forward", a.shape[: a.ndim - self.ndim])
+        np.copyto(plan.input_array, a)
+        plan.execute()
+        result = plan.output_array
+        return result.copy() if out is None else self._deliver(result, out)
+
+    def _inverse(self, ahat, out):
+        plan = self._plan("inverse", ahat.shape[: ahat.ndim - self.ndim])
+        np.copyto(plan.input_array, ahat)  # c2r destroys its input: never hand it the caller's
+        plan.execute()
+        result = plan.output_array
+        result *= 1.0 / math.prod(self.shape)
+        return result.copy() if out is None else self._deliver(result, out)

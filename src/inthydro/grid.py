@@ -1,0 +1,154 @@
+"""Periodic Eulerian grid in 1, 2 or 3 dimensions.
+
+The box is ``[0, L_1) x ... x [0, L_d)`` with ``N_a`` points per axis at ``x_i = i L_a / N_a``
+(EQUATIONS.md, notation).  The grid owns coordinates and the wavenumbers of the real FFT
+(full frequencies on every axis but the last, non-negative ones on the last); it knows nothing of
+kernels.
+"""
+from __future__ import annotations
+
+import math
+from functools import cached_property
+
+import numpy as np
+
+AXIS_NAMES = ("x", "y", "z")
+
+
+def _as_tuple(value, name, ndim=None):
+    if np.isscalar(value):
+        items = (value,) if ndim is None else (value,) * ndim
+    else:
+        items = tuple(value)
+    if not items:
+        raise ValueError(f"{name}={value!r}: needs at least one entry")
+    return items
+
+
+class Grid:
+    """A periodic grid.
+
+    Parameters
+    ----------
+    shape : int or sequence of int
+        Points per axis, 1 to 3 axes, each ``N >= 2`` (even or odd).
+    length : float or sequence of float
+        Box length per axis (a scalar applies to every axis).
+    """
+
+    def __init__(self, shape, length=2 * math.pi):
+        shape = _as_tuple(shape, "shape")
+        if len(shape) > 3:
+            raise ValueError(f"shape={shape!r}: at most 3 axes are supported")
+        for n in shape:
+            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+                raise ValueError(f"shape={shape!r}: every entry must be an integer >= 2")
+        length = _as_tuple(length, "length", len(shape))
+        if len(length) != len(shape):
+            raise ValueError(
+                f"length={length!r}: has {len(length)} entries but shape={shape!r} has {len(shape)}")
+        for L in length:
+            if isinstance(L, bool) or not isinstance(L, (int, float, np.integer, np.floating)) \
+                    or not math.isfinite(L) or L <= 0:
+                raise ValueError(f"length={length!r}: every entry must be a finite number > 0")
+        self.shape = tuple(int(n) for n in shape)
+        self.length = tuple(float(L) for L in length)
+
+    def __repr__(self):
+        return f"Grid(shape={self.shape}, length={self.length})"
+
+    def __eq__(self, other):
+        return isinstance(other, Grid) and (self.shape, self.length) == (other.shape, other.length)
+
+    def __hash__(self):
+        return hash((self.shape, self.length))
+
+    @property
+    def ndim(self) -> int:
+        return len(self.shape)
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """Axis names, ``('x', 'y', 'z')[:ndim]``."""
+        return AXIS_NAMES[: self.ndim]
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape)
+
+    @property
+    def spacing(self) -> tuple[float, ...]:
+        """Grid spacing ``L_a / N_a`` per axis."""
+        return tuple(L / n for L, n in zip(self.length, self.shape))
+
+    @property
+    def cell_volume(self) -> float:
+        """``ΔV = Π_a Δx_a``, the quadrature weight of Eq. 28."""
+        return math.prod(self.spacing)
+
+    @property
+    def volume(self) -> float:
+        return math.prod(self.length)
+
+    @cached_property
+    def coords(self) -> tuple[np.ndarray, ...]:
+        """One 1D array per axis, ``x_i = i L / N``."""
+        return tuple(np.arange(n) * (L / n) for n, L in zip(self.shape, self.length))
+
+    def mesh(self, sparse: bool = True) -> tuple[np.ndarray, ...]:
+        """Coordinates broadcast over the grid (``np.meshgrid(..., indexing='ij')``)."""
+        return tuple(np.meshgrid(*self.coords, indexing="ij", sparse=sparse))
+
+    # ---- spectral side -------------------------------------------------------------------
+    @property
+    def spectral_shape(self) -> tuple[int, ...]:
+        """Shape of a real-FFT half spectrum: ``(N_1, ..., N_{d-1}, N_d // 2 + 1)``."""
+        return self.shape[:-1] + (self.shape[-1] // 2 + 1,)
+
+    @cached_property
+    def wavenumbers(self) -> tuple[np.ndarray, ...]:
+        """1D wavenumber arrays ``2π m / L`` of the real FFT; the last axis holds m >= 0.
+
+        The Nyquist entry of an even axis (m = -N/2, or N/2 on the last axis) is kept at its
+        value here; :meth:`derivative_wavenumbers` sets it to zero.
+        """
+        ks = []
+        for a, (n, L) in enumerate(zip(self.shape, self.length)):
+            freq = np.fft.rfftfreq(n) if a == self.ndim - 1 else np.fft.fftfreq(n)
+            ks.append(2 * math.pi * n / L * freq)
+        return tuple(ks)
+
+    def nyquist_index(self, axis: int):
+        """Index of the Nyquist wavenumber along ``axis`` in the half spectrum, or None (odd N)."""
+        n = self.shape[axis]
+        if n % 2:
+            return None
+        return n // 2
+
+    def derivative_wavenumbers(self) -> tuple[np.ndarray, ...]:
+        """Wavenumbers for a first derivative: as :attr:`wavenumbers` but 0 at the Nyquist
+        entry of every even axis, which makes ``i k_a`` an odd (antisymmetric) multiplier."""
+        ks = []
+        for a, k in enumerate(self.wavenumbers):
+            k = k.copy()
+            j = self.nyquist_index(a)
+            if j is not None:
+                k[j] = 0.0
+            ks.append(k)
+        return tuple(ks)
+
+    def broadcast(self, vectors_1d):
+        """Reshape one 1D array per axis so that they broadcast over the (spectral or
+        physical) grid."""
+        out = []
+        for a, v in enumerate(vectors_1d):
+            shape = [1] * self.ndim
+            shape[a] = v.size
+            out.append(v.reshape(shape))
+        return tuple(out)
+
+    @cached_property
+    def kmag(self) -> np.ndarray:
+        """``|k|`` on the half spectrum (Nyquist entries kept: ``|k|`` is even in each k_a)."""
+        k2 = sum(k**2 for k in self.broadcast(self.wavenumbers))
+        return np.sqrt(np.broadcast_to(k2, self.spectral_shape))
