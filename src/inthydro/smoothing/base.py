@@ -1,0 +1,278 @@
+"""Radial smoothing kernels: the common interface and the radial transforms.
+
+A kernel is a normalized radial function ``f(r; r0)`` in ``d`` dimensions (Eq. 4 of the paper,
+``∫ f d^d r = 1``), written through a dimensionless profile ``φ_d(q)`` of ``q = r / r0``:
+
+    f(r) = φ_d(r / r0) / (N_d r0^d),     N_d = S_d ∫ φ_d(q) q^{d-1} dq,
+
+with ``S_d = 2, 2π, 4π`` the measure of the unit sphere.  From it (EQUATIONS.md §1):
+
+* ``W(r) = -∂f/∂r`` (Eq. 3), the weight function of the interpolant, Eq. 1;
+* the moments of Eq. 2, ``∫ |r|^n W d^d r = r0^{n-1} M_n``; integrating by parts,
+  ``M_n = (n + d - 1) ⟨q^{n-1}⟩`` with ``⟨q^m⟩ = ∫ (r/r0)^m f d^d r``, so ``M_1 = d``;
+* ``σ² = ⟨r²⟩ / d`` and the Eq. 6 coefficient ``c2 = M_3 / (2 d (d + 2)) = ⟨q²⟩ / (2 d)``;
+* the Fourier transform ``f̂(k) = S_d ∫ f(r) Ω_d(k r) r^{d-1} dr`` with ``Ω_1 = cos``,
+  ``Ω_2 = J_0``, ``Ω_3 = sin x / x``, and its Taylor series
+  ``f̂ = Γ(d/2) Σ_n (-(k r0)²/4)^n ⟨q^{2n}⟩ / (n! Γ(n + d/2)) = 1 - c2 (k r0)² + ...``.
+
+Subclasses supply the profile, its derivative and whatever closed forms exist; the quadrature
+here is the fallback for the rest.
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+from scipy import special
+
+DIMENSIONS = (1, 2, 3)
+
+
+def sphere_measure(d: int) -> float:
+    """``S_d = 2 π^{d/2} / Γ(d/2)``: 2, 2π, 4π."""
+    return 2 * math.pi ** (d / 2) / math.gamma(d / 2)
+
+
+def check_ndim(ndim) -> int:
+    if ndim not in DIMENSIONS:
+        raise ValueError(f"ndim={ndim!r}: must be 1, 2 or 3")
+    return int(ndim)
+
+
+def radial_wave(d: int, x):
+    """``Ω_d(x)``, the angular average of ``e^{i k·r}`` over the sphere of radius r, x = k r."""
+    if d == 1:
+        return np.cos(x)
+    if d == 2:
+        return special.j0(x)
+    return np.sinc(x / np.pi)
+
+
+@lru_cache(maxsize=None)
+def gauss_legendre(n: int):
+    """Gauss–Legendre nodes and weights on [0, 1]."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+def moment_series(kappa, d, qmoment, terms=40):
+    """Taylor series of ``f̂`` in ``κ = k r0``: ``Γ(d/2) Σ_n (-κ²/4)^n ⟨q^{2n}⟩ / (n! Γ(n+d/2))``.
+
+    Exact moments make this accurate where closed forms cancel (small κ); for a kernel of compact
+    support (``⟨q^{2n}⟩ ≤ 1``) 40 terms converge to round-off for ``κ ≤ 6``.
+    """
+    kappa = np.asarray(kappa, dtype=float)
+    z = -0.25 * kappa**2
+    total = np.zeros_like(kappa)
+    for n in reversed(range(terms)):
+        coef = qmoment(2 * n) * math.exp(math.lgamma(d / 2) - math.lgamma(n + 1) - math.lgamma(n + d / 2))
+        total = total * z + coef
+    return total
+
+
+def radial_fourier_quadrature(g, edges, kappa, d, nodes=16, max_elements=4_000_000):
+    """``S_d ∫ g(q) Ω_d(κ q) q^{d-1} dq`` over the pieces ``edges[i] .. edges[i+1]``.
+
+    Each piece is split into sub-intervals of at most half an oscillation (``π / κ``) and each
+    sub-interval integrated by ``nodes``-point Gauss–Legendre: for a profile smooth on every piece
+    this converges to round-off.  ``g`` is the normalized profile ``φ_d / N_d``.
+    """
+    kappa = np.asarray(kappa, dtype=float)
+    flat = kappa.ravel()
+    out = np.empty_like(flat)
+    uniq, inverse = np.unique(flat, return_inverse=True)
+    vals = np.empty_like(uniq)
+    edges = np.asarray(edges, dtype=float)
+    width = np.diff(edges)
+    x0, w0 = gauss_legendre(nodes)
+    # group kappas by the number of sub-intervals they need
+    nsub_all = np.maximum(1, np.ceil(uniq * width.max() / np.pi)).astype(int)
+    for nsub in np.unique(nsub_all):
+        sel = np.nonzero(nsub_all == nsub)[0]
+        q_list, w_list = [], []
+        for a, b in zip(edges[:-1], edges[1:]):
+            sub = np.linspace(a, b, nsub + 1)
+            h = np.diff(sub)
+            q_list.append((sub[:-1, None] + h[:, None] * x0[None, :]).ravel())
+            w_list.append((h[:, None] * w0[None, :]).ravel())
+        q = np.concatenate(q_list)
+        w = np.concatenate(w_list) * g(q) * q ** (d - 1) * sphere_measure(d)
+        chunk = max(1, max_elements // q.size)
+        for start in range(0, sel.size, chunk):
+            idx = sel[start:start + chunk]
+            vals[idx] = radial_wave(d, uniq[idx, None] * q[None, :]) @ w
+    out[:] = vals[inverse]
+    return out.reshape(kappa.shape)
+
+
+class Kernel:
+    """A normalized radial kernel of width ``r0`` in 1, 2 and 3 dimensions.
+
+    Public methods take physical ``r`` or ``k`` and the dimension ``ndim``; private ones work on the
+    dimensionless ``q = r / r0`` and ``κ = k r0``.
+    """
+
+    name = "abstract"
+    #: support radius in units of r0 (``f = 0`` for ``r >= support * r0``), or None if unbounded
+    support: float | None = None
+    #: true where ``f̂`` is given in closed form (else by quadrature) per dimension
+    closed_form: dict = {}
+    description = ""
+
+    def __init__(self, r0):
+        if isinstance(r0, bool) or not isinstance(r0, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(r0) or r0 <= 0:
+            raise ValueError(f"r0={r0!r}: must be a finite number > 0")
+        self.r0 = float(r0)
+
+    def __repr__(self):
+        return f"kernel({self.name!r}, r0={self.r0!r})"
+
+    # ---- to be provided by subclasses (dimensionless) -----------------------------------
+    def _phi(self, q, d):
+        raise NotImplementedError
+
+    def _dphi(self, q, d):
+        raise NotImplementedError
+
+    def _norm(self, d) -> float:
+        """``N_d = S_d ∫ φ_d(q) q^{d-1} dq``."""
+        raise NotImplementedError
+
+    def _qmoment(self, m, d) -> float:
+        """``⟨q^m⟩ = S_d ∫ q^{m+d-1} φ_d dq / N_d``."""
+        raise NotImplementedError
+
+    def _fhat(self, kappa, d):
+        raise NotImplementedError
+
+    def _edges(self, d):
+        """Break points of the profile (units of r0) for quadrature, ending at the cut-off."""
+        return np.array([0.0, self.support if self.support else self.truncation(d)])
+
+    def truncation(self, d, rtol=1e-18) -> float:
+        """A radius (units of r0) beyond which ``|W|`` has fallen below ``rtol`` of its scale;
+        the support for compact kernels."""
+        if self.support is not None:
+            return self.support
+        raise NotImplementedError
+
+    # ---- public, physical units ----------------------------------------------------------
+    def f(self, r, ndim):
+        """The kernel ``f(r; r0)``, normalized in ``ndim`` dimensions (Eq. 4)."""
+        d = check_ndim(ndim)
+        q = np.abs(np.asarray(r, dtype=float)) / self.r0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self._phi(q, d) / (self._norm(d) * self.r0**d)
+
+    def W(self, r, ndim):
+        """The weight function ``W = -∂f/∂r`` of Eqs. 1 and 3."""
+        d = check_ndim(ndim)
+        q = np.abs(np.asarray(r, dtype=float)) / self.r0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return -self._dphi(q, d) / (self._norm(d) * self.r0 ** (d + 1))
+
+    def fhat(self, k, ndim):
+        """Fourier transform ``f̂(|k|)`` in ``ndim`` dimensions; ``f̂(0) = 1``."""
+        d = check_ndim(ndim)
+        kappa = np.abs(np.asarray(k, dtype=float)) * self.r0
+        return self._fhat(kappa, d)
+
+    def moment(self, n, ndim) -> float:
+        """Dimensionless moment ``M_n`` of Eq. 2, ``∫ |r|^n W d^d r = r0^{n-1} M_n`` (n >= 1)."""
+        d = check_ndim(ndim)
+        if n < 1:
+            raise ValueError(f"n={n!r}: moments of W are defined for n >= 1")
+        return (n + d - 1) * self._qmoment(n - 1, d)
+
+    def sigma(self, ndim) -> float:
+        """Width ``σ`` with ``σ² = ⟨r²⟩ / d`` (physical units)."""
+        d = check_ndim(ndim)
+        return self.r0 * math.sqrt(self._qmoment(2, d) / d)
+
+    def c2(self, ndim) -> float:
+        """Coefficient of Eq. 6, ``I[A] = ∇A + c2 r0² ∇∇²A + ...``: ``M_3 / (2d(d+2))``."""
+        d = check_ndim(ndim)
+        return self.moment(3, d) / (2 * d * (d + 2))
+
+    def fhat_zero(self, ndim, kmax_r0=30.0):
+        """First zero of ``f̂`` and its deepest negative lobe, ``κ = k r0`` in ``(0, kmax_r0]``.
+
+        Returns ``FhatZeros(zero, tolerance, lobe)``: ``zero`` the first ``κ`` where ``f̂``
+        vanishes, a sign change (to 1e-12) or an even-order zero such as the fourth-order ones of
+        ``sinc^4`` (then fixed only to ``tolerance``, the half-width of the band where ``f̂`` is
+        below 1e-14); ``lobe = (κ_min, f̂_min)`` the minimum of ``f̂`` where it is negative; each
+        None where there is none in the range.  These are the modes that the interpolant
+        ``i k f̂`` cannot see or sees with the wrong sign.
+        """
+        from scipy import optimize
+
+        d = check_ndim(ndim)
+        kap = np.linspace(0.0, kmax_r0, 6001)[1:]
+        fh = self._fhat(kap, d)
+        zero, tol = None, None
+        neg = np.nonzero(fh < 0)[0]
+        end = neg[0] if neg.size else kap.size
+        # double zeros (f̂ touching 0 without changing sign, as sinc^4 does) before any sign change
+        interior = np.nonzero((fh[1:-1] < fh[:-2]) & (fh[1:-1] <= fh[2:]))[0] + 1
+        for i in interior[interior < end]:
+            res = optimize.minimize_scalar(lambda x: float(self._fhat(np.array(x), d)),
+                                           bounds=(kap[i - 1], kap[i + 1]), method="bounded",
+                                           options={"xatol": 1e-12})
+            if abs(res.fun) < 1e-13:
+                # an even-order zero is flat, fixed only to within the band where f̂ is below
+                # round-off: report its centre and half-width
+                tau, x0 = 1e-14, float(res.x)
+                g = lambda x: float(self._fhat(np.array(x), d)) - tau
+                lo = optimize.brentq(g, kap[:i][fh[:i] > tau][-1], x0, xtol=1e-14)
+                hi = optimize.brentq(g, x0, kap[i:][fh[i:] > tau][0], xtol=1e-14)
+                zero, tol = 0.5 * (lo + hi), 0.5 * (hi - lo)
+                break
+        if zero is None and neg.size:
+            i = neg[0]
+            zero = optimize.brentq(lambda x: float(self._fhat(np.array(x), d)), kap[i - 1], kap[i],
+                                   xtol=1e-13)
+            tol = 1e-12
+        lobe = None
+        i = int(np.argmin(fh))
+        if fh[i] < 0:
+            lobe = (float(kap[i]), float(fh[i]))
+        return FhatZeros(zero, tol, lobe)
+
+
+class FhatZeros(NamedTuple):
+    zero: float | None
+    tolerance: float | None
+    lobe: tuple[float, float] | None
+
+
+_KERNELS: dict[str, type] = {}
+
+
+def register_kernel(cls):
+    """Class decorator: make a kernel class available by its ``name``."""
+    _KERNELS[cls.name] = cls
+    return cls
+
+
+def kernel_names() -> list[str]:
+    return list(_KERNELS)
+
+
+def kernel(name, r0, **options):
+    """The kernel called ``name`` with width ``r0``.
+
+    ``name`` may instead be a callable ``φ(q)``, a user-supplied radial profile of ``q = r/r0``,
+    normalized numerically (see :class:`~inthydro.smoothing.profile.ProfileKernel`).
+    """
+    if callable(name):
+        from .profile import ProfileKernel
+        return ProfileKernel(name, r0, **options)
+    if name not in _KERNELS:
+        import difflib
+        close = difflib.get_close_matches(str(name), _KERNELS, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(f"name={name!r}: unknown kernel{hint}; known: {', '.join(_KERNELS)}")
+    return _KERNELS[name](r0, **options)
