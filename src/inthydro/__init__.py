@@ -1,0 +1,24 @@
+"""inthydro: the integral hydrodynamics of Romero-Rochín and Rubí (Phys. Rev. E 58, 1843, 1998)
+on periodic grids.
+
+Public API::
+
+    Grid(shape, length)                     periodic grid
+    kernel(name, r0)                        a radial kernel f, W, fhat, moments (Eqs. 1-6, 30-32)
+    kernels()                               the kernel names
+    Interpolant(grid, kernel, quadrature)   I[A] = grad(f * A): grad, div, div_tensor (Eq. 1)
+"""
+from importlib.metadata import PackageNotFoundError, version as _version
+
+from .grid import Grid
+from .smoothing import Kernel, kernel, kernel_names as kernels
+from .interpolant import Interpolant
+from .fft import backends, make_transforms
+
+try:
+    __version__ = _version("inthydro")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0+unknown"
+
+__all__ = ["Grid", "Kernel", "kernel", "kernels", "Interpolant", "backends", "make_transforms",
+           "__version__"]
