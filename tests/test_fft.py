@@ -55,3 +55,16 @@ def test_wisdom_is_kept_on_disk(tmp_path, monkeypatch):
     fft.make_transforms((10, 6), "pyfftw").forward(np.zeros((10, 6)))
     assert fft.wisdom_path() == tmp_path / "inthydro" / "fftw-wisdom.pickle"
     assert fft.wisdom_path().stat().st_size > 0
+
+
+@pytest.mark.parametrize("name", fft.backends())
+def test_sequences_of_odd_inputs_stay_correct(name, rng):
+    """Views, zero-stride broadcasts and repeated calls must not leave a plan pointing at a
+    caller's (or a freed temporary) array."""
+    t = fft.make_transforms((16, 12), name)
+    y = rng.standard_normal((3, 16, 12))
+    inputs = [y[1], np.broadcast_to(0.3, (16, 12)), y[2], y[1][:, :], y[0]]
+    for a in inputs:
+        np.testing.assert_allclose(t.forward(a), np.fft.rfftn(a), atol=1e-12)
+        ahat = np.fft.rfftn(a)
+        np.testing.assert_allclose(t.inverse(ahat), a, atol=1e-13)

@@ -225,19 +225,15 @@ class PyfftwTransforms(Transforms):
 
     def _forward(self, a, out):
         plan = self._plan("forward", a.shape[: a.ndim - self.ndim])
-        if out is None:
-            out = self._pyfftw.empty_aligned(plan.output_shape, dtype=np.complex128)
-        try:  # straight from the caller's array into out: no copies where alignment allows
-            return plan(a, out)
-        except ValueError:  # out of another alignment: use the plan's own buffer
-            return self._deliver(plan(a), out)
+        np.copyto(plan.input_array, a)
+        plan.execute()
+        result = plan.output_array
+        return result.copy() if out is None else self._deliver(result, out)
 
     def _inverse(self, ahat, out):
         plan = self._plan("inverse", ahat.shape[: ahat.ndim - self.ndim])
         np.copyto(plan.input_array, ahat)  # c2r destroys its input: never hand it the caller's
-        if out is None:
-            out = self._pyfftw.empty_aligned(plan.output_shape, dtype=np.float64)
-        try:
-            return plan(output_array=out)  # normalized by 1/N (pyfftw's normalise_idft)
-        except ValueError:
-            return self._deliver(plan(), out)
+        plan.execute()
+        result = plan.output_array
+        result *= 1.0 / math.prod(self.shape)
+        return result.copy() if out is None else self._deliver(result, out)
