@@ -1,0 +1,1 @@
+"""Right-hand sides and exact solutions of the hydrodynamic models."""
