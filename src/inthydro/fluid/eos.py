@@ -7,16 +7,9 @@ for ``h_m ≡ 1``, whose interpolated gradient vanishes (``I[1] = 0``), so calle
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-
-def _positive(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value <= 0:
-        raise ValueError(f"{name}={value!r}: must be a finite number > 0")
-    return float(value)
+from .._checks import finite_number
 
 
 class EquationOfState:
@@ -42,10 +35,8 @@ class IdealGas(EquationOfState):
     """``P = ρ R T`` (g = Rρ, h = T), ``u = ρ c_v T``, ``c² = γ R T``."""
 
     def __init__(self, gas_constant=1.0, gamma=5.0 / 3.0):
-        self.gas_constant = _positive("gas_constant", gas_constant)
-        if not (isinstance(gamma, (int, float)) and math.isfinite(gamma) and gamma > 1):
-            raise ValueError(f"gamma={gamma!r}: must be a finite number > 1")
-        self.gamma = float(gamma)
+        self.gas_constant = finite_number("gas_constant", gas_constant, above=0)
+        self.gamma = finite_number("gamma", gamma, above=1)
 
     def __repr__(self):
         return f"IdealGas(gas_constant={self.gas_constant}, gamma={self.gamma})"
@@ -73,11 +64,8 @@ class VanDerWaals(IdealGas):
 
     def __init__(self, gas_constant=1.0, gamma=5.0 / 3.0, a=0.0, b=0.0):
         super().__init__(gas_constant, gamma)
-        if not (isinstance(a, (int, float)) and math.isfinite(a) and a >= 0):
-            raise ValueError(f"a={a!r}: must be a finite number >= 0")
-        if not (isinstance(b, (int, float)) and math.isfinite(b) and b >= 0):
-            raise ValueError(f"b={b!r}: must be a finite number >= 0")
-        self.a, self.b = float(a), float(b)
+        self.a = finite_number("a", a, at_least=0)
+        self.b = finite_number("b", b, at_least=0)
 
     def __repr__(self):
         return (f"VanDerWaals(gas_constant={self.gas_constant}, gamma={self.gamma}, "

@@ -2,7 +2,7 @@
 kernels: constants or power laws ``c (T / T_ref)^s``."""
 from __future__ import annotations
 
-import math
+from .._checks import finite_number
 
 
 class Transport:
@@ -11,21 +11,12 @@ class Transport:
 
     def __init__(self, viscosity=0.0, bulk_viscosity=0.0, conductivity=0.0,
                  temperature_exponent=0.0, reference_temperature=1.0):
-        for name, value in (("viscosity", viscosity), ("bulk_viscosity", bulk_viscosity),
-                            ("conductivity", conductivity)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or value < 0:
-                raise ValueError(f"{name}={value!r}: must be a finite number >= 0")
-        if not (isinstance(temperature_exponent, (int, float)) and math.isfinite(temperature_exponent)):
-            raise ValueError(f"temperature_exponent={temperature_exponent!r}: must be a finite number")
-        if not (isinstance(reference_temperature, (int, float))
-                and math.isfinite(reference_temperature) and reference_temperature > 0):
-            raise ValueError(f"reference_temperature={reference_temperature!r}: must be a finite number > 0")
-        self.viscosity = float(viscosity)
-        self.bulk_viscosity = float(bulk_viscosity)
-        self.conductivity = float(conductivity)
-        self.temperature_exponent = float(temperature_exponent)
-        self.reference_temperature = float(reference_temperature)
+        self.viscosity = finite_number("viscosity", viscosity, at_least=0)
+        self.bulk_viscosity = finite_number("bulk_viscosity", bulk_viscosity, at_least=0)
+        self.conductivity = finite_number("conductivity", conductivity, at_least=0)
+        self.temperature_exponent = finite_number("temperature_exponent", temperature_exponent)
+        self.reference_temperature = finite_number("reference_temperature", reference_temperature,
+                                                   above=0)
 
     def __repr__(self):
         return (f"Transport(viscosity={self.viscosity}, bulk_viscosity={self.bulk_viscosity}, "

@@ -27,6 +27,8 @@ from typing import NamedTuple
 import numpy as np
 from scipy import special
 
+from .._checks import finite_number
+
 DIMENSIONS = (1, 2, 3)
 
 
@@ -117,15 +119,9 @@ class Kernel:
     name = "abstract"
     #: support radius in units of r0 (``f = 0`` for ``r >= support * r0``), or None if unbounded
     support: float | None = None
-    #: true where ``f̂`` is given in closed form (else by quadrature) per dimension
-    closed_form: dict = {}
-    description = ""
 
     def __init__(self, r0):
-        if isinstance(r0, bool) or not isinstance(r0, (int, float, np.integer, np.floating)) \
-                or not math.isfinite(r0) or r0 <= 0:
-            raise ValueError(f"r0={r0!r}: must be a finite number > 0")
-        self.r0 = float(r0)
+        self.r0 = finite_number("r0", r0, above=0)
 
     def __repr__(self):
         return f"kernel({self.name!r}, r0={self.r0!r})"
@@ -147,10 +143,6 @@ class Kernel:
 
     def _fhat(self, kappa, d):
         raise NotImplementedError
-
-    def _edges(self, d):
-        """Break points of the profile (units of r0) for quadrature, ending at the cut-off."""
-        return np.array([0.0, self.support if self.support else self.truncation(d)])
 
     def truncation(self, d, rtol=1e-18) -> float:
         """A radius (units of r0) beyond which ``|W|`` has fallen below ``rtol`` of its scale;

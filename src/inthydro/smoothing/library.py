@@ -25,8 +25,6 @@ class Exponential(Kernel):
     """
 
     name = "exponential"
-    description = "paper's Eqs. 30-31: exp(-r/r0)/(S_d r^(d-1) r0)"
-    closed_form = {1: True, 2: True, 3: True}
 
     def _phi(self, q, d):
         return np.exp(-q) / q ** (d - 1)
@@ -58,8 +56,6 @@ class Gaussian(Kernel):
     """``f = (π r0²)^{-d/2} e^{-r²/r0²}``, ``f̂ = e^{-κ²/4}``, ``c2 = 1/4``."""
 
     name = "gaussian"
-    description = "exp(-r^2/r0^2) (pi r0^2)^(-d/2)"
-    closed_form = {1: True, 2: True, 3: True}
 
     def _phi(self, q, d):
         return np.exp(-q * q)
@@ -96,7 +92,6 @@ class PiecewisePolynomial(Kernel):
     """
 
     support = 1.0
-    closed_form = {1: True, 2: False, 3: True}
     series_below = 6.0
 
     def _pieces(self, d) -> list[tuple[float, float, Polynomial]]:
@@ -197,7 +192,6 @@ class CubicSpline(PiecewisePolynomial):
     """The M4 cubic B-spline of SPH, support radius r0 (``h = r0/2``)."""
 
     name = "cubic-spline"
-    description = "M4 B-spline, support r0"
 
     def _pieces(self, d):
         return truncated_powers([(1.0, 1.0, 3), (-4.0, 0.5, 3)])
@@ -208,7 +202,6 @@ class QuinticSpline(PiecewisePolynomial):
     """The M6 quintic B-spline of SPH, support radius r0 (``h = r0/3``)."""
 
     name = "quintic-spline"
-    description = "M6 B-spline, support r0"
 
     def _pieces(self, d):
         return truncated_powers([(1.0, 1.0, 5), (-6.0, 2.0 / 3.0, 5), (15.0, 1.0 / 3.0, 5)])
@@ -231,21 +224,18 @@ class Wendland(PiecewisePolynomial):
 @register_kernel
 class WendlandC2(Wendland):
     name = "wendland-c2"
-    description = "Wendland C2, support r0"
     forms = {1: (3, [1.0, 3.0]), 3: (4, [1.0, 4.0])}
 
 
 @register_kernel
 class WendlandC4(Wendland):
     name = "wendland-c4"
-    description = "Wendland C4, support r0"
     forms = {1: (5, [1.0, 5.0, 8.0]), 3: (6, [1.0, 6.0, 35.0 / 3.0])}
 
 
 @register_kernel
 class WendlandC6(Wendland):
     name = "wendland-c6"
-    description = "Wendland C6, support r0"
     forms = {1: (7, [1.0, 7.0, 19.0, 21.0]), 3: (8, [1.0, 8.0, 25.0, 32.0])}
 
 
@@ -256,8 +246,6 @@ class Spectral(Kernel):
     pointwise values, and there is no lattice form."""
 
     name = "spectral"
-    description = "delta function: fhat = 1, the exact spectral gradient"
-    closed_form = {1: True, 2: True, 3: True}
 
     def _pointwise(self, *args):
         raise ValueError("kernel 'spectral' is the delta function: f and W have no pointwise values")

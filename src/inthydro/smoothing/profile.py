@@ -6,6 +6,7 @@ import math
 import numpy as np
 from scipy import integrate
 
+from .._checks import finite_number
 from .base import Kernel, radial_fourier_quadrature, sphere_measure
 
 
@@ -29,17 +30,12 @@ class ProfileKernel(Kernel):
     Gauss–Legendre Hankel quadrature of :func:`~inthydro.smoothing.base.radial_fourier_quadrature`.
     """
 
-    closed_form = {1: False, 2: False, 3: False}
-
     def __init__(self, profile, r0, support=None, derivative=None, name="user"):
         super().__init__(r0)
-        if support is not None and not (math.isfinite(support) and support > 0):
-            raise ValueError(f"support={support!r}: must be a finite number > 0")
         self.profile = profile
-        self.support = None if support is None else float(support)
+        self.support = None if support is None else finite_number("support", support, above=0)
         self.derivative = derivative
         self.name = name
-        self.description = f"user profile {getattr(profile, '__name__', profile)!s}"
         self._norms = {}
         for d in (1, 2, 3):
             norm = self._integrate(lambda q: self._phi(q, d) * q ** (d - 1), d) * sphere_measure(d)

@@ -1,0 +1,19 @@
+"""Argument checks shared by every constructor: one message shape, naming the argument."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def finite_number(name, value, above=None, at_least=None) -> float:
+    """``float(value)`` if it is a real number (not a bool), finite, and ``> above`` /
+    ``>= at_least`` where given; else ``ValueError("name=value: must be a finite number > above")``."""
+    bound = "" if above is None else f" > {above:g}"
+    bound = bound if at_least is None else f" >= {at_least:g}"
+    ok = (not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
+          and math.isfinite(value)
+          and (above is None or value > above) and (at_least is None or value >= at_least))
+    if not ok:
+        raise ValueError(f"{name}={value!r}: must be a finite number{bound}")
+    return float(value)
