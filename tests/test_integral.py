@@ -69,3 +69,82 @@ def test_small_amplitude_run_follows_the_exact_linear_modes(name, r0):
     k3 = 3.0
     shear = amp * math.exp(linear.transverse_rate(k3 * ker.fhat(k3, 2), 1.0, 0.05) * t_end)
     assert amplitude(vv[1], 3 * X + 0 * Y).real == pytest.approx(shear, rel=1e-5)
+
+
+# ---- the FFT-sharing right-hand side against the direct form --------------------------------
+from reference_integral import DirectIntegralModel  # noqa: E402
+
+EOS_CASES = {"ideal": IdealGas(1.0, 1.4), "vdw": VanDerWaals(1.0, 1.4, a=0.3, b=0.2)}
+TRANSPORT_CASES = {"constant": Transport(0.05, 0.02, 0.08),
+                   "T^0.7": Transport(0.05, 0.02, 0.08, 0.7, 1.1),
+                   "heat only, T^0.7": Transport(0.0, 0.0, 0.08, 0.7),
+                   "inviscid": Transport()}
+
+
+def _random_state(model, rng):
+    shape, d = model.grid.shape, model.ndim
+    rho = 1.0 + 0.1 * rng.standard_normal(shape)
+    v = 0.3 * rng.standard_normal((d,) + shape)
+    T = 1.0 + 0.05 * rng.standard_normal(shape)
+    return model.conserved(rho, v, T)
+
+
+@pytest.mark.parametrize("shape", [(16,), (16, 12), (8, 10, 7)])
+@pytest.mark.parametrize("quadrature", ["continuum", "lattice"])
+@pytest.mark.parametrize("eos", EOS_CASES)
+@pytest.mark.parametrize("transport", TRANSPORT_CASES)
+def test_shared_transforms_give_the_direct_right_hand_side(shape, quadrature, eos, transport, rng):
+    """Every shortcut (spectral I_a[σ_ab], I·I[T], ρ̂ for g = Rρ, ĵ for g v, one transform for
+    η, ζ, κ) agrees with the one-call-per-gradient form to round-off."""
+    grid = inthydro.Grid(shape, (2 * math.pi, 5.0, 4.0)[:len(shape)])
+    interp = inthydro.Interpolant(grid, inthydro.kernel("wendland-c4", 1.2), quadrature)
+    fast = IntegralModel(interp, EOS_CASES[eos], TRANSPORT_CASES[transport])
+    direct = DirectIntegralModel(interp, EOS_CASES[eos], TRANSPORT_CASES[transport])
+    y = _random_state(fast, rng)
+    want = direct.rhs(y)
+    got = fast.rhs(y)
+    assert np.abs(got - want).max() <= 1e-13 * np.abs(want).max()
+
+
+@pytest.mark.parametrize("shape,eos,transport,dealias,forward,inverse", [
+    # ideal gas, constant η, ζ, κ: forward 2d+3, inverse 2d²+4d+2
+    ((32,), "ideal", "constant", False, 5, 8),
+    ((16, 12), "ideal", "constant", False, 7, 18),
+    ((8, 10, 6), "ideal", "constant", False, 9, 32),
+    # dealiasing: + (d+2) each way
+    ((16, 12), "ideal", "constant", True, 11, 22),
+    # T-dependent transport: +1+d forward, +d+d² inverse
+    ((16, 12), "ideal", "T^0.7", False, 10, 24),
+    # van der Waals: g1 = Rρ/(1-bρ) and g2 = -aρ² are not ∝ ρ (+1+d, +d+1 each); no I·j
+    ((16, 12), "vdw", "constant", False, 13, 23),
+    ((8, 10, 6), "vdw", "T^0.7", False, 21, 51),
+    # inviscid, non-conducting: no viscous force (-d), no I·I[T] (-1)
+    ((16, 12), "ideal", "inviscid", False, 7, 15),
+])
+def test_fft_count_per_evaluation_is_the_documented_one(shape, eos, transport, dealias, forward,
+                                                        inverse, rng):
+    grid = inthydro.Grid(shape, 2 * math.pi)
+    interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.5), dealias=dealias)
+    model = IntegralModel(interp, EOS_CASES[eos], TRANSPORT_CASES[transport])
+    y = _random_state(model, rng)
+    interp.transforms.reset_counts()
+    model.rhs(y)
+    assert interp.transforms.counts == {"forward": forward, "inverse": inverse}
+    assert model.fft_count() == {"forward": forward, "inverse": inverse}
+
+
+def test_dealiased_run_conserves_and_keeps_the_tendency_on_the_kept_modes(rng):
+    grid = inthydro.Grid((18, 16), 2 * math.pi)
+    interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.4), dealias=True)
+    model = IntegralModel(interp, EOS_CASES["vdw"], TRANSPORT_CASES["T^0.7"])
+    y = _random_state(model, rng)
+    y = interp.inverse(interp.forward(y) * grid.dealias_mask)
+    dy = model.rhs(y)
+    spectrum = interp.forward(dy)
+    assert np.abs(spectrum * (1 - grid.dealias_mask)).max() <= 1e-13 * np.abs(spectrum).max()
+    totals0 = model.totals(y)
+    step = classic_rk4(model.rhs, 0.005)
+    for _ in range(200):
+        y = step(y)
+    scale = np.abs(y).reshape(y.shape[0], -1).sum(axis=1) * grid.cell_volume
+    assert np.all(np.abs(model.totals(y) - totals0) <= 1e-12 * scale)

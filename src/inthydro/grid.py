@@ -152,3 +152,17 @@ class Grid:
         """``|k|`` on the half spectrum (Nyquist entries kept: ``|k|`` is even in each k_a)."""
         k2 = sum(k**2 for k in self.broadcast(self.wavenumbers))
         return np.sqrt(np.broadcast_to(k2, self.spectral_shape))
+
+    @cached_property
+    def dealias_mask(self) -> np.ndarray:
+        """Orszag's 2/3 rule on the half spectrum: 1.0 where every mode index satisfies
+        ``|m_a| < N_a/3``, else 0.0.  Products of two fields so truncated alias only onto modes
+        the mask removes.  Real and even in k, so a masked odd multiplier stays odd."""
+        keep = []
+        for a, n in enumerate(self.shape):
+            m = np.fft.rfftfreq(n) * n if a == self.ndim - 1 else np.fft.fftfreq(n) * n
+            keep.append(np.abs(m) < n / 3.0)
+        mask = np.ones(self.spectral_shape)
+        for k in self.broadcast(keep):
+            mask = mask * k
+        return mask

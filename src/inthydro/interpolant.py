@@ -45,10 +45,13 @@ class Interpolant:
     weight : "volume" (``ΔV W``, the default) or "eq29" (the paper's Eq. 29); lattice only.
     transforms : optional shared :class:`~inthydro.fft.Transforms` for ``grid.shape``
     backend : FFT backend name when ``transforms`` is not given
+    dealias : multiply the multiplier by the 2/3 mask (:attr:`Grid.dealias_mask`); the mask is
+        real and even, so the masked operator stays antisymmetric and conservation exact.
     """
 
     def __init__(self, grid: Grid, kernel: Kernel, quadrature: str = "continuum",
-                 weight: str = "volume", transforms=None, backend: str | None = None):
+                 weight: str = "volume", transforms=None, backend: str | None = None,
+                 dealias: bool = False):
         if not isinstance(grid, Grid):
             raise ValueError(f"grid={grid!r}: must be an inthydro.Grid")
         if not isinstance(kernel, Kernel):
@@ -70,18 +73,28 @@ class Interpolant:
         self.quadrature = quadrature
         self.weight = weight
         self.transforms = transforms
+        self.dealias = bool(dealias)
         m = self._continuum_multiplier() if quadrature == "continuum" else self._lattice_multiplier()
+        if self.dealias:
+            m = m * grid.dealias_mask
         #: ``i m_a(k)``, shape ``(ndim, *grid.spectral_shape)``
         self.multiplier = 1j * m
 
     def __repr__(self):
         extra = f", weight={self.weight!r}" if self.quadrature == "lattice" else ""
+        extra += ", dealias=True" if self.dealias else ""
         return (f"Interpolant({self.grid!r}, {self.kernel!r}, quadrature={self.quadrature!r}{extra}, "
                 f"backend={self.transforms.name!r})")
 
     @property
     def ndim(self):
         return self.grid.ndim
+
+    @property
+    def max_wavenumber(self) -> float:
+        """``max_k |m(k)|``, the largest effective wavenumber ``|k f̂(k)|`` the operator applies
+        (its spectral radius): what time-step limits must use."""
+        return float(np.sqrt(np.max(np.sum(np.abs(self.multiplier) ** 2, axis=0))))
 
     # ---- construction ------------------------------------------------------------------------
     def _continuum_multiplier(self):

@@ -18,6 +18,11 @@ class EquationOfState:
     gas_constant: float
     gamma: float
 
+    #: What the right-hand sides may reuse, one entry per term of :meth:`terms`:
+    #: ``(c, h)`` where ``c`` is a number when ``g_m = c ρ`` (else None) and ``h`` is ``"T"`` when
+    #: ``h_m = T``, ``"1"`` when ``h_m ≡ 1``, None otherwise.  The default, None, claims nothing.
+    structure: tuple | None = None
+
     @property
     def cv(self) -> float:
         """Heat capacity per unit mass at constant volume, ``R / (γ - 1)``."""
@@ -30,6 +35,11 @@ class EquationOfState:
     def pressure(self, rho, T):
         return sum(g if h is None else g * h for g, h in self.terms(rho, T))
 
+    def dP_dT(self, rho, T):
+        """``(∂P/∂T)_ρ``; here a central difference, exact closed forms in the subclasses."""
+        h = 1e-5 * T
+        return (self.pressure(rho, T + h) - self.pressure(rho, T - h)) / (2 * h)
+
 
 class IdealGas(EquationOfState):
     """``P = ρ R T`` (g = Rρ, h = T), ``u = ρ c_v T``, ``c² = γ R T``."""
@@ -41,11 +51,18 @@ class IdealGas(EquationOfState):
     def __repr__(self):
         return f"IdealGas(gas_constant={self.gas_constant}, gamma={self.gamma})"
 
+    @property
+    def structure(self):
+        return ((self.gas_constant, "T"),)
+
     def terms(self, rho, T):
         return [(self.gas_constant * rho, T)]
 
     def internal_energy(self, rho, T):
         return rho * self.cv * T
+
+    def dP_dT(self, rho, T):
+        return self.gas_constant * rho + 0 * T
 
     def temperature(self, rho, u):
         return u / (rho * self.cv)
@@ -71,11 +88,18 @@ class VanDerWaals(IdealGas):
         return (f"VanDerWaals(gas_constant={self.gas_constant}, gamma={self.gamma}, "
                 f"a={self.a}, b={self.b})")
 
+    @property
+    def structure(self):
+        return ((None, "T"), (None, "1"))
+
     def terms(self, rho, T):
         return [(self.gas_constant * rho / (1.0 - self.b * rho), T), (-self.a * rho * rho, None)]
 
     def internal_energy(self, rho, T):
         return rho * self.cv * T - self.a * rho * rho
+
+    def dP_dT(self, rho, T):
+        return self.gas_constant * rho / (1.0 - self.b * rho) + 0 * T
 
     def temperature(self, rho, u):
         return (u + self.a * rho * rho) / (rho * self.cv)

@@ -27,10 +27,16 @@ class Transport:
     def constant(self) -> bool:
         return self.temperature_exponent == 0.0
 
+    def factor(self, T):
+        """The common factor ``(T/T_ref)^s`` of all three laws; None when constant."""
+        if self.constant:
+            return None
+        return (T / self.reference_temperature) ** self.temperature_exponent
+
     def _law(self, c, T):
         if self.constant:
             return c
-        return c * (T / self.reference_temperature) ** self.temperature_exponent
+        return c * self.factor(T)
 
     def eta(self, T):
         return self._law(self.viscosity, T)

@@ -5,81 +5,218 @@ with the interpolant ``I`` of Eq. 1; on the grid each such pair sums to zero exa
 antisymmetric), so total mass, momentum and energy are conserved to round-off for any r0, any
 kernel and any smooth η(T), ζ(T), κ(T).
 
-This is the direct form, written for clarity: each interpolated gradient is one call of the
-interpolant.  (Sharing forward transforms between terms is the solver issue's next step.)
+Transforms are shared: each field is transformed once per evaluation, every derivative is a
+product with ``i m_a`` in spectral space, derivatives of derivatives (``I_a[σ_ab]``, ``I_a[G_a]``)
+are formed there without going back to the grid, and proportional fields share one transform
+(``g = Rρ`` uses ``ρ̂``, ``g v = R j`` uses ``ĵ``, ``η, ζ, κ ∝ (T/T_ref)^s`` share one).  All
+forward transforms are one batched call and all inverse ones another.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from .base import FluidModel
+from .layout import Slots
 
-class IntegralModel:
-    """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``:
-    ``ρ``, the momentum density ``j = ρv`` (d components), the total energy density
-    ``e = ρ|v|²/2 + u(ρ, T)``."""
+
+class IntegralModel(FluidModel):
+    """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``.
+
+    Parameters
+    ----------
+    interpolant : :class:`~inthydro.Interpolant` (its ``dealias`` flag also makes the model
+        project each tendency on the 2/3-rule modes)
+    eos : a separable equation of state (:mod:`inthydro.fluid.eos`)
+    transport : :class:`~inthydro.fluid.Transport`
+
+    FFT count per evaluation (single-field transforms), d dimensions, ideal gas, constant η, ζ, κ
+    all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``2d² + 4d + 2``
+    (I[ρ], I[v], I[j], I[e], I[T], the viscous force, I·I[T], I·j) — 7 + 18 in 2D, 9 + 32 in
+    3D.  Additions: T-dependent transport ``+1 + d`` forward (the factor s, s v), ``+d + d²``
+    inverse (I[s], I[s v]); each equation-of-state term whose ``g`` is not ∝ ρ ``+1 + d`` forward
+    and ``+d + 1`` inverse (I[g], I·(g v)), one whose ``h`` is neither T nor 1 ``+1`` forward and
+    ``+d`` inverse; zero viscosity drops the force (``-d`` inverse), zero conductivity ``-1``;
+    dealiasing ``+(d+2)`` each way.  :meth:`fft_count` returns the numbers for this instance.
+    """
 
     def __init__(self, interpolant, eos, transport):
         self.interp = interpolant
+        self.grid = interpolant.grid
         self.eos = eos
         self.transport = transport
-
-    @property
-    def ndim(self):
-        return self.interp.ndim
-
-    def primitives(self, y):
-        """``(ρ, v, T)`` of a conserved state."""
+        self.dealias = interpolant.dealias
+        self.max_wavenumber = interpolant.max_wavenumber
         d = self.ndim
-        rho, j, e = y[0], y[1:d + 1], y[d + 1]
-        v = j / rho
-        u = e - 0.5 * rho * np.sum(v * v, axis=0)
-        return rho, v, self.eos.temperature(rho, u)
+        tr = transport
+        self._viscous = tr.viscosity != 0.0 or tr.bulk_viscosity != 0.0
+        self._heat = tr.conductivity != 0.0
+        self._variable = not tr.constant and (self._viscous or self._heat)
+        structure = eos.structure
+        if structure is None:  # claims nothing: every g general; h ≡ 1 where terms() says None
+            probe = eos.terms(np.ones(1), np.ones(1))
+            structure = tuple((None, "1" if h is None else None) for _, h in probe)
+        self._structure = structure
 
-    def conserved(self, rho, v, T):
-        """``(ρ, j, e)`` stacked, from primitives."""
-        e = 0.5 * rho * np.sum(v * v, axis=0) + self.eos.internal_energy(rho, T)
-        return np.concatenate([rho[None], rho * v, e[None]])
+        fwd, inv = Slots(), Slots()
+        for name, n in (("rho", ()), ("v", (d,)), ("j", (d,)), ("e", ()), ("T", ())):
+            fwd.add(name, *n)
+        for name, n in (("Irho", (d,)), ("Dv", (d, d)), ("Dj", (d, d)), ("Ie", (d,)), ("G", (d,))):
+            inv.add(name, *n)
+        if self._viscous:
+            inv.add("V", d)
+        if self._heat:
+            inv.add("divG")
+        if self._variable:
+            fwd.add("s")
+            inv.add("Is", d)
+            if self._viscous:
+                fwd.add("sv", d)
+                inv.add("Dsv", d, d)
+        for m, (c, h) in enumerate(structure):
+            if c is None:
+                fwd.add(f"g{m}")
+                fwd.add(f"gv{m}", d)
+                inv.add(f"Ig{m}", d)
+                inv.add(f"divgv{m}")
+            elif "divj" not in inv:
+                inv.add("divj")
+            if h is None:
+                fwd.add(f"h{m}")
+                inv.add(f"Ih{m}", d)
+        self._fwd, self._inv = fwd, inv
+        shape, spectral = self.grid.shape, self.grid.spectral_shape
+        self._fwd_in = fwd.allocate(shape, np.float64)
+        self._fwd_out = fwd.allocate(spectral, np.complex128)
+        self._inv_in = inv.allocate(spectral, np.complex128)
+        self._inv_out = inv.allocate(shape, np.float64)
+        M = interpolant.multiplier
+        #: ``Σ_a (i m_a)² = -|m|²``, the interpolant applied twice (``I·I``)
+        self._laplacian = np.sum(M * M, axis=0).real
+
+    def __repr__(self):
+        return f"IntegralModel({self.interp!r}, {self.eos!r}, {self.transport!r})"
+
+    def fft_count(self):
+        """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call (see the class doc)."""
+        extra = self.ndim + 2 if self.dealias else 0
+        return {"forward": self._fwd.size + extra, "inverse": self._inv.size + extra}
 
     def rhs(self, y):
-        """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18)."""
-        I, d = self.interp, self.ndim
+        """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18) at
+        state ``y``; returns a new array of the same shape."""
+        d, I = self.ndim, self.interp
+        fwd, inv = self._fwd, self._inv
         rho, v, T = self.primitives(y)
         j, e = y[1:d + 1], y[d + 1]
-        grad = I.grad
-        Dv = np.stack([grad(v[b]) for b in range(d)], axis=1)        # Dv[a, b] = I_a[v_b]
-        theta = np.trace(Dv)                                           # θ = I_n[v_n]
-        sigma = Dv + Dv.transpose(1, 0, *range(2, d + 2))
-        for a in range(d):
-            sigma[a, a] -= (2.0 / 3.0) * theta
-        eta, zeta, kappa = (np.broadcast_to(c, rho.shape) for c in
-                            (self.transport.eta(T), self.transport.zeta(T), self.transport.kappa(T)))
+        tr = self.transport
+        s = tr.factor(T) if self._variable else None
+        terms = self.eos.terms(rho, T)
 
+        # ---- one batched forward transform --------------------------------------------------
+        fin = self._fwd_in
+        put = lambda name, value: np.copyto(fwd.view(fin, name), value)  # noqa: E731
+        put("rho", rho), put("v", v), put("j", j), put("e", e), put("T", T)
+        if s is not None:
+            put("s", s)
+            if "sv" in fwd:
+                np.multiply(s, v, out=fwd.view(fin, "sv"))
+        for m, ((c, h_kind), (g, h)) in enumerate(zip(self._structure, terms)):
+            if c is None:
+                put(f"g{m}", g)
+                np.multiply(g, v, out=fwd.view(fin, f"gv{m}"))
+            if h_kind is None:
+                put(f"h{m}", h)
+        I.forward(fin, out=self._fwd_out)
+        hat = lambda name: fwd.view(self._fwd_out, name)  # noqa: E731
+
+        # ---- every derivative in spectral space, one batched inverse -----------------------
+        M, sin = I.multiplier, self._inv_in
+        slot = lambda name: inv.view(sin, name)  # noqa: E731
+
+        def grad_into(name, ahat):
+            np.multiply(M, ahat, out=slot(name))
+
+        def div_into(name, vhat):
+            out = slot(name)
+            np.multiply(M[0], vhat[0], out=out)
+            for a in range(1, d):
+                out += M[a] * vhat[a]
+
+        grad_into("Irho", hat("rho"))
+        vhat = hat("v")
+        np.multiply(M[:, None], vhat[None], out=slot("Dv"))          # Dv[a, b] = I_a[v_b]
+        np.multiply(M[:, None], hat("j")[None], out=slot("Dj"))
+        grad_into("Ie", hat("e"))
+        grad_into("G", hat("T"))
+        if self._viscous:
+            # Σ_a I_a[σ_ab] = I·I[v_b] + (1/3) I_b[θ]; with ζ I_b[θ]: V_b = η0 I·I v_b + (η0/3 + ζ0) I_b θ
+            theta_hat = np.sum(M * vhat, axis=0)
+            V = slot("V")
+            np.multiply((tr.viscosity / 3.0 + tr.bulk_viscosity) * theta_hat, M, out=V)
+            V += tr.viscosity * self._laplacian * vhat
+        if self._heat:
+            np.multiply(self._laplacian, hat("T"), out=slot("divG"))
+        if self._variable:
+            grad_into("Is", hat("s"))
+            if "Dsv" in inv:
+                np.multiply(M[:, None], hat("sv")[None], out=slot("Dsv"))
+        if "divj" in inv:
+            div_into("divj", hat("j"))
+        for m, (c, h_kind) in enumerate(self._structure):
+            if c is None:
+                grad_into(f"Ig{m}", hat(f"g{m}"))
+                div_into(f"divgv{m}", hat(f"gv{m}"))
+            if h_kind is None:
+                grad_into(f"Ih{m}", hat(f"h{m}"))
+        I.inverse(sin, out=self._inv_out)
+        got = lambda name: inv.view(self._inv_out, name)  # noqa: E731
+
+        # ---- pointwise assembly of the pairs -------------------------------------------------
+        Dv = got("Dv")
+        theta = np.trace(Dv)                                           # θ = I_n[v_n]
         out = np.empty_like(y)
-        # Eq. 10
-        out[0] = -(np.sum(v * grad(rho), axis=0) + rho * theta)
-        # Eq. 11: convection, pressure, viscous stress
-        div_sigma = I.div_tensor(sigma)                                # Σ_a I_a[σ_ab]
-        grad_eta, grad_zeta, grad_theta = grad(eta), grad(zeta), grad(theta)
-        for b in range(d):
-            out[1 + b] = -(np.sum(v * grad(j[b]), axis=0) + j[b] * theta)
-            out[1 + b] += eta * div_sigma[b] + np.sum(sigma[:, b] * grad_eta, axis=0) \
-                + zeta * grad_theta[b] + theta * grad_zeta[b]
-        de = -(np.sum(v * grad(e), axis=0) + e * theta)
-        for g, h in self.eos.terms(rho, T):
-            grad_g = grad(g)
-            if h is None:  # h ≡ 1: I[1] = 0
-                out[1:d + 1] -= grad_g
-                de -= I.div(g * v)
+        mom, de = out[1:d + 1], out[d + 1]
+        # Eq. 10 and the convective pairs of Eqs. 11, 12
+        out[0] = -(np.sum(v * got("Irho"), axis=0) + rho * theta)
+        np.multiply(j, -theta, out=mom)
+        mom -= np.einsum("a...,ab...->b...", v, got("Dj"))
+        np.multiply(e, -theta, out=de)
+        de -= np.sum(v * got("Ie"), axis=0)
+        # pressure pairs (Eq. 13): −(g I[h] + h I[g]) and −((g v)·I[h] + h I·(g v))
+        G = got("G")
+        for m, ((c, h_kind), (g, h)) in enumerate(zip(self._structure, terms)):
+            Ig = c * got("Irho") if c is not None else got(f"Ig{m}")
+            divgv = c * got("divj") if c is not None else got(f"divgv{m}")
+            if h_kind == "1":
+                mom -= Ig
+                de -= divgv
+                continue
+            Ih = G if h_kind == "T" else got(f"Ih{m}")
+            mom -= g * Ih + h * Ig
+            de -= g * np.sum(v * Ih, axis=0) + h * divgv
+        # viscous pairs (Eq. 16): η I_a[σ_ab] + σ_ab I_a[η] + ζ I_b[θ] + θ I_b[ζ], and the work
+        if self._viscous:
+            eta0, zeta0 = tr.viscosity, tr.bulk_viscosity
+            sigma = Dv + np.swapaxes(Dv, 0, 1)
+            for a in range(d):
+                sigma[a, a] -= (2.0 / 3.0) * theta
+            V = got("V")
+            Dsv = got("Dsv") if s is not None else Dv                  # I_a[s v_b], s ≡ 1 if constant
+            if s is not None:
+                V = s * V
+                Is = got("Is")
+                mom += eta0 * np.einsum("ab...,a...->b...", sigma, Is) + zeta0 * theta * Is
+            mom += V
+            de += np.sum(v * V, axis=0) + eta0 * np.einsum("ab...,ab...->...", sigma, Dsv) \
+                + zeta0 * theta * np.trace(Dsv)
+        # heat pair (Eq. 18): κ I_a[G_a] + G_a I_a[κ]
+        if self._heat:
+            kappa0 = tr.conductivity
+            if s is None:
+                de += kappa0 * got("divG")
             else:
-                grad_h = grad(h)
-                out[1:d + 1] -= g * grad_h + h * grad_g
-                de -= np.sum(g * v * grad_h, axis=0) + h * I.div(g * v)
-        # Eq. 12: viscous work and heat current
-        de += np.sum(eta * v * div_sigma, axis=0)
-        for b in range(d):
-            de += np.sum(sigma[:, b] * grad(eta * v[b]), axis=0)
-        de += np.sum(zeta * v * grad_theta, axis=0) + theta * I.div(zeta * v)
-        G = grad(T)
-        de += kappa * I.div(G) + np.sum(G * grad(kappa), axis=0)
-        out[d + 1] = de
+                de += kappa0 * (s * got("divG") + np.sum(G * got("Is"), axis=0))
+        if self.dealias:
+            mask = self.grid.dealias_mask
+            I.inverse(I.forward(out) * mask, out=out)
         return out

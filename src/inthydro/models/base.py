@@ -1,0 +1,82 @@
+"""What every fluid model shares: the conserved state and its primitives, and the rates that bound
+a stable time step.
+
+The state is one float64 array ``y`` of shape ``(d+2, *grid.shape)``: the mass density ``ρ``, the
+momentum density ``j = ρv`` (d components) and the total energy density ``e = ρ|v|²/2 + u(ρ, T)``
+— the conserved densities of Eqs. 7–12.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class FluidModel:
+    """Base of :class:`~inthydro.models.integral.IntegralModel` and
+    :class:`~inthydro.models.navier_stokes.NavierStokesModel`: subclasses give ``rhs(y)`` and
+    ``max_wavenumber``."""
+
+    eos = None
+    transport = None
+    grid = None
+    #: the largest |k| (or |k f̂(k)|) a derivative of the model applies
+    max_wavenumber: float
+
+    @property
+    def ndim(self):
+        return self.grid.ndim
+
+    # ---- state -----------------------------------------------------------------------------
+    def primitives(self, y):
+        """``(ρ, v, T)`` of a conserved state."""
+        d = self.ndim
+        rho, j, e = y[0], y[1:d + 1], y[d + 1]
+        v = j / rho
+        u = e - 0.5 * rho * np.sum(v * v, axis=0)
+        return rho, v, self.eos.temperature(rho, u)
+
+    def conserved(self, rho, v, T):
+        """``(ρ, j, e)`` stacked, from primitives."""
+        e = 0.5 * rho * np.sum(v * v, axis=0) + self.eos.internal_energy(rho, T)
+        return np.concatenate([rho[None], rho * v, e[None]])
+
+    def totals(self, y):
+        """``∫ ρ, ∫ j, ∫ e`` over the box (cell sums times the cell volume)."""
+        return y.reshape(y.shape[0], -1).sum(axis=1) * self.grid.cell_volume
+
+    # ---- time-step limits ------------------------------------------------------------------
+    def rates(self, y):
+        """Upper bounds of the three rates that limit an explicit step, at state ``y``:
+
+        ``acoustic``  ``max(|v| + c) k_max``,
+        ``viscous``   ``max((4/3 η + ζ)/ρ) k_max²`` (also bounds the shear rate ``η k²/ρ``),
+        ``thermal``   ``max(κ / (ρ c_v)) k_max²``,
+
+        with ``k_max`` = :attr:`max_wavenumber` — for the integral model the effective
+        ``|k f̂(k)|`` of EQUATIONS.md §4, so that a wide kernel permits a longer step."""
+        rho, v, T = self.primitives(y)
+        k = self.max_wavenumber
+        speed = np.sqrt(np.sum(v * v, axis=0)) + self.eos.sound_speed(rho, T)
+        tr = self.transport
+        nu = (4.0 / 3.0 * tr.eta(T) + tr.zeta(T)) / rho
+        chi = tr.kappa(T) / (rho * self.eos.cv)
+        return {"acoustic": float(np.max(speed)) * k,
+                "viscous": float(np.max(nu)) * k * k,
+                "thermal": float(np.max(chi)) * k * k}
+
+    def bad_state(self, y):
+        """None for a state with finite values, ``ρ > 0`` and ``T > 0``; otherwise a short
+        description of the first offending point: ``(what, index)``."""
+        finite = np.isfinite(y)
+        if not finite.all():
+            comp, *index = np.argwhere(~finite)[0]
+            names = ["rho"] + [f"j{ax}" for ax in self.grid.axes] + ["e"]
+            return f"{names[comp]} = {y[(comp, *index)]}", tuple(index)
+        rho = y[0]
+        if (rho <= 0).any():
+            index = tuple(np.argwhere(rho <= 0)[0])
+            return f"rho = {rho[index]:.6g}", index
+        T = self.primitives(y)[2]
+        if not np.isfinite(T).all() or (T <= 0).any():
+            index = tuple(np.argwhere(~(T > 0))[0])
+            return f"T = {T[index]:.6g}", index
+        return None

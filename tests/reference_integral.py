@@ -1,0 +1,87 @@
+"""A separately written reference for the integral right-hand side (tests only).
+
+This is the first, direct form of Eqs. 10–12 — one interpolant call per gradient, the stress
+formed on the grid and transformed again, no shared transforms — kept to check the FFT-sharing
+``inthydro.models.integral.IntegralModel`` term by term.
+
+Every term ``∫ dr' W ê_a [X(r') Y(r) + X(r) Y(r')]`` is evaluated as ``-(Y I_a[X] + X I_a[Y])``
+with the interpolant ``I`` of Eq. 1; on the grid each such pair sums to zero exactly (``I`` is
+antisymmetric), so total mass, momentum and energy are conserved to round-off for any r0, any
+kernel and any smooth η(T), ζ(T), κ(T).
+
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class DirectIntegralModel:
+    """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``:
+    ``ρ``, the momentum density ``j = ρv`` (d components), the total energy density
+    ``e = ρ|v|²/2 + u(ρ, T)``."""
+
+    def __init__(self, interpolant, eos, transport):
+        self.interp = interpolant
+        self.eos = eos
+        self.transport = transport
+
+    @property
+    def ndim(self):
+        return self.interp.ndim
+
+    def primitives(self, y):
+        """``(ρ, v, T)`` of a conserved state."""
+        d = self.ndim
+        rho, j, e = y[0], y[1:d + 1], y[d + 1]
+        v = j / rho
+        u = e - 0.5 * rho * np.sum(v * v, axis=0)
+        return rho, v, self.eos.temperature(rho, u)
+
+    def conserved(self, rho, v, T):
+        """``(ρ, j, e)`` stacked, from primitives."""
+        e = 0.5 * rho * np.sum(v * v, axis=0) + self.eos.internal_energy(rho, T)
+        return np.concatenate([rho[None], rho * v, e[None]])
+
+    def rhs(self, y):
+        """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18)."""
+        I, d = self.interp, self.ndim
+        rho, v, T = self.primitives(y)
+        j, e = y[1:d + 1], y[d + 1]
+        grad = I.grad
+        Dv = np.stack([grad(v[b]) for b in range(d)], axis=1)        # Dv[a, b] = I_a[v_b]
+        theta = np.trace(Dv)                                           # θ = I_n[v_n]
+        sigma = Dv + Dv.transpose(1, 0, *range(2, d + 2))
+        for a in range(d):
+            sigma[a, a] -= (2.0 / 3.0) * theta
+        eta, zeta, kappa = (np.broadcast_to(c, rho.shape) for c in
+                            (self.transport.eta(T), self.transport.zeta(T), self.transport.kappa(T)))
+
+        out = np.empty_like(y)
+        # Eq. 10
+        out[0] = -(np.sum(v * grad(rho), axis=0) + rho * theta)
+        # Eq. 11: convection, pressure, viscous stress
+        div_sigma = I.div_tensor(sigma)                                # Σ_a I_a[σ_ab]
+        grad_eta, grad_zeta, grad_theta = grad(eta), grad(zeta), grad(theta)
+        for b in range(d):
+            out[1 + b] = -(np.sum(v * grad(j[b]), axis=0) + j[b] * theta)
+            out[1 + b] += eta * div_sigma[b] + np.sum(sigma[:, b] * grad_eta, axis=0) \
+                + zeta * grad_theta[b] + theta * grad_zeta[b]
+        de = -(np.sum(v * grad(e), axis=0) + e * theta)
+        for g, h in self.eos.terms(rho, T):
+            grad_g = grad(g)
+            if h is None:  # h ≡ 1: I[1] = 0
+                out[1:d + 1] -= grad_g
+                de -= I.div(g * v)
+            else:
+                grad_h = grad(h)
+                out[1:d + 1] -= g * grad_h + h * grad_g
+                de -= np.sum(g * v * grad_h, axis=0) + h * I.div(g * v)
+        # Eq. 12: viscous work and heat current
+        de += np.sum(eta * v * div_sigma, axis=0)
+        for b in range(d):
+            de += np.sum(sigma[:, b] * grad(eta * v[b]), axis=0)
+        de += np.sum(zeta * v * grad_theta, axis=0) + theta * I.div(zeta * v)
+        G = grad(T)
+        de += kappa * I.div(G) + np.sum(G * grad(kappa), axis=0)
+        out[d + 1] = de
+        return out
