@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -68,3 +70,28 @@ def test_sequences_of_odd_inputs_stay_correct(name, rng):
         np.testing.assert_allclose(t.forward(a), np.fft.rfftn(a), atol=1e-12)
         ahat = np.fft.rfftn(a)
         np.testing.assert_allclose(t.inverse(ahat), a, atol=1e-13)
+
+
+@pytest.mark.parametrize("name", fft.backends())
+@pytest.mark.parametrize("shape", [(16,), (9, 12), (6, 7, 8)])
+def test_workspace_transforms_match_plain_ones(name, shape, rng, monkeypatch):
+    """The zero-copy path: fill the workspace, transform it into its own output, and get what a
+    plain transform of a copy gives; repeated, with other batch shapes in between."""
+    if name == "pyfftw":  # several plans per batch: chunks of two fields
+        monkeypatch.setattr(fft.PyfftwTransforms, "CHUNK_BYTES", 2 * 8 * math.prod(shape))
+    tr = fft.make_transforms(shape, name)
+    ref = fft.make_transforms(shape, "numpy")
+    src, dst = tr.workspace("forward", (5,))
+    isrc, idst = tr.workspace("inverse", (2, 3))
+    assert tr.workspace("forward", (5,))[0] is src
+    for _ in range(3):
+        a = rng.standard_normal((5,) + shape)
+        src[...] = a
+        got = tr.forward(src, out=dst)
+        assert got is dst and np.allclose(dst, ref.forward(a), rtol=0, atol=1e-12)
+        tr.forward(rng.standard_normal((2,) + shape))          # another batch shape between
+        spec = ref.forward(rng.standard_normal((2, 3) + shape))
+        isrc[...] = spec
+        back = tr.inverse(isrc, out=idst)
+        assert back is idst and np.allclose(idst, ref.inverse(spec), rtol=0, atol=1e-12)
+    assert tr.counts == {"forward": 3 * (5 + 2), "inverse": 3 * 6}

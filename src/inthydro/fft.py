@@ -72,7 +72,8 @@ class Transforms:
     """Forward (real → half spectrum) and inverse transforms over the last ``len(shape)`` axes.
 
     Leading axes are a batch: ``forward`` of an array of shape ``(3, *shape)`` transforms three
-    fields.  ``inverse`` never modifies its argument.  ``out=`` may be given to either.
+    fields.  ``inverse`` never modifies its argument — except the scratch input of a
+    :meth:`workspace`.  ``out=`` may be given to either.
     """
 
     name = "abstract"
@@ -84,6 +85,7 @@ class Transforms:
         self.axes = tuple(range(-self.ndim, 0))
         self.threads = threads or available_cores()
         self.counts = {"forward": 0, "inverse": 0}
+        self._workspaces = {}
 
     @classmethod
     def available(cls) -> bool:
@@ -106,6 +108,22 @@ class Transforms:
         ahat = np.asarray(ahat, dtype=np.complex128)
         self.counts["inverse"] += self._batch(ahat, self.spectral_shape)
         return self._inverse(ahat, out)
+
+    def workspace(self, direction, lead=()):
+        """``(src, dst)``: the arrays a transform of batch shape ``lead`` in ``direction``
+        (``"forward"`` or ``"inverse"``) reads and writes.  Passing them as the argument and
+        ``out`` skips copies (pyfftw transforms its plan's own aligned arrays).  They are shared
+        by every caller of that batch shape and direction: ``dst`` is valid until the next such
+        transform, and an inverse transform may overwrite ``src``."""
+        key = (direction, tuple(lead))
+        if key not in self._workspaces:
+            self._workspaces[key] = self._make_workspace(direction, tuple(lead))
+        return self._workspaces[key]
+
+    def _make_workspace(self, direction, lead):
+        real = np.empty(lead + self.shape)
+        cplx = np.empty(lead + self.spectral_shape, dtype=np.complex128)
+        return (real, cplx) if direction == "forward" else (cplx, real)
 
     def reset_counts(self):
         self.counts = {"forward": 0, "inverse": 0}
@@ -186,6 +204,19 @@ def _save_wisdom(pyfftw):
             warnings.warn(f"could not save FFTW wisdom to {path}: {exc}")
 
 
+class _ChunkedPlan:
+    """FFTW plans over consecutive groups of one batch's fields, run in turn."""
+
+    def __init__(self, input_array, output_array, parts):
+        self.input_array = input_array
+        self.output_array = output_array
+        self._parts = parts
+
+    def execute(self):
+        for part in self._parts:
+            part.execute()
+
+
 @register_backend("pyfftw", priority=20)
 class PyfftwTransforms(Transforms):
     """FFTW through pyfftw: one plan per batch shape, built once (``FFTW_MEASURE`` unless
@@ -208,32 +239,48 @@ class PyfftwTransforms(Transforms):
             return False
         return True
 
+    #: a batch is run as plans over consecutive groups of fields of at most this many bytes
+    #: (real side): one FFTW plan over many 3D fields runs up to 1.7x slower per field than
+    #: over a few, once the batch outgrows the cache (benchmarks/step.py)
+    CHUNK_BYTES = 8 << 20
+
     def _plan(self, direction, lead):
         key = (direction, lead)
         plan = self._plans.get(key)
         if plan is None:
             pyfftw = self._pyfftw
-            real = pyfftw.empty_aligned(lead + self.shape, dtype=np.float64)
-            cplx = pyfftw.empty_aligned(lead + self.spectral_shape, dtype=np.complex128)
+            n = math.prod(lead)
+            real = pyfftw.empty_aligned((n,) + self.shape, dtype=np.float64)
+            cplx = pyfftw.empty_aligned((n,) + self.spectral_shape, dtype=np.complex128)
             src, dst = (real, cplx) if direction == "forward" else (cplx, real)
-            plan = pyfftw.FFTW(src, dst, axes=self.axes,
-                               direction="FFTW_FORWARD" if direction == "forward" else "FFTW_BACKWARD",
-                               flags=(self.effort,), threads=self.threads)
-            self._plans[key] = plan
+            per = max(1, self.CHUNK_BYTES // (8 * math.prod(self.shape)))
+            flags = (self.effort,)
+            kind = "FFTW_FORWARD" if direction == "forward" else "FFTW_BACKWARD"
+            parts = [pyfftw.FFTW(src[k:k + per], dst[k:k + per], axes=self.axes, direction=kind,
+                                 flags=flags, threads=self.threads) for k in range(0, max(n, 1), per)]
+            plan = self._plans[key] = _ChunkedPlan(src.reshape(lead + src.shape[1:]),
+                                                   dst.reshape(lead + dst.shape[1:]), parts)
             _save_wisdom(pyfftw)
         return plan
 
+    def _make_workspace(self, direction, lead):
+        plan = self._plan(direction, lead)
+        return plan.input_array, plan.output_array
+
     def _forward(self, a, out):
         plan = self._plan("forward", a.shape[: a.ndim - self.ndim])
-        np.copyto(plan.input_array, a)
+        if a is not plan.input_array:
+            np.copyto(plan.input_array, a)
         plan.execute()
         result = plan.output_array
+        if out is result:
+            return out
         return result.copy() if out is None else self._deliver(result, out)
 
     def _inverse(self, ahat, out):
         plan = self._plan("inverse", ahat.shape[: ahat.ndim - self.ndim])
-        np.copyto(plan.input_array, ahat)  # c2r destroys its input: never hand it the caller's
+        if ahat is not plan.input_array:
+            np.copyto(plan.input_array, ahat)  # c2r destroys its input: never the caller's array
         plan.execute()
-        result = plan.output_array
-        result *= 1.0 / math.prod(self.shape)
-        return result.copy() if out is None else self._deliver(result, out)
+        # FFTW leaves the inverse unnormalized: scale on the way out, one pass
+        return np.multiply(plan.output_array, 1.0 / math.prod(self.shape), out=out)

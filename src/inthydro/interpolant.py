@@ -162,6 +162,11 @@ class Interpolant:
     def inverse(self, ahat, out=None):
         return self.transforms.inverse(ahat, out)
 
+    def workspace(self, direction, lead=()):
+        """The transforms' own ``(src, dst)`` arrays for a batch (:meth:`Transforms.workspace`):
+        fill ``src`` and pass both to :meth:`forward`/:meth:`inverse` to skip copies."""
+        return self.transforms.workspace(direction, lead)
+
     def grad_hat(self, ahat, out=None):
         """``(I_a[A])^ = i m_a Â`` for a scalar spectrum: shape ``(ndim, *spectral_shape)``."""
         return np.multiply(self.multiplier, ahat, out=out)
