@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import FluidModel
-from .layout import Slots
+from .layout import Slots, double_dot, dot, slabs, vector_dot_tensor
 
 
 class IntegralModel(FluidModel):
@@ -84,14 +84,14 @@ class IntegralModel(FluidModel):
                 fwd.add(f"h{m}")
                 inv.add(f"Ih{m}", d)
         self._fwd, self._inv = fwd, inv
-        shape, spectral = self.grid.shape, self.grid.spectral_shape
-        self._fwd_in = fwd.allocate(shape, np.float64)
-        self._fwd_out = fwd.allocate(spectral, np.complex128)
-        self._inv_in = inv.allocate(spectral, np.complex128)
-        self._inv_out = inv.allocate(shape, np.float64)
+        # the transforms' own buffers: no copies in or out (valid within one evaluation)
+        self._fwd_in, self._fwd_out = interpolant.workspace("forward", (fwd.size,))
+        self._inv_in, self._inv_out = interpolant.workspace("inverse", (inv.size,))
         M = interpolant.multiplier
         #: ``Σ_a (i m_a)² = -|m|²``, the interpolant applied twice (``I·I``)
         self._laplacian = np.sum(M * M, axis=0).real
+        self._slabs = slabs(self.grid.shape)
+        self._spectral_slabs = slabs(self.grid.spectral_shape)
 
     def __repr__(self):
         return f"IntegralModel({self.interp!r}, {self.eos!r}, {self.transport!r})"
@@ -103,35 +103,57 @@ class IntegralModel(FluidModel):
 
     def rhs(self, y):
         """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18) at
-        state ``y``; returns a new array of the same shape."""
-        d, I = self.ndim, self.interp
-        fwd, inv = self._fwd, self._inv
-        rho, v, T = self.primitives(y)
-        j, e = y[1:d + 1], y[d + 1]
-        tr = self.transport
-        s = tr.factor(T) if self._variable else None
-        terms = self.eos.terms(rho, T)
+        state ``y``; returns a new array of the same shape.
 
-        # ---- one batched forward transform --------------------------------------------------
-        fin = self._fwd_in
-        put = lambda name, value: np.copyto(fwd.view(fin, name), value)  # noqa: E731
-        put("rho", rho), put("v", v), put("j", j), put("e", e), put("T", T)
-        if s is not None:
-            put("s", s)
+        Three passes, each over slabs of the first axis small enough for the cache: fields into
+        the forward batch, derivatives into the inverse batch, pointwise pairs into the result."""
+        I = self.interp
+        for sl in self._slabs:
+            self._fill(y, sl)
+        I.forward(self._fwd_in, out=self._fwd_out)
+        for sl in self._spectral_slabs:
+            self._differentiate(sl)
+        I.inverse(self._inv_in, out=self._inv_out)
+        out = np.empty_like(y)
+        for sl in self._slabs:
+            self._assemble(out[:, sl], sl)
+        if self.dealias:
+            I.inverse(I.forward(out) * self.grid.dealias_mask, out=out)
+        return out
+
+    def _fill(self, y, sl):
+        """Slab ``sl`` of the fields to transform: ρ, v, j, e, T, and as needed s, s v, g, g v, h."""
+        d, fwd, fin = self.ndim, self._fwd, self._fwd_in
+        f = lambda name: fwd.view(fin, name, sl)  # noqa: E731
+        rho, j, e, v, T = f("rho"), f("j"), f("e"), f("v"), f("T")
+        np.copyto(rho, y[0, sl])
+        np.copyto(j, y[1:d + 1, sl])
+        np.copyto(e, y[d + 1, sl])
+        np.divide(j, rho, out=v)
+        np.multiply(j[0], v[0], out=T)                             # ρ|v|², then u, then T
+        for a in range(1, d):
+            T += j[a] * v[a]
+        np.multiply(T, -0.5, out=T)
+        T += e
+        T[...] = self.eos.temperature(rho, T)
+        if self._variable:
+            s = f("s")
+            s[...] = self.transport.factor(T)
             if "sv" in fwd:
-                np.multiply(s, v, out=fwd.view(fin, "sv"))
-        for m, ((c, h_kind), (g, h)) in enumerate(zip(self._structure, terms)):
+                np.multiply(s, v, out=f("sv"))
+        for m, ((c, h_kind), (g, h)) in enumerate(zip(self._structure, self.eos.terms(rho, T))):
             if c is None:
-                put(f"g{m}", g)
-                np.multiply(g, v, out=fwd.view(fin, f"gv{m}"))
+                np.copyto(f(f"g{m}"), g)
+                np.multiply(g, v, out=f(f"gv{m}"))
             if h_kind is None:
-                put(f"h{m}", h)
-        I.forward(fin, out=self._fwd_out)
-        hat = lambda name: fwd.view(self._fwd_out, name)  # noqa: E731
+                np.copyto(f(f"h{m}"), h)
 
-        # ---- every derivative in spectral space, one batched inverse -----------------------
-        M, sin = I.multiplier, self._inv_in
-        slot = lambda name: inv.view(sin, name)  # noqa: E731
+    def _differentiate(self, sl):
+        """Slab ``sl`` of the half spectrum: every derivative as a product with ``i m_a``."""
+        d, tr, inv, fwd = self.ndim, self.transport, self._inv, self._fwd
+        M = self.interp.multiplier[:, sl]
+        hat = lambda name: fwd.view(self._fwd_out, name, sl)  # noqa: E731
+        slot = lambda name: inv.view(self._inv_in, name, sl)  # noqa: E731
 
         def grad_into(name, ahat):
             np.multiply(M, ahat, out=slot(name))
@@ -150,12 +172,13 @@ class IntegralModel(FluidModel):
         grad_into("G", hat("T"))
         if self._viscous:
             # Σ_a I_a[σ_ab] = I·I[v_b] + (1/3) I_b[θ]; with ζ I_b[θ]: V_b = η0 I·I v_b + (η0/3 + ζ0) I_b θ
-            theta_hat = np.sum(M * vhat, axis=0)
+            div_into("V", vhat)                                          # θ̂ in V[0], for now
+            theta_hat = slot("V")[0] * (tr.viscosity / 3.0 + tr.bulk_viscosity)
             V = slot("V")
-            np.multiply((tr.viscosity / 3.0 + tr.bulk_viscosity) * theta_hat, M, out=V)
-            V += tr.viscosity * self._laplacian * vhat
+            np.multiply(theta_hat, M, out=V)
+            V += (tr.viscosity * self._laplacian[sl]) * vhat
         if self._heat:
-            np.multiply(self._laplacian, hat("T"), out=slot("divG"))
+            np.multiply(self._laplacian[sl], hat("T"), out=slot("divG"))
         if self._variable:
             grad_into("Is", hat("s"))
             if "Dsv" in inv:
@@ -168,32 +191,38 @@ class IntegralModel(FluidModel):
                 div_into(f"divgv{m}", hat(f"gv{m}"))
             if h_kind is None:
                 grad_into(f"Ih{m}", hat(f"h{m}"))
-        I.inverse(sin, out=self._inv_out)
-        got = lambda name: inv.view(self._inv_out, name)  # noqa: E731
 
-        # ---- pointwise assembly of the pairs -------------------------------------------------
+    def _assemble(self, out, sl):
+        """Slab ``sl`` of the tendency: the pairs ``-(Y I[X] + X I[Y])`` of Eqs. 10–12."""
+        d, tr = self.ndim, self.transport
+        f = lambda name: self._fwd.view(self._fwd_in, name, sl)  # noqa: E731
+        got = lambda name: self._inv.view(self._inv_out, name, sl)  # noqa: E731
+        rho, v, j, e, T = f("rho"), f("v"), f("j"), f("e"), f("T")
+        s = f("s") if self._variable else None
         Dv = got("Dv")
         theta = np.trace(Dv)                                           # θ = I_n[v_n]
-        out = np.empty_like(y)
         mom, de = out[1:d + 1], out[d + 1]
         # Eq. 10 and the convective pairs of Eqs. 11, 12
-        out[0] = -(np.sum(v * got("Irho"), axis=0) + rho * theta)
+        np.multiply(rho, theta, out=out[0])
+        out[0] += dot(v, got("Irho"))
+        np.negative(out[0], out=out[0])
         np.multiply(j, -theta, out=mom)
-        mom -= np.einsum("a...,ab...->b...", v, got("Dj"))
+        mom -= vector_dot_tensor(v, got("Dj"))
         np.multiply(e, -theta, out=de)
-        de -= np.sum(v * got("Ie"), axis=0)
+        de -= dot(v, got("Ie"))
         # pressure pairs (Eq. 13): −(g I[h] + h I[g]) and −((g v)·I[h] + h I·(g v))
         G = got("G")
-        for m, ((c, h_kind), (g, h)) in enumerate(zip(self._structure, terms)):
+        for m, (c, h_kind) in enumerate(self._structure):
+            g = c * rho if c is not None else f(f"g{m}")
             Ig = c * got("Irho") if c is not None else got(f"Ig{m}")
             divgv = c * got("divj") if c is not None else got(f"divgv{m}")
             if h_kind == "1":
                 mom -= Ig
                 de -= divgv
                 continue
-            Ih = G if h_kind == "T" else got(f"Ih{m}")
+            h, Ih = (T, G) if h_kind == "T" else (f(f"h{m}"), got(f"Ih{m}"))
             mom -= g * Ih + h * Ig
-            de -= g * np.sum(v * Ih, axis=0) + h * divgv
+            de -= g * dot(v, Ih) + h * divgv
         # viscous pairs (Eq. 16): η I_a[σ_ab] + σ_ab I_a[η] + ζ I_b[θ] + θ I_b[ζ], and the work
         if self._viscous:
             eta0, zeta0 = tr.viscosity, tr.bulk_viscosity
@@ -205,9 +234,9 @@ class IntegralModel(FluidModel):
             if s is not None:
                 V = s * V
                 Is = got("Is")
-                mom += eta0 * np.einsum("ab...,a...->b...", sigma, Is) + zeta0 * theta * Is
+                mom += eta0 * vector_dot_tensor(Is, sigma) + zeta0 * theta * Is
             mom += V
-            de += np.sum(v * V, axis=0) + eta0 * np.einsum("ab...,ab...->...", sigma, Dsv) \
+            de += dot(v, V) + eta0 * double_dot(sigma, Dsv) \
                 + zeta0 * theta * np.trace(Dsv)
         # heat pair (Eq. 18): κ I_a[G_a] + G_a I_a[κ]
         if self._heat:
@@ -215,8 +244,4 @@ class IntegralModel(FluidModel):
             if s is None:
                 de += kappa0 * got("divG")
             else:
-                de += kappa0 * (s * got("divG") + np.sum(G * got("Is"), axis=0))
-        if self.dealias:
-            mask = self.grid.dealias_mask
-            I.inverse(I.forward(out) * mask, out=out)
-        return out
+                de += kappa0 * (s * got("divG") + dot(G, got("Is")))

@@ -1,5 +1,6 @@
 """Named slots in one batch of fields, so that a right-hand side transforms everything it needs
-in one forward and one inverse call of the backend, into buffers allocated once."""
+in one forward and one inverse call of the backend, in buffers allocated once (the transforms'
+:meth:`~inthydro.fft.Transforms.workspace`)."""
 from __future__ import annotations
 
 import math
@@ -26,10 +27,42 @@ class Slots:
     def names(self):
         return list(self._blocks)
 
-    def allocate(self, field_shape, dtype):
-        return np.empty((self.size,) + tuple(field_shape), dtype=dtype)
-
-    def view(self, buf, name):
-        """The block ``name`` of ``buf``, shaped ``(*lead, *field_shape)``: a view, no copy."""
+    def view(self, buf, name, slab=slice(None)):
+        """The block ``name`` of ``buf``, shaped ``(*lead, *field_shape)``, restricted to ``slab``
+        of the first field axis: a view, no copy."""
         sl, lead = self._blocks[name]
-        return buf[sl].reshape(lead + buf.shape[1:])
+        block = buf[sl, slab]
+        return block.reshape(lead + block.shape[1:])
+
+
+def slabs(shape, points=32768):
+    """Slices of the first axis of ``shape`` that cut it into slabs of about ``points`` points
+    (256 KiB of float64): pointwise work slab by slab stays in the cache."""
+    n = shape[0]
+    count = max(1, min(n, math.ceil(math.prod(shape) / points)))
+    edges = [round(k * n / count) for k in range(count + 1)]
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def dot(a, b):
+    """``Σ_i a_i b_i`` over the leading axis (a loop of in-place products: faster than einsum
+    on the slab-sized arrays the models use)."""
+    out = a[0] * b[0]
+    for i in range(1, len(a)):
+        out += a[i] * b[i]
+    return out
+
+
+def vector_dot_tensor(v, t):
+    """``out_b = Σ_a v_a t_ab`` for a vector ``v`` and a tensor ``t`` of shape (d, d, …)."""
+    return np.stack([dot(v, t[:, b]) for b in range(t.shape[1])])
+
+
+def tensor_dot_vector(t, v):
+    """``out_a = Σ_b t_ab v_b``."""
+    return np.stack([dot(t[a], v) for a in range(t.shape[0])])
+
+
+def double_dot(s, t):
+    """``Σ_ab s_ab t_ab``."""
+    return dot(s.reshape((-1,) + s.shape[2:]), t.reshape((-1,) + t.shape[2:]))
