@@ -1,0 +1,181 @@
+"""The reference: compressible Navier–Stokes–Fourier equations, Eqs. 7–9, in flux form, solved
+pseudo-spectrally (EQUATIONS.md §3).
+
+    ∂ρ/∂t = −∇·j,   ∂j/∂t = −∇·(j v + P 1 − Π),   ∂e/∂t = −∇·[(e + P) v − Π·v − κ∇T]
+
+with ``Π_ab = η (∂_a v_b + ∂_b v_a − ⅔ δ_ab ∇·v) + ζ δ_ab ∇·v`` (Eq. 17) and ``J = −κ∇T`` (Eq. 19).
+This is the limit ``r0 → 0`` that the integral laws approach as ``O(r0²)`` (Eq. 6).  It is a
+separate code path: it shares the grid and the FFT transforms with the integral model and nothing
+else — its derivatives are the exact spectral ``i k`` (0 at the Nyquist entry of an even axis),
+built here from the grid's wavenumbers, not by the interpolant.
+
+Fluxes are formed on the grid and differentiated in spectral space, so the discrete totals of
+ρ, j and e are conserved exactly (the ``k = 0`` mode of a divergence is zero).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..fft import make_transforms
+from .base import FluidModel
+from .layout import Slots, dot, slabs, tensor_dot_vector
+
+
+class NavierStokesModel(FluidModel):
+    """Right-hand side of Eqs. 7–9 for the conserved state ``(ρ, j, e)``.
+
+    Parameters
+    ----------
+    grid : :class:`~inthydro.Grid`
+    eos, transport : as for the integral model (any ``eos.pressure``; η, ζ, κ may depend on T)
+    transforms : shared :class:`~inthydro.fft.Transforms` (else made for ``backend``)
+    dealias : apply the 2/3 rule (:attr:`Grid.dealias_mask`) to every derivative, which also
+        projects each tendency on the kept modes.
+
+    FFT count per evaluation, d dimensions, viscous and conducting: forward ``2d + 1`` (j, v, T)
+    plus ``d(d+1)/2 + d`` (the symmetric momentum flux, the energy flux), inverse ``d² + d``
+    (∇v, ∇T) plus ``d + 2`` (the tendency) — 10 + 10 in 2D, 16 + 17 in 3D.  Zero viscosity drops
+    v̂ and ∇v (``-d`` forward, ``-d²`` inverse); zero conductivity drops T̂ and ∇T.
+    """
+
+    def __init__(self, grid, eos, transport, transforms=None, backend=None, dealias=False):
+        if transforms is None:
+            transforms = make_transforms(grid.shape, backend)
+        self.grid = grid
+        self.eos = eos
+        self.transport = transport
+        self.transforms = transforms
+        self.dealias = bool(dealias)
+        ik = [1j * k for k in grid.broadcast(grid.derivative_wavenumbers())]
+        ik = np.stack([np.broadcast_to(k, grid.spectral_shape) for k in ik])
+        if self.dealias:
+            ik = ik * grid.dealias_mask
+        self._ik = ik
+        self.max_wavenumber = float(np.sqrt(np.max(np.sum(np.abs(ik) ** 2, axis=0))))
+        d = grid.ndim
+        tr = transport
+        self._viscous = tr.viscosity != 0.0 or tr.bulk_viscosity != 0.0
+        self._heat = tr.conductivity != 0.0
+        self._pairs = [(a, b) for a in range(d) for b in range(a, d)]   # symmetric flux entries
+        first, fluxes = Slots(), Slots()
+        first.add("j", d)
+        if self._viscous:
+            first.add("v", d)
+        if self._heat:
+            first.add("T")
+        fluxes.add("mom", len(self._pairs))
+        fluxes.add("energy", d)
+        self._first, self._fluxes = first, fluxes
+        self._deriv = Slots()
+        if self._viscous:
+            self._deriv.add("Dv", d, d)
+        if self._heat:
+            self._deriv.add("DT", d)
+        # the transforms' own buffers; "first" and "fluxes" may be the same batch shape, so the
+        # spectra of the first are used up before the fluxes are transformed
+        self._bufs = {"first": transforms.workspace("forward", (first.size,)),
+                      "fluxes": transforms.workspace("forward", (fluxes.size,)),
+                      "deriv": transforms.workspace("inverse", (max(self._deriv.size, 1),))[::-1],
+                      "tendency": transforms.workspace("inverse", (d + 2,))}
+        self._index = {}
+        for n, (a, b) in enumerate(self._pairs):
+            self._index[a, b] = self._index[b, a] = n
+        self._slabs = slabs(grid.shape)
+        self._spectral_slabs = slabs(grid.spectral_shape)
+
+    def __repr__(self):
+        return (f"NavierStokesModel({self.grid!r}, {self.eos!r}, {self.transport!r}, "
+                f"dealias={self.dealias})")
+
+    def fft_count(self):
+        """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call (see the class doc)."""
+        d = self.ndim
+        return {"forward": self._first.size + self._fluxes.size,
+                "inverse": self._deriv.size + d + 2}
+
+    def rhs(self, y):
+        """Eqs. 7–9 at state ``y``; returns a new array of the same shape.
+
+        Pointwise work runs slab by slab along the first axis (cache-sized): fields, then their
+        derivatives, then the fluxes, then the tendency's divergence."""
+        F = self.transforms
+        fin, fout = self._bufs["first"]
+        for sl in self._slabs:
+            self._fill(y, sl)
+        F.forward(fin, out=fout)
+        din, dout = self._bufs["deriv"]
+        for sl in self._spectral_slabs:
+            self._differentiate(sl)
+        if self._deriv.size:
+            F.inverse(dout, out=din)
+        xin, xout = self._bufs["fluxes"]
+        for sl in self._slabs:
+            self._flux(y, sl)
+        F.forward(xin, out=xout)
+        for sl in self._spectral_slabs:
+            self._divergence(sl)
+        return F.inverse(self._bufs["tendency"][0])
+
+    def _fill(self, y, sl):
+        first, fin = self._first, self._bufs["first"][0]
+        d = self.ndim
+        rho, j = y[0, sl], y[1:d + 1, sl]
+        np.copyto(first.view(fin, "j", sl), j)
+        if self._viscous or self._heat:
+            v = np.divide(j, rho, out=first.view(fin, "v", sl) if self._viscous else None)
+        if self._heat:
+            u = y[d + 1, sl] - 0.5 * dot(j, v)
+            first.view(fin, "T", sl)[...] = self.eos.temperature(rho, u)
+
+    def _differentiate(self, sl):
+        first, fout = self._first, self._bufs["first"][1]
+        deriv, dout = self._deriv, self._bufs["deriv"][1]
+        ik = self._ik[:, sl]
+        tend = self._bufs["tendency"][0][:, sl]
+        np.negative(dot(ik, first.view(fout, "j", sl)), out=tend[0])            # Eq. 7
+        if self._viscous:
+            np.multiply(ik[:, None], first.view(fout, "v", sl)[None], out=deriv.view(dout, "Dv", sl))
+        if self._heat:
+            np.multiply(ik, first.view(fout, "T", sl), out=deriv.view(dout, "DT", sl))
+
+    def _flux(self, y, sl):
+        """Slab of the fluxes ``j v + P 1 − Π`` and ``(e + P) v − Π·v − κ∇T`` (Eqs. 8, 9)."""
+        d, tr = self.ndim, self.transport
+        rho, j, e = y[0, sl], y[1:d + 1, sl], y[d + 1, sl]
+        v = j / rho
+        T = self.eos.temperature(rho, e - 0.5 * dot(j, v))
+        P = self.eos.pressure(rho, T)
+        fluxes, xin = self._fluxes, self._bufs["fluxes"][0]
+        deriv, din = self._deriv, self._bufs["deriv"][0]
+        mom, energy = fluxes.view(xin, "mom", sl), fluxes.view(xin, "energy", sl)
+        np.multiply(e + P, v, out=energy)
+        if self._viscous:
+            Dv = deriv.view(din, "Dv", sl)                            # Dv[a, b] = ∂_a v_b
+            theta = np.trace(Dv)
+            eta, zeta = tr.eta(T), tr.zeta(T)
+            Pi = eta * (Dv + np.swapaxes(Dv, 0, 1))
+            for a in range(d):
+                Pi[a, a] += (zeta - (2.0 / 3.0) * eta) * theta
+            energy -= tensor_dot_vector(Pi, v)
+        if self._heat:
+            energy -= tr.kappa(T) * deriv.view(din, "DT", sl)
+        for n, (a, b) in enumerate(self._pairs):
+            np.multiply(j[a], v[b], out=mom[n])
+            if a == b:
+                mom[n] += P
+            if self._viscous:
+                mom[n] -= Pi[a, b]
+
+    def _divergence(self, sl):
+        """Slab of the tendency's spectrum: ``-i k_a F̂_ab`` and ``-i k·F̂_e``."""
+        d, ik = self.ndim, self._ik[:, sl]
+        xout = self._bufs["fluxes"][1]
+        mhat = self._fluxes.view(xout, "mom", sl)
+        tend = self._bufs["tendency"][0][:, sl]
+        for b in range(d):
+            out = tend[1 + b]
+            np.multiply(ik[0], mhat[self._index[0, b]], out=out)
+            for a in range(1, d):
+                out += ik[a] * mhat[self._index[a, b]]
+            np.negative(out, out=out)
+        np.negative(dot(ik, self._fluxes.view(xout, "energy", sl)), out=tend[d + 1])

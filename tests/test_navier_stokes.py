@@ -1,0 +1,113 @@
+"""The navier-stokes reference (Eqs. 7-9, flux form): an independent path that the integral laws
+must meet at f̂ = 1, exact linear modes with k_eff = k, conservation, spectral convergence in N."""
+import math
+
+import numpy as np
+import pytest
+
+import inthydro
+from inthydro.cases import build, resolve
+from inthydro.fluid import IdealGas, Transport, VanDerWaals
+from inthydro.models import linear
+from inthydro.models.integral import IntegralModel
+from inthydro.models.navier_stokes import NavierStokesModel
+from inthydro.stepping import classic_rk4
+
+
+def _smooth_state(model):
+    """A band-limited 2D state (modes |k| <= 2) with flow, density and temperature variation."""
+    X, Y = model.grid.mesh()
+    rho = 1.0 + 0.1 * np.sin(X) * np.cos(Y)
+    v = np.stack([0.3 * np.sin(X) * np.cos(Y) + 0.1, -0.3 * np.cos(X) * np.sin(Y) + 0.05 * np.cos(2 * X)])
+    T = 1.0 + 0.1 * np.cos(X + Y)
+    return model.conserved(rho, v, T)
+
+
+@pytest.mark.parametrize("eos", [IdealGas(1.0, 1.4), VanDerWaals(1.0, 1.4, a=0.3, b=0.2)])
+def test_pair_form_with_the_delta_kernel_meets_the_flux_form(eos):
+    """f̂ ≡ 1 (the 'spectral' kernel): the pair identity −(Y ∂X + X ∂Y) = −∂(XY) holds exactly in
+    the continuum; on a grid that resolves every product the two codes agree to round-off."""
+    grid = inthydro.Grid((64, 64), 2 * math.pi)
+    tr = Transport(0.05, 0.02, 0.08, 0.7)
+    ns = NavierStokesModel(grid, eos, tr)
+    integral = IntegralModel(inthydro.Interpolant(grid, inthydro.kernel("spectral", 1.0)), eos, tr)
+    y = _smooth_state(ns)
+    want = ns.rhs(y)
+    assert np.abs(integral.rhs(y) - want).max() <= 1e-12 * np.abs(want).max()
+
+
+def test_conserves_mass_momentum_energy_to_round_off():
+    grid = inthydro.Grid((16, 12), (2 * math.pi, 1.5 * math.pi))
+    model = NavierStokesModel(grid, VanDerWaals(1.0, 1.4, a=0.3, b=0.2),
+                              Transport(0.05, 0.02, 0.08, 0.7))
+    y = _smooth_state(model)
+    totals0 = model.totals(y)
+    step = classic_rk4(model.rhs, 0.01)
+    for _ in range(300):
+        y = step(y)
+    scale = np.abs(y).reshape(y.shape[0], -1).sum(axis=1) * grid.cell_volume
+    assert np.all(np.abs(model.totals(y) - totals0) <= 1e-12 * scale)
+
+
+@pytest.mark.parametrize("shape,forward,inverse", [((32,), 5, 5), ((16, 12), 10, 10), ((8, 6, 6), 16, 17)])
+def test_fft_count_per_evaluation_is_the_documented_one(shape, forward, inverse):
+    grid = inthydro.Grid(shape, 2 * math.pi)
+    model = NavierStokesModel(grid, IdealGas(), Transport(0.1, 0.0, 0.1))
+    rho = np.ones(shape)
+    y = model.conserved(rho, np.zeros((grid.ndim,) + shape), rho)
+    model.transforms.reset_counts()
+    model.rhs(y)
+    assert model.transforms.counts == {"forward": forward, "inverse": inverse}
+    assert model.fft_count() == {"forward": forward, "inverse": inverse}
+
+
+def test_small_amplitude_run_follows_the_exact_linear_modes():
+    """EQUATIONS.md §4 with k_eff = k: the reference is the linearized Navier-Stokes-Fourier."""
+    grid = inthydro.Grid((16,), 2 * math.pi)
+    params = dict(rho0=1.0, T0=1.0, gas_constant=1.0, gamma=5 / 3, viscosity=0.05,
+                  bulk_viscosity=0.01, conductivity=0.07)
+    model = NavierStokesModel(grid, IdealGas(1.0, 5 / 3), Transport(0.05, 0.01, 0.07))
+    (X,) = grid.mesh()
+    k, amp = 3, 1e-6
+    a = amp * np.array([1.0, 0.3, -0.5])
+    phase = k * X
+    y = model.conserved(1.0 + a[0] * np.cos(phase), (a[1] * np.cos(phase))[None],
+                        1.0 + a[2] * np.cos(phase))
+    step = classic_rk4(model.rhs, 0.005)
+    for _ in range(200):
+        y = step(y)
+    r, v, T = model.primitives(y)
+    got = [2 * np.mean(f * np.exp(-1j * phase)) for f in (r - 1.0, v[0], T - 1.0)]
+    pred = linear.evolve(float(k), 1.0, a, **params)
+    assert np.max(np.abs(np.array(got) - pred)) <= 1e-5 * amp
+
+
+def _taylor_green(n, dealias, t_end=1.0, dt=0.005):
+    case = resolve({"grid": {"shape": [n, n]}, "model": {"equations": "navier-stokes",
+                                                         "dealias": dealias},
+                    "fluid": {"viscosity": 0.02, "conductivity": 0.03},
+                    "initial": {"type": "taylor_green", "amplitude": 0.387, "pressure": 1.0},
+                    "time": {"t_end": t_end, "dt": dt}})
+    run = build(case)
+    return run.simulation.advance(run.state, 0.0, t_end)[0]
+
+
+@pytest.mark.parametrize("dealias", [False, True])
+def test_reference_converges_spectrally_in_n(dealias):
+    """Nonlinear 2D Taylor-Green (Mach 0.3): the error against N = 64, read at the coarse grid's
+    points, falls faster than any power of N — the order measured over each doubling of N grows
+    (an algebraic method of order p would show p every time).  Orders measured: plain 8.2, 14.4;
+    dealiased 6.6, 9.2 (the 2/3 rule keeps fewer modes)."""
+    fine = _taylor_green(64, dealias)
+    err = np.array([np.abs(_taylor_green(n, dealias) - fine[:, ::64 // n, ::64 // n]).max()
+                    for n in (8, 16, 32)])
+    order = np.log2(err[:-1] / err[1:])
+    assert order[1] > 1.3 * order[0] > 1.3 * 6, order
+
+
+def test_dealiased_and_plain_runs_agree_on_resolved_flow():
+    """At N = 48 Taylor-Green keeps its energy far below the 2/3 cut-off: the 2/3 rule changes
+    the solution by no more than the N = 32 resolution error (≈1e-9 of U)."""
+    plain, dealiased = _taylor_green(48, False), _taylor_green(48, True)
+    diff = np.abs(plain - dealiased).max()
+    assert 1e-13 < diff <= 1e-8  # the mask acts, and only on what the flow does not hold
