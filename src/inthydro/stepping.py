@@ -42,3 +42,27 @@ def stepper(name, rhs, dt):
     if name not in STEPPERS:
         raise ValueError(f"integrator={name!r}: must be one of {', '.join(STEPPERS)}")
     return STEPPERS[name](rhs, dt)
+
+
+def cfl_timestep(rates, cfl):
+    """``dt = cfl / max(rates)`` for the stiffest of the rates a model reports
+    (:meth:`~inthydro.models.base.FluidModel.rates`: acoustic ``(|v| + c) k``, viscous ``ν k²``,
+    thermal ``χ k²``, with the model's effective ``k``).  RK4 is stable along the imaginary axis
+    to ``|λ dt| = 2√2`` and along the negative real axis to 2.79, SSP-RK3 to √3 and 2.51, so any
+    ``cfl <= 1`` is inside both regions for each limit alone and for their sum at 45°."""
+    worst = max(rates.values())
+    if not worst > 0:
+        return float("inf")
+    return cfl / worst
+
+
+def next_step(t, target, dt):
+    """The step from ``t`` toward ``target`` with limit ``dt``: ``(h, lands)``.  A step that
+    would come within a millionth of a step of ``target`` lands on it exactly; one that would
+    leave less than a full step splits the rest in two, so no sliver step follows."""
+    rest = target - t
+    if rest <= dt * (1.0 + 1e-6):
+        return rest, True
+    if rest < 2.0 * dt:
+        return 0.5 * rest, False
+    return dt, False

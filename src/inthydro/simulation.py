@@ -1,0 +1,94 @@
+"""Marching a model in time: a stepper, a step size (fixed or from a CFL number), landing exactly
+on requested times, and a check of every new state.
+
+The physics stays in the model (``rhs``, ``rates``, ``bad_state``); the steppers stay in
+:mod:`inthydro.stepping`; this module only joins them.
+"""
+from __future__ import annotations
+
+import math
+
+from .stepping import STEPPERS, cfl_timestep, next_step
+
+
+class RunFailure(RuntimeError):
+    """The state left the physical domain (ρ ≤ 0, T ≤ 0 or a non-finite value).
+
+    ``time``, ``step`` and ``state`` are those of the last good state, from which the run can be
+    inspected or written out."""
+
+    def __init__(self, message, time, step, state):
+        super().__init__(message)
+        self.time = time
+        self.step = step
+        self.state = state
+
+
+class Simulation:
+    """Advance ``model`` with ``integrator`` (``rk4`` or ``ssp-rk3``) and either a fixed ``dt`` or
+    ``dt = cfl / max(model.rates(y))`` recomputed every step."""
+
+    def __init__(self, model, integrator="rk4", dt=None, cfl=None):
+        if integrator not in STEPPERS:
+            raise ValueError(f"integrator={integrator!r}: must be one of {', '.join(STEPPERS)}")
+        if (dt is None) == (cfl is None):
+            raise ValueError(f"dt={dt!r}, cfl={cfl!r}: give exactly one of dt and cfl")
+        self.model = model
+        self.integrator = integrator
+        self.dt = dt
+        self.cfl = cfl
+        self._make_step = STEPPERS[integrator]
+        self._steps = {}
+
+    def dt_limit(self, y):
+        """The step size allowed at state ``y``."""
+        if self.dt is not None:
+            return self.dt
+        return cfl_timestep(self.model.rates(y), self.cfl)
+
+    def _stepper(self, h):
+        step = self._steps.get(h)
+        if step is None:
+            if len(self._steps) > 8:  # adaptive steps rarely repeat: keep only a few
+                self._steps.clear()
+            step = self._steps[h] = self._make_step(self.model.rhs, h)
+        return step
+
+    def advance(self, y, t, target, step=0, on_step=None):
+        """March ``y`` from time ``t`` to exactly ``target``; return ``(y, step)``.
+
+        ``step`` counts steps across calls; ``on_step(y, t, step, h)`` is called after each.
+        Raises :class:`RunFailure` with the last good state when a step yields a bad one."""
+        while t < target:
+            limit = self.dt_limit(y)
+            if math.isinf(limit):  # nothing moves: no flow, no sound, no diffusion
+                limit = target - t
+            if not (math.isfinite(limit) and limit > 0):
+                raise RunFailure(f"t={t:.9g}, step {step}: time step {limit!r} is not a positive "
+                                 "number", t, step, y)
+            h, lands = next_step(t, target, limit)
+            y_new = self._stepper(h)(y)
+            bad = self.model.bad_state(y_new)
+            t_new = target if lands else t + h
+            if bad is not None:
+                what, index = bad
+                where = ", ".join(f"{ax}={c[i]:.6g}" for ax, c, i in
+                                  zip(self.model.grid.axes, self.model.grid.coords, index))
+                raise RunFailure(f"t={t_new:.9g}, step {step + 1}: non-physical state, {what} at "
+                                 f"{where} (grid index {tuple(int(i) for i in index)}); last good "
+                                 f"state at t={t:.9g}, step {step}", t, step, y)
+            y, t, step = y_new, t_new, step + 1
+            if on_step is not None:
+                on_step(y, t, step, h)
+        return y, step
+
+
+def output_times(t_end, every):
+    """``0, every, 2 every, …`` (each ``k * every``, no accumulated round-off) and ``t_end``."""
+    n = int(math.floor(t_end / every * (1.0 + 1e-12)))
+    times = [k * every for k in range(n + 1)]
+    if t_end - times[-1] > 1e-9 * every:
+        times.append(t_end)
+    else:
+        times[-1] = t_end
+    return times
