@@ -7,22 +7,12 @@ backend) and against a bare numpy.fft.rfftn/irfftn pair (the FFT floor of one gr
 d inverse transforms).
 """
 import argparse
-import time
 
 import numpy as np
 
 import inthydro
 from inthydro import fft
-
-
-def best_of(fn, repeat):
-    fn()  # warm (plans, caches)
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from timing import best_of
 
 
 def main():

@@ -14,33 +14,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from inthydro.models.base import FluidModel
 
-class DirectIntegralModel:
-    """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``:
-    ``ρ``, the momentum density ``j = ρv`` (d components), the total energy density
-    ``e = ρ|v|²/2 + u(ρ, T)``."""
+
+class DirectIntegralModel(FluidModel):
+    """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``
+    (the state conversions are the package's; the right-hand side is written apart)."""
 
     def __init__(self, interpolant, eos, transport):
         self.interp = interpolant
+        self.grid = interpolant.grid
         self.eos = eos
         self.transport = transport
-
-    @property
-    def ndim(self):
-        return self.interp.ndim
-
-    def primitives(self, y):
-        """``(ρ, v, T)`` of a conserved state."""
-        d = self.ndim
-        rho, j, e = y[0], y[1:d + 1], y[d + 1]
-        v = j / rho
-        u = e - 0.5 * rho * np.sum(v * v, axis=0)
-        return rho, v, self.eos.temperature(rho, u)
-
-    def conserved(self, rho, v, T):
-        """``(ρ, j, e)`` stacked, from primitives."""
-        e = 0.5 * rho * np.sum(v * v, axis=0) + self.eos.internal_energy(rho, T)
-        return np.concatenate([rho[None], rho * v, e[None]])
 
     def rhs(self, y):
         """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18)."""

@@ -10,6 +10,9 @@ from inthydro.models import linear
 from inthydro.models.integral import IntegralModel
 from inthydro.stepping import classic_rk4
 
+from helpers import assert_conserved
+from reference_integral import DirectIntegralModel
+
 
 @pytest.mark.parametrize("quadrature", ["continuum", "lattice"])
 def test_conservation_to_round_off_over_1000_steps(quadrature):
@@ -23,14 +26,7 @@ def test_conservation_to_round_off_over_1000_steps(quadrature):
     rho = 1.0 + 0.2 * np.sin(X) * np.cos(4 * Y / 3)
     v = np.stack([0.3 + 0.2 * np.cos(Y * 4 / 3) + 0 * X, 0.1 + 0.25 * np.sin(X) + 0 * Y])
     T = 1.0 + 0.15 * np.cos(X + 4 * Y / 3)
-    y = model.conserved(rho, v, T)
-    totals0 = y.reshape(y.shape[0], -1).sum(axis=1)
-    scale = np.abs(y).reshape(y.shape[0], -1).sum(axis=1)
-    step = classic_rk4(model.rhs, 0.01)
-    for _ in range(1000):
-        y = step(y)
-    drift = np.abs(y.reshape(y.shape[0], -1).sum(axis=1) - totals0) / scale
-    assert np.all(drift <= 1e-12), drift
+    y = assert_conserved(model, model.conserved(rho, v, T), 0.01, 1000)
     assert np.abs(y - model.conserved(rho, v, T)).max() > 1e-3  # the flow did evolve
 
 
@@ -72,7 +68,6 @@ def test_small_amplitude_run_follows_the_exact_linear_modes(name, r0):
 
 
 # ---- the FFT-sharing right-hand side against the direct form --------------------------------
-from reference_integral import DirectIntegralModel  # noqa: E402
 
 EOS_CASES = {"ideal": IdealGas(1.0, 1.4), "vdw": VanDerWaals(1.0, 1.4, a=0.3, b=0.2)}
 TRANSPORT_CASES = {"constant": Transport(0.05, 0.02, 0.08),
@@ -142,9 +137,4 @@ def test_dealiased_run_conserves_and_keeps_the_tendency_on_the_kept_modes(rng):
     dy = model.rhs(y)
     spectrum = interp.forward(dy)
     assert np.abs(spectrum * (1 - grid.dealias_mask)).max() <= 1e-13 * np.abs(spectrum).max()
-    totals0 = model.totals(y)
-    step = classic_rk4(model.rhs, 0.005)
-    for _ in range(200):
-        y = step(y)
-    scale = np.abs(y).reshape(y.shape[0], -1).sum(axis=1) * grid.cell_volume
-    assert np.all(np.abs(model.totals(y) - totals0) <= 1e-12 * scale)
+    assert_conserved(model, y, 0.005, 200)

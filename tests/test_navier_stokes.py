@@ -13,6 +13,8 @@ from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.stepping import classic_rk4
 
+from helpers import assert_conserved
+
 
 def _smooth_state(model):
     """A band-limited 2D state (modes |k| <= 2) with flow, density and temperature variation."""
@@ -40,13 +42,9 @@ def test_conserves_mass_momentum_energy_to_round_off():
     grid = inthydro.Grid((16, 12), (2 * math.pi, 1.5 * math.pi))
     model = NavierStokesModel(grid, VanDerWaals(1.0, 1.4, a=0.3, b=0.2),
                               Transport(0.05, 0.02, 0.08, 0.7))
-    y = _smooth_state(model)
-    totals0 = model.totals(y)
-    step = classic_rk4(model.rhs, 0.01)
-    for _ in range(300):
-        y = step(y)
-    scale = np.abs(y).reshape(y.shape[0], -1).sum(axis=1) * grid.cell_volume
-    assert np.all(np.abs(model.totals(y) - totals0) <= 1e-12 * scale)
+    y0 = _smooth_state(model)
+    y = assert_conserved(model, y0, 0.01, 300)
+    assert np.abs(y - y0).max() > 1e-2  # the flow did evolve
 
 
 @pytest.mark.parametrize("shape,forward,inverse", [((32,), 5, 5), ((16, 12), 10, 10), ((8, 6, 6), 16, 17)])

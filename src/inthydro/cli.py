@@ -42,6 +42,19 @@ def _cmd_kernels(args):
     return 0
 
 
+def _cmd_run(args):
+    from .driver import run_case
+    from .simulation import RunFailure
+
+    try:
+        out, steps = run_case(args.case, args.set, args.out, args.overwrite)
+    except RunFailure as failure:
+        print(f"inthydro: run failed: {failure}", file=sys.stderr)
+        return 1
+    print(f"inthydro: {args.case}: {steps} steps, written to {out}")
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="inthydro",
@@ -53,6 +66,13 @@ def build_parser():
     p.add_argument("--kmax", type=float, default=30.0, metavar="KR0",
                    help="search zeros and negative lobes of fhat up to k*r0 = KR0 (default 30)")
     p.set_defaults(func=_cmd_kernels)
+    p = sub.add_parser("run", help="run a case file and write a netCDF file")
+    p.add_argument("case", help="the case file (TOML), e.g. cases/taylor_green_2d.toml")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a case key; VALUE is read as TOML, else as a string (repeatable)")
+    p.add_argument("--out", metavar="FILE.nc", help="output file (default: the case name + .nc)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    p.set_defaults(func=_cmd_run)
     return parser
 
 

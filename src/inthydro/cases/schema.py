@@ -1,0 +1,189 @@
+"""The case file: sections, keys, defaults, ``--set`` overrides, and the resolved parameters.
+
+A case is a TOML file (``cases/README.md`` documents every key).  :func:`load` reads it, applies
+``--set section.key=value`` overrides, checks that every section and key is known and of the right
+type, fills the defaults, and returns the *resolved* case: a plain ``{section: {key: value}}``
+dictionary with every key present, which is what a run records in its output.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from pathlib import Path
+
+REQUIRED = object()
+#: absent unless given: TOML has no null
+OPTIONAL = object()
+
+
+def _number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _float(key, value):
+    if not _number(value) or not math.isfinite(value):
+        raise ValueError(f"{key}={value!r}: must be a finite number")
+    return float(value)
+
+
+def _int(key, value):
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{key}={value!r}: must be an integer")
+    return value
+
+
+def _str(key, value):
+    if not isinstance(value, str):
+        raise ValueError(f"{key}={value!r}: must be a string")
+    return value
+
+
+def _bool(key, value):
+    if not isinstance(value, bool):
+        raise ValueError(f"{key}={value!r}: must be true or false")
+    return value
+
+
+def _ints(key, value):
+    items = value if isinstance(value, list) else [value]
+    if not items:
+        raise ValueError(f"{key}={value!r}: must be an integer or a list of 1-3 integers")
+    return [_int(key, v) for v in items]
+
+
+def _floats(key, value):
+    items = value if isinstance(value, list) else [value]
+    if not items:
+        raise ValueError(f"{key}={value!r}: must be a number or a list of numbers")
+    return [_float(key, v) for v in items]
+
+
+TWO_PI = 2.0 * math.pi
+
+#: section -> key -> (default, converter)
+SCHEMA = {
+    "grid": {"shape": (REQUIRED, _ints), "length": ([TWO_PI], _floats)},
+    "kernel": {"name": ("exponential", _str), "r0": (OPTIONAL, _float),
+               "quadrature": ("continuum", _str), "weight": ("volume", _str)},
+    "model": {"equations": ("integral", _str), "dealias": (False, _bool),
+              "backend": ("", _str)},
+    "fluid": {"eos": ("ideal", _str), "gas_constant": (1.0, _float), "gamma": (5.0 / 3.0, _float),
+              "a": (0.0, _float), "b": (0.0, _float), "viscosity": (0.0, _float),
+              "bulk_viscosity": (0.0, _float), "conductivity": (0.0, _float),
+              "temperature_exponent": (0.0, _float), "reference_temperature": (1.0, _float)},
+    "initial": {"type": (REQUIRED, _str), "amplitude": (1e-3, _float), "density": (1.0, _float),
+                "temperature": (1.0, _float), "pressure": (OPTIONAL, _float), "mode": (1, _int),
+                "velocity": (1.0, _float), "thickness": (0.1, _float), "width": (0.5, _float)},
+    "time": {"t_end": (REQUIRED, _float), "dt": (OPTIONAL, _float), "cfl": (OPTIONAL, _float),
+             "integrator": ("rk4", _str)},
+    "output": {"every": (OPTIONAL, _float)},
+}
+
+
+def _closest(name, options):
+    near = difflib.get_close_matches(name, options, n=1)
+    return f" (did you mean {near[0]!r}?)" if near else ""
+
+
+def parse_set(item):
+    """``"section.key=value"`` → ``(section, key, value)``; the value is read as TOML, and taken
+    as a plain string when it is not TOML."""
+    if "=" not in item or "." not in item.split("=", 1)[0]:
+        raise ValueError(f"--set {item!r}: expected section.key=value")
+    path, text = item.split("=", 1)
+    section, key = path.strip().split(".", 1)
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text.strip()
+    return section, key.strip(), value
+
+
+def read(path):
+    """The raw ``{section: {key: value}}`` of a TOML case file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"case={str(path)!r}: cannot read ({exc.strerror or exc})") from None
+    try:
+        return tomllib.loads(text), text
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"case={str(path)!r}: not valid TOML ({exc})") from None
+
+
+#: keys of which a case gives at most one; overriding one drops the other from the file
+EXCLUSIVE = {("time", "dt"): "cfl", ("time", "cfl"): "dt"}
+
+
+def resolve(raw, overrides=()):
+    """Apply ``overrides`` (``(section, key, value)``), check every key, fill the defaults.
+
+    An override of ``time.dt`` replaces a ``time.cfl`` of the file (and the other way round)."""
+    raw = {s: dict(v) if isinstance(v, dict) else v for s, v in raw.items()}
+    overridden = set()
+    for section, key, value in overrides:
+        raw.setdefault(section, {})
+        if not isinstance(raw[section], dict):
+            raise ValueError(f"{section}={raw[section]!r}: must be a [section]")
+        other = EXCLUSIVE.get((section, key))
+        if other is not None and (section, other) not in overridden:
+            raw[section].pop(other, None)
+        raw[section][key] = value
+        overridden.add((section, key))
+    resolved = {}
+    for section, entries in raw.items():
+        if section not in SCHEMA:
+            raise ValueError(f"[{section}]: unknown section{_closest(section, SCHEMA)}")
+        if not isinstance(entries, dict):
+            raise ValueError(f"{section}={entries!r}: must be a [section]")
+        for key in entries:
+            if key not in SCHEMA[section]:
+                raise ValueError(f"{section}.{key}: unknown key{_closest(key, SCHEMA[section])}")
+    for section, keys in SCHEMA.items():
+        given = raw.get(section, {})
+        out = resolved[section] = {}
+        for key, (default, convert) in keys.items():
+            if key in given:
+                out[key] = convert(f"{section}.{key}", given[key])
+            elif default is REQUIRED:
+                raise ValueError(f"{section}.{key}: missing (required)")
+            elif default is not OPTIONAL:
+                out[key] = list(default) if isinstance(default, list) else default
+    return resolved
+
+
+def load(path, overrides=()):
+    """Read, override and resolve a case file: ``(resolved, text)``."""
+    raw, text = read(path)
+    return resolve(raw, [parse_set(o) if isinstance(o, str) else o for o in overrides]), text
+
+
+def _toml_value(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def dumps(case):
+    """The resolved case as TOML text (``tomllib.loads(dumps(c)) == c``)."""
+    lines = []
+    for section, entries in case.items():
+        lines.append(f"[{section}]")
+        lines += [f"{key} = {_toml_value(value)}" for key, value in entries.items()]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def flatten(case):
+    """``{"section_key": value}`` for netCDF attributes (lists stay lists, booleans become 0/1)."""
+    flat = {}
+    for section, entries in case.items():
+        for key, value in entries.items():
+            flat[f"{section}_{key}"] = int(value) if isinstance(value, bool) else value
+    return flat

@@ -1,0 +1,4 @@
+"""Output: the netCDF4 frame writer."""
+from .netcdf import FrameWriter
+
+__all__ = ["FrameWriter"]

@@ -1,0 +1,221 @@
+"""Case files, ``inthydro run`` and its netCDF output."""
+import math
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import inthydro
+from inthydro.cases import build, dumps, flatten, load, parse_set, resolve
+from inthydro.cases.initial import INITIAL
+from inthydro.cli import main
+from inthydro.fluid import IdealGas, VanDerWaals
+from inthydro.grid import Grid
+from inthydro.models import linear
+from inthydro.simulation import output_times
+
+CASES = Path(__file__).resolve().parent.parent / "cases"
+REQUIRED_CASES = ["sound_wave_1d", "shear_wave_2d", "taylor_green_2d", "taylor_green_3d",
+                  "heat_pulse_2d", "vdw_sound_wave_1d", "kelvin_helmholtz_2d"]
+SMALL = {1: "[16]", 2: "[16, 16]", 3: "[8, 8, 8]"}
+
+
+def test_every_required_case_is_shipped():
+    assert {p.stem for p in CASES.glob("*.toml")} >= set(REQUIRED_CASES)
+
+
+@pytest.mark.parametrize("name", REQUIRED_CASES)
+def test_each_case_runs_and_writes_what_xarray_reads(name, tmp_path, capsys):
+    """Each shipped case at a reduced size: variables, time series, every resolved parameter as
+    an attribute, frames at the output times."""
+    path = CASES / f"{name}.toml"
+    raw = tomllib.loads(path.read_text())
+    d = len(raw["grid"]["shape"])
+    t_end = 2 * raw["output"]["every"]
+    out = tmp_path / "run.nc"
+    sets = [f"grid.shape={SMALL[d]}", f"time.t_end={t_end!r}"]
+    if d > 1 and raw["grid"].get("length", 1.0) == [1.0, 1.0]:
+        sets.append("kernel.r0=0.1")  # keep r0 above a 16-cell spacing
+    argv = ["run", str(path), "--out", str(out)] + [a for s in sets for a in ("--set", s)]
+    assert main(argv) == 0
+    assert f"written to {out}" in capsys.readouterr().out
+    case, text = load(path, sets)
+    build(case)   # fills the derived defaults, as the run did
+    with xr.open_dataset(out) as ds:
+        axes = ("x", "y", "z")[:d]
+        assert set(ds.data_vars) == {"rho", "T", "p", "e", "mass", "energy",
+                                     *(f"v{a}" for a in axes), *(f"momentum_{a}" for a in axes)}
+        assert ds["rho"].dims == ("time",) + axes
+        assert list(ds.time.values) == output_times(t_end, raw["output"]["every"])
+        for key, value in flatten(case).items():
+            assert np.array_equal(np.atleast_1d(ds.attrs[key]), np.atleast_1d(value)), key
+        assert tomllib.loads(ds.attrs["case"]) == case
+        assert ds.attrs["case_file"] == text
+        assert ds.attrs["inthydro_version"] == inthydro.__version__
+        assert ds.attrs["status"] == "completed"
+        mass = ds["mass"].values
+        assert np.all(np.abs(mass - mass[0]) <= 1e-12 * mass[0])
+        assert np.all(ds["rho"].values > 0) and np.all(ds["T"].values > 0)
+
+
+def test_series_are_box_integrals_and_conserved(tmp_path):
+    out = tmp_path / "tg.nc"
+    assert main(["run", str(CASES / "taylor_green_2d.toml"), "--out", str(out),
+                 "--set", "grid.shape=[24, 24]", "--set", "time.t_end=0.5"]) == 0
+    with xr.open_dataset(out) as ds:
+        cell = (2 * math.pi / 24) ** 2
+        assert np.allclose(ds["mass"], ds["rho"].sum(("x", "y")) * cell, rtol=1e-14, atol=0)
+        assert np.allclose(ds["momentum_x"], (ds["rho"] * ds["vx"]).sum(("x", "y")) * cell,
+                           atol=1e-13)
+        assert np.allclose(ds["energy"], ds["e"].sum(("x", "y")) * cell, rtol=1e-14, atol=0)
+        for name in ("mass", "energy"):
+            series = ds[name].values
+            assert np.all(np.abs(series - series[0]) <= 1e-12 * abs(series[0]))
+        ke = 0.5 * (ds["rho"] * (ds["vx"] ** 2 + ds["vy"] ** 2)).sum(("x", "y"))
+        assert ke[-1] < 0.99 * ke[0]   # viscous: the vortex decays
+
+
+@pytest.mark.parametrize("item,value", [("grid.shape=[8, 8]", [8, 8]), ("kernel.name=gaussian", "gaussian"),
+                                        ("model.dealias=true", True), ("initial.amplitude=1e-3", 1e-3),
+                                        ('kernel.name="exponential"', "exponential"),
+                                        ("time.t_end = 2", 2)])
+def test_set_values_are_read_as_toml_else_as_strings(item, value):
+    section, key, got = parse_set(item)
+    assert (section, key) == tuple(item.split("=")[0].strip().split(".")) and got == value
+    assert type(got) is type(value)
+
+
+def test_dt_override_replaces_the_files_cfl_and_both_in_one_place_is_an_error():
+    raw = {"grid": {"shape": [8]}, "kernel": {"r0": 0.5}, "initial": {"type": "uniform"},
+           "time": {"t_end": 1.0, "cfl": 0.3}}
+    assert resolve(raw, [("time", "dt", 0.01)])["time"] == {"t_end": 1.0, "dt": 0.01, "integrator": "rk4"}
+    both = resolve(raw, [("time", "dt", 0.01), ("time", "cfl", 0.2)])
+    with pytest.raises(ValueError, match=r"^time.dt=0.01, time.cfl=0.2: give one"):
+        build(both)
+
+
+def test_resolved_case_round_trips_through_toml():
+    case, _ = load(CASES / "kelvin_helmholtz_2d.toml")
+    assert tomllib.loads(dumps(case)) == case
+
+
+@pytest.mark.parametrize("sets,message", [
+    (["time.dtt=0.1"], "time.dtt: unknown key (did you mean 'dt'?)"),
+    (["grd.shape=[8]"], "[grd]: unknown section (did you mean 'grid'?)"),
+    (["kernel.name=gauss"], "kernel.name='gauss': must be one of"),
+    (["kernel.r0=-0.5"], "kernel.r0=-0.5: must be a finite number > 0"),
+    (["fluid.eos=vdw"], "fluid.eos='vdw': must be one of ideal, van-der-waals"),
+    (["grid.shape=[8, 1]"], "grid.shape=[8, 1]: must be 1-3 integers >= 2"),
+    (["initial.type=vortex"], "initial.type='vortex': must be one of"),
+    (["time.integrator=euler"], "time.integrator='euler': must be one of rk4, ssp-rk3"),
+    (["model.dealias=maybe"], "model.dealias='maybe': must be true or false"),
+    (["initial.pressure=-1"], "initial.type='taylor_green': non-physical initial state, T = -"),
+])
+def test_bad_input_is_one_line_naming_key_and_value_exit_2(sets, message, tmp_path):
+    out = tmp_path / "never.nc"
+    argv = [sys.executable, "-m", "inthydro.cli", "run", str(CASES / "taylor_green_2d.toml"),
+            "--out", str(out)] + [a for s in sets for a in ("--set", s)]
+    run = subprocess.run(argv, capture_output=True, text=True)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.count("\n") == 1 and "Traceback" not in run.stderr
+    assert run.stderr.startswith("inthydro: error: " + message), run.stderr
+    assert not out.exists()
+
+
+def test_existing_output_is_never_overwritten_without_overwrite(tmp_path):
+    out = tmp_path / "kept.nc"
+    out.write_bytes(b"precious")
+    argv = ["run", str(CASES / "sound_wave_1d.toml"), "--out", str(out), "--set", "grid.shape=[8]",
+            "--set", "time.t_end=0.1"]
+    assert main(argv) == 2
+    assert out.read_bytes() == b"precious"
+    assert main(argv + ["--overwrite"]) == 0
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["status"] == "completed"
+
+
+def test_failed_run_keeps_its_frames_and_writes_the_last_good_state(tmp_path):
+    """dt far past the acoustic limit: exit 1, one line naming time, step and place; the file
+    holds every finished frame plus the last good state, and says why it stopped."""
+    out = tmp_path / "failed.nc"
+    argv = [sys.executable, "-m", "inthydro.cli", "run", str(CASES / "taylor_green_2d.toml"),
+            "--out", str(out), "--set", "grid.shape=[16, 16]", "--set", "model.equations=navier-stokes",
+            "--set", "time.dt=0.3", "--set", "time.t_end=50", "--set", "output.every=0.5"]
+    run = subprocess.run(argv, capture_output=True, text=True)
+    assert run.returncode == 1, run.stderr
+    assert run.stderr.count("\n") == 1 and "Traceback" not in run.stderr
+    assert "non-physical state" in run.stderr and " at x=" in run.stderr and ", y=" in run.stderr
+    last_good = float(run.stderr.split("last good state at t=")[1].split(",")[0])
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["status"].startswith("failed: t=")
+        times = ds.time.values
+        assert times[-1] == pytest.approx(last_good) and np.all(np.diff(times) > 0)
+        assert np.all(times[:-1] == [0.5 * k for k in range(len(times) - 1)])
+        assert np.all(ds["rho"].isel(time=-1).values > 0) and np.all(ds["T"].isel(time=-1).values > 0)
+
+
+# ---- initial conditions ------------------------------------------------------------------
+P_INITIAL = {"amplitude": 0.3, "density": 1.2, "temperature": 1.0, "pressure": 1.5, "mode": 1,
+             "velocity": 0.5, "thickness": 0.1, "width": 0.5}
+
+
+@pytest.mark.parametrize("eos", [IdealGas(1.0, 1.4), VanDerWaals(1.0, 1.4, a=0.3, b=0.2)])
+@pytest.mark.parametrize("d", [2, 3])
+def test_taylor_green_pressure_is_the_stated_field(eos, d):
+    grid = Grid((12,) * d, 2 * math.pi)
+    rho, v, T = INITIAL["taylor_green"](grid, eos, P_INITIAL)
+    X = grid.mesh(sparse=False)
+    U, r0, p0 = 0.3, 1.2, 1.5
+    if d == 2:
+        p = p0 + r0 * U**2 / 4 * (np.cos(2 * X[0]) + np.cos(2 * X[1]))
+        assert np.allclose(v[0], U * np.sin(X[0]) * np.cos(X[1]), rtol=0, atol=1e-15)
+    else:
+        p = p0 + r0 * U**2 / 16 * (np.cos(2 * X[0]) + np.cos(2 * X[1])) * (np.cos(2 * X[2]) + 2)
+        assert np.all(v[2] == 0)
+    assert np.all(rho == r0)
+    assert np.abs(eos.pressure(rho, T) - p).max() <= 1e-14
+
+
+def test_sound_wave_is_the_right_running_eigenmode():
+    """Ideal gas: (δρ, δv, δT) is the eigenvector of EQUATIONS.md §4's M (inviscid) with
+    λ = -i c k; van der Waals: the perturbation is isentropic, c_v δT/T = R δρ / (ρ (1 - bρ))."""
+    grid = Grid((32,), 2 * math.pi)
+    p = dict(P_INITIAL, amplitude=1e-3, mode=2)   # the state is linear in A; 1e-3 keeps δρ exact
+    p.pop("pressure")
+    rho, v, T = INITIAL["sound_wave"](grid, IdealGas(1.0, 1.4), p)
+    (X,) = grid.mesh()
+    amp = [2 * np.mean(f * np.exp(-2j * X)) for f in (rho - 1.2, v[0], T - 1.0)]
+    M = linear.longitudinal_matrix(2.0, 1.2, 1.0, 1.0, 1.4)
+    c = math.sqrt(1.4)
+    assert np.allclose(M @ amp, -2j * c * np.array(amp), rtol=0, atol=1e-12 * abs(amp[0]))
+    assert amp[0] == pytest.approx(1.2e-3, rel=1e-12)
+    vdw = VanDerWaals(1.0, 1.4, a=0.3, b=0.2)
+    rho, v, T = INITIAL["sound_wave"](grid, vdw, p)
+    entropy = vdw.cv * (T - 1.0) / 1.0 - (rho - 1.2) / (1.2 * (1 - 0.2 * 1.2))
+    assert np.abs(entropy).max() <= 1e-12 * 1e-3
+    assert np.allclose(v[0], vdw.sound_speed(1.2, 1.0) * (rho - 1.2) / 1.2, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("eos", [IdealGas(1.0, 1.4), VanDerWaals(1.0, 1.4, a=0.3, b=0.2)])
+def test_heat_pulse_is_in_pressure_equilibrium(eos):
+    grid = Grid((32, 24), (2 * math.pi, 5.0))
+    p = dict(P_INITIAL)
+    p.pop("pressure")
+    rho, v, T = INITIAL["heat_pulse"](grid, eos, p)
+    p0 = eos.pressure(1.2, 1.0)
+    assert np.abs(eos.pressure(rho, T) - p0).max() <= 1e-13 * p0
+    assert T.max() == pytest.approx(1.3, rel=1e-3) and np.all(v == 0)
+    assert T[16, 12] == T.max()   # centred
+
+
+def test_kelvin_helmholtz_has_two_opposite_layers():
+    grid = Grid((16, 64), 1.0)
+    rho, v, T = INITIAL["kelvin_helmholtz"](grid, IdealGas(), dict(P_INITIAL, thickness=0.02))
+    y = grid.coords[1]
+    assert v[0][0, np.argmin(abs(y - 0.5))] == pytest.approx(0.5, rel=1e-6)   # between the layers
+    assert v[0][0, 0] == pytest.approx(-0.5, rel=1e-6)
+    assert abs(v[1].mean()) < 1e-15 and np.abs(v[1]).max() == pytest.approx(0.3 * 0.5, rel=0.05)
