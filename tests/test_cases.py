@@ -12,6 +12,7 @@ import xarray as xr
 import inthydro
 from inthydro.cases import build, dumps, flatten, load, parse_set, resolve
 from inthydro.cases.initial import INITIAL
+from inthydro.diagnostics import names as diagnostic_names
 from inthydro.cli import main
 from inthydro.fluid import IdealGas, VanDerWaals
 from inthydro.grid import Grid
@@ -47,8 +48,8 @@ def test_each_case_runs_and_writes_what_xarray_reads(name, tmp_path, capsys):
     build(case)   # fills the derived defaults, as the run did
     with xr.open_dataset(out) as ds:
         axes = ("x", "y", "z")[:d]
-        assert set(ds.data_vars) == {"rho", "T", "p", "e", "mass", "energy",
-                                     *(f"v{a}" for a in axes), *(f"momentum_{a}" for a in axes)}
+        assert set(ds.data_vars) == {"rho", "T", "p", "e", "step", "diagnostics_step",
+                                     *(f"v{a}" for a in axes), *diagnostic_names(axes)}
         assert ds["rho"].dims == ("time",) + axes
         assert list(ds.time.values) == output_times(t_end, raw["output"]["every"])
         for key, value in flatten(case).items():
@@ -68,10 +69,11 @@ def test_series_are_box_integrals_and_conserved(tmp_path):
                  "--set", "grid.shape=[24, 24]", "--set", "time.t_end=0.5"]) == 0
     with xr.open_dataset(out) as ds:
         cell = (2 * math.pi / 24) ** 2
-        assert np.allclose(ds["mass"], ds["rho"].sum(("x", "y")) * cell, rtol=1e-14, atol=0)
-        assert np.allclose(ds["momentum_x"], (ds["rho"] * ds["vx"]).sum(("x", "y")) * cell,
-                           atol=1e-13)
-        assert np.allclose(ds["energy"], ds["e"].sum(("x", "y")) * cell, rtol=1e-14, atol=0)
+        first = {name: ds[name].isel(time=0) for name in ("rho", "vx", "e")}
+        assert float(ds["mass"][0]) == pytest.approx(float(first["rho"].sum()) * cell, rel=1e-14)
+        assert float(ds["momentum_x"][0]) == pytest.approx(
+            float((first["rho"] * first["vx"]).sum()) * cell, abs=1e-13)
+        assert float(ds["energy"][0]) == pytest.approx(float(first["e"].sum()) * cell, rel=1e-14)
         for name in ("mass", "energy"):
             series = ds[name].values
             assert np.all(np.abs(series - series[0]) <= 1e-12 * abs(series[0]))
@@ -107,13 +109,14 @@ def test_resolved_case_round_trips_through_toml():
     (["time.dtt=0.1"], "time.dtt: unknown key (did you mean 'dt'?)"),
     (["grd.shape=[8]"], "[grd]: unknown section (did you mean 'grid'?)"),
     (["kernel.name=gauss"], "kernel.name='gauss': must be one of"),
-    (["kernel.r0=-0.5"], "kernel.r0=-0.5: must be a finite number > 0"),
+    (["kernel.r0=-0.5"], "kernel.r0=-0.5: must be > 0"),
     (["fluid.eos=vdw"], "fluid.eos='vdw': must be one of ideal, van-der-waals"),
     (["grid.shape=[8, 1]"], "grid.shape=[8, 1]: must be 1-3 integers >= 2"),
     (["initial.type=vortex"], "initial.type='vortex': must be one of"),
     (["time.integrator=euler"], "time.integrator='euler': must be one of rk4, ssp-rk3"),
     (["model.dealias=maybe"], "model.dealias='maybe': must be true or false"),
-    (["initial.pressure=-1"], "initial.type='taylor_green': non-physical initial state, T = -"),
+    (["initial.pressure=-1"], "initial.pressure=-1.0: must be > 0"),
+    (["initial.amplitude=5.0"], "initial.type='taylor_green': non-physical initial state, T = -"),
 ])
 def test_bad_input_is_one_line_naming_key_and_value_exit_2(sets, message, tmp_path):
     out = tmp_path / "never.nc"
@@ -144,7 +147,7 @@ def test_failed_run_keeps_its_frames_and_writes_the_last_good_state(tmp_path):
     out = tmp_path / "failed.nc"
     argv = [sys.executable, "-m", "inthydro.cli", "run", str(CASES / "taylor_green_2d.toml"),
             "--out", str(out), "--set", "grid.shape=[16, 16]", "--set", "model.equations=navier-stokes",
-            "--set", "time.dt=0.3", "--set", "time.t_end=50", "--set", "output.every=0.5"]
+            "--set", "time.dt=0.3", "--set", "time.t_end=50", "--set", "output.every=0.5", "--quiet"]
     run = subprocess.run(argv, capture_output=True, text=True)
     assert run.returncode == 1, run.stderr
     assert run.stderr.count("\n") == 1 and "Traceback" not in run.stderr

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import warnings
 
 from . import __version__
 from .smoothing import kernel, kernel_names
@@ -44,14 +45,37 @@ def _cmd_kernels(args):
 
 def _cmd_run(args):
     from .driver import run_case
+    from .progress import Progress
     from .simulation import RunFailure
+    from .cases import load
 
+    case, _ = load(args.case, args.set)   # fail on bad input before any work
+    progress = Progress(0.0, case["time"]["t_end"], quiet=args.quiet)
+    history = " ".join(["inthydro"] + list(args.argv))
     try:
-        out, steps = run_case(args.case, args.set, args.out, args.overwrite)
+        out, steps = run_case(args.case, args.set, args.out, args.overwrite, restart=args.restart,
+                              progress=progress, history=history)
     except RunFailure as failure:
+        progress.close()
         print(f"inthydro: run failed: {failure}", file=sys.stderr)
         return 1
-    print(f"inthydro: {args.case}: {steps} steps, written to {out}")
+    except KeyboardInterrupt:
+        progress.close()
+        print("inthydro: interrupted; the finished frames are kept", file=sys.stderr)
+        return 130
+    if not args.quiet:
+        print(f"inthydro: {args.case}: {steps} steps, written to {out}")
+    return 0
+
+
+def _cmd_plot(args):
+    from .io.plot import plot_file
+
+    if args.time is not None and not math.isfinite(args.time):
+        raise ValueError(f"time={args.time!r}: must be a finite number")
+    t = plot_file(args.file, args.out, args.var, args.time, args.overwrite)
+    what = args.var or "rho"
+    print(f"inthydro: {what}" + ("" if t is None else f" at t = {t:.6g}") + f" drawn in {args.out}")
     return 0
 
 
@@ -72,13 +96,30 @@ def build_parser():
                    help="override a case key; VALUE is read as TOML, else as a string (repeatable)")
     p.add_argument("--out", metavar="FILE.nc", help="output file (default: the case name + .nc)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    p.add_argument("--restart", metavar="FILE.nc",
+                   help="continue from this file's last frame (appended to it, or to --out)")
+    p.add_argument("--quiet", action="store_true", help="no progress and no summary")
     p.set_defaults(func=_cmd_run)
+    p = sub.add_parser("plot", help="draw a field or the diagnostics of a run's file")
+    p.add_argument("file", help="a file written by inthydro run")
+    p.add_argument("--var", help="a field (default rho), a diagnostic, or 'diagnostics' for all")
+    p.add_argument("--time", type=float, help="draw the frame nearest this time (default: last)")
+    p.add_argument("--out", required=True, metavar="FIG.png", help="the image to write")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing image")
+    p.set_defaults(func=_cmd_plot)
     return parser
+
+
+def _warn(message, category, filename, lineno, file=None, line=None):
+    print(f"inthydro: warning: {message}", file=sys.stderr)
 
 
 def main(argv=None):
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
+    args.argv = argv
+    warnings.showwarning = _warn
     try:
         return args.func(args)
     except (ValueError, OSError) as exc:

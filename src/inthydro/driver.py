@@ -1,36 +1,99 @@
-"""Run a case file from start to finish: resolve, build, march from output time to output time,
-write each frame as it completes.  What ``inthydro run`` calls."""
+"""Run a case file from start (or from a restart file) to finish: resolve, build, march from
+output time to output time, write each frame as it completes.  What ``inthydro run`` calls."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
+import numpy as np
+
 from .cases import build, load
-from .io import FrameWriter
+from .diagnostics import diagnostics
+from .io import FrameWriter, read_restart
 from .simulation import RunFailure
 
+#: what a restart may change: the end time and the output; everything else must match the file
+RESTART_MAY_CHANGE = {("time", "t_end")} | {("output", key) for key in
+                                           ("every", "diagnostics_every", "title", "units")}
 
-def run_case(path, overrides=(), out=None, overwrite=False, log=None):
-    """Run the case file ``path`` with ``--set`` style ``overrides``; write ``out`` (default: the
-    case's name with ``.nc``, in the working directory).  Returns ``(out, steps)``.
+
+def check_restart_case(old, new):
+    """Raise ValueError naming the first key in which ``new`` departs from the file's ``old``."""
+    for section in new:
+        for key, value in new[section].items():
+            if (section, key) in RESTART_MAY_CHANGE:
+                continue
+            before = old.get(section, {}).get(key, "(absent)")
+            if before != value:
+                raise ValueError(f"{section}.{key}={value!r}: differs from the restart file's "
+                                 f"{before!r} (a restart may change only time.t_end and [output])")
+
+
+def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progress=None,
+             history=None):
+    """Run the case file ``path`` with ``--set`` style ``overrides`` and return ``(out, steps)``.
+
+    Output goes to ``out`` (default: the case's name with ``.nc`` in the working directory).
+    With ``restart`` (a file this function wrote), the run continues from that file's last
+    frame: appended to it when ``out`` is None or the same file, else written to ``out``
+    starting with the restart frame.  ``progress`` is an optional
+    :class:`~inthydro.progress.Progress`.
 
     On a non-physical state the last good state is written as a final frame, the file's
     ``status`` attribute says why, and :class:`~inthydro.simulation.RunFailure` is raised."""
     case, text = load(path, overrides)
     run = build(case)
-    out = Path(out) if out is not None else Path(Path(path).stem + ".nc")
-    y, t, step = run.state, run.times[0], 0
-    with FrameWriter(out, run.model, case, text, overwrite=overwrite) as writer:
-        writer.write(t, y)
-        for target in run.times[1:]:
+    model, every = run.model, case["output"]["diagnostics_every"]
+    if restart is not None:
+        info = read_restart(restart)
+        check_restart_case(info["case"], case)
+        y, t, step = info["state"], info["time"], info["step"]
+        append = out is None or os.path.abspath(out) == os.path.abspath(restart)
+        out = Path(restart) if append else Path(out)
+    else:
+        y, t, step = run.state, run.times[0], 0
+        out = Path(out) if out is not None else Path(Path(path).stem + ".nc")
+        append = False
+    targets = [target for target in run.times if target > t * (1 + 1e-12) + 1e-300]
+    # drift relative to Σ|ρ|, Σ|j| (all components together: one may vanish) and Σ|e|
+    scale = np.abs(y).reshape(y.shape[0], -1).sum(axis=1)
+    scale[1:-1] = scale[1:-1].sum()
+    scale[scale == 0] = 1.0
+    totals0 = y.reshape(y.shape[0], -1).sum(axis=1)
+
+    def drift(y):
+        """The largest relative drift of the conserved totals since this run began."""
+        return float(np.max(np.abs(y.reshape(y.shape[0], -1).sum(axis=1) - totals0) / scale))
+
+    if append:
+        writer = FrameWriter.append(out, model, history=history)
+    else:
+        writer = FrameWriter(out, model, case, text, overwrite=overwrite, history=history)
+    if progress is not None:
+        progress.start(t, step)
+    with writer:
+        if not append:
+            writer.sample(t, step, diagnostics(model, y))
+            writer.write(t, y, step)
+
+        def on_step(y, t, step, h):
+            if step % every == 0:
+                writer.sample(t, step, diagnostics(model, y))
+            if progress is not None:
+                progress.update(t, step, h, drift(y))
+
+        for target in targets:
             written = step
             try:
-                y, step = run.simulation.advance(y, t, target, step)
+                y, step = run.simulation.advance(y, t, target, step, on_step=on_step)
             except RunFailure as failure:
                 if failure.step != written:  # else the last good state is the last frame
-                    writer.write(failure.time, failure.state)
+                    writer.write(failure.time, failure.state, failure.step)
                 raise
             t = target
-            writer.write(t, y)
-            if log is not None:
-                log(f"t = {t:.6g}: frame {writer.frames - 1} written, step {step}")
+            writer.write(t, y, step)
+            if progress is not None:
+                progress.update(t, step, run.simulation.dt_limit(y), drift(y), frame=True)
+    if progress is not None:
+        progress.close()
     return out, step

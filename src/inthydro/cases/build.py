@@ -2,6 +2,7 @@
 model, simulation, initial state and output times — each built once (DESIGN.md's data flow)."""
 from __future__ import annotations
 
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -14,12 +15,15 @@ from ..interpolant import Interpolant
 from ..models.integral import IntegralModel
 from ..models.navier_stokes import NavierStokesModel
 from ..simulation import Simulation, output_times
-from ..smoothing import kernel, kernel_names
+from ..smoothing import kernel
 from .initial import INITIAL
 
-EQUATIONS = ("integral", "navier-stokes")
 EOS = {"ideal": lambda f: IdealGas(f["gas_constant"], f["gamma"]),
        "van-der-waals": lambda f: VanDerWaals(f["gas_constant"], f["gamma"], f["a"], f["b"])}
+
+
+class CaseWarning(UserWarning):
+    """A case that runs but is unlikely to mean what it says."""
 
 
 @contextmanager
@@ -29,12 +33,6 @@ def _section(name):
         yield
     except ValueError as exc:
         raise ValueError(f"{name}.{exc}") from None
-
-
-def _choice(key, value, options):
-    if value not in options:
-        raise ValueError(f"{key}={value!r}: must be one of {', '.join(options)}")
-    return value
 
 
 @dataclass
@@ -56,28 +54,31 @@ def build(case):
     shape, length = g["shape"], g["length"]
     if len(length) == 1:
         length = length * len(shape)
-    if not 1 <= len(shape) <= 3 or any(n < 2 for n in shape):
-        raise ValueError(f"grid.shape={shape!r}: must be 1-3 integers >= 2")
     if len(length) != len(shape):
         raise ValueError(f"grid.length={g['length']!r}: must be one number or {len(shape)} numbers")
     grid = Grid(tuple(shape), tuple(length))
     transforms = make_transforms(grid.shape, mc["backend"] or None)
     with _section("fluid"):
-        eos = EOS[_choice("eos", fc["eos"], tuple(EOS))](fc)
+        eos = EOS[fc["eos"]](fc)
         transport = Transport(fc["viscosity"], fc["bulk_viscosity"], fc["conductivity"],
                               fc["temperature_exponent"], fc["reference_temperature"])
-    equations = _choice("model.equations", mc["equations"], EQUATIONS)
-    if equations == "integral":
+    if fc["b"] * ic["density"] >= 1.0:
+        raise ValueError(f"fluid.b={fc['b']!r}: b * initial.density must be < 1 (van der Waals)")
+    if mc["equations"] == "integral":
         if "r0" not in kc:
             raise ValueError("kernel.r0: missing (required for model.equations='integral')")
         with _section("kernel"):
-            ker = kernel(_choice("name", kc["name"], tuple(kernel_names())), kc["r0"])
-            interp = Interpolant(grid, ker, kc["quadrature"], kc["weight"],
-                                 transforms=transforms, dealias=mc["dealias"])
+            interp = Interpolant(grid, kernel(kc["name"], kc["r0"]), kc["quadrature"],
+                                 kc["weight"], transforms=transforms, dealias=mc["dealias"])
+        dx = max(grid.spacing)
+        if kc["quadrature"] == "lattice" and dx >= kc["r0"]:
+            warnings.warn(f"kernel.r0={kc['r0']!r}: the lattice quadrature needs r0 > the grid "
+                          f"spacing {dx:.4g} (Eq. 45); expect an O(1) error", CaseWarning,
+                          stacklevel=2)
         model = IntegralModel(interp, eos, transport)
     else:
         model = NavierStokesModel(grid, eos, transport, transforms=transforms, dealias=mc["dealias"])
-    init = INITIAL[_choice("initial.type", ic["type"], tuple(INITIAL))]
+    init = INITIAL[ic["type"]]
     state = model.conserved(*init(grid, eos, ic))
     bad = model.bad_state(state)
     if bad is not None:
@@ -87,15 +88,9 @@ def build(case):
         state = transforms.inverse(transforms.forward(state) * grid.dealias_mask)
     if "dt" in tc and "cfl" in tc:
         raise ValueError(f"time.dt={tc['dt']!r}, time.cfl={tc['cfl']!r}: give one of them, not both")
-    for key in ("t_end", "dt", "cfl"):
-        if key in tc and not tc[key] > 0:
-            raise ValueError(f"time.{key}={tc[key]!r}: must be > 0")
     if "dt" not in tc:
         tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")
-    simulation = Simulation(model, _choice("time.integrator", tc["integrator"], ("rk4", "ssp-rk3")),
-                            dt=dt, cfl=cfl)
+    simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl)
     every = case["output"].setdefault("every", tc["t_end"])
-    if not every > 0:
-        raise ValueError(f"output.every={every!r}: must be > 0")
     return Run(case, grid, model, simulation, state, output_times(tc["t_end"], every))

@@ -47,37 +47,89 @@ def _bool(key, value):
 
 def _ints(key, value):
     items = value if isinstance(value, list) else [value]
-    if not items:
-        raise ValueError(f"{key}={value!r}: must be an integer or a list of 1-3 integers")
-    return [_int(key, v) for v in items]
+    try:
+        return [_int(key, v) for v in items] if items else _int(key, value)
+    except ValueError:
+        raise ValueError(f"{key}={value!r}: must be an integer or a list of integers") from None
 
 
 def _floats(key, value):
     items = value if isinstance(value, list) else [value]
-    if not items:
-        raise ValueError(f"{key}={value!r}: must be a number or a list of numbers")
-    return [_float(key, v) for v in items]
+    try:
+        return [_float(key, v) for v in items] if items else _float(key, value)
+    except ValueError:
+        raise ValueError(f"{key}={value!r}: must be a finite number or a list of them") from None
+
+
+def _positive(key, value):
+    value = _float(key, value)
+    if not value > 0:
+        raise ValueError(f"{key}={value!r}: must be > 0")
+    return value
+
+
+def _counting(key, value):
+    value = _int(key, value)
+    if value < 1:
+        raise ValueError(f"{key}={value!r}: must be an integer >= 1")
+    return value
+
+
+def _shape(key, value):
+    shape = _ints(key, value)
+    if not 1 <= len(shape) <= 3 or any(n < 2 for n in shape):
+        raise ValueError(f"{key}={value!r}: must be 1-3 integers >= 2")
+    return shape
+
+
+def _lengths(key, value):
+    lengths = _floats(key, value)
+    if any(not L > 0 for L in lengths):
+        raise ValueError(f"{key}={value!r}: every length must be > 0")
+    return lengths
+
+
+def _choice(*options):
+    def convert(key, value):
+        if _str(key, value) not in options:
+            raise ValueError(f"{key}={value!r}: must be one of {', '.join(options)}")
+        return value
+    return convert
+
+
+def _kernel_name(key, value):
+    from ..smoothing import kernel_names
+    return _choice(*kernel_names())(key, value)
+
+
+def _initial_type(key, value):
+    from .initial import INITIAL
+    return _choice(*INITIAL)(key, value)
 
 
 TWO_PI = 2.0 * math.pi
 
-#: section -> key -> (default, converter)
+#: section -> key -> (default, converter); every converter names the key and the value it rejects
 SCHEMA = {
-    "grid": {"shape": (REQUIRED, _ints), "length": ([TWO_PI], _floats)},
-    "kernel": {"name": ("exponential", _str), "r0": (OPTIONAL, _float),
-               "quadrature": ("continuum", _str), "weight": ("volume", _str)},
-    "model": {"equations": ("integral", _str), "dealias": (False, _bool),
-              "backend": ("", _str)},
-    "fluid": {"eos": ("ideal", _str), "gas_constant": (1.0, _float), "gamma": (5.0 / 3.0, _float),
-              "a": (0.0, _float), "b": (0.0, _float), "viscosity": (0.0, _float),
-              "bulk_viscosity": (0.0, _float), "conductivity": (0.0, _float),
-              "temperature_exponent": (0.0, _float), "reference_temperature": (1.0, _float)},
-    "initial": {"type": (REQUIRED, _str), "amplitude": (1e-3, _float), "density": (1.0, _float),
-                "temperature": (1.0, _float), "pressure": (OPTIONAL, _float), "mode": (1, _int),
-                "velocity": (1.0, _float), "thickness": (0.1, _float), "width": (0.5, _float)},
-    "time": {"t_end": (REQUIRED, _float), "dt": (OPTIONAL, _float), "cfl": (OPTIONAL, _float),
-             "integrator": ("rk4", _str)},
-    "output": {"every": (OPTIONAL, _float)},
+    "grid": {"shape": (REQUIRED, _shape), "length": ([TWO_PI], _lengths)},
+    "kernel": {"name": ("exponential", _kernel_name), "r0": (OPTIONAL, _positive),
+               "quadrature": ("continuum", _choice("continuum", "lattice")),
+               "weight": ("volume", _choice("volume", "eq29"))},
+    "model": {"equations": ("integral", _choice("integral", "navier-stokes")),
+              "dealias": (False, _bool), "backend": ("", _str)},
+    "fluid": {"eos": ("ideal", _choice("ideal", "van-der-waals")), "gas_constant": (1.0, _positive),
+              "gamma": (5.0 / 3.0, _float), "a": (0.0, _float), "b": (0.0, _float),
+              "viscosity": (0.0, _float), "bulk_viscosity": (0.0, _float),
+              "conductivity": (0.0, _float), "temperature_exponent": (0.0, _float),
+              "reference_temperature": (1.0, _positive)},
+    "initial": {"type": (REQUIRED, _initial_type), "amplitude": (1e-3, _float),
+                "density": (1.0, _positive), "temperature": (1.0, _positive),
+                "pressure": (OPTIONAL, _positive), "mode": (1, _counting),
+                "velocity": (1.0, _float), "thickness": (0.1, _positive), "width": (0.5, _positive)},
+    "time": {"t_end": (REQUIRED, _positive), "dt": (OPTIONAL, _positive),
+             "cfl": (OPTIONAL, _positive), "integrator": ("rk4", _choice("rk4", "ssp-rk3"))},
+    "output": {"every": (OPTIONAL, _positive), "diagnostics_every": (10, _counting),
+               "title": ("", _str), "units": ("nondimensional", _choice("nondimensional", "SI"))},
 }
 
 

@@ -1,4 +1,4 @@
-"""Output: the netCDF4 frame writer."""
-from .netcdf import FrameWriter
+"""Output: the CF netCDF4 frame writer and the restart reader."""
+from .netcdf import FrameWriter, read_restart
 
-__all__ = ["FrameWriter"]
+__all__ = ["FrameWriter", "read_restart"]

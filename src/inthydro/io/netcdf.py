@@ -1,58 +1,110 @@
-"""The netCDF4 output of a run: one frame per output time, flushed as it is written.
+"""The netCDF4 output of a run, following the CF conventions (CF-1.10), one frame at a time.
 
 Layout (what ``xarray.open_dataset`` shows):
 
-- coordinates ``time`` (unlimited) and ``x[, y, z]`` (cell positions);
-- fields ``rho, vx[, vy, vz], T, p, e`` on ``(time, x[, y, z])`` — ``e`` the total energy density;
-- time series ``mass, momentum_x…, energy``: the box integrals of ρ, j and e;
-- global attributes: every resolved case parameter as ``section_key``, the resolved case as TOML
-  text (``case``), the case file's text (``case_file``), ``inthydro_version``, and ``status``
-  (``running``, ``completed`` or ``failed: …``).
+- coordinates ``time`` (unlimited, ``axis = "T"``) and ``x[, y, z]`` (cell positions, ``axis``);
+- fields ``rho, vx[, vy, vz], T, p, e`` on ``(time, x[, y, z])`` — ``e`` the total energy density —
+  zlib-compressed, one chunk per frame; ``step``, the step count of each frame;
+- diagnostics (:mod:`inthydro.diagnostics`) on their own time axis ``diagnostics_time``, sampled
+  every ``output.diagnostics_every`` steps and flushed with each frame;
+- global attributes ``Conventions, title, history, source``, every resolved case parameter as
+  ``section_key``, the resolved case as TOML (``case``), the case file's text (``case_file``),
+  ``inthydro_version`` and ``status`` (``running``, ``completed``, ``failed: …``).
+
+Every frame is flushed to disk as it completes: a run killed between frames leaves a readable
+file holding every finished frame, and :func:`read_restart` continues from its last one.
 """
 from __future__ import annotations
 
+import datetime
 import os
+import sys
+import tomllib
 
 import netCDF4
+import numpy as np
 
 from .. import __version__
 from ..cases.schema import dumps, flatten
+from ..diagnostics import DIAGNOSTICS, names as diagnostic_names
 
-FIELDS = {"rho": "mass density", "T": "temperature", "p": "pressure",
-          "e": "total energy density (kinetic + internal)"}
+CONVENTIONS = "CF-1.10"
+SOURCE = (f"inthydro {__version__}: integral hydrodynamics of Romero-Rochin & Rubi, "
+          "Phys. Rev. E 58, 1843 (1998), on a periodic grid")
+
+FIELDS = {"rho": ("mass density", "density"), "T": ("temperature", "temperature"),
+          "p": ("pressure", "pressure"), "e": ("total energy density (kinetic + internal)", "energy density")}
+
+
+def units(kind, ndim, system):
+    """CF/UDUNITS units of a quantity ``kind`` in ``system`` (``SI`` or ``nondimensional``:
+    then every quantity is in the case's own units, written ``1``).  Box integrals are per unit
+    length (2D) or area (1D) of the directions the grid does not have."""
+    if system != "SI":
+        return "1"
+    per = {3: "", 2: " m-1", 1: " m-2"}[ndim]
+    return {"length": "m", "time": "s", "density": "kg m-3", "velocity": "m s-1", "temperature": "K",
+            "pressure": "Pa", "energy density": "J m-3", "1": "1",
+            "mass": "kg" + per, "energy": "J" + per, "momentum": "kg m s-1" + per,
+            "enstrophy": {3: "m3 s-2", 2: "m2 s-2", 1: "m s-2"}[ndim]}[kind]
+
+
+def command_line():
+    return " ".join(["inthydro"] + sys.argv[1:])
 
 
 class FrameWriter:
-    """Writes the frames of one run to ``path``; refuses to replace an existing file unless
-    ``overwrite``."""
+    """Writes the frames and diagnostics of one run.
 
-    def __init__(self, path, model, case, case_text="", overwrite=False):
+    ``FrameWriter(path, model, case, …)`` creates ``path`` (never replacing an existing file
+    unless ``overwrite``); :meth:`append` reopens a file to continue it."""
+
+    def __init__(self, path, model, case, case_text="", overwrite=False, history=None):
         path = os.fspath(path)
         if os.path.exists(path) and not overwrite:
             raise ValueError(f"out={path!r}: file exists (pass --overwrite to replace it)")
-        self.path = path
-        self.model = model
+        self.path, self.model = path, model
         grid = model.grid
-        self._axes = grid.axes
+        system = case["output"]["units"]
+        d = grid.ndim
         ds = self._ds = netCDF4.Dataset(path, "w", format="NETCDF4")
+        ds.setncattr("Conventions", CONVENTIONS)
+        ds.setncattr("title", case["output"]["title"] or
+                     f"inthydro {case['model']['equations']} run: {case['initial']['type']}")
+        ds.setncattr("history", f"{_now()}: {history or command_line()}")
+        ds.setncattr("source", SOURCE)
         ds.createDimension("time", None)
         t = ds.createVariable("time", "f8", ("time",))
-        t.long_name = "time"
+        t.setncatts({"standard_name": "time", "long_name": "time", "units": units("time", d, system),
+                     "axis": "T"})
+        step = ds.createVariable("step", "i8", ("time",))
+        step.setncatts({"long_name": "number of time steps taken", "units": "1"})
         for ax, n, c in zip(grid.axes, grid.shape, grid.coords):
             ds.createDimension(ax, n)
             var = ds.createVariable(ax, "f8", (ax,))
-            var.long_name = f"{ax} coordinate"
+            var.setncatts({"long_name": f"{ax} coordinate (cell position)",
+                           "units": units("length", d, system), "axis": ax.upper()})
             var[:] = c
-        dims = ("time",) + grid.axes
-        chunks = (1,) + grid.shape
+        dims, chunks = ("time",) + grid.axes, (1,) + grid.shape
         for name in ["rho"] + [f"v{ax}" for ax in grid.axes] + ["T", "p", "e"]:
-            var = ds.createVariable(name, "f8", dims, chunksizes=chunks)
-            var.long_name = FIELDS[name] if name in FIELDS else f"velocity, {name[1]} component"
-        series = ["mass"] + [f"momentum_{ax}" for ax in grid.axes] + ["energy"]
-        for name in series:
-            var = ds.createVariable(name, "f8", ("time",))
-            var.long_name = f"box integral of the {name.replace('_', ' ')} density"
-        self._series = series
+            var = ds.createVariable(name, "f8", dims, zlib=True, complevel=4, shuffle=True,
+                                    chunksizes=chunks)
+            long_name, kind = FIELDS[name] if name in FIELDS else (
+                f"velocity, {name[1]} component", "velocity")
+            var.setncatts({"long_name": long_name, "units": units(kind, d, system)})
+        ds.createDimension("diagnostics_time", None)
+        dt = ds.createVariable("diagnostics_time", "f8", ("diagnostics_time",))
+        dt.setncatts({"long_name": "time of the diagnostics samples",
+                      "units": units("time", d, system)})
+        dstep = ds.createVariable("diagnostics_step", "i8", ("diagnostics_time",))
+        dstep.setncatts({"long_name": "step of the diagnostics samples", "units": "1"})
+        for name in diagnostic_names(grid.axes):
+            var = ds.createVariable(name, "f8", ("diagnostics_time",))
+            if name.startswith("momentum_"):
+                long_name, kind = f"box integral of the momentum density, {name[-1]} component", "momentum"
+            else:
+                long_name, kind = DIAGNOSTICS[name]
+            var.setncatts({"long_name": long_name, "units": units(kind, d, system)})
         for key, value in flatten(case).items():
             ds.setncattr(key, value)
         ds.setncattr("case", dumps(case))
@@ -61,26 +113,61 @@ class FrameWriter:
         ds.setncattr("status", "running")
         ds.sync()
         self.frames = 0
+        self._pending = []
+        self.last_sample_step = -1
 
-    def write(self, t, y):
-        """Append the frame of state ``y`` at time ``t`` and flush it to disk."""
+    @classmethod
+    def append(cls, path, model, history=None):
+        """Reopen ``path`` to continue writing after its last frame."""
+        self = cls.__new__(cls)
+        self.path, self.model = os.fspath(path), model
+        ds = self._ds = netCDF4.Dataset(self.path, "a")
+        self.frames = len(ds.dimensions["time"])
+        n = len(ds.dimensions["diagnostics_time"])
+        self.last_sample_step = int(ds["diagnostics_step"][n - 1]) if n else -1
+        self._pending = []
+        ds.setncattr("history", f"{ds.getncattr('history')}\n{_now()}: {history or command_line()}")
+        ds.setncattr("status", "running")
+        ds.sync()
+        return self
+
+    def sample(self, t, step, values):
+        """Buffer one diagnostics sample (written with the next frame, or at close)."""
+        if step > self.last_sample_step:
+            self._pending.append((t, step, values))
+            self.last_sample_step = step
+
+    def write(self, t, y, step):
+        """Append the frame of state ``y`` at time ``t`` (after ``step`` steps) and the buffered
+        diagnostics, and flush them to disk."""
         ds, model, n = self._ds, self.model, self.frames
         rho, v, T = model.primitives(y)
-        d = model.ndim
         ds["time"][n] = t
+        ds["step"][n] = step
         ds["rho"][n] = rho
-        for a, ax in enumerate(self._axes):
+        for a, ax in enumerate(model.grid.axes):
             ds[f"v{ax}"][n] = v[a]
         ds["T"][n] = T
         ds["p"][n] = model.eos.pressure(rho, T)
-        ds["e"][n] = y[d + 1]
-        for name, total in zip(self._series, model.totals(y)):
-            ds[name][n] = total
+        ds["e"][n] = y[model.ndim + 1]
+        self._write_samples()
         ds.sync()
         self.frames += 1
 
+    def _write_samples(self):
+        ds = self._ds
+        k = len(ds.dimensions["diagnostics_time"])
+        for t, step, values in self._pending:
+            ds["diagnostics_time"][k] = t
+            ds["diagnostics_step"][k] = step
+            for name, value in values.items():
+                ds[name][k] = value
+            k += 1
+        self._pending = []
+
     def close(self, status="completed"):
         if self._ds.isopen():
+            self._write_samples()
             self._ds.setncattr("status", status)
             self._ds.close()
 
@@ -88,6 +175,37 @@ class FrameWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        self.close("completed" if exc_type is None else f"failed: {exc}")
+        if exc_type is None:
+            self.close("completed")
+        elif issubclass(exc_type, KeyboardInterrupt):
+            self.close("interrupted")
+        else:
+            self.close(f"failed: {exc}")
         return False
 
+
+def read_restart(path):
+    """What a restart needs from a run's file: ``{"time", "step", "frames", "case", "state"}``
+    with ``state = (rho, rho v, e)`` of the last frame, stacked like a model state."""
+    path = os.fspath(path)
+    try:
+        ds = netCDF4.Dataset(path)
+    except OSError as exc:
+        raise ValueError(f"restart={path!r}: cannot open as netCDF ({exc.strerror or exc})") from None
+    with ds:
+        if "case" not in ds.ncattrs() or "time" not in ds.variables:
+            raise ValueError(f"restart={path!r}: not an inthydro output file")
+        n = len(ds.dimensions["time"])
+        if n == 0:
+            raise ValueError(f"restart={path!r}: holds no frame")
+        case = tomllib.loads(ds.getncattr("case"))
+        axes = ("x", "y", "z")[:len(case["grid"]["shape"])]
+        rho = np.asarray(ds["rho"][n - 1], dtype=np.float64)
+        v = np.stack([np.asarray(ds[f"v{ax}"][n - 1], dtype=np.float64) for ax in axes])
+        e = np.asarray(ds["e"][n - 1], dtype=np.float64)
+        return {"time": float(ds["time"][n - 1]), "step": int(ds["step"][n - 1]), "frames": n,
+                "case": case, "state": np.concatenate([rho[None], rho * v, e[None]])}
+
+
+def _now():
+    return datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")

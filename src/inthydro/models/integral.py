@@ -96,6 +96,10 @@ class IntegralModel(FluidModel):
     def __repr__(self):
         return f"IntegralModel({self.interp!r}, {self.eos!r}, {self.transport!r})"
 
+    def gradient(self, a):
+        """The model's gradient of a scalar field: the interpolant ``I[a]`` (Eq. 1)."""
+        return self.interp.grad(a)
+
     def fft_count(self):
         """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call (see the class doc)."""
         extra = self.ndim + 2 if self.dealias else 0

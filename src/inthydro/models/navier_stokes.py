@@ -87,6 +87,10 @@ class NavierStokesModel(FluidModel):
         return (f"NavierStokesModel({self.grid!r}, {self.eos!r}, {self.transport!r}, "
                 f"dealias={self.dealias})")
 
+    def gradient(self, a):
+        """The model's gradient of a scalar field: the spectral ``∇a`` (masked when dealiased)."""
+        return self.transforms.inverse(self._ik * self.transforms.forward(a))
+
     def fft_count(self):
         """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call (see the class doc)."""
         d = self.ndim

@@ -1,0 +1,118 @@
+"""Figures of a run's file: what ``inthydro plot`` draws.
+
+A field at one frame — a line in 1D, an image in 2D, the three mid-plane slices in 3D — or the
+diagnostics' time series (``var="diagnostics"``, or one diagnostic by name).  Colour maps:
+diverging and centred on 0 for velocities, perceptually uniform sequential maps otherwise; axes
+and colour bars carry the variables' long names and units.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..diagnostics import names as diagnostic_names
+
+COLORMAPS = {"rho": "viridis", "T": "inferno", "p": "magma", "e": "cividis"}
+
+
+def _label(var):
+    units = var.attrs.get("units", "")
+    name = var.attrs.get("long_name", var.name)
+    return name if units in ("", "1") else f"{name} [{units}]"
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_file(path, out, var=None, time=None, overwrite=False):
+    """Draw ``var`` (default ``rho``) of the file ``path`` at the frame nearest ``time`` (default
+    the last) into the image ``out``; returns the time drawn (None for time series)."""
+    import xarray as xr
+
+    out = os.fspath(out)
+    if os.path.exists(out) and not overwrite:
+        raise ValueError(f"out={out!r}: file exists (pass --overwrite to replace it)")
+    try:
+        ds = xr.open_dataset(path)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"file={os.fspath(path)!r}: cannot open as netCDF ({exc})") from None
+    with ds:
+        axes = tuple(ax for ax in ("x", "y", "z") if ax in ds.dims)
+        series = [name for name in diagnostic_names(axes) if name in ds]
+        fields = [name for name in ds.data_vars if ds[name].dims == ("time",) + axes]
+        var = var or "rho"
+        if var == "diagnostics" or var in series:
+            _series(ds, series if var == "diagnostics" else [var], out)
+            return None
+        if var not in fields:
+            raise ValueError(f"var={var!r}: not a field of {os.fspath(path)!r}; one of "
+                             f"{', '.join(fields + ['diagnostics'] + series)}")
+        times = ds["time"].values
+        if time is None:
+            n = len(times) - 1
+        else:
+            if not times[0] - 1e-12 <= time <= times[-1] + 1e-12:
+                raise ValueError(f"time={time!r}: outside the file's frames, "
+                                 f"{times[0]:.6g} to {times[-1]:.6g}")
+            n = int(np.argmin(np.abs(times - time)))
+        frame = ds[var].isel(time=n).load()
+        _field(ds, frame, var, axes, float(times[n]), out)
+        return float(times[n])
+
+
+def _field(ds, frame, var, axes, t, out):
+    plt = _pyplot()
+    velocity = var.startswith("v")
+    cmap = "RdBu_r" if velocity else COLORMAPS.get(var, "viridis")
+    limit = float(np.max(np.abs(frame.values))) or 1.0
+    norm = dict(vmin=-limit, vmax=limit) if velocity else {}
+    title = f"{_label(frame)}, t = {t:.6g}"
+    if len(axes) == 1:
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ax.plot(ds[axes[0]].values, frame.values)
+        ax.set_xlabel(_label(ds[axes[0]]))
+        ax.set_ylabel(_label(frame))
+        ax.set_title(title)
+    else:
+        if len(axes) == 2:
+            cuts = [(axes, frame)]
+        else:  # mid-plane slices
+            mid = {ax: ds.sizes[ax] // 2 for ax in axes}
+            cuts = [(("x", "y"), frame.isel(z=mid["z"])), (("x", "z"), frame.isel(y=mid["y"])),
+                    (("y", "z"), frame.isel(x=mid["x"]))]
+        fig, panels = plt.subplots(1, len(cuts), figsize=(5.2 * len(cuts), 4.4), squeeze=False)
+        for ax, ((h, v), cut) in zip(panels[0], cuts):
+            image = ax.pcolormesh(ds[h].values, ds[v].values, cut.transpose(v, h).values,
+                                  cmap=cmap, shading="nearest", **norm)
+            ax.set_aspect("equal")
+            ax.set_xlabel(_label(ds[h]))
+            ax.set_ylabel(_label(ds[v]))
+            if len(axes) == 3:
+                other = ({"x", "y", "z"} - {h, v}).pop()
+                ax.set_title(f"{other} = {float(ds[other][ds.sizes[other] // 2]):.4g}")
+            fig.colorbar(image, ax=ax, label=_label(frame))
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
+def _series(ds, names, out):
+    plt = _pyplot()
+    fig, panels = plt.subplots(len(names), 1, figsize=(7, 1.9 * len(names) + 0.6), sharex=True,
+                               squeeze=False)
+    t = ds["diagnostics_time"]
+    for ax, name in zip(panels[:, 0], names):
+        ax.plot(t.values, ds[name].values, marker="." if ds.sizes["diagnostics_time"] < 50 else None)
+        ax.set_ylabel(name)
+        ax.set_title(_label(ds[name]), fontsize=9)
+        ax.ticklabel_format(axis="y", useOffset=False)
+    panels[-1, 0].set_xlabel(_label(t))
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)

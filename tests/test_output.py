@@ -1,0 +1,91 @@
+"""The CF netCDF output: conventions, metadata on every variable, compression, diagnostics."""
+import math
+
+import netCDF4
+import numpy as np
+import pytest
+import xarray as xr
+
+from inthydro.cases import build, resolve
+from inthydro.cli import main
+from inthydro.diagnostics import diagnostics
+from inthydro.io.netcdf import units
+
+from test_cases import CASES
+
+
+@pytest.fixture(scope="module")
+def tg_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("out") / "tg.nc"
+    assert main(["run", str(CASES / "taylor_green_2d.toml"), "--out", str(out), "--quiet",
+                 "--set", "grid.shape=[16, 16]", "--set", "time.t_end=0.5",
+                 "--set", "output.diagnostics_every=3"]) == 0
+    return out
+
+
+def test_global_attributes_follow_cf(tg_file):
+    with netCDF4.Dataset(tg_file) as ds:
+        attrs = ds.__dict__
+        assert attrs["Conventions"] == "CF-1.10"
+        assert attrs["title"] and attrs["source"].startswith("inthydro ")
+        stamp, command = attrs["history"].split(": ", 1)
+        assert len(stamp) == 20 and stamp.endswith("Z")
+        assert command.startswith("inthydro run ") and "taylor_green_2d.toml" in command
+        assert attrs["status"] == "completed"
+
+
+def test_every_variable_has_units_and_long_name_and_axes_are_marked(tg_file):
+    with netCDF4.Dataset(tg_file) as ds:
+        for name, var in ds.variables.items():
+            assert "units" in var.ncattrs() and "long_name" in var.ncattrs(), name
+        for ax in ("x", "y"):
+            assert ds[ax].axis == ax.upper()
+        assert ds["time"].axis == "T" and ds["time"].standard_name == "time"
+        assert ds["time"].units == "1"   # nondimensional case: the case's own units
+
+
+def test_fields_are_compressed_and_chunked_by_frame(tg_file):
+    with netCDF4.Dataset(tg_file) as ds:
+        for name in ("rho", "vx", "vy", "T", "p", "e"):
+            var = ds[name]
+            assert var.filters()["zlib"] and var.filters()["shuffle"], name
+            assert var.chunking() == [1, 16, 16], name
+
+
+def test_si_units_are_udunits_strings():
+    assert units("density", 3, "SI") == "kg m-3"
+    assert units("mass", 2, "SI") == "kg m-1" and units("energy", 1, "SI") == "J m-2"
+    assert units("pressure", 2, "nondimensional") == "1"
+
+
+def test_diagnostics_have_their_own_cadence(tg_file):
+    with xr.open_dataset(tg_file) as ds:
+        steps = ds["diagnostics_step"].values
+        assert list(steps) == list(range(0, int(ds["step"][-1]) + 1, 3))
+        assert ds["diagnostics_time"].values[0] == 0.0
+        assert np.all(np.diff(ds["diagnostics_time"].values) > 0)
+        for name in ("mass", "energy", "momentum_x", "momentum_y"):
+            series = ds[name].values
+            assert np.all(np.abs(series - series[0]) <= 1e-12 * max(1.0, abs(series[0]))), name
+
+
+@pytest.mark.parametrize("equations,factor", [("navier-stokes", lambda k: 1.0),
+                                              ("integral", lambda k: math.exp(-k**2 * 0.04 / 4))])
+def test_diagnostics_of_taylor_green_in_closed_form(equations, factor):
+    """t = 0: KE = ρ0 U² π², enstrophy ½∫(2U f̂ sin x sin y)² = 2 U² π² f̂(√2)² (the model's own
+    curl: f̂ = 1 for the reference, the gaussian exp(-k² r0²/4) for the integral model),
+    min ρ = ρ0, min T = (p0 - ρ0U²/2)/(ρ0 R)."""
+    case = resolve({"grid": {"shape": [32, 32]}, "kernel": {"name": "gaussian", "r0": 0.2},
+                    "model": {"equations": equations},
+                    "initial": {"type": "taylor_green", "amplitude": 0.4, "density": 1.5,
+                                "pressure": 2.0}, "time": {"t_end": 1.0}})
+    run = build(case)
+    got = diagnostics(run.model, run.state)
+    U, rho0, p0 = 0.4, 1.5, 2.0
+    assert got["kinetic_energy"] == pytest.approx(rho0 * U**2 * math.pi**2, rel=1e-13)
+    assert got["enstrophy"] == pytest.approx(2 * U**2 * math.pi**2 * factor(math.sqrt(2)) ** 2,
+                                             rel=1e-12)
+    assert got["min_rho"] == rho0
+    assert got["min_T"] == pytest.approx((p0 - rho0 * U**2 / 2) / rho0, rel=1e-14)
+    assert got["mass"] == pytest.approx(rho0 * 4 * math.pi**2, rel=1e-14)
+    assert abs(got["momentum_x"]) < 1e-14 and 0 < got["max_mach"] < 1

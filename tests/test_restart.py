@@ -1,0 +1,96 @@
+"""Restart: a run continued from its file's last frame agrees with an uninterrupted one, also
+after the first run was killed with SIGKILL mid-way."""
+import os
+import signal
+import subprocess
+import sys
+
+import netCDF4
+import numpy as np
+import pytest
+import xarray as xr
+
+from inthydro.cli import main
+
+from test_cases import CASES
+
+CASE = str(CASES / "taylor_green_2d.toml")
+SMALL = ["--set", "grid.shape=[24, 24]", "--set", "output.every=0.1", "--set", "kernel.r0=0.2",
+         "--set", "output.diagnostics_every=4"]
+
+
+def _run(*args):
+    return main(["run", CASE, "--quiet", *SMALL, *args])
+
+
+def _assert_same_run(a_path, b_path):
+    with xr.open_dataset(a_path) as a, xr.open_dataset(b_path) as b:
+        np.testing.assert_array_equal(a.time.values, b.time.values)
+        np.testing.assert_array_equal(a.step.values, b.step.values)
+        np.testing.assert_array_equal(a.diagnostics_step.values, b.diagnostics_step.values)
+        for name in ("rho", "vx", "vy", "T", "p", "e"):
+            scale = float(np.abs(a[name]).max())
+            assert float(np.abs(a[name] - b[name]).max()) <= 1e-12 * scale, name
+        for name in ("energy", "kinetic_energy", "enstrophy", "max_mach", "min_T"):
+            np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("cfl", [True, False])
+def test_restart_appends_and_agrees_with_an_uninterrupted_run(tmp_path, cfl):
+    step = [] if cfl else ["--set", "time.dt=0.03"]
+    whole, part = tmp_path / "whole.nc", tmp_path / "part.nc"
+    assert _run("--out", str(whole), "--set", "time.t_end=1.0", *step) == 0
+    assert _run("--out", str(part), "--set", "time.t_end=0.4", *step) == 0
+    assert _run("--restart", str(part), "--set", "time.t_end=1.0", *step) == 0
+    _assert_same_run(whole, part)
+    with netCDF4.Dataset(part) as ds:
+        assert ds.status == "completed" and ds.history.count("\n") == 1 and "--restart" in ds.history
+
+
+def test_restart_into_another_file_starts_with_the_restart_frame(tmp_path):
+    part, rest = tmp_path / "part.nc", tmp_path / "rest.nc"
+    assert _run("--out", str(part), "--set", "time.t_end=0.3") == 0
+    assert _run("--restart", str(part), "--out", str(rest), "--set", "time.t_end=0.6") == 0
+    with xr.open_dataset(part) as a, xr.open_dataset(rest) as b:
+        assert b.time.values[0] == a.time.values[-1]
+        np.testing.assert_array_equal(b.rho.isel(time=0), a.rho.isel(time=-1))
+        assert list(a.time.values) == pytest.approx([0, 0.1, 0.2, 0.3])   # untouched
+        assert b.time.values[-1] == 0.6
+
+
+def test_restart_refuses_a_changed_case(tmp_path, capsys):
+    part = tmp_path / "part.nc"
+    assert _run("--out", str(part), "--set", "time.t_end=0.2") == 0
+    assert _run("--restart", str(part), "--set", "fluid.viscosity=0.5") == 2
+    assert "fluid.viscosity=0.5: differs from the restart file's 0.02" in capsys.readouterr().err
+    assert main(["run", CASE, "--restart", str(tmp_path / "none.nc")]) == 2
+    assert "restart=" in capsys.readouterr().err
+
+
+def test_a_run_killed_with_sigkill_keeps_its_frames_and_restarts(tmp_path):
+    """Kill mid-run (a long t_end), read the file as it was left, restart from it to a nearer
+    t_end, and compare with an uninterrupted run to the same end."""
+    killed, whole = tmp_path / "killed.nc", tmp_path / "whole.nc"
+    cmd = [sys.executable, "-m", "inthydro.cli", "run", CASE, "--out", str(killed), *SMALL,
+           "--set", "time.t_end=1000", "--set", "time.dt=0.02"]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    frames = 0
+    for line in proc.stderr:   # not a terminal: one log line per frame
+        frames += line.startswith("frame written")
+        if frames == 3:
+            break
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    with xr.open_dataset(killed) as ds:
+        assert ds.attrs["status"] == "running"      # it never got to say otherwise
+        n = ds.sizes["time"]
+        assert n >= 4 and ds.rho.isel(time=-1).notnull().all()
+        t_last = float(ds.time[-1])
+    t_end = round(t_last + 0.2, 10)
+    assert main(["run", CASE, "--quiet", *SMALL, "--restart", str(killed), "--set", "time.dt=0.02",
+                 "--set", f"time.t_end={t_end}"]) == 0
+    assert main(["run", CASE, "--quiet", *SMALL, "--out", str(whole), "--set", "time.dt=0.02",
+                 "--set", f"time.t_end={t_end}"]) == 0
+    _assert_same_run(whole, killed)
