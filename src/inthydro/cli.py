@@ -7,8 +7,11 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import warnings
+
+import numpy as np
 
 from . import __version__
 from .smoothing import kernel, kernel_names
@@ -79,6 +82,42 @@ def _cmd_plot(args):
     return 0
 
 
+def _list(kind, name):
+    def parse(text):
+        items = [item.strip() for item in text.split(",") if item.strip()]
+        try:
+            return [kind(item) for item in items]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}={text!r}: expected a comma-separated list") from None
+    return parse
+
+
+def _cmd_converge(args):
+    from .study import converge, plot_study
+
+    # the study file itself is rewritten on purpose: a study run again resumes from its cache
+    if args.plot is not None and os.path.exists(args.plot) and not args.overwrite:
+        raise ValueError(f"plot={args.plot!r}: file exists (pass --overwrite to replace it)")
+    log = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    ds = converge(args.case, args.r0, args.n, args.kernel, args.quadrature or ["continuum"],
+                  args.reference, args.set, args.out, log=log)
+    if args.plot is not None:
+        plot_study(ds, args.plot)
+    if not args.quiet:
+        for axis, other in (("r0", "n"), ("n", "r0")):
+            names = [n for n in ds.data_vars if n.startswith(f"order_{axis}_l2_") and not n.endswith("_stderr")]
+            if not names:
+                continue
+            for index in np.ndindex(ds[names[0]].shape):
+                sel = {dim: ds[dim].values[i] for dim, i in zip(ds[names[0]].dims, index)}
+                label = "/".join(f"{v}" for v in sel.values())
+                fits = ", ".join(f"{n.rsplit('_', 1)[-1]} {float(ds[n].values[index]):.3f}±"
+                                 f"{float(ds[n + '_stderr'].values[index]):.3f}" for n in names)
+                print(f"order in {axis} ({label}): {fits}")
+        print(f"inthydro: study written to {args.out}" + (f", plot to {args.plot}" if args.plot else ""))
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="inthydro",
@@ -107,6 +146,22 @@ def build_parser():
     p.add_argument("--out", required=True, metavar="FIG.png", help="the image to write")
     p.add_argument("--overwrite", action="store_true", help="replace an existing image")
     p.set_defaults(func=_cmd_plot)
+    p = sub.add_parser("converge", help="a convergence study in r0, n, kernel and quadrature")
+    p.add_argument("case", help="the case file (TOML)")
+    p.add_argument("--r0", type=_list(float, "r0"), required=True, metavar="LIST",
+                   help="kernel widths, comma-separated")
+    p.add_argument("--n", type=_list(int, "n"), metavar="LIST", help="cells per axis (default: the case's)")
+    p.add_argument("--kernel", type=_list(str, "kernel"), metavar="LIST", help="kernels (default: the case's)")
+    p.add_argument("--quadrature", type=_list(str, "quadrature"), metavar="LIST",
+                   help="continuum and/or lattice (default continuum)")
+    p.add_argument("--reference", default="navier-stokes", choices=["navier-stokes", "analytic", "finest"])
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a case key (repeatable)")
+    p.add_argument("--out", required=True, metavar="STUDY.nc", help="the study's Dataset")
+    p.add_argument("--plot", metavar="STUDY.png", help="a log-log figure with fitted slopes")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing figure")
+    p.add_argument("--quiet", action="store_true", help="no progress and no summary")
+    p.set_defaults(func=_cmd_converge)
     return parser
 
 

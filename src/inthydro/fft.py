@@ -23,6 +23,7 @@ import numpy as np
 
 ENV_BACKEND = "INTHYDRO_FFT"
 ENV_EFFORT = "INTHYDRO_FFTW_EFFORT"
+ENV_THREADS = "INTHYDRO_THREADS"
 _REGISTRY: dict[str, tuple[int, type]] = {}
 
 
@@ -62,6 +63,10 @@ def make_transforms(shape, backend: str | None = None, threads: int | None = Non
 
 
 def available_cores() -> int:
+    """Cores this process may use: ``$INTHYDRO_THREADS`` when set (a parallel study gives each
+    worker one), else the CPU affinity."""
+    if os.environ.get(ENV_THREADS, "").isdigit() and int(os.environ[ENV_THREADS]) > 0:
+        return int(os.environ[ENV_THREADS])
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux

@@ -1,0 +1,113 @@
+"""Convergence studies: the sweep, its errors and fitted orders, resuming, the references."""
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from inthydro import study
+from inthydro.cli import main
+
+from test_cases import CASES
+
+SOUND = str(CASES / "sound_wave_1d.toml")
+
+
+def test_fit_order_recovers_a_power_law_and_its_uncertainty():
+    x = np.array([0.4, 0.2, 0.1, 0.05])
+    order, stderr = study.fit_order(x, 3.0 * x**2)
+    assert order == pytest.approx(2.0, abs=1e-12) and stderr < 1e-12
+    noisy = 3.0 * x**2 * np.array([1.1, 0.9, 1.05, 1.0])
+    order, stderr = study.fit_order(x, noisy)
+    assert abs(order - 2.0) < 0.1 and 0.01 < stderr < 0.2
+    assert math.isnan(study.fit_order(x[:2], x[:2] ** 2)[1])          # two points: no stderr
+    assert math.isnan(study.fit_order(x, [1.0, np.nan, 0.0, np.nan])[0])
+
+
+def test_spectral_resampling_is_exact_for_band_limited_fields():
+    x64, x24 = (np.arange(n) * 2 * math.pi / n for n in (64, 24))
+    f = lambda x: np.sin(3 * x) + 0.5 * np.cos(7 * x)   # noqa: E731
+    np.testing.assert_allclose(study.resample(f(x24)[None], (64,))[0], f(x64), atol=1e-13)
+    np.testing.assert_allclose(study.resample(f(x64)[None], (24,))[0], f(x24), atol=1e-13)
+    X, Y = np.meshgrid(x24, x24, indexing="ij")
+    g = np.stack([np.sin(X) * np.cos(2 * Y), np.cos(3 * X + Y)])
+    x48 = np.arange(48) * 2 * math.pi / 48
+    X2, Y2 = np.meshgrid(x48, x48, indexing="ij")
+    np.testing.assert_allclose(study.resample(g, (48, 48)),
+                               np.stack([np.sin(X2) * np.cos(2 * Y2), np.cos(3 * X2 + Y2)]), atol=1e-13)
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "study.nc"
+    lines = []
+    ds = study.converge(SOUND, [0.4, 0.2, 0.1], ns=[64], kernels=["gaussian"],
+                        reference="analytic", overrides=["time.dt=0.01", "time.t_end=2.0"],
+                        out=out, log=lines.append)
+    return out, ds, lines
+
+
+def test_a_tiny_sweep_measures_order_two_against_the_analytic_mode(sweep):
+    """Sound wave, gaussian kernel, reference exp(M t) with k (not k_eff): order 2 in r0."""
+    out, ds, _ = sweep
+    assert dict(ds.sizes) == {"kernel": 1, "quadrature": 1, "r0": 3, "n": 1}
+    for f in ("rho", "vx", "T"):
+        order = float(ds[f"order_r0_l2_{f}"].squeeze())
+        stderr = float(ds[f"order_r0_l2_{f}_stderr"].squeeze())
+        assert abs(order - 2.0) < 0.06 and stderr < 0.02, (f, order, stderr)
+    err = ds["error_l2_rho"].squeeze().values
+    assert np.all(np.diff(err) < 0)                   # smaller r0, smaller error
+    assert np.all(ds["run_time"].values > 0)
+    with xr.open_dataset(out) as back:
+        assert back.attrs["reference"] == "analytic"
+        np.testing.assert_array_equal(back["error_l2_rho"].values, ds["error_l2_rho"].values)
+
+
+def test_a_study_run_again_resumes_from_its_finished_runs(sweep):
+    out, ds, lines = sweep
+    assert lines[0] == f"3 runs: 0 from {out}.runs, 3 to do"
+    again = []
+    ds2 = study.converge(SOUND, [0.4, 0.2, 0.1], ns=[64], kernels=["gaussian"], reference="analytic",
+                         overrides=["time.dt=0.01", "time.t_end=2.0"], out=out, log=again.append)
+    assert again == [f"3 runs: 3 from {out}.runs, 0 to do"]
+    xr.testing.assert_identical(ds, ds2)
+
+
+def test_navier_stokes_and_finest_references_over_kernels_and_n(tmp_path):
+    """2D Taylor-Green: against navier-stokes at each n the r0 order is 2; against the finest
+    run the n-convergence of a resolved flow is fast; both kernels, in parallel workers."""
+    ds = study.converge(str(CASES / "taylor_green_2d.toml"), [0.2, 0.1], ns=[16, 24],
+                        kernels=["exponential", "gaussian"], reference="navier-stokes",
+                        overrides=["time.t_end=0.5", "time.dt=0.02"], out=tmp_path / "ns.nc",
+                        workers=2)
+    orders = ds["order_r0_l2_vx"].values
+    assert orders.shape == (2, 1, 2) and np.all(np.abs(orders - 2.0) < 0.2), orders
+    assert "order_n_l2_vx" in ds and "order_n_l2_vx_stderr" in ds
+    fin = study.converge(str(CASES / "taylor_green_2d.toml"), [0.2, 0.1], ns=[12, 24],
+                         kernels=["gaussian"], reference="finest",
+                         overrides=["time.t_end=0.5", "time.dt=0.02"], out=tmp_path / "fin.nc")
+    err = fin["error_l2_vx"].squeeze()
+    assert np.isnan(err.sel(r0=0.1, n=24)) and err.sel(r0=0.2, n=12) > err.sel(r0=0.2, n=24) > 0
+
+
+def test_analytic_reference_needs_a_wave_case():
+    with pytest.raises(ValueError, match="^reference='analytic': no closed form for initial.type='taylor_green'"):
+        study.converge(str(CASES / "taylor_green_2d.toml"), [0.2], reference="analytic",
+                       overrides=["grid.shape=[8, 8]", "time.t_end=0.01"])
+
+
+def test_converge_command_writes_study_and_plot(tmp_path, capsys):
+    out, fig = tmp_path / "s.nc", tmp_path / "s.png"
+    assert main(["converge", SOUND, "--r0", "0.4,0.2", "--kernel", "gaussian", "--quadrature",
+                 "continuum,lattice", "--reference", "analytic", "--set", "time.t_end=0.5",
+                 "--out", str(out), "--plot", str(fig)]) == 0
+    said = capsys.readouterr()
+    assert "order in r0 (gaussian/continuum/64): rho " in said.out
+    assert fig.stat().st_size > 0
+    with xr.open_dataset(out) as ds:
+        assert list(ds.quadrature.values) == ["continuum", "lattice"]
+        assert [v for v in ds.data_vars if "order" in v]
+    with pytest.raises(SystemExit) as bad:   # argparse: usage and one error line
+        main(["converge", SOUND, "--r0", "0.4,x", "--out", str(out)])
+    assert bad.value.code == 2
+    assert "r0='0.4,x': expected a comma-separated list" in capsys.readouterr().err
