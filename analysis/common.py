@@ -1,0 +1,34 @@
+"""What every analysis script shares: its command line and where it writes.
+
+    python analysis/NAME.py --out DIR [--quick]
+
+writes ``DIR/NAME.nc`` (an xarray Dataset) and ``DIR/NAME.png``; ``--quick`` is the reduced size
+the tests run.
+"""
+import argparse
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+
+def parse(name, description, argv=None):
+    ap = argparse.ArgumentParser(prog=f"analysis/{name}.py", description=description)
+    ap.add_argument("--out", required=True, type=Path, help="folder for NAME.nc and NAME.png")
+    ap.add_argument("--quick", action="store_true", help="reduced size (the tests)")
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    args.nc = args.out / f"{name}.nc"
+    args.png = args.out / f"{name}.png"
+    return args
+
+
+def save(ds, fig, args):
+    """Write the Dataset and the figure (replacing earlier ones: scripts are reproducible)."""
+    tmp = Path(f"{args.nc}.tmp")
+    ds.to_netcdf(tmp)
+    os.replace(tmp, args.nc)
+    fig.savefig(args.png, dpi=110)
+    print(f"wrote {args.nc} and {args.png}")
