@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import multiprocessing
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -27,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import __version__
 from .cases import build, dumps, load, resolve
 from .fft import available_cores
 
@@ -47,7 +49,9 @@ def _worker_init():
 
 
 def case_key(case):
-    return hashlib.sha1(dumps(case).encode()).hexdigest()[:16]
+    """The cache name of a run: its resolved case and the package version (a new version may
+    compute differently, so it never re-uses an older one's runs)."""
+    return hashlib.sha1((__version__ + "\n" + dumps(case)).encode()).hexdigest()[:16]
 
 
 def _cached(cache, case):
@@ -79,7 +83,10 @@ def run_all(cases, cache, workers=None, log=None):
         log(f"{len(cases)} runs: {len(cases) - len(todo)} from {cache}, {len(todo)} to do")
     workers = workers or available_cores()
     if todo and workers > 1 and len(todo) > 1:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init) as pool:
+        # spawned, not forked: a fork would inherit FFTW's thread pool without its threads
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                                 mp_context=context) as pool:
             futures = {pool.submit(run_final_state, cases[i]): i for i in todo}
             for done, future in enumerate(as_completed(futures), 1):
                 i = futures[future]
