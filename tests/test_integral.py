@@ -138,3 +138,46 @@ def test_dealiased_run_conserves_and_keeps_the_tendency_on_the_kept_modes(rng):
     spectrum = interp.forward(dy)
     assert np.abs(spectrum * (1 - grid.dealias_mask)).max() <= 1e-13 * np.abs(spectrum).max()
     assert_conserved(model, y, 0.005, 200)
+
+
+@pytest.mark.parametrize("shape", [(24,), (10, 8, 6)])
+def test_conservation_in_1d_and_3d(shape):
+    """The pair structure does not depend on the dimension: 1D and 3D vdW flow with η, κ ∝ T^0.7."""
+    grid = inthydro.Grid(shape, (2 * math.pi, 5.0, 4.0)[:len(shape)])
+    model = IntegralModel(inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.6), "lattice"),
+                          VanDerWaals(1.0, 1.4, a=0.3, b=0.2), Transport(0.05, 0.02, 0.08, 0.7))
+    X = grid.mesh(sparse=False)
+    rho = 1.0 + 0.2 * np.sin(X[0])
+    v = np.stack([0.3 * np.cos(X[0]) + 0.1 * (a + 1) for a in range(grid.ndim)])
+    T = 1.0 + 0.1 * np.cos(X[0] + X[-1])
+    y0 = model.conserved(rho, v, T)
+    y = assert_conserved(model, y0, 0.01, 300)
+    assert np.abs(y - y0).max() > 1e-3
+
+
+def test_lattice_linear_modes_use_the_lattice_multiplier():
+    """EQUATIONS.md §4 holds for any odd multiplier: with the lattice quadrature k_eff is the DFT of
+    the sampled kernel, m(k), not k f̂(k) — from which it differs by 4 % with two cells per r0."""
+    L = 2 * math.pi
+    grid = inthydro.Grid((16,), L)
+    ker = inthydro.kernel("wendland-c2", 2 * L / 16)        # support = 2 cells
+    interp = inthydro.Interpolant(grid, ker, "lattice")
+    params = dict(rho0=1.0, T0=1.0, gas_constant=1.0, gamma=5 / 3, viscosity=0.05,
+                  bulk_viscosity=0.01, conductivity=0.07)
+    model = IntegralModel(interp, IdealGas(1.0, 5 / 3), Transport(0.05, 0.01, 0.07))
+    (X,) = grid.mesh()
+    k, amp = 3, 1e-6
+    a = amp * np.array([1.0, 0.3, -0.5])
+    y = model.conserved(1.0 + a[0] * np.cos(k * X), (a[1] * np.cos(k * X))[None],
+                        1.0 + a[2] * np.cos(k * X))
+    step = classic_rk4(model.rhs, 0.01)
+    for _ in range(100):
+        y = step(y)
+    r, v, T = model.primitives(y)
+    got = np.array([2 * np.mean(f * np.exp(-1j * k * X)) for f in (r - 1.0, v[0], T - 1.0)])
+    m = interp.multiplier[0, k].imag
+    assert abs(m - k * ker.fhat(k, 1)) > 0.03 * m      # 4 % apart at this coarse sampling
+    pred = linear.evolve(m, 1.0, a, **params)
+    assert np.max(np.abs(got - pred)) <= 1e-5 * amp
+    wrong = linear.evolve(k * ker.fhat(k, 1), 1.0, a, **params)
+    assert np.max(np.abs(got - wrong)) > 1e-3 * amp
