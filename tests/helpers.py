@@ -15,3 +15,33 @@ def assert_conserved(model, y, dt, steps, stepper=None):
     drift = np.abs(model.totals(y) - totals0) / scale
     assert np.all(drift <= 1e-12), drift
     return y
+
+
+def run_mode_1d(model, k, amplitudes, dt, steps):
+    """Start a 1D model at rest plus ``(δρ, δv, δT) cos(kx)`` about ρ0 = T0 = 1, march ``steps``
+    RK4 steps of ``dt``, and return the complex amplitudes of δρ, δv, δT (e^{ikx} convention)."""
+    from inthydro.stepping import classic_rk4
+
+    (X,) = model.grid.mesh()
+    wave = np.cos(k * X)
+    y = model.conserved(1.0 + amplitudes[0] * wave, (amplitudes[1] * wave)[None],
+                        1.0 + amplitudes[2] * wave)
+    step = classic_rk4(model.rhs, dt)
+    for _ in range(steps):
+        y = step(y)
+    r, v, T = model.primitives(y)
+    return np.array([2 * np.mean(f * np.exp(-1j * k * X)) for f in (r - 1.0, v[0], T - 1.0)])
+
+
+#: the fluid of the linear-mode tests, as EQUATIONS.md §4's parameters …
+LINEAR_PARAMS = dict(rho0=1.0, T0=1.0, gas_constant=1.0, gamma=5 / 3, viscosity=0.05,
+                     bulk_viscosity=0.01, conductivity=0.07)
+
+
+def linear_fluid():
+    """… and as the models' equation of state and transport."""
+    from inthydro.fluid import IdealGas, Transport
+
+    p = LINEAR_PARAMS
+    return (IdealGas(p["gas_constant"], p["gamma"]),
+            Transport(p["viscosity"], p["bulk_viscosity"], p["conductivity"]))

@@ -10,7 +10,7 @@ from inthydro.models import linear
 from inthydro.models.integral import IntegralModel
 from inthydro.stepping import classic_rk4
 
-from helpers import assert_conserved
+from helpers import LINEAR_PARAMS, assert_conserved, linear_fluid, run_mode_1d
 from reference_integral import DirectIntegralModel
 
 
@@ -162,19 +162,11 @@ def test_lattice_linear_modes_use_the_lattice_multiplier():
     grid = inthydro.Grid((16,), L)
     ker = inthydro.kernel("wendland-c2", 2 * L / 16)        # support = 2 cells
     interp = inthydro.Interpolant(grid, ker, "lattice")
-    params = dict(rho0=1.0, T0=1.0, gas_constant=1.0, gamma=5 / 3, viscosity=0.05,
-                  bulk_viscosity=0.01, conductivity=0.07)
-    model = IntegralModel(interp, IdealGas(1.0, 5 / 3), Transport(0.05, 0.01, 0.07))
-    (X,) = grid.mesh()
+    params = LINEAR_PARAMS
+    model = IntegralModel(interp, *linear_fluid())
     k, amp = 3, 1e-6
     a = amp * np.array([1.0, 0.3, -0.5])
-    y = model.conserved(1.0 + a[0] * np.cos(k * X), (a[1] * np.cos(k * X))[None],
-                        1.0 + a[2] * np.cos(k * X))
-    step = classic_rk4(model.rhs, 0.01)
-    for _ in range(100):
-        y = step(y)
-    r, v, T = model.primitives(y)
-    got = np.array([2 * np.mean(f * np.exp(-1j * k * X)) for f in (r - 1.0, v[0], T - 1.0)])
+    got = run_mode_1d(model, k, a, 0.01, 100)
     m = interp.multiplier[0, k].imag
     assert abs(m - k * ker.fhat(k, 1)) > 0.03 * m      # 4 % apart at this coarse sampling
     pred = linear.evolve(m, 1.0, a, **params)

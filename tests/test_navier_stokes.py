@@ -11,9 +11,8 @@ from inthydro.fluid import IdealGas, Transport, VanDerWaals
 from inthydro.models import linear
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.stepping import classic_rk4
 
-from helpers import assert_conserved
+from helpers import LINEAR_PARAMS, assert_conserved, linear_fluid, run_mode_1d
 
 
 def _smooth_state(model):
@@ -62,22 +61,13 @@ def test_fft_count_per_evaluation_is_the_documented_one(shape, forward, inverse)
 def test_small_amplitude_run_follows_the_exact_linear_modes():
     """EQUATIONS.md §4 with k_eff = k: the reference is the linearized Navier-Stokes-Fourier."""
     grid = inthydro.Grid((16,), 2 * math.pi)
-    params = dict(rho0=1.0, T0=1.0, gas_constant=1.0, gamma=5 / 3, viscosity=0.05,
-                  bulk_viscosity=0.01, conductivity=0.07)
-    model = NavierStokesModel(grid, IdealGas(1.0, 5 / 3), Transport(0.05, 0.01, 0.07))
-    (X,) = grid.mesh()
+    params = LINEAR_PARAMS
+    model = NavierStokesModel(grid, *linear_fluid())
     k, amp = 3, 1e-6
     a = amp * np.array([1.0, 0.3, -0.5])
-    phase = k * X
-    y = model.conserved(1.0 + a[0] * np.cos(phase), (a[1] * np.cos(phase))[None],
-                        1.0 + a[2] * np.cos(phase))
-    step = classic_rk4(model.rhs, 0.005)
-    for _ in range(200):
-        y = step(y)
-    r, v, T = model.primitives(y)
-    got = [2 * np.mean(f * np.exp(-1j * phase)) for f in (r - 1.0, v[0], T - 1.0)]
+    got = run_mode_1d(model, k, a, 0.005, 200)
     pred = linear.evolve(float(k), 1.0, a, **params)
-    assert np.max(np.abs(np.array(got) - pred)) <= 1e-5 * amp
+    assert np.max(np.abs(got - pred)) <= 1e-5 * amp
 
 
 def _taylor_green(n, dealias, t_end=1.0, dt=0.005):

@@ -45,20 +45,19 @@ def _bool(key, value):
     return value
 
 
-def _ints(key, value):
-    items = value if isinstance(value, list) else [value]
-    try:
-        return [_int(key, v) for v in items] if items else _int(key, value)
-    except ValueError:
-        raise ValueError(f"{key}={value!r}: must be an integer or a list of integers") from None
+def _list_of(convert, what):
+    """A converter for one value or a list of values, each read by ``convert``."""
+    def converter(key, value):
+        items = value if isinstance(value, list) else [value]
+        try:
+            return [convert(key, v) for v in items] if items else convert(key, value)
+        except ValueError:
+            raise ValueError(f"{key}={value!r}: must be {what}") from None
+    return converter
 
 
-def _floats(key, value):
-    items = value if isinstance(value, list) else [value]
-    try:
-        return [_float(key, v) for v in items] if items else _float(key, value)
-    except ValueError:
-        raise ValueError(f"{key}={value!r}: must be a finite number or a list of them") from None
+_ints = _list_of(_int, "an integer or a list of integers")
+_floats = _list_of(_float, "a finite number or a list of them")
 
 
 def _positive(key, value):

@@ -37,6 +37,9 @@ class IntegralModel(FluidModel):
     and ``+d + 1`` inverse (I[g], I·(g v)), one whose ``h`` is neither T nor 1 ``+1`` forward and
     ``+d`` inverse; zero viscosity drops the force (``-d`` inverse), zero conductivity ``-1``;
     dealiasing ``+(d+2)`` each way.  :meth:`fft_count` returns the numbers for this instance.
+
+    The batches live in the transforms' workspaces, shared by every model on the same transforms
+    and batch size: evaluations may follow one another but must not run concurrently.
     """
 
     def __init__(self, interpolant, eos, transport):
