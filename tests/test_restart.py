@@ -80,6 +80,8 @@ def test_a_run_killed_with_sigkill_keeps_its_frames_and_restarts(tmp_path):
         frames += line.startswith("frame written")
         if frames == 3:
             break
+    with xr.open_dataset(killed) as live:   # readable while the run goes on (no HDF5 lock)
+        assert live.sizes["time"] >= 4 and live.attrs["status"] == "running"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert proc.returncode == -signal.SIGKILL

@@ -170,6 +170,10 @@ def _warn(message, category, filename, lineno, file=None, line=None):
 
 
 def main(argv=None):
+    # HDF5 locks a file open for writing against every reader; without the lock, xarray or ncview
+    # can open a run's file while the run goes on (each frame is flushed as it completes).  Read
+    # once by HDF5 when it loads, so set before netCDF4 is first imported.
+    os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
