@@ -7,6 +7,11 @@ Public API::
     kernel(name, r0)                        a radial kernel f, W, fhat, moments (Eqs. 1-6, 30-32)
     kernels()                               the kernel names
     Interpolant(grid, kernel, quadrature)   I[A] = grad(f * A): grad, div, div_tensor (Eq. 1)
+
+and, by module: ``fluid`` (separable equations of state, transport laws), ``models.integral``
+(Eqs. 10-12), ``models.navier_stokes`` (the reference, Eqs. 7-9), ``models.linear`` (exact
+linear modes), ``simulation`` (marching), ``cases`` (case files), ``io`` (netCDF, plots),
+``study`` (convergence sweeps); the command line is ``inthydro run | plot | converge | kernels``.
 """
 from importlib.metadata import PackageNotFoundError, version as _version
 
