@@ -58,6 +58,17 @@ def main(argv=None):
          "k_eff_max": (("kernel", "d"), keff.max(axis=2), {"long_name": "max k fhat(k) (1/r0)", "units": "1"}),
          "k_at_max": (("kernel", "d"), kr0[keff.argmax(axis=2)], {"long_name": "k r0 of max k_eff", "units": "1"})},
         coords={"kernel": names, "d": [1, 2, 3], "kr0": kr0})
+    # a grid of spacing Δx carries k up to π/Δx along an axis (√d π/Δx on the diagonal): with
+    # r0/Δx cells per r0 it holds a mode at the first zero of f̂ when zero < √d π r0/Δx
+    r0_dx = np.array([1.0, 2.0, 4.0, 8.0])
+    reach = np.sqrt(np.array([1.0, 2.0, 3.0]))[:, None] * np.pi * r0_dx[None, :]
+    frozen = np.where(np.isfinite(zero)[:, :, None], zero[:, :, None] < reach[None], False)
+    ds["grid_max_kr0"] = (("d", "r0_over_dx"), reach,
+                          {"long_name": "largest |k| r0 on a grid with r0/dx cells per r0", "units": "1"})
+    ds["grid_has_frozen_mode"] = (("kernel", "d", "r0_over_dx"), frozen.astype("i1"),
+                                  {"long_name": "1 where the grid holds a mode at a zero of fhat "
+                                   "(k_eff = 0: invisible to the equations)", "units": "1"})
+    ds = ds.assign_coords(r0_over_dx=r0_dx)
     ds.attrs.update(title="Dispersion of the integral laws: k_eff, sound speed and damping",
                     fluid=str(FLUID))
 
@@ -68,6 +79,11 @@ def main(argv=None):
         axes[1].plot(kr0, speed[i, 1], label=name)
         axes[2].semilogy(kr0, np.maximum(damping[i, 1], 1e-12), label=name)
     axes[0].plot(kr0, kr0, "k:", lw=0.8, label="k (Navier-Stokes)")
+    for q in r0_dx:   # the largest |k| r0 along an axis of a grid with q cells per r0
+        if np.pi * q <= kr0[-1]:
+            for ax in axes[:2]:
+                ax.axvline(np.pi * q, color="0.6", lw=0.6, ls="--")
+            axes[0].text(np.pi * q, 3.85, f" r0/Δx = {q:g}", fontsize=7, color="0.4")
     axes[0].set_ylim(-0.5, 4)
     axes[0].axhline(0, color="k", lw=0.5)
     axes[1].axhline(0, color="k", lw=0.5)
@@ -77,6 +93,8 @@ def main(argv=None):
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     save(ds, fig, args)
+    frozen_names = [n for n in names if ds.grid_has_frozen_mode.sel(kernel=n).any()]
+    print("kernels with a frozen grid mode at r0/dx <= 8: " + (", ".join(frozen_names) or "none"))
     print("max k_eff r0 (d = 2): " + ", ".join(f"{n} {v:.3f} at k r0 = {a:.2f}" for n, v, a in
                                                zip(names, ds.k_eff_max.sel(d=2).values, ds.k_at_max.sel(d=2).values)))
     return ds

@@ -48,6 +48,10 @@ def test_dispersion_knows_the_zeros_and_the_exponential_limit(results):
         assert np.isnan(ds.first_zero.sel(kernel="wendland-c2")).all()  # positive definite
         k = ds.k_eff.sel(kernel="exponential", d=2)
         assert float(k[-1]) == pytest.approx(1.0, abs=0.01)             # k/sqrt(1+k²) -> 1/r0
+        frozen = ds.grid_has_frozen_mode
+        assert frozen.sel(kernel="cubic-spline", d=2, r0_over_dx=4.0) == 1      # 11.38 < 4√2 π
+        assert frozen.sel(kernel="cubic-spline", r0_over_dx=2.0).sum() == 0
+        assert frozen.sel(kernel="wendland-c4").sum() == 0
         speed = ds.phase_speed.sel(kernel="gaussian", d=2)
         assert float(speed[0]) == pytest.approx(1.0, abs=1e-3) and float(speed[-1]) < 1e-6
 

@@ -30,7 +30,7 @@ def test_conservation_to_round_off_over_1000_steps(quadrature):
     assert np.abs(y - model.conserved(rho, v, T)).max() > 1e-3  # the flow did evolve
 
 
-@pytest.mark.parametrize("name,r0", [("exponential", 0.3), ("gaussian", 0.5)])
+@pytest.mark.parametrize("name,r0", [("exponential", 0.3), ("gaussian", 0.33)])
 def test_small_amplitude_run_follows_the_exact_linear_modes(name, r0):
     """Sound + heat (longitudinal) and shear modes of EQUATIONS.md §4 with k_eff = k f̂(k)."""
     L = 2 * math.pi
