@@ -14,9 +14,8 @@ class Clock:
 
 def _report(tty, quiet=False):
     stream, clock = io.StringIO(), Clock()
-    p = Progress(0.0, 10.0, stream=stream, quiet=quiet, tty=tty, interval=5.0, refresh=2.0,
-                 clock=clock)
-    p.start(0.0, 0)
+    p = Progress(stream=stream, quiet=quiet, tty=tty, interval=5.0, refresh=2.0, clock=clock)
+    p.start(0.0, 0, 10.0)
     for step in range(1, 41):       # 40 steps of 0.1 in 4 s of wall time
         clock.now += 0.1
         p.update(0.1 * step, step, 0.1, 3e-16, frame=step % 20 == 0)

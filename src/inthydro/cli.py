@@ -50,10 +50,8 @@ def _cmd_run(args):
     from .driver import run_case
     from .progress import Progress
     from .simulation import RunFailure
-    from .cases import load
 
-    case, _ = load(args.case, args.set)   # fail on bad input before any work
-    progress = Progress(0.0, case["time"]["t_end"], quiet=args.quiet)
+    progress = Progress(quiet=args.quiet)
     history = " ".join(["inthydro"] + list(args.argv))
     try:
         out, steps = run_case(args.case, args.set, args.out, args.overwrite, restart=args.restart,

@@ -70,7 +70,7 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
     else:
         writer = FrameWriter(out, model, case, text, overwrite=overwrite, history=history)
     if progress is not None:
-        progress.start(t, step)
+        progress.start(t, step, run.times[-1])
     with writer:
         if not append:
             writer.sample(t, step, diagnostics(model, y))

@@ -24,12 +24,12 @@ class Progress:
     second; otherwise a line is written every ``interval`` seconds and at each frame.
     ``quiet`` silences everything."""
 
-    def __init__(self, t_start, t_end, stream=None, quiet=False, tty=None, interval=10.0,
-                 refresh=5.0, clock=time.monotonic):
+    def __init__(self, stream=None, quiet=False, tty=None, interval=10.0, refresh=5.0,
+                 clock=time.monotonic):
         self.stream = stream if stream is not None else sys.stderr
         self.quiet = quiet
         self.tty = self.stream.isatty() if tty is None else tty
-        self.t_start, self.t_end = t_start, t_end
+        self.t_start = self.t_end = 0.0
         self.interval, self.refresh = interval, refresh
         self.clock = clock
         self.wall0 = clock()
@@ -37,9 +37,10 @@ class Progress:
         self._last = -float("inf")
         self._drawn = False
 
-    def start(self, t, step):
-        """The run (or its restarted part) begins at time ``t`` after ``step`` steps."""
-        self.t_start, self.steps0, self.wall0 = t, step, self.clock()
+    def start(self, t, step, t_end):
+        """The run (or its restarted part) goes from time ``t``, after ``step`` steps, to ``t_end``."""
+        self.t_start, self.t_end = t, t_end
+        self.steps0, self.wall0 = step, self.clock()
 
     def line(self, t, step, dt, drift):
         """The report's text (without bar)."""
