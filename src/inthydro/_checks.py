@@ -2,8 +2,18 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
+
+
+def refuse_existing(name, path, overwrite):
+    """``ValueError("name='path': file exists …")`` unless ``overwrite`` or ``path`` is new:
+    nothing already written is replaced without being asked."""
+    path = os.fspath(path)
+    if os.path.exists(path) and not overwrite:
+        raise ValueError(f"{name}={path!r}: file exists (pass --overwrite to replace it)")
+    return path
 
 
 def finite_number(name, value, above=None, at_least=None) -> float:

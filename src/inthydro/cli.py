@@ -14,7 +14,9 @@ import warnings
 import numpy as np
 
 from . import __version__
+from ._checks import refuse_existing
 from .smoothing import kernel, kernel_names
+from .study import REFERENCES
 
 
 def kernel_table(kmax_r0: float = 30.0) -> str:
@@ -94,8 +96,8 @@ def _cmd_converge(args):
     from .study import converge, plot_study
 
     # the study file itself is rewritten on purpose: a study run again resumes from its cache
-    if args.plot is not None and os.path.exists(args.plot) and not args.overwrite:
-        raise ValueError(f"plot={args.plot!r}: file exists (pass --overwrite to replace it)")
+    if args.plot is not None:
+        refuse_existing("plot", args.plot, args.overwrite)
     log = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     ds = converge(args.case, args.r0, args.n, args.kernel, args.quadrature or ["continuum"],
                   args.reference, args.set, args.out, log=log)
@@ -152,7 +154,7 @@ def build_parser():
     p.add_argument("--kernel", type=_list(str, "kernel"), metavar="LIST", help="kernels (default: the case's)")
     p.add_argument("--quadrature", type=_list(str, "quadrature"), metavar="LIST",
                    help="continuum and/or lattice (default continuum)")
-    p.add_argument("--reference", default="navier-stokes", choices=["navier-stokes", "analytic", "finest"])
+    p.add_argument("--reference", default="navier-stokes", choices=REFERENCES)
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a case key (repeatable)")
     p.add_argument("--out", required=True, metavar="STUDY.nc", help="the study's Dataset")

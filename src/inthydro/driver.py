@@ -55,15 +55,15 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
         out = Path(out) if out is not None else Path(Path(path).stem + ".nc")
         append = False
     targets = [target for target in run.times if target > t * (1 + 1e-12) + 1e-300]
-    # drift relative to Σ|ρ|, Σ|j| (all components together: one may vanish) and Σ|e|
-    scale = np.abs(y).reshape(y.shape[0], -1).sum(axis=1)
+    # drift relative to ∫|ρ|, ∫|j| (all components together: one may vanish) and ∫|e|
+    scale = model.totals(np.abs(y))
     scale[1:-1] = scale[1:-1].sum()
     scale[scale == 0] = 1.0
-    totals0 = y.reshape(y.shape[0], -1).sum(axis=1)
+    totals0 = model.totals(y)
 
     def drift(y):
         """The largest relative drift of the conserved totals since this run began."""
-        return float(np.max(np.abs(y.reshape(y.shape[0], -1).sum(axis=1) - totals0) / scale))
+        return float(np.max(np.abs(model.totals(y) - totals0) / scale))
 
     if append:
         writer = FrameWriter.append(out, model, history=history)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from .stepping import STEPPERS, cfl_timestep, next_step
+from .stepping import cfl_timestep, next_step, stepper_named
 
 
 class RunFailure(RuntimeError):
@@ -29,15 +29,13 @@ class Simulation:
     ``dt = cfl / max(model.rates(y))`` recomputed every step."""
 
     def __init__(self, model, integrator="rk4", dt=None, cfl=None):
-        if integrator not in STEPPERS:
-            raise ValueError(f"integrator={integrator!r}: must be one of {', '.join(STEPPERS)}")
+        self._make_step = stepper_named(integrator)
         if (dt is None) == (cfl is None):
             raise ValueError(f"dt={dt!r}, cfl={cfl!r}: give exactly one of dt and cfl")
         self.model = model
         self.integrator = integrator
         self.dt = dt
         self.cfl = cfl
-        self._make_step = STEPPERS[integrator]
         self._steps = {}
 
     def dt_limit(self, y):

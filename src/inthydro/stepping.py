@@ -37,11 +37,16 @@ def ssp_rk3(rhs, dt):
 STEPPERS = {"rk4": classic_rk4, "ssp-rk3": ssp_rk3}
 
 
-def stepper(name, rhs, dt):
-    """The stepper called ``name`` (``rk4`` or ``ssp-rk3``) for ``rhs`` and ``dt``."""
+def stepper_named(name):
+    """The stepper factory called ``name`` (``rk4`` or ``ssp-rk3``): ``(rhs, dt) -> step``."""
     if name not in STEPPERS:
         raise ValueError(f"integrator={name!r}: must be one of {', '.join(STEPPERS)}")
-    return STEPPERS[name](rhs, dt)
+    return STEPPERS[name]
+
+
+def stepper(name, rhs, dt):
+    """The stepper called ``name`` (``rk4`` or ``ssp-rk3``) for ``rhs`` and ``dt``."""
+    return stepper_named(name)(rhs, dt)
 
 
 def cfl_timestep(rates, cfl):

@@ -81,26 +81,28 @@ def run_all(cases, cache, workers=None, log=None):
             results[i] = hit
     if log is not None:
         log(f"{len(cases)} runs: {len(cases) - len(todo)} from {cache}, {len(todo)} to do")
-    workers = workers or available_cores()
-    if todo and workers > 1 and len(todo) > 1:
+    for done, (i, result) in enumerate(_finished(cases, todo, workers or available_cores()), 1):
+        results[i] = result
+        _store(cache, cases[i], *result)
+        if log is not None:
+            log(f"run {done}/{len(todo)} done in {result[1]:.1f} s: {_describe(cases[i])}")
+    return [results[i] for i in range(len(cases))]
+
+
+def _finished(cases, todo, workers):
+    """``(index, (state, seconds))`` of each case in ``todo`` as it finishes: in a process pool
+    when there are workers and runs enough, else one after another here."""
+    if workers > 1 and len(todo) > 1:
         # spawned, not forked: a fork would inherit FFTW's thread pool without its threads
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
                                  mp_context=context) as pool:
             futures = {pool.submit(run_final_state, cases[i]): i for i in todo}
-            for done, future in enumerate(as_completed(futures), 1):
-                i = futures[future]
-                results[i] = future.result()
-                _store(cache, cases[i], *results[i])
-                if log is not None:
-                    log(f"run {done}/{len(todo)} done in {results[i][1]:.1f} s: {_describe(cases[i])}")
+            for future in as_completed(futures):
+                yield futures[future], future.result()
     else:
-        for done, i in enumerate(todo, 1):
-            results[i] = run_final_state(cases[i])
-            _store(cache, cases[i], *results[i])
-            if log is not None:
-                log(f"run {done}/{len(todo)} done in {results[i][1]:.1f} s: {_describe(cases[i])}")
-    return [results[i] for i in range(len(cases))]
+        for i in todo:
+            yield i, run_final_state(cases[i])
 
 
 def _describe(case):
@@ -111,15 +113,6 @@ def _describe(case):
 
 
 # ---- errors and orders -----------------------------------------------------------------------
-def fields(model, y):
-    """``{name: array}``: ρ, v components, T, p, e of a state."""
-    rho, v, T = model.primitives(y)
-    out = {"rho": rho}
-    out.update({f"v{ax}": v[a] for a, ax in enumerate(model.grid.axes)})
-    out.update(T=T, p=model.eos.pressure(rho, T), e=y[model.ndim + 1])
-    return out
-
-
 def resample(y, shape):
     """Spectral resampling of a periodic state (components first) onto ``shape``: exact for a
     field without modes at or above the coarser grid's Nyquist wavenumber (dropped: it has no
@@ -242,7 +235,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=("continuum",),
     ref_finals = dict(zip(ref_cases, results[len(cases):]))
 
     models = {n: build(variant("navier-stokes", grid_case[n])).model for n in ns}
-    names = list(fields(models[ns[0]], results[0][0]))
+    names = list(models[ns[0]].fields(results[0][0]))
     shape = (len(kernels), len(quadratures), len(r0s), len(ns))
     data = {f"error_{norm}_{f}": np.full(shape, np.nan) for norm in ("l2", "linf") for f in names}
     seconds = np.full(shape, np.nan)
@@ -258,7 +251,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=("continuum",),
             if (kn, q, r0, n) == finest:
                 continue
             ref = resample(finals[finest][0], _grid_shape(n, d))
-        a, b = fields(models[n], y), fields(models[n], ref)
+        a, b = models[n].fields(y), models[n].fields(ref)
         for f in names:
             diff = a[f] - b[f]
             data[f"error_l2_{f}"][i] = math.sqrt(float(np.mean(diff * diff)))
@@ -270,28 +263,10 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=("continuum",),
                     coords={"kernel": kernels, "quadrature": quadratures, "r0": r0s, "n": ns})
     ds["run_time"] = (dims, seconds, {"long_name": "wall time of the run", "units": "s"})
     for name in list(data):
-        err = ds[name].values
         if len(r0s) > 1:
-            order = np.full((len(kernels), len(quadratures), len(ns)), np.nan)
-            stderr = np.full_like(order, np.nan)
-            for i in np.ndindex(order.shape):
-                order[i], stderr[i] = fit_order(r0s, err[i[0], i[1], :, i[2]])
-            base_name = name.replace("error_", "order_r0_")
-            ds[base_name] = (("kernel", "quadrature", "n"), order,
-                             {"long_name": f"fitted order in r0 of {name}", "units": "1"})
-            ds[base_name + "_stderr"] = (("kernel", "quadrature", "n"), stderr,
-                                         {"long_name": f"standard error of {base_name}", "units": "1"})
+            _add_orders(ds, name, "r0", np.asarray(r0s, float), "r0")
         if len(ns) > 1:
-            order = np.full((len(kernels), len(quadratures), len(r0s)), np.nan)
-            stderr = np.full_like(order, np.nan)
-            for i in np.ndindex(order.shape):
-                slope, stderr[i] = fit_order(1.0 / np.asarray(ns, float), err[i[0], i[1], i[2], :])
-                order[i] = slope
-            base_name = name.replace("error_", "order_n_")
-            ds[base_name] = (("kernel", "quadrature", "r0"), order,
-                             {"long_name": f"fitted order in 1/n of {name}", "units": "1"})
-            ds[base_name + "_stderr"] = (("kernel", "quadrature", "r0"), stderr,
-                                         {"long_name": f"standard error of {base_name}", "units": "1"})
+            _add_orders(ds, name, "n", 1.0 / np.asarray(ns, float), "1/n")
     ds.attrs.update({"Conventions": "CF-1.10", "title": f"inthydro convergence study of {case_path}",
                      "reference": reference, "case": dumps(base),
                      "source": "inthydro converge"})
@@ -300,6 +275,20 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=("continuum",),
         ds.to_netcdf(tmp)
         os.replace(tmp, out)
     return ds
+
+
+def _add_orders(ds, name, dim, x, label):
+    """``order_<dim>_…`` and its ``_stderr``: the slope of ``log ds[name]`` against ``log x``
+    along ``dim``, for every value of the other dimensions."""
+    fits = np.apply_along_axis(lambda err: fit_order(x, err), ds[name].dims.index(dim),
+                               ds[name].values)
+    dims = tuple(dm for dm in ds[name].dims if dm != dim)
+    order_name = name.replace("error_", f"order_{dim}_")
+    axis = ds[name].dims.index(dim)
+    ds[order_name] = (dims, np.take(fits, 0, axis=axis),
+                      {"long_name": f"fitted order in {label} of {name}", "units": "1"})
+    ds[order_name + "_stderr"] = (dims, np.take(fits, 1, axis=axis),
+                                  {"long_name": f"standard error of {order_name}", "units": "1"})
 
 
 def plot_study(ds, out, field=None):

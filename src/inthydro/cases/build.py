@@ -51,6 +51,8 @@ def build(case):
     depend on other keys are written into ``case``: ``time.cfl = 0.5`` when no ``dt`` is given,
     ``output.every = t_end``."""
     g, kc, mc, fc, ic, tc = (case[s] for s in ("grid", "kernel", "model", "fluid", "initial", "time"))
+    if "dt" in tc and "cfl" in tc:
+        raise ValueError(f"time.dt={tc['dt']!r}, time.cfl={tc['cfl']!r}: give one of them, not both")
     shape, length = g["shape"], g["length"]
     if len(length) == 1:
         length = length * len(shape)
@@ -86,8 +88,6 @@ def build(case):
                          f"index {tuple(int(i) for i in bad[1])}")
     if mc["dealias"]:  # start in the space the tendencies live in
         state = transforms.inverse(transforms.forward(state) * grid.dealias_mask)
-    if "dt" in tc and "cfl" in tc:
-        raise ValueError(f"time.dt={tc['dt']!r}, time.cfl={tc['cfl']!r}: give one of them, not both")
     if "dt" not in tc:
         tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")

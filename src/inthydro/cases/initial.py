@@ -23,8 +23,7 @@ def initial_condition(name):
 
 def solve_temperature(eos, rho, p, T_guess=1.0):
     """``T`` with ``P(ρ, T) = p`` (Newton; one step when P is linear in T)."""
-    T = np.full(np.broadcast(rho, p).shape, float(T_guess)) if np.ndim(p) or np.ndim(rho) \
-        else float(T_guess)
+    T = np.full(np.broadcast(rho, p).shape, float(T_guess))
     for _ in range(50):
         dT = (eos.pressure(rho, T) - p) / eos.dP_dT(rho, T)
         T = T - dT

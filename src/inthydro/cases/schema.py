@@ -12,6 +12,10 @@ import math
 import tomllib
 from pathlib import Path
 
+from ..interpolant import QUADRATURES, WEIGHTS
+from ..stepping import STEPPERS
+from .build import EOS
+
 REQUIRED = object()
 #: absent unless given: TOML has no null
 OPTIONAL = object()
@@ -112,11 +116,11 @@ TWO_PI = 2.0 * math.pi
 SCHEMA = {
     "grid": {"shape": (REQUIRED, _shape), "length": ([TWO_PI], _lengths)},
     "kernel": {"name": ("exponential", _kernel_name), "r0": (OPTIONAL, _positive),
-               "quadrature": ("continuum", _choice("continuum", "lattice")),
-               "weight": ("volume", _choice("volume", "eq29"))},
+               "quadrature": ("continuum", _choice(*QUADRATURES)),
+               "weight": ("volume", _choice(*WEIGHTS))},
     "model": {"equations": ("integral", _choice("integral", "navier-stokes")),
               "dealias": (False, _bool), "backend": ("", _str)},
-    "fluid": {"eos": ("ideal", _choice("ideal", "van-der-waals")), "gas_constant": (1.0, _positive),
+    "fluid": {"eos": ("ideal", _choice(*EOS)), "gas_constant": (1.0, _positive),
               "gamma": (5.0 / 3.0, _float), "a": (0.0, _float), "b": (0.0, _float),
               "viscosity": (0.0, _float), "bulk_viscosity": (0.0, _float),
               "conductivity": (0.0, _float), "temperature_exponent": (0.0, _float),
@@ -126,7 +130,7 @@ SCHEMA = {
                 "pressure": (OPTIONAL, _positive), "mode": (1, _counting),
                 "velocity": (1.0, _float), "thickness": (0.1, _positive), "width": (0.5, _positive)},
     "time": {"t_end": (REQUIRED, _positive), "dt": (OPTIONAL, _positive),
-             "cfl": (OPTIONAL, _positive), "integrator": ("rk4", _choice("rk4", "ssp-rk3"))},
+             "cfl": (OPTIONAL, _positive), "integrator": ("rk4", _choice(*STEPPERS))},
     "output": {"every": (OPTIONAL, _positive), "diagnostics_every": (10, _counting),
                "title": ("", _str), "units": ("nondimensional", _choice("nondimensional", "SI"))},
 }

@@ -24,6 +24,16 @@ class Transport:
                 f"reference_temperature={self.reference_temperature})")
 
     @property
+    def viscous(self) -> bool:
+        """η0 or ζ0 nonzero: the stress terms of Eqs. 11-12 are there."""
+        return self.viscosity != 0.0 or self.bulk_viscosity != 0.0
+
+    @property
+    def conducting(self) -> bool:
+        """κ0 nonzero: the heat current of Eq. 12 is there."""
+        return self.conductivity != 0.0
+
+    @property
     def constant(self) -> bool:
         return self.temperature_exponent == 0.0
 

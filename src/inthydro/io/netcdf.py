@@ -25,6 +25,7 @@ import netCDF4
 import numpy as np
 
 from .. import __version__
+from .._checks import refuse_existing
 from ..cases.schema import dumps, flatten
 from ..diagnostics import DIAGNOSTICS, names as diagnostic_names
 
@@ -60,9 +61,7 @@ class FrameWriter:
     unless ``overwrite``); :meth:`append` reopens a file to continue it."""
 
     def __init__(self, path, model, case, case_text="", overwrite=False, history=None):
-        path = os.fspath(path)
-        if os.path.exists(path) and not overwrite:
-            raise ValueError(f"out={path!r}: file exists (pass --overwrite to replace it)")
+        path = refuse_existing("out", path, overwrite)
         self.path, self.model = path, model
         grid = model.grid
         system = case["output"]["units"]
@@ -140,16 +139,11 @@ class FrameWriter:
     def write(self, t, y, step):
         """Append the frame of state ``y`` at time ``t`` (after ``step`` steps) and the buffered
         diagnostics, and flush them to disk."""
-        ds, model, n = self._ds, self.model, self.frames
-        rho, v, T = model.primitives(y)
+        ds, n = self._ds, self.frames
         ds["time"][n] = t
         ds["step"][n] = step
-        ds["rho"][n] = rho
-        for a, ax in enumerate(model.grid.axes):
-            ds[f"v{ax}"][n] = v[a]
-        ds["T"][n] = T
-        ds["p"][n] = model.eos.pressure(rho, T)
-        ds["e"][n] = y[model.ndim + 1]
+        for name, field in self.model.fields(y).items():
+            ds[name][n] = field
         self._write_samples()
         ds.sync()
         self.frames += 1

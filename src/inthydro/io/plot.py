@@ -11,6 +11,7 @@ import os
 
 import numpy as np
 
+from .._checks import refuse_existing
 from ..diagnostics import names as diagnostic_names
 
 COLORMAPS = {"rho": "viridis", "T": "inferno", "p": "magma", "e": "cividis"}
@@ -34,9 +35,7 @@ def plot_file(path, out, var=None, time=None, overwrite=False):
     the last) into the image ``out``; returns the time drawn (None for time series)."""
     import xarray as xr
 
-    out = os.fspath(out)
-    if os.path.exists(out) and not overwrite:
-        raise ValueError(f"out={out!r}: file exists (pass --overwrite to replace it)")
+    out = refuse_existing("out", out, overwrite)
     try:
         ds = xr.open_dataset(path)
     except (OSError, ValueError) as exc:

@@ -39,6 +39,14 @@ class FluidModel:
         e = 0.5 * rho * np.sum(v * v, axis=0) + self.eos.internal_energy(rho, T)
         return np.concatenate([rho[None], rho * v, e[None]])
 
+    def fields(self, y):
+        """``{name: array}`` of the output fields: ``rho``, ``vx…``, ``T``, ``p`` and ``e``."""
+        rho, v, T = self.primitives(y)
+        out = {"rho": rho}
+        out.update({f"v{ax}": v[a] for a, ax in enumerate(self.grid.axes)})
+        out.update(T=T, p=self.eos.pressure(rho, T), e=y[self.ndim + 1])
+        return out
+
     def totals(self, y):
         """``∫ ρ, ∫ j, ∫ e`` over the box (cell sums times the cell volume)."""
         return y.reshape(y.shape[0], -1).sum(axis=1) * self.grid.cell_volume

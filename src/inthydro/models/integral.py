@@ -51,8 +51,7 @@ class IntegralModel(FluidModel):
         self.max_wavenumber = interpolant.max_wavenumber
         d = self.ndim
         tr = transport
-        self._viscous = tr.viscosity != 0.0 or tr.bulk_viscosity != 0.0
-        self._heat = tr.conductivity != 0.0
+        self._viscous, self._heat = tr.viscous, tr.conducting
         self._variable = not tr.constant and (self._viscous or self._heat)
         structure = eos.structure
         if structure is None:  # claims nothing: every g general; h ≡ 1 where terms() says None

@@ -54,8 +54,7 @@ class NavierStokesModel(FluidModel):
         self.max_wavenumber = float(np.sqrt(np.max(np.sum(np.abs(ik) ** 2, axis=0))))
         d = grid.ndim
         tr = transport
-        self._viscous = tr.viscosity != 0.0 or tr.bulk_viscosity != 0.0
-        self._heat = tr.conductivity != 0.0
+        self._viscous, self._heat = tr.viscous, tr.conducting
         self._pairs = [(a, b) for a in range(d) for b in range(a, d)]   # symmetric flux entries
         first, fluxes = Slots(), Slots()
         first.add("j", d)
