@@ -1,6 +1,7 @@
 """Argument checks shared by every constructor: one message shape, naming the argument."""
 from __future__ import annotations
 
+import difflib
 import math
 import os
 
@@ -27,3 +28,10 @@ def finite_number(name, value, above=None, at_least=None) -> float:
     if not ok:
         raise ValueError(f"{name}={value!r}: must be a finite number{bound}")
     return float(value)
+
+
+def did_you_mean(word, options) -> str:
+    """`` (did you mean 'x'?)`` for the option closest to ``word``, or ``""``: the one hint every
+    unknown key, section or value gets."""
+    near = difflib.get_close_matches(str(word), [str(o) for o in options], n=1)
+    return f" (did you mean {near[0]!r}?)" if near else ""

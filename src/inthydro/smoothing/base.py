@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import special
 
-from .._checks import finite_number
+from .._checks import did_you_mean, finite_number
 
 DIMENSIONS = (1, 2, 3)
 
@@ -263,8 +263,6 @@ def kernel(name, r0, **options):
         from .profile import ProfileKernel
         return ProfileKernel(name, r0, **options)
     if name not in _KERNELS:
-        import difflib
-        close = difflib.get_close_matches(str(name), _KERNELS, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ValueError(f"name={name!r}: unknown kernel{hint}; known: {', '.join(_KERNELS)}")
+        raise ValueError(f"name={name!r}: unknown kernel{did_you_mean(name, _KERNELS)}; "
+                         f"known: {', '.join(_KERNELS)}")
     return _KERNELS[name](r0, **options)
