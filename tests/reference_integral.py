@@ -7,8 +7,7 @@ formed on the grid and transformed again, no shared transforms — kept to check
 Every term ``∫ dr' W ê_a [X(r') Y(r) + X(r) Y(r')]`` is evaluated as ``-(Y I_a[X] + X I_a[Y])``
 with the interpolant ``I`` of Eq. 1; on the grid each such pair sums to zero exactly (``I`` is
 antisymmetric), so total mass, momentum and energy are conserved to round-off for any r0, any
-kernel and any smooth η(T), ζ(T), κ(T).
-
+kernel and any smooth η(ρ, T), ζ(ρ, T), κ(ρ, T).
 """
 from __future__ import annotations
 
@@ -38,8 +37,9 @@ class DirectIntegralModel(FluidModel):
         sigma = Dv + Dv.transpose(1, 0, *range(2, d + 2))
         for a in range(d):
             sigma[a, a] -= (2.0 / 3.0) * theta
+        tr = self.transport
         eta, zeta, kappa = (np.broadcast_to(c, rho.shape) for c in
-                            (self.transport.eta(T), self.transport.zeta(T), self.transport.kappa(T)))
+                            (tr.eta(rho, T), tr.zeta(rho, T), tr.kappa(rho, T)))
 
         out = np.empty_like(y)
         # Eq. 10
@@ -52,7 +52,8 @@ class DirectIntegralModel(FluidModel):
             out[1 + b] += eta * div_sigma[b] + np.sum(sigma[:, b] * grad_eta, axis=0) \
                 + zeta * grad_theta[b] + theta * grad_zeta[b]
         de = -(np.sum(v * grad(e), axis=0) + e * theta)
-        for g, h in self.eos.terms(rho, T):
+        for term in self.eos.pressure_terms:
+            g, h = term.g(rho), None if term.h is None else term.h(T)
             grad_g = grad(g)
             if h is None:  # h ≡ 1: I[1] = 0
                 out[1:d + 1] -= grad_g

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import inthydro
-from inthydro.fluid import IdealGas, Transport, VanDerWaals
+from inthydro.fluid import IdealGas, PowerLaw, Transport, VanDerWaals
 from inthydro.models import linear
 from inthydro.models.integral import IntegralModel
 from inthydro.stepping import classic_rk4
@@ -16,12 +16,11 @@ from reference_integral import DirectIntegralModel
 
 @pytest.mark.parametrize("quadrature", ["continuum", "lattice"])
 def test_conservation_to_round_off_over_1000_steps(quadrature):
-    """Nonlinear 2D flow, van der Waals fluid, η and κ ∝ T^0.7: totals drift <= 1e-12."""
+    """Nonlinear 2D flow, van der Waals fluid, η, ζ, κ each with its own law in ρ and T: totals
+    drift <= 1e-12."""
     grid = inthydro.Grid((16, 12), (2 * math.pi, 1.5 * math.pi))
     interp = inthydro.Interpolant(grid, inthydro.kernel("wendland-c4", 1.2), quadrature)
-    model = IntegralModel(interp, VanDerWaals(1.0, 1.4, a=0.3, b=0.2),
-                          Transport(viscosity=0.05, bulk_viscosity=0.02, conductivity=0.08,
-                                    temperature_exponent=0.7, reference_temperature=1.0))
+    model = IntegralModel(interp, VanDerWaals(1.0, 1.4, a=0.3, b=0.2), TRANSPORT_CASES["own laws"])
     X, Y = grid.mesh()
     rho = 1.0 + 0.2 * np.sin(X) * np.cos(4 * Y / 3)
     v = np.stack([0.3 + 0.2 * np.cos(Y * 4 / 3) + 0 * X, 0.1 + 0.25 * np.sin(X) + 0 * Y])
@@ -70,10 +69,19 @@ def test_small_amplitude_run_follows_the_exact_linear_modes(name, r0):
 # ---- the FFT-sharing right-hand side against the direct form --------------------------------
 
 EOS_CASES = {"ideal": IdealGas(1.0, 1.4), "vdw": VanDerWaals(1.0, 1.4, a=0.3, b=0.2)}
-TRANSPORT_CASES = {"constant": Transport(0.05, 0.02, 0.08),
-                   "T^0.7": Transport(0.05, 0.02, 0.08, 0.7, 1.1),
-                   "heat only, T^0.7": Transport(0.0, 0.0, 0.08, 0.7),
-                   "inviscid": Transport()}
+TRANSPORT_CASES = {
+    "constant": Transport(0.05, 0.02, 0.08),
+    "T^0.7": Transport(0.05, 0.02, 0.08, 0.7, 1.1),
+    "heat only, T^0.7": Transport(0.0, 0.0, 0.08, 0.7),
+    "inviscid": Transport(),
+    # each coefficient its own law: three shapes, η and ζ apart (two viscous forces)
+    "own laws": Transport(PowerLaw(0.05, 0.5, 0.7), PowerLaw(0.02, -0.3, 1.2, 1.1, 0.9),
+                          PowerLaw(0.08, 0.0, 0.4)),
+    # η constant; ζ and κ ∝ ρ share one shape
+    "zeta, kappa ∝ rho": Transport(0.05, PowerLaw(0.02, 1.0), PowerLaw(0.08, 1.0)),
+    # η(ρ, T) and κ share a shape, ζ constant; no bulk viscosity at all
+    "eta, kappa ∝ rho^2 T": Transport(PowerLaw(0.05, 2.0, 1.0), 0.0, PowerLaw(0.08, 2.0, 1.0)),
+}
 
 
 def _random_state(model, rng):
@@ -115,6 +123,13 @@ def test_shared_transforms_give_the_direct_right_hand_side(shape, quadrature, eo
     ((8, 10, 6), "vdw", "T^0.7", False, 21, 51),
     # inviscid, non-conducting: no viscous force (-d), no I·I[T] (-1)
     ((16, 12), "ideal", "inviscid", False, 7, 15),
+    # three shapes (+3 fwd, +3d inv), η's s v (+d fwd, +d² inv), ζ's own s v (+d fwd, +1 inv),
+    # η and ζ apart (+d inv)
+    ((16, 12), "ideal", "own laws", False, 14, 31),
+    # one shape (+1, +d), ζ's own s v (+d, +1), η (constant) and ζ apart (+d)
+    ((16, 12), "ideal", "zeta, kappa ∝ rho", False, 10, 23),
+    # one shape shared by η and κ (+1, +d), η's s v (+d, +d²); no ζ
+    ((16, 12), "ideal", "eta, kappa ∝ rho^2 T", False, 10, 24),
 ])
 def test_fft_count_per_evaluation_is_the_documented_one(shape, eos, transport, dealias, forward,
                                                         inverse, rng):

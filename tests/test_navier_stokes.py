@@ -7,7 +7,7 @@ import pytest
 
 import inthydro
 from inthydro.cases import build, resolve
-from inthydro.fluid import IdealGas, Transport, VanDerWaals
+from inthydro.fluid import IdealGas, PowerLaw, Transport, VanDerWaals
 from inthydro.models import linear
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
@@ -25,11 +25,14 @@ def _smooth_state(model):
 
 
 @pytest.mark.parametrize("eos", [IdealGas(1.0, 1.4), VanDerWaals(1.0, 1.4, a=0.3, b=0.2)])
-def test_pair_form_with_the_delta_kernel_meets_the_flux_form(eos):
+@pytest.mark.parametrize("tr", [Transport(0.05, 0.02, 0.08, 0.7),
+                                Transport(PowerLaw(0.05, 0.5, 0.7), PowerLaw(0.02, -0.3, 1.2, 1.1, 0.9),
+                                          PowerLaw(0.08, 1.0, 0.4))], ids=["T^0.7", "own laws"])
+def test_pair_form_with_the_delta_kernel_meets_the_flux_form(eos, tr):
     """f̂ ≡ 1 (the 'spectral' kernel): the pair identity −(Y ∂X + X ∂Y) = −∂(XY) holds exactly in
-    the continuum; on a grid that resolves every product the two codes agree to round-off."""
+    the continuum; on a grid that resolves every product the two codes agree to round-off, also
+    with η, ζ, κ each its own law in ρ and T."""
     grid = inthydro.Grid((64, 64), 2 * math.pi)
-    tr = Transport(0.05, 0.02, 0.08, 0.7)
     ns = NavierStokesModel(grid, eos, tr)
     integral = IntegralModel(inthydro.Interpolant(grid, inthydro.kernel("spectral", 1.0)), eos, tr)
     y = _smooth_state(ns)
@@ -40,7 +43,7 @@ def test_pair_form_with_the_delta_kernel_meets_the_flux_form(eos):
 def test_conserves_mass_momentum_energy_to_round_off():
     grid = inthydro.Grid((16, 12), (2 * math.pi, 1.5 * math.pi))
     model = NavierStokesModel(grid, VanDerWaals(1.0, 1.4, a=0.3, b=0.2),
-                              Transport(0.05, 0.02, 0.08, 0.7))
+                              Transport(PowerLaw(0.05, 0.5, 0.7), 0.02, PowerLaw(0.08, 1.0, 0.4)))
     y0 = _smooth_state(model)
     y = assert_conserved(model, y0, 0.01, 300)
     assert np.abs(y - y0).max() > 1e-2  # the flow did evolve

@@ -1,5 +1,5 @@
 """From a resolved case to the objects of a run: grid, transforms, kernel, interpolant, fluid,
-model, simulation, initial state and output times — each built once (DESIGN.md's data flow)."""
+model, simulation, initial state and output times — each built once (README, Layout)."""
 from __future__ import annotations
 
 import warnings
@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fft import make_transforms
-from ..fluid import IdealGas, Transport, VanDerWaals
+from ..fluid import IdealGas, PowerLaw, Transport, VanDerWaals
 from ..grid import Grid
 from ..interpolant import Interpolant
 from ..models.integral import IntegralModel
@@ -33,6 +33,19 @@ def _section(name):
         yield
     except ValueError as exc:
         raise ValueError(f"{name}.{exc}") from None
+
+
+#: the coefficients of the transport laws, by their case keys
+COEFFICIENTS = ("viscosity", "bulk_viscosity", "conductivity")
+
+
+def transport_of(fc):
+    """η, ζ, κ of a resolved ``[fluid]`` section, each ``c (ρ/ρ_ref)^a (T/T_ref)^b`` with its
+    own exponents ``<coefficient>_density_exponent``, ``<coefficient>_temperature_exponent``."""
+    laws = {name: PowerLaw(fc[name], fc[f"{name}_density_exponent"],
+                           fc[f"{name}_temperature_exponent"], fc["reference_density"],
+                           fc["reference_temperature"], name=name) for name in COEFFICIENTS}
+    return Transport(**laws)
 
 
 @dataclass
@@ -62,8 +75,7 @@ def build(case):
     transforms = make_transforms(grid.shape, mc["backend"] or None)
     with _section("fluid"):
         eos = EOS[fc["eos"]](fc)
-        transport = Transport(fc["viscosity"], fc["bulk_viscosity"], fc["conductivity"],
-                              fc["temperature_exponent"], fc["reference_temperature"])
+        transport = transport_of(fc)
     if fc["b"] * ic["density"] >= 1.0:
         raise ValueError(f"fluid.b={fc['b']!r}: b * initial.density must be < 1 (van der Waals)")
     if mc["equations"] == "integral":

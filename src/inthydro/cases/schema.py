@@ -7,14 +7,14 @@ dictionary with every key present, which is what a run records in its output.
 """
 from __future__ import annotations
 
-import difflib
 import math
 import tomllib
 from pathlib import Path
 
+from .._checks import did_you_mean
 from ..interpolant import QUADRATURES, WEIGHTS
 from ..stepping import STEPPERS
-from .build import EOS
+from .build import COEFFICIENTS, EOS
 
 REQUIRED = object()
 #: absent unless given: TOML has no null
@@ -95,7 +95,8 @@ def _lengths(key, value):
 def _choice(*options):
     def convert(key, value):
         if _str(key, value) not in options:
-            raise ValueError(f"{key}={value!r}: must be one of {', '.join(options)}")
+            raise ValueError(f"{key}={value!r}: must be one of {', '.join(options)}"
+                             f"{did_you_mean(value, options)}")
         return value
     return convert
 
@@ -124,7 +125,10 @@ SCHEMA = {
               "gamma": (5.0 / 3.0, _float), "a": (0.0, _float), "b": (0.0, _float),
               "viscosity": (0.0, _float), "bulk_viscosity": (0.0, _float),
               "conductivity": (0.0, _float), "temperature_exponent": (0.0, _float),
-              "reference_temperature": (1.0, _positive)},
+              "density_exponent": (0.0, _float), "reference_temperature": (1.0, _positive),
+              "reference_density": (1.0, _positive),
+              **{f"{c}_{x}_exponent": (OPTIONAL, _float) for c in COEFFICIENTS
+                 for x in ("temperature", "density")}},
     "initial": {"type": (REQUIRED, _initial_type), "amplitude": (1e-3, _float),
                 "density": (1.0, _positive), "temperature": (1.0, _positive),
                 "pressure": (OPTIONAL, _positive), "mode": (1, _counting),
@@ -134,11 +138,6 @@ SCHEMA = {
     "output": {"every": (OPTIONAL, _positive), "diagnostics_every": (10, _counting),
                "title": ("", _str), "units": ("nondimensional", _choice("nondimensional", "SI"))},
 }
-
-
-def _closest(name, options):
-    near = difflib.get_close_matches(name, options, n=1)
-    return f" (did you mean {near[0]!r}?)" if near else ""
 
 
 def parse_set(item):
@@ -168,6 +167,9 @@ def read(path):
         raise ValueError(f"case={str(path)!r}: not valid TOML ({exc})") from None
 
 
+#: keys whose default is another key's value: each coefficient's exponents default to the shared ones
+DERIVED = {f"{c}_{x}_exponent": f"{x}_exponent" for c in COEFFICIENTS for x in ("temperature", "density")}
+
 #: keys of which a case gives at most one; overriding one drops the other from the file
 EXCLUSIVE = {("time", "dt"): "cfl", ("time", "cfl"): "dt"}
 
@@ -190,12 +192,12 @@ def resolve(raw, overrides=()):
     resolved = {}
     for section, entries in raw.items():
         if section not in SCHEMA:
-            raise ValueError(f"[{section}]: unknown section{_closest(section, SCHEMA)}")
+            raise ValueError(f"[{section}]: unknown section{did_you_mean(section, SCHEMA)}")
         if not isinstance(entries, dict):
             raise ValueError(f"{section}={entries!r}: must be a [section]")
         for key in entries:
             if key not in SCHEMA[section]:
-                raise ValueError(f"{section}.{key}: unknown key{_closest(key, SCHEMA[section])}")
+                raise ValueError(f"{section}.{key}: unknown key{did_you_mean(key, SCHEMA[section])}")
     for section, keys in SCHEMA.items():
         given = raw.get(section, {})
         out = resolved[section] = {}
@@ -206,6 +208,8 @@ def resolve(raw, overrides=()):
                 raise ValueError(f"{section}.{key}: missing (required)")
             elif default is not OPTIONAL:
                 out[key] = list(default) if isinstance(default, list) else default
+    for key, shared in DERIVED.items():
+        resolved["fluid"].setdefault(key, resolved["fluid"][shared])
     return resolved
 
 

@@ -1,44 +1,80 @@
-"""Equations of state ``P(ρ, T) = Σ_m g_m(ρ) h_m(T)`` (the separable form that turns the pressure
-kernel of Eq. 13, ``P(r; r') = P(ρ(r), T(r'))``, into pair terms; EQUATIONS.md §2).
+"""Equations of state in separable form ``P(ρ, T) = Σ_m g_m(ρ) h_m(T)`` (docs/theory.md §3).
 
-Every model gives its terms ``(g_m, h_m)``, the internal energy density ``u(ρ, T)`` and its
-inverse ``T(ρ, u)``, and the adiabatic sound speed for time-step limits.  ``h_m = None`` stands
-for ``h_m ≡ 1``, whose interpolated gradient vanishes (``I[1] = 0``), so callers may skip it.
+The separable form turns the pressure kernel of Eq. 13, ``P(r; r') = P(ρ(r), T(r'))``, into pair
+terms of the integral laws.  Every equation of state gives its :class:`PressureTerm` s, the
+internal energy density ``u(ρ, T)`` and its inverse ``T(ρ, u)``, the squared adiabatic sound speed
+(for time-step limits and for the states it admits) and :meth:`~EquationOfState.violation`, the
+first point of a state outside the domain where the equation of state holds.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
 from .._checks import finite_number
 
 
+@dataclass(frozen=True)
+class PressureTerm:
+    """One term ``g(ρ) h(T)`` of a separable pressure.
+
+    ``h = None`` is a term without temperature factor (``h ≡ 1``): since ``I[1] = 0`` its pairs
+    reduce to ``I[g]`` and ``I·(g v)``.  The two flags state exact identities a right-hand side may
+    use to share transforms: ``g_per_density = c`` when ``g = c ρ`` (``g`` then shares ``ρ``'s
+    transform and ``g v = c j`` shares ``j``'s), ``h_is_temperature`` when ``h = T``."""
+    g: Callable
+    h: Callable | None = None
+    g_per_density: float | None = None
+    h_is_temperature: bool = False
+
+
+def _temperature(T):
+    return T
+
+
 class EquationOfState:
-    """Interface: ``terms``, ``pressure``, ``internal_energy``, ``temperature``, ``sound_speed``."""
+    """Interface: ``pressure_terms``, ``internal_energy``, ``temperature``,
+    ``sound_speed_squared``; ``pressure``, ``sound_speed`` and ``violation`` follow."""
 
     gas_constant: float
     gamma: float
-
-    #: What the right-hand sides may reuse, one entry per term of :meth:`terms`:
-    #: ``(c, h)`` where ``c`` is a number when ``g_m = c ρ`` (else None) and ``h`` is ``"T"`` when
-    #: ``h_m = T``, ``"1"`` when ``h_m ≡ 1``, None otherwise.  The default, None, claims nothing.
-    structure: tuple | None = None
+    #: the terms of ``P = Σ g_m(ρ) h_m(T)``
+    pressure_terms: tuple[PressureTerm, ...] = ()
 
     @property
     def cv(self) -> float:
         """Heat capacity per unit mass at constant volume, ``R / (γ - 1)``."""
         return self.gas_constant / (self.gamma - 1.0)
 
-    def terms(self, rho, T):  # pragma: no cover - interface
-        """``[(g_m(ρ), h_m(T) or None), ...]`` with ``P = Σ g_m h_m``."""
-        raise NotImplementedError
-
     def pressure(self, rho, T):
-        return sum(g if h is None else g * h for g, h in self.terms(rho, T))
+        return sum(t.g(rho) if t.h is None else t.g(rho) * t.h(T) for t in self.pressure_terms)
 
     def dP_dT(self, rho, T):
         """``(∂P/∂T)_ρ``; here a central difference, exact closed forms in the subclasses."""
         h = 1e-5 * T
         return (self.pressure(rho, T + h) - self.pressure(rho, T - h)) / (2 * h)
+
+    def sound_speed_squared(self, rho, T):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def sound_speed(self, rho, T):
+        """The adiabatic sound speed ``c``; NaN where ``c² < 0`` (:meth:`violation` says where)."""
+        with np.errstate(invalid="ignore"):
+            return np.sqrt(self.sound_speed_squared(rho, T))
+
+    def violation(self, rho, T):
+        """None when the equation of state admits every point of ``(ρ, T)`` (ρ > 0 and T > 0 are
+        the caller's to check); else ``(what, index)`` of the first point it does not: a squared
+        sound speed that is not a positive number (a state inside the spinodal has none)."""
+        c2 = self.sound_speed_squared(rho, T)
+        bad = ~(c2 > 0)
+        if bad.any():
+            index = tuple(np.argwhere(np.broadcast_to(bad, np.shape(rho)))[0])
+            value = np.broadcast_to(c2, np.shape(rho))[index]
+            return f"c^2 = {value:.6g} (no real sound speed: inside the spinodal)", index
+        return None
 
 
 class IdealGas(EquationOfState):
@@ -47,16 +83,12 @@ class IdealGas(EquationOfState):
     def __init__(self, gas_constant=1.0, gamma=5.0 / 3.0):
         self.gas_constant = finite_number("gas_constant", gas_constant, above=0)
         self.gamma = finite_number("gamma", gamma, above=1)
+        R = self.gas_constant
+        self.pressure_terms = (PressureTerm(g=lambda rho: R * rho, h=_temperature,
+                                            g_per_density=R, h_is_temperature=True),)
 
     def __repr__(self):
         return f"IdealGas(gas_constant={self.gas_constant}, gamma={self.gamma})"
-
-    @property
-    def structure(self):
-        return ((self.gas_constant, "T"),)
-
-    def terms(self, rho, T):
-        return [(self.gas_constant * rho, T)]
 
     def internal_energy(self, rho, T):
         return rho * self.cv * T
@@ -67,33 +99,38 @@ class IdealGas(EquationOfState):
     def temperature(self, rho, u):
         return u / (rho * self.cv)
 
-    def sound_speed(self, rho, T):
-        return np.sqrt(self.gamma * self.gas_constant * T)
+    def sound_speed_squared(self, rho, T):
+        return self.gamma * self.gas_constant * T
 
 
 class VanDerWaals(IdealGas):
-    """``P = ρRT/(1 - bρ) - aρ²`` (g₁ = Rρ/(1-bρ), h₁ = T; g₂ = -aρ², h₂ = 1),
-    ``u = ρ c_v T - aρ²`` (EQUATIONS.md §2), constant ``c_v = R/(γ-1)``.
+    """``P = ρRT/(1 - bρ) - aρ²`` (g₁ = Rρ/(1-bρ), h₁ = T; g₂ = -aρ², h₂ ≡ 1),
+    ``u = ρ c_v T - aρ²``, constant ``c_v = R/(γ-1)`` (docs/theory.md §3).
 
     Adiabatic sound speed: ``c² = (∂P/∂ρ)_T + (T/ρ²c_v)(∂P/∂T)_ρ²``
-    ``= RT/(1-bρ)² - 2aρ + R²T/(c_v (1-bρ)²)``.
+    ``= RT/(1-bρ)² (1 + R/c_v) - 2aρ``: negative inside the spinodal, which
+    :meth:`violation` reports, as it reports a density at or beyond the excluded volume ``1/b``.
+    With ``b = 0`` the first term is ``Rρ`` (and shares ρ's transform); with ``a = 0`` the second
+    vanishes and is dropped.
     """
 
     def __init__(self, gas_constant=1.0, gamma=5.0 / 3.0, a=0.0, b=0.0):
         super().__init__(gas_constant, gamma)
-        self.a = finite_number("a", a, at_least=0)
-        self.b = finite_number("b", b, at_least=0)
+        self.a = a = finite_number("a", a, at_least=0)
+        self.b = b = finite_number("b", b, at_least=0)
+        R = self.gas_constant
+        if b:
+            terms = [PressureTerm(g=lambda rho: R * rho / (1.0 - b * rho), h=_temperature,
+                                  h_is_temperature=True)]
+        else:
+            terms = list(self.pressure_terms)
+        if a:
+            terms.append(PressureTerm(g=lambda rho: -a * rho * rho))
+        self.pressure_terms = tuple(terms)
 
     def __repr__(self):
         return (f"VanDerWaals(gas_constant={self.gas_constant}, gamma={self.gamma}, "
                 f"a={self.a}, b={self.b})")
-
-    @property
-    def structure(self):
-        return ((None, "T"), (None, "1"))
-
-    def terms(self, rho, T):
-        return [(self.gas_constant * rho / (1.0 - self.b * rho), T), (-self.a * rho * rho, None)]
 
     def internal_energy(self, rho, T):
         return rho * self.cv * T - self.a * rho * rho
@@ -104,6 +141,14 @@ class VanDerWaals(IdealGas):
     def temperature(self, rho, u):
         return (u + self.a * rho * rho) / (rho * self.cv)
 
-    def sound_speed(self, rho, T):
+    def sound_speed_squared(self, rho, T):
         R, x = self.gas_constant, 1.0 - self.b * rho
-        return np.sqrt(R * T / x**2 * (1.0 + R / self.cv) - 2.0 * self.a * rho)
+        return R * T / x**2 * (1.0 + R / self.cv) - 2.0 * self.a * rho
+
+    def violation(self, rho, T):
+        packed = np.broadcast_to(self.b * rho >= 1.0, np.shape(rho))
+        if packed.any():
+            index = tuple(np.argwhere(packed)[0])
+            return (f"rho = {np.broadcast_to(rho, packed.shape)[index]:.6g} at or beyond the "
+                    f"excluded volume 1/b = {1 / self.b:.6g}"), index
+        return super().violation(rho, T)

@@ -1,13 +1,26 @@
-"""What every fluid model shares: the conserved state and its primitives, and the rates that bound
-a stable time step.
+"""What every fluid model shares: the conserved state and its primitives, the space of modes it
+evolves in, and the rates that bound a stable time step.
 
 The state is one float64 array ``y`` of shape ``(d+2, *grid.shape)``: the mass density ``ρ``, the
 momentum density ``j = ρv`` (d components) and the total energy density ``e = ρ|v|²/2 + u(ρ, T)``
-— the conserved densities of Eqs. 7–12.
+— the conserved densities of Eqs. 7–12 (docs/theory.md §1).
 """
 from __future__ import annotations
 
 import numpy as np
+
+from .layout import dot
+
+
+def velocity_and_temperature(eos, rho, j, e, v=None, T=None):
+    """``v = j/ρ`` and ``T(ρ, u)`` with ``u = e − ½ j·v``: the one inverse of
+    :meth:`FluidModel.conserved`, written into ``v`` and ``T`` when given."""
+    v = np.divide(j, rho, out=v)
+    temperature = eos.temperature(rho, e - 0.5 * dot(j, v))
+    if T is None:
+        return v, temperature
+    T[...] = temperature
+    return v, T
 
 
 class FluidModel:
@@ -18,6 +31,8 @@ class FluidModel:
     eos = None
     transport = None
     grid = None
+    transforms = None
+    dealias = False
     #: the largest |k| (or |k f̂(k)|) a derivative of the model applies
     max_wavenumber: float
 
@@ -29,10 +44,8 @@ class FluidModel:
     def primitives(self, y):
         """``(ρ, v, T)`` of a conserved state."""
         d = self.ndim
-        rho, j, e = y[0], y[1:d + 1], y[d + 1]
-        v = j / rho
-        u = e - 0.5 * rho * np.sum(v * v, axis=0)
-        return rho, v, self.eos.temperature(rho, u)
+        rho = y[0]
+        return (rho, *velocity_and_temperature(self.eos, rho, y[1:d + 1], y[d + 1]))
 
     def conserved(self, rho, v, T):
         """``(ρ, j, e)`` stacked, from primitives."""
@@ -65,15 +78,16 @@ class FluidModel:
         k = self.max_wavenumber
         speed = np.sqrt(np.sum(v * v, axis=0)) + self.eos.sound_speed(rho, T)
         tr = self.transport
-        nu = (4.0 / 3.0 * tr.eta(T) + tr.zeta(T)) / rho
-        chi = tr.kappa(T) / (rho * self.eos.cv)
+        nu = (4.0 / 3.0 * tr.eta(rho, T) + tr.zeta(rho, T)) / rho
+        chi = tr.kappa(rho, T) / (rho * self.eos.cv)
         return {"acoustic": float(np.max(speed)) * k,
                 "viscous": float(np.max(nu)) * k * k,
                 "thermal": float(np.max(chi)) * k * k}
 
     def bad_state(self, y):
-        """None for a state with finite values, ``ρ > 0`` and ``T > 0``; otherwise a short
-        description of the first offending point: ``(what, index)``."""
+        """None for a state with finite values, ``ρ > 0``, ``T > 0`` and admitted by the equation
+        of state (a real sound speed: :meth:`~inthydro.fluid.eos.EquationOfState.violation`);
+        otherwise a short description of the first offending point: ``(what, index)``."""
         finite = np.isfinite(y)
         if not finite.all():
             comp, *index = np.argwhere(~finite)[0]
@@ -87,4 +101,4 @@ class FluidModel:
         if not np.isfinite(T).all() or (T <= 0).any():
             index = tuple(np.argwhere(~(T > 0))[0])
             return f"T = {T[index]:.6g}", index
-        return None
+        return self.eos.violation(rho, T)

@@ -1,21 +1,21 @@
-"""The integral conservation laws, Eqs. 10–12, in the pair-identity form of EQUATIONS.md §2.
+"""The integral conservation laws, Eqs. 10–12, in the pair-identity form of docs/theory.md §3.
 
 Every term ``∫ dr' W ê_a [X(r') Y(r) + X(r) Y(r')]`` is evaluated as ``-(Y I_a[X] + X I_a[Y])``
 with the interpolant ``I`` of Eq. 1; on the grid each such pair sums to zero exactly (``I`` is
 antisymmetric), so total mass, momentum and energy are conserved to round-off for any r0, any
-kernel and any smooth η(T), ζ(T), κ(T).
+kernel and any smooth η(ρ, T), ζ(ρ, T), κ(ρ, T) (docs/theory.md §4).
 
 Transforms are shared: each field is transformed once per evaluation, every derivative is a
 product with ``i m_a`` in spectral space, derivatives of derivatives (``I_a[σ_ab]``, ``I_a[G_a]``)
 are formed there without going back to the grid, and proportional fields share one transform
-(``g = Rρ`` uses ``ρ̂``, ``g v = R j`` uses ``ĵ``, ``η, ζ, κ ∝ (T/T_ref)^s`` share one).  All
-forward transforms are one batched call and all inverse ones another.
+(``g = Rρ`` uses ``ρ̂``, ``g v = R j`` uses ``ĵ``, transport laws of the same shape share one).
+All forward transforms are one batched call and all inverse ones another.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .base import FluidModel
+from .base import FluidModel, velocity_and_temperature
 from .layout import Slots, double_dot, dot, slabs, vector_dot_tensor
 
 
@@ -32,11 +32,15 @@ class IntegralModel(FluidModel):
     FFT count per evaluation (single-field transforms), d dimensions, ideal gas, constant η, ζ, κ
     all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``2d² + 4d + 2``
     (I[ρ], I[v], I[j], I[e], I[T], the viscous force, I·I[T], I·j) — 7 + 18 in 2D, 9 + 32 in
-    3D.  Additions: T-dependent transport ``+1 + d`` forward (the factor s, s v), ``+d + d²``
-    inverse (I[s], I[s v]); each equation-of-state term whose ``g`` is not ∝ ρ ``+1 + d`` forward
-    and ``+d + 1`` inverse (I[g], I·(g v)), one whose ``h`` is neither T nor 1 ``+1`` forward and
-    ``+d`` inverse; zero viscosity drops the force (``-d`` inverse), zero conductivity ``-1``;
-    dealiasing ``+(d+2)`` each way.  :meth:`fft_count` returns the numbers for this instance.
+    3D.  Additions: each distinct shape ``(ρ/ρ_ref)^a (T/T_ref)^b`` of a state-dependent
+    coefficient ``+1`` forward (the shape s) and ``+d`` inverse (I[s]); a state-dependent η
+    ``+d`` forward (s v) and ``+d²`` inverse (I[s v]); a state-dependent ζ of another shape than
+    η's ``+d`` forward and ``+1`` inverse (I·(s v)); η and ζ of different shapes ``+d`` inverse
+    (a second viscous force).  Each equation-of-state term whose ``g`` is not ∝ ρ ``+1 + d``
+    forward and ``+d + 1`` inverse (I[g], I·(g v)), one whose ``h`` is neither T nor 1 ``+1``
+    forward and ``+d`` inverse; zero viscosity drops the force (``-d`` inverse), zero
+    conductivity ``-1``; dealiasing ``+(d+2)`` each way.  :meth:`fft_count` returns the numbers
+    for this instance.
 
     The batches live in the transforms' workspaces, shared by every model on the same transforms
     and batch size: evaluations may follow one another but must not run concurrently.
@@ -45,6 +49,7 @@ class IntegralModel(FluidModel):
     def __init__(self, interpolant, eos, transport):
         self.interp = interpolant
         self.grid = interpolant.grid
+        self.transforms = interpolant.transforms
         self.eos = eos
         self.transport = transport
         self.dealias = interpolant.dealias
@@ -52,12 +57,22 @@ class IntegralModel(FluidModel):
         d = self.ndim
         tr = transport
         self._viscous, self._heat = tr.viscous, tr.conducting
-        self._variable = not tr.constant and (self._viscous or self._heat)
-        structure = eos.structure
-        if structure is None:  # claims nothing: every g general; h ≡ 1 where terms() says None
-            probe = eos.terms(np.ones(1), np.ones(1))
-            structure = tuple((None, "1" if h is None else None) for _, h in probe)
-        self._structure = structure
+        self._terms = eos.pressure_terms
+        # the distinct shapes of the state-dependent coefficients, and which one each uses
+        in_use = {"eta": tr.eta_law, "zeta": tr.zeta_law, "kappa": tr.kappa_law}
+        self._shapes, self._shape_of = [], {}
+        for name, law in in_use.items():
+            if law.constant:
+                self._shape_of[name] = None
+                continue
+            keys = [s.shape_key for s in self._shapes]
+            if law.shape_key not in keys:
+                self._shapes.append(law)
+                keys.append(law.shape_key)
+            self._shape_of[name] = keys.index(law.shape_key)
+        eta_s, zeta_s = self._shape_of["eta"], self._shape_of["zeta"]
+        #: η and ζ both present with different shapes: their viscous forces are formed apart
+        self._split = bool(tr.viscosity and tr.bulk_viscosity and eta_s != zeta_s)
 
         fwd, inv = Slots(), Slots()
         for name, n in (("rho", ()), ("v", (d,)), ("j", (d,)), ("e", ()), ("T", ())):
@@ -66,23 +81,28 @@ class IntegralModel(FluidModel):
             inv.add(name, *n)
         if self._viscous:
             inv.add("V", d)
+            if self._split:
+                inv.add("Vzeta", d)
         if self._heat:
             inv.add("divG")
-        if self._variable:
-            fwd.add("s")
-            inv.add("Is", d)
-            if self._viscous:
-                fwd.add("sv", d)
-                inv.add("Dsv", d, d)
-        for m, (c, h) in enumerate(structure):
-            if c is None:
+        for i in range(len(self._shapes)):
+            fwd.add(f"s{i}")
+            inv.add(f"Is{i}", d)
+        if eta_s is not None:
+            fwd.add(f"sv{eta_s}", d)
+            inv.add(f"Dsv{eta_s}", d, d)
+        if zeta_s is not None and zeta_s != eta_s:
+            fwd.add(f"sv{zeta_s}", d)
+            inv.add(f"divsv{zeta_s}")
+        for m, term in enumerate(self._terms):
+            if term.g_per_density is None:
                 fwd.add(f"g{m}")
                 fwd.add(f"gv{m}", d)
                 inv.add(f"Ig{m}", d)
                 inv.add(f"divgv{m}")
             elif "divj" not in inv:
                 inv.add("divj")
-            if h is None:
+            if term.h is not None and not term.h_is_temperature:
                 fwd.add(f"h{m}")
                 inv.add(f"Ih{m}", d)
         self._fwd, self._inv = fwd, inv
@@ -128,31 +148,27 @@ class IntegralModel(FluidModel):
         return out
 
     def _fill(self, y, sl):
-        """Slab ``sl`` of the fields to transform: ρ, v, j, e, T, and as needed s, s v, g, g v, h."""
+        """Slab ``sl`` of the fields to transform: ρ, v, j, e, T, and as needed the transport
+        shapes s and s v, and the pressure factors g, g v, h."""
         d, fwd, fin = self.ndim, self._fwd, self._fwd_in
         f = lambda name: fwd.view(fin, name, sl)  # noqa: E731
         rho, j, e, v, T = f("rho"), f("j"), f("e"), f("v"), f("T")
         np.copyto(rho, y[0, sl])
         np.copyto(j, y[1:d + 1, sl])
         np.copyto(e, y[d + 1, sl])
-        np.divide(j, rho, out=v)
-        np.multiply(j[0], v[0], out=T)                             # ρ|v|², then u, then T
-        for a in range(1, d):
-            T += j[a] * v[a]
-        np.multiply(T, -0.5, out=T)
-        T += e
-        T[...] = self.eos.temperature(rho, T)
-        if self._variable:
-            s = f("s")
-            s[...] = self.transport.factor(T)
-            if "sv" in fwd:
-                np.multiply(s, v, out=f("sv"))
-        for m, ((c, h_kind), (g, h)) in enumerate(zip(self._structure, self.eos.terms(rho, T))):
-            if c is None:
-                np.copyto(f(f"g{m}"), g)
+        velocity_and_temperature(self.eos, rho, j, e, v=v, T=T)
+        for i, law in enumerate(self._shapes):
+            s = f(f"s{i}")
+            s[...] = law.shape(rho, T)
+            if f"sv{i}" in fwd:
+                np.multiply(s, v, out=f(f"sv{i}"))
+        for m, term in enumerate(self._terms):
+            if term.g_per_density is None:
+                g = f(f"g{m}")
+                g[...] = term.g(rho)
                 np.multiply(g, v, out=f(f"gv{m}"))
-            if h_kind is None:
-                np.copyto(f(f"h{m}"), h)
+            if f"h{m}" in fwd:
+                f(f"h{m}")[...] = term.h(T)
 
     def _differentiate(self, sl):
         """Slab ``sl`` of the half spectrum: every derivative as a product with ``i m_a``."""
@@ -169,6 +185,7 @@ class IntegralModel(FluidModel):
             np.multiply(M[0], vhat[0], out=out)
             for a in range(1, d):
                 out += M[a] * vhat[a]
+            return out
 
         grad_into("Irho", hat("rho"))
         vhat = hat("v")
@@ -177,25 +194,31 @@ class IntegralModel(FluidModel):
         grad_into("Ie", hat("e"))
         grad_into("G", hat("T"))
         if self._viscous:
-            # Σ_a I_a[σ_ab] = I·I[v_b] + (1/3) I_b[θ]; with ζ I_b[θ]: V_b = η0 I·I v_b + (η0/3 + ζ0) I_b θ
-            div_into("V", vhat)                                          # θ̂ in V[0], for now
-            theta_hat = slot("V")[0] * (tr.viscosity / 3.0 + tr.bulk_viscosity)
+            # Σ_a I_a[σ_ab] = I·I[v_b] + (1/3) I_b[θ]: with ζ I_b[θ], the viscous force (before
+            # the shapes' pointwise factors) is η_ref I·I v_b + (η_ref/3 + ζ_ref) I_b θ
             V = slot("V")
-            np.multiply(theta_hat, M, out=V)
-            V += (tr.viscosity * self._laplacian[sl]) * vhat
+            theta_hat = dot(M, vhat)                                     # θ̂
+            eta0, zeta0 = tr.viscosity, tr.bulk_viscosity
+            if self._split:
+                np.multiply(theta_hat * zeta0, M, out=slot("Vzeta"))
+                zeta0 = 0.0
+            np.multiply(theta_hat * (eta0 / 3.0 + zeta0), M, out=V)
+            V += (eta0 * self._laplacian[sl]) * vhat
         if self._heat:
             np.multiply(self._laplacian[sl], hat("T"), out=slot("divG"))
-        if self._variable:
-            grad_into("Is", hat("s"))
-            if "Dsv" in inv:
-                np.multiply(M[:, None], hat("sv")[None], out=slot("Dsv"))
+        for i in range(len(self._shapes)):
+            grad_into(f"Is{i}", hat(f"s{i}"))
+            if f"Dsv{i}" in inv:
+                np.multiply(M[:, None], hat(f"sv{i}")[None], out=slot(f"Dsv{i}"))
+            if f"divsv{i}" in inv:
+                div_into(f"divsv{i}", hat(f"sv{i}"))
         if "divj" in inv:
             div_into("divj", hat("j"))
-        for m, (c, h_kind) in enumerate(self._structure):
-            if c is None:
+        for m in range(len(self._terms)):
+            if f"g{m}" in fwd:
                 grad_into(f"Ig{m}", hat(f"g{m}"))
                 div_into(f"divgv{m}", hat(f"gv{m}"))
-            if h_kind is None:
+            if f"h{m}" in fwd:
                 grad_into(f"Ih{m}", hat(f"h{m}"))
 
     def _assemble(self, out, sl):
@@ -204,7 +227,6 @@ class IntegralModel(FluidModel):
         f = lambda name: self._fwd.view(self._fwd_in, name, sl)  # noqa: E731
         got = lambda name: self._inv.view(self._inv_out, name, sl)  # noqa: E731
         rho, v, j, e, T = f("rho"), f("v"), f("j"), f("e"), f("T")
-        s = f("s") if self._variable else None
         Dv = got("Dv")
         theta = np.trace(Dv)                                           # θ = I_n[v_n]
         mom, de = out[1:d + 1], out[d + 1]
@@ -218,36 +240,52 @@ class IntegralModel(FluidModel):
         de -= dot(v, got("Ie"))
         # pressure pairs (Eq. 13): −(g I[h] + h I[g]) and −((g v)·I[h] + h I·(g v))
         G = got("G")
-        for m, (c, h_kind) in enumerate(self._structure):
+        for m, term in enumerate(self._terms):
+            c = term.g_per_density
             g = c * rho if c is not None else f(f"g{m}")
             Ig = c * got("Irho") if c is not None else got(f"Ig{m}")
             divgv = c * got("divj") if c is not None else got(f"divgv{m}")
-            if h_kind == "1":
+            if term.h is None:                                          # h ≡ 1: I[h] = 0
                 mom -= Ig
                 de -= divgv
                 continue
-            h, Ih = (T, G) if h_kind == "T" else (f(f"h{m}"), got(f"Ih{m}"))
+            h, Ih = (T, G) if term.h_is_temperature else (f(f"h{m}"), got(f"Ih{m}"))
             mom -= g * Ih + h * Ig
             de -= g * dot(v, Ih) + h * divgv
+        shape = lambda name: self._shape_of[name]  # noqa: E731
+        s = lambda i: 1.0 if i is None else f(f"s{i}")  # noqa: E731
         # viscous pairs (Eq. 16): η I_a[σ_ab] + σ_ab I_a[η] + ζ I_b[θ] + θ I_b[ζ], and the work
+        # (η v_b) I_a[σ_ab] + σ_ab I_a[η v_b] + (ζ v_b) I_b[θ] + θ I_b[ζ v_b] of Eq. 12
         if self._viscous:
             eta0, zeta0 = tr.viscosity, tr.bulk_viscosity
             sigma = Dv + np.swapaxes(Dv, 0, 1)
             for a in range(d):
                 sigma[a, a] -= (2.0 / 3.0) * theta
-            V = got("V")
-            Dsv = got("Dsv") if s is not None else Dv                  # I_a[s v_b], s ≡ 1 if constant
-            if s is not None:
-                V = s * V
-                Is = got("Is")
-                mom += eta0 * vector_dot_tensor(Is, sigma) + zeta0 * theta * Is
-            mom += V
-            de += dot(v, V) + eta0 * double_dot(sigma, Dsv) \
-                + zeta0 * theta * np.trace(Dsv)
+            force = got("V") * s(shape("eta") if eta0 else shape("zeta"))
+            if self._split:
+                force += got("Vzeta") * s(shape("zeta"))
+            if shape("eta") is not None:                                # σ_ab I_a[η]
+                mom += eta0 * vector_dot_tensor(got(f"Is{shape('eta')}"), sigma)
+            if shape("zeta") is not None:                               # θ I_b[ζ]
+                mom += zeta0 * theta * got(f"Is{shape('zeta')}")
+            mom += force
+            de += dot(v, force)
+            if eta0:                                                    # σ_ab I_a[η v_b]
+                i = shape("eta")
+                de += eta0 * double_dot(sigma, Dv if i is None else got(f"Dsv{i}"))
+            if zeta0:                                                   # θ I_b[ζ v_b]
+                i = shape("zeta")
+                if i is None:
+                    div_zeta_v = theta
+                elif i == shape("eta"):
+                    div_zeta_v = np.trace(got(f"Dsv{i}"))
+                else:
+                    div_zeta_v = got(f"divsv{i}")
+                de += zeta0 * theta * div_zeta_v
         # heat pair (Eq. 18): κ I_a[G_a] + G_a I_a[κ]
         if self._heat:
-            kappa0 = tr.conductivity
-            if s is None:
+            kappa0, i = tr.conductivity, shape("kappa")
+            if i is None:
                 de += kappa0 * got("divG")
             else:
-                de += kappa0 * (s * got("divG") + dot(G, got("Is")))
+                de += kappa0 * (f(f"s{i}") * got("divG") + dot(G, got(f"Is{i}")))

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..fft import make_transforms
-from .base import FluidModel
+from .base import FluidModel, velocity_and_temperature
 from .layout import Slots, dot, slabs, tensor_dot_vector
 
 
@@ -27,7 +27,7 @@ class NavierStokesModel(FluidModel):
     Parameters
     ----------
     grid : :class:`~inthydro.Grid`
-    eos, transport : as for the integral model (any ``eos.pressure``; η, ζ, κ may depend on T)
+    eos, transport : as for the integral model (any ``eos.pressure``; η, ζ, κ may depend on ρ and T)
     transforms : shared :class:`~inthydro.fft.Transforms` (else made for ``backend``)
     dealias : apply the 2/3 rule (:attr:`Grid.dealias_mask`) to every derivative, which also
         projects each tendency on the kept modes.
@@ -122,13 +122,12 @@ class NavierStokesModel(FluidModel):
     def _fill(self, y, sl):
         first, fin = self._first, self._bufs["first"][0]
         d = self.ndim
-        rho, j = y[0, sl], y[1:d + 1, sl]
-        np.copyto(first.view(fin, "j", sl), j)
+        np.copyto(first.view(fin, "j", sl), y[1:d + 1, sl])
         if self._viscous or self._heat:
-            v = np.divide(j, rho, out=first.view(fin, "v", sl) if self._viscous else None)
-        if self._heat:
-            u = y[d + 1, sl] - 0.5 * dot(j, v)
-            first.view(fin, "T", sl)[...] = self.eos.temperature(rho, u)
+            velocity_and_temperature(
+                self.eos, y[0, sl], y[1:d + 1, sl], y[d + 1, sl],
+                v=first.view(fin, "v", sl) if self._viscous else None,
+                T=first.view(fin, "T", sl) if self._heat else None)
 
     def _differentiate(self, sl):
         first, fout = self._first, self._bufs["first"][1]
@@ -145,8 +144,8 @@ class NavierStokesModel(FluidModel):
         """Slab of the fluxes ``j v + P 1 − Π`` and ``(e + P) v − Π·v − κ∇T`` (Eqs. 8, 9)."""
         d, tr = self.ndim, self.transport
         rho, j, e = y[0, sl], y[1:d + 1, sl], y[d + 1, sl]
-        v = j / rho
-        T = self.eos.temperature(rho, e - 0.5 * dot(j, v))
+        # recovered again: in 2D the fluxes' batch is the first batch's workspace, overwritten here
+        v, T = velocity_and_temperature(self.eos, rho, j, e)
         P = self.eos.pressure(rho, T)
         fluxes, xin = self._fluxes, self._bufs["fluxes"][0]
         deriv, din = self._deriv, self._bufs["deriv"][0]
@@ -155,13 +154,13 @@ class NavierStokesModel(FluidModel):
         if self._viscous:
             Dv = deriv.view(din, "Dv", sl)                            # Dv[a, b] = ∂_a v_b
             theta = np.trace(Dv)
-            eta, zeta = tr.eta(T), tr.zeta(T)
+            eta, zeta = tr.eta(rho, T), tr.zeta(rho, T)
             Pi = eta * (Dv + np.swapaxes(Dv, 0, 1))
             for a in range(d):
                 Pi[a, a] += (zeta - (2.0 / 3.0) * eta) * theta
             energy -= tensor_dot_vector(Pi, v)
         if self._heat:
-            energy -= tr.kappa(T) * deriv.view(din, "DT", sl)
+            energy -= tr.kappa(rho, T) * deriv.view(din, "DT", sl)
         for n, (a, b) in enumerate(self._pairs):
             np.multiply(j[a], v[b], out=mom[n])
             if a == b:
