@@ -7,7 +7,8 @@ formed on the grid and transformed again, no shared transforms — kept to check
 Every term ``∫ dr' W ê_a [X(r') Y(r) + X(r) Y(r')]`` is evaluated as ``-(Y I_a[X] + X I_a[Y])``
 with the interpolant ``I`` of Eq. 1; on the grid each such pair sums to zero exactly (``I`` is
 antisymmetric), so total mass, momentum and energy are conserved to round-off for any r0, any
-kernel and any smooth η(ρ, T), ζ(ρ, T), κ(ρ, T).
+kernel and any smooth η(ρ, T), ζ(ρ, T), κ(ρ, T).  Like the package's model it returns the
+tendency without the grid's Nyquist modes, here removed by zeroing them in the spectrum.
 """
 from __future__ import annotations
 
@@ -70,4 +71,6 @@ class DirectIntegralModel(FluidModel):
         G = grad(T)
         de += kappa * I.div(G) + np.sum(G * grad(kappa), axis=0)
         out[d + 1] = de
-        return out
+        spectrum = I.forward(out)
+        self.grid.remove_nyquist_modes(spectrum)
+        return I.inverse(spectrum)

@@ -74,8 +74,9 @@ def test_a_study_run_again_resumes_from_its_finished_runs(sweep):
 
 
 def test_navier_stokes_and_finest_references_over_kernels_and_n(tmp_path):
-    """2D Taylor-Green: against navier-stokes at each n the r0 order is 2; against the finest
-    run the n-convergence of a resolved flow is fast; both kernels, in parallel workers."""
+    """2D Taylor-Green: against navier-stokes at each n the r0 order is 2 (both kernels, in
+    parallel workers); against the finest run (r0 = 0.1, n = 24), the resolution error of
+    n = 12 at the same r0 is a small fraction of what doubling r0 does."""
     ds = study.converge(str(CASES / "taylor_green_2d.toml"), [0.2, 0.1], ns=[16, 24],
                         kernels=["exponential", "gaussian"], reference="navier-stokes",
                         overrides=["time.t_end=0.5", "time.dt=0.02"], out=tmp_path / "ns.nc",
@@ -87,7 +88,8 @@ def test_navier_stokes_and_finest_references_over_kernels_and_n(tmp_path):
                          kernels=["gaussian"], reference="finest",
                          overrides=["time.t_end=0.5", "time.dt=0.02"], out=tmp_path / "fin.nc")
     err = fin["error_l2_vx"].squeeze()
-    assert np.isnan(err.sel(r0=0.1, n=24)) and err.sel(r0=0.2, n=12) > err.sel(r0=0.2, n=24) > 0
+    assert np.isnan(err.sel(r0=0.1, n=24))
+    assert 0 < err.sel(r0=0.1, n=12) < 0.01 * err.sel(r0=0.2, n=24)
 
 
 def test_analytic_reference_needs_a_wave_case():

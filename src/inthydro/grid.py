@@ -154,6 +154,34 @@ class Grid:
         return np.sqrt(np.broadcast_to(k2, self.spectral_shape))
 
     @cached_property
+    def _checkerboards(self):
+        """``(axis, (-1)^i)`` for every even axis: the Nyquist mode along it."""
+        return tuple((a, (-1.0) ** np.arange(n)) for a, n in enumerate(self.shape) if n % 2 == 0)
+
+    def remove_nyquist(self, a):
+        """Remove, in place, every Nyquist mode (``|m_a| = N_a/2`` on an even axis a) from ``a``,
+        whose trailing axes are the grid's; returns ``a``.  In physical space, axis by axis:
+        ``a -= s · mean(s a)`` with ``s = (-1)^{i_a}`` — the same as zeroing those modes of the
+        spectrum, without a transform.  The checkerboard sums to zero, so the sum of ``a`` over
+        the grid does not change (docs/theory.md §5)."""
+        lead = a.ndim - self.ndim
+        for axis, sign in self._checkerboards:
+            at = lead + axis
+            alternating = np.tensordot(a, sign / sign.size, axes=([at], [0]))
+            shape = [1] * a.ndim
+            shape[at] = sign.size
+            a -= np.expand_dims(alternating, at) * sign.reshape(shape)
+        return a
+
+    def remove_nyquist_modes(self, ahat):
+        """Zero, in place, every Nyquist entry of a half spectrum ``ahat`` (trailing axes
+        :attr:`spectral_shape`): what :meth:`remove_nyquist` does in physical space."""
+        lead = (slice(None),) * (ahat.ndim - self.ndim)
+        for axis, _ in self._checkerboards:
+            ahat[lead + (slice(None),) * axis + (self.shape[axis] // 2,)] = 0.0
+        return ahat
+
+    @cached_property
     def dealias_mask(self) -> np.ndarray:
         """Orszag's 2/3 rule on the half spectrum: 1.0 where every mode index satisfies
         ``|m_a| < N_a/3``, else 0.0.  Products of two fields so truncated alias only onto modes

@@ -98,8 +98,7 @@ def build(case):
     if bad is not None:
         raise ValueError(f"initial.type={ic['type']!r}: non-physical initial state, {bad[0]} at grid "
                          f"index {tuple(int(i) for i in bad[1])}")
-    if mc["dealias"]:  # start in the space the tendencies live in
-        state = transforms.inverse(transforms.forward(state) * grid.dealias_mask)
+    state = model.project(state)   # start on the modes the tendencies live on
     if "dt" not in tc:
         tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")

@@ -64,6 +64,14 @@ class FluidModel:
         """``∫ ρ, ∫ j, ∫ e`` over the box (cell sums times the cell volume)."""
         return y.reshape(y.shape[0], -1).sum(axis=1) * self.grid.cell_volume
 
+    def project(self, y):
+        """``y`` on the modes the model evolves: without the Nyquist modes of the grid's even axes
+        (docs/theory.md §5) and, when dealiased, on the 2/3-rule modes.  A new array."""
+        if self.dealias:
+            F = self.transforms
+            return F.inverse(F.forward(y) * self.grid.dealias_mask)
+        return self.grid.remove_nyquist(np.array(y, dtype=np.float64))
+
     # ---- time-step limits ------------------------------------------------------------------
     def rates(self, y):
         """Upper bounds of the three rates that limit an explicit step, at state ``y``:

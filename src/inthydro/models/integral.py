@@ -29,6 +29,10 @@ class IntegralModel(FluidModel):
     eos : a separable equation of state (:mod:`inthydro.fluid.eos`)
     transport : :class:`~inthydro.fluid.Transport`
 
+    Every tendency is projected on the modes the model evolves (:meth:`project`): the Nyquist
+    modes of an even axis, which no derivative sees, are removed in physical space without a
+    transform (docs/theory.md §5); a dealiased model masks the tendency's spectrum instead.
+
     FFT count per evaluation (single-field transforms), d dimensions, ideal gas, constant η, ζ, κ
     all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``2d² + 4d + 2``
     (I[ρ], I[v], I[j], I[e], I[T], the viscous force, I·I[T], I·j) — 7 + 18 in 2D, 9 + 32 in
@@ -129,7 +133,7 @@ class IntegralModel(FluidModel):
 
     def rhs(self, y):
         """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18) at
-        state ``y``; returns a new array of the same shape.
+        state ``y``, projected on the model's modes; returns a new array of the same shape.
 
         Three passes, each over slabs of the first axis small enough for the cache: fields into
         the forward batch, derivatives into the inverse batch, pointwise pairs into the result."""
@@ -144,8 +148,8 @@ class IntegralModel(FluidModel):
         for sl in self._slabs:
             self._assemble(out[:, sl], sl)
         if self.dealias:
-            I.inverse(I.forward(out) * self.grid.dealias_mask, out=out)
-        return out
+            return I.inverse(I.forward(out) * self.grid.dealias_mask, out=out)
+        return self.grid.remove_nyquist(out)
 
     def _fill(self, y, sl):
         """Slab ``sl`` of the fields to transform: ρ, v, j, e, T, and as needed the transport

@@ -32,6 +32,9 @@ class NavierStokesModel(FluidModel):
     dealias : apply the 2/3 rule (:attr:`Grid.dealias_mask`) to every derivative, which also
         projects each tendency on the kept modes.
 
+    Every tendency is on the modes the model evolves (:meth:`project`): its spectrum has no
+    Nyquist entry of an even axis (docs/theory.md §5).
+
     FFT count per evaluation, d dimensions, viscous and conducting: forward ``2d + 1`` (j, v, T)
     plus ``d(d+1)/2 + d`` (the symmetric momentum flux, the energy flux), inverse ``d² + d``
     (∇v, ∇T) plus ``d + 2`` (the tendency) — 10 + 10 in 2D, 16 + 17 in 3D.  Zero viscosity drops
@@ -117,7 +120,10 @@ class NavierStokesModel(FluidModel):
         F.forward(xin, out=xout)
         for sl in self._spectral_slabs:
             self._divergence(sl)
-        return F.inverse(self._bufs["tendency"][0])
+        tendency = self._bufs["tendency"][0]
+        if not self.dealias:   # the dealiased ik already vanishes there
+            self.grid.remove_nyquist_modes(tendency)
+        return F.inverse(tendency)
 
     def _fill(self, y, sl):
         first, fin = self._first, self._bufs["first"][0]
