@@ -50,7 +50,7 @@ def test_each_case_runs_and_writes_what_xarray_reads(name, tmp_path, capsys):
         axes = ("x", "y", "z")[:d]
         assert set(ds.data_vars) == {"rho", "T", "p", "e", "step", "diagnostics_step",
                                      *(f"v{a}" for a in axes), *diagnostic_names(axes)}
-        assert ds["rho"].dims == ("time",) + axes
+        assert ds["rho"].dims == ("time",) + axes[::-1]       # CF order: x varies fastest
         assert list(ds.time.values) == output_times(t_end, raw["output"]["every"])
         for key, value in flatten(case).items():
             assert np.array_equal(np.atleast_1d(ds.attrs[key]), np.atleast_1d(value)), key
@@ -222,3 +222,42 @@ def test_kelvin_helmholtz_has_two_opposite_layers():
     assert v[0][0, np.argmin(abs(y - 0.5))] == pytest.approx(0.5, rel=1e-6)   # between the layers
     assert v[0][0, 0] == pytest.approx(-0.5, rel=1e-6)
     assert abs(v[1].mean()) < 1e-15 and np.abs(v[1]).max() == pytest.approx(0.3 * 0.5, rel=0.05)
+
+
+def _spectral_gradient(grid, f):
+    """∂_a f of a periodic field by numpy's FFT: one array per axis."""
+    spec = np.fft.fftn(f)
+    out = []
+    for a, (n, L) in enumerate(zip(grid.shape, grid.length)):
+        shape = [1] * grid.ndim
+        shape[a] = n
+        k = (2 * math.pi / L * np.fft.fftfreq(n, 1.0 / n)).reshape(shape)
+        out.append(np.fft.ifftn(1j * k * spec).real)
+    return out
+
+
+@pytest.mark.parametrize("length", [(4.0, 3.0), (4.0, 3.0, 5.0)])
+def test_taylor_green_scales_with_the_box(length):
+    """On a box that is not 2π: one cell per box length, ∇·v = 0, and the pressure is the
+    incompressible one — 2D a steady Euler flow, (v·∇)v = -∇p/ρ0; 3D the Poisson equation
+    ∇²p = -ρ0 ∂_a v_b ∂_b v_a — checked with numpy's spectral derivatives."""
+    d = len(length)
+    grid = Grid((16,) * d, length)
+    eos, rho0, U = IdealGas(1.0, 1.4), 1.2, 0.3
+    rho, v, T = INITIAL["taylor_green"](grid, eos, dict(P_INITIAL, amplitude=U))
+    p = eos.pressure(rho, T)
+    D = [_spectral_gradient(grid, v[b]) for b in range(d)]          # D[b][a] = ∂_a v_b
+    assert np.abs(sum(D[a][a] for a in range(d))).max() < 1e-14
+    X = grid.mesh(sparse=False)
+    assert np.abs(v[0] - U * np.sin(2 * math.pi * X[0] / length[0])
+                  * np.prod([np.cos(2 * math.pi * X[a] / length[a]) for a in range(1, d)], axis=0)
+                  ).max() < 1e-15
+    grad_p = _spectral_gradient(grid, p)
+    if d == 2:
+        for b in range(2):
+            advection = sum(v[a] * D[b][a] for a in range(2))
+            assert np.abs(advection + grad_p[b] / rho0).max() < 1e-13
+    else:
+        laplacian = sum(_spectral_gradient(grid, grad_p[a])[a] for a in range(3))
+        source = -rho0 * sum(D[b][a] * D[a][b] for a in range(3) for b in range(3))
+        assert np.abs(laplacian - source).max() < 1e-12 * np.abs(source).max()

@@ -29,3 +29,22 @@ def test_console_script_runs_and_bad_input_exits_2():
                          capture_output=True, text=True)
     assert bad.returncode == 2
     assert bad.stderr.count("\n") == 1 and "kmax=-1" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_kernels_kmax_is_bounded_and_the_search_does_not_depend_on_it(capsys):
+    """--kmax 1e6 ran for minutes: refused.  Up to the bound every kernel's search works (the
+    gaussian's f̂ underflows, Wendland's decays below round-off: neither is a zero) and finds
+    the same zeros below 30 as --kmax 30."""
+    import time
+    t0 = time.perf_counter()
+    assert main(["kernels", "--kmax", "1e6"]) == 2
+    assert time.perf_counter() - t0 < 1
+    assert capsys.readouterr().err == "inthydro: error: kmax=1000000.0: must be a number > 0 and <= 100\n"
+    for name in inthydro.kernels():
+        for d in (1, 2, 3):
+            ker = inthydro.kernel(name, 1.0)
+            near, far = ker.fhat_zero(d, 30.0), ker.fhat_zero(d, 100.0)
+            if near.zero is not None:
+                assert far.zero == near.zero and far.tolerance == near.tolerance, (name, d)
+            if name in ("gaussian", "exponential") or name.startswith("wendland"):
+                assert far == (None, None, None), (name, d)

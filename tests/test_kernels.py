@@ -61,10 +61,9 @@ def test_fhat_against_independent_quadrature(name, d):
 def test_normalized_and_first_moment_is_d(name, d):
     ker = inthydro.kernel(name, R0)
     S = sphere_measure(d)
-    if name == "exponential":  # f S_d r^{d-1} and W S_d r^d are regular for this kernel
-        norm = quad_pieces(lambda r: ker.f(r, d) * S * r ** (d - 1), ker, d)
-    else:
-        norm = quad_pieces(lambda r: ker.f(r, d) * S * r ** (d - 1), ker, d)
+    # f S_d r^{d-1} and W S_d r^{d-1} r^n (n >= 1) are regular for every kernel, the exponential
+    # one (f, W ∝ r^{1-d}, r^{-d} at 0) included: QUADPACK never evaluates the end point r = 0
+    norm = quad_pieces(lambda r: ker.f(r, d) * S * r ** (d - 1), ker, d)
     assert norm == pytest.approx(1.0, abs=1e-12)
     for n in (1, 2, 3, 4):
         mom = quad_pieces(lambda r: r**n * ker.W(r, d) * S * r ** (d - 1), ker, d) / R0 ** (n - 1)
@@ -161,3 +160,8 @@ def test_user_profile_reproduces_library_kernels():
 def test_bad_arguments_name_the_argument(call, key):
     with pytest.raises(ValueError, match=f"^{key}="):
         call()
+
+
+def test_a_misspelt_kernel_gets_the_closest_name():
+    with pytest.raises(ValueError, match=r"^name='gausian': unknown kernel \(did you mean 'gaussian'\?\)"):
+        inthydro.kernel("gausian", 1.0)

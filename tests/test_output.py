@@ -58,11 +58,28 @@ def test_si_units_are_udunits_strings():
     assert units("pressure", 2, "nondimensional") == "1"
 
 
-def test_diagnostics_have_their_own_cadence(tg_file):
+def test_fields_are_stored_as_cf_and_xarray_expect(tg_file):
+    """(time, y, x): x varies fastest and is the horizontal axis of a plot; the values are
+    where the coordinates say (Taylor-Green's v_x = U sin x cos y at t = 0)."""
+    with xr.open_dataset(tg_file) as ds:
+        assert ds["vx"].dims == ("time", "y", "x")
+        first = ds["vx"].isel(time=0)
+        for x, y in [(3, 1), (2, 11), (13, 6)]:
+            X, Y = float(ds.x[x]), float(ds.y[y])
+            assert float(first.isel(x=x, y=y)) == pytest.approx(0.387 * math.sin(X) * math.cos(Y),
+                                                                abs=1e-15)
+        import matplotlib
+        matplotlib.use("Agg")
+        mesh = ds["vx"].isel(time=-1).plot()
+        assert mesh.axes.get_xlabel().startswith("x") and mesh.axes.get_ylabel().startswith("y")
+
+
+def test_diagnostics_have_their_own_cadence_and_a_sample_at_every_frame(tg_file):
     with xr.open_dataset(tg_file) as ds:
         steps = ds["diagnostics_step"].values
-        assert list(steps) == list(range(0, int(ds["step"][-1]) + 1, 3))
-        assert ds["diagnostics_time"].values[0] == 0.0
+        frames = set(int(s) for s in ds["step"].values)
+        assert list(steps) == sorted(set(range(0, int(ds["step"][-1]) + 1, 3)) | frames)
+        assert ds["diagnostics_time"].values[0] == 0.0 and ds["diagnostics_time"].values[-1] == 0.5
         assert np.all(np.diff(ds["diagnostics_time"].values) > 0)
         for name in ("mass", "energy", "momentum_x", "momentum_y"):
             series = ds[name].values

@@ -67,3 +67,18 @@ def test_a_file_that_is_not_netcdf(tmp_path, capsys):
     bad.write_text("not netcdf")
     assert main(["plot", str(bad), "--out", str(tmp_path / "x.png")]) == 2
     assert capsys.readouterr().err.startswith("inthydro: error: file=")
+
+
+def test_a_study_file_draws_its_errors_and_has_no_diagnostics(tmp_path, capsys):
+    from inthydro import study
+    out = tmp_path / "s.nc"
+    study.converge(str(CASES / "sound_wave_1d.toml"), [0.4, 0.2], reference="analytic",
+                   overrides=["time.t_end=0.1", "grid.shape=[16]"], out=out)
+    fig = tmp_path / "s.png"
+    assert main(["plot", str(out), "--out", str(fig)]) == 0
+    assert capsys.readouterr().out == f"inthydro: the study's errors of every field drawn in {fig}\n"
+    assert matplotlib.image.imread(fig).std() > 0
+    assert main(["plot", str(out), "--var", "vx", "--out", str(tmp_path / "vx.png")]) == 0
+    assert main(["plot", str(out), "--var", "diagnostics", "--out", str(tmp_path / "d.png")]) == 2
+    assert capsys.readouterr().err.startswith("inthydro: error: var='diagnostics': not a field of "
+                                              "the study")

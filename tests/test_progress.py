@@ -27,6 +27,7 @@ def test_terminal_gets_one_redrawn_bar_with_rate_eta_and_drift():
     text = _report(tty=True)
     assert text.count("\n") == 1 and text.endswith("\n")
     last = text.rstrip("\n").split("\r")[-1]
+    assert last.endswith("\x1b[K")   # a shorter line erases what a longer one left
     assert last.startswith("[############------------------]  40.0%")
     assert "t = 4/10" in last and "dt = 0.1" in last and "step 40" in last
     assert "10.0 steps/s" in last and "ETA 00:06" in last and "drift 3.0e-16" in last

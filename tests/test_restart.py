@@ -96,3 +96,63 @@ def test_a_run_killed_with_sigkill_keeps_its_frames_and_restarts(tmp_path):
     assert main(["run", CASE, "--quiet", *SMALL, "--out", str(whole), "--set", "time.dt=0.02",
                  "--set", f"time.t_end={t_end}"]) == 0
     _assert_same_run(whole, killed)
+
+
+def test_a_restart_with_nothing_to_run_is_refused(tmp_path, capsys):
+    part = tmp_path / "part.nc"
+    assert _run("--out", str(part), "--set", "time.t_end=0.4") == 0
+    before = part.read_bytes()
+    for t_end in ("0.1", "0.4"):
+        assert _run("--restart", str(part), "--set", f"time.t_end={t_end}") == 2
+        assert capsys.readouterr().err == (f"inthydro: error: time.t_end={float(t_end)!r}: not after "
+                                           "the restart file's last frame at t=0.4; nothing to run\n")
+    assert part.read_bytes() == before
+
+
+def test_an_appended_file_describes_the_run_that_wrote_it_last(tmp_path):
+    part = tmp_path / "part.nc"
+    assert _run("--out", str(part), "--set", "time.t_end=0.2") == 0
+    assert _run("--restart", str(part), "--set", "time.t_end=0.5", "--set", "output.every=0.15") == 0
+    with netCDF4.Dataset(part) as ds:
+        assert ds.time_t_end == 0.5 and ds.output_every == 0.15
+        case = __import__("tomllib").loads(ds.case)
+        assert case["time"]["t_end"] == 0.5 and case["output"]["every"] == 0.15
+        assert list(ds["time"][:]) == pytest.approx([0, 0.1, 0.2, 0.3, 0.45, 0.5])
+
+
+def test_a_restart_file_that_cannot_be_appended_to_says_so(tmp_path, capsys, monkeypatch):
+    part = tmp_path / "part.nc"
+    assert _run("--out", str(part), "--set", "time.t_end=0.2") == 0
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: False if os.fspath(p) == str(part) and
+                        mode == os.W_OK else real(p, mode))
+    assert _run("--restart", str(part), "--set", "time.t_end=0.4") == 2
+    assert capsys.readouterr().err == (f"inthydro: error: restart={str(part)!r}: not writable, and a "
+                                       "restart appends to it; give --out NEW.nc to continue into a "
+                                       "new file\n")
+    other = tmp_path / "other.nc"                  # into another file it continues
+    assert _run("--restart", str(part), "--out", str(other), "--set", "time.t_end=0.4") == 0
+
+
+def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
+    """What cluster schedulers send: a message, status 'interrupted', every finished frame
+    kept, exit status 143 (128 + SIGTERM)."""
+    out = tmp_path / "term.nc"
+    cmd = [sys.executable, "-m", "inthydro.cli", "run", CASE, "--out", str(out), *SMALL,
+           "--set", "time.t_end=1000", "--set", "time.dt=0.02"]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    frames = 0
+    for line in proc.stderr:
+        frames += line.startswith("frame written")
+        if frames == 2:
+            break
+    proc.send_signal(signal.SIGTERM)
+    rest = proc.stderr.read()
+    proc.wait()
+    assert proc.returncode == 143, rest
+    assert "inthydro: interrupted (SIGTERM); the finished frames are kept" in rest
+    assert "Traceback" not in rest
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["status"] == "interrupted"
+        assert ds.sizes["time"] >= 3 and ds.rho.isel(time=-1).notnull().all()

@@ -132,3 +132,28 @@ def test_bad_state_names_the_field_and_the_point(component, value, what):
 
 def test_cfl_of_a_state_at_rest_without_transport_is_unbounded():
     assert cfl_timestep({"acoustic": 0.0, "viscous": 0.0, "thermal": 0.0}, 0.5) == math.inf
+
+
+@pytest.mark.parametrize("equations", ["integral", "navier-stokes"])
+def test_a_run_that_enters_the_spinodal_stops_naming_it(equations):
+    """van der Waals (a = 3, b = 0.2) at c² = 0.05: the rarefaction of a small velocity wave
+    takes c² below 0.  Before, the NaN sound speed made dt infinite and the run 'succeeded' in
+    one step; now it stops, naming the point and the cause, with the last good state."""
+    from inthydro.fluid import VanDerWaals
+    grid = inthydro.Grid((32,), 2 * math.pi)
+    eos = VanDerWaals(1.0, 5 / 3, a=3.0, b=0.2)
+    T0 = 6.05 / (5 / 3 / 0.64)                # c² = RT/(1-bρ)² (1 + R/c_v) − 2aρ = 0.05
+    tr = Transport(0.01, 0.0, 0.01)
+    model = (IntegralModel(inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.3)), eos, tr)
+             if equations == "integral" else NavierStokesModel(grid, eos, tr))
+    (X,) = grid.mesh()
+    y = model.conserved(np.ones(32), (0.05 * np.sin(X))[None], np.full(32, T0))
+    assert model.bad_state(y) is None
+    with pytest.raises(RunFailure, match=r"non-physical state, c\^2 = -\S+ \(no real sound speed: "
+                                         r"inside the spinodal\) at x=") as info:
+        Simulation(model, cfl=0.5).advance(y, 0.0, 20.0)
+    assert info.value.time < 1.0 and model.bad_state(info.value.state) is None
+
+
+def test_a_rate_that_is_not_a_number_gives_no_step():
+    assert math.isnan(cfl_timestep({"acoustic": math.nan, "viscous": 1.0, "thermal": 0.0}, 0.5))

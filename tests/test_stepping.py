@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from inthydro.stepping import stepper
+from inthydro.stepping import stepper_named
 
 
 @pytest.mark.parametrize("name,order", [("rk4", 4), ("ssp-rk3", 3)])
@@ -16,7 +16,7 @@ def test_measured_order_on_a_rotating_oscillator(name, order):
     errors = []
     steps = [20, 40, 80, 160]
     for n in steps:
-        step = stepper(name, rhs, t_end / n)
+        step = stepper_named(name)(rhs, t_end / n)
         y = y0
         for _ in range(n):
             y = step(y)
@@ -27,4 +27,4 @@ def test_measured_order_on_a_rotating_oscillator(name, order):
 
 def test_unknown_integrator_names_the_key():
     with pytest.raises(ValueError, match="^integrator='euler'"):
-        stepper("euler", lambda y: y, 0.1)
+        stepper_named("euler")

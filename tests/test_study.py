@@ -63,14 +63,51 @@ def test_a_tiny_sweep_measures_order_two_against_the_analytic_mode(sweep):
         np.testing.assert_array_equal(back["error_l2_rho"].values, ds["error_l2_rho"].values)
 
 
-def test_a_study_run_again_resumes_from_its_finished_runs(sweep):
+def test_a_study_run_again_resumes_from_its_finished_runs_only_when_asked(sweep):
     out, ds, lines = sweep
     assert lines[0] == f"3 runs: 0 from {out}.runs, 3 to do"
     again = []
-    ds2 = study.converge(SOUND, [0.4, 0.2, 0.1], ns=[64], kernels=["gaussian"], reference="analytic",
-                         overrides=["time.dt=0.01", "time.t_end=2.0"], out=out, log=again.append)
+    args = dict(ns=[64], kernels=["gaussian"], reference="analytic",
+                overrides=["time.dt=0.01", "time.t_end=2.0"], out=out, log=again.append)
+    before = out.read_bytes()
+    with pytest.raises(ValueError, match=r"^out='.*study.nc': file exists \(pass --resume"):
+        study.converge(SOUND, [0.4, 0.2, 0.1], **args)
+    assert out.read_bytes() == before and again == []
+    ds2 = study.converge(SOUND, [0.4, 0.2, 0.1], resume=True, **args)
     assert again == [f"3 runs: 3 from {out}.runs, 0 to do"]
     xr.testing.assert_identical(ds, ds2)
+
+
+def test_a_study_never_replaces_what_it_did_not_write(tmp_path, capsys):
+    """--out an existing run's file or README: refused without --overwrite, and --resume
+    refuses a file that is not a study; the figure likewise; nothing is run."""
+    precious = tmp_path / "README.md"
+    precious.write_text("mine")
+    fig = tmp_path / "fig.png"
+    fig.write_bytes(b"also mine")
+    base = ["converge", SOUND, "--r0", "0.4,0.2", "--reference", "analytic", "--set",
+            "time.t_end=0.1", "--set", "grid.shape=[16]", "--quiet"]
+    assert main(base + ["--out", str(precious)]) == 2
+    assert "file exists (pass --resume to continue this study, --overwrite" in capsys.readouterr().err
+    assert main(base + ["--out", str(precious), "--resume"]) == 2
+    assert "not a study written by inthydro converge; refusing to replace it" in capsys.readouterr().err
+    assert precious.read_text() == "mine"
+    out = tmp_path / "s.nc"
+    assert main(base + ["--out", str(out), "--plot", str(fig)]) == 2
+    assert f"plot='{fig}': file exists" in capsys.readouterr().err
+    assert fig.read_bytes() == b"also mine" and not out.exists()
+    assert not (tmp_path / "s.nc.runs").exists()               # refused before any run
+    assert main(base + ["--out", str(out), "--plot", str(tmp_path / "new.png")]) == 0
+    # the figure of a study is its own: --resume writes both again
+    assert main(base + ["--out", str(out), "--plot", str(tmp_path / "new.png"), "--resume"]) == 0
+    (tmp_path / "s.nc").unlink()
+    assert main(base + ["--out", str(out)]) == 2   # its cached runs are there: say so
+    assert "2 finished runs of an earlier study are cached in" in capsys.readouterr().err
+    stale = tmp_path / "s.nc.runs" / "0123456789abcdef.npz"
+    stale.write_bytes(b"")
+    assert main(base + ["--out", str(out), "--overwrite"]) == 0   # afresh: the cache cleared
+    assert out.exists() and not stale.exists()
+    assert len(list((tmp_path / "s.nc.runs").glob("*.npz"))) == 2
 
 
 def test_navier_stokes_and_finest_references_over_kernels_and_n(tmp_path):
@@ -92,10 +129,39 @@ def test_navier_stokes_and_finest_references_over_kernels_and_n(tmp_path):
     assert 0 < err.sel(r0=0.1, n=12) < 0.01 * err.sel(r0=0.2, n=24)
 
 
-def test_analytic_reference_needs_a_wave_case():
+def test_analytic_reference_needs_a_wave_case_and_says_so_before_running(tmp_path):
     with pytest.raises(ValueError, match="^reference='analytic': no closed form for initial.type='taylor_green'"):
         study.converge(str(CASES / "taylor_green_2d.toml"), [0.2], reference="analytic",
-                       overrides=["grid.shape=[8, 8]", "time.t_end=0.01"])
+                       overrides=["grid.shape=[8, 8]", "time.t_end=1e3"], out=tmp_path / "a.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("kwargs,message", [
+    (dict(overrides=["model.equations=navier-stokes"]), "--set model.equations: set by the study itself"),
+    (dict(overrides=["kernel.r0=0.3"]), "--set kernel.r0: set by the study itself (--r0)"),
+    (dict(kernels=["gaussian"], overrides=["kernel.name=exponential"]), "--set kernel.name: set by the study itself (--kernel)"),
+    (dict(ns=[16], overrides=["grid.shape=[32]"]), "--set grid.shape: set by the study itself (--n)"),
+    (dict(r0s=[0.1, 0.2, 0.1]), "r0=[0.1, 0.2, 0.1]: 0.1 is given twice"),
+    (dict(ns=[16, 16]), "n=[16, 16]: 16 is given twice"),
+    (dict(kernels=["gaussian", "gaussian"]), "kernel=['gaussian', 'gaussian']: 'gaussian' is given twice"),
+    (dict(reference="exact"), "reference='exact': must be one of"),
+])
+def test_a_sweep_that_would_be_silently_wrong_is_refused(tmp_path, kwargs, message):
+    args = dict(r0s=[0.4, 0.2], reference="analytic", out=tmp_path / "s.nc")
+    args.update(kwargs)
+    with pytest.raises(ValueError) as info:
+        study.converge(SOUND, args.pop("r0s"), **args)
+    assert str(info.value).startswith(message)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_cases_own_grid_kernel_and_quadrature_are_the_defaults(tmp_path):
+    """Without --n, --kernel, --quadrature the study uses the case's (a non-square grid too)."""
+    ds = study.converge(str(CASES / "shear_wave_2d.toml"), [1.2, 1.0], reference="analytic",
+                        overrides=["grid.shape=[24, 8]", "kernel.quadrature=lattice",
+                                   "kernel.name=gaussian", "time.t_end=0.2"], out=tmp_path / "s.nc")
+    assert list(ds.n.values) == [24] and list(ds.quadrature.values) == ["lattice"]
+    assert list(ds.kernel.values) == ["gaussian"]
 
 
 def test_converge_command_writes_study_and_plot(tmp_path, capsys):

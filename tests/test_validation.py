@@ -92,3 +92,109 @@ def test_lattice_with_r0_below_the_spacing_warns_eq45(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("inthydro: warning: kernel.r0=0.3: the lattice quadrature needs r0 > "
                           "the grid spacing 0.3927 (Eq. 45)")
+
+
+# ---- what passed the up-front checks and then failed, or ran and was wrong -------------------
+REFUSED = [
+    # (replace this, with this) in GOOD -> message the error starts with
+    (("t_end = 0.1", "t_end = 0.1\n[output]\nevery = 1e-9"),
+     "output.every=1e-09: 1e+08 frames to time.t_end=0.1; at most 1,000,000"),
+    (("shape = [16, 16]", "shape = [4096, 4096, 4096]"),
+     "grid.shape=[4096, 4096, 4096]: the run needs about"),
+    (("amplitude = 0.3", "amplitude = 1e300"), "initial.amplitude=1e+300: the initial state overflows"),
+    (("r0 = 0.5", "r0 = 7.0"), "kernel.r0=7.0: the kernel is wider than half the box (3.14159)"),
+    (("[initial]\ntype = \"taylor_green\"\namplitude = 0.3",
+      "eos = \"van-der-waals\"\na = 3.0\nb = 0.2\n[initial]\ntype = \"uniform\"\ntemperature = 2.0"),
+     # c² = RT/(1-bρ)² (1 + R/c_v) − 2aρ = 2/0.64 · 5/3 − 6
+     "initial.type='uniform': non-physical initial state, c^2 = -0.791667 (no real sound speed: "
+     "inside the spinodal)"),
+    (("name = \"gaussian\"", "name = \"gausian\""),
+     "kernel.name='gausian': must be one of exponential, gaussian, cubic-spline, quintic-spline, "
+     "wendland-c2, wendland-c4, wendland-c6, spectral (did you mean 'gaussian'?)"),
+]
+
+
+@pytest.mark.parametrize("edit,message", REFUSED, ids=[m[:40] for _, m in REFUSED])
+def test_what_cannot_run_is_refused_before_any_work(tmp_path, capsys, edit, message):
+    """One line, exit 2, nothing written, and at once: no array of the run is allocated."""
+    import time
+    case = tmp_path / "case.toml"
+    case.write_text(GOOD.replace(*edit))
+    out = tmp_path / "out.nc"
+    t0 = time.perf_counter()
+    assert main(["run", str(case), "--out", str(out)]) == 2
+    assert time.perf_counter() - t0 < 5
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("inthydro: error: " + message), err
+    assert not out.exists()
+
+
+def test_a_grid_that_does_not_fit_in_memory_is_refused(tmp_path, capsys, monkeypatch):
+    """8192² needs about 55 GB: refused on a machine with 24 GB (as this project's)."""
+    from inthydro.cases import resources
+    monkeypatch.setattr(resources, "available_memory", lambda: 24 * 10**9)
+    case = tmp_path / "case.toml"
+    case.write_text(GOOD.replace("shape = [16, 16]", "shape = [8192, 8192]"))
+    assert main(["run", str(case), "--out", str(tmp_path / "out.nc")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("inthydro: error: grid.shape=[8192, 8192]: the run needs about ")
+    assert err.rstrip().endswith("of memory, 24 GB available")
+    need = float(err.split("about ")[1].split(" GB")[0])
+    assert 45 < need < 70
+    case.write_text(GOOD.replace("shape = [16, 16]", "shape = [2048, 2048]"))   # 3.5 GB: fits
+    assert resources.check_memory(__import__("inthydro").cases.load(case)[0], 25) < 24e9
+
+
+def test_an_output_that_cannot_fit_on_the_disk_is_refused(tmp_path, capsys, monkeypatch):
+    import shutil
+    from collections import namedtuple
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10**9, 0, 10**6))
+    case = tmp_path / "case.toml"
+    case.write_text(GOOD.replace("t_end = 0.1", "t_end = 0.1\n[output]\nevery = 0.001"))
+    assert main(["run", str(case), "--out", str(tmp_path / "out.nc")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("inthydro: error: output.every=0.001: 101 frames of 12.3 kB need up to "
+                          "1.24 MB (uncompressed);") and err.rstrip().endswith("has 1 MB free")
+    assert not (tmp_path / "out.nc").exists()
+
+
+def test_a_kernel_that_smooths_the_flow_away_warns(tmp_path, capsys):
+    case = tmp_path / "case.toml"
+    case.write_text(GOOD.replace("r0 = 0.5", "r0 = 2.0").replace("t_end = 0.1", "t_end = 0.01"))
+    assert main(["run", str(case), "--out", str(tmp_path / "out.nc"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("inthydro: warning: kernel.r0=2.0: f^(2 pi/L) = 0.368: the kernel removes "
+                          "most of the box's longest wave")
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--out", "{tmp}/missing/out.nc"], "out='{tmp}/missing/out.nc': directory '{tmp}/missing' does not exist"),
+    (["--out", "{tmp}"], "out='{tmp}': is a directory"),
+])
+def test_an_output_path_that_cannot_be_written_says_why(tmp_path, capsys, argv, message):
+    case = tmp_path / "case.toml"
+    case.write_text(GOOD)
+    argv = [a.format(tmp=tmp_path) for a in argv]
+    assert main(["run", str(case), *argv]) == 2
+    err = capsys.readouterr().err
+    assert err == f"inthydro: error: {message.format(tmp=tmp_path)}\n"
+
+
+def test_a_binary_case_file_is_named(tmp_path, capsys):
+    case = tmp_path / "case.toml"
+    case.write_bytes(bytes(range(256)))
+    assert main(["run", str(case)]) == 2
+    assert capsys.readouterr().err == (f"inthydro: error: case={str(case)!r}: not a text file "
+                                       "(a case is UTF-8 TOML)\n")
+
+
+def test_debug_after_the_command_shows_the_traceback(tmp_path):
+    case = tmp_path / "case.toml"
+    case.write_text(GOOD.replace("r0 = 0.5", "r0 = -1"))
+    run = subprocess.run([sys.executable, "-m", "inthydro.cli", "run", str(case), "--debug"],
+                         capture_output=True, text=True)
+    assert run.returncode != 0 and "Traceback" in run.stderr and "kernel.r0=-1.0" in run.stderr
+    run = subprocess.run([sys.executable, "-m", "inthydro.cli", "--debug", "kernels", "--kmax", "5"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0   # before the command it still works, and is not reset

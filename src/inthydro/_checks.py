@@ -8,10 +8,19 @@ import os
 import numpy as np
 
 
-def refuse_existing(name, path, overwrite):
-    """``ValueError("name='path': file exists …")`` unless ``overwrite`` or ``path`` is new:
-    nothing already written is replaced without being asked."""
+def writable_path(name, path, overwrite=False):
+    """``path``, a file about to be written, once it is known that it can be: its directory
+    exists and is writable, it is not a directory, and it does not exist unless ``overwrite`` —
+    nothing already written is replaced without being asked.  Else ``ValueError`` naming
+    ``name`` and the path."""
     path = os.fspath(path)
+    folder = os.path.dirname(path) or "."
+    if os.path.isdir(path):
+        raise ValueError(f"{name}={path!r}: is a directory")
+    if not os.path.isdir(folder):
+        raise ValueError(f"{name}={path!r}: directory {folder!r} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise ValueError(f"{name}={path!r}: directory {folder!r} is not writable")
     if os.path.exists(path) and not overwrite:
         raise ValueError(f"{name}={path!r}: file exists (pass --overwrite to replace it)")
     return path

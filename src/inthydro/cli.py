@@ -8,13 +8,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import signal
 import sys
 import warnings
 
 import numpy as np
 
 from . import __version__
-from ._checks import refuse_existing
 from .smoothing import kernel, kernel_names
 from .study import REFERENCES
 
@@ -41,9 +41,13 @@ def kernel_table(kmax_r0: float = 30.0) -> str:
     return "\n".join(lines)
 
 
+#: the farthest ``kernels --kmax`` searches: the search samples f̂ every 0.005 in k r0
+KMAX_LIMIT = 100.0
+
+
 def _cmd_kernels(args):
-    if not (math.isfinite(args.kmax) and args.kmax > 0):
-        raise ValueError(f"kmax={args.kmax!r}: must be a finite number > 0")
+    if not (math.isfinite(args.kmax) and 0 < args.kmax <= KMAX_LIMIT):
+        raise ValueError(f"kmax={args.kmax!r}: must be a number > 0 and <= {KMAX_LIMIT:g}")
     print(kernel_table(args.kmax))
     return 0
 
@@ -62,10 +66,11 @@ def _cmd_run(args):
         progress.close()
         print(f"inthydro: run failed: {failure}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         progress.close()
-        print("inthydro: interrupted; the finished frames are kept", file=sys.stderr)
-        return 130
+        print(f"inthydro: interrupted ({_signal_name(stop)}); the finished frames are kept",
+              file=sys.stderr)
+        return _interrupted_status(stop)
     if not args.quiet:
         print(f"inthydro: {args.case}: {steps} steps, written to {out}")
     return 0
@@ -76,8 +81,7 @@ def _cmd_plot(args):
 
     if args.time is not None and not math.isfinite(args.time):
         raise ValueError(f"time={args.time!r}: must be a finite number")
-    t = plot_file(args.file, args.out, args.var, args.time, args.overwrite)
-    what = args.var or "rho"
+    what, t = plot_file(args.file, args.out, args.var, args.time, args.overwrite)
     print(f"inthydro: {what}" + ("" if t is None else f" at t = {t:.6g}") + f" drawn in {args.out}")
     return 0
 
@@ -93,18 +97,14 @@ def _list(kind, name):
 
 
 def _cmd_converge(args):
-    from .study import converge, plot_study
+    from .study import converge
 
-    # the study file itself is rewritten on purpose: a study run again resumes from its cache
-    if args.plot is not None:
-        refuse_existing("plot", args.plot, args.overwrite)
     log = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-    ds = converge(args.case, args.r0, args.n, args.kernel, args.quadrature or ["continuum"],
-                  args.reference, args.set, args.out, log=log)
-    if args.plot is not None:
-        plot_study(ds, args.plot)
+    ds = converge(args.case, args.r0, args.n, args.kernel, args.quadrature, args.reference,
+                  args.set, args.out, plot=args.plot, resume=args.resume,
+                  overwrite=args.overwrite, log=log)
     if not args.quiet:
-        for axis, other in (("r0", "n"), ("n", "r0")):
+        for axis in ("r0", "n"):
             names = [n for n in ds.data_vars if n.startswith(f"order_{axis}_l2_") and not n.endswith("_stderr")]
             if not names:
                 continue
@@ -118,18 +118,45 @@ def _cmd_converge(args):
     return 0
 
 
+class Interrupted(KeyboardInterrupt):
+    """A signal that ends a command as Ctrl-C does: SIGTERM, what cluster schedulers send."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _on_signal(signum, frame):
+    raise Interrupted(signum)
+
+
+def _signal_name(stop):
+    return signal.Signals(getattr(stop, "signum", signal.SIGINT)).name
+
+
+def _interrupted_status(stop):
+    """128 + the signal's number, as a shell reports a command a signal ended: 130, 143."""
+    return 128 + getattr(stop, "signum", signal.SIGINT)
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="inthydro",
         description="Integral hydrodynamics (Romero-Rochin & Rubi 1998) on periodic grids.")
     parser.add_argument("--version", action="version", version=f"inthydro {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    # --debug also after the command; SUPPRESS keeps an earlier --debug from being reset
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("kernels", help="table of every kernel: sigma, c2, zeros of fhat")
+    add = lambda name, **kw: sub.add_parser(name, parents=[common], **kw)  # noqa: E731
+    p = add("kernels", help="table of every kernel: sigma, c2, zeros of fhat")
     p.add_argument("--kmax", type=float, default=30.0, metavar="KR0",
-                   help="search zeros and negative lobes of fhat up to k*r0 = KR0 (default 30)")
+                   help=f"search zeros and negative lobes of fhat up to k*r0 = KR0 (default 30, "
+                        f"at most {KMAX_LIMIT:g})")
     p.set_defaults(func=_cmd_kernels)
-    p = sub.add_parser("run", help="run a case file and write a netCDF file")
+    p = add("run", help="run a case file and write a netCDF file")
     p.add_argument("case", help="the case file (TOML), e.g. cases/taylor_green_2d.toml")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a case key; VALUE is read as TOML, else as a string (repeatable)")
@@ -139,14 +166,15 @@ def build_parser():
                    help="continue from this file's last frame (appended to it, or to --out)")
     p.add_argument("--quiet", action="store_true", help="no progress and no summary")
     p.set_defaults(func=_cmd_run)
-    p = sub.add_parser("plot", help="draw a field or the diagnostics of a run's file")
-    p.add_argument("file", help="a file written by inthydro run")
-    p.add_argument("--var", help="a field (default rho), a diagnostic, or 'diagnostics' for all")
+    p = add("plot", help="draw a field or the diagnostics of a run's file")
+    p.add_argument("file", help="a file written by inthydro run or inthydro converge")
+    p.add_argument("--var", help="a field (default rho), a diagnostic, or 'diagnostics' for all; "
+                                 "for a study, the field whose errors to draw (default: all)")
     p.add_argument("--time", type=float, help="draw the frame nearest this time (default: last)")
     p.add_argument("--out", required=True, metavar="FIG.png", help="the image to write")
     p.add_argument("--overwrite", action="store_true", help="replace an existing image")
     p.set_defaults(func=_cmd_plot)
-    p = sub.add_parser("converge", help="a convergence study in r0, n, kernel and quadrature")
+    p = add("converge", help="a convergence study in r0, n, kernel and quadrature")
     p.add_argument("case", help="the case file (TOML)")
     p.add_argument("--r0", type=_list(float, "r0"), required=True, metavar="LIST",
                    help="kernel widths, comma-separated")
@@ -159,7 +187,12 @@ def build_parser():
                    help="override a case key (repeatable)")
     p.add_argument("--out", required=True, metavar="STUDY.nc", help="the study's Dataset")
     p.add_argument("--plot", metavar="STUDY.png", help="a log-log figure with fitted slopes")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing figure")
+    again = p.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true",
+                       help="continue the study of --out: re-use its finished runs (cached in "
+                            "STUDY.nc.runs/) and write the study and its figure again")
+    again.add_argument("--overwrite", action="store_true",
+                       help="start afresh: clear the cached runs and replace --out and --plot")
     p.add_argument("--quiet", action="store_true", help="no progress and no summary")
     p.set_defaults(func=_cmd_converge)
     return parser
@@ -179,6 +212,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     args.argv = argv
     warnings.showwarning = _warn
+    previous = signal.signal(signal.SIGTERM, _on_signal)
     try:
         return args.func(args)
     except (ValueError, OSError) as exc:
@@ -186,6 +220,11 @@ def main(argv=None):
             raise
         print(f"inthydro: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as stop:
+        print(f"inthydro: interrupted ({_signal_name(stop)})", file=sys.stderr)
+        return _interrupted_status(stop)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

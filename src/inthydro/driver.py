@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ._checks import writable_path
 from .cases import build, load
+from .cases.resources import check_disk
 from .diagnostics import diagnostics
 from .io import FrameWriter, read_restart
 from .simulation import RunFailure
@@ -29,6 +31,22 @@ def check_restart_case(old, new):
                                  f"{before!r} (a restart may change only time.t_end and [output])")
 
 
+def _restart_from(restart, case, out):
+    """The restart file's state and where the continued run goes: ``(info, out, append)``;
+    refused before any work when the file cannot be continued as asked."""
+    info = read_restart(restart)
+    check_restart_case(info["case"], case)
+    t_end = case["time"]["t_end"]
+    if not t_end > info["time"]:
+        raise ValueError(f"time.t_end={t_end!r}: not after the restart file's last frame at "
+                         f"t={info['time']:.9g}; nothing to run")
+    append = out is None or os.path.abspath(out) == os.path.abspath(restart)
+    if append and not os.access(restart, os.W_OK):
+        raise ValueError(f"restart={os.fspath(restart)!r}: not writable, and a restart appends to "
+                         "it; give --out NEW.nc to continue into a new file")
+    return info, Path(restart) if append else Path(out), append
+
+
 def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progress=None,
              history=None):
     """Run the case file ``path`` with ``--set`` style ``overrides`` and return ``(out, steps)``.
@@ -37,24 +55,27 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
     With ``restart`` (a file this function wrote), the run continues from that file's last
     frame: appended to it when ``out`` is None or the same file, else written to ``out``
     starting with the restart frame.  ``progress`` is an optional
-    :class:`~inthydro.progress.Progress`.
+    :class:`~inthydro.progress.Progress`.  Everything that can be checked before the run is:
+    the case, the output's path and disk space, the restart file.
 
     On a non-physical state the last good state is written as a final frame, the file's
     ``status`` attribute says why, and :class:`~inthydro.simulation.RunFailure` is raised."""
     case, text = load(path, overrides)
+    if restart is not None:
+        info, out, append = _restart_from(restart, case, out)
+    else:
+        info, append = None, False
+        out = Path(out) if out is not None else Path(Path(path).stem + ".nc")
+    if not append:
+        writable_path("out", out, overwrite)
     run = build(case)
     model, every = run.model, case["output"]["diagnostics_every"]
-    if restart is not None:
-        info = read_restart(restart)
-        check_restart_case(info["case"], case)
+    if info is not None:
         y, t, step = info["state"], info["time"], info["step"]
-        append = out is None or os.path.abspath(out) == os.path.abspath(restart)
-        out = Path(restart) if append else Path(out)
     else:
         y, t, step = run.state, run.times[0], 0
-        out = Path(out) if out is not None else Path(Path(path).stem + ".nc")
-        append = False
     targets = [target for target in run.times if target > t * (1 + 1e-12) + 1e-300]
+    check_disk(case, out, len(targets) + (not append))
     # drift relative to ∫|ρ|, ∫|j| (all components together: one may vanish) and ∫|e|
     scale = model.totals(np.abs(y))
     scale[1:-1] = scale[1:-1].sum()
@@ -66,15 +87,20 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
         return float(np.max(np.abs(model.totals(y) - totals0) / scale))
 
     if append:
-        writer = FrameWriter.append(out, model, history=history)
+        writer = FrameWriter.append(out, model, case, text, history=history)
     else:
         writer = FrameWriter(out, model, case, text, overwrite=overwrite, history=history)
     if progress is not None:
         progress.start(t, step, run.times[-1])
+
+    def frame(t, y, step):
+        """A frame, with a diagnostics sample at its step (so also at t_end)."""
+        writer.sample(t, step, diagnostics(model, y))
+        writer.write(t, y, step)
+
     with writer:
         if not append:
-            writer.sample(t, step, diagnostics(model, y))
-            writer.write(t, y, step)
+            frame(t, y, step)
 
         def on_step(y, t, step, h):
             if step % every == 0:
@@ -88,10 +114,10 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
                 y, step = run.simulation.advance(y, t, target, step, on_step=on_step)
             except RunFailure as failure:
                 if failure.step != written:  # else the last good state is the last frame
-                    writer.write(failure.time, failure.state, failure.step)
+                    frame(failure.time, failure.state, failure.step)
                 raise
             t = target
-            writer.write(t, y, step)
+            frame(t, y, step)
             if progress is not None:
                 progress.update(t, step, run.simulation.dt_limit(y), drift(y), frame=True)
     if progress is not None:

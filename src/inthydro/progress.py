@@ -64,7 +64,9 @@ class Progress:
                 done = min(1.0, max(0.0, (t - self.t_start) / (self.t_end - self.t_start))) \
                     if self.t_end > self.t_start else 1.0
                 bar = "#" * int(30 * done) + "-" * (30 - int(30 * done))
-                self.stream.write(f"\r[{bar}] {100 * done:5.1f}%  {self.line(t, step, dt, drift)}")
+                # ESC[K clears what a longer line drawn before left at the end
+                self.stream.write(f"\r[{bar}] {100 * done:5.1f}%  {self.line(t, step, dt, drift)}"
+                                  "\x1b[K")
                 self.stream.flush()
                 self._drawn = True
                 self._last = now

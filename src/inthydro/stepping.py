@@ -6,6 +6,8 @@ autonomous right-hand side ``rhs(y)`` (JAX-CFD's shape); ``y`` is any array (or 
 """
 from __future__ import annotations
 
+import math
+
 
 def classic_rk4(rhs, dt):
     """The classical fourth-order Runge–Kutta method (Kutta 1901; Hairer, Nørsett & Wanner,
@@ -44,20 +46,17 @@ def stepper_named(name):
     return STEPPERS[name]
 
 
-def stepper(name, rhs, dt):
-    """The stepper called ``name`` (``rk4`` or ``ssp-rk3``) for ``rhs`` and ``dt``."""
-    return stepper_named(name)(rhs, dt)
-
-
 def cfl_timestep(rates, cfl):
     """``dt = cfl / max(rates)`` for the stiffest of the rates a model reports
     (:meth:`~inthydro.models.base.FluidModel.rates`: acoustic ``(|v| + c) k``, viscous ``ν k²``,
     thermal ``χ k²``, with the model's effective ``k``).  RK4 is stable along the imaginary axis
     to ``|λ dt| = 2√2`` and along the negative real axis to 2.79, SSP-RK3 to √3 and 2.51, so any
     ``cfl <= 1`` is inside both regions for each limit alone and for their sum at 45°."""
+    if any(math.isnan(rate) for rate in rates.values()):
+        return math.nan          # a state without a sound speed has no stable step
     worst = max(rates.values())
     if not worst > 0:
-        return float("inf")
+        return math.inf
     return cfl / worst
 
 

@@ -2,6 +2,7 @@
 model, simulation, initial state and output times — each built once (README, Layout)."""
 from __future__ import annotations
 
+import math
 import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -12,11 +13,12 @@ from ..fft import make_transforms
 from ..fluid import IdealGas, PowerLaw, Transport, VanDerWaals
 from ..grid import Grid
 from ..interpolant import Interpolant
-from ..models.integral import IntegralModel
+from ..models.integral import BatchLayout, IntegralModel
 from ..models.navier_stokes import NavierStokesModel
 from ..simulation import Simulation, output_times
 from ..smoothing import kernel
 from .initial import INITIAL
+from .resources import check_frames, check_memory
 
 EOS = {"ideal": lambda f: IdealGas(f["gas_constant"], f["gamma"]),
        "van-der-waals": lambda f: VanDerWaals(f["gas_constant"], f["gamma"], f["a"], f["b"])}
@@ -62,7 +64,12 @@ class Run:
 def build(case):
     """The :class:`Run` of a resolved case (see :mod:`inthydro.cases.schema`).  Defaults that
     depend on other keys are written into ``case``: ``time.cfl = 0.5`` when no ``dt`` is given,
-    ``output.every = t_end``."""
+    ``output.every = t_end``.
+
+    Everything that can be checked from the case is checked before any array is allocated: the
+    number of frames and the memory of the run (:mod:`.resources`), a kernel wider than half the
+    box; the initial state is computed with floating-point errors raised, and refused when it is
+    not one the model can evolve."""
     g, kc, mc, fc, ic, tc = (case[s] for s in ("grid", "kernel", "model", "fluid", "initial", "time"))
     if "dt" in tc and "cfl" in tc:
         raise ValueError(f"time.dt={tc['dt']!r}, time.cfl={tc['cfl']!r}: give one of them, not both")
@@ -72,36 +79,73 @@ def build(case):
     if len(length) != len(shape):
         raise ValueError(f"grid.length={g['length']!r}: must be one number or {len(shape)} numbers")
     grid = Grid(tuple(shape), tuple(length))
-    transforms = make_transforms(grid.shape, mc["backend"] or None)
     with _section("fluid"):
         eos = EOS[fc["eos"]](fc)
         transport = transport_of(fc)
     if fc["b"] * ic["density"] >= 1.0:
         raise ValueError(f"fluid.b={fc['b']!r}: b * initial.density must be < 1 (van der Waals)")
-    if mc["equations"] == "integral":
-        if "r0" not in kc:
-            raise ValueError("kernel.r0: missing (required for model.equations='integral')")
+    integral = mc["equations"] == "integral"
+    if integral:
         with _section("kernel"):
-            interp = Interpolant(grid, kernel(kc["name"], kc["r0"]), kc["quadrature"],
-                                 kc["weight"], transforms=transforms, dealias=mc["dealias"])
-        dx = max(grid.spacing)
-        if kc["quadrature"] == "lattice" and dx >= kc["r0"]:
-            warnings.warn(f"kernel.r0={kc['r0']!r}: the lattice quadrature needs r0 > the grid "
-                          f"spacing {dx:.4g} (Eq. 45); expect an O(1) error", CaseWarning,
-                          stacklevel=2)
+            ker = _kernel(kc, grid)
+        fields = BatchLayout(grid.ndim, eos, transport).fields(mc["dealias"])
+    else:
+        fields = NavierStokesModel.batch_fields(grid.ndim, transport)
+    every = case["output"].setdefault("every", tc["t_end"])
+    check_frames(case)
+    check_memory(case, fields)
+
+    transforms = make_transforms(grid.shape, mc["backend"] or None)
+    if integral:
+        with _section("kernel"):
+            interp = Interpolant(grid, ker, kc["quadrature"], kc["weight"], transforms=transforms,
+                                 dealias=mc["dealias"])
         model = IntegralModel(interp, eos, transport)
     else:
         model = NavierStokesModel(grid, eos, transport, transforms=transforms, dealias=mc["dealias"])
-    init = INITIAL[ic["type"]]
-    state = model.conserved(*init(grid, eos, ic))
-    bad = model.bad_state(state)
-    if bad is not None:
-        raise ValueError(f"initial.type={ic['type']!r}: non-physical initial state, {bad[0]} at grid "
-                         f"index {tuple(int(i) for i in bad[1])}")
-    state = model.project(state)   # start on the modes the tendencies live on
+    state = _initial_state(model, ic)
     if "dt" not in tc:
         tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")
     simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl)
-    every = case["output"].setdefault("every", tc["t_end"])
     return Run(case, grid, model, simulation, state, output_times(tc["t_end"], every))
+
+
+def _kernel(kc, grid):
+    """The case's kernel, refused when it is wider than half the box (it would reach its own
+    periodic images), with a warning when it removes most of the box's longest wave or when
+    the lattice quadrature samples it on fewer than one point per r0 (Eq. 45)."""
+    if "r0" not in kc:
+        raise ValueError("r0: missing (required for model.equations='integral')")
+    r0, half = kc["r0"], 0.5 * min(grid.length)
+    if r0 >= half:
+        raise ValueError(f"r0={r0!r}: the kernel is wider than half the box ({half:.6g}): it "
+                         "reaches its own periodic images, and the flow is smoothed away")
+    ker = kernel(kc["name"], r0)
+    k_box = 2 * math.pi / max(grid.length)
+    kept = float(ker.fhat(k_box, grid.ndim))
+    if kept < 0.5:
+        warnings.warn(f"kernel.r0={r0!r}: f^(2 pi/L) = {kept:.3g}: the kernel removes most of "
+                      "the box's longest wave", CaseWarning, stacklevel=3)
+    dx = max(grid.spacing)
+    if kc["quadrature"] == "lattice" and dx >= r0:
+        warnings.warn(f"kernel.r0={r0!r}: the lattice quadrature needs r0 > the grid spacing "
+                      f"{dx:.4g} (Eq. 45); expect an O(1) error", CaseWarning, stacklevel=3)
+    return ker
+
+
+def _initial_state(model, ic):
+    """The conserved initial state of ``[initial]`` on the model's modes; a value that overflows
+    (``initial.amplitude = 1e300``) or a state the model cannot evolve is refused."""
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            state = model.conserved(*INITIAL[ic["type"]](model.grid, model.eos, ic))
+    except (OverflowError, FloatingPointError):
+        numbers = {k: v for k, v in ic.items() if isinstance(v, float)}
+        key = max(numbers, key=lambda k: abs(numbers[k]))
+        raise ValueError(f"initial.{key}={numbers[key]!r}: the initial state overflows") from None
+    bad = model.bad_state(state)
+    if bad is not None:
+        raise ValueError(f"initial.type={ic['type']!r}: non-physical initial state, {bad[0]} at grid "
+                         f"index {tuple(int(i) for i in bad[1])}")
+    return model.project(state)   # start on the modes the tendencies live on

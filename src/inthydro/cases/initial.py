@@ -89,7 +89,7 @@ def sound_wave(grid, eos, p):
 @initial_condition("shear_wave")
 def shear_wave(grid, eos, p):
     """A transverse velocity wave ``v_y = A c cos kx`` (``mode`` wavelengths along x), uniform
-    ρ0, T0: it decays viscously, ``exp(-η k_eff² t / ρ0)`` (EQUATIONS.md §4).  Needs d >= 2."""
+    ρ0, T0: it decays viscously, ``exp(-η k_eff² t / ρ0)`` (docs/theory.md §6).  Needs d >= 2."""
     if grid.ndim < 2:
         raise ValueError(f"initial.type='shear_wave': needs a 2D or 3D grid, got shape {grid.shape}")
     rho0, T0, _ = background(eos, p)
@@ -100,27 +100,35 @@ def shear_wave(grid, eos, p):
 
 @initial_condition("taylor_green")
 def taylor_green(grid, eos, p):
-    """The Taylor–Green vortex (box 2π per axis, ``U = amplitude``): 2D
-    ``v = U (sin x cos y, -cos x sin y)``, ``p = p0 + ρ0U²/4 (cos 2x + cos 2y)``; 3D
-    ``v = U (sin x cos y cos z, -cos x sin y cos z, 0)``,
-    ``p = p0 + ρ0U²/16 (cos 2x + cos 2y)(cos 2z + 2)``; ``ρ = ρ0`` and T from ``P(ρ0, T) = p``."""
+    """The Taylor–Green vortex, one cell per box length on each axis (``k_a = 2π/L_a``,
+    ``U = amplitude``): 2D ``v = U (sin k_x x cos k_y y, -(k_x/k_y) cos k_x x sin k_y y)``,
+    ``p = p0 + ρ0U²/4 (cos 2k_x x + (k_x/k_y)² cos 2k_y y)``, a steady solution of the
+    incompressible Euler equations; 3D ``v = U (sin k_x x cos k_y y cos k_z z,
+    -(k_x/k_y) cos k_x x sin k_y y cos k_z z, 0)`` with the pressure that solves the incompressible
+    Poisson equation ``∇²p = -ρ0 ∂_a v_b ∂_b v_a``,
+    ``p = p0 + ρ0U²k_x²/8 [cos 2k_x x/k_x² + cos 2k_y y/k_y² + (cos 2k_x x/(k_x²+k_z²) +
+    cos 2k_y y/(k_y²+k_z²)) cos 2k_z z]`` (in a box of 2π: ``p0 + ρ0U²/16 (cos 2x + cos 2y)
+    (cos 2z + 2)``); ``ρ = ρ0`` and T from ``P(ρ0, T) = p``."""
     if grid.ndim not in (2, 3):
         raise ValueError(f"initial.type='taylor_green': needs a 2D or 3D grid, got shape {grid.shape}")
     rho0, T0, p0 = background(eos, p)
-    U = p["amplitude"]
-    X = grid.mesh(sparse=False)
+    U = np.float64(p["amplitude"])
+    k = [2 * math.pi / L for L in grid.length]
+    x = [kk * X for kk, X in zip(k, grid.mesh(sparse=False))]
     rho = np.full(grid.shape, rho0)
     v = np.zeros((grid.ndim,) + grid.shape)
+    ratio = k[0] / k[1]
     if grid.ndim == 2:
-        x, y = X
-        v[0] = U * np.sin(x) * np.cos(y)
-        v[1] = -U * np.cos(x) * np.sin(y)
-        pressure = p0 + rho0 * U**2 / 4 * (np.cos(2 * x) + np.cos(2 * y))
+        v[0] = U * np.sin(x[0]) * np.cos(x[1])
+        v[1] = -U * ratio * np.cos(x[0]) * np.sin(x[1])
+        pressure = p0 + rho0 * U**2 / 4 * (np.cos(2 * x[0]) + ratio**2 * np.cos(2 * x[1]))
     else:
-        x, y, z = X
-        v[0] = U * np.sin(x) * np.cos(y) * np.cos(z)
-        v[1] = -U * np.cos(x) * np.sin(y) * np.cos(z)
-        pressure = p0 + rho0 * U**2 / 16 * (np.cos(2 * x) + np.cos(2 * y)) * (np.cos(2 * z) + 2)
+        v[0] = U * np.sin(x[0]) * np.cos(x[1]) * np.cos(x[2])
+        v[1] = -U * ratio * np.cos(x[0]) * np.sin(x[1]) * np.cos(x[2])
+        kx2, ky2, kz2 = (kk * kk for kk in k)
+        pressure = p0 + rho0 * U**2 * kx2 / 8 * (
+            np.cos(2 * x[0]) / kx2 + np.cos(2 * x[1]) / ky2
+            + (np.cos(2 * x[0]) / (kx2 + kz2) + np.cos(2 * x[1]) / (ky2 + kz2)) * np.cos(2 * x[2]))
     return rho, v, solve_temperature(eos, rho, pressure, T0)
 
 

@@ -158,9 +158,11 @@ def read(path):
     """The raw ``{section: {key: value}}`` of a TOML case file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ValueError(f"case={str(path)!r}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"case={str(path)!r}: not a text file (a case is UTF-8 TOML)") from None
     try:
         return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as exc:

@@ -3,13 +3,17 @@
 Layout (what ``xarray.open_dataset`` shows):
 
 - coordinates ``time`` (unlimited, ``axis = "T"``) and ``x[, y, z]`` (cell positions, ``axis``);
-- fields ``rho, vx[, vy, vz], T, p, e`` on ``(time, x[, y, z])`` — ``e`` the total energy density —
-  zlib-compressed, one chunk per frame; ``step``, the step count of each frame;
+- fields ``rho, vx[, vy, vz], T, p, e`` on ``(time[, z, y], x)`` — the CF order, x varying
+  fastest, so that ``ds.vx.isel(time=-1).plot()`` draws x across; ``e`` the total energy
+  density — zlib-compressed, one chunk per frame; ``step``, the step count of each frame;
 - diagnostics (:mod:`inthydro.diagnostics`) on their own time axis ``diagnostics_time``, sampled
-  every ``output.diagnostics_every`` steps and flushed with each frame;
+  every ``output.diagnostics_every`` steps and at every frame (so also at ``t_end``), flushed
+  with each frame;
 - global attributes ``Conventions, title, history, source``, every resolved case parameter as
   ``section_key``, the resolved case as TOML (``case``), the case file's text (``case_file``),
-  ``inthydro_version`` and ``status`` (``running``, ``completed``, ``failed: …``).
+  ``inthydro_version`` and ``status`` (``running``, ``completed``, ``interrupted``, ``failed: …``).
+  A restart that appends to the file records its own case there: the attributes describe the
+  last run that wrote to the file, ``history`` every command that did.
 
 Every frame is flushed to disk as it completes: a run killed between frames leaves a readable
 file holding every finished frame, and :func:`read_restart` continues from its last one.
@@ -25,7 +29,7 @@ import netCDF4
 import numpy as np
 
 from .. import __version__
-from .._checks import refuse_existing
+from .._checks import writable_path
 from ..cases.schema import dumps, flatten
 from ..diagnostics import DIAGNOSTICS, names as diagnostic_names
 
@@ -61,7 +65,7 @@ class FrameWriter:
     unless ``overwrite``); :meth:`append` reopens a file to continue it."""
 
     def __init__(self, path, model, case, case_text="", overwrite=False, history=None):
-        path = refuse_existing("out", path, overwrite)
+        path = writable_path("out", path, overwrite)
         self.path, self.model = path, model
         grid = model.grid
         system = case["output"]["units"]
@@ -84,7 +88,7 @@ class FrameWriter:
             var.setncatts({"long_name": f"{ax} coordinate (cell position)",
                            "units": units("length", d, system), "axis": ax.upper()})
             var[:] = c
-        dims, chunks = ("time",) + grid.axes, (1,) + grid.shape
+        dims, chunks = ("time",) + grid.axes[::-1], (1,) + grid.shape[::-1]
         for name in ["rho"] + [f"v{ax}" for ax in grid.axes] + ["T", "p", "e"]:
             var = ds.createVariable(name, "f8", dims, zlib=True, complevel=4, shuffle=True,
                                     chunksizes=chunks)
@@ -104,11 +108,7 @@ class FrameWriter:
             else:
                 long_name, kind = DIAGNOSTICS[name]
             var.setncatts({"long_name": long_name, "units": units(kind, d, system)})
-        for key, value in flatten(case).items():
-            ds.setncattr(key, value)
-        ds.setncattr("case", dumps(case))
-        ds.setncattr("case_file", case_text)
-        ds.setncattr("inthydro_version", __version__)
+        _record_case(ds, case, case_text)
         ds.setncattr("status", "running")
         ds.sync()
         self.frames = 0
@@ -116,11 +116,17 @@ class FrameWriter:
         self.last_sample_step = -1
 
     @classmethod
-    def append(cls, path, model, history=None):
-        """Reopen ``path`` to continue writing after its last frame."""
+    def append(cls, path, model, case, case_text="", history=None):
+        """Reopen ``path`` to continue writing after its last frame, recording ``case`` (the
+        restart's) as the file's case."""
         self = cls.__new__(cls)
         self.path, self.model = os.fspath(path), model
-        ds = self._ds = netCDF4.Dataset(self.path, "a")
+        try:
+            ds = self._ds = netCDF4.Dataset(self.path, "a")
+        except OSError as exc:
+            raise ValueError(f"restart={self.path!r}: cannot open to append ({exc.strerror or exc}); "
+                             "give --out NEW.nc to continue into a new file") from None
+        _record_case(ds, case, case_text)
         self.frames = len(ds.dimensions["time"])
         n = len(ds.dimensions["diagnostics_time"])
         self.last_sample_step = int(ds["diagnostics_step"][n - 1]) if n else -1
@@ -143,7 +149,7 @@ class FrameWriter:
         ds["time"][n] = t
         ds["step"][n] = step
         for name, field in self.model.fields(y).items():
-            ds[name][n] = field
+            ds[name][n] = field.T          # (x, y, z) in memory, (z, y, x) in the file
         self._write_samples()
         ds.sync()
         self.frames += 1
@@ -194,11 +200,27 @@ def read_restart(path):
             raise ValueError(f"restart={path!r}: holds no frame")
         case = tomllib.loads(ds.getncattr("case"))
         axes = ("x", "y", "z")[:len(case["grid"]["shape"])]
-        rho = np.asarray(ds["rho"][n - 1], dtype=np.float64)
-        v = np.stack([np.asarray(ds[f"v{ax}"][n - 1], dtype=np.float64) for ax in axes])
-        e = np.asarray(ds["e"][n - 1], dtype=np.float64)
+
+        def last(name):   # the last frame in (x, y, z) order, whatever the file's order
+            var = ds[name]
+            order = [var.dimensions[1:].index(ax) for ax in axes]
+            return np.transpose(np.asarray(var[n - 1], dtype=np.float64), order)
+
+        rho = last("rho")
+        v = np.stack([last(f"v{ax}") for ax in axes])
+        e = last("e")
         return {"time": float(ds["time"][n - 1]), "step": int(ds["step"][n - 1]), "frames": n,
                 "case": case, "state": np.concatenate([rho[None], rho * v, e[None]])}
+
+
+def _record_case(ds, case, case_text):
+    """Every resolved parameter as ``section_key``, the case as TOML, the case file's text and
+    the version that wrote them."""
+    for key, value in flatten(case).items():
+        ds.setncattr(key, value)
+    ds.setncattr("case", dumps(case))
+    ds.setncattr("case_file", case_text)
+    ds.setncattr("inthydro_version", __version__)
 
 
 def _now():

@@ -1,7 +1,8 @@
 """Figures of a run's file: what ``inthydro plot`` draws.
 
 A field at one frame — a line in 1D, an image in 2D, the three mid-plane slices in 3D — or the
-diagnostics' time series (``var="diagnostics"``, or one diagnostic by name).  Colour maps:
+diagnostics' time series (``var="diagnostics"``, or one diagnostic by name); for a study's file
+(``inthydro converge``) its log–log errors (:func:`~inthydro.study.plot_study`).  Colour maps:
 diverging and centred on 0 for velocities, perceptually uniform sequential maps otherwise; axes
 and colour bars carry the variables' long names and units.
 """
@@ -11,7 +12,7 @@ import os
 
 import numpy as np
 
-from .._checks import refuse_existing
+from .._checks import writable_path
 from ..diagnostics import names as diagnostic_names
 
 COLORMAPS = {"rho": "viridis", "T": "inferno", "p": "magma", "e": "cividis"}
@@ -32,22 +33,31 @@ def _pyplot():
 
 def plot_file(path, out, var=None, time=None, overwrite=False):
     """Draw ``var`` (default ``rho``) of the file ``path`` at the frame nearest ``time`` (default
-    the last) into the image ``out``; returns the time drawn (None for time series)."""
+    the last) into the image ``out``; returns ``(what, time)``: what was drawn and the frame's
+    time (None for time series and studies)."""
     import xarray as xr
 
-    out = refuse_existing("out", out, overwrite)
+    out = writable_path("out", out, overwrite)
     try:
         ds = xr.open_dataset(path)
     except (OSError, ValueError) as exc:
         raise ValueError(f"file={os.fspath(path)!r}: cannot open as netCDF ({exc})") from None
     with ds:
+        if ds.attrs.get("source") == "inthydro converge":
+            return _study(ds, var, path, out)
+        if "time" not in ds.dims:
+            raise ValueError(f"file={os.fspath(path)!r}: not a file written by inthydro run or "
+                             "inthydro converge")
         axes = tuple(ax for ax in ("x", "y", "z") if ax in ds.dims)
         series = [name for name in diagnostic_names(axes) if name in ds]
-        fields = [name for name in ds.data_vars if ds[name].dims == ("time",) + axes]
+        fields = [name for name in ds.data_vars
+                  if ds[name].dims[:1] == ("time",) and set(ds[name].dims[1:]) == set(axes)]
         var = var or "rho"
+        if var == "diagnostics" and not series:
+            raise ValueError(f"var='diagnostics': {os.fspath(path)!r} has no diagnostics")
         if var == "diagnostics" or var in series:
             _series(ds, series if var == "diagnostics" else [var], out)
-            return None
+            return var, None
         if var not in fields:
             raise ValueError(f"var={var!r}: not a field of {os.fspath(path)!r}; one of "
                              f"{', '.join(fields + ['diagnostics'] + series)}")
@@ -61,7 +71,18 @@ def plot_file(path, out, var=None, time=None, overwrite=False):
             n = int(np.argmin(np.abs(times - time)))
         frame = ds[var].isel(time=n).load()
         _field(ds, frame, var, axes, float(times[n]), out)
-        return float(times[n])
+        return var, float(times[n])
+
+
+def _study(ds, var, path, out):
+    from ..study import plot_study
+
+    fields = [v[len("error_l2_"):] for v in ds.data_vars if v.startswith("error_l2_")]
+    if var is not None and var not in fields:
+        raise ValueError(f"var={var!r}: not a field of the study {os.fspath(path)!r}; one of "
+                         f"{', '.join(fields)}")
+    plot_study(ds, out, field=var)
+    return f"the study's errors of {var or 'every field'}", None
 
 
 def _field(ds, frame, var, axes, t, out):

@@ -19,6 +19,69 @@ from .base import FluidModel, velocity_and_temperature
 from .layout import Slots, double_dot, dot, slabs, vector_dot_tensor
 
 
+class BatchLayout:
+    """The fields an :class:`IntegralModel` transforms per evaluation, without allocating them:
+    ``forward`` and ``inverse`` (:class:`~inthydro.models.layout.Slots`), the distinct shapes of
+    the state-dependent transport coefficients (``shapes``; ``shape_of[name]`` is the index of
+    ``eta``'s, ``zeta``'s or ``kappa``'s shape, None when constant), and ``split``: η and ζ both
+    present with different shapes, so that their viscous forces are formed apart."""
+
+    def __init__(self, d, eos, transport):
+        tr = transport
+        self.d = d
+        # the distinct shapes of the state-dependent coefficients, and which one each uses
+        in_use = {"eta": tr.eta_law, "zeta": tr.zeta_law, "kappa": tr.kappa_law}
+        self.shapes, self.shape_of = [], {}
+        for name, law in in_use.items():
+            if law.constant:
+                self.shape_of[name] = None
+                continue
+            keys = [s.shape_key for s in self.shapes]
+            if law.shape_key not in keys:
+                self.shapes.append(law)
+                keys.append(law.shape_key)
+            self.shape_of[name] = keys.index(law.shape_key)
+        eta_s, zeta_s = self.shape_of["eta"], self.shape_of["zeta"]
+        self.split = bool(tr.viscosity and tr.bulk_viscosity and eta_s != zeta_s)
+
+        fwd, inv = Slots(), Slots()
+        for name, n in (("rho", ()), ("v", (d,)), ("j", (d,)), ("e", ()), ("T", ())):
+            fwd.add(name, *n)
+        for name, n in (("Irho", (d,)), ("Dv", (d, d)), ("Dj", (d, d)), ("Ie", (d,)), ("G", (d,))):
+            inv.add(name, *n)
+        if tr.viscous:
+            inv.add("V", d)
+            if self.split:
+                inv.add("Vzeta", d)
+        if tr.conducting:
+            inv.add("divG")
+        for i in range(len(self.shapes)):
+            fwd.add(f"s{i}")
+            inv.add(f"Is{i}", d)
+        if eta_s is not None:
+            fwd.add(f"sv{eta_s}", d)
+            inv.add(f"Dsv{eta_s}", d, d)
+        if zeta_s is not None and zeta_s != eta_s:
+            fwd.add(f"sv{zeta_s}", d)
+            inv.add(f"divsv{zeta_s}")
+        for m, term in enumerate(eos.pressure_terms):
+            if term.g_per_density is None:
+                fwd.add(f"g{m}")
+                fwd.add(f"gv{m}", d)
+                inv.add(f"Ig{m}", d)
+                inv.add(f"divgv{m}")
+            elif "divj" not in inv:
+                inv.add("divj")
+            if term.h is not None and not term.h_is_temperature:
+                fwd.add(f"h{m}")
+                inv.add(f"Ih{m}", d)
+        self.forward, self.inverse = fwd, inv
+
+    def fields(self, dealias=False):
+        """Fields in the transforms' batches (each a real array and its half spectrum)."""
+        return self.forward.size + self.inverse.size + (2 * (self.d + 2) if dealias else 0)
+
+
 class IntegralModel(FluidModel):
     """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``.
 
@@ -58,57 +121,11 @@ class IntegralModel(FluidModel):
         self.transport = transport
         self.dealias = interpolant.dealias
         self.max_wavenumber = interpolant.max_wavenumber
-        d = self.ndim
-        tr = transport
-        self._viscous, self._heat = tr.viscous, tr.conducting
+        layout = BatchLayout(self.ndim, eos, transport)
+        self._viscous, self._heat = transport.viscous, transport.conducting
         self._terms = eos.pressure_terms
-        # the distinct shapes of the state-dependent coefficients, and which one each uses
-        in_use = {"eta": tr.eta_law, "zeta": tr.zeta_law, "kappa": tr.kappa_law}
-        self._shapes, self._shape_of = [], {}
-        for name, law in in_use.items():
-            if law.constant:
-                self._shape_of[name] = None
-                continue
-            keys = [s.shape_key for s in self._shapes]
-            if law.shape_key not in keys:
-                self._shapes.append(law)
-                keys.append(law.shape_key)
-            self._shape_of[name] = keys.index(law.shape_key)
-        eta_s, zeta_s = self._shape_of["eta"], self._shape_of["zeta"]
-        #: η and ζ both present with different shapes: their viscous forces are formed apart
-        self._split = bool(tr.viscosity and tr.bulk_viscosity and eta_s != zeta_s)
-
-        fwd, inv = Slots(), Slots()
-        for name, n in (("rho", ()), ("v", (d,)), ("j", (d,)), ("e", ()), ("T", ())):
-            fwd.add(name, *n)
-        for name, n in (("Irho", (d,)), ("Dv", (d, d)), ("Dj", (d, d)), ("Ie", (d,)), ("G", (d,))):
-            inv.add(name, *n)
-        if self._viscous:
-            inv.add("V", d)
-            if self._split:
-                inv.add("Vzeta", d)
-        if self._heat:
-            inv.add("divG")
-        for i in range(len(self._shapes)):
-            fwd.add(f"s{i}")
-            inv.add(f"Is{i}", d)
-        if eta_s is not None:
-            fwd.add(f"sv{eta_s}", d)
-            inv.add(f"Dsv{eta_s}", d, d)
-        if zeta_s is not None and zeta_s != eta_s:
-            fwd.add(f"sv{zeta_s}", d)
-            inv.add(f"divsv{zeta_s}")
-        for m, term in enumerate(self._terms):
-            if term.g_per_density is None:
-                fwd.add(f"g{m}")
-                fwd.add(f"gv{m}", d)
-                inv.add(f"Ig{m}", d)
-                inv.add(f"divgv{m}")
-            elif "divj" not in inv:
-                inv.add("divj")
-            if term.h is not None and not term.h_is_temperature:
-                fwd.add(f"h{m}")
-                inv.add(f"Ih{m}", d)
+        self._shapes, self._shape_of, self._split = layout.shapes, layout.shape_of, layout.split
+        fwd, inv = layout.forward, layout.inverse
         self._fwd, self._inv = fwd, inv
         # the transforms' own buffers: no copies in or out (valid within one evaluation)
         self._fwd_in, self._fwd_out = interpolant.workspace("forward", (fwd.size,))

@@ -24,9 +24,6 @@ class Slots:
     def __contains__(self, name):
         return name in self._blocks
 
-    def names(self):
-        return list(self._blocks)
-
     def view(self, buf, name, slab=slice(None)):
         """The block ``name`` of ``buf``, shaped ``(*lead, *field_shape)``, restricted to ``slab``
         of the first field axis: a view, no copy."""

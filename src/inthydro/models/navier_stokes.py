@@ -56,34 +56,47 @@ class NavierStokesModel(FluidModel):
         self._ik = ik
         self.max_wavenumber = float(np.sqrt(np.max(np.sum(np.abs(ik) ** 2, axis=0))))
         d = grid.ndim
-        tr = transport
-        self._viscous, self._heat = tr.viscous, tr.conducting
+        self._viscous, self._heat = transport.viscous, transport.conducting
         self._pairs = [(a, b) for a in range(d) for b in range(a, d)]   # symmetric flux entries
-        first, fluxes = Slots(), Slots()
-        first.add("j", d)
-        if self._viscous:
-            first.add("v", d)
-        if self._heat:
-            first.add("T")
-        fluxes.add("mom", len(self._pairs))
-        fluxes.add("energy", d)
-        self._first, self._fluxes = first, fluxes
-        self._deriv = Slots()
-        if self._viscous:
-            self._deriv.add("Dv", d, d)
-        if self._heat:
-            self._deriv.add("DT", d)
+        first, fluxes, deriv = self.batches(d, transport)
+        self._first, self._fluxes, self._deriv = first, fluxes, deriv
         # the transforms' own buffers; "first" and "fluxes" may be the same batch shape, so the
         # spectra of the first are used up before the fluxes are transformed
         self._bufs = {"first": transforms.workspace("forward", (first.size,)),
                       "fluxes": transforms.workspace("forward", (fluxes.size,)),
-                      "deriv": transforms.workspace("inverse", (max(self._deriv.size, 1),))[::-1],
+                      "deriv": transforms.workspace("inverse", (max(deriv.size, 1),))[::-1],
                       "tendency": transforms.workspace("inverse", (d + 2,))}
         self._index = {}
         for n, (a, b) in enumerate(self._pairs):
             self._index[a, b] = self._index[b, a] = n
         self._slabs = slabs(grid.shape)
         self._spectral_slabs = slabs(grid.spectral_shape)
+
+    @staticmethod
+    def batches(d, transport):
+        """The fields transformed per evaluation, without allocating them: ``(first, fluxes,
+        derivatives)`` (:class:`~inthydro.models.layout.Slots`): j (and v, T as the transport
+        needs them) forward, the fluxes forward, ∇v and ∇T inverse."""
+        first, fluxes, deriv = Slots(), Slots(), Slots()
+        first.add("j", d)
+        if transport.viscous:
+            first.add("v", d)
+            deriv.add("Dv", d, d)
+        if transport.conducting:
+            first.add("T")
+            deriv.add("DT", d)
+        fluxes.add("mom", d * (d + 1) // 2)
+        fluxes.add("energy", d)
+        return first, fluxes, deriv
+
+    @classmethod
+    def batch_fields(cls, d, transport):
+        """Fields in the transforms' workspaces (each a real array and its half spectrum):
+        batches of the same size and direction share one."""
+        first, fluxes, deriv = cls.batches(d, transport)
+        workspaces = {("forward", first.size), ("forward", fluxes.size),
+                      ("inverse", max(deriv.size, 1)), ("inverse", d + 2)}
+        return sum(n for _, n in workspaces)
 
     def __repr__(self):
         return (f"NavierStokesModel({self.grid!r}, {self.eos!r}, {self.transport!r}, "

@@ -189,6 +189,9 @@ class Kernel:
         d = check_ndim(ndim)
         return self.moment(3, d) / (2 * d * (d + 2))
 
+    #: spacing in κ = k r0 of the samples on which :meth:`fhat_zero` looks for sign changes
+    ZERO_SEARCH_STEP = 0.005
+
     def fhat_zero(self, ndim, kmax_r0=30.0):
         """First zero of ``f̂`` and its deepest negative lobe, ``κ = k r0`` in ``(0, kmax_r0]``.
 
@@ -202,7 +205,8 @@ class Kernel:
         from scipy import optimize
 
         d = check_ndim(ndim)
-        kap = np.linspace(0.0, kmax_r0, 6001)[1:]
+        # a fixed resolution in κ, so that a narrow negative dip is found whatever kmax_r0 is
+        kap = np.linspace(0.0, kmax_r0, int(math.ceil(kmax_r0 / self.ZERO_SEARCH_STEP)) + 1)[1:]
         fh = self._fhat(kap, d)
         zero, tol = None, None
         neg = np.nonzero(fh < 0)[0]
@@ -213,10 +217,14 @@ class Kernel:
             res = optimize.minimize_scalar(lambda x: float(self._fhat(np.array(x), d)),
                                            bounds=(kap[i - 1], kap[i + 1]), method="bounded",
                                            options={"xatol": 1e-12})
+            tau = 1e-14
+            if not (fh[i:] > 1e-10).any():   # f̂ stays near round-off from here on (the gaussian
+                break                        # underflows, a smooth kernel decays): no zero can
+            #                                  be told apart from rounding there
             if abs(res.fun) < 1e-13:
                 # an even-order zero is flat, fixed only to within the band where f̂ is below
                 # round-off: report its centre and half-width
-                tau, x0 = 1e-14, float(res.x)
+                x0 = float(res.x)
                 g = lambda x: float(self._fhat(np.array(x), d)) - tau
                 lo = optimize.brentq(g, kap[:i][fh[:i] > tau][-1], x0, xtol=1e-14)
                 hi = optimize.brentq(g, x0, kap[i:][fh[i:] > tau][0], xtol=1e-14)

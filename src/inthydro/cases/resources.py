@@ -1,0 +1,92 @@
+"""What a case needs before it runs — frames, memory, disk — estimated from the case alone, so that
+a run that cannot fit is refused (one line naming the key, exit status 2) before any array is
+allocated or any file written."""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+
+#: the most frames a run may write (the frame times are one list)
+MAX_FRAMES = 1_000_000
+
+
+def frame_count(t_end, every):
+    """Frames of a run to ``t_end`` written every ``every``: ``0, every, 2 every, …`` and
+    ``t_end`` (the count :func:`~inthydro.simulation.output_times` makes, without making it)."""
+    n = math.floor(t_end / every * (1.0 + 1e-12))
+    return n + 1 + (t_end - n * every > 1e-9 * every)
+
+
+def check_frames(case):
+    """Refuse more than :data:`MAX_FRAMES` frames (``output.every`` far below ``time.t_end``)."""
+    t_end, every = case["time"]["t_end"], case["output"]["every"]
+    count = frame_count(t_end, every)
+    if count > MAX_FRAMES:
+        raise ValueError(f"output.every={every!r}: {count:.3g} frames to time.t_end={t_end!r}; "
+                         f"at most {MAX_FRAMES:,}")
+    return count
+
+
+def bytes_per_point(ndim, batch_fields):
+    """Peak memory of a run per grid point: each field of the model's transform batches is a
+    real array and its half spectrum (16 bytes a point), the Runge–Kutta stages, their
+    temporaries, the diagnostics and the output's fields about a dozen states of ``d + 2`` fields,
+    and the multipliers ``d`` complex half spectra.  Measured peaks (resident memory, 512² and
+    64³, both models, both quadratures, dealiased or not) lie 2–20 % below it
+    (tests/test_resources.py)."""
+    return 16 * batch_fields + 100 * (ndim + 2) + 16 * ndim
+
+
+def available_memory():
+    """Bytes of memory available to a new allocation here (``MemAvailable``), or None when the
+    system does not say."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def size(n):
+    """``n`` bytes for a person: ``3.4 GB``."""
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+
+
+def check_memory(case, batch_fields):
+    """Refuse a grid whose run would need more memory than is available."""
+    shape = case["grid"]["shape"]
+    need = math.prod(shape) * bytes_per_point(len(shape), batch_fields)
+    have = available_memory()
+    if have is not None and need > have:
+        raise ValueError(f"grid.shape={shape!r}: the run needs about {size(need)} of memory, "
+                         f"{size(have)} available")
+    return need
+
+
+def frame_bytes(case):
+    """Bytes of one output frame before compression: ``d + 4`` float64 fields."""
+    shape = case["grid"]["shape"]
+    return 8 * (len(shape) + 4) * math.prod(shape)
+
+
+def check_disk(case, path, frames):
+    """Refuse ``frames`` more frames when their uncompressed size exceeds the free space of the
+    disk ``path`` is on (compression saves little on float64 fields that are not uniform)."""
+    need = frames * frame_bytes(case)
+    folder = os.path.dirname(os.path.abspath(os.fspath(path)))
+    free = shutil.disk_usage(folder).free
+    if need > free:
+        raise ValueError(f"output.every={case['output']['every']!r}: {frames:,} frames of "
+                         f"{size(frame_bytes(case))} need up to {size(need)} (uncompressed); "
+                         f"{folder!r} has {size(free)} free")
+    return need

@@ -1,0 +1,26 @@
+"""Convergence studies: sweeps in r0, grid size, kernel and quadrature, errors against a reference,
+fitted orders — an xarray Dataset with dimensions ``(kernel, quadrature, r0, n)``.
+
+References (:mod:`.references`)
+    ``navier-stokes``  the reference model (Eqs. 7–9) on the same grid: the limit r0 → 0 (Eq. 6);
+    ``analytic``       the exact linear Navier–Stokes–Fourier mode (docs/theory.md §6 with
+                       ``k_eff = k``) of a ``sound_wave`` or ``shear_wave`` case, ideal gas;
+    ``finest``         the run with the smallest r0 and the largest n of the same kernel and
+                       quadrature, resampled spectrally onto each grid (its own entry is NaN).
+
+Errors are absolute: ``L2 = sqrt(mean((a - b)²))`` and ``L∞ = max |a - b|`` of each field
+(``rho, vx…, T, p, e``) at ``t_end``.  Orders (:mod:`.fit`) are least-squares slopes of
+``log(error)`` against ``log(r0)`` (``order_r0_*``, for each n) and against ``-log(n)``
+(``order_n_*``, for each r0), each with its standard error (``*_stderr``).
+
+The modules, one job each: :mod:`.sweep` (the study), :mod:`.runs` (the process pool and the
+cache of finished runs), :mod:`.references`, :mod:`.fit`, :mod:`.plot`.
+"""
+from .fit import fit_order
+from .plot import plot_study
+from .references import REFERENCES, analytic_state, resample
+from .runs import run_final_state
+from .sweep import converge, is_study
+
+__all__ = ["converge", "is_study", "fit_order", "plot_study", "REFERENCES", "analytic_state",
+           "resample", "run_final_state"]

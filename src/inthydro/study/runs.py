@@ -1,0 +1,118 @@
+"""The runs of a study: each resolved case marched to ``t_end`` in a process pool (one FFT thread
+per worker), each result cached under its case and the package version so that a resumed study
+re-uses what is finished."""
+from __future__ import annotations
+
+import hashlib
+import multiprocessing
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..cases import build, dumps
+from ..fft import available_cores
+
+
+def run_final_state(case):
+    """March a resolved case to ``t_end``: ``(final state, seconds)``."""
+    t0 = time.perf_counter()
+    run = build(case)
+    y, _ = run.simulation.advance(run.state, run.times[0], run.times[-1])
+    return y, time.perf_counter() - t0
+
+
+def _worker_init():
+    os.environ["INTHYDRO_THREADS"] = "1"
+
+
+def user_cache():
+    """Where runs of a study without an output file are kept:
+    ``$XDG_CACHE_HOME/inthydro/studies`` (default ``~/.cache/inthydro/studies``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "inthydro" / "studies"
+
+
+class RunCache:
+    """Finished runs, one ``.npz`` per case in ``folder``, named by the hash of the resolved case
+    and the package version (a new version may compute differently, so it never re-uses an
+    older one's runs)."""
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+
+    def _path(self, case):
+        key = hashlib.sha1((__version__ + "\n" + dumps(case)).encode()).hexdigest()[:16]
+        return self.folder / f"{key}.npz"
+
+    def entries(self):
+        """The cached runs' files (none when the folder does not exist)."""
+        return sorted(self.folder.glob("*.npz")) if self.folder.is_dir() else []
+
+    def get(self, case):
+        path = self._path(case)
+        if path.exists():
+            with np.load(path) as data:
+                return data["state"], float(data["seconds"])
+        return None
+
+    def put(self, case, state, seconds):
+        self.folder.mkdir(parents=True, exist_ok=True)
+        path = self._path(case)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, state=state, seconds=seconds, case=dumps(case))
+        os.replace(tmp, path)   # never a half-written entry
+
+    def clear(self):
+        """Remove the cached runs (and the folder, when nothing else is in it)."""
+        for path in self.entries():
+            path.unlink()
+        if self.folder.is_dir() and not any(self.folder.iterdir()):
+            self.folder.rmdir()
+
+
+def run_all(cases, cache, workers=None, log=None):
+    """Final states ``(state, seconds)`` of every case (a list of resolved cases), taken from
+    ``cache`` (a :class:`RunCache`) where it has them, the others run and added to it."""
+    results, todo = {}, []
+    for i, case in enumerate(cases):
+        hit = cache.get(case)
+        if hit is None:
+            todo.append(i)
+        else:
+            results[i] = hit
+    if log is not None:
+        log(f"{len(cases)} runs: {len(cases) - len(todo)} from {cache.folder}, {len(todo)} to do")
+    for done, (i, result) in enumerate(_finished(cases, todo, workers or available_cores()), 1):
+        results[i] = result
+        cache.put(cases[i], *result)
+        if log is not None:
+            log(f"run {done}/{len(todo)} done in {result[1]:.1f} s: {describe(cases[i])}")
+    return [results[i] for i in range(len(cases))]
+
+
+def _finished(cases, todo, workers):
+    """``(index, (state, seconds))`` of each case in ``todo`` as it finishes: in a process pool
+    when there are workers and runs enough, else one after another here."""
+    if workers > 1 and len(todo) > 1:
+        # spawned, not forked: a fork would inherit FFTW's thread pool without its threads
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                                 mp_context=context) as pool:
+            futures = {pool.submit(run_final_state, cases[i]): i for i in todo}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+    else:
+        for i in todo:
+            yield i, run_final_state(cases[i])
+
+
+def describe(case):
+    """One line naming a run of a study."""
+    k, m = case["kernel"], case["model"]
+    if m["equations"] != "integral":
+        return f"{m['equations']}, n={case['grid']['shape']}"
+    return f"{k['name']}, {k['quadrature']}, r0={k['r0']:g}, n={case['grid']['shape']}"

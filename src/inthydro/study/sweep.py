@@ -1,0 +1,187 @@
+"""The sweep of a convergence study: the cases of every (kernel, quadrature, r0, n), their errors
+against the reference at ``t_end`` and the fitted orders, as one xarray Dataset.
+
+Everything is checked before the first run: the keys the sweep sets (refused in ``overrides``),
+repeated values, the reference, every case, the output file and figure.  A study whose output
+exists is continued only when asked (``resume``: the finished runs cached in ``STUDY.nc.runs/``
+are re-used and the study and its figure written again) or started afresh (``overwrite``: the
+cache is cleared); nothing else replaces a file.
+"""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .._checks import writable_path
+from ..cases import build, dumps, load, parse_set, resolve
+from .fit import add_orders
+from .references import analytic_state, check_reference, resample
+from .runs import RunCache, run_all, user_cache
+
+#: the ``source`` attribute of a study's file: what a resumed study may replace
+SOURCE = "inthydro converge"
+#: what matplotlib writes, so what a resumed study may replace as its figure
+FIGURES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps")
+
+
+def _distinct(name, values):
+    values = list(values)
+    if not values:
+        raise ValueError(f"{name}=[]: give at least one value")
+    for v in values:
+        if values.count(v) > 1:
+            raise ValueError(f"{name}={values!r}: {v!r} is given twice")
+    return values
+
+
+def _swept_keys(overrides, swept):
+    """Refuse an override of a key the sweep sets itself (it would be silently replaced)."""
+    for item in overrides:
+        section, key, _ = parse_set(item) if isinstance(item, str) else item
+        option = swept.get((section, key))
+        if option is not None:
+            raise ValueError(f"--set {section}.{key}: set by the study itself ({option}); "
+                             "not an override here")
+
+
+def is_study(path):
+    """Whether ``path`` is a file written by :func:`converge`."""
+    import netCDF4
+    try:
+        with netCDF4.Dataset(path) as ds:
+            return getattr(ds, "source", None) == SOURCE
+    except OSError:
+        return False
+
+
+def _outputs(out, plot, resume, overwrite):
+    """The study's run cache, once its output and figure are known to be safe to write."""
+    if resume and overwrite:
+        raise ValueError("resume and overwrite: give one of them, not both")
+    if out is None:
+        return RunCache(user_cache())
+    cache = RunCache(f"{os.fspath(out)}.runs")
+    exists = os.path.exists(out)
+    if resume and exists and not os.path.isdir(out) and not is_study(out):
+        raise ValueError(f"out={os.fspath(out)!r}: not a study written by inthydro converge; "
+                         "refusing to replace it")
+    if exists and not (resume or overwrite):
+        raise ValueError(f"out={os.fspath(out)!r}: file exists (pass --resume to continue this "
+                         "study, --overwrite to start it afresh)")
+    writable_path("out", out, overwrite=resume or overwrite)
+    if plot is not None:
+        replaceable = overwrite or (resume and Path(plot).suffix.lower() in FIGURES)
+        writable_path("plot", plot, overwrite=replaceable)
+    held = len(cache.entries())
+    if held and not (resume or overwrite):
+        raise ValueError(f"out={os.fspath(out)!r}: {held} finished runs of an earlier study are "
+                         f"cached in {os.fspath(cache.folder)!r} (pass --resume to re-use them, "
+                         "--overwrite to start afresh)")
+    if overwrite:
+        cache.clear()
+    return cache
+
+
+def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference="navier-stokes",
+             overrides=(), out=None, plot=None, resume=False, overwrite=False, workers=None,
+             log=None):
+    """Run the sweep and return its Dataset (written to ``out``, its figure to ``plot``).
+
+    ``ns``, ``kernels``, ``quadratures`` default to the case's own grid (any shape; ``n`` is its
+    first axis), kernel and quadrature; given, ``n`` sets every axis to ``n`` cells.  Without
+    ``out`` the runs are cached in the user cache (:func:`~inthydro.study.runs.user_cache`)."""
+    import xarray as xr
+
+    base, _ = load(case_path, overrides)
+    swept = {("model", "equations"): f"integral runs against reference={reference!r}",
+             ("kernel", "r0"): "--r0"}
+    swept.update({key: option for key, option, given in (
+        (("kernel", "name"), "--kernel", kernels), (("kernel", "quadrature"), "--quadrature", quadratures),
+        (("grid", "shape"), "--n", ns)) if given})
+    _swept_keys(overrides, swept)
+    check_reference(reference, base)
+    d = len(base["grid"]["shape"])
+    r0s = sorted(_distinct("r0", r0s), reverse=True)
+    if any(not (isinstance(r, (int, float)) and math.isfinite(r) and r > 0) for r in r0s):
+        raise ValueError(f"r0={r0s!r}: every r0 must be a finite number > 0")
+    shapes = {n: [n] * d for n in _distinct("n", ns)} if ns else \
+        {base["grid"]["shape"][0]: list(base["grid"]["shape"])}
+    ns = list(shapes)
+    if any(n < 2 for n in ns):
+        raise ValueError(f"n={ns!r}: every n must be >= 2")
+    kernels = _distinct("kernel", kernels) if kernels else [base["kernel"]["name"]]
+    quadratures = _distinct("quadrature", quadratures) if quadratures else \
+        [base["kernel"]["quadrature"]]
+
+    def variant(equations, *changes):
+        c = {s: dict(v) for s, v in base.items()}
+        c["model"]["equations"] = equations
+        for (section, key), value in (item for change in changes for item in change.items()):
+            c[section][key] = value
+        return resolve(c)
+
+    grid_case = {n: {("grid", "shape"): shapes[n]} for n in ns}
+    integral = [(kn, q, r0, n) for kn in kernels for q in quadratures for r0 in r0s for n in ns]
+    cases = [variant("integral", grid_case[n], {("kernel", "name"): kn, ("kernel", "quadrature"): q,
+                                                ("kernel", "r0"): r0})
+             for kn, q, r0, n in integral]
+    ref_cases = {n: variant("navier-stokes", grid_case[n]) for n in ns} \
+        if reference == "navier-stokes" else {}
+    all_cases = cases + list(ref_cases.values())
+    models = {}
+    for c in all_cases:   # validate every case before any run starts
+        run = build(c)
+        if c["model"]["equations"] == "navier-stokes":
+            models[c["grid"]["shape"][0]] = run.model
+    models.update({n: build(variant("navier-stokes", grid_case[n])).model
+                   for n in ns if n not in models})
+    cache = _outputs(out, plot, resume, overwrite)
+    results = run_all(all_cases, cache, workers, log)
+    finals = dict(zip(integral, results[:len(cases)]))
+    ref_finals = dict(zip(ref_cases, results[len(cases):]))
+
+    names = list(models[ns[0]].fields(results[0][0]))
+    shape = (len(kernels), len(quadratures), len(r0s), len(ns))
+    data = {f"error_{norm}_{f}": np.full(shape, np.nan) for norm in ("l2", "linf") for f in names}
+    seconds = np.full(shape, np.nan)
+    for (kn, q, r0, n), (y, secs) in finals.items():
+        i = (kernels.index(kn), quadratures.index(q), r0s.index(r0), ns.index(n))
+        seconds[i] = secs
+        if reference == "navier-stokes":
+            ref = ref_finals[n][0]
+        elif reference == "analytic":
+            ref = analytic_state(variant("navier-stokes", grid_case[n]), models[n])
+        else:
+            finest = (kn, q, min(r0s), max(ns))
+            if (kn, q, r0, n) == finest:
+                continue
+            ref = resample(finals[finest][0], shapes[n])
+        a, b = models[n].fields(y), models[n].fields(ref)
+        for f in names:
+            diff = a[f] - b[f]
+            data[f"error_l2_{f}"][i] = math.sqrt(float(np.mean(diff * diff)))
+            data[f"error_linf_{f}"][i] = float(np.max(np.abs(diff)))
+
+    dims = ("kernel", "quadrature", "r0", "n")
+    ds = xr.Dataset({name: (dims, value, {"long_name": name.replace("_", " "), "units": "1"})
+                     for name, value in data.items()},
+                    coords={"kernel": kernels, "quadrature": quadratures, "r0": r0s, "n": ns})
+    ds["run_time"] = (dims, seconds, {"long_name": "wall time of the run", "units": "s"})
+    for name in list(data):
+        if len(r0s) > 1:
+            add_orders(ds, name, "r0", np.asarray(r0s, float), "r0")
+        if len(ns) > 1:
+            add_orders(ds, name, "n", 1.0 / np.asarray(ns, float), "1/n")
+    ds.attrs.update({"Conventions": "CF-1.10", "title": f"inthydro convergence study of {case_path}",
+                     "reference": reference, "case": dumps(base), "source": SOURCE})
+    if out is not None:
+        tmp = Path(f"{os.fspath(out)}.tmp")
+        ds.to_netcdf(tmp)
+        os.replace(tmp, out)
+    if plot is not None:
+        from .plot import plot_study
+        plot_study(ds, plot)
+    return ds
