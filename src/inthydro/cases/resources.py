@@ -31,11 +31,10 @@ def check_frames(case):
 def bytes_per_point(ndim, batch_fields):
     """Peak memory of a run per grid point: each field of the model's transform batches is a
     real array and its half spectrum (16 bytes a point), the Runge–Kutta stages, their
-    temporaries, the diagnostics and the output's fields about a dozen states of ``d + 2`` fields,
-    and the multipliers ``d`` complex half spectra.  Measured peaks (resident memory, 512² and
-    64³, both models, both quadratures, dealiased or not) lie 2–20 % below it
-    (tests/test_resources.py)."""
-    return 16 * batch_fields + 100 * (ndim + 2) + 16 * ndim
+    temporaries, the lattice kernel, the diagnostics and the output's fields about fifteen
+    states of ``d + 2`` fields, and the multipliers ``d`` complex half spectra.  The measured
+    peaks of resident memory (tests/test_resources.py) lie below it."""
+    return 16 * batch_fields + 120 * (ndim + 2) + 16 * ndim
 
 
 def available_memory():

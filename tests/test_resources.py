@@ -1,0 +1,65 @@
+"""The memory estimate that refuses a grid too large for the machine, against the resident peak
+of real runs (measured in a fresh process: building, stepping, diagnostics, output fields)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from inthydro.cases import resolve
+from inthydro.cases.resources import bytes_per_point, frame_count
+from inthydro.fluid import IdealGas, Transport, VanDerWaals
+from inthydro.models.integral import BatchLayout
+from inthydro.models.navier_stokes import NavierStokesModel
+from inthydro.simulation import output_times
+
+PEAK = """
+import json, resource, sys
+from inthydro.cases import build, resolve
+from inthydro.diagnostics import diagnostics
+case = resolve(json.loads(sys.argv[1]))
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+run = build(case)
+y, _ = run.simulation.advance(run.state, 0.0, 3 * case["time"]["dt"])
+diagnostics(run.model, y)
+run.model.fields(y)
+print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) * 1024)
+"""
+
+CONFIGS = {
+    "integral 2D lattice vdW dealiased": (
+        {"grid": {"shape": [384, 384]}, "kernel": {"name": "gaussian", "r0": 0.3, "quadrature": "lattice"},
+         "model": {"dealias": True}, "fluid": {"eos": "van-der-waals", "a": 0.1, "b": 0.1,
+                                               "viscosity": 0.01, "conductivity": 0.01,
+                                               "temperature_exponent": 0.7}},
+        lambda: BatchLayout(2, VanDerWaals(1.0, 5 / 3, 0.1, 0.1), Transport(0.01, 0, 0.01, 0.7)).fields(True)),
+    "integral 3D": (
+        {"grid": {"shape": [48, 48, 48]}, "kernel": {"name": "gaussian", "r0": 0.3},
+         "fluid": {"viscosity": 0.01, "conductivity": 0.01, "temperature_exponent": 0.7}},
+        lambda: BatchLayout(3, IdealGas(), Transport(0.01, 0, 0.01, 0.7)).fields()),
+    "navier-stokes 3D": (
+        {"grid": {"shape": [48, 48, 48]}, "model": {"equations": "navier-stokes"},
+         "fluid": {"viscosity": 0.01, "conductivity": 0.01}},
+        lambda: NavierStokesModel.batch_fields(3, Transport(0.01, 0, 0.01))),
+}
+
+
+@pytest.mark.parametrize("name", CONFIGS)
+def test_the_estimate_bounds_the_measured_peak(name):
+    raw, fields = CONFIGS[name]
+    raw = dict(raw, initial={"type": "taylor_green", "amplitude": 0.3}, time={"t_end": 1.0, "dt": 1e-4})
+    case = resolve(raw)
+    shape = case["grid"]["shape"]
+    points = 1
+    for n in shape:
+        points *= n
+    run = subprocess.run([sys.executable, "-c", PEAK, json.dumps(raw)], capture_output=True,
+                         text=True, check=True)
+    measured = int(run.stdout) / points
+    estimate = bytes_per_point(len(shape), fields())
+    assert measured <= estimate <= 1.4 * measured, (measured, estimate)
+
+
+@pytest.mark.parametrize("t_end,every", [(1.0, 0.25), (1.0, 0.3), (0.9, 0.3), (2.0, 5.0), (1.0, 1 / 3)])
+def test_the_frame_count_is_that_of_the_output_times(t_end, every):
+    assert frame_count(t_end, every) == len(output_times(t_end, every))
