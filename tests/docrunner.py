@@ -139,7 +139,7 @@ def parse(path, name=None):
                        else f"untested code block: language {info!r} (one of {', '.join(LANGUAGES)})"
                        if info not in LANGUAGES else "")
             blocks.append(Block(name, path, i + 1, info, body, problem))
-            i, may_indent = len(lines) if end is None else end + 1, False
+            i, may_indent = len(lines) if end is None else end + 1, True
             continue
         if not line.strip():
             i, may_indent = i + 1, True
@@ -457,7 +457,8 @@ def main(argv):
                     errors += bool(error)
                     if error:
                         lines = error.splitlines()
-                        print("\n".join(lines[:30] + ["[…]"] * (len(lines) > 30)), "\n")
+                        short = lines if len(lines) <= 30 else [lines[0], "[…]", *lines[-25:]]
+                        print("\n".join(short), "\n")
             print(f"== {doc}: {ran} runnable block(s), {errors} failure(s)\n")
             failed |= bool(errors)
     return int(failed)

@@ -350,6 +350,7 @@ def test_text_is_shown_not_run(tmp_path, repo):
     ("~~~console\n$ echo hi\n~~~\n", "doc.md:1: untested code block: a ~~~ fence"),
     ("Text.\n\n    $ echo hi\n\nMore.\n", "doc.md:3: untested code block: indented"),
     ("## Heading\n    $ echo hi\n", "doc.md:2: untested code block: indented"),
+    ("```text\nx\n```\n    $ echo hi\n", "doc.md:4: untested code block: indented"),
     ("```console\n$ echo hi\n", "doc.md:1: unclosed fence"),
 ])
 def test_untested_blocks_are_failures(tmp_path, repo, markdown, fragment):
