@@ -95,3 +95,100 @@ def test_workspace_transforms_match_plain_ones(name, shape, rng, monkeypatch):
         back = tr.inverse(isrc, out=idst)
         assert back is idst and np.allclose(idst, ref.inverse(spec), rtol=0, atol=1e-12)
     assert tr.counts == {"forward": 3 * (5 + 2), "inverse": 3 * 6}
+
+
+def _placed(values, offset=0, order="C"):
+    """A copy of ``values`` in memory of our own choosing: ``offset`` bytes past a 64-byte
+    boundary (0: aligned for any SIMD width; 8: aligned for float64 only), in C order, Fortran
+    order ("F") or C order with the first axis reversed ("R", negative strides)."""
+    values = np.asarray(values)
+    raw = np.empty(values.nbytes + 128, dtype=np.uint8)
+    start = (-raw.ctypes.data) % 64 + offset
+    arr = raw[start:start + values.nbytes].view(values.dtype)
+    arr = arr.reshape(values.shape[::-1]).T if order == "F" else arr.reshape(values.shape)
+    if order == "R":
+        arr = arr[::-1]
+    arr[...] = values
+    return arr
+
+
+def check_call_sequence(t, rng):
+    """Forward and inverse transforms of ``t`` called in turn with arrays of other strides,
+    alignments and owners (aligned, misaligned, Fortran order, negative strides; fresh results
+    and caller's ``out``), checking after every call that the result equals numpy.fft's and that
+    no array an earlier call read or returned has changed.  Handing the plan the caller's arrays
+    (commit 153f4e1: ``plan(a, out)``) rebinds it to them, and a later call whose array the plan
+    cannot take as it is is copied into that earlier caller's array."""
+    shape, spec = t.shape, t.spectral_shape
+    axes = tuple(range(-len(shape), 0))
+    kept = []  # (array the caller holds, the values it must still hold)
+
+    def keep(arr):
+        kept.append((arr, arr.copy()))
+
+    def check(step):
+        for k, (arr, values) in enumerate(kept):
+            assert np.array_equal(arr, values), f"call {step}: array {k} of an earlier call changed"
+
+    def forward(x, step, **placing):
+        a = _placed(x, **placing)
+        want = np.fft.rfftn(x, axes=axes)
+        keep(a)
+        got = t.forward(a)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12, err_msg=f"forward, call {step}")
+        keep(got)
+        check(step)
+
+    def forward_into(x, step, **placing):
+        a = _placed(x)
+        out = _placed(np.zeros(x.shape[:-1] + (x.shape[-1] // 2 + 1,), complex), **placing)
+        keep(a)
+        got = t.forward(a, out=out)
+        assert got is out
+        np.testing.assert_allclose(out, np.fft.rfftn(x, axes=axes), rtol=0, atol=1e-12,
+                                   err_msg=f"forward into out, call {step}")
+        keep(out)
+        check(step)
+
+    def inverse(x, step, out_placing=None, **placing):
+        h = _placed(np.fft.rfftn(x, axes=axes), **placing)
+        keep(h)
+        if out_placing is None:
+            got = t.inverse(h)
+        else:
+            out = _placed(np.zeros(x.shape), **out_placing)
+            got = t.inverse(h, out=out)
+            assert got is out
+        np.testing.assert_allclose(got, x, rtol=0, atol=1e-13, err_msg=f"inverse, call {step}")
+        keep(got)
+        check(step)
+
+    field = lambda lead=(): rng.standard_normal(lead + shape)  # noqa: E731
+    calls = [
+        lambda s: forward(field(), s),                          # aligned: a plan could take it
+        lambda s: forward(field(), s, order="F"),               # other strides: copied somewhere
+        lambda s: forward(field(), s, offset=8),                # other alignment
+        lambda s: forward(field(), s),
+        lambda s: forward_into(field(), s, offset=8),           # misaligned out
+        lambda s: forward_into(field(), s, order="F"),          # out of other strides
+        lambda s: forward_into(field(), s),
+        lambda s: forward(field(), s),
+        lambda s: inverse(field(), s),
+        lambda s: inverse(field(), s, out_placing={"offset": 8}),
+        lambda s: inverse(field(), s, order="F"),
+        lambda s: inverse(field(), s, out_placing={"order": "F"}),
+        lambda s: inverse(field(), s, out_placing={}),
+        lambda s: inverse(field(), s, offset=8),
+        lambda s: inverse(field(), s),
+        lambda s: forward(field((2,)), s),                      # a batch: another plan
+        lambda s: forward(field((2,)), s, order="R"),           # negative strides
+        lambda s: forward(field(), s),
+    ]
+    for step, call in enumerate(calls):
+        call(step)
+
+
+@pytest.mark.parametrize("name", fft.backends())
+@pytest.mark.parametrize("shape", [(16,), (16, 12), (6, 7, 8)])
+def test_calls_never_overwrite_earlier_callers_arrays(name, shape, rng):
+    check_call_sequence(fft.make_transforms(shape, name), rng)
