@@ -1,4 +1,9 @@
 import math
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -192,3 +197,30 @@ def check_call_sequence(t, rng):
 @pytest.mark.parametrize("shape", [(16,), (16, 12), (6, 7, 8)])
 def test_calls_never_overwrite_earlier_callers_arrays(name, shape, rng):
     check_call_sequence(fft.make_transforms(shape, name), rng)
+
+
+def _libgomp_spin_count(extra_env):
+    """In a fresh process that imports inthydro.fft and lists the backends: libgomp's own
+    report of its spin count (``OMP_DISPLAY_ENV=VERBOSE``; None if pyfftw's FFTW does not run
+    on libgomp) and the ``OMP_WAIT_POLICY`` left in that process's environment."""
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    env.update(OMP_DISPLAY_ENV="VERBOSE", PYTHONPATH=str(Path(fft.__file__).parents[1]), **extra_env)
+    code = "import os; from inthydro import fft; fft.backends(); print(os.environ.get('OMP_WAIT_POLICY'))"
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True)
+    spin = re.search(r"GOMP_SPINCOUNT = '(\d+)'", run.stderr)
+    return (int(spin.group(1)) if spin else None), run.stdout.strip()
+
+
+def test_pyfftw_threads_sleep_between_transforms():
+    """Spinning OpenMP threads took the cores from numpy's work between transforms (a 1024²
+    grad 2.5x slower with threads=2): inthydro loads pyfftw with OMP_WAIT_POLICY=PASSIVE unless
+    the user chose a policy, and leaves the environment as it found it."""
+    if "pyfftw" not in fft.backends():
+        pytest.skip("pyfftw not installed")
+    spin, left = _libgomp_spin_count({})
+    if spin is None:
+        pytest.skip("pyfftw's FFTW does not run on libgomp here")
+    assert (spin, left) == (0, "None")
+    spin, left = _libgomp_spin_count({"OMP_WAIT_POLICY": "ACTIVE"})
+    assert spin > 0 and left == "ACTIVE"

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import os
 import pickle
+import sys
 import tempfile
 import threading
 import warnings
@@ -209,6 +210,26 @@ def _save_wisdom(pyfftw):
             warnings.warn(f"could not save FFTW wisdom to {path}: {exc}")
 
 
+def _import_pyfftw():
+    """``import pyfftw``, its OpenMP threads told to sleep, not spin, between transforms.
+
+    The FFTW that pyfftw's wheels bundle runs its threads on libgomp, whose idle threads spin
+    (``GOMP_SPINCOUNT`` 300000) after every parallel region unless ``OMP_WAIT_POLICY`` says
+    otherwise.  A spinning thread takes the core that numpy's work between two transforms
+    needs: on this project's 2-core machine a 1024² ``Interpolant.grad`` with threads=2 took
+    60 ms spinning, 24 ms passive (threads=1: 24 ms either way).  libgomp reads the variable
+    once, when pyfftw loads it; an ``OMP_WAIT_POLICY`` the user set is kept, and ours is removed
+    again after the import, so nothing else in the process or its children sees it."""
+    if "pyfftw" not in sys.modules and "OMP_WAIT_POLICY" not in os.environ:
+        os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+        try:
+            import pyfftw
+        finally:
+            del os.environ["OMP_WAIT_POLICY"]
+    import pyfftw
+    return pyfftw
+
+
 class _ChunkedPlan:
     """FFTW plans over consecutive groups of one batch's fields, run in turn."""
 
@@ -230,8 +251,7 @@ class PyfftwTransforms(Transforms):
 
     def __init__(self, shape, threads=None):
         super().__init__(shape, threads)
-        import pyfftw
-        self._pyfftw = pyfftw
+        self._pyfftw = pyfftw = _import_pyfftw()
         self.effort = os.environ.get(ENV_EFFORT, "FFTW_MEASURE")
         self._plans = {}
         _load_wisdom(pyfftw)
@@ -239,7 +259,7 @@ class PyfftwTransforms(Transforms):
     @classmethod
     def available(cls):
         try:
-            import pyfftw  # noqa: F401
+            _import_pyfftw()
         except ImportError:
             return False
         return True
