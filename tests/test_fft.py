@@ -193,9 +193,12 @@ def check_call_sequence(t, rng):
         call(step)
 
 
-@pytest.mark.parametrize("name", fft.backends())
+@pytest.mark.parametrize("name,chunked", [(n, False) for n in fft.backends()]
+                         + [("pyfftw", True)] * ("pyfftw" in fft.backends()))
 @pytest.mark.parametrize("shape", [(16,), (16, 12), (6, 7, 8)])
-def test_calls_never_overwrite_earlier_callers_arrays(name, shape, rng):
+def test_calls_never_overwrite_earlier_callers_arrays(name, chunked, shape, rng, monkeypatch):
+    if chunked:  # a batch of two fields runs as two plans
+        monkeypatch.setattr(fft.PyfftwTransforms, "CHUNK_BYTES", 8 * math.prod(shape))
     check_call_sequence(fft.make_transforms(shape, name), rng)
 
 

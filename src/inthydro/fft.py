@@ -231,23 +231,51 @@ def _import_pyfftw():
 
 
 class _ChunkedPlan:
-    """FFTW plans over consecutive groups of one batch's fields, run in turn."""
+    """FFTW plans over consecutive groups of one batch's fields, run in turn.
 
-    def __init__(self, input_array, output_array, parts):
+    The plans stay bound to their own arrays (``input_array``, ``output_array``: the workspace).
+    :meth:`execute_into` writes one transform into another array and binds every plan back to
+    its own arrays before it returns: a plan left bound to a caller's array would, on a later
+    call through pyfftw's ``__call__``, copy another caller's input into it (commit 153f4e1)."""
+
+    def __init__(self, input_array, output_array, parts, per):
         self.input_array = input_array
         self.output_array = output_array
         self._parts = parts
+        self._per = per
+        self._own = [(part.input_array, part.output_array) for part in parts]
 
     def execute(self):
         for part in self._parts:
             part.execute()
+
+    def execute_into(self, out) -> bool:
+        """Transform ``input_array`` straight into ``out`` (of ``output_array``'s shape) and
+        return True if every plan takes its part of ``out`` as it is (alignment, strides);
+        else return False, having written nothing."""
+        if out.shape != self.output_array.shape or not out.flags.c_contiguous:
+            return False
+        flat = out.reshape((-1,) + self._own[0][1].shape[1:])
+        try:
+            try:
+                for k, part in zip(range(0, flat.shape[0], self._per), self._parts):
+                    part.update_arrays(part.input_array, flat[k:k + self._per])
+            except ValueError:  # misaligned: pyfftw refuses it before writing anything
+                return False
+            self.execute()
+            return True
+        finally:
+            for part, (src, dst) in zip(self._parts, self._own):
+                part.update_arrays(src, dst)
 
 
 @register_backend("pyfftw", priority=20)
 class PyfftwTransforms(Transforms):
     """FFTW through pyfftw: one plan per batch shape, built once (``FFTW_MEASURE`` unless
     ``$INTHYDRO_FFTW_EFFORT`` names another effort), aligned buffers, threads = available cores,
-    wisdom loaded from and saved to :func:`wisdom_path`."""
+    wisdom loaded from and saved to :func:`wisdom_path`.  The input is copied into the plan's
+    own array (the inverse scaled by 1/N in that same pass); the result is written straight
+    into a fresh aligned array, or into ``out`` where the plan can take it."""
 
     def __init__(self, shape, threads=None):
         super().__init__(shape, threads)
@@ -284,7 +312,7 @@ class PyfftwTransforms(Transforms):
             parts = [pyfftw.FFTW(src[k:k + per], dst[k:k + per], axes=self.axes, direction=kind,
                                  flags=flags, threads=self.threads) for k in range(0, max(n, 1), per)]
             plan = self._plans[key] = _ChunkedPlan(src.reshape(lead + src.shape[1:]),
-                                                   dst.reshape(lead + dst.shape[1:]), parts)
+                                                   dst.reshape(lead + dst.shape[1:]), parts, per)
             _save_wisdom(pyfftw)
         return plan
 
@@ -296,16 +324,24 @@ class PyfftwTransforms(Transforms):
         plan = self._plan("forward", a.shape[: a.ndim - self.ndim])
         if a is not plan.input_array:
             np.copyto(plan.input_array, a)
-        plan.execute()
-        result = plan.output_array
-        if out is result:
-            return out
-        return result.copy() if out is None else self._deliver(result, out)
+        return self._execute(plan, out, np.complex128)
 
     def _inverse(self, ahat, out):
         plan = self._plan("inverse", ahat.shape[: ahat.ndim - self.ndim])
-        if ahat is not plan.input_array:
-            np.copyto(plan.input_array, ahat)  # c2r destroys its input: never the caller's array
-        plan.execute()
-        # FFTW leaves the inverse unnormalized: scale on the way out, one pass
-        return np.multiply(plan.output_array, 1.0 / math.prod(self.shape), out=out)
+        # FFTW leaves the inverse unnormalized: scale on the way in, in the pass that copies the
+        # input into the plan's own array (c2r destroys its input: never the caller's array)
+        np.multiply(ahat, 1.0 / math.prod(self.shape), out=plan.input_array)
+        return self._execute(plan, out, np.float64)
+
+    def _execute(self, plan, out, dtype):
+        """Run ``plan`` on its input into ``out``: straight into it where the plans take it,
+        else into their own output and copied."""
+        if out is plan.output_array:
+            plan.execute()
+            return out
+        if out is None:  # a fresh aligned array, the caller's from now on
+            out = self._pyfftw.empty_aligned(plan.output_array.shape, dtype=dtype)
+        if not plan.execute_into(out):  # an out the plans cannot take as it is
+            plan.execute()
+            np.copyto(out, plan.output_array)
+        return out
