@@ -1,10 +1,15 @@
 """Time Interpolant.grad / .div on 2D 1024² and 3D 128³ with every FFT backend.
 
-    python benchmarks/interpolant.py [--repeat 5] [--quick]
+    python benchmarks/interpolant.py [--repeat 9] [--quick]
 
-Prints one table; ratios are measured in the same run against plain numpy.fft (the `numpy`
-backend) and against a bare numpy.fft.rfftn/irfftn pair (the FFT floor of one grad: 1 forward +
-d inverse transforms).
+Everything of one grid is timed interleaved, one call of each per round (see timing.py): with
+every backend, grad, div and their FFT floors, the same backend's single-field transforms that
+grad (1 forward + d inverse) and div (d forward + 1 inverse) perform.  Ratios are formed round
+by round, against the `numpy` backend's grad/div of the same round and against the floor; the
+table gives timings as medians and ratios as median [min-max] over the rounds.  A warning
+follows for a ratio that ranged widely, or a grad/floor or div/floor below 1 in some round
+(an operator cannot beat its own transforms: the machine was busy).  ``*`` marks the backend
+the registry picks when none is named.
 """
 import argparse
 
@@ -12,36 +17,59 @@ import numpy as np
 
 import inthydro
 from inthydro import fft
-from timing import best_of
+from timing import Spread, interleaved, per_round, warnings_for
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=9, help="timed rounds (default 9)")
     ap.add_argument("--quick", action="store_true", help="256² and 64³ instead")
     args = ap.parse_args()
     cases = [(256, 256), (64, 64, 64)] if args.quick else [(1024, 1024), (128, 128, 128)]
     rng = np.random.default_rng(0)
-    print(f"{'grid':>12} {'backend':>8} {'threads':>7} {'grad ms':>9} {'div ms':>9} "
-          f"{'grad/numpy':>10} {'div/numpy':>10} {'grad/floor':>10}")
+    print(f"{'grid':>11} {'backend':>8} {'thr':>3} {'grad ms':>8} {'div ms':>8}  "
+          f"{'grad/numpy':<17} {'div/numpy':<17} {'grad/floor':<17} {'div/floor':<17}")
+    warnings = []
     for shape in cases:
         d = len(shape)
         grid = inthydro.Grid(shape, 2 * np.pi)
         a = rng.standard_normal(shape)
         v = rng.standard_normal((d,) + shape)
         ker = inthydro.kernel("gaussian", 0.1)
-        ahat = np.fft.rfftn(a)
-        floor = best_of(lambda: (np.fft.rfftn(a), [np.fft.irfftn(ahat, s=shape, axes=tuple(range(d))) for _ in range(d)]),
-                        args.repeat)
-        rows = {}
+        default = fft.make_transforms(shape).name
+        calls, threads = {}, {}
         for name in fft.backends():
             I = inthydro.Interpolant(grid, ker, backend=name)
-            rows[name] = (1 if name == "numpy" else I.transforms.threads, best_of(lambda: I.grad(a), args.repeat),
-                          best_of(lambda: I.div(v), args.repeat))
-        ref = rows["numpy"]
-        for name, (threads, tg, td) in rows.items():
-            print(f"{'x'.join(map(str, shape)):>12} {name:>8} {threads:>7} {1e3 * tg:9.2f} {1e3 * td:9.2f} "
-                  f"{tg / ref[1]:10.2f} {td / ref[2]:10.2f} {tg / floor:10.2f}")
+            t = I.transforms
+            ahat = t.forward(a)
+            threads[name] = 1 if name == "numpy" else t.threads
+            calls[f"{name} grad"] = lambda I=I: I.grad(a)
+            calls[f"{name} div"] = lambda I=I: I.div(v)
+            calls[f"{name} grad floor"] = lambda t=t, ahat=ahat: (
+                t.forward(a), [t.inverse(ahat) for _ in range(d)])
+            calls[f"{name} div floor"] = lambda t=t, ahat=ahat: (
+                [t.forward(a) for _ in range(d)], t.inverse(ahat))
+        times = interleaved(calls, args.repeat)
+        grid_name = "x".join(map(str, shape))
+        for name in threads:
+            cols = []
+            for op in ("grad", "div"):
+                r = per_round(times[f"{name} {op}"], times[f"numpy {op}"])
+                cols.append(r)
+                if name != "numpy":
+                    warnings += warnings_for(f"{grid_name} {name} {op}/numpy", r)
+            for op in ("grad", "div"):
+                r = per_round(times[f"{name} {op}"], times[f"{name} {op} floor"])
+                cols.append(r)
+                warnings += warnings_for(f"{grid_name} {name} {op}/floor", r, at_least=1.0)
+            mark = "*" if name == default else " "
+            print(f"{grid_name:>11} {name + mark:>8} {threads[name]:>3} "
+                  f"{1e3 * Spread.of(times[f'{name} grad']).median:8.2f} "
+                  f"{1e3 * Spread.of(times[f'{name} div']).median:8.2f}  "
+                  + " ".join(f"{Spread.of(c).text():<17}" for c in cols), flush=True)
+    for line in warnings:
+        print(line)
+    print(f"{len(warnings)} warning(s); {args.repeat} interleaved rounds per grid")
 
 
 if __name__ == "__main__":

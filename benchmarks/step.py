@@ -3,10 +3,14 @@
     python benchmarks/step.py [--repeat 5] [--backend NAME] [--quick]
 
 For 2D 256², 3D 64³ and 128³ (``--quick``: the first two), an ideal gas with constant η, ζ, κ,
-the gaussian kernel in the continuum quadrature.  The FFT floor of a step is (FFTs per step, the
-model's own count) × (time of one single-field forward or inverse transform of the same
-backend), all measured in this run; the ratio step/floor says how much the pointwise work and
-the stepper add on top of the transforms.
+the gaussian kernel in the continuum quadrature.  The FFT floor of a step is the model's own
+count of single-field transforms per step (4 RHS evaluations) run as single-field forward and
+inverse transforms of the same backend.  Floor and step are timed interleaved, one of each per
+round (see timing.py), and step/floor is formed round by round: the table gives its median and
+[min-max] over the rounds, the timings their medians.  step/floor says how much the pointwise
+work and the stepper add on top of the transforms; a warning follows a row whose ratio ranged
+widely or fell below 1 in some round (a step cannot beat its own transforms: the machine was
+busy during that round's floor).
 """
 import argparse
 
@@ -18,19 +22,20 @@ from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.stepping import classic_rk4
-from timing import best_of
+from timing import Spread, interleaved, per_round, summed, warnings_for
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=5, help="timed rounds (default 5)")
     ap.add_argument("--backend", default=None, help="FFT backend (default: the registry's choice)")
     ap.add_argument("--quick", action="store_true", help="256² and 64³ only")
     args = ap.parse_args()
     shapes = [(256, 256), (64, 64, 64)] + ([] if args.quick else [(128, 128, 128)])
     eos, transport = IdealGas(1.0, 5 / 3), Transport(0.01, 0.005, 0.02)
-    print(f"{'grid':>12} {'model':>13} {'backend':>8} {'FFTs/step':>9} {'1 fwd ms':>8} "
-          f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9} {'step/floor':>10}")
+    print(f"{'grid':>11} {'model':>13} {'backend':>7} {'thr':>3} {'FFTs/step':>9} {'1 fwd ms':>8} "
+          f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9}  step/floor [min-max]")
+    warnings = []
     for shape in shapes:
         d = len(shape)
         grid = inthydro.Grid(shape, 2 * np.pi)
@@ -38,8 +43,6 @@ def main():
         rng = np.random.default_rng(0)
         a = rng.standard_normal(shape)
         ahat = transforms.forward(a)
-        t_fwd = best_of(lambda: transforms.forward(a), args.repeat)
-        t_inv = best_of(lambda: transforms.inverse(ahat), args.repeat)
         interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.1), transforms=transforms)
         models = {"integral": IntegralModel(interp, eos, transport),
                   "navier-stokes": NavierStokesModel(grid, eos, transport, transforms=transforms)}
@@ -52,11 +55,30 @@ def main():
             step = classic_rk4(model.rhs, 1e-4)
             count = model.fft_count()
             n_fwd, n_inv = 4 * count["forward"], 4 * count["inverse"]
-            floor = n_fwd * t_fwd + n_inv * t_inv
-            t_step = best_of(lambda: step(y), args.repeat)
-            print(f"{'x'.join(map(str, shape)):>12} {name:>13} {transforms.name:>8} "
-                  f"{n_fwd + n_inv:>9} {1e3 * t_fwd:8.3f} {1e3 * t_inv:8.3f} {1e3 * floor:9.2f} "
-                  f"{1e3 * t_step:9.2f} {t_step / floor:10.2f}")
+
+            def forwards(n=n_fwd):
+                for _ in range(n):
+                    transforms.forward(a)
+
+            def inverses(n=n_inv):
+                for _ in range(n):
+                    transforms.inverse(ahat)
+
+            t = interleaved({"fwd": forwards, "inv": inverses, "step": lambda: step(y)},
+                            args.repeat)
+            floor = summed(t["fwd"], t["inv"])
+            ratio = per_round(t["step"], floor)
+            label = f"{'x'.join(map(str, shape))} {name} ({transforms.name})"
+            print(f"{'x'.join(map(str, shape)):>11} {name:>13} {transforms.name:>7} "
+                  f"{transforms.threads:>3} {n_fwd + n_inv:>9} "
+                  f"{1e3 * Spread.of(t['fwd']).median / n_fwd:8.3f} "
+                  f"{1e3 * Spread.of(t['inv']).median / n_inv:8.3f} "
+                  f"{1e3 * Spread.of(floor).median:9.2f} {1e3 * Spread.of(t['step']).median:9.2f}"
+                  f"  {Spread.of(ratio).text()}", flush=True)
+            warnings += warnings_for(f"{label} step/floor", ratio, at_least=1.0)
+    for line in warnings:
+        print(line)
+    print(f"{len(warnings)} warning(s); {args.repeat} interleaved rounds per row")
 
 
 if __name__ == "__main__":
