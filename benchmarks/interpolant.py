@@ -3,13 +3,15 @@
     python benchmarks/interpolant.py [--repeat 9] [--quick]
 
 Everything of one grid is timed interleaved, one call of each per round (see timing.py): with
-every backend, grad, div and their FFT floors, the same backend's single-field transforms that
-grad (1 forward + d inverse) and div (d forward + 1 inverse) perform.  Ratios are formed round
+every backend, grad, div and their FFT floors, the transforms that grad (1 forward + a batch of
+d inverse) and div (a batch of d forward + 1 inverse) perform, alone, with the same backend.  Ratios are formed round
 by round, against the `numpy` backend's grad/div of the same round and against the floor; the
-table gives timings as medians and ratios as median [min-max] over the rounds.  A warning
-follows for a ratio that ranged widely, or a grad/floor or div/floor below 1 in some round
-(an operator cannot beat its own transforms: the machine was busy).  ``*`` marks the backend
-the registry picks when none is named.
+table gives timings as medians and ratios as median [quartiles] over the rounds.  A warning
+follows for a ratio whose quartiles lie far apart.  No lower bound is claimed for op/floor:
+grad and div do their floor's transforms and a multiply, but on small grids their spectra stay
+in cache between the two transforms while the floor's are read cold (scipy's div at 256²: 0.92
+[0.85-1.00] of its floor in one run, 1.11 [0.98-1.23] in the next).  ``*`` marks the backend the registry picks
+when none is named.
 """
 import argparse
 
@@ -41,14 +43,14 @@ def main():
         for name in fft.backends():
             I = inthydro.Interpolant(grid, ker, backend=name)
             t = I.transforms
-            ahat = t.forward(a)
+            ahat, vhat = t.forward(a), t.forward(v)
             threads[name] = 1 if name == "numpy" else t.threads
             calls[f"{name} grad"] = lambda I=I: I.grad(a)
             calls[f"{name} div"] = lambda I=I: I.div(v)
-            calls[f"{name} grad floor"] = lambda t=t, ahat=ahat: (
-                t.forward(a), [t.inverse(ahat) for _ in range(d)])
-            calls[f"{name} div floor"] = lambda t=t, ahat=ahat: (
-                [t.forward(a) for _ in range(d)], t.inverse(ahat))
+            # the operators' own transforms, in their batches: grad 1 forward + a batch of d
+            # inverse, div a batch of d forward + 1 inverse
+            calls[f"{name} grad floor"] = lambda t=t, vhat=vhat: (t.forward(a), t.inverse(vhat))
+            calls[f"{name} div floor"] = lambda t=t, ahat=ahat: (t.forward(v), t.inverse(ahat))
         times = interleaved(calls, args.repeat)
         grid_name = "x".join(map(str, shape))
         for name in threads:
@@ -61,7 +63,7 @@ def main():
             for op in ("grad", "div"):
                 r = per_round(times[f"{name} {op}"], times[f"{name} {op} floor"])
                 cols.append(r)
-                warnings += warnings_for(f"{grid_name} {name} {op}/floor", r, at_least=1.0)
+                warnings += warnings_for(f"{grid_name} {name} {op}/floor", r)
             mark = "*" if name == default else " "
             print(f"{grid_name:>11} {name + mark:>8} {threads[name]:>3} "
                   f"{1e3 * Spread.of(times[f'{name} grad']).median:8.2f} "

@@ -7,10 +7,11 @@ the gaussian kernel in the continuum quadrature.  The FFT floor of a step is the
 count of single-field transforms per step (4 RHS evaluations) run as single-field forward and
 inverse transforms of the same backend.  Floor and step are timed interleaved, one of each per
 round (see timing.py), and step/floor is formed round by round: the table gives its median and
-[min-max] over the rounds, the timings their medians.  step/floor says how much the pointwise
-work and the stepper add on top of the transforms; a warning follows a row whose ratio ranged
-widely or fell below 1 in some round (a step cannot beat its own transforms: the machine was
-busy during that round's floor).
+[quartiles] over the rounds, the timings their medians.  step/floor says how much the pointwise
+work and the stepper add on top of the transforms.  A warning follows for a ratio whose
+quartiles lie far apart, or that fell below 1 in some round: the step runs its transforms in
+batches, which may beat single-field ones a little, but it also does several times their work
+pointwise, so a step faster than its floor means the machine was busy during that floor.
 """
 import argparse
 
@@ -34,7 +35,7 @@ def main():
     shapes = [(256, 256), (64, 64, 64)] + ([] if args.quick else [(128, 128, 128)])
     eos, transport = IdealGas(1.0, 5 / 3), Transport(0.01, 0.005, 0.02)
     print(f"{'grid':>11} {'model':>13} {'backend':>7} {'thr':>3} {'FFTs/step':>9} {'1 fwd ms':>8} "
-          f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9}  step/floor [min-max]")
+          f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9}  step/floor [q1-q3]")
     warnings = []
     for shape in shapes:
         d = len(shape)

@@ -3,15 +3,15 @@
 A ratio of two timings taken minutes apart on a shared machine says as much about the load
 in between as about the code.  So every quantity of a ratio is timed in the same loop, one
 call of each per round (``a, b, a, b, ...``), the ratio is formed round by round, and what is
-reported is its median with its range over the rounds, and a warning when that range is wide
-or a round gave a ratio that cannot be (the machine was busy during one side of it).
+reported is its median with its quartiles over the rounds, and a warning when they lie far
+apart or a round gave a ratio that cannot be (the machine was busy during one side of it).
 """
 import statistics
 import time
 from dataclasses import dataclass
 
-#: a ratio whose range over the rounds, (max - min) / median, exceeds this is flagged
-SPREAD_LIMIT = 0.25
+#: a ratio whose quartiles over the rounds span more than this fraction of its median is flagged
+SPREAD_LIMIT = 0.2
 
 
 def interleaved(calls, repeat, warmup=1):
@@ -47,43 +47,47 @@ def summed(*series, weights=None):
 
 @dataclass(frozen=True)
 class Spread:
-    """Median and range of one quantity over the rounds."""
+    """Median, quartiles and extremes of one quantity over the rounds."""
     median: float
+    q1: float
+    q3: float
     low: float
     high: float
     rounds: int
 
     @classmethod
     def of(cls, values):
-        values = list(values)
+        values = sorted(values)
         if not values:
             raise ValueError("no rounds")
-        return cls(statistics.median(values), min(values), max(values), len(values))
+        q1, _, q3 = statistics.quantiles(values, n=4, method="inclusive") \
+            if len(values) > 1 else values * 3
+        return cls(statistics.median(values), q1, q3, values[0], values[-1], len(values))
 
     @property
     def relative(self):
-        """``(max - min) / median``: the width of the range against the median."""
-        return (self.high - self.low) / self.median
+        """``(q3 - q1) / median``: the width of the middle half of the rounds against the
+        median (quartiles: one disturbed round among several does not move it much)."""
+        return (self.q3 - self.q1) / self.median
 
     def text(self, scale=1.0, digits=2):
-        """``median [min-max]``, each times ``scale``."""
-        m, lo, hi = (f"{scale * v:.{digits}f}" for v in (self.median, self.low, self.high))
+        """``median [q1-q3]``, each times ``scale``."""
+        m, lo, hi = (f"{scale * v:.{digits}f}" for v in (self.median, self.q1, self.q3))
         return f"{m} [{lo}-{hi}]"
 
 
 def warnings_for(label, ratios, at_least=None, limit=SPREAD_LIMIT):
-    """Warning lines for one ratio measured round by round: its range is wider than ``limit``
-    of its median, or a round fell below ``at_least`` (a value the ratio cannot go under: a
-    step cannot run faster than the transforms it performs)."""
+    """Warning lines for one ratio measured round by round: its quartiles span more than
+    ``limit`` of its median, or a round fell below ``at_least`` (a value the ratio cannot go
+    under: a step cannot run faster than the transforms it performs)."""
     s = Spread.of(ratios)
     out = []
     if at_least is not None and s.low < at_least:
         below = sum(r < at_least for r in ratios)
-        out.append(f"WARNING {label}: {below} of {s.rounds} rounds gave a ratio below "
-                   f"{at_least:g} (lowest {s.low:.2f}), which cannot be: the machine was busy "
-                   f"during part of those rounds; do not quote that median")
+        out.append(f"WARNING {label} = {s.text()}: below {at_least:g} in {below} of {s.rounds} "
+                   f"rounds (lowest {s.low:.2f}), which cannot be: the machine was busy")
     if s.relative > limit:
-        out.append(f"WARNING {label}: ratio {s.text()} over {s.rounds} rounds, range "
-                   f"{100 * s.relative:.0f}% of the median (limit {100 * limit:.0f}%): a loaded "
-                   f"machine; rerun, or raise --repeat")
+        out.append(f"WARNING {label} = {s.text()}: quartiles span {100 * s.relative:.0f}% of the "
+                   f"median (limit {100 * limit:.0f}%): the machine was busy; rerun or raise "
+                   f"--repeat")
     return out

@@ -44,20 +44,23 @@ def test_ratios_are_formed_round_by_round():
         timing.per_round([1.0], [1.0, 2.0])
 
 
-def test_spread_is_median_and_range():
-    s = timing.Spread.of([3.0, 1.0, 2.0, 10.0])
-    assert (s.median, s.low, s.high, s.rounds) == (2.5, 1.0, 10.0, 4)
-    assert s.relative == pytest.approx(9.0 / 2.5)
-    assert s.text() == "2.50 [1.00-10.00]"
-    assert timing.Spread.of([0.0012, 0.001, 0.0011]).text(1e3, 3) == "1.100 [1.000-1.200]"
+def test_spread_is_median_and_quartiles():
+    s = timing.Spread.of([3.0, 1.0, 2.0, 10.0, 4.0])
+    assert (s.median, s.q1, s.q3, s.low, s.high, s.rounds) == (3.0, 2.0, 4.0, 1.0, 10.0, 5)
+    assert s.relative == pytest.approx(2.0 / 3.0)       # one wild round does not widen it
+    assert s.text() == "3.00 [2.00-4.00]"
+    assert timing.Spread.of([0.0012, 0.001, 0.0011]).text(1e3, 3) == "1.100 [1.050-1.150]"
+    one = timing.Spread.of([2.0])
+    assert (one.median, one.q1, one.q3, one.relative) == (2.0, 2.0, 2.0, 0.0)
 
 
-def test_warnings_flag_wide_ranges_and_impossible_ratios():
-    assert timing.warnings_for("x", [2.0, 2.1, 1.9], at_least=1.0) == []
-    wide = timing.warnings_for("x", [1.5, 2.0, 2.5])            # range 50% of the median
-    assert len(wide) == 1 and "range 50%" in wide[0] and wide[0].startswith("WARNING x")
-    assert timing.warnings_for("x", [1.8, 2.0, 2.2], limit=0.25) == []   # 20%
-    low = timing.warnings_for("x", [0.9, 1.05, 1.1], at_least=1.0)
-    assert len(low) == 1 and "1 of 3 rounds" in low[0] and "0.90" in low[0]
-    both = timing.warnings_for("x", [0.3, 2.0, 2.1], at_least=1.0)
+def test_warnings_flag_wide_quartiles_and_impossible_ratios():
+    assert timing.warnings_for("x", [2.0, 2.1, 1.9, 5.0, 2.05], at_least=1.0) == []
+    wide = timing.warnings_for("x", [1.0, 1.5, 2.0, 2.5, 3.0])   # quartiles span 50%
+    assert len(wide) == 1 and "span 50%" in wide[0] and wide[0].startswith("WARNING x = 2.00")
+    assert timing.warnings_for("x", [1.8, 1.9, 2.0, 2.1, 2.2], limit=0.2) == []   # 10%
+    assert len(timing.warnings_for("x", [1.8, 1.9, 2.0, 2.1, 2.2], limit=0.05)) == 1
+    low = timing.warnings_for("x", [0.9, 1.05, 1.1, 1.1, 1.1], at_least=1.0)
+    assert len(low) == 1 and "in 1 of 5 rounds" in low[0] and "lowest 0.90" in low[0]
+    both = timing.warnings_for("x", [0.3, 0.4, 2.0, 2.1, 2.2], at_least=1.0)
     assert len(both) == 2
