@@ -55,6 +55,15 @@ def test_selection_by_environment(monkeypatch):
         fft.make_transforms((4,), backend="nope")
 
 
+def test_default_order_is_pyfftw_scipy_numpy(monkeypatch):
+    """pyfftw, then scipy, then numpy: the order benchmarks/interpolant.py and the model steps
+    measured (fft.py's docstring); a change of priorities must change this test too."""
+    monkeypatch.delenv(fft.ENV_BACKEND, raising=False)
+    order = [n for n in ("pyfftw", "scipy", "numpy") if n in fft.backends()]
+    assert fft.backends() == order
+    assert fft.make_transforms((8, 8)).name == order[0]
+
+
 def test_wisdom_is_kept_on_disk(tmp_path, monkeypatch):
     if "pyfftw" not in fft.backends():
         pytest.skip("pyfftw not installed")
