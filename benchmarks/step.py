@@ -3,17 +3,19 @@
     python benchmarks/step.py [--repeat 5] [--backend NAME] [--quick]
 
 For 2D 256², 3D 64³ and 128³ (``--quick``: the first two), an ideal gas with constant η, ζ, κ,
-the gaussian kernel in the continuum quadrature.  The FFT floor of a step is the model's own
-count of single-field transforms per step (4 RHS evaluations) run as single-field forward and
-inverse transforms of the same backend.  Floor and step are timed interleaved, one of each per
-round (see timing.py), and step/floor is formed round by round: the table gives its median and
-[quartiles] over the rounds, the timings their medians.  step/floor says how much the pointwise
-work and the stepper add on top of the transforms.  A warning follows for a ratio whose
-quartiles lie far apart, or that fell below 1 in some round: the step runs its transforms in
-batches, which may beat single-field ones a little, but it also does several times their work
-pointwise, so a step faster than its floor means the machine was busy during that floor.
+the gaussian kernel in the continuum quadrature.  The FFT floor of a step is its transforms
+alone: for each of the 4 RHS evaluations, one forward batch of the model's forward count of
+fields and one inverse batch of its inverse count (the model's own count, ``fft_count``), run
+in the transforms' workspaces as the models run theirs, with the same backend; the table
+gives it per single-field transform too.  Floor and step are timed interleaved, one of each
+per round (see timing.py), and step/floor is formed round by round: the table gives its median
+and [quartiles] over the rounds, the timings their medians.  step/floor says how much the
+pointwise work and the stepper add on top of the transforms.  A warning follows for a ratio
+whose quartiles lie far apart, or that fell below 1 in some round: a step does these
+transforms and more, so a step faster than its floor means the machine was busy during it.
 """
 import argparse
+import time
 
 import numpy as np
 
@@ -42,8 +44,6 @@ def main():
         grid = inthydro.Grid(shape, 2 * np.pi)
         transforms = make_transforms(shape, args.backend)
         rng = np.random.default_rng(0)
-        a = rng.standard_normal(shape)
-        ahat = transforms.forward(a)
         interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.1), transforms=transforms)
         models = {"integral": IntegralModel(interp, eos, transport),
                   "navier-stokes": NavierStokesModel(grid, eos, transport, transforms=transforms)}
@@ -56,14 +56,23 @@ def main():
             step = classic_rk4(model.rhs, 1e-4)
             count = model.fft_count()
             n_fwd, n_inv = 4 * count["forward"], 4 * count["inverse"]
+            f_src, f_dst = transforms.workspace("forward", (count["forward"],))
+            i_src, i_dst = transforms.workspace("inverse", (count["inverse"],))
+            f_src[...] = rng.standard_normal(f_src.shape)
+            spectrum = transforms.forward(f_src[:1]).repeat(count["inverse"], axis=0)
 
-            def forwards(n=n_fwd):
-                for _ in range(n):
-                    transforms.forward(a)
+            def forwards():
+                for _ in range(4):
+                    transforms.forward(f_src, out=f_dst)
 
-            def inverses(n=n_inv):
-                for _ in range(n):
-                    transforms.inverse(ahat)
+            def inverses():  # an inverse destroys its input: refill it, untimed
+                took = 0.0
+                for _ in range(4):
+                    np.copyto(i_src, spectrum)
+                    t0 = time.perf_counter()
+                    transforms.inverse(i_src, out=i_dst)
+                    took += time.perf_counter() - t0
+                return took
 
             t = interleaved({"fwd": forwards, "inv": inverses, "step": lambda: step(y)},
                             args.repeat)

@@ -17,16 +17,17 @@ SPREAD_LIMIT = 0.2
 def interleaved(calls, repeat, warmup=1):
     """Time each of ``calls`` (name -> zero-argument callable) once per round, ``repeat``
     rounds after ``warmup`` untimed ones (plans, caches, first-touch allocations); the order is
-    rotated by one every round, so no call always follows the same one.  Returns name -> list
-    of ``repeat`` durations in seconds, indexed by round."""
+    rotated by one every round, so no call always follows the same one.  A call that returns a
+    float has timed itself (to leave out its set-up): that is its duration.  Returns name ->
+    list of ``repeat`` durations in seconds, indexed by round."""
     names = list(calls)
     times = {name: [] for name in names}
     for r in range(warmup + repeat):
         k = r % len(names)
         for name in names[k:] + names[:k]:
             t0 = time.perf_counter()
-            calls[name]()
-            dt = time.perf_counter() - t0
+            own = calls[name]()
+            dt = own if isinstance(own, float) else time.perf_counter() - t0
             if r >= warmup:
                 times[name].append(dt)
     return times

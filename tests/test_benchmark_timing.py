@@ -36,6 +36,18 @@ def test_interleaved_rotates_and_drops_warmup(monkeypatch):
     assert clock.log == ["a", "b", "b", "a", "a", "b", "b", "a"]
 
 
+def test_a_call_may_time_itself(monkeypatch):
+    clock = FakeClock()
+    monkeypatch.setattr(timing.time, "perf_counter", clock)
+    setup = clock.call("setup", [5.0, 5.0, 5.0])
+
+    def timed_part():
+        setup()
+        return 0.25
+
+    assert timing.interleaved({"x": timed_part}, repeat=2) == {"x": [0.25, 0.25]}
+
+
 def test_ratios_are_formed_round_by_round():
     assert timing.per_round([2.0, 6.0], [1.0, 2.0]) == [2.0, 3.0]
     assert timing.summed([1.0, 2.0], [0.5, 0.5]) == [1.5, 2.5]
