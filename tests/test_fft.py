@@ -196,6 +196,10 @@ def check_call_sequence(t, rng):
         lambda s: inverse(field(), s),
         lambda s: forward(field((2,)), s),                      # a batch: another plan
         lambda s: forward(field((2,)), s, order="R"),           # negative strides
+        lambda s: forward(field((3,)), s),
+        lambda s: inverse(field((3,)), s),
+        lambda s: inverse(field((3,)), s, out_placing={"offset": 8}),
+        lambda s: forward_into(field((3,)), s),
         lambda s: forward(field(), s),
     ]
     for step, call in enumerate(calls):
@@ -206,8 +210,8 @@ def check_call_sequence(t, rng):
                          + [("pyfftw", True)] * ("pyfftw" in fft.backends()))
 @pytest.mark.parametrize("shape", [(16,), (16, 12), (6, 7, 8)])
 def test_calls_never_overwrite_earlier_callers_arrays(name, chunked, shape, rng, monkeypatch):
-    if chunked:  # a batch of two fields runs as two plans
-        monkeypatch.setattr(fft.PyfftwTransforms, "CHUNK_BYTES", 8 * math.prod(shape))
+    if chunked:  # a batch of three fields runs as a plan of two and a plan of one
+        monkeypatch.setattr(fft.PyfftwTransforms, "CHUNK_BYTES", 2 * 8 * math.prod(shape))
     check_call_sequence(fft.make_transforms(shape, name), rng)
 
 
