@@ -7,11 +7,11 @@ does.
 
 The priorities follow measurement, timed interleaved (``benchmarks/interpolant.py``, and RK4
 steps of both models with each backend in one loop): with its threads passive and no copies of
-its results, pyfftw ran every model step here 1.4-2.1x faster than scipy (256², 64³, 1024²),
-``grad`` at 1024² and 128³ and ``div`` at 128³ faster, and ``div`` at 1024² level with it
-(within 2% either way in three runs).  A
-fixed order, not a per-machine measurement, so that the default never depends on the load at
-the moment it was measured.
+its results, pyfftw ran every model step here 1.4-2.1x faster than scipy (256², 64³, 1024²);
+over seven runs of the benchmark its ``grad`` and ``div`` at 128³ were faster in every run, its
+``grad`` at 1024² in all but one run that the benchmark flagged as disturbed, and its ``div``
+at 1024² level with scipy's (from 5% slower to 11% faster).  A fixed order, not a per-machine
+measurement, so that the default never depends on the load at the moment it was measured.
 
 Every transform object counts the single-field transforms it performs (``counts['forward']``,
 ``counts['inverse']``; a batch of three fields counts three), so that tests can check the FFT
