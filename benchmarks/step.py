@@ -1,6 +1,6 @@
 """Time one RK4 step of the integral and navier-stokes models beside its FFT floor.
 
-    python benchmarks/step.py [--repeat 5] [--backend NAME] [--quick]
+    python benchmarks/step.py [--repeat 5] [--backend NAME[,NAME...]] [--quick]
 
 For 2D 256², 3D 64³ and 128³ (``--quick``: the first two), an ideal gas with constant η, ζ, κ,
 the gaussian kernel in the continuum quadrature.  The FFT floor of a step is its transforms
@@ -13,6 +13,9 @@ and [quartiles] over the rounds, the timings their medians.  step/floor says how
 pointwise work and the stepper add on top of the transforms.  A warning follows for a ratio
 whose quartiles lie far apart, or that fell below 1 in some round: a step does these
 transforms and more, so a step faster than its floor means the machine was busy during it.
+With several backends named, all their floors and steps of one grid and model are timed in
+the same rounds, and a last column gives each step against the first backend's, round by
+round.
 """
 import argparse
 import time
@@ -28,67 +31,90 @@ from inthydro.stepping import classic_rk4
 from timing import Spread, interleaved, per_round, summed, warnings_for
 
 
+def floor_calls(transforms, count, rng):
+    """The step's transforms alone (see the module doc): forward and inverse batches of the
+    model's counts, 4 times, in the transforms' workspaces."""
+    f_src, f_dst = transforms.workspace("forward", (count["forward"],))
+    i_src, i_dst = transforms.workspace("inverse", (count["inverse"],))
+    f_src[...] = rng.standard_normal(f_src.shape)
+    spectrum = transforms.forward(f_src[:1]).repeat(count["inverse"], axis=0)
+
+    def forwards():
+        for _ in range(4):
+            transforms.forward(f_src, out=f_dst)
+
+    def inverses():  # an inverse destroys its input: refill it, untimed
+        took = 0.0
+        for _ in range(4):
+            np.copyto(i_src, spectrum)
+            t0 = time.perf_counter()
+            transforms.inverse(i_src, out=i_dst)
+            took += time.perf_counter() - t0
+        return took
+
+    return forwards, inverses
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="timed rounds (default 5)")
-    ap.add_argument("--backend", default=None, help="FFT backend (default: the registry's choice)")
+    ap.add_argument("--backend", default=None,
+                    help="FFT backend, or several separated by commas, timed in the same rounds "
+                         "(default: the registry's choice)")
     ap.add_argument("--quick", action="store_true", help="256² and 64³ only")
     args = ap.parse_args()
+    backends = list(dict.fromkeys(args.backend.split(","))) if args.backend else [None]
     shapes = [(256, 256), (64, 64, 64)] + ([] if args.quick else [(128, 128, 128)])
     eos, transport = IdealGas(1.0, 5 / 3), Transport(0.01, 0.005, 0.02)
+    vs = f"  step/{backends[0]} [q1-q3]" if len(backends) > 1 else ""
     print(f"{'grid':>11} {'model':>13} {'backend':>7} {'thr':>3} {'FFTs/step':>9} {'1 fwd ms':>8} "
-          f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9}  step/floor [q1-q3]")
+          f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9}  {'step/floor [q1-q3]':<18}{vs}")
     warnings = []
     for shape in shapes:
         d = len(shape)
         grid = inthydro.Grid(shape, 2 * np.pi)
-        transforms = make_transforms(shape, args.backend)
-        rng = np.random.default_rng(0)
-        interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.1), transforms=transforms)
-        models = {"integral": IntegralModel(interp, eos, transport),
-                  "navier-stokes": NavierStokesModel(grid, eos, transport, transforms=transforms)}
+        grid_name = "x".join(map(str, shape))
         X = grid.mesh(sparse=False)
         rho = 1.0 + 0.1 * np.sin(X[0]) * np.cos(X[1])
         v = np.stack([0.3 * np.sin(X[0]) * np.cos(X[1]) for _ in range(d)])
         T = 1.0 + 0.1 * np.cos(X[0] + X[1])
-        for name, model in models.items():
-            y = model.conserved(rho, v, T)
-            step = classic_rk4(model.rhs, 1e-4)
-            count = model.fft_count()
-            n_fwd, n_inv = 4 * count["forward"], 4 * count["inverse"]
-            f_src, f_dst = transforms.workspace("forward", (count["forward"],))
-            i_src, i_dst = transforms.workspace("inverse", (count["inverse"],))
-            f_src[...] = rng.standard_normal(f_src.shape)
-            spectrum = transforms.forward(f_src[:1]).repeat(count["inverse"], axis=0)
-
-            def forwards():
-                for _ in range(4):
-                    transforms.forward(f_src, out=f_dst)
-
-            def inverses():  # an inverse destroys its input: refill it, untimed
-                took = 0.0
-                for _ in range(4):
-                    np.copyto(i_src, spectrum)
-                    t0 = time.perf_counter()
-                    transforms.inverse(i_src, out=i_dst)
-                    took += time.perf_counter() - t0
-                return took
-
-            t = interleaved({"fwd": forwards, "inv": inverses, "step": lambda: step(y)},
-                            args.repeat)
-            floor = summed(t["fwd"], t["inv"])
-            ratio = per_round(t["step"], floor)
-            label = f"{'x'.join(map(str, shape))} {name} ({transforms.name})"
-            print(f"{'x'.join(map(str, shape)):>11} {name:>13} {transforms.name:>7} "
-                  f"{transforms.threads:>3} {n_fwd + n_inv:>9} "
-                  f"{1e3 * Spread.of(t['fwd']).median / n_fwd:8.3f} "
-                  f"{1e3 * Spread.of(t['inv']).median / n_inv:8.3f} "
-                  f"{1e3 * Spread.of(floor).median:9.2f} {1e3 * Spread.of(t['step']).median:9.2f}"
-                  f"  {Spread.of(ratio).text()}", flush=True)
-            warnings += warnings_for(f"{label} step/floor", ratio, at_least=1.0)
+        for name in ("integral", "navier-stokes"):
+            calls, rows = {}, []
+            for backend in backends:
+                transforms = make_transforms(shape, backend)
+                if name == "integral":
+                    interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.1),
+                                                  transforms=transforms)
+                    model = IntegralModel(interp, eos, transport)
+                else:
+                    model = NavierStokesModel(grid, eos, transport, transforms=transforms)
+                y = model.conserved(rho, v, T)
+                step = classic_rk4(model.rhs, 1e-4)
+                count = model.fft_count()
+                key = transforms.name
+                calls[f"{key} fwd"], calls[f"{key} inv"] = floor_calls(
+                    transforms, count, np.random.default_rng(0))
+                calls[f"{key} step"] = lambda step=step, y=y: step(y)
+                rows.append((key, transforms.threads, 4 * count["forward"], 4 * count["inverse"]))
+            t = interleaved(calls, args.repeat)
+            first = rows[0][0]
+            for key, threads, n_fwd, n_inv in rows:
+                floor = summed(t[f"{key} fwd"], t[f"{key} inv"])
+                ratio = per_round(t[f"{key} step"], floor)
+                warnings += warnings_for(f"{grid_name} {name} ({key}) step/floor", ratio,
+                                         at_least=1.0)
+                against = ""
+                if len(rows) > 1:
+                    against = Spread.of(per_round(t[f"{key} step"], t[f"{first} step"])).text()
+                print(f"{grid_name:>11} {name:>13} {key:>7} {threads:>3} {n_fwd + n_inv:>9} "
+                      f"{1e3 * Spread.of(t[f'{key} fwd']).median / n_fwd:8.3f} "
+                      f"{1e3 * Spread.of(t[f'{key} inv']).median / n_inv:8.3f} "
+                      f"{1e3 * Spread.of(floor).median:9.2f} "
+                      f"{1e3 * Spread.of(t[f'{key} step']).median:9.2f}  "
+                      f"{Spread.of(ratio).text():<18}  {against}".rstrip(), flush=True)
     for line in warnings:
         print(line)
-    print(f"{len(warnings)} warning(s); {args.repeat} interleaved rounds per row")
+    print(f"{len(warnings)} warning(s); {args.repeat} interleaved rounds per (grid, model)")
 
 
 if __name__ == "__main__":
