@@ -4,10 +4,9 @@
 
 For 2D 256², 3D 64³ and 128³ (``--quick``: the first two), an ideal gas with constant η, ζ, κ,
 the gaussian kernel in the continuum quadrature.  The FFT floor of a step is its transforms
-alone: for each of the 4 RHS evaluations, one forward batch of the model's forward count of
-fields and one inverse batch of its inverse count (the model's own count, ``fft_count``), run
-in the transforms' workspaces as the models run theirs, with the same backend; the table
-gives it per single-field transform too.  Floor and step are timed interleaved, one of each
+alone: the batches one RHS evaluation transforms (recorded from one call; their fields must add
+up to the model's own count, ``fft_count``), 4 times over, in the transforms' workspaces as the
+models run theirs, with the same backend; the table gives it per single-field transform too.  Floor and step are timed interleaved, one of each
 per round (see timing.py), and step/floor is formed round by round: the table gives its median
 and [quartiles] over the rounds, the timings their medians.  step/floor says how much the
 pointwise work and the stepper add on top of the transforms.  A warning follows for a ratio
@@ -18,6 +17,7 @@ the same rounds, and a last column gives each step against the first backend's, 
 round.
 """
 import argparse
+import math
 import time
 
 import numpy as np
@@ -31,25 +31,47 @@ from inthydro.stepping import classic_rk4
 from timing import Spread, interleaved, per_round, summed, warnings_for
 
 
-def floor_calls(transforms, count, rng):
-    """The step's transforms alone (see the module doc): forward and inverse batches of the
-    model's counts, 4 times, in the transforms' workspaces."""
-    f_src, f_dst = transforms.workspace("forward", (count["forward"],))
-    i_src, i_dst = transforms.workspace("inverse", (count["inverse"],))
-    f_src[...] = rng.standard_normal(f_src.shape)
-    spectrum = transforms.forward(f_src[:1]).repeat(count["inverse"], axis=0)
+def transforms_of(rhs, transforms, y):
+    """``(direction, batch shape)`` of every transform one ``rhs(y)`` performs, in order,
+    recorded by wrapping the transforms' methods for that one call."""
+    seen = []
+    for direction in ("forward", "inverse"):
+        def spy(arr, out=None, _run=getattr(transforms, direction), _dir=direction):
+            seen.append((_dir, arr.shape[:arr.ndim - transforms.ndim]))
+            return _run(arr, out)
+        setattr(transforms, direction, spy)
+    try:
+        rhs(y)
+    finally:
+        del transforms.forward, transforms.inverse
+    return seen
+
+
+def floor_calls(transforms, batches, rng):
+    """The step's transforms alone (see the module doc): ``batches`` (one RHS evaluation's,
+    from :func:`transforms_of`) 4 times over, in the transforms' workspaces."""
+    fwd = [transforms.workspace("forward", lead) for d, lead in batches if d == "forward"]
+    inv = [transforms.workspace("inverse", lead) for d, lead in batches if d == "inverse"]
+    spectra = []
+    for src, _ in fwd:
+        src[...] = rng.standard_normal(src.shape)
+    for src, _ in inv:
+        one = transforms.forward(rng.standard_normal(transforms.shape))
+        spectra.append(np.broadcast_to(one, src.shape))
 
     def forwards():
         for _ in range(4):
-            transforms.forward(f_src, out=f_dst)
+            for src, dst in fwd:
+                transforms.forward(src, out=dst)
 
     def inverses():  # an inverse destroys its input: refill it, untimed
         took = 0.0
         for _ in range(4):
-            np.copyto(i_src, spectrum)
-            t0 = time.perf_counter()
-            transforms.inverse(i_src, out=i_dst)
-            took += time.perf_counter() - t0
+            for (src, dst), spectrum in zip(inv, spectra):
+                np.copyto(src, spectrum)
+                t0 = time.perf_counter()
+                transforms.inverse(src, out=dst)
+                took += time.perf_counter() - t0
         return took
 
     return forwards, inverses
@@ -91,9 +113,15 @@ def main():
                 y = model.conserved(rho, v, T)
                 step = classic_rk4(model.rhs, 1e-4)
                 count = model.fft_count()
+                batches = transforms_of(model.rhs, transforms, y)
+                fields = {direction: sum(math.prod(lead) for d, lead in batches if d == direction)
+                          for direction in ("forward", "inverse")}
+                if fields != count:
+                    raise RuntimeError(f"{name}: one RHS ran {fields} transforms, "
+                                       f"fft_count() says {count}")
                 key = transforms.name
                 calls[f"{key} fwd"], calls[f"{key} inv"] = floor_calls(
-                    transforms, count, np.random.default_rng(0))
+                    transforms, batches, np.random.default_rng(0))
                 calls[f"{key} step"] = lambda step=step, y=y: step(y)
                 rows.append((key, transforms.threads, 4 * count["forward"], 4 * count["inverse"]))
             t = interleaved(calls, args.repeat)
