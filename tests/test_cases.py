@@ -184,7 +184,7 @@ def test_taylor_green_pressure_is_the_stated_field(eos, d):
 
 
 def test_sound_wave_is_the_right_running_eigenmode():
-    """Ideal gas: (δρ, δv, δT) is the eigenvector of EQUATIONS.md §4's M (inviscid) with
+    """Ideal gas: (δρ, δv, δT) is the eigenvector of docs/theory.md §6's M (inviscid) with
     λ = -i c k; van der Waals: the perturbation is isentropic, c_v δT/T = R δρ / (ρ (1 - bρ))."""
     grid = Grid((32,), 2 * math.pi)
     p = dict(P_INITIAL, amplitude=1e-3, mode=2)   # the state is linear in A; 1e-3 keeps δρ exact

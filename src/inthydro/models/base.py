@@ -81,7 +81,7 @@ class FluidModel:
         ``thermal``   ``max(κ / (ρ c_v)) k_max²``,
 
         with ``k_max`` = :attr:`max_wavenumber` — for the integral model the effective
-        ``|k f̂(k)|`` of EQUATIONS.md §4, so that a wide kernel permits a longer step."""
+        ``|k f̂(k)|`` of docs/theory.md §6, so that a wide kernel permits a longer step."""
         rho, v, T = self.primitives(y)
         k = self.max_wavenumber
         speed = np.sqrt(np.sum(v * v, axis=0)) + self.eos.sound_speed(rho, T)

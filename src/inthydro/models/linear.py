@@ -1,4 +1,4 @@
-"""Exact linear modes of the integral laws about a uniform state (EQUATIONS.md §4).
+"""Exact linear modes of the integral laws about a uniform state (docs/theory.md §6).
 
 Linearized about ``(ρ0, v = 0, T0)``, Eqs. 10–12 are the linearized Navier–Stokes–Fourier
 equations with ``k`` replaced by ``k_eff = k f̂(k)`` in every gradient (the viscous and heat terms

@@ -1,5 +1,5 @@
 """The reference: compressible Navier–Stokes–Fourier equations, Eqs. 7–9, in flux form, solved
-pseudo-spectrally (EQUATIONS.md §3).
+pseudo-spectrally (docs/theory.md §9).
 
     ∂ρ/∂t = −∇·j,   ∂j/∂t = −∇·(j v + P 1 − Π),   ∂e/∂t = −∇·[(e + P) v − Π·v − κ∇T]
 

@@ -1,7 +1,7 @@
 """The kernel library: exponential (the paper's Eqs. 30–32), Gaussian, the SPH spline and
 Wendland kernels, and the spectral limit.
 
-Conventions (EQUATIONS.md §1): for the exponential and Gaussian kernels r0 is the decay length;
+Conventions (docs/theory.md §2): for the exponential and Gaussian kernels r0 is the decay length;
 for compact kernels r0 is the support radius, ``f = 0`` for ``r >= r0``.
 """
 from __future__ import annotations
