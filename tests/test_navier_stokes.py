@@ -102,3 +102,32 @@ def test_dealiased_and_plain_runs_agree_on_resolved_flow():
     plain, dealiased = _taylor_green(48, False), _taylor_green(48, True)
     diff = np.abs(plain - dealiased).max()
     assert 1e-13 < diff <= 1e-8  # the mask acts, and only on what the flow does not hold
+
+
+@pytest.mark.parametrize("shape", [(64,), (64, 48), (8, 6, 6)])
+@pytest.mark.parametrize("tr", [Transport(0.05, 0.02, 0.08), Transport(0.05, 0.02, 0.0),
+                                Transport(0.0, 0.0, 0.08), Transport()],
+                         ids=["viscous, conducting", "viscous", "conducting", "inviscid"])
+def test_every_transport_combination_meets_the_pair_form_and_the_mass_balance(shape, tr, rng):
+    """Batches of equal size share a workspace (in 2D, ∇v with d² = 4 fields and the tendency
+    with d + 2 = 4): no combination may let one overwrite the other.  ∂ρ/∂t is −∇·j by numpy's
+    FFT, and (where the grid resolves the state's products: 1D, 2D) the whole tendency equals
+    the pair form with f̂ = 1."""
+    grid = inthydro.Grid(shape, (2 * math.pi,) * len(shape))
+    eos = IdealGas(1.0, 1.4)
+    ns = NavierStokesModel(grid, eos, tr)
+    X = grid.mesh(sparse=False)
+    rho = 1.0 + 0.1 * np.sin(X[0]) * np.cos(X[-1])
+    v = np.stack([0.3 * np.cos(X[0] + a) * np.sin(X[-1]) for a in range(len(shape))])
+    T = 1.0 + 0.1 * np.cos(X[0] + X[-1])
+    y = ns.conserved(rho, v, T)
+    got = ns.rhs(y)
+    div = 0.0
+    for a, n in enumerate(shape):
+        k = np.fft.fftfreq(n, 1.0 / n).reshape([n if b == a else 1 for b in range(len(shape))])
+        div = div + np.fft.ifftn(1j * k * np.fft.fftn(y[1 + a])).real
+    assert np.abs(got[0] + div).max() <= 1e-13
+    if len(shape) == 3:
+        return
+    integral = IntegralModel(inthydro.Interpolant(grid, inthydro.kernel("spectral", 1.0)), eos, tr)
+    np.testing.assert_allclose(integral.rhs(y), got, rtol=0, atol=1e-12 * np.abs(got).max())

@@ -71,6 +71,9 @@ class NavierStokesModel(FluidModel):
             self._index[a, b] = self._index[b, a] = n
         self._slabs = slabs(grid.shape)
         self._spectral_slabs = slabs(grid.spectral_shape)
+        #: −i k·ĵ (Eq. 7), kept apart until the tendency is assembled: the batch of ∇v and ∇T
+        #: may share the tendency's workspace (2D, viscous, not conducting: d² = d + 2 fields)
+        self._mass = np.empty(grid.spectral_shape, dtype=complex)
 
     @staticmethod
     def batches(d, transport):
@@ -152,8 +155,7 @@ class NavierStokesModel(FluidModel):
         first, fout = self._first, self._bufs["first"][1]
         deriv, dout = self._deriv, self._bufs["deriv"][1]
         ik = self._ik[:, sl]
-        tend = self._bufs["tendency"][0][:, sl]
-        np.negative(dot(ik, first.view(fout, "j", sl)), out=tend[0])            # Eq. 7
+        np.negative(dot(ik, first.view(fout, "j", sl)), out=self._mass[sl])     # Eq. 7
         if self._viscous:
             np.multiply(ik[:, None], first.view(fout, "v", sl)[None], out=deriv.view(dout, "Dv", sl))
         if self._heat:
@@ -193,6 +195,7 @@ class NavierStokesModel(FluidModel):
         xout = self._bufs["fluxes"][1]
         mhat = self._fluxes.view(xout, "mom", sl)
         tend = self._bufs["tendency"][0][:, sl]
+        tend[0] = self._mass[sl]
         for b in range(d):
             out = tend[1 + b]
             np.multiply(ik[0], mhat[self._index[0, b]], out=out)
