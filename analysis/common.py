@@ -1,9 +1,10 @@
 """What every analysis script shares: its command line and where it writes.
 
-    python analysis/NAME.py --out DIR [--quick]
+    python analysis/NAME.py --out DIR
 
-writes ``DIR/NAME.nc`` (an xarray Dataset) and ``DIR/NAME.png``; ``--quick`` is the reduced size
-the tests run.
+writes ``DIR/NAME.nc`` (an xarray Dataset) and ``DIR/NAME.png``; the tests run each script as
+it is and assert what docs/results.md says of it.  A study a script runs keeps its finished
+runs beside its file in DIR (``*.study.nc.runs/``): run again, it resumes.
 """
 import argparse
 import os
@@ -17,7 +18,6 @@ matplotlib.use("Agg")
 def parse(name, description, argv=None):
     ap = argparse.ArgumentParser(prog=f"analysis/{name}.py", description=description)
     ap.add_argument("--out", required=True, type=Path, help="folder for NAME.nc and NAME.png")
-    ap.add_argument("--quick", action="store_true", help="reduced size (the tests)")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     args.nc = args.out / f"{name}.nc"

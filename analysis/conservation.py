@@ -19,7 +19,7 @@ from inthydro.stepping import classic_rk4
 
 def main(argv=None):
     args = parse("conservation", __doc__.splitlines()[0], argv)
-    steps, every = (400, 20) if args.quick else (10000, 100)
+    steps, every = 3000, 30
     grid = inthydro.Grid((32, 24), (2 * np.pi, 1.5 * np.pi))
     X, Y = grid.mesh()
     quads = ["continuum", "lattice"]

@@ -25,7 +25,7 @@ FLUID = dict(rho0=1.0, T0=1.0, gas_constant=1.0, gamma=5 / 3, viscosity=0.01, bu
 def main(argv=None):
     args = parse("dispersion", __doc__.splitlines()[0], argv)
     names = [k for k in inthydro.kernels() if k != "spectral"]
-    kr0 = np.linspace(0.0, 15.0 if args.quick else 30.0, 301 if args.quick else 1201)[1:]
+    kr0 = np.linspace(0.0, 30.0, 1201)[1:]
     c = np.sqrt(FLUID["gamma"])
     keff = np.zeros((len(names), 3, kr0.size))
     speed = np.zeros((len(names), 3, kr0.size))

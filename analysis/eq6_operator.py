@@ -36,7 +36,7 @@ def main(argv=None):
     args = parse("eq6_operator", __doc__.splitlines()[0], argv)
     names = [k for k in inthydro.kernels() if k != "spectral"]
     kr0s = np.array([0.025, 0.05, 0.1, 0.15, 0.2])
-    n = 8 if args.quick else 16
+    n = 16
     ratio = np.full((len(names), 3, len(kr0s)), np.nan)
     measured = np.full((len(names), 3), np.nan)
     predicted = np.full((len(names), 3), np.nan)

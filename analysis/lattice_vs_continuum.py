@@ -36,8 +36,8 @@ def lattice_multiplier(ker, dx_over_r0, kr0):
 def main(argv=None):
     args = parse("lattice_vs_continuum", __doc__.splitlines()[0], argv)
     names = ["gaussian", "wendland-c4", "exponential"]
-    dx_r0 = np.geomspace(0.1 if not args.quick else 0.2, 2.0, 8 if args.quick else 20)
-    r0_l = np.geomspace(0.01, 1.0, 8 if args.quick else 20)
+    dx_r0 = np.geomspace(0.1, 2.0, 20)
+    r0_l = np.geomspace(0.01, 1.0, 20)
     kr0 = 2 * np.pi * r0_l
     quad = np.zeros((len(names), dx_r0.size, r0_l.size))
     total = np.zeros_like(quad)

@@ -9,6 +9,11 @@ same fixed dt and stepper (so that the models differ only in the operator):
   in the L2 error of vx) that hides the r0² law below r0 ≈ 0.005.
 The fitted order of the L2 error in r0 should be 2, and the error constant should scale with the
 kernel's c2 (Eq. 6): error / (c2 r0²) about the same for every kernel.
+
+Both studies keep the grid and shrink r0 below the spacing (``cells_per_r0`` = r0/Δx from 1.02
+to 0.13 and from 0.64 to 0.08): the interpolant is then a spectral filter of the resolved modes
+(docs/theory.md §8), which tests the continuum limit of the integral laws, not the paper's
+discretization; eq45_window.py stays inside Eq. 45's window.
 """
 import sys
 from pathlib import Path
@@ -18,6 +23,7 @@ import xarray as xr
 
 import inthydro
 from common import parse, save
+from inthydro.cases import load
 from inthydro.study import converge
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
@@ -29,24 +35,21 @@ FLOWS = {
                              n=64, sets=["time.t_end=0.5", "time.dt=5e-4", "initial.thickness=0.05",
                                          "model.dealias=true"]),
 }
-QUICK = {"taylor_green": dict(r0=[0.2, 0.1, 0.05], n=24),
-         "kelvin_helmholtz": dict(r0=[0.004, 0.002, 0.001], n=32,
-                                  sets=["time.t_end=0.1", "time.dt=1e-3", "initial.thickness=0.08",
-                                        "model.dealias=true"])}
 
 
 def main(argv=None):
     args = parse("r0_convergence", __doc__.splitlines()[0], argv)
-    kernels = ["exponential", "gaussian"] if args.quick else \
-        [k for k in inthydro.kernels() if k != "spectral"]
+    kernels = [k for k in inthydro.kernels() if k != "spectral"]
     parts = []
     for flow, spec in FLOWS.items():
-        spec = dict(spec, **(QUICK[flow] if args.quick else {}))
         ds = converge(str(CASES / spec["case"]), spec["r0"], ns=[spec["n"]], kernels=kernels,
                       reference="navier-stokes", overrides=spec["sets"],
-                      out=args.out / f"r0_convergence_{flow}.study.nc",
+                      out=args.out / f"r0_convergence_{flow}.study.nc", resume=True,
                       log=lambda line: print(f"{flow}: {line}", flush=True))
+        dx = min(load(CASES / spec["case"], spec["sets"])[0]["grid"]["length"]) \
+            / spec["n"]
         ds = ds.isel(quadrature=0, n=0, drop=True)
+        ds["cells_per_r0"] = ("r0", ds.r0.values / dx, {"long_name": "r0 / dx", "units": "1"})
         ds = ds.assign_coords(r0_index=("r0", np.arange(ds.sizes["r0"]))).swap_dims(r0="r0_index")
         ds = ds.rename(r0="r0_value").drop_vars("r0_index")
         parts.append(ds.expand_dims(flow=[flow]))
@@ -76,7 +79,9 @@ def main(argv=None):
     save(ds, fig, args)
     for flow in FLOWS:
         orders = ds["order_r0_l2_vx"].sel(flow=flow).values.ravel()
-        print(f"{flow}: orders " + ", ".join(f"{k} {o:.3f}" for k, o in zip(kernels, orders)))
+        q = ds["cells_per_r0"].sel(flow=flow).values
+        print(f"{flow} (r0/dx from {q[0]:.2f} to {q[-1]:.2f}): orders "
+              + ", ".join(f"{k} {o:.3f}" for k, o in zip(kernels, orders)))
     return ds
 
 

@@ -1,5 +1,6 @@
-"""Each analysis script at its reduced size: it runs, writes its netCDF and PNG, and its numbers
-say what the script claims."""
+"""Each analysis script as it is (the sizes docs/results.md reports): it runs, writes its netCDF
+and PNG, and every number results.md prints of it holds at the precision printed."""
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -11,7 +12,19 @@ import xarray as xr
 import inthydro
 
 ANALYSIS = Path(__file__).resolve().parent.parent / "analysis"
-SCRIPTS = ["eq6_operator", "dispersion", "r0_convergence", "lattice_vs_continuum", "conservation"]
+SCRIPTS = ["eq6_operator", "dispersion", "r0_convergence", "eq45_window", "lattice_vs_continuum",
+           "aliasing", "conservation"]
+
+
+def printed(value, text):
+    """``value`` rounds to ``text`` at the precision ``text`` is printed with (digits after the
+    point, or significant digits in e-notation)."""
+    if "e" in text:
+        mantissa, exponent = text.split("e")
+        digits = len(mantissa.split(".")[1]) if "." in mantissa else 0
+        return f"{value:.{digits}e}" == f"{float(text):.{digits}e}"
+    digits = len(text.split(".")[1]) if "." in text else 0
+    return f"{value:.{digits}f}" == text
 
 
 @pytest.fixture(scope="module")
@@ -19,11 +32,21 @@ def results(tmp_path_factory):
     out = tmp_path_factory.mktemp("analysis")
     done = {}
     for name in SCRIPTS:
-        run = subprocess.run([sys.executable, str(ANALYSIS / f"{name}.py"), "--out", str(out), "--quick"],
+        run = subprocess.run([sys.executable, str(ANALYSIS / f"{name}.py"), "--out", str(out)],
                              capture_output=True, text=True)
         assert run.returncode == 0, run.stderr
         done[name] = (out / f"{name}.nc", out / f"{name}.png", run.stdout)
     return done
+
+
+def data(results, name):
+    return xr.open_dataset(results[name][0])
+
+
+def test_printed_compares_at_the_printed_precision():
+    assert printed(1.9054, "1.905") and not printed(1.9054, "1.906")
+    assert printed(1.443e-6, "1.44e-6") and not printed(1.443e-6, "1.4e-5")
+    assert printed(0.9994, "0.999") and printed(2.0, "2")
 
 
 @pytest.mark.parametrize("name", SCRIPTS)
@@ -36,48 +59,128 @@ def test_script_writes_its_dataset_and_figure(results, name):
 
 
 def test_eq6_measured_c2_matches_the_moments(results):
-    with xr.open_dataset(results["eq6_operator"][0]) as ds:
+    with data(results, "eq6_operator") as ds:
         assert set(ds.kernel.values) == set(inthydro.kernels()) - {"spectral"}
-        assert float(np.abs(ds.relative_difference).max()) < 1e-5
+        rel = np.abs(ds.relative_difference)
+        assert printed(float(rel.max()), "1.44e-6")
+        assert rel.sel(kernel="exponential", d=1) == rel.max()
+        assert float(rel.drop_sel(kernel="exponential").max()) < 1e-9
+        listed = {"exponential": ("1", "0.5", "0.3333"), "gaussian": ("0.25",) * 3,
+                  "cubic-spline": ("0.04167", "0.03954", "0.0375"),
+                  "quintic-spline": ("0.02778", "0.02684", "0.02593"),
+                  "wendland-c2": ("0.04762", "0.03472", "0.03333"),
+                  "wendland-c4": ("0.03333", "0.02652", "0.02564"),
+                  "wendland-c6": ("0.02564", "0.02143", "0.02083")}
+        for kernel, values in listed.items():
+            for d, text in zip((1, 2, 3), values):
+                assert printed(float(ds.c2_measured.sel(kernel=kernel, d=d)), text), (kernel, d)
 
 
-def test_dispersion_knows_the_zeros_and_the_exponential_limit(results):
-    with xr.open_dataset(results["dispersion"][0]) as ds:
-        zero = ds.first_zero.sel(kernel="cubic-spline", d=1)
-        assert float(zero) == pytest.approx(4 * np.pi, abs=1e-3)       # sinc^4
-        assert np.isnan(ds.first_zero.sel(kernel="wendland-c2")).all()  # positive definite
-        k = ds.k_eff.sel(kernel="exponential", d=2)
-        assert float(k[-1]) == pytest.approx(1.0, abs=0.01)             # k/sqrt(1+k²) -> 1/r0
-        frozen = ds.grid_has_frozen_mode
-        assert frozen.sel(kernel="cubic-spline", d=2, r0_over_dx=4.0) == 1      # 11.38 < 4√2 π
-        assert frozen.sel(kernel="cubic-spline", r0_over_dx=2.0).sum() == 0
-        assert frozen.sel(kernel="wendland-c4").sum() == 0
+def test_dispersion_peaks_zeros_and_lobes(results):
+    with data(results, "dispersion") as ds:
+        peaks = {"cubic-spline": ("2.13", "3.48"), "quintic-spline": ("2.60", "4.25"),
+                 "wendland-c2": ("2.28", "3.73"), "wendland-c4": ("2.61", "4.28"),
+                 "wendland-c6": ("2.91", "4.78"), "gaussian": ("0.858", "1.43")}
+        for kernel, (height, at) in peaks.items():
+            assert printed(float(ds.k_eff_max.sel(kernel=kernel, d=2)), height), kernel
+            assert printed(float(ds.k_at_max.sel(kernel=kernel, d=2)), at), kernel
+        exp = ds.k_eff.sel(kernel="exponential")
+        assert printed(float(exp.sel(d=2)[-1]), "0.999") and printed(float(exp.sel(d=3)[-1]), "1.54")
+        assert np.all(np.diff(exp.sel(d=2).values) > 0) and np.all(np.diff(exp.sel(d=3).values) > 0)
+        assert float(ds.k_eff_max.sel(kernel="exponential", d=1)) == pytest.approx(0.5, abs=1e-12)
+        assert float(ds.k_at_max.sel(kernel="exponential", d=1)) == pytest.approx(1.0, abs=0.0125)
         speed = ds.phase_speed.sel(kernel="gaussian", d=2)
-        assert float(speed[0]) == pytest.approx(1.0, abs=1e-3) and float(speed[-1]) < 1e-6
+        assert printed(float(speed[0]), "0.9998") and float(speed[-1]) < 1e-90
+        zeros = {("cubic-spline", 1): "12.566", ("quintic-spline", 1): "18.850",
+                 ("cubic-spline", 2): "11.384", ("quintic-spline", 2): "16.745",
+                 ("cubic-spline", 3): "12.566", ("quintic-spline", 3): "18.844"}
+        for (kernel, d), text in zeros.items():
+            assert printed(float(ds.first_zero.sel(kernel=kernel, d=d)), text), (kernel, d)
+        assert float(ds.first_zero.sel(kernel="cubic-spline", d=1)) == pytest.approx(4 * np.pi, abs=1e-3)
+        assert printed(float(ds.lobe_min.sel(kernel="cubic-spline", d=2)), "-6.4e-4")
+        assert printed(float(ds.lobe_at.sel(kernel="cubic-spline", d=2)), "14.70")
+        assert printed(float(ds.lobe_min.sel(kernel="quintic-spline", d=2)), "-2.5e-5")
+        assert printed(float(ds.lobe_at.sel(kernel="quintic-spline", d=2)), "22.88")
+        positive = ["gaussian", "exponential", "wendland-c2", "wendland-c4", "wendland-c6"]
+        assert np.isnan(ds.first_zero.sel(kernel=positive)).all()
+        assert np.isnan(ds.lobe_min.sel(kernel=positive)).all()
+        frozen = ds.grid_has_frozen_mode
+        assert frozen.sel(r0_over_dx=[1.0, 2.0]).sum() == 0           # none at r0/dx <= 2
+        for kernel in ("cubic-spline", "quintic-spline"):
+            assert list(frozen.sel(kernel=kernel, d=1).values) == [0, 0, 0, 1]
+            for d in (2, 3):
+                assert list(frozen.sel(kernel=kernel, d=d).values) == [0, 0, 1, 1]
+        assert frozen.sel(kernel=positive).sum() == 0
+        assert 11.384 / (np.sqrt(2) * np.pi) == pytest.approx(2.6, abs=0.05)   # the 2D diagonal
 
 
-def test_r0_convergence_is_second_order(results):
-    with xr.open_dataset(results["r0_convergence"][0]) as ds:
-        orders = ds["order_r0_l2_vx"].values
-        assert np.all(np.abs(orders - 2.0) < 0.2), orders
-        scaled = ds["scaled_error"].isel(r0_index=-1).values     # error / (c2 r0²) at the smallest r0
-        assert np.all(scaled.max(axis=1) / scaled.min(axis=1) < 1.3), scaled
+def test_r0_convergence_orders_and_the_c2_constant(results):
+    with data(results, "r0_convergence") as ds:
+        tg, kh = ds.sel(flow="taylor_green"), ds.sel(flow="kelvin_helmholtz")
+        orders = dict(zip(tg.kernel.values, tg["order_r0_l2_vx"].values))
+        assert printed(orders["exponential"], "1.905") and printed(orders["gaussian"], "1.996")
+        for kernel in ("cubic-spline", "quintic-spline", "wendland-c2", "wendland-c4", "wendland-c6"):
+            assert printed(orders[kernel], "2.001"), kernel
+        q = tg["cells_per_r0"].values
+        assert printed(q[0], "1.02") and printed(q[-1], "0.13")
+        scaled = tg["scaled_error"].isel(r0_index=-1).values
+        assert printed(scaled.min(), "0.0742") and printed(scaled.max(), "0.0745")
+        assert scaled.max() / scaled.min() - 1 < 0.003 + 0.0005
+        kh_orders = kh["order_r0_l2_vx"].values
+        assert printed(kh_orders.min(), "1.945") and printed(kh_orders.max(), "1.989")
+        assert kh_orders.argmin() == 0 and kh_orders.argmax() == 1       # exponential, gaussian
+        q = kh["cells_per_r0"].values
+        assert printed(q[0], "0.64") and printed(q[-1], "0.08")
+        at = kh["scaled_error"].isel(r0_index=2).values
+        assert printed(at.min(), "37.72") and printed(at.max(), "38.13")
+        assert printed(100 * (at.max() / at.min() - 1), "1.1")
+        compact = [k for k in kh.kernel.values if k not in ("exponential", "gaussian")]
+        last = kh["scaled_error"].sel(kernel=compact)
+        rise = 100 * (last.isel(r0_index=-1) / last.isel(r0_index=-2) - 1)
+        assert printed(float(rise.max()), "8.4") and float(rise.min()) > 0
+        small = kh["error_l2_vx"].sel(kernel=compact).isel(r0_index=-1)
+        assert printed(float(small.min()), "1.4e-6")
+
+
+def test_eq45_window_orders(results):
+    with data(results, "eq45_window") as ds:
+        r0 = ds.r0.values
+        assert printed(r0.max(), "0.79") and printed(r0.min(), "0.098")
+        table = {"gaussian": ("1.85", "1.70", "1.85", "1.70"),
+                 "wendland-c4": ("2.00", "1.98", "0.06", "1.87"),
+                 "exponential": ("1.53", "1.19", "0.45", "0.91")}
+        for kernel, texts in table.items():
+            got = [float(ds.order.sel(kernel=kernel, quadrature=q, cells_per_r0=c))
+                   for q in ("continuum", "lattice") for c in (2.0, 4.0)]
+            assert all(printed(g, t) for g, t in zip(got, texts)), (kernel, got)
+        floor = ds.error_l2_vx.sel(kernel="wendland-c4", quadrature="lattice", cells_per_r0=2.0)
+        assert all(printed(float(e), "2e-3") for e in floor)
+        gauss = ds.error_l2_vx.sel(kernel="gaussian")
+        np.testing.assert_allclose(gauss.sel(quadrature="lattice"), gauss.sel(quadrature="continuum"),
+                                   rtol=1e-3)
 
 
 def test_lattice_map_orders_follow_the_kernel_smoothness(results):
     """(Δx/r0)^(α+d) in 2D, |x|^α the non-analytic term of f: exponential (f ∝ e^(-r)/r, α = -1:
-    order 1), Wendland C4 (α = 5: order 7),
-    gaussian spectral."""
-    with xr.open_dataset(results["lattice_vs_continuum"][0]) as ds:
+    order 1), Wendland C4 (α = 5: order 7), gaussian faster than any power."""
+    with data(results, "lattice_vs_continuum") as ds:
         order = ds.quadrature_order
-        assert float(order.sel(kernel="exponential")) == pytest.approx(1.0, abs=0.15)
-        assert float(order.sel(kernel="wendland-c4")) == pytest.approx(7.0, abs=0.5)
-        assert float(order.sel(kernel="gaussian")) > 12
+        assert printed(float(order.sel(kernel="exponential")), "1.00")
+        assert printed(float(order.sel(kernel="wendland-c4")), "6.81")
+        assert printed(float(order.sel(kernel="gaussian")), "37.5")
         total = ds.total_error.sel(kernel="gaussian")
-        # Eq. 45: small only where both dx/r0 and r0/l are small
-        assert float(total.isel(dx_over_r0=0, r0_over_l=0)) < 1e-3
+        assert printed(float(total.isel(dx_over_r0=0, r0_over_l=0)), "9.9e-4")
+        i = int(np.argmin(np.abs(ds.r0_over_l.values - 0.034)))
+        assert printed(float(ds.r0_over_l[i]), "0.034")
+        assert printed(float(total.isel(dx_over_r0=0, r0_over_l=i)), "1.1e-2")
         assert float(total.isel(dx_over_r0=-1, r0_over_l=0)) > 0.1
         assert float(total.isel(dx_over_r0=0, r0_over_l=-1)) > 0.1
+        quad = ds.quadrature_error.sel(kernel="gaussian")
+        inside = quad.isel(dx_over_r0=np.nonzero(ds.dx_over_r0.values < 0.5)[0],
+                           r0_over_l=np.nonzero(ds.r0_over_l.values < 0.5)[0])
+        assert float(inside.max()) < 1e-8
+        exp = ds.quadrature_error.sel(kernel="exponential").isel(r0_over_l=0) / ds.dx_over_r0
+        assert printed(float(exp.isel(dx_over_r0=0)), "0.31")
 
 
 def test_lattice_sum_agrees_with_the_interpolants_lattice_multiplier(results):
@@ -94,7 +197,33 @@ def test_lattice_sum_agrees_with_the_interpolants_lattice_multiplier(results):
         pytest.approx(m, rel=1e-12)
 
 
+def test_aliasing_residuals(results):
+    with data(results, "aliasing") as ds:
+        band = ds.band_residual
+        assert band.sizes["seed"] == 8
+        for a, low, high in ((0.1, "0.35", "0.43"), (0.3, "0.76", "1.23")):
+            row = 100 * band.sel(amplitude=a)
+            assert printed(float(row.min()), low) and printed(float(row.max()), high), a
+        residual = ds.case_residual
+        assert float(residual.sel(case=["sound_wave_1d", "vdw_sound_wave_1d", "shear_wave_2d"]).max()) < 1e-10
+        assert float(residual.sel(case="taylor_green_2d", dealias=False)) < 1e-10
+        listed = {"taylor_green_2d": (None, "1.1e-9"), "taylor_green_3d": ("2.7e-9", "1.0e-7"),
+                  "heat_pulse_2d": ("6.3e-9", "4.2e-7"), "kelvin_helmholtz_2d": ("4.8e-3", "1.0e-2")}
+        for case, texts in listed.items():
+            for dealias, text in zip((False, True), texts):
+                got = float(residual.sel(case=case, dealias=dealias))
+                assert text is None or printed(got, text), (case, dealias, got)
+        resolved = ["taylor_green_2d", "taylor_green_3d", "heat_pulse_2d"]
+        assert np.all(ds.case_residual.sel(case=resolved, dealias=True).values >
+                      ds.case_residual.sel(case=resolved, dealias=False).values)
+
+
 def test_conservation_drift_is_round_off(results):
-    with xr.open_dataset(results["conservation"][0]) as ds:
-        assert float(ds.max_drift.max()) < 1e-14
+    with data(results, "conservation") as ds:
+        assert ds.sizes["step"] == 101 and int(ds.step[-1]) == 3000
+        assert float(ds.max_drift.max()) < 1e-15
+        eps = np.finfo(float).eps
+        assert np.all(ds.drift.max(("quadrature", "quantity")).values[1:]
+                      <= eps * np.sqrt(ds.step.values[1:]))
         assert list(ds.quadrature.values) == ["continuum", "lattice"]
+        assert math.isfinite(float(ds.max_drift.min()))

@@ -1,4 +1,4 @@
-"""Every code block of README.md, docs/*.md and cases/README.md runs, in the format that
+"""Every code block of README.md, docs/*.md, cases/README.md and analysis/README.md runs, in the format that
 tests/docrunner.py states, and shows what it prints."""
 import warnings
 
@@ -25,3 +25,25 @@ def test_document(document, tmp_path, record_property):
     print(f"{name}: ran {summary} ({', '.join(str(b.line) for b in ran)})")
     if not ran:
         warnings.warn(f"{name}: no block of this document runs", stacklevel=1)
+
+
+def test_citations_name_what_the_repository_holds():
+    """The code and docs cite docs/theory.md by section (§N), never the steering notes that the
+    repository does not hold, and every section they cite exists."""
+    import re
+    repo = docrunner.REPO
+    theory = (repo / "docs" / "theory.md").read_text()
+    sections = {int(n) for n in re.findall(r"^## (\d+)\. ", theory, flags=re.M)}
+    assert sections == set(range(1, max(sections) + 1))
+    files = [p for top in ("src", "tests", "analysis", "benchmarks", "cases", "docs")
+             for p in (repo / top).rglob("*") if p.suffix in (".py", ".md", ".toml")]
+    files += [repo / "README.md"]
+    cited = set()
+    for path in files:
+        text = path.read_text()
+        for name in ("EQUATIONS" + ".md", "DESIGN" + ".md"):
+            assert name not in text, (path, name)
+        cited |= {int(n) for n in re.findall(r"theory\.md §(\d+)", text)}
+        if path.parent.name == "docs" or path.name == "README.md":
+            cited |= {int(n) for n in re.findall(r"§(\d+)", text) if path.name != "theory.md"}
+    assert cited and cited <= sections, sorted(cited - sections)
