@@ -13,17 +13,24 @@ from inthydro.models.integral import BatchLayout
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.simulation import output_times
 
+# the peak of this process's own memory: VmHWM belongs to the address space exec made, whereas
+# getrusage's ru_maxrss carries over the parent's peak (Linux keeps it across fork and exec)
 PEAK = """
-import json, resource, sys
+import json, sys
 from inthydro.cases import build, resolve
 from inthydro.diagnostics import diagnostics
+
+def peak():
+    with open("/proc/self/status") as fh:
+        return next(int(line.split()[1]) * 1024 for line in fh if line.startswith("VmHWM:"))
+
 case = resolve(json.loads(sys.argv[1]))
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+base = peak()
 run = build(case)
 y, _ = run.simulation.advance(run.state, 0.0, 3 * case["time"]["dt"])
 diagnostics(run.model, y)
 run.model.fields(y)
-print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) * 1024)
+print(peak() - base)
 """
 
 CONFIGS = {
