@@ -184,12 +184,12 @@ def test_environment(tmp_path, repo, monkeypatch):
     monkeypatch.setenv("PYTHONPATH", "relative")
     run(tmp_path, repo, """
         ```console
-        $ python -c 'import sys; print(sys.executable)'
-        {python}
+        $ python -c 'import sys; print(sys.prefix)'
+        {prefix}
         $ echo $PYTHONUNBUFFERED $PYTHONPATH $XDG_CACHE_HOME
         1 {cwd}/relative {work}/.cache
         ```
-        """.format(python=docrunner.sys.executable, cwd=os.getcwd(),
+        """.format(prefix=docrunner.sys.prefix, cwd=os.getcwd(),
                    work=(tmp_path / "work").resolve()))
 
 
