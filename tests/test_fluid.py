@@ -62,12 +62,17 @@ def test_states_without_a_real_sound_speed_are_named():
     c2 = 0.5 / 0.8**2 * (1 + 1 / 2.5) - 6.0
     assert c2 < 0 and vdw.sound_speed_squared(1.0, 0.5) == pytest.approx(c2, rel=1e-15)
     what, index = vdw.violation(rho, T)
-    assert index == (1, 0) and what.startswith(f"c^2 = {c2:.6g}") and "spinodal" in what
+    assert index == (1, 0) and what == f"c^2 = {c2:.6g} (no real sound speed)"
     assert np.isnan(vdw.sound_speed(1.0, 0.5))
     assert vdw.violation(rho, np.full((2, 2), 3.0)) is None
     what, index = vdw.violation(np.array([1.0, 5.0]), np.array([3.0, 3.0]))
     assert index == (1,) and "excluded volume 1/b = 5" in what
     assert IdealGas().violation(rho, T) is None
+    # the rest of the spinodal: (∂P/∂ρ)_T = RT/(1-bρ)² − 2aρ < 0 with c² > 0 (T = 3: -1.3125)
+    assert vdw.sound_speed_squared(1.0, 3.0) > 0
+    what, index = vdw.unstable(np.array([1.0, 1.0]), np.array([4.0, 3.0]))
+    assert index == (1,) and what.startswith("(dP/drho)_T = -1.3125 < 0: inside the spinodal")
+    assert vdw.unstable(1.0, 4.0) is None and IdealGas().unstable(rho, T) is None
 
 
 def test_transport_laws_in_density_and_temperature():

@@ -109,12 +109,17 @@ def test_a_restart_with_nothing_to_run_is_refused(tmp_path, capsys):
     assert part.read_bytes() == before
 
 
-def test_an_appended_file_describes_the_run_that_wrote_it_last(tmp_path):
+def test_an_appended_file_describes_the_run_that_wrote_it_last(tmp_path, capsys):
     part = tmp_path / "part.nc"
-    assert _run("--out", str(part), "--set", "time.t_end=0.2") == 0
-    assert _run("--restart", str(part), "--set", "time.t_end=0.5", "--set", "output.every=0.15") == 0
+    assert _run("--out", str(part), "--set", "time.t_end=0.2", "--set", "output.title=first") == 0
+    assert _run("--restart", str(part), "--set", "time.t_end=0.3", "--set", "output.units=SI") == 2
+    assert "output.units='SI': differs from the restart file's 'nondimensional'" in \
+        capsys.readouterr().err            # the variables carry their units: not changeable
+    assert _run("--restart", str(part), "--set", "time.t_end=0.5", "--set", "output.every=0.15",
+                "--set", "output.title=second", "--set", "model.backend=scipy") == 0
     with netCDF4.Dataset(part) as ds:
         assert ds.time_t_end == 0.5 and ds.output_every == 0.15
+        assert ds.title == "second" and ds.output_title == "second" and ds.model_backend == "scipy"
         case = __import__("tomllib").loads(ds.case)
         assert case["time"]["t_end"] == 0.5 and case["output"]["every"] == 0.15
         assert list(ds["time"][:]) == pytest.approx([0, 0.1, 0.2, 0.3, 0.45, 0.5])
@@ -156,3 +161,15 @@ def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
     with xr.open_dataset(out) as ds:
         assert ds.attrs["status"] == "interrupted"
         assert ds.sizes["time"] >= 3 and ds.rho.isel(time=-1).notnull().all()
+        # no diagnostics past the last frame: a restart continues from that frame
+        assert int(ds.diagnostics_step[-1]) == int(ds.step[-1])
+
+
+def test_a_study_is_not_a_restart_file(tmp_path, capsys):
+    from inthydro import study
+    out = tmp_path / "s.nc"
+    study.converge(str(CASES / "sound_wave_1d.toml"), [0.4, 0.2], reference="analytic",
+                   overrides=["time.t_end=0.1", "grid.shape=[16]"], out=out)
+    assert main(["run", CASE, "--restart", str(out)]) == 2
+    assert capsys.readouterr().err == (f"inthydro: error: restart={str(out)!r}: a convergence "
+                                       "study, not a run's file\n")

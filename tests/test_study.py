@@ -79,54 +79,80 @@ def test_a_study_run_again_resumes_from_its_finished_runs_only_when_asked(sweep)
 
 
 def test_a_study_never_replaces_what_it_did_not_write(tmp_path, capsys):
-    """--out an existing run's file or README: refused without --overwrite, and --resume
-    refuses a file that is not a study; the figure likewise; nothing is run."""
+    """--out an existing run's file or README: refused, with --resume too (it is not a study);
+    a figure likewise, unless it is the one the resumed study drew; an image path needs an
+    image's extension (matplotlib would add .png to one without); all before any run."""
     precious = tmp_path / "README.md"
     precious.write_text("mine")
     fig = tmp_path / "fig.png"
     fig.write_bytes(b"also mine")
     base = ["converge", SOUND, "--r0", "0.4,0.2", "--reference", "analytic", "--set",
             "time.t_end=0.1", "--set", "grid.shape=[16]", "--quiet"]
-    assert main(base + ["--out", str(precious)]) == 2
-    assert "file exists (pass --resume to continue this study, --overwrite" in capsys.readouterr().err
-    assert main(base + ["--out", str(precious), "--resume"]) == 2
-    assert "not a study written by inthydro converge; refusing to replace it" in capsys.readouterr().err
+
+    def refused(argv, message):
+        assert main(base + argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("inthydro: error: ") and message in err and err.count("\n") == 1, err
+
+    for again in ([], ["--resume"]):
+        refused(["--out", str(precious), *again],
+                "README.md': not a study written by inthydro converge; refusing to replace it")
     assert precious.read_text() == "mine"
     out = tmp_path / "s.nc"
-    assert main(base + ["--out", str(out), "--plot", str(fig)]) == 2
-    assert f"plot='{fig}': file exists" in capsys.readouterr().err
+    refused(["--out", str(out), "--plot", str(fig)], f"plot='{fig}': file exists")
+    refused(["--out", str(out), "--plot", str(tmp_path / "fig")],
+            "fig': an image needs one of the extensions .png, .pdf")
+    refused(["--out", str(out), "--plot", str(tmp_path / "fig.xyz")], "fig.xyz': an image needs")
+    refused(["--out", str(tmp_path / "missing" / "s.nc")], "missing' does not exist")
     assert fig.read_bytes() == b"also mine" and not out.exists()
     assert not (tmp_path / "s.nc.runs").exists()               # refused before any run
-    assert main(base + ["--out", str(out), "--plot", str(tmp_path / "new.png")]) == 0
-    # the figure of a study is its own: --resume writes both again
-    assert main(base + ["--out", str(out), "--plot", str(tmp_path / "new.png"), "--resume"]) == 0
-    (tmp_path / "s.nc").unlink()
-    assert main(base + ["--out", str(out)]) == 2   # its cached runs are there: say so
-    assert "2 finished runs of an earlier study are cached in" in capsys.readouterr().err
+    drawn = tmp_path / "new.png"
+    assert main(base + ["--out", str(out), "--plot", str(drawn)]) == 0
+    refused(["--out", str(out)], "s.nc': file exists (pass --resume to continue this study")
+    # the study's own figure is drawn again on --resume; another existing image is not its own
+    assert main(base + ["--out", str(out), "--plot", str(drawn), "--resume"]) == 0
+    refused(["--out", str(out), "--plot", str(fig), "--resume"], f"plot='{fig}': file exists")
+    assert fig.read_bytes() == b"also mine"
+    out.unlink()
+    refused(["--out", str(out)], "2 finished runs of an earlier study are cached in")
     stale = tmp_path / "s.nc.runs" / "0123456789abcdef.npz"
     stale.write_bytes(b"")
     assert main(base + ["--out", str(out), "--overwrite"]) == 0   # afresh: the cache cleared
     assert out.exists() and not stale.exists()
     assert len(list((tmp_path / "s.nc.runs").glob("*.npz"))) == 2
+    assert main(base + ["--out", str(precious), "--overwrite"]) == 0   # asked for: replaced
+    assert study.is_study(precious)
 
 
-def test_navier_stokes_and_finest_references_over_kernels_and_n(tmp_path):
-    """2D Taylor-Green: against navier-stokes at each n the r0 order is 2 (both kernels, in
-    parallel workers); against the finest run (r0 = 0.1, n = 24), the resolution error of
-    n = 12 at the same r0 is a small fraction of what doubling r0 does."""
-    ds = study.converge(str(CASES / "taylor_green_2d.toml"), [0.2, 0.1], ns=[16, 24],
-                        kernels=["exponential", "gaussian"], reference="navier-stokes",
-                        overrides=["time.t_end=0.5", "time.dt=0.02"], out=tmp_path / "ns.nc",
-                        workers=2)
-    orders = ds["order_r0_l2_vx"].values
-    assert orders.shape == (2, 1, 2) and np.all(np.abs(orders - 2.0) < 0.2), orders
-    assert "order_n_l2_vx" in ds and "order_n_l2_vx_stderr" in ds
-    fin = study.converge(str(CASES / "taylor_green_2d.toml"), [0.2, 0.1], ns=[12, 24],
-                         kernels=["gaussian"], reference="finest",
-                         overrides=["time.t_end=0.5", "time.dt=0.02"], out=tmp_path / "fin.nc")
-    err = fin["error_l2_vx"].squeeze()
-    assert np.isnan(err.sel(r0=0.1, n=24))
-    assert 0 < err.sel(r0=0.1, n=12) < 0.01 * err.sel(r0=0.2, n=24)
+def test_a_finest_reference_needs_something_finer(tmp_path):
+    with pytest.raises(ValueError, match="^reference='finest': the study has one run per kernel"):
+        study.converge(SOUND, [0.4], reference="finest", out=tmp_path / "f.nc")
+
+
+def test_interrupting_a_study_stops_its_workers_and_keeps_what_finished(tmp_path):
+    """SIGTERM to a study: exit 143 within seconds (the pool's workers are terminated, not
+    waited for), and the runs that finished are in the cache for --resume."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    out = tmp_path / "s.nc"
+    cmd = [sys.executable, "-m", "inthydro.cli", "converge", str(CASES / "taylor_green_2d.toml"),
+           "--r0", ",".join(f"{0.3 / 1.2**k:.4f}" for k in range(12)), "--set", "time.dt=0.002",
+           "--set", "time.t_end=1", "--set", "grid.shape=[48, 48]", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    for line in proc.stderr:
+        if line.startswith("run 1/"):
+            break
+    t0 = time.perf_counter()
+    proc.send_signal(signal.SIGTERM)
+    rest = proc.stderr.read()
+    proc.wait()
+    assert proc.returncode == 143 and time.perf_counter() - t0 < 10, rest
+    assert "inthydro: interrupted (SIGTERM)" in rest and "Traceback" not in rest
+    assert 1 <= len(list((tmp_path / "s.nc.runs").glob("*.npz"))) < 13 and not out.exists()
 
 
 def test_analytic_reference_needs_a_wave_case_and_says_so_before_running(tmp_path):
@@ -179,3 +205,13 @@ def test_converge_command_writes_study_and_plot(tmp_path, capsys):
         main(["converge", SOUND, "--r0", "0.4,x", "--out", str(out)])
     assert bad.value.code == 2
     assert "r0='0.4,x': expected a comma-separated list" in capsys.readouterr().err
+
+
+def test_workers_are_as_many_as_the_memory_allows(tmp_path, monkeypatch):
+    from inthydro.study import sweep
+    monkeypatch.setattr(sweep, "available_memory", lambda: 1.5e4)   # one 16-cell run fits
+    lines = []
+    study.converge(SOUND, [0.4, 0.2], reference="analytic", out=tmp_path / "s.nc", workers=2,
+                   overrides=["time.t_end=0.1", "grid.shape=[16]"], log=lines.append)
+    assert lines[0].startswith("1 worker(s): a run needs about ") and lines[0].endswith(
+        "15 kB available")

@@ -106,8 +106,15 @@ REFUSED = [
     (("[initial]\ntype = \"taylor_green\"\namplitude = 0.3",
       "eos = \"van-der-waals\"\na = 3.0\nb = 0.2\n[initial]\ntype = \"uniform\"\ntemperature = 2.0"),
      # c² = RT/(1-bρ)² (1 + R/c_v) − 2aρ = 2/0.64 · 5/3 − 6
-     "initial.type='uniform': non-physical initial state, c^2 = -0.791667 (no real sound speed: "
-     "inside the spinodal)"),
+     "initial.type='uniform': non-physical initial state, c^2 = -0.791667 (no real sound speed) "
+     "at x=0, y=0 (grid index (0, 0))"),
+    (("t_end = 0.1", "t_end = 10.0\ndt = 1e-12"),
+     "time.dt=1e-12: a first step of 1e-12 needs 1e+13 steps to time.t_end=10.0; at most 1e+12"),
+    (("viscosity = 0.01", "viscosity = 1e300"),
+     "time.cfl=0.5: a first step of 1.27e-301 needs 7.85e+299 steps to time.t_end=0.1"),
+    (("t_end = 0.1", "t_end = 0.1\ncfl = 1.5"), "time.cfl=1.5: must be <= 1"),
+    (("[fluid]", "[model]\nbackend = \"fftw\"\n[fluid]"),
+     "model.backend='fftw': must be one of numpy, pyfftw, scipy (did you mean 'pyfftw'?)"),
     (("name = \"gaussian\"", "name = \"gausian\""),
      "kernel.name='gausian': must be one of exponential, gaussian, cubic-spline, quintic-spline, "
      "wendland-c2, wendland-c4, wendland-c6, spectral (did you mean 'gaussian'?)"),
@@ -198,3 +205,16 @@ def test_debug_after_the_command_shows_the_traceback(tmp_path):
     run = subprocess.run([sys.executable, "-m", "inthydro.cli", "--debug", "kernels", "--kmax", "5"],
                          capture_output=True, text=True)
     assert run.returncode == 0   # before the command it still works, and is not reset
+
+
+def test_an_initial_state_in_the_rest_of_the_spinodal_warns(tmp_path, capsys):
+    """(∂P/∂ρ)_T = RT/(1-bρ)² − 2aρ = 3/0.64 − 6 < 0 with c² > 0: it runs, with a warning."""
+    case = tmp_path / "case.toml"
+    case.write_text(GOOD.replace("[initial]\ntype = \"taylor_green\"\namplitude = 0.3",
+                                 "eos = \"van-der-waals\"\na = 3.0\nb = 0.2\n[initial]\n"
+                                 "type = \"uniform\"\ntemperature = 3.0")
+                    .replace("t_end = 0.1", "t_end = 0.01"))
+    assert main(["run", str(case), "--out", str(tmp_path / "out.nc"), "--quiet"]) == 0
+    assert capsys.readouterr().err.startswith(
+        "inthydro: warning: initial.type='uniform': (dP/drho)_T = -1.3125 < 0: inside the spinodal, "
+        "mechanically unstable at x=0, y=0 (grid index (0, 0))")

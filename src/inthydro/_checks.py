@@ -26,6 +26,20 @@ def writable_path(name, path, overwrite=False):
     return path
 
 
+#: the image formats a figure may be written in (matplotlib's, by the file's extension)
+FIGURES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps")
+
+
+def figure_path(name, path, overwrite=False):
+    """:func:`writable_path` for an image: its extension must name a format, since matplotlib
+    would otherwise add ``.png`` and write a file that was never checked."""
+    path = writable_path(name, path, overwrite)
+    if os.path.splitext(path)[1].lower() not in FIGURES:
+        raise ValueError(f"{name}={path!r}: an image needs one of the extensions "
+                         f"{', '.join(FIGURES)}")
+    return path
+
+
 def finite_number(name, value, above=None, at_least=None) -> float:
     """``float(value)`` if it is a real number (not a bool), finite, and ``> above`` /
     ``>= at_least`` where given; else ``ValueError("name=value: must be a finite number > above")``."""
@@ -42,5 +56,7 @@ def finite_number(name, value, above=None, at_least=None) -> float:
 def did_you_mean(word, options) -> str:
     """`` (did you mean 'x'?)`` for the option closest to ``word``, or ``""``: the one hint every
     unknown key, section or value gets."""
-    near = difflib.get_close_matches(str(word), [str(o) for o in options], n=1)
-    return f" (did you mean {near[0]!r}?)" if near else ""
+    options = [str(o) for o in options]
+    lowered = {o.lower(): o for o in options}
+    near = difflib.get_close_matches(str(word).lower(), list(lowered), n=1)
+    return f" (did you mean {lowered[near[0]]!r}?)" if near else ""

@@ -14,9 +14,11 @@ from .diagnostics import diagnostics
 from .io import FrameWriter, read_restart
 from .simulation import RunFailure
 
-#: what a restart may change: the end time and the output; everything else must match the file
-RESTART_MAY_CHANGE = {("time", "t_end")} | {("output", key) for key in
-                                           ("every", "diagnostics_every", "title", "units")}
+#: what a restart may change: the end time, the output's cadence and title, the FFT backend (the
+#: same transforms, to round-off); everything else must match the file, the output's units too
+#: (its variables carry them)
+RESTART_MAY_CHANGE = {("time", "t_end"), ("model", "backend")} | {
+    ("output", key) for key in ("every", "diagnostics_every", "title")}
 
 
 def check_restart_case(old, new):
@@ -28,7 +30,8 @@ def check_restart_case(old, new):
             before = old.get(section, {}).get(key, "(absent)")
             if before != value:
                 raise ValueError(f"{section}.{key}={value!r}: differs from the restart file's "
-                                 f"{before!r} (a restart may change only time.t_end and [output])")
+                                 f"{before!r} (a restart may change only time.t_end, model.backend and "
+                                 "output.every, diagnostics_every, title)")
 
 
 def _restart_from(restart, case, out):

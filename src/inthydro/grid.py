@@ -99,6 +99,11 @@ class Grid:
         """Coordinates broadcast over the grid (``np.meshgrid(..., indexing='ij')``)."""
         return tuple(np.meshgrid(*self.coords, indexing="ij", sparse=sparse))
 
+    def describe_point(self, index):
+        """``x=…, y=… (grid index (i, j))``: a point of the grid, for messages."""
+        where = ", ".join(f"{ax}={c[i]:.6g}" for ax, c, i in zip(self.axes, self.coords, index))
+        return f"{where} (grid index {tuple(int(i) for i in index)})"
+
     # ---- spectral side -------------------------------------------------------------------
     @property
     def spectral_shape(self) -> tuple[int, ...]:

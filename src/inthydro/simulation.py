@@ -70,11 +70,9 @@ class Simulation:
             t_new = target if lands else t + h
             if bad is not None:
                 what, index = bad
-                where = ", ".join(f"{ax}={c[i]:.6g}" for ax, c, i in
-                                  zip(self.model.grid.axes, self.model.grid.coords, index))
                 raise RunFailure(f"t={t_new:.9g}, step {step + 1}: non-physical state, {what} at "
-                                 f"{where} (grid index {tuple(int(i) for i in index)}); last good "
-                                 f"state at t={t:.9g}, step {step}", t, step, y)
+                                 f"{self.model.grid.describe_point(index)}; last good state at "
+                                 f"t={t:.9g}, step {step}", t, step, y)
             y, t, step = y_new, t_new, step + 1
             if on_step is not None:
                 on_step(y, t, step, h)

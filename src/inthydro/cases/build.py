@@ -18,7 +18,7 @@ from ..models.navier_stokes import NavierStokesModel
 from ..simulation import Simulation, output_times
 from ..smoothing import kernel
 from .initial import INITIAL
-from .resources import check_frames, check_memory
+from .resources import check_frames, check_memory, check_steps
 
 EOS = {"ideal": lambda f: IdealGas(f["gas_constant"], f["gamma"]),
        "van-der-waals": lambda f: VanDerWaals(f["gas_constant"], f["gamma"], f["a"], f["b"])}
@@ -59,6 +59,8 @@ class Run:
     simulation: Simulation
     state: np.ndarray
     times: list
+    #: the estimated peak memory of the run, bytes (:func:`.resources.check_memory`)
+    memory: float = 0.0
 
 
 def build(case):
@@ -93,7 +95,7 @@ def build(case):
         fields = NavierStokesModel.batch_fields(grid.ndim, transport)
     every = case["output"].setdefault("every", tc["t_end"])
     check_frames(case)
-    check_memory(case, fields)
+    memory = check_memory(case, fields)
 
     transforms = make_transforms(grid.shape, mc["backend"] or None)
     if integral:
@@ -108,7 +110,8 @@ def build(case):
         tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")
     simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl)
-    return Run(case, grid, model, simulation, state, output_times(tc["t_end"], every))
+    check_steps(case, simulation.dt_limit(state))
+    return Run(case, grid, model, simulation, state, output_times(tc["t_end"], every), memory)
 
 
 def _kernel(kc, grid):
@@ -146,6 +149,12 @@ def _initial_state(model, ic):
         raise ValueError(f"initial.{key}={numbers[key]!r}: the initial state overflows") from None
     bad = model.bad_state(state)
     if bad is not None:
-        raise ValueError(f"initial.type={ic['type']!r}: non-physical initial state, {bad[0]} at grid "
-                         f"index {tuple(int(i) for i in bad[1])}")
+        raise ValueError(f"initial.type={ic['type']!r}: non-physical initial state, {bad[0]} at "
+                         f"{model.grid.describe_point(bad[1])}")
+    rho, _, T = model.primitives(state)
+    unstable = model.eos.unstable(rho, T)
+    if unstable is not None:
+        warnings.warn(f"initial.type={ic['type']!r}: {unstable[0]} at "
+                      f"{model.grid.describe_point(unstable[1])}; the equations have no interface "
+                      "energy to hold a phase separation", CaseWarning, stacklevel=3)
     return model.project(state)   # start on the modes the tendencies live on

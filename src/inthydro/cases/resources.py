@@ -9,6 +9,8 @@ import shutil
 
 #: the most frames a run may write (the frame times are one list)
 MAX_FRAMES = 1_000_000
+#: the most time steps a run may take (a thousand days at a tenth of a millisecond a step)
+MAX_STEPS = 1e12
 
 
 def frame_count(t_end, every):
@@ -89,3 +91,16 @@ def check_disk(case, path, frames):
                          f"{size(frame_bytes(case))} need up to {size(need)} (uncompressed); "
                          f"{folder!r} has {size(free)} free")
     return need
+
+
+def check_steps(case, dt):
+    """Refuse a run whose first step ``dt`` (fixed, or the CFL limit of the initial state) would
+    take more than :data:`MAX_STEPS` steps to ``time.t_end``: a run that would never end."""
+    tc = case["time"]
+    steps = tc["t_end"] / dt if dt > 0 else math.inf
+    if steps > MAX_STEPS:
+        key = "time.dt" if "dt" in tc else "time.cfl"
+        raise ValueError(f"{key}={tc['dt' if 'dt' in tc else 'cfl']!r}: a first step of {dt:.3g} "
+                         f"needs {steps:.3g} steps to time.t_end={tc['t_end']!r}; at most "
+                         f"{MAX_STEPS:.0e}")
+    return steps

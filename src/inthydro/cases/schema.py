@@ -101,6 +101,19 @@ def _choice(*options):
     return convert
 
 
+def _cfl(key, value):
+    value = _positive(key, value)
+    if value > 1:
+        raise ValueError(f"{key}={value!r}: must be <= 1 (both steppers are stable for the "
+                         "largest rate alone and for their sum up to 1)")
+    return value
+
+
+def _backend(key, value):
+    from ..fft import _REGISTRY
+    return value if _str(key, value) == "" else _choice(*sorted(_REGISTRY))(key, value)
+
+
 def _kernel_name(key, value):
     from ..smoothing import kernel_names
     return _choice(*kernel_names())(key, value)
@@ -120,7 +133,7 @@ SCHEMA = {
                "quadrature": ("continuum", _choice(*QUADRATURES)),
                "weight": ("volume", _choice(*WEIGHTS))},
     "model": {"equations": ("integral", _choice("integral", "navier-stokes")),
-              "dealias": (False, _bool), "backend": ("", _str)},
+              "dealias": (False, _bool), "backend": ("", _backend)},
     "fluid": {"eos": ("ideal", _choice(*EOS)), "gas_constant": (1.0, _positive),
               "gamma": (5.0 / 3.0, _float), "a": (0.0, _float), "b": (0.0, _float),
               "viscosity": (0.0, _float), "bulk_viscosity": (0.0, _float),
@@ -134,7 +147,7 @@ SCHEMA = {
                 "pressure": (OPTIONAL, _positive), "mode": (1, _counting),
                 "velocity": (1.0, _float), "thickness": (0.1, _positive), "width": (0.5, _positive)},
     "time": {"t_end": (REQUIRED, _positive), "dt": (OPTIONAL, _positive),
-             "cfl": (OPTIONAL, _positive), "integrator": ("rk4", _choice(*STEPPERS))},
+             "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", _choice(*STEPPERS))},
     "output": {"every": (OPTIONAL, _positive), "diagnostics_every": (10, _counting),
                "title": ("", _str), "units": ("nondimensional", _choice("nondimensional", "SI"))},
 }

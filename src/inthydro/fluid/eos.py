@@ -67,13 +67,18 @@ class EquationOfState:
     def violation(self, rho, T):
         """None when the equation of state admits every point of ``(ρ, T)`` (ρ > 0 and T > 0 are
         the caller's to check); else ``(what, index)`` of the first point it does not: a squared
-        sound speed that is not a positive number (a state inside the spinodal has none)."""
+        sound speed that is not a positive number (deep inside a van der Waals spinodal)."""
         c2 = self.sound_speed_squared(rho, T)
         bad = ~(c2 > 0)
         if bad.any():
             index = tuple(np.argwhere(np.broadcast_to(bad, np.shape(rho)))[0])
             value = np.broadcast_to(c2, np.shape(rho))[index]
-            return f"c^2 = {value:.6g} (no real sound speed: inside the spinodal)", index
+            return f"c^2 = {value:.6g} (no real sound speed)", index
+        return None
+
+    def unstable(self, rho, T):
+        """None, or ``(what, index)`` of the first point where the fluid is mechanically unstable,
+        ``(∂P/∂ρ)_T < 0`` (a spinodal) though it may still have a real sound speed."""
         return None
 
 
@@ -108,8 +113,9 @@ class VanDerWaals(IdealGas):
     ``u = ρ c_v T - aρ²``, constant ``c_v = R/(γ-1)`` (docs/theory.md §3).
 
     Adiabatic sound speed: ``c² = (∂P/∂ρ)_T + (T/ρ²c_v)(∂P/∂T)_ρ²``
-    ``= RT/(1-bρ)² (1 + R/c_v) - 2aρ``: negative inside the spinodal, which
-    :meth:`violation` reports, as it reports a density at or beyond the excluded volume ``1/b``.
+    ``= RT/(1-bρ)² (1 + R/c_v) - 2aρ``: negative deep inside the spinodal, which
+    :meth:`violation` reports, as it reports a density at or beyond the excluded volume ``1/b``;
+    the rest of the spinodal, ``(∂P/∂ρ)_T = RT/(1-bρ)² - 2aρ < 0``, is :meth:`unstable`.
     With ``b = 0`` the first term is ``Rρ`` (and shares ρ's transform); with ``a = 0`` the second
     vanishes and is dropped.
     """
@@ -144,6 +150,15 @@ class VanDerWaals(IdealGas):
     def sound_speed_squared(self, rho, T):
         R, x = self.gas_constant, 1.0 - self.b * rho
         return R * T / x**2 * (1.0 + R / self.cv) - 2.0 * self.a * rho
+
+    def unstable(self, rho, T):
+        slope = self.gas_constant * T / (1.0 - self.b * rho) ** 2 - 2.0 * self.a * rho
+        bad = np.broadcast_to(slope < 0, np.shape(rho))
+        if bad.any():
+            index = tuple(np.argwhere(bad)[0])
+            return (f"(dP/drho)_T = {np.broadcast_to(slope, bad.shape)[index]:.6g} < 0: inside the "
+                    "spinodal, mechanically unstable"), index
+        return None
 
     def violation(self, rho, T):
         packed = np.broadcast_to(self.b * rho >= 1.0, np.shape(rho))

@@ -72,8 +72,6 @@ class FrameWriter:
         d = grid.ndim
         ds = self._ds = netCDF4.Dataset(path, "w", format="NETCDF4")
         ds.setncattr("Conventions", CONVENTIONS)
-        ds.setncattr("title", case["output"]["title"] or
-                     f"inthydro {case['model']['equations']} run: {case['initial']['type']}")
         ds.setncattr("history", f"{_now()}: {history or command_line()}")
         ds.setncattr("source", SOURCE)
         ds.createDimension("time", None)
@@ -137,7 +135,7 @@ class FrameWriter:
         return self
 
     def sample(self, t, step, values):
-        """Buffer one diagnostics sample (written with the next frame, or at close)."""
+        """Buffer one diagnostics sample (written with the next frame)."""
         if step > self.last_sample_step:
             self._pending.append((t, step, values))
             self.last_sample_step = step
@@ -166,8 +164,10 @@ class FrameWriter:
         self._pending = []
 
     def close(self, status="completed"):
+        """Set ``status`` and close.  Diagnostics sampled after the last frame are dropped: a
+        restart continues from that frame, and its own samples follow it."""
         if self._ds.isopen():
-            self._write_samples()
+            self._pending = []
             self._ds.setncattr("status", status)
             self._ds.close()
 
@@ -193,8 +193,10 @@ def read_restart(path):
     except OSError as exc:
         raise ValueError(f"restart={path!r}: cannot open as netCDF ({exc.strerror or exc})") from None
     with ds:
+        if getattr(ds, "source", None) == "inthydro converge":
+            raise ValueError(f"restart={path!r}: a convergence study, not a run's file")
         if "case" not in ds.ncattrs() or "time" not in ds.variables:
-            raise ValueError(f"restart={path!r}: not an inthydro output file")
+            raise ValueError(f"restart={path!r}: not a file written by inthydro run")
         n = len(ds.dimensions["time"])
         if n == 0:
             raise ValueError(f"restart={path!r}: holds no frame")
@@ -214,8 +216,10 @@ def read_restart(path):
 
 
 def _record_case(ds, case, case_text):
-    """Every resolved parameter as ``section_key``, the case as TOML, the case file's text and
-    the version that wrote them."""
+    """The CF title, every resolved parameter as ``section_key``, the case as TOML, the case
+    file's text and the version that wrote them."""
+    ds.setncattr("title", case["output"]["title"] or
+                 f"inthydro {case['model']['equations']} run: {case['initial']['type']}")
     for key, value in flatten(case).items():
         ds.setncattr(key, value)
     ds.setncattr("case", dumps(case))

@@ -12,7 +12,7 @@ import os
 
 import numpy as np
 
-from .._checks import writable_path
+from .._checks import did_you_mean, figure_path
 from ..diagnostics import names as diagnostic_names
 
 COLORMAPS = {"rho": "viridis", "T": "inferno", "p": "magma", "e": "cividis"}
@@ -37,13 +37,16 @@ def plot_file(path, out, var=None, time=None, overwrite=False):
     time (None for time series and studies)."""
     import xarray as xr
 
-    out = writable_path("out", out, overwrite)
+    out = figure_path("out", out, overwrite)
     try:
         ds = xr.open_dataset(path)
     except (OSError, ValueError) as exc:
-        raise ValueError(f"file={os.fspath(path)!r}: cannot open as netCDF ({exc})") from None
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"file={os.fspath(path)!r}: cannot open as netCDF ({first})") from None
     with ds:
         if ds.attrs.get("source") == "inthydro converge":
+            if time is not None:
+                raise ValueError(f"time={time!r}: a study has no frames; draw a run's file")
             return _study(ds, var, path, out)
         if "time" not in ds.dims:
             raise ValueError(f"file={os.fspath(path)!r}: not a file written by inthydro run or "
@@ -59,8 +62,9 @@ def plot_file(path, out, var=None, time=None, overwrite=False):
             _series(ds, series if var == "diagnostics" else [var], out)
             return var, None
         if var not in fields:
-            raise ValueError(f"var={var!r}: not a field of {os.fspath(path)!r}; one of "
-                             f"{', '.join(fields + ['diagnostics'] + series)}")
+            known = fields + ["diagnostics"] + series
+            raise ValueError(f"var={var!r}: not a field of {os.fspath(path)!r}"
+                             f"{did_you_mean(var, known)}; one of {', '.join(known)}")
         times = ds["time"].values
         if time is None:
             n = len(times) - 1

@@ -7,7 +7,6 @@ import hashlib
 import multiprocessing
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -94,17 +93,20 @@ def run_all(cases, cache, workers=None, log=None):
     return [results[i] for i in range(len(cases))]
 
 
+def _run_indexed(item):
+    index, case = item
+    return index, run_final_state(case)
+
+
 def _finished(cases, todo, workers):
     """``(index, (state, seconds))`` of each case in ``todo`` as it finishes: in a process pool
-    when there are workers and runs enough, else one after another here."""
+    when there are workers and runs enough, else one after another here.  Leaving early (an
+    error, Ctrl-C, SIGTERM) terminates the workers at once; what finished has been yielded."""
     if workers > 1 and len(todo) > 1:
         # spawned, not forked: a fork would inherit FFTW's thread pool without its threads
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
-                                 mp_context=context) as pool:
-            futures = {pool.submit(run_final_state, cases[i]): i for i in todo}
-            for future in as_completed(futures):
-                yield futures[future], future.result()
+        with context.Pool(min(workers, len(todo)), initializer=_worker_init) as pool:
+            yield from pool.imap_unordered(_run_indexed, [(i, cases[i]) for i in todo])
     else:
         for i in todo:
             yield i, run_final_state(cases[i])

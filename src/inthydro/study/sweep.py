@@ -15,16 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import writable_path
+from .._checks import figure_path, writable_path
 from ..cases import build, dumps, load, parse_set, resolve
 from .fit import add_orders
 from .references import analytic_state, check_reference, resample
+from ..cases.resources import available_memory, size
+from ..fft import available_cores
 from .runs import RunCache, run_all, user_cache
 
 #: the ``source`` attribute of a study's file: what a resumed study may replace
 SOURCE = "inthydro converge"
-#: what matplotlib writes, so what a resumed study may replace as its figure
-FIGURES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps")
 
 
 def _distinct(name, values):
@@ -47,41 +47,51 @@ def _swept_keys(overrides, swept):
                              "not an override here")
 
 
-def is_study(path):
-    """Whether ``path`` is a file written by :func:`converge`."""
+def _study_attrs(path):
+    """The global attributes of ``path`` if it is a file written by :func:`converge`, else None."""
     import netCDF4
     try:
         with netCDF4.Dataset(path) as ds:
-            return getattr(ds, "source", None) == SOURCE
+            attrs = {name: ds.getncattr(name) for name in ds.ncattrs()}
     except OSError:
-        return False
+        return None
+    return attrs if attrs.get("source") == SOURCE else None
 
 
-def _outputs(out, plot, resume, overwrite):
-    """The study's run cache, once its output and figure are known to be safe to write."""
+def is_study(path):
+    """Whether ``path`` is a file written by :func:`converge`."""
+    return _study_attrs(path) is not None
+
+
+def _check_outputs(out, plot, resume, overwrite):
+    """Refuse, before anything runs, a study output or figure that is not safe to write: an
+    existing file is replaced only with ``overwrite``, or with ``resume`` when it is this study
+    (the study file, and the figure that study file says it drew)."""
     if resume and overwrite:
         raise ValueError("resume and overwrite: give one of them, not both")
     if out is None:
+        if plot is not None:
+            figure_path("plot", plot, overwrite)
         return RunCache(user_cache())
-    cache = RunCache(f"{os.fspath(out)}.runs")
-    exists = os.path.exists(out)
-    if resume and exists and not os.path.isdir(out) and not is_study(out):
-        raise ValueError(f"out={os.fspath(out)!r}: not a study written by inthydro converge; "
-                         "refusing to replace it")
-    if exists and not (resume or overwrite):
-        raise ValueError(f"out={os.fspath(out)!r}: file exists (pass --resume to continue this "
-                         "study, --overwrite to start it afresh)")
-    writable_path("out", out, overwrite=resume or overwrite)
+    out = os.fspath(out)
+    cache = RunCache(f"{out}.runs")
+    writable_path("out", out, overwrite=True)            # its folder, and not a folder itself
+    previous = _study_attrs(out) if os.path.exists(out) else None
+    if os.path.exists(out) and not overwrite:
+        if previous is None:
+            raise ValueError(f"out={out!r}: not a study written by inthydro converge; refusing to "
+                             "replace it (--overwrite would)")
+        if not resume:
+            raise ValueError(f"out={out!r}: file exists (pass --resume to continue this study, "
+                             "--overwrite to start it afresh)")
     if plot is not None:
-        replaceable = overwrite or (resume and Path(plot).suffix.lower() in FIGURES)
-        writable_path("plot", plot, overwrite=replaceable)
+        drew = previous is not None and previous.get("figure") == os.path.abspath(plot)
+        figure_path("plot", plot, overwrite=overwrite or (resume and drew))
     held = len(cache.entries())
     if held and not (resume or overwrite):
-        raise ValueError(f"out={os.fspath(out)!r}: {held} finished runs of an earlier study are "
-                         f"cached in {os.fspath(cache.folder)!r} (pass --resume to re-use them, "
-                         "--overwrite to start afresh)")
-    if overwrite:
-        cache.clear()
+        raise ValueError(f"out={out!r}: {held} finished runs of an earlier study are cached in "
+                         f"{os.fspath(cache.folder)!r} (pass --resume to re-use them, --overwrite "
+                         "to start afresh)")
     return cache
 
 
@@ -103,6 +113,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
         (("grid", "shape"), "--n", ns)) if given})
     _swept_keys(overrides, swept)
     check_reference(reference, base)
+    cache = _check_outputs(out, plot, resume, overwrite)
     d = len(base["grid"]["shape"])
     r0s = sorted(_distinct("r0", r0s), reverse=True)
     if any(not (isinstance(r, (int, float)) and math.isfinite(r) and r > 0) for r in r0s):
@@ -131,14 +142,26 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
     ref_cases = {n: variant("navier-stokes", grid_case[n]) for n in ns} \
         if reference == "navier-stokes" else {}
     all_cases = cases + list(ref_cases.values())
-    models = {}
+    if reference == "finest" and len(r0s) == len(ns) == 1:
+        raise ValueError(f"reference='finest': the study has one run per kernel and quadrature, "
+                         "its own finest; give more than one r0 or n")
+    models, memory = {}, 0
     for c in all_cases:   # validate every case before any run starts
         run = build(c)
+        memory = max(memory, run.memory)
         if c["model"]["equations"] == "navier-stokes":
             models[c["grid"]["shape"][0]] = run.model
+        del run
     models.update({n: build(variant("navier-stokes", grid_case[n])).model
                    for n in ns if n not in models})
-    cache = _outputs(out, plot, resume, overwrite)
+    if overwrite:
+        cache.clear()
+    workers = workers or available_cores()
+    room = available_memory()
+    if room is not None and workers > 1 and workers * memory > room:
+        workers = max(1, int(room // memory))
+        if log is not None:
+            log(f"{workers} worker(s): a run needs about {size(memory)}, {size(room)} available")
     results = run_all(all_cases, cache, workers, log)
     finals = dict(zip(integral, results[:len(cases)]))
     ref_finals = dict(zip(ref_cases, results[len(cases):]))
@@ -177,6 +200,8 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
             add_orders(ds, name, "n", 1.0 / np.asarray(ns, float), "1/n")
     ds.attrs.update({"Conventions": "CF-1.10", "title": f"inthydro convergence study of {case_path}",
                      "reference": reference, "case": dumps(base), "source": SOURCE})
+    if plot is not None:
+        ds.attrs["figure"] = os.path.abspath(plot)     # what a resumed study may draw again
     if out is not None:
         tmp = Path(f"{os.fspath(out)}.tmp")
         ds.to_netcdf(tmp)
