@@ -8,6 +8,14 @@ import os
 import numpy as np
 
 
+def cache_dir():
+    """The user's cache of inthydro: ``$XDG_CACHE_HOME/inthydro`` (default ``~/.cache/inthydro``),
+    where FFTW wisdom and the runs of studies without an output file are kept."""
+    from pathlib import Path
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "inthydro"
+
+
 def writable_path(name, path, overwrite=False):
     """``path``, a file about to be written, once it is known that it can be: its directory
     exists and is writable, it is not a directory, and it does not exist unless ``overwrite`` —

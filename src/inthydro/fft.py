@@ -182,9 +182,9 @@ class NumpyTransforms(Transforms):
 
 
 def wisdom_path() -> Path:
-    """Where FFTW wisdom is kept: ``$XDG_CACHE_HOME/inthydro`` (default ``~/.cache/inthydro``)."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "inthydro" / "fftw-wisdom.pickle"
+    """Where FFTW wisdom is kept: in :func:`~inthydro._checks.cache_dir`."""
+    from ._checks import cache_dir
+    return cache_dir() / "fftw-wisdom.pickle"
 
 
 _WISDOM_LOCK = threading.Lock()

@@ -99,8 +99,7 @@ def check_steps(case, dt):
     tc = case["time"]
     steps = tc["t_end"] / dt if dt > 0 else math.inf
     if steps > MAX_STEPS:
-        key = "time.dt" if "dt" in tc else "time.cfl"
-        raise ValueError(f"{key}={tc['dt' if 'dt' in tc else 'cfl']!r}: a first step of {dt:.3g} "
-                         f"needs {steps:.3g} steps to time.t_end={tc['t_end']!r}; at most "
-                         f"{MAX_STEPS:.0e}")
+        key = "dt" if "dt" in tc else "cfl"
+        raise ValueError(f"time.{key}={tc[key]!r}: a first step of {dt:.3g} needs {steps:.3g} "
+                         f"steps to time.t_end={tc['t_end']!r}; at most {MAX_STEPS:.0e}")
     return steps

@@ -37,6 +37,9 @@ CONVENTIONS = "CF-1.10"
 SOURCE = (f"inthydro {__version__}: integral hydrodynamics of Romero-Rochin & Rubi, "
           "Phys. Rev. E 58, 1843 (1998), on a periodic grid")
 
+#: the ``source`` attribute of a convergence study's file (``inthydro converge``)
+STUDY_SOURCE = "inthydro converge"
+
 FIELDS = {"rho": ("mass density", "density"), "T": ("temperature", "temperature"),
           "p": ("pressure", "pressure"), "e": ("total energy density (kinetic + internal)", "energy density")}
 
@@ -193,7 +196,7 @@ def read_restart(path):
     except OSError as exc:
         raise ValueError(f"restart={path!r}: cannot open as netCDF ({exc.strerror or exc})") from None
     with ds:
-        if getattr(ds, "source", None) == "inthydro converge":
+        if getattr(ds, "source", None) == STUDY_SOURCE:
             raise ValueError(f"restart={path!r}: a convergence study, not a run's file")
         if "case" not in ds.ncattrs() or "time" not in ds.variables:
             raise ValueError(f"restart={path!r}: not a file written by inthydro run")

@@ -14,6 +14,7 @@ import numpy as np
 
 from .._checks import did_you_mean, figure_path
 from ..diagnostics import names as diagnostic_names
+from .netcdf import STUDY_SOURCE
 
 COLORMAPS = {"rho": "viridis", "T": "inferno", "p": "magma", "e": "cividis"}
 
@@ -44,7 +45,7 @@ def plot_file(path, out, var=None, time=None, overwrite=False):
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ValueError(f"file={os.fspath(path)!r}: cannot open as netCDF ({first})") from None
     with ds:
-        if ds.attrs.get("source") == "inthydro converge":
+        if ds.attrs.get("source") == STUDY_SOURCE:
             if time is not None:
                 raise ValueError(f"time={time!r}: a study has no frames; draw a run's file")
             return _study(ds, var, path, out)

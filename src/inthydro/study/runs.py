@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from .._checks import cache_dir
 from ..cases import build, dumps
 from ..fft import available_cores
 
@@ -31,8 +32,7 @@ def _worker_init():
 def user_cache():
     """Where runs of a study without an output file are kept:
     ``$XDG_CACHE_HOME/inthydro/studies`` (default ``~/.cache/inthydro/studies``)."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "inthydro" / "studies"
+    return cache_dir() / "studies"
 
 
 class RunCache:

@@ -4,8 +4,9 @@ against the reference at ``t_end`` and the fitted orders, as one xarray Dataset.
 Everything is checked before the first run: the keys the sweep sets (refused in ``overrides``),
 repeated values, the reference, every case, the output file and figure.  A study whose output
 exists is continued only when asked (``resume``: the finished runs cached in ``STUDY.nc.runs/``
-are re-used and the study and its figure written again) or started afresh (``overwrite``: the
-cache is cleared); nothing else replaces a file.
+are re-used and the study and the figure it drew written again) or started afresh
+(``overwrite``: the cache is cleared); nothing else replaces a file.  Runs go to as many workers
+as there are cores, fewer when their memory would not fit.
 """
 from __future__ import annotations
 
@@ -17,14 +18,12 @@ import numpy as np
 
 from .._checks import figure_path, writable_path
 from ..cases import build, dumps, load, parse_set, resolve
-from .fit import add_orders
-from .references import analytic_state, check_reference, resample
 from ..cases.resources import available_memory, size
 from ..fft import available_cores
+from ..io.netcdf import STUDY_SOURCE as SOURCE
+from .fit import add_orders
+from .references import analytic_state, check_reference, resample
 from .runs import RunCache, run_all, user_cache
-
-#: the ``source`` attribute of a study's file: what a resumed study may replace
-SOURCE = "inthydro converge"
 
 
 def _distinct(name, values):
@@ -143,7 +142,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
         if reference == "navier-stokes" else {}
     all_cases = cases + list(ref_cases.values())
     if reference == "finest" and len(r0s) == len(ns) == 1:
-        raise ValueError(f"reference='finest': the study has one run per kernel and quadrature, "
+        raise ValueError("reference='finest': the study has one run per kernel and quadrature, "
                          "its own finest; give more than one r0 or n")
     models, memory = {}, 0
     for c in all_cases:   # validate every case before any run starts
