@@ -173,3 +173,35 @@ def test_a_study_is_not_a_restart_file(tmp_path, capsys):
     assert main(["run", CASE, "--restart", str(out)]) == 2
     assert capsys.readouterr().err == (f"inthydro: error: restart={str(out)!r}: a convergence "
                                        "study, not a run's file\n")
+
+
+def test_a_run_with_listed_output_times_restarts_onto_the_same_frames(tmp_path, capsys):
+    times = ["--set", "output.times=[0.07, 0.3, 0.55, 0.9]", "--set", "time.dt=0.03"]
+
+    def _run(*args):   # SMALL without its output.every
+        pairs = [SMALL[i:i + 2] for i in range(0, len(SMALL), 2)]
+        small = [a for pair in pairs if pair[1] != "output.every=0.1" for a in pair]
+        return main(["run", CASE, "--quiet", *small, *args])
+
+    whole, part = tmp_path / "whole.nc", tmp_path / "part.nc"
+    assert _run("--out", str(whole), "--set", "time.t_end=1.0", *times) == 0
+    assert _run("--out", str(part), "--set", "time.t_end=0.3", *times) == 0
+    assert ("output.times: 2 of the times are after time.t_end=0.3, the first 0.55"
+            in capsys.readouterr().err)
+    assert _run("--restart", str(part), "--set", "time.t_end=1.0", *times) == 0
+    _assert_same_run(whole, part)
+    with xr.open_dataset(whole) as ds:
+        assert list(ds.time.values) == [0.0, 0.07, 0.3, 0.55, 0.9, 1.0]
+
+
+def test_every_and_times_are_one_or_the_other(tmp_path, capsys):
+    quick = ["--set", "grid.shape=[16, 16]", "--set", "time.t_end=0.2"]
+    assert main(["run", CASE, "--quiet", *quick, "--out", str(tmp_path / "a.nc"),
+                 "--set", "output.times=[0.1]"]) == 0          # replaces the file's every
+    case = tmp_path / "both.toml"
+    case.write_text(open(CASE).read().replace("[output]", "[output]\ntimes = [0.5]"))
+    assert main(["run", str(case), "--quiet", *quick, "--out", str(tmp_path / "b.nc")]) == 2
+    assert "output.every=0.25, output.times=[0.5]: give one of them, not both" in capsys.readouterr().err
+    assert main(["run", CASE, "--quiet", "--out", str(tmp_path / "c.nc"),
+                 "--set", "output.times=[0.5, 0.5]"]) == 2
+    assert "output.times=[0.5, 0.5]: must be increasing times >= 0" in capsys.readouterr().err

@@ -18,7 +18,7 @@ from .simulation import RunFailure
 #: same transforms, to round-off); everything else must match the file, the output's units too
 #: (its variables carry them)
 RESTART_MAY_CHANGE = {("time", "t_end"), ("model", "backend")} | {
-    ("output", key) for key in ("every", "diagnostics_every", "title")}
+    ("output", key) for key in ("every", "times", "diagnostics_every", "title")}
 
 
 def check_restart_case(old, new):
@@ -31,7 +31,7 @@ def check_restart_case(old, new):
             if before != value:
                 raise ValueError(f"{section}.{key}={value!r}: differs from the restart file's "
                                  f"{before!r} (a restart may change only time.t_end, model.backend and "
-                                 "output.every, diagnostics_every, title)")
+                                 "output.every, times, diagnostics_every, title)")
 
 
 def _restart_from(restart, case, out):

@@ -79,6 +79,13 @@ class Simulation:
         return y, step
 
 
+def listed_times(t_end, times):
+    """The frames of ``[output] times``: ``0``, each listed time up to ``t_end``, and ``t_end``,
+    each once — exactly those numbers, since a run lands exactly on its output times.  Times
+    after ``t_end`` are a later run's (a restart to a later ``t_end`` writes them)."""
+    return [0.0] + [float(t) for t in times if 0 < t < t_end] + [t_end]
+
+
 def output_times(t_end, every):
     """``0, every, 2 every, …`` (each ``k * every``, no accumulated round-off) and ``t_end``."""
     n = int(math.floor(t_end / every * (1.0 + 1e-12)))

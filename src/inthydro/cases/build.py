@@ -15,7 +15,7 @@ from ..grid import Grid
 from ..interpolant import Interpolant
 from ..models.integral import BatchLayout, IntegralModel
 from ..models.navier_stokes import NavierStokesModel
-from ..simulation import Simulation, output_times
+from ..simulation import Simulation, listed_times, output_times
 from ..smoothing import kernel
 from .initial import INITIAL
 from .resources import check_frames, check_memory, check_steps
@@ -93,7 +93,19 @@ def build(case):
         fields = BatchLayout(grid.ndim, eos, transport).fields(mc["dealias"])
     else:
         fields = NavierStokesModel.batch_fields(grid.ndim, transport)
-    every = case["output"].setdefault("every", tc["t_end"])
+    oc = case["output"]
+    if "every" in oc and "times" in oc:
+        raise ValueError(f"output.every={oc['every']!r}, output.times={oc['times']!r}: give one "
+                         "of them, not both")
+    if "times" in oc:
+        times = listed_times(tc["t_end"], oc["times"])
+        late = [t for t in oc["times"] if t > tc["t_end"]]
+        if late:
+            warnings.warn(f"output.times: {len(late)} of the times are after time.t_end="
+                          f"{tc['t_end']!r}, the first {late[0]!r}; they are written only by a "
+                          "restart to a later t_end", CaseWarning, stacklevel=2)
+    else:
+        times = output_times(tc["t_end"], oc.setdefault("every", tc["t_end"]))
     check_frames(case)
     memory = check_memory(case, fields)
 
@@ -111,7 +123,7 @@ def build(case):
     dt, cfl = tc.get("dt"), tc.get("cfl")
     simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl)
     check_steps(case, simulation.dt_limit(state))
-    return Run(case, grid, model, simulation, state, output_times(tc["t_end"], every), memory)
+    return Run(case, grid, model, simulation, state, times, memory)
 
 
 def _kernel(kc, grid):

@@ -20,12 +20,22 @@ def frame_count(t_end, every):
     return n + 1 + (t_end - n * every > 1e-9 * every)
 
 
+def frames_key(case):
+    """``"output.every=…"`` or ``"output.times=…"``: the key that sets a case's frames, for messages."""
+    oc = case["output"]
+    if "times" not in oc:
+        return f"output.every={oc['every']!r}"
+    times = oc["times"]
+    return f"output.times={times!r}" if len(times) <= 4 else f"output.times=[{len(times)} times]"
+
+
 def check_frames(case):
-    """Refuse more than :data:`MAX_FRAMES` frames (``output.every`` far below ``time.t_end``)."""
-    t_end, every = case["time"]["t_end"], case["output"]["every"]
-    count = frame_count(t_end, every)
+    """Refuse more than :data:`MAX_FRAMES` frames (``output.every`` far below ``time.t_end``, or
+    as many ``output.times``)."""
+    t_end, oc = case["time"]["t_end"], case["output"]
+    count = len(oc["times"]) + 2 if "times" in oc else frame_count(t_end, oc["every"])
     if count > MAX_FRAMES:
-        raise ValueError(f"output.every={every!r}: {count:.3g} frames to time.t_end={t_end!r}; "
+        raise ValueError(f"{frames_key(case)}: {count:.3g} frames to time.t_end={t_end!r}; "
                          f"at most {MAX_FRAMES:,}")
     return count
 
@@ -87,7 +97,7 @@ def check_disk(case, path, frames):
     folder = os.path.dirname(os.path.abspath(os.fspath(path)))
     free = shutil.disk_usage(folder).free
     if need > free:
-        raise ValueError(f"output.every={case['output']['every']!r}: {frames:,} frames of "
+        raise ValueError(f"{frames_key(case)}: {frames:,} frames of "
                          f"{size(frame_bytes(case))} need up to {size(need)} (uncompressed); "
                          f"{folder!r} has {size(free)} free")
     return need

@@ -101,6 +101,14 @@ def _choice(*options):
     return convert
 
 
+def _times(key, value):
+    times = _floats(key, value)
+    times = times if isinstance(times, list) else [times]
+    if not times or any(t < 0 for t in times) or any(b <= a for a, b in zip(times, times[1:])):
+        raise ValueError(f"{key}={value!r}: must be increasing times >= 0")
+    return times
+
+
 def _cfl(key, value):
     value = _positive(key, value)
     if value > 1:
@@ -148,7 +156,8 @@ SCHEMA = {
                 "velocity": (1.0, _float), "thickness": (0.1, _positive), "width": (0.5, _positive)},
     "time": {"t_end": (REQUIRED, _positive), "dt": (OPTIONAL, _positive),
              "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", _choice(*STEPPERS))},
-    "output": {"every": (OPTIONAL, _positive), "diagnostics_every": (10, _counting),
+    "output": {"every": (OPTIONAL, _positive), "times": (OPTIONAL, _times),
+               "diagnostics_every": (10, _counting),
                "title": ("", _str), "units": ("nondimensional", _choice("nondimensional", "SI"))},
 }
 
@@ -186,7 +195,8 @@ def read(path):
 DERIVED = {f"{c}_{x}_exponent": f"{x}_exponent" for c in COEFFICIENTS for x in ("temperature", "density")}
 
 #: keys of which a case gives at most one; overriding one drops the other from the file
-EXCLUSIVE = {("time", "dt"): "cfl", ("time", "cfl"): "dt"}
+EXCLUSIVE = {("time", "dt"): "cfl", ("time", "cfl"): "dt",
+             ("output", "every"): "times", ("output", "times"): "every"}
 
 
 def resolve(raw, overrides=()):
