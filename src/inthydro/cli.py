@@ -195,6 +195,8 @@ def build_parser():
                        help="start afresh: clear the cached runs and replace --out and --plot")
     p.add_argument("--quiet", action="store_true", help="no progress and no summary")
     p.set_defaults(func=_cmd_converge)
+    from .particles.commands import register
+    register(add)
     return parser
 
 

@@ -141,3 +141,58 @@ def _series(ds, names, out):
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
+
+
+def plot_comparison(errors, run, out, field=None, overwrite=False):
+    """The figure of ``inthydro compare``: the reference ``field`` (default the speed, else the
+    first compared field) at the snapshot's time, with the particles over it coloured by their
+    error (2D; in 3D the mid-plane ``z`` slice and the particles within a grid spacing of it)."""
+    from ..particles.sample import GridFrames
+
+    out = figure_path("out", out, overwrite)
+    field = field or ("speed" if "speed_error" in errors else str(errors["field"].values[0]))
+    if f"{field}_error" not in errors:
+        known = [n[:-len("_error")] for n in errors.data_vars if n.endswith("_error")]
+        raise ValueError(f"field={field!r}: not compared; one of {', '.join(known)}"
+                         f"{did_you_mean(field, known)}")
+    frames = GridFrames(run)
+    if frames.ndim == 1:
+        raise ValueError("plot: a 1D comparison has no map; read the errors' file instead")
+    names = [f"v{ax}" for ax in frames.axes] if field == "speed" else [field]
+    ref = frames.fields_at(names, errors.attrs["time"], _interpolation(errors))
+    ref = np.sqrt(np.sum(ref * ref, axis=0)) if field == "speed" else ref[0]
+    x, y = (frames.ds[ax].values for ax in ("x", "y"))
+    px, py = errors["x"].values, errors["y"].values
+    err = errors[f"{field}_error"].values
+    title = f"{field}: reference at t = {errors.attrs['time']:.6g}, particles coloured by error"
+    if frames.ndim == 3:
+        k = frames.shape[2] // 2
+        z0, dz = float(frames.ds["z"].values[k]), frames.length[2] / frames.shape[2]
+        ref = ref[:, :, k]
+        near = np.abs(errors["z"].values - z0) <= dz
+        px, py, err = px[near], py[near], err[near]
+        title += f", z = {z0:.4g}"
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 6.8))
+    image = ax.pcolormesh(x, y, ref.T, cmap="Greys", shading="nearest")
+    limit = float(np.max(np.abs(err))) if err.size else 1.0
+    dots = ax.scatter(np.mod(px - x[0], frames.length[0]) + x[0],
+                      np.mod(py - y[0], frames.length[1]) + y[0], c=err, cmap="RdBu_r",
+                      vmin=-(limit or 1.0), vmax=limit or 1.0, s=max(2.0, 4000.0 / max(err.size, 1)),
+                      edgecolors="none")
+    ax.set_aspect("equal")
+    ax.set_xlabel(_label(frames.ds["x"]))
+    ax.set_ylabel(_label(frames.ds["y"]))
+    fig.colorbar(dots, ax=ax, label=f"{field} error (particle - reference)", fraction=0.046, pad=0.03)
+    fig.colorbar(image, ax=ax, label=f"{field} (reference)", orientation="horizontal",
+                 fraction=0.046, pad=0.12)
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return field
+
+
+def _interpolation(errors):
+    method = errors.attrs.get("interpolation", "none")
+    return None if method == "none" else method

@@ -1,0 +1,116 @@
+"""A particle snapshot against the continuum solution at the particles' positions and time
+(docs/theory.md §11): per-field L1, L2 and L∞ errors, and the Taylor–Green metrics SPH papers
+report (PySPH's ``examples/taylor_green.py``).
+
+Averages are weighted by each particle's volume ``m/ρ`` (``volume``), its mass (``mass``) or
+equally (``count``, what PySPH's metrics use); with weights ``w``:
+
+* ``l1 = Σ w |a − a_ref| / Σ w``, ``l2 = (Σ w (a − a_ref)² / Σ w)^½``, ``linf = max |a − a_ref|``,
+  and each relative to the same norm of ``a_ref`` (``rel_l1`` …; NaN where that norm is 0);
+* of the speed ``s = |v|``: ``speed_l1 = ⟨|s − s_ref|⟩ / ⟨|s_ref|⟩`` and
+  ``speed_linf = |max s − max s_ref| / max s_ref`` (PySPH's ``l1`` and ``linf``, with the reference
+  sampled at the particles, so that an exact snapshot scores 0);
+* of the pressure, each with its mean removed: ``p_l1 = ⟨|p' − p'_ref|⟩ / max |p'_ref|``
+  (PySPH's ``p_l1``; its ``p − pavg`` removes a local average, here the box mean).
+"""
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .._checks import did_you_mean
+from .sample import sample
+
+WEIGHTS = ("volume", "mass", "count")
+#: the fields compared when both the snapshot and the run have them
+FIELDS = ("rho", "vx", "vy", "vz", "p", "T")
+
+
+def weights_of(snapshot, weight):
+    """The averaging weights of ``snapshot``'s particles, normalised to sum 1."""
+    if weight not in WEIGHTS:
+        raise ValueError(f"weight={weight!r}: must be one of {', '.join(WEIGHTS)}"
+                         f"{did_you_mean(weight, WEIGHTS)}")
+    n = snapshot.sizes["particle"]
+    need = {"volume": ("m", "rho"), "mass": ("m",), "count": ()}[weight]
+    missing = [c for c in need if c not in snapshot]
+    if missing:
+        raise ValueError(f"weight={weight!r}: the snapshot has no {' or '.join(missing)} column; "
+                         "use weight='count' for equal weights")
+    if weight == "count":
+        w = np.ones(n)
+    elif weight == "mass":
+        w = np.asarray(snapshot["m"], dtype=float)
+    else:
+        w = np.asarray(snapshot["m"], dtype=float) / np.asarray(snapshot["rho"], dtype=float)
+    if not (np.isfinite(w).all() and (w >= 0).all() and w.sum() > 0):
+        raise ValueError(f"weight={weight!r}: the snapshot's weights are not finite and >= 0")
+    return w / w.sum()
+
+
+def _norms(err, w):
+    return (float(np.dot(w, np.abs(err))), float(np.sqrt(np.dot(w, err * err))),
+            float(np.max(np.abs(err))))
+
+
+def compare(run, snapshot, time=None, *, weight="volume", interpolate=None):
+    """Errors of ``snapshot`` (a particle Dataset) against ``run`` (a run's file or Dataset):
+    a Dataset with ``l1, l2, linf, rel_l1, rel_l2, rel_linf`` on the ``field`` dimension, the SPH
+    metrics ``speed_l1, speed_linf, p_l1`` where the fields exist, and per particle the positions,
+    the reference values ``<f>_ref`` and the errors ``<f>_error``."""
+    ref = sample(run, snapshot, time, interpolate=interpolate)
+    fields = [f for f in FIELDS if f in ref and f in snapshot]
+    if not fields:
+        raise ValueError(f"snapshot: none of the run's fields {', '.join(f for f in FIELDS if f in ref)} "
+                         "is a column of the snapshot")
+    w = weights_of(snapshot, weight)
+    axes = [ax for ax in ("x", "y", "z") if ax in ref]
+    out = xr.Dataset({ax: ref[ax] for ax in axes})
+    table = {key: [] for key in ("l1", "l2", "linf", "rel_l1", "rel_l2", "rel_linf")}
+    for f in fields:
+        a = np.asarray(snapshot[f], dtype=float)
+        b = ref[f].values
+        if not np.isfinite(a).all():
+            bad = ~np.isfinite(a)
+            raise ValueError(f"snapshot: {int(bad.sum())} value(s) of {f} not finite, the first "
+                             f"at particle {int(np.argmax(bad))}")
+        err = a - b
+        absolute, scale = _norms(err, w), _norms(b, w)
+        for key, e, s in zip(("l1", "l2", "linf"), absolute, scale):
+            table[key].append(e)
+            table[f"rel_{key}"].append(e / s if s > 0 else np.nan)
+        out[f"{f}_ref"] = ("particle", b, ref[f].attrs)
+        out[f"{f}_error"] = ("particle", err, ref[f].attrs)
+    out = out.assign_coords(field=fields)
+    for key, values in table.items():
+        out[key] = ("field", np.array(values))
+    vel = [f"v{ax}" for ax in axes]
+    if all(v in fields for v in vel):
+        s = np.sqrt(sum(np.asarray(snapshot[v], dtype=float) ** 2 for v in vel))
+        s_ref = np.sqrt(sum(ref[v].values ** 2 for v in vel))
+        out["speed_l1"] = np.dot(w, np.abs(s - s_ref)) / np.dot(w, s_ref)
+        out["speed_linf"] = abs(s.max() - s_ref.max()) / s_ref.max()
+        out["speed_ref"] = ("particle", s_ref)
+        out["speed_error"] = ("particle", s - s_ref)
+    if "p" in fields:
+        p = np.asarray(snapshot["p"], dtype=float)
+        p_ref = ref["p"].values
+        p, p_ref = p - np.dot(w, p), p_ref - np.dot(w, p_ref)
+        out["p_l1"] = np.dot(w, np.abs(p - p_ref)) / np.abs(p_ref).max()
+    for key, text in METRICS.items():
+        if key in out:
+            out[key].attrs["long_name"] = text
+    out.attrs.update({k: v for k, v in ref.attrs.items() if k in ("time", "frames", "method",
+                                                                  "interpolation")})
+    out.attrs.update(weight=weight, particles=int(snapshot.sizes["particle"]))
+    return out
+
+
+METRICS = {
+    "l1": "weighted mean of |a - a_ref|", "l2": "weighted rms of a - a_ref",
+    "linf": "max |a - a_ref|", "rel_l1": "l1 / weighted mean |a_ref|",
+    "rel_l2": "l2 / weighted rms a_ref", "rel_linf": "linf / max |a_ref|",
+    "speed_l1": "PySPH l1: mean |s - s_ref| / mean s_ref, s the speed",
+    "speed_linf": "PySPH linf: |max s - max s_ref| / max s_ref",
+    "p_l1": "PySPH p_l1: mean |p' - p'_ref| / max |p'_ref|, p' without its mean",
+}
