@@ -1,14 +1,16 @@
 """Scalar diagnostics of a state, written as time series beside the frames.
 
 ``mass, momentum_x…, energy``
-    the box integrals ``∫ρ, ∫j, ∫e`` — conserved to round-off by both models;
+    the box integrals ``∫ρ, ∫j, ∫e`` — conserved to round-off by both models (an isothermal
+    model has no ``energy``);
 ``kinetic_energy``
     ``½ ∫ ρ|v|²``;
 ``enstrophy``
     ``½ ∫ |ω|²`` with ``ω = ∇×v`` formed with the model's own gradient (the interpolant for the
     integral model); 0 in 1D;
 ``max_mach``, ``min_rho``, ``min_T``
-    ``max |v|/c`` (adiabatic sound speed), ``min ρ``, ``min T`` over the grid.
+    ``max |v|/c`` (adiabatic sound speed; isothermal when the model is), ``min ρ``, ``min T``
+    over the grid.
 """
 from __future__ import annotations
 
@@ -26,11 +28,11 @@ DIAGNOSTICS = {
 }
 
 
-def names(axes):
-    """The diagnostics' names for a grid with ``axes``, in writing order."""
-    return (["mass"] + [f"momentum_{ax}" for ax in axes] + ["energy", "kinetic_energy",
-                                                              "enstrophy", "max_mach", "min_rho",
-                                                              "min_T"])
+def names(axes, energy=True):
+    """The diagnostics' names for a grid with ``axes``, in writing order (without ``energy``
+    for an isothermal model)."""
+    return (["mass"] + [f"momentum_{ax}" for ax in axes] + (["energy"] if energy else [])
+            + ["kinetic_energy", "enstrophy", "max_mach", "min_rho", "min_T"])
 
 
 def vorticity(model, v):
@@ -49,7 +51,7 @@ def diagnostics(model, y):
     rho, v, T = model.primitives(y)
     dV = model.grid.cell_volume
     speed2 = np.sum(v * v, axis=0)
-    out = dict(zip(names(model.grid.axes), map(float, model.totals(y))))
+    out = dict(zip(names(model.grid.axes, model.energy), map(float, model.totals(y))))
     out["kinetic_energy"] = float(0.5 * np.sum(rho * speed2) * dV)
     w = vorticity(model, v)
     out["enstrophy"] = 0.0 if w is None else float(0.5 * np.sum(w * w) * dV)

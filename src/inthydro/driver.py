@@ -81,7 +81,7 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
     check_disk(case, out, len(targets) + (not append))
     # drift relative to ∫|ρ|, ∫|j| (all components together: one may vanish) and ∫|e|
     scale = model.totals(np.abs(y))
-    scale[1:-1] = scale[1:-1].sum()
+    scale[1:model.ndim + 1] = scale[1:model.ndim + 1].sum()
     scale[scale == 0] = 1.0
     totals0 = model.totals(y)
 

@@ -10,18 +10,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fft import make_transforms
-from ..fluid import IdealGas, PowerLaw, Transport, VanDerWaals
+from ..fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
 from ..grid import Grid
 from ..interpolant import Interpolant
 from ..models.integral import BatchLayout, IntegralModel
 from ..models.navier_stokes import NavierStokesModel
+from ..models.state import StateLayout
 from ..simulation import Simulation, output_times
 from ..smoothing import kernel
-from .initial import INITIAL
+from .initial import INITIAL, background
 from .resources import check_frames, check_memory, check_steps
 
 EOS = {"ideal": lambda f: IdealGas(f["gas_constant"], f["gamma"]),
-       "van-der-waals": lambda f: VanDerWaals(f["gas_constant"], f["gamma"], f["a"], f["b"])}
+       "van-der-waals": lambda f: VanDerWaals(f["gas_constant"], f["gamma"], f["a"], f["b"]),
+       "tait": lambda f: Tait(f["rest_density"], f["sound_speed"], f["tait_exponent"],
+                              f["background_pressure"], f["heat_capacity"]),
+       "linear": lambda f: LinearEOS(f["rest_density"], f["sound_speed"],
+                                     f["background_pressure"], f["heat_capacity"])}
 
 
 class CaseWarning(UserWarning):
@@ -86,25 +91,32 @@ def build(case):
         transport = transport_of(fc)
     if fc["b"] * ic["density"] >= 1.0:
         raise ValueError(f"fluid.b={fc['b']!r}: b * initial.density must be < 1 (van der Waals)")
+    # isothermal: T held at the background temperature of [initial]
+    state = StateLayout(grid.ndim, None if mc["energy"] else _background(eos, ic)[1])
+    if not state.energy and fc["conductivity"]:
+        warnings.warn(f"fluid.conductivity={fc['conductivity']!r}: model.energy=false has no "
+                      "heat current; the conductivity is not used", CaseWarning, stacklevel=2)
+    eos_m, transport_m = state.fluid(eos, transport)
     integral = mc["equations"] == "integral"
     if integral:
         with _section("kernel"):
             ker = _kernel(kc, grid)
-        fields = BatchLayout(grid.ndim, eos, transport).fields(mc["dealias"])
+        fields = BatchLayout(grid.ndim, eos_m, transport_m, state.energy).fields(mc["dealias"])
     else:
-        fields = NavierStokesModel.batch_fields(grid.ndim, transport)
+        fields = NavierStokesModel.batch_fields(grid.ndim, transport_m, state.energy)
     every = case["output"].setdefault("every", tc["t_end"])
     check_frames(case)
-    memory = check_memory(case, fields)
+    memory = check_memory(case, fields, state.size)
 
     transforms = make_transforms(grid.shape, mc["backend"] or None)
     if integral:
         with _section("kernel"):
             interp = Interpolant(grid, ker, kc["quadrature"], kc["weight"], transforms=transforms,
                                  dealias=mc["dealias"])
-        model = IntegralModel(interp, eos, transport)
+        model = IntegralModel(interp, eos, transport, isothermal=state.temperature)
     else:
-        model = NavierStokesModel(grid, eos, transport, transforms=transforms, dealias=mc["dealias"])
+        model = NavierStokesModel(grid, eos, transport, transforms=transforms, dealias=mc["dealias"],
+                                  isothermal=state.temperature)
     state = _initial_state(model, ic)
     if "dt" not in tc:
         tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
@@ -137,16 +149,38 @@ def _kernel(kc, grid):
     return ker
 
 
+def _background(eos, ic):
+    """``(ρ0, T0, p0)`` of ``[initial]``, a background that does not exist refused naming its key."""
+    try:
+        with np.errstate(over="raise", invalid="raise", divide="raise"):
+            return background(eos, ic)
+    except (OverflowError, FloatingPointError, ZeroDivisionError):
+        raise ValueError(f"initial.pressure={ic.get('pressure')!r}: no background state of "
+                         "this equation of state has it") from None
+
+
 def _initial_state(model, ic):
     """The conserved initial state of ``[initial]`` on the model's modes; a value that overflows
-    (``initial.amplitude = 1e300``) or a state the model cannot evolve is refused."""
+    (``initial.amplitude = 1e300``) or a state the model cannot evolve is refused, and so is,
+    for an isothermal model, an initial temperature that is not T0 everywhere."""
+    if not model.energy:   # the model's equation of state is held at T0: ρ0 from P(ρ0, T0) = p0
+        ic = dict(ic, temperature=model.state.temperature)
+        rho0 = _background(model.eos, ic)[0]
+        ic = {k: v for k, v in ic.items() if k != "pressure"}
+        ic["density"] = rho0
     try:
         with np.errstate(over="raise", invalid="raise"):
-            state = model.conserved(*INITIAL[ic["type"]](model.grid, model.eos, ic))
+            rho, v, T = INITIAL[ic["type"]](model.grid, model.eos, ic)
+            state = model.conserved(rho, v, T)
     except (OverflowError, FloatingPointError):
         numbers = {k: v for k, v in ic.items() if isinstance(v, float)}
         key = max(numbers, key=lambda k: abs(numbers[k]))
         raise ValueError(f"initial.{key}={numbers[key]!r}: the initial state overflows") from None
+    if not model.energy and not np.all(np.abs(T - model.state.temperature)
+                                       <= 1e-12 * model.state.temperature):
+        raise ValueError(f"initial.type={ic['type']!r}: T varies from {np.min(T):.6g} to "
+                         f"{np.max(T):.6g}, but model.energy=false holds it at "
+                         f"T0 = {model.state.temperature:.6g}")
     bad = model.bad_state(state)
     if bad is not None:
         raise ValueError(f"initial.type={ic['type']!r}: non-physical initial state, {bad[0]} at "

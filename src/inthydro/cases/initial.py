@@ -2,7 +2,8 @@
 
 Each takes ``(grid, eos, p)`` with ``p`` the resolved ``[initial]`` dictionary.  The background
 is ``ρ0 = density`` and ``T0 = temperature``, or, when ``pressure`` is given, the ``T0`` with
-``P(ρ0, T0) = pressure``.  Wave cases take ``amplitude`` as the relative size of the
+``P(ρ0, T0) = pressure`` — for a barotropic equation of state (``P(ρ)`` alone: Tait, linear,
+or any held at T0 by an isothermal model) the ``ρ0`` with ``P(ρ0) = pressure`` instead.  Wave cases take ``amplitude`` as the relative size of the
 perturbation (of ρ, or of v in units of the sound speed).
 """
 from __future__ import annotations
@@ -48,6 +49,9 @@ def solve_density(eos, p, T, rho_guess):
 def background(eos, p):
     """``(ρ0, T0, p0)`` of the ``[initial]`` section."""
     rho0 = p["density"]
+    if "pressure" in p and eos.barotropic:
+        T0 = p["temperature"]
+        return float(solve_density(eos, p["pressure"], T0, rho0)), T0, p["pressure"]
     if "pressure" in p:
         T0 = float(solve_temperature(eos, rho0, p["pressure"], p["temperature"]))
         return rho0, T0, p["pressure"]
@@ -108,7 +112,8 @@ def taylor_green(grid, eos, p):
     Poisson equation ``∇²p = -ρ0 ∂_a v_b ∂_b v_a``,
     ``p = p0 + ρ0U²k_x²/8 [cos 2k_x x/k_x² + cos 2k_y y/k_y² + (cos 2k_x x/(k_x²+k_z²) +
     cos 2k_y y/(k_y²+k_z²)) cos 2k_z z]`` (in a box of 2π: ``p0 + ρ0U²/16 (cos 2x + cos 2y)
-    (cos 2z + 2)``); ``ρ = ρ0`` and T from ``P(ρ0, T) = p``."""
+    (cos 2z + 2)``); ``ρ = ρ0`` and T from ``P(ρ0, T) = p`` — for a barotropic equation of
+    state ``T = T0`` and ρ from ``P(ρ) = p``."""
     if grid.ndim not in (2, 3):
         raise ValueError(f"initial.type='taylor_green': needs a 2D or 3D grid, got shape {grid.shape}")
     rho0, T0, p0 = background(eos, p)
@@ -129,6 +134,9 @@ def taylor_green(grid, eos, p):
         pressure = p0 + rho0 * U**2 * kx2 / 8 * (
             np.cos(2 * x[0]) / kx2 + np.cos(2 * x[1]) / ky2
             + (np.cos(2 * x[0]) / (kx2 + kz2) + np.cos(2 * x[1]) / (ky2 + kz2)) * np.cos(2 * x[2]))
+    if eos.barotropic:
+        T = np.full(grid.shape, T0)
+        return solve_density(eos, pressure, T, rho), v, T
     return rho, v, solve_temperature(eos, rho, pressure, T0)
 
 

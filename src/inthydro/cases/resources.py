@@ -30,13 +30,15 @@ def check_frames(case):
     return count
 
 
-def bytes_per_point(ndim, batch_fields):
+def bytes_per_point(ndim, batch_fields, state_fields=None):
     """Peak memory of a run per grid point: each field of the model's transform batches is a
     real array and its half spectrum (16 bytes a point), the Runge–Kutta stages, their
     temporaries, the lattice kernel, the diagnostics and the output's fields about fifteen
-    states of ``d + 2`` fields, and the multipliers ``d`` complex half spectra.  The measured
-    peaks of resident memory (tests/test_resources.py) lie below it."""
-    return 16 * batch_fields + 120 * (ndim + 2) + 16 * ndim
+    states of ``state_fields`` fields (``d + 2``, ``d + 1`` when isothermal), and the
+    multipliers ``d`` complex half spectra.  The measured peaks of resident memory
+    (tests/test_resources.py) lie below it."""
+    state_fields = ndim + 2 if state_fields is None else state_fields
+    return 16 * batch_fields + 120 * state_fields + 16 * ndim
 
 
 def available_memory():
@@ -63,10 +65,10 @@ def size(n):
         n /= 1000
 
 
-def check_memory(case, batch_fields):
+def check_memory(case, batch_fields, state_fields=None):
     """Refuse a grid whose run would need more memory than is available."""
     shape = case["grid"]["shape"]
-    need = math.prod(shape) * bytes_per_point(len(shape), batch_fields)
+    need = math.prod(shape) * bytes_per_point(len(shape), batch_fields, state_fields)
     have = available_memory()
     if have is not None and need > have:
         raise ValueError(f"grid.shape={shape!r}: the run needs about {size(need)} of memory, "
@@ -75,9 +77,11 @@ def check_memory(case, batch_fields):
 
 
 def frame_bytes(case):
-    """Bytes of one output frame before compression: ``d + 4`` float64 fields."""
+    """Bytes of one output frame before compression: ``d + 4`` float64 fields (ρ, v, T, p, e;
+    ``d + 3`` without e when isothermal)."""
     shape = case["grid"]["shape"]
-    return 8 * (len(shape) + 4) * math.prod(shape)
+    fields = len(shape) + (4 if case["model"].get("energy", True) else 3)
+    return 8 * fields * math.prod(shape)
 
 
 def check_disk(case, path, frames):

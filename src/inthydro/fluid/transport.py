@@ -56,6 +56,13 @@ class PowerLaw:
     def __call__(self, rho, T):
         return self.value * self.shape(rho, T)
 
+    def at_temperature(self, T):
+        """The law held at the fixed temperature ``T``: ``(T/T_ref)^b`` folded into the value,
+        the density dependence kept (constant when ``a = 0``)."""
+        factor = (T / self.reference_temperature) ** self.temperature_exponent
+        return PowerLaw(self.value * factor, self.density_exponent, 0.0, self.reference_density,
+                        self.reference_temperature)
+
 
 class Transport:
     """η (``viscosity``), ζ (``bulk_viscosity``) and κ (``conductivity``).
@@ -109,6 +116,11 @@ class Transport:
     def constant(self) -> bool:
         """η, ζ, κ all independent of the state."""
         return all(law.constant for law in (self.eta_law, self.zeta_law, self.kappa_law))
+
+    def isothermal(self, T):
+        """η and ζ held at the fixed temperature ``T`` (:meth:`PowerLaw.at_temperature`) and no
+        κ: the transport of a model without an energy equation, which has no heat current."""
+        return Transport(self.eta_law.at_temperature(T), self.zeta_law.at_temperature(T), 0.0)
 
     def eta(self, rho, T):
         return self.eta_law(rho, T)

@@ -5,7 +5,8 @@ Layout (what ``xarray.open_dataset`` shows):
 - coordinates ``time`` (unlimited, ``axis = "T"``) and ``x[, y, z]`` (cell positions, ``axis``);
 - fields ``rho, vx[, vy, vz], T, p, e`` on ``(time[, z, y], x)`` — the CF order, x varying
   fastest, so that ``ds.vx.isel(time=-1).plot()`` draws x across; ``e`` the total energy
-  density — zlib-compressed, one chunk per frame; ``step``, the step count of each frame;
+  density, absent for an isothermal model (``model.energy = false``: T is T0 and ``p = P(ρ, T0)``)
+  — zlib-compressed, one chunk per frame; ``step``, the step count of each frame;
 - diagnostics (:mod:`inthydro.diagnostics`) on their own time axis ``diagnostics_time``, sampled
   every ``output.diagnostics_every`` steps and at every frame (so also at ``t_end``), flushed
   with each frame;
@@ -90,7 +91,7 @@ class FrameWriter:
                            "units": units("length", d, system), "axis": ax.upper()})
             var[:] = c
         dims, chunks = ("time",) + grid.axes[::-1], (1,) + grid.shape[::-1]
-        for name in ["rho"] + [f"v{ax}" for ax in grid.axes] + ["T", "p", "e"]:
+        for name in model.field_names():
             var = ds.createVariable(name, "f8", dims, zlib=True, complevel=4, shuffle=True,
                                     chunksizes=chunks)
             long_name, kind = FIELDS[name] if name in FIELDS else (
@@ -102,7 +103,7 @@ class FrameWriter:
                       "units": units("time", d, system)})
         dstep = ds.createVariable("diagnostics_step", "i8", ("diagnostics_time",))
         dstep.setncatts({"long_name": "step of the diagnostics samples", "units": "1"})
-        for name in diagnostic_names(grid.axes):
+        for name in diagnostic_names(grid.axes, model.energy):
             var = ds.createVariable(name, "f8", ("diagnostics_time",))
             if name.startswith("momentum_"):
                 long_name, kind = f"box integral of the momentum density, {name[-1]} component", "momentum"
@@ -189,7 +190,8 @@ class FrameWriter:
 
 def read_restart(path):
     """What a restart needs from a run's file: ``{"time", "step", "frames", "case", "state"}``
-    with ``state = (rho, rho v, e)`` of the last frame, stacked like a model state."""
+    with ``state = (rho, rho v, e)`` of the last frame (``(rho, rho v)`` for an isothermal run,
+    whose file has no e), stacked like a model state."""
     path = os.fspath(path)
     try:
         ds = netCDF4.Dataset(path)
@@ -213,9 +215,9 @@ def read_restart(path):
 
         rho = last("rho")
         v = np.stack([last(f"v{ax}") for ax in axes])
-        e = last("e")
+        parts = [rho[None], rho * v] + ([last("e")[None]] if "e" in ds.variables else [])
         return {"time": float(ds["time"][n - 1]), "step": int(ds["step"][n - 1]), "frames": n,
-                "case": case, "state": np.concatenate([rho[None], rho * v, e[None]])}
+                "case": case, "state": np.concatenate(parts)}
 
 
 def _record_case(ds, case, case_text):

@@ -1,32 +1,24 @@
 """What every fluid model shares: the conserved state and its primitives, the space of modes it
 evolves in, and the rates that bound a stable time step.
 
-The state is one float64 array ``y`` of shape ``(d+2, *grid.shape)``: the mass density ``ρ``, the
-momentum density ``j = ρv`` (d components) and the total energy density ``e = ρ|v|²/2 + u(ρ, T)``
-— the conserved densities of Eqs. 7–12 (docs/theory.md §1).
+The state is one float64 array ``y``: ``(ρ, j, e)`` of shape ``(d+2, *grid.shape)`` — the mass
+density ``ρ``, the momentum density ``j = ρv`` (d components) and the total energy density
+``e = ρ|v|²/2 + u(ρ, T)``, the conserved densities of Eqs. 7–12 (docs/theory.md §1) — or, for an
+isothermal model, ``(ρ, j)`` of shape ``(d+1, *grid.shape)``; :class:`~.state.StateLayout`
+(a model's :attr:`FluidModel.state`) is the one place that knows which.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .layout import dot
-
-
-def velocity_and_temperature(eos, rho, j, e, v=None, T=None):
-    """``v = j/ρ`` and ``T(ρ, u)`` with ``u = e − ½ j·v``: the one inverse of
-    :meth:`FluidModel.conserved`, written into ``v`` and ``T`` when given."""
-    v = np.divide(j, rho, out=v)
-    temperature = eos.temperature(rho, e - 0.5 * dot(j, v))
-    if T is None:
-        return v, temperature
-    T[...] = temperature
-    return v, T
+from .state import StateLayout
 
 
 class FluidModel:
     """Base of :class:`~inthydro.models.integral.IntegralModel` and
     :class:`~inthydro.models.navier_stokes.NavierStokesModel`: subclasses give ``rhs(y)`` and
-    ``max_wavenumber``."""
+    ``max_wavenumber``, and set ``_state`` (a :class:`~.state.StateLayout`; with the energy
+    equation when they do not)."""
 
     eos = None
     transport = None
@@ -40,28 +32,47 @@ class FluidModel:
     def ndim(self):
         return self.grid.ndim
 
+    @property
+    def state(self):
+        """The :class:`~.state.StateLayout` of the model's states."""
+        layout = self.__dict__.get("_state")
+        if layout is None:
+            layout = self._state = StateLayout(self.ndim)
+        return layout
+
+    @property
+    def energy(self):
+        """Whether the model has an energy equation (else it is isothermal)."""
+        return self.state.energy
+
     # ---- state -----------------------------------------------------------------------------
     def primitives(self, y):
-        """``(ρ, v, T)`` of a conserved state."""
-        d = self.ndim
-        rho = y[0]
-        return (rho, *velocity_and_temperature(self.eos, rho, y[1:d + 1], y[d + 1]))
+        """``(ρ, v, T)`` of a conserved state (T the fixed T0 everywhere when isothermal)."""
+        return (y[0], *self.state.velocity_and_temperature(self.eos, y))
 
     def conserved(self, rho, v, T):
-        """``(ρ, j, e)`` stacked, from primitives."""
-        e = 0.5 * rho * np.sum(v * v, axis=0) + self.eos.internal_energy(rho, T)
-        return np.concatenate([rho[None], rho * v, e[None]])
+        """``(ρ, j, e)`` (or ``(ρ, j)`` when isothermal) stacked, from primitives."""
+        return self.state.conserved(self.eos, rho, v, T)
+
+    def field_names(self):
+        """The names of :meth:`fields`, in order."""
+        return (["rho"] + [f"v{ax}" for ax in self.grid.axes] + ["T", "p"]
+                + (["e"] if self.energy else []))
 
     def fields(self, y):
-        """``{name: array}`` of the output fields: ``rho``, ``vx…``, ``T``, ``p`` and ``e``."""
+        """``{name: array}`` of the output fields: ``rho``, ``vx…``, ``T``, ``p`` and, with the
+        energy equation, ``e`` (an isothermal model has no energy density: T is T0 and
+        ``p = P(ρ, T0)``)."""
         rho, v, T = self.primitives(y)
         out = {"rho": rho}
         out.update({f"v{ax}": v[a] for a, ax in enumerate(self.grid.axes)})
-        out.update(T=T, p=self.eos.pressure(rho, T), e=y[self.ndim + 1])
+        out.update(T=T, p=self.eos.pressure(rho, T))
+        if self.energy:
+            out["e"] = self.state.energy_of(y)
         return out
 
     def totals(self, y):
-        """``∫ ρ, ∫ j, ∫ e`` over the box (cell sums times the cell volume)."""
+        """``∫ ρ, ∫ j[, ∫ e]`` over the box (cell sums times the cell volume)."""
         return y.reshape(y.shape[0], -1).sum(axis=1) * self.grid.cell_volume
 
     def project(self, y):
@@ -76,9 +87,9 @@ class FluidModel:
     def rates(self, y):
         """Upper bounds of the three rates that limit an explicit step, at state ``y``:
 
-        ``acoustic``  ``max(|v| + c) k_max``,
+        ``acoustic``  ``max(|v| + c) k_max`` (c the isothermal ``c_T`` when isothermal),
         ``viscous``   ``max((4/3 η + ζ)/ρ) k_max²`` (also bounds the shear rate ``η k²/ρ``),
-        ``thermal``   ``max(κ / (ρ c_v)) k_max²``,
+        ``thermal``   ``max(κ / (ρ c_v)) k_max²`` (not there when isothermal: no heat current),
 
         with ``k_max`` = :attr:`max_wavenumber` — for the integral model the effective
         ``|k f̂(k)|`` of docs/theory.md §6, so that a wide kernel permits a longer step."""
@@ -87,10 +98,11 @@ class FluidModel:
         speed = np.sqrt(np.sum(v * v, axis=0)) + self.eos.sound_speed(rho, T)
         tr = self.transport
         nu = (4.0 / 3.0 * tr.eta(rho, T) + tr.zeta(rho, T)) / rho
-        chi = tr.kappa(rho, T) / (rho * self.eos.cv)
-        return {"acoustic": float(np.max(speed)) * k,
-                "viscous": float(np.max(nu)) * k * k,
-                "thermal": float(np.max(chi)) * k * k}
+        rates = {"acoustic": float(np.max(speed)) * k, "viscous": float(np.max(nu)) * k * k}
+        if self.energy:
+            chi = tr.kappa(rho, T) / (rho * self.eos.cv)
+            rates["thermal"] = float(np.max(chi)) * k * k
+        return rates
 
     def bad_state(self, y):
         """None for a state with finite values, ``ρ > 0``, ``T > 0`` and admitted by the equation
@@ -99,7 +111,7 @@ class FluidModel:
         finite = np.isfinite(y)
         if not finite.all():
             comp, *index = np.argwhere(~finite)[0]
-            names = ["rho"] + [f"j{ax}" for ax in self.grid.axes] + ["e"]
+            names = self.state.names(self.grid.axes)
             return f"{names[comp]} = {y[(comp, *index)]}", tuple(index)
         rho = y[0]
         if (rho <= 0).any():

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import FluidModel, velocity_and_temperature
+from .base import FluidModel
 from .layout import Slots, double_dot, dot, slabs, vector_dot_tensor
+from .state import StateLayout
 
 
 class BatchLayout:
@@ -24,14 +25,23 @@ class BatchLayout:
     ``forward`` and ``inverse`` (:class:`~inthydro.models.layout.Slots`), the distinct shapes of
     the state-dependent transport coefficients (``shapes``; ``shape_of[name]`` is the index of
     ``eta``'s, ``zeta``'s or ``kappa``'s shape, None when constant), and ``split``: η and ζ both
-    present with different shapes, so that their viscous forces are formed apart."""
+    present with different shapes, so that their viscous forces are formed apart.
 
-    def __init__(self, d, eos, transport):
+    ``energy = False`` is the isothermal model (``eos`` and ``transport`` already held at T0,
+    :meth:`~.state.StateLayout.fluid`): no e, no T, no heat, no ``I·(g v)``.  With the energy
+    equation T is transformed only when something takes its gradient (the heat current, a term
+    ``h = T``); else it is a grid field of its own (``T_apart``)."""
+
+    def __init__(self, d, eos, transport, energy=True):
         tr = transport
         self.d = d
+        self.energy = energy
+        self.state_size = d + 2 if energy else d + 1
         # the distinct shapes of the state-dependent coefficients, and which one each uses
         in_use = {"eta": tr.eta_law, "zeta": tr.zeta_law, "kappa": tr.kappa_law}
-        self.shapes, self.shape_of = [], {}
+        if not energy:
+            in_use.pop("kappa")
+        self.shapes, self.shape_of = [], {"kappa": None}
         for name, law in in_use.items():
             if law.constant:
                 self.shape_of[name] = None
@@ -43,34 +53,46 @@ class BatchLayout:
             self.shape_of[name] = keys.index(law.shape_key)
         eta_s, zeta_s = self.shape_of["eta"], self.shape_of["zeta"]
         self.split = bool(tr.viscosity and tr.bulk_viscosity and eta_s != zeta_s)
+        self.heat = energy and tr.conducting
+        transform_T = energy and (self.heat or any(t.h_is_temperature for t in eos.pressure_terms))
+        #: T is needed on the grid but not transformed: a field apart from the batches
+        self.T_apart = energy and not transform_T
 
         fwd, inv = Slots(), Slots()
-        for name, n in (("rho", ()), ("v", (d,)), ("j", (d,)), ("e", ()), ("T", ())):
+        for name, n in (("rho", ()), ("v", (d,)), ("j", (d,))):
             fwd.add(name, *n)
-        for name, n in (("Irho", (d,)), ("Dv", (d, d)), ("Dj", (d, d)), ("Ie", (d,)), ("G", (d,))):
+        for name, n in (("Irho", (d,)), ("Dv", (d, d)), ("Dj", (d, d))):
             inv.add(name, *n)
+        if energy:
+            fwd.add("e")
+            inv.add("Ie", d)
+        if transform_T:
+            fwd.add("T")
+            inv.add("G", d)
         if tr.viscous:
             inv.add("V", d)
             if self.split:
                 inv.add("Vzeta", d)
-        if tr.conducting:
+        if self.heat:
             inv.add("divG")
         for i in range(len(self.shapes)):
             fwd.add(f"s{i}")
             inv.add(f"Is{i}", d)
-        if eta_s is not None:
+        # s v enters only the viscous work of the energy equation
+        if energy and eta_s is not None:
             fwd.add(f"sv{eta_s}", d)
             inv.add(f"Dsv{eta_s}", d, d)
-        if zeta_s is not None and zeta_s != eta_s:
+        if energy and zeta_s is not None and zeta_s != eta_s:
             fwd.add(f"sv{zeta_s}", d)
             inv.add(f"divsv{zeta_s}")
         for m, term in enumerate(eos.pressure_terms):
             if term.g_per_density is None:
                 fwd.add(f"g{m}")
-                fwd.add(f"gv{m}", d)
                 inv.add(f"Ig{m}", d)
-                inv.add(f"divgv{m}")
-            elif "divj" not in inv:
+                if energy:
+                    fwd.add(f"gv{m}", d)
+                    inv.add(f"divgv{m}")
+            elif energy and "divj" not in inv:
                 inv.add("divj")
             if term.h is not None and not term.h_is_temperature:
                 fwd.add(f"h{m}")
@@ -78,12 +100,15 @@ class BatchLayout:
         self.forward, self.inverse = fwd, inv
 
     def fields(self, dealias=False):
-        """Fields in the transforms' batches (each a real array and its half spectrum)."""
-        return self.forward.size + self.inverse.size + (2 * (self.d + 2) if dealias else 0)
+        """Fields in the transforms' batches (each a real array and its half spectrum), and T
+        when it is kept apart."""
+        return (self.forward.size + self.inverse.size + (2 * self.state_size if dealias else 0)
+                + self.T_apart)
 
 
 class IntegralModel(FluidModel):
-    """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``.
+    """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``,
+    or ``d/dt (ρ, j)`` of Eqs. 10–11 (shape ``(d+1, …)``) when isothermal.
 
     Parameters
     ----------
@@ -91,6 +116,9 @@ class IntegralModel(FluidModel):
         project each tendency on the 2/3-rule modes)
     eos : a separable equation of state (:mod:`inthydro.fluid.eos`)
     transport : :class:`~inthydro.fluid.Transport`
+    isothermal : None (the energy equation), or the fixed temperature T0 of a model without
+        one: ``P(ρ, T0)`` (:class:`~inthydro.fluid.eos.Isothermal`), η and ζ at T0, no heat
+        current (:class:`~.state.StateLayout`)
 
     Every tendency is projected on the modes the model evolves (:meth:`project`): the Nyquist
     modes of an even axis, which no derivative sees, are removed in physical space without a
@@ -103,26 +131,38 @@ class IntegralModel(FluidModel):
     coefficient ``+1`` forward (the shape s) and ``+d`` inverse (I[s]); a state-dependent η
     ``+d`` forward (s v) and ``+d²`` inverse (I[s v]); a state-dependent ζ of another shape than
     η's ``+d`` forward and ``+1`` inverse (I·(s v)); η and ζ of different shapes ``+d`` inverse
-    (a second viscous force).  Each equation-of-state term whose ``g`` is not ∝ ρ ``+1 + d``
-    forward and ``+d + 1`` inverse (I[g], I·(g v)), one whose ``h`` is neither T nor 1 ``+1``
-    forward and ``+d`` inverse; zero viscosity drops the force (``-d`` inverse), zero
-    conductivity ``-1``; dealiasing ``+(d+2)`` each way.  :meth:`fft_count` returns the numbers
-    for this instance.
+    (a second viscous force).  Each equation-of-state term whose ``g`` is not ∝ ρ (plus a
+    constant) ``+1 + d`` forward and ``+d + 1`` inverse (I[g], I·(g v)), and I·j goes (``-1``
+    inverse) when no term is ∝ ρ; one whose ``h`` is neither T nor 1 ``+1`` forward and ``+d``
+    inverse; zero viscosity drops the force (``-d`` inverse), zero conductivity ``-1``;
+    dealiasing ``+(d+2)`` each way.  A barotropic equation of state (:class:`~inthydro.fluid.Tait`,
+    :class:`~inthydro.fluid.LinearEOS`: ``g = c0² ρ + const``, no extra transform) without
+    conductivity has no use for I[T]: ``-1`` forward, ``-d`` inverse (and ``-1`` for I·I[T]).
+
+    Isothermal (no e, no T, no heat, no I·(g v)): forward ``2d + 1`` (ρ, v, j), inverse
+    ``2d² + 2d`` (I[ρ], I[v], I[j], the viscous force) — 5 + 12 in 2D, 7 + 24 in 3D — for the
+    ideal gas and the linear law (``g = c ρ + const``); a ``g`` not ∝ ρ (the folded van der
+    Waals terms or Tait's, one term) ``+1`` forward and ``+d`` inverse; each distinct shape of
+    a density-dependent η or ζ ``+1`` forward and ``+d`` inverse (its temperature factor is a
+    constant at T0, and s v enters only the energy equation), η and ζ of different shapes
+    ``+d`` inverse; dealiasing ``+(d+1)`` each way.  :meth:`fft_count` returns the numbers for this instance.
 
     The batches live in the transforms' workspaces, shared by every model on the same transforms
     and batch size: evaluations may follow one another but must not run concurrently.
     """
 
-    def __init__(self, interpolant, eos, transport):
+    def __init__(self, interpolant, eos, transport, isothermal=None):
         self.interp = interpolant
         self.grid = interpolant.grid
         self.transforms = interpolant.transforms
+        self._state = StateLayout(self.grid.ndim, isothermal)
+        eos, transport = self._state.fluid(eos, transport)
         self.eos = eos
         self.transport = transport
         self.dealias = interpolant.dealias
         self.max_wavenumber = interpolant.max_wavenumber
-        layout = BatchLayout(self.ndim, eos, transport)
-        self._viscous, self._heat = transport.viscous, transport.conducting
+        layout = BatchLayout(self.ndim, eos, transport, self._state.energy)
+        self._viscous, self._heat = transport.viscous, layout.heat
         self._terms = eos.pressure_terms
         self._shapes, self._shape_of, self._split = layout.shapes, layout.shape_of, layout.split
         fwd, inv = layout.forward, layout.inverse
@@ -130,6 +170,8 @@ class IntegralModel(FluidModel):
         # the transforms' own buffers: no copies in or out (valid within one evaluation)
         self._fwd_in, self._fwd_out = interpolant.workspace("forward", (fwd.size,))
         self._inv_in, self._inv_out = interpolant.workspace("inverse", (inv.size,))
+        #: T on the grid when it is needed but not transformed
+        self._T = np.empty(self.grid.shape) if layout.T_apart else None
         M = interpolant.multiplier
         #: ``Σ_a (i m_a)² = -|m|²``, the interpolant applied twice (``I·I``)
         self._laplacian = np.sum(M * M, axis=0).real
@@ -145,7 +187,7 @@ class IntegralModel(FluidModel):
 
     def fft_count(self):
         """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call (see the class doc)."""
-        extra = self.ndim + 2 if self.dealias else 0
+        extra = self.state.size if self.dealias else 0
         return {"forward": self._fwd.size + extra, "inverse": self._inv.size + extra}
 
     def rhs(self, y):
@@ -168,16 +210,28 @@ class IntegralModel(FluidModel):
             return I.inverse(I.forward(out) * self.grid.dealias_mask, out=out)
         return self.grid.remove_nyquist(out)
 
+    def _temperature(self, sl):
+        """Slab ``sl`` of T: in the forward batch, apart, or the scalar T0 when isothermal."""
+        if not self.energy:
+            return self.state.temperature
+        if self._T is not None:
+            return self._T[sl]
+        return self._fwd.view(self._fwd_in, "T", sl)
+
     def _fill(self, y, sl):
         """Slab ``sl`` of the fields to transform: ρ, v, j, e, T, and as needed the transport
-        shapes s and s v, and the pressure factors g, g v, h."""
+        shapes s and s v, and the pressure factors g (less its constant), g v, h."""
         d, fwd, fin = self.ndim, self._fwd, self._fwd_in
         f = lambda name: fwd.view(fin, name, sl)  # noqa: E731
-        rho, j, e, v, T = f("rho"), f("j"), f("e"), f("v"), f("T")
+        rho, j, v = f("rho"), f("j"), f("v")
         np.copyto(rho, y[0, sl])
         np.copyto(j, y[1:d + 1, sl])
-        np.copyto(e, y[d + 1, sl])
-        velocity_and_temperature(self.eos, rho, j, e, v=v, T=T)
+        T = self._temperature(sl)
+        if self.energy:
+            np.copyto(f("e"), y[d + 1, sl])
+            self.state.velocity_and_temperature(self.eos, y[:, sl], v=v, T=T)
+        else:
+            np.divide(j, rho, out=v)
         for i, law in enumerate(self._shapes):
             s = f(f"s{i}")
             s[...] = law.shape(rho, T)
@@ -187,7 +241,10 @@ class IntegralModel(FluidModel):
             if term.g_per_density is None:
                 g = f(f"g{m}")
                 g[...] = term.g(rho)
-                np.multiply(g, v, out=f(f"gv{m}"))
+                if term.g_offset:
+                    g -= term.g_offset
+                if f"gv{m}" in fwd:
+                    np.multiply(g, v, out=f(f"gv{m}"))
             if f"h{m}" in fwd:
                 f(f"h{m}")[...] = term.h(T)
 
@@ -212,8 +269,10 @@ class IntegralModel(FluidModel):
         vhat = hat("v")
         np.multiply(M[:, None], vhat[None], out=slot("Dv"))          # Dv[a, b] = I_a[v_b]
         np.multiply(M[:, None], hat("j")[None], out=slot("Dj"))
-        grad_into("Ie", hat("e"))
-        grad_into("G", hat("T"))
+        if "Ie" in inv:
+            grad_into("Ie", hat("e"))
+        if "G" in inv:
+            grad_into("G", hat("T"))
         if self._viscous:
             # Σ_a I_a[σ_ab] = I·I[v_b] + (1/3) I_b[θ]: with ζ I_b[θ], the viscous force (before
             # the shapes' pointwise factors) is η_ref I·I v_b + (η_ref/3 + ζ_ref) I_b θ
@@ -238,41 +297,51 @@ class IntegralModel(FluidModel):
         for m in range(len(self._terms)):
             if f"g{m}" in fwd:
                 grad_into(f"Ig{m}", hat(f"g{m}"))
+            if f"gv{m}" in fwd:
                 div_into(f"divgv{m}", hat(f"gv{m}"))
             if f"h{m}" in fwd:
                 grad_into(f"Ih{m}", hat(f"h{m}"))
 
     def _assemble(self, out, sl):
-        """Slab ``sl`` of the tendency: the pairs ``-(Y I[X] + X I[Y])`` of Eqs. 10–12."""
-        d, tr = self.ndim, self.transport
+        """Slab ``sl`` of the tendency: the pairs ``-(Y I[X] + X I[Y])`` of Eqs. 10–12 (10–11
+        when isothermal)."""
+        d, tr, energy = self.ndim, self.transport, self.energy
         f = lambda name: self._fwd.view(self._fwd_in, name, sl)  # noqa: E731
         got = lambda name: self._inv.view(self._inv_out, name, sl)  # noqa: E731
-        rho, v, j, e, T = f("rho"), f("v"), f("j"), f("e"), f("T")
+        rho, v, j = f("rho"), f("v"), f("j")
         Dv = got("Dv")
         theta = np.trace(Dv)                                           # θ = I_n[v_n]
-        mom, de = out[1:d + 1], out[d + 1]
+        mom = out[1:d + 1]
         # Eq. 10 and the convective pairs of Eqs. 11, 12
         np.multiply(rho, theta, out=out[0])
         out[0] += dot(v, got("Irho"))
         np.negative(out[0], out=out[0])
         np.multiply(j, -theta, out=mom)
         mom -= vector_dot_tensor(v, got("Dj"))
-        np.multiply(e, -theta, out=de)
-        de -= dot(v, got("Ie"))
-        # pressure pairs (Eq. 13): −(g I[h] + h I[g]) and −((g v)·I[h] + h I·(g v))
-        G = got("G")
+        if energy:
+            de = out[d + 1]
+            np.multiply(f("e"), -theta, out=de)
+            de -= dot(v, got("Ie"))
+        # pressure pairs (Eq. 13): −(g I[h] + h I[g]) and −((g v)·I[h] + h I·(g v)), with
+        # g = g_var + g_offset: I[g] = I[g_var], I·(g v) = I·(g_var v) + g_offset θ
         for m, term in enumerate(self._terms):
-            c = term.g_per_density
-            g = c * rho if c is not None else f(f"g{m}")
+            c, offset = term.g_per_density, term.g_offset
             Ig = c * got("Irho") if c is not None else got(f"Ig{m}")
-            divgv = c * got("divj") if c is not None else got(f"divgv{m}")
+            if energy:
+                divgv = c * got("divj") if c is not None else got(f"divgv{m}")
+                if offset:
+                    divgv = divgv + offset * theta
             if term.h is None:                                          # h ≡ 1: I[h] = 0
                 mom -= Ig
-                de -= divgv
+                if energy:
+                    de -= divgv
                 continue
-            h, Ih = (T, G) if term.h_is_temperature else (f(f"h{m}"), got(f"Ih{m}"))
+            g = (c * rho if c is not None else f(f"g{m}")) + offset
+            T = self._temperature(sl)
+            h, Ih = (T, got("G")) if term.h_is_temperature else (f(f"h{m}"), got(f"Ih{m}"))
             mom -= g * Ih + h * Ig
-            de -= g * dot(v, Ih) + h * divgv
+            if energy:
+                de -= g * dot(v, Ih) + h * divgv
         shape = lambda name: self._shape_of[name]  # noqa: E731
         s = lambda i: 1.0 if i is None else f(f"s{i}")  # noqa: E731
         # viscous pairs (Eq. 16): η I_a[σ_ab] + σ_ab I_a[η] + ζ I_b[θ] + θ I_b[ζ], and the work
@@ -290,6 +359,7 @@ class IntegralModel(FluidModel):
             if shape("zeta") is not None:                               # θ I_b[ζ]
                 mom += zeta0 * theta * got(f"Is{shape('zeta')}")
             mom += force
+        if self._viscous and energy:
             de += dot(v, force)
             if eta0:                                                    # σ_ab I_a[η v_b]
                 i = shape("eta")
@@ -309,4 +379,4 @@ class IntegralModel(FluidModel):
             if i is None:
                 de += kappa0 * got("divG")
             else:
-                de += kappa0 * (f(f"s{i}") * got("divG") + dot(G, got(f"Is{i}")))
+                de += kappa0 * (f(f"s{i}") * got("divG") + dot(got("G"), got(f"Is{i}")))

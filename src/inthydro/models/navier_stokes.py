@@ -4,7 +4,8 @@ pseudo-spectrally (docs/theory.md §9).
     ∂ρ/∂t = −∇·j,   ∂j/∂t = −∇·(j v + P 1 − Π),   ∂e/∂t = −∇·[(e + P) v − Π·v − κ∇T]
 
 with ``Π_ab = η (∂_a v_b + ∂_b v_a − ⅔ δ_ab ∇·v) + ζ δ_ab ∇·v`` (Eq. 17) and ``J = −κ∇T`` (Eq. 19).
-This is the limit ``r0 → 0`` that the integral laws approach as ``O(r0²)`` (Eq. 6).  It is a
+An isothermal model (``isothermal = T0``) drops the energy equation: ``(ρ, j)`` with
+``P = P(ρ, T0)`` and η, ζ at T0.  This is the limit ``r0 → 0`` that the integral laws approach as ``O(r0²)`` (Eq. 6).  It is a
 separate code path: it shares the grid and the FFT transforms with the integral model and nothing
 else — its derivatives are the exact spectral ``i k`` (0 at the Nyquist entry of an even axis),
 built here from the grid's wavenumbers, not by the interpolant.
@@ -17,12 +18,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..fft import make_transforms
-from .base import FluidModel, velocity_and_temperature
+from .base import FluidModel
 from .layout import Slots, dot, slabs, tensor_dot_vector
+from .state import StateLayout
 
 
 class NavierStokesModel(FluidModel):
-    """Right-hand side of Eqs. 7–9 for the conserved state ``(ρ, j, e)``.
+    """Right-hand side of Eqs. 7–9 for the conserved state ``(ρ, j, e)`` (Eqs. 7–8 for
+    ``(ρ, j)`` when isothermal).
 
     Parameters
     ----------
@@ -31,6 +34,8 @@ class NavierStokesModel(FluidModel):
     transforms : shared :class:`~inthydro.fft.Transforms` (else made for ``backend``)
     dealias : apply the 2/3 rule (:attr:`Grid.dealias_mask`) to every derivative, which also
         projects each tendency on the kept modes.
+    isothermal : None, or the fixed temperature T0 of a model without an energy equation
+        (as for the integral model, :class:`~.state.StateLayout`)
 
     Every tendency is on the modes the model evolves (:meth:`project`): its spectrum has no
     Nyquist entry of an even axis (docs/theory.md §5).
@@ -39,12 +44,17 @@ class NavierStokesModel(FluidModel):
     plus ``d(d+1)/2 + d`` (the symmetric momentum flux, the energy flux), inverse ``d² + d``
     (∇v, ∇T) plus ``d + 2`` (the tendency) — 10 + 10 in 2D, 16 + 17 in 3D.  Zero viscosity drops
     v̂ and ∇v (``-d`` forward, ``-d²`` inverse); zero conductivity drops T̂ and ∇T.
+    Isothermal: no energy flux, no T̂, ∇T: forward ``2d + d(d+1)/2`` (j, v, the momentum flux),
+    inverse ``d² + d + 1`` — 7 + 7 in 2D, 12 + 13 in 3D.
     """
 
-    def __init__(self, grid, eos, transport, transforms=None, backend=None, dealias=False):
+    def __init__(self, grid, eos, transport, transforms=None, backend=None, dealias=False,
+                 isothermal=None):
         if transforms is None:
             transforms = make_transforms(grid.shape, backend)
         self.grid = grid
+        self._state = StateLayout(grid.ndim, isothermal)
+        eos, transport = self._state.fluid(eos, transport)
         self.eos = eos
         self.transport = transport
         self.transforms = transforms
@@ -56,16 +66,17 @@ class NavierStokesModel(FluidModel):
         self._ik = ik
         self.max_wavenumber = float(np.sqrt(np.max(np.sum(np.abs(ik) ** 2, axis=0))))
         d = grid.ndim
-        self._viscous, self._heat = transport.viscous, transport.conducting
+        self._viscous = transport.viscous
+        self._heat = self._state.energy and transport.conducting
         self._pairs = [(a, b) for a in range(d) for b in range(a, d)]   # symmetric flux entries
-        first, fluxes, deriv = self.batches(d, transport)
+        first, fluxes, deriv = self.batches(d, transport, self._state.energy)
         self._first, self._fluxes, self._deriv = first, fluxes, deriv
         # the transforms' own buffers; "first" and "fluxes" may be the same batch shape, so the
         # spectra of the first are used up before the fluxes are transformed
         self._bufs = {"first": transforms.workspace("forward", (first.size,)),
                       "fluxes": transforms.workspace("forward", (fluxes.size,)),
                       "deriv": transforms.workspace("inverse", (max(deriv.size, 1),))[::-1],
-                      "tendency": transforms.workspace("inverse", (d + 2,))}
+                      "tendency": transforms.workspace("inverse", (self._state.size,))}
         self._index = {}
         for n, (a, b) in enumerate(self._pairs):
             self._index[a, b] = self._index[b, a] = n
@@ -76,29 +87,31 @@ class NavierStokesModel(FluidModel):
         self._mass = np.empty(grid.spectral_shape, dtype=complex)
 
     @staticmethod
-    def batches(d, transport):
+    def batches(d, transport, energy=True):
         """The fields transformed per evaluation, without allocating them: ``(first, fluxes,
         derivatives)`` (:class:`~inthydro.models.layout.Slots`): j (and v, T as the transport
-        needs them) forward, the fluxes forward, ∇v and ∇T inverse."""
+        needs them) forward, the fluxes forward, ∇v and ∇T inverse; ``energy = False`` (the
+        isothermal model): no T, no energy flux."""
         first, fluxes, deriv = Slots(), Slots(), Slots()
         first.add("j", d)
         if transport.viscous:
             first.add("v", d)
             deriv.add("Dv", d, d)
-        if transport.conducting:
+        if energy and transport.conducting:
             first.add("T")
             deriv.add("DT", d)
         fluxes.add("mom", d * (d + 1) // 2)
-        fluxes.add("energy", d)
+        if energy:
+            fluxes.add("energy", d)
         return first, fluxes, deriv
 
     @classmethod
-    def batch_fields(cls, d, transport):
+    def batch_fields(cls, d, transport, energy=True):
         """Fields in the transforms' workspaces (each a real array and its half spectrum):
         batches of the same size and direction share one."""
-        first, fluxes, deriv = cls.batches(d, transport)
+        first, fluxes, deriv = cls.batches(d, transport, energy)
         workspaces = {("forward", first.size), ("forward", fluxes.size),
-                      ("inverse", max(deriv.size, 1)), ("inverse", d + 2)}
+                      ("inverse", max(deriv.size, 1)), ("inverse", d + 2 if energy else d + 1)}
         return sum(n for _, n in workspaces)
 
     def __repr__(self):
@@ -111,9 +124,8 @@ class NavierStokesModel(FluidModel):
 
     def fft_count(self):
         """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call (see the class doc)."""
-        d = self.ndim
         return {"forward": self._first.size + self._fluxes.size,
-                "inverse": self._deriv.size + d + 2}
+                "inverse": self._deriv.size + self.state.size}
 
     def rhs(self, y):
         """Eqs. 7–9 at state ``y``; returns a new array of the same shape.
@@ -145,11 +157,12 @@ class NavierStokesModel(FluidModel):
         first, fin = self._first, self._bufs["first"][0]
         d = self.ndim
         np.copyto(first.view(fin, "j", sl), y[1:d + 1, sl])
-        if self._viscous or self._heat:
-            velocity_and_temperature(
-                self.eos, y[0, sl], y[1:d + 1, sl], y[d + 1, sl],
-                v=first.view(fin, "v", sl) if self._viscous else None,
-                T=first.view(fin, "T", sl) if self._heat else None)
+        if self._heat:
+            self.state.velocity_and_temperature(
+                self.eos, y[:, sl], v=first.view(fin, "v", sl) if self._viscous else None,
+                T=first.view(fin, "T", sl))
+        elif self._viscous:
+            np.divide(y[1:d + 1, sl], y[0, sl], out=first.view(fin, "v", sl))
 
     def _differentiate(self, sl):
         first, fout = self._first, self._bufs["first"][1]
@@ -163,15 +176,17 @@ class NavierStokesModel(FluidModel):
 
     def _flux(self, y, sl):
         """Slab of the fluxes ``j v + P 1 − Π`` and ``(e + P) v − Π·v − κ∇T`` (Eqs. 8, 9)."""
-        d, tr = self.ndim, self.transport
-        rho, j, e = y[0, sl], y[1:d + 1, sl], y[d + 1, sl]
+        d, tr, has_energy = self.ndim, self.transport, self.energy
+        rho, j = y[0, sl], y[1:d + 1, sl]
         # recovered again: in 2D the fluxes' batch is the first batch's workspace, overwritten here
-        v, T = velocity_and_temperature(self.eos, rho, j, e)
+        v, T = self.state.velocity_and_temperature(self.eos, y[:, sl])
         P = self.eos.pressure(rho, T)
         fluxes, xin = self._fluxes, self._bufs["fluxes"][0]
         deriv, din = self._deriv, self._bufs["deriv"][0]
-        mom, energy = fluxes.view(xin, "mom", sl), fluxes.view(xin, "energy", sl)
-        np.multiply(e + P, v, out=energy)
+        mom = fluxes.view(xin, "mom", sl)
+        if has_energy:
+            energy = fluxes.view(xin, "energy", sl)
+            np.multiply(y[d + 1, sl] + P, v, out=energy)
         if self._viscous:
             Dv = deriv.view(din, "Dv", sl)                            # Dv[a, b] = ∂_a v_b
             theta = np.trace(Dv)
@@ -179,7 +194,8 @@ class NavierStokesModel(FluidModel):
             Pi = eta * (Dv + np.swapaxes(Dv, 0, 1))
             for a in range(d):
                 Pi[a, a] += (zeta - (2.0 / 3.0) * eta) * theta
-            energy -= tensor_dot_vector(Pi, v)
+            if has_energy:
+                energy -= tensor_dot_vector(Pi, v)
         if self._heat:
             energy -= tr.kappa(rho, T) * deriv.view(din, "DT", sl)
         for n, (a, b) in enumerate(self._pairs):
@@ -202,4 +218,5 @@ class NavierStokesModel(FluidModel):
             for a in range(1, d):
                 out += ik[a] * mhat[self._index[a, b]]
             np.negative(out, out=out)
-        np.negative(dot(ik, self._fluxes.view(xout, "energy", sl)), out=tend[d + 1])
+        if self.energy:
+            np.negative(dot(ik, self._fluxes.view(xout, "energy", sl)), out=tend[d + 1])
