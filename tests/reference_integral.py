@@ -15,23 +15,26 @@ from __future__ import annotations
 import numpy as np
 
 from inthydro.models.base import FluidModel
+from inthydro.models.state import StateLayout
 
 
 class DirectIntegralModel(FluidModel):
-    """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``
-    (the state conversions are the package's; the right-hand side is written apart)."""
+    """Right-hand side ``d/dt (ρ, j, e)`` of Eqs. 10–12 for a state of shape ``(d+2, *grid.shape)``,
+    or ``d/dt (ρ, j)`` when ``isothermal`` (the state conversions are the package's; the
+    right-hand side is written apart)."""
 
-    def __init__(self, interpolant, eos, transport):
+    def __init__(self, interpolant, eos, transport, isothermal=None):
         self.interp = interpolant
         self.grid = interpolant.grid
-        self.eos = eos
-        self.transport = transport
+        self._state = StateLayout(self.grid.ndim, isothermal)
+        self.eos, self.transport = self._state.fluid(eos, transport)
 
     def rhs(self, y):
         """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18)."""
         I, d = self.interp, self.ndim
         rho, v, T = self.primitives(y)
-        j, e = y[1:d + 1], y[d + 1]
+        j = y[1:d + 1]
+        e = y[d + 1] if self.energy else 0.0 * rho
         grad = I.grad
         Dv = np.stack([grad(v[b]) for b in range(d)], axis=1)        # Dv[a, b] = I_a[v_b]
         theta = np.trace(Dv)                                           # θ = I_n[v_n]
@@ -70,7 +73,8 @@ class DirectIntegralModel(FluidModel):
         de += np.sum(zeta * v * grad_theta, axis=0) + theta * I.div(zeta * v)
         G = grad(T)
         de += kappa * I.div(G) + np.sum(G * grad(kappa), axis=0)
-        out[d + 1] = de
+        if self.energy:
+            out[d + 1] = de
         spectrum = I.forward(out)
         self.grid.remove_nyquist_modes(spectrum)
         return I.inverse(spectrum)

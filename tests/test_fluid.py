@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import inthydro
-from inthydro.fluid import IdealGas, PowerLaw, Transport, VanDerWaals
+from inthydro.fluid import IdealGas, Isothermal, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
 from inthydro.models import linear
 from inthydro.models.navier_stokes import NavierStokesModel
 
@@ -31,7 +31,13 @@ def test_separable_terms_rebuild_the_pressure():
     assert len(VanDerWaals(1.3, 1.4, b=0.2).pressure_terms) == 1
 
 
-@pytest.mark.parametrize("eos", [IdealGas(1.0, 5 / 3), VanDerWaals(1.0, 1.4, a=0.5, b=0.3)])
+TAIT = Tait(rest_density=1.2, sound_speed=3.0, exponent=7.0, background_pressure=0.4,
+            heat_capacity=2.5)
+LINEAR = LinearEOS(rest_density=0.9, sound_speed=10.0, background_pressure=0.3, heat_capacity=1.7)
+
+
+@pytest.mark.parametrize("eos", [IdealGas(1.0, 5 / 3), VanDerWaals(1.0, 1.4, a=0.5, b=0.3), TAIT,
+                                 LINEAR], ids=["ideal", "vdw", "tait", "linear"])
 def test_sound_speed_is_the_isentropic_derivative(eos):
     """c² = (∂P/∂ρ)_s, by following an adiabat numerically: d(u/ρ) = (P/ρ²) dρ."""
     from scipy.integrate import solve_ivp
@@ -123,3 +129,111 @@ def test_transverse_rate_is_the_reference_models_shear_damping():
     djy = model.rhs(y)[2]
     rate = 2 * np.mean(djy * np.cos(k * X)) / (rho0 * eps)
     assert rate == pytest.approx(linear.transverse_rate(k, rho0, eta), rel=1e-7)
+
+
+def test_barotropic_terms_rebuild_the_pressure():
+    """Tait ``B[(ρ/ρ0)^γ − 1] + p_b`` with ``B = ρ0 c0²/γ``, linear ``c0²(ρ − ρ0) + p_b``, and any
+    law held at T0: their terms rebuild P, the flags are identities (``g = c ρ + g_offset``,
+    the constant part of g), T(ρ, u) inverts u."""
+    rho = np.linspace(0.5, 1.6, 9)
+    T = np.linspace(0.5, 3.0, 9)
+    B = 1.2 * 9.0 / 7.0
+    np.testing.assert_allclose(TAIT.pressure(rho, T), B * ((rho / 1.2) ** 7 - 1) + 0.4,
+                               rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(LINEAR.pressure(rho, T), 100.0 * (rho - 0.9) + 0.3, rtol=1e-14,
+                               atol=1e-12)
+    vdw = VanDerWaals(1.3, 1.4, a=0.7, b=0.2)
+    for eos, want in [(Isothermal(IdealGas(1.3, 1.4), 0.8), 1.3 * 0.8 * rho),
+                      (Isothermal(vdw, 0.8), vdw.pressure(rho, 0.8)),
+                      (Isothermal(VanDerWaals(1.3, 1.4, a=0.7), 0.8), rho * 1.3 * 0.8 - 0.7 * rho**2),
+                      (Isothermal(LINEAR, 0.8), LINEAR.pressure(rho, 0.8))]:
+        np.testing.assert_allclose(eos.pressure(rho, T), want, rtol=1e-14, atol=1e-12)
+        assert eos.barotropic and len(eos.pressure_terms) == 1     # folded into one term
+    assert Isothermal(IdealGas(1.3), 0.8).pressure_terms[0].g_per_density == 1.3 * 0.8
+    assert Isothermal(vdw, 0.8).pressure_terms[0].g_per_density is None
+    for eos in (TAIT, LINEAR, Isothermal(LINEAR, 0.8), Isothermal(IdealGas(), 2.0)):
+        assert eos.barotropic and np.all(eos.dP_dT(rho, T) == 0)
+        for term in eos.pressure_terms:
+            assert term.h is None
+            np.testing.assert_array_equal(term.g(0 * rho), term.g_offset + 0 * rho)
+            if term.g_per_density is not None:
+                np.testing.assert_allclose(term.g(rho), term.g_per_density * rho + term.g_offset,
+                                           rtol=1e-15, atol=1e-13)
+    assert LINEAR.pressure_terms[0].g_per_density == 100.0
+    assert LINEAR.pressure_terms[0].g_offset == pytest.approx(0.3 - 0.9 * 100.0, rel=1e-15)
+    for eos in (TAIT, LINEAR):
+        np.testing.assert_allclose(eos.temperature(rho, eos.internal_energy(rho, T)), T,
+                                   rtol=1e-12, atol=0)
+        assert eos.specific_energy(eos.rest_density) == 0.0
+    assert Tait(1.2, 3.0, 1.0, 0.4).pressure(rho, T) == pytest.approx(
+        LinearEOS(1.2, 3.0, 0.4).pressure(rho, T), rel=1e-14)
+    with pytest.raises(ValueError, match="^sound_speed=-1"):
+        Tait(sound_speed=-1)
+    with pytest.raises(ValueError, match="^tait_exponent=0"):
+        Tait(exponent=0)
+
+
+@pytest.mark.parametrize("eos", [IdealGas(1.3, 1.4), VanDerWaals(1.0, 1.4, a=0.5, b=0.3), TAIT,
+                                 LINEAR, Tait(1.0, 2.0, 1.0, 0.0)],
+                         ids=["ideal", "vdw", "tait", "linear", "tait gamma=1"])
+def test_internal_energy_satisfies_the_first_law(eos):
+    """``(∂(u/ρ)/∂(1/ρ))_T = T (∂P/∂T)_ρ − P`` (from dF = −S dT − P dV): for a barotropic law
+    ``u = ρ c_v T + ρ ε(ρ)`` with ``ε = ∫ P/ρ² dρ`` gives ``−P``; a central difference in the
+    specific volume, at several states."""
+    for rho, T in [(0.8, 1.5), (1.1, 0.7), (1.4, 2.0)]:
+        V, h = 1.0 / rho, 1e-5 / rho
+        e = lambda V: eos.internal_energy(1.0 / V, T) * V          # noqa: E731
+        slope = (e(V + h) - e(V - h)) / (2 * h)
+        want = T * eos.dP_dT(rho, T) - eos.pressure(rho, T)
+        assert slope == pytest.approx(want, rel=1e-8, abs=1e-8 * abs(eos.pressure(rho, T)))
+
+
+@pytest.mark.parametrize("eos", [IdealGas(1.3, 1.4), VanDerWaals(1.0, 1.4, a=0.5, b=0.3), TAIT,
+                                 LINEAR], ids=["ideal", "vdw", "tait", "linear"])
+def test_isothermal_sound_speed_is_dP_drho_at_fixed_temperature(eos):
+    """``c_T² = (∂P/∂ρ)_T``: the closed forms against a central difference, and an isothermal
+    law's sound speed is it at T0 (for the barotropic laws the same as the adiabatic c)."""
+    rho, T0, h = np.array([0.7, 1.0, 1.3]), 1.7, 1e-5
+    numeric = (eos.pressure(rho + h, T0) - eos.pressure(rho - h, T0)) / (2 * h)
+    np.testing.assert_allclose(eos.dP_drho(rho, T0), numeric, rtol=1e-8)
+    iso = Isothermal(eos, T0)
+    np.testing.assert_allclose(iso.sound_speed(rho, 5.0) ** 2, numeric, rtol=1e-8)
+    if eos.barotropic:
+        np.testing.assert_allclose(eos.sound_speed_squared(rho, T0), numeric, rtol=1e-8)
+    assert TAIT.sound_speed(1.2, 1.0) == pytest.approx(3.0, rel=1e-15)
+    np.testing.assert_allclose(TAIT.sound_speed_squared(rho, T0), 9.0 * (rho / 1.2) ** 6,
+                               rtol=1e-14)
+
+
+def test_barotropic_and_isothermal_admitted_states():
+    """Tait admits every ρ > 0, a negative pressure included; a van der Waals fluid held at T0
+    is refused where ``c_T² = (∂P/∂ρ)_T ≤ 0`` — the whole spinodal, not only its deep part."""
+    rho = np.array([0.5, 1.0, 1.2])
+    assert TAIT.pressure(0.5, 1.0) < 0 and TAIT.violation(rho, 1.0 + 0 * rho) is None
+    vdw = VanDerWaals(1.0, 1.4, a=3.0, b=0.2)
+    assert vdw.sound_speed_squared(1.0, 3.0) > 0 > vdw.dP_drho(1.0, 3.0)   # -1.3125
+    what, index = Isothermal(vdw, 3.0).violation(np.array([0.1, 1.0]), np.ones(2))
+    assert index == (1,) and what == "c^2 = -1.3125 (no real sound speed)"
+    what, index = Isothermal(vdw, 3.0).violation(np.array([0.1, 5.0]), np.ones(2))
+    assert index == (1,) and "excluded volume" in what
+
+
+def test_isothermal_and_barotropic_linear_modes():
+    """The 2×2 isothermal block has ``λ = −Γk² ± i k √(c_T² − Γ²k²)``, ``Γ = ν_l/2``; with the
+    energy equation a barotropic law decouples δT (``λ = −κk²/(ρ0 c_v)``) and keeps the same
+    sound; for the ideal gas eos_longitudinal_matrix is longitudinal_matrix."""
+    k, rho0, c2, eta, zeta = 2.3, 1.2, 9.0, 0.05, 0.02
+    gam = (4 / 3 * eta + zeta) / (2 * rho0)
+    lam = np.linalg.eigvals(linear.isothermal_matrix(k, rho0, c2, eta, zeta))
+    root = k * np.sqrt(c2 - gam**2 * k**2)
+    np.testing.assert_allclose(np.sort_complex(lam), [-gam * k**2 - 1j * root, -gam * k**2 + 1j * root],
+                               rtol=1e-13)
+    M = linear.eos_longitudinal_matrix(k, TAIT, rho0, 0.9, eta, zeta, 0.07)
+    lam3 = np.sort_complex(np.linalg.eigvals(M))
+    heat = lam3[np.abs(lam3.imag) < 1e-12]
+    assert heat.real == pytest.approx([-0.07 * k**2 / (rho0 * TAIT.cv)], rel=1e-13)
+    np.testing.assert_allclose(np.sort_complex(lam3[np.abs(lam3.imag) >= 1e-12]),
+                               np.sort_complex(lam), rtol=1e-13)
+    ideal = linear.eos_longitudinal_matrix(k, IdealGas(1.3, 1.4), rho0, 0.9, eta, zeta, 0.07)
+    np.testing.assert_allclose(ideal, linear.longitudinal_matrix(k, rho0, 0.9, 1.3, 1.4, eta, zeta,
+                                                                 0.07), rtol=1e-15)
