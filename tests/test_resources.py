@@ -8,7 +8,7 @@ import pytest
 
 from inthydro.cases import resolve
 from inthydro.cases.resources import bytes_per_point, frame_count
-from inthydro.fluid import IdealGas, Transport, VanDerWaals
+from inthydro.fluid import IdealGas, Isothermal, Tait, Transport, VanDerWaals
 from inthydro.models.integral import BatchLayout
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.simulation import output_times
@@ -44,6 +44,13 @@ CONFIGS = {
         {"grid": {"shape": [48, 48, 48]}, "kernel": {"name": "gaussian", "r0": 0.3},
          "fluid": {"viscosity": 0.01, "conductivity": 0.01, "temperature_exponent": 0.7}},
         lambda: BatchLayout(3, IdealGas(), Transport(0.01, 0, 0.01, 0.7)).fields()),
+    "integral 2D isothermal tait, rho-dependent eta": (
+        {"grid": {"shape": [384, 384]}, "kernel": {"name": "gaussian", "r0": 0.3},
+         "model": {"energy": False},
+         "fluid": {"eos": "tait", "sound_speed": 3.0, "viscosity": 0.01, "density_exponent": 1.0}},
+        lambda: BatchLayout(2, Isothermal(Tait(1.0, 3.0), 1.0),
+                            Transport(0.01, density_exponent=1.0), energy=False).fields(),
+        3),
     "navier-stokes 3D": (
         {"grid": {"shape": [48, 48, 48]}, "model": {"equations": "navier-stokes"},
          "fluid": {"viscosity": 0.01, "conductivity": 0.01}},
@@ -53,7 +60,7 @@ CONFIGS = {
 
 @pytest.mark.parametrize("name", CONFIGS)
 def test_the_estimate_bounds_the_measured_peak(name):
-    raw, fields = CONFIGS[name]
+    raw, fields, *state = CONFIGS[name]
     raw = dict(raw, initial={"type": "taylor_green", "amplitude": 0.3}, time={"t_end": 1.0, "dt": 1e-4})
     case = resolve(raw)
     shape = case["grid"]["shape"]
@@ -63,7 +70,7 @@ def test_the_estimate_bounds_the_measured_peak(name):
     run = subprocess.run([sys.executable, "-c", PEAK, json.dumps(raw)], capture_output=True,
                          text=True, check=True)
     measured = int(run.stdout) / points
-    estimate = bytes_per_point(len(shape), fields())
+    estimate = bytes_per_point(len(shape), fields(), *state)
     assert measured <= estimate <= 1.4 * measured, (measured, estimate)
 
 
