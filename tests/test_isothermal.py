@@ -328,3 +328,19 @@ def test_barotropic_background_from_the_pressure():
     run = build(resolve(raw))
     assert run.model.state.temperature == pytest.approx(2.0, rel=1e-14)
     np.testing.assert_allclose(run.state[0], 1.0, rtol=1e-14)
+
+
+def test_a_restart_file_without_the_new_keys_reads_them_as_their_defaults():
+    """A file written before ``model.energy`` and the barotropic keys existed continues as the
+    defaults (energy on, ...); a case that sets one otherwise is refused naming it."""
+    from inthydro.cases import resolve
+    from inthydro.driver import check_restart_case
+
+    new = resolve({"grid": {"shape": [8]}, "initial": {"type": "uniform"}, "time": {"t_end": 1.0}})
+    new_keys = {"energy", "rest_density", "sound_speed", "tait_exponent", "background_pressure",
+                "heat_capacity"}
+    old = {s: {k: v for k, v in e.items() if k not in new_keys} for s, e in new.items()}
+    check_restart_case(old, new)
+    new["model"]["energy"] = False
+    with pytest.raises(ValueError, match="^model.energy=False: differs from the restart file's True"):
+        check_restart_case(old, new)

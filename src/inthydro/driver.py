@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ._checks import writable_path
-from .cases import build, load
+from .cases import SCHEMA, build, load
 from .cases.resources import check_disk
 from .diagnostics import diagnostics
 from .io import FrameWriter, read_restart
@@ -22,12 +22,17 @@ RESTART_MAY_CHANGE = {("time", "t_end"), ("model", "backend")} | {
 
 
 def check_restart_case(old, new):
-    """Raise ValueError naming the first key in which ``new`` departs from the file's ``old``."""
+    """Raise ValueError naming the first key in which ``new`` departs from the file's ``old``.
+    A key the file does not record (written before the key existed) stands for its default."""
     for section in new:
         for key, value in new[section].items():
             if (section, key) in RESTART_MAY_CHANGE:
                 continue
-            before = old.get(section, {}).get(key, "(absent)")
+            default = SCHEMA.get(section, {}).get(key, (None,))[0]
+            if isinstance(default, (bool, int, float, str)):
+                before = old.get(section, {}).get(key, default)
+            else:
+                before = old.get(section, {}).get(key, "(absent)")
             if before != value:
                 raise ValueError(f"{section}.{key}={value!r}: differs from the restart file's "
                                  f"{before!r} (a restart may change only time.t_end, model.backend and "
