@@ -226,6 +226,12 @@ def test_registry_and_guesses(tmp_path, rng):
 
 # ---------------------------------------------------------------- bad input
 
+def test_integer_positions_are_numbers(tmp_path):
+    (tmp_path / "a.csv").write_text("id,x,y\n1,0,2\n2,1,3\n")
+    ds = read_snapshot(tmp_path / "a.csv")
+    assert ds.x.dtype == np.float64 and ds.id.dtype == np.int64 and ds.attrs["ndim"] == 2
+
+
 def test_missing_position_columns(tmp_path):
     (tmp_path / "a.csv").write_text("vx,rho\n1,2\n")
     msg = one_line_error("missing position column", read_snapshot, tmp_path / "a.csv")
@@ -259,11 +265,13 @@ def test_mismatched_dimension(tmp_path):
     one_line_error("Points have 2 components", read_snapshot, tmp_path / "b.vtp")
 
 
-def test_unknown_format():
+def test_unknown_format(tmp_path):
     msg = one_line_error("format='lamps': unknown", read_snapshot, LAMMPS, format="lamps")
     assert "did you mean 'lammps'" in msg
     one_line_error("format='vtk': unknown", write_snapshot, read_snapshot(LAMMPS),
-                   "/tmp/never_written.vtk", "vtk")
+                   tmp_path / "a.vtk", "vtk")
+    one_line_error("cannot tell the format from the extension '.vtk'", read_snapshot,
+                   shutil.copy(VTP_ASCII, tmp_path / "b.vtk"))
 
 
 @pytest.mark.parametrize("fixture, keep, match", [
@@ -275,7 +283,7 @@ def test_unknown_format():
 def test_truncated_files(fixture, keep, match, tmp_path):
     path = tmp_path / fixture.name
     path.write_bytes(fixture.read_bytes()[:keep])
-    one_line_error(match, read_snapshot, path, allow_pickle=True if path.suffix == ".npz" else False)
+    one_line_error(match, read_snapshot, path, allow_pickle=True)   # a permission: moot elsewhere
 
 
 def test_not_a_snapshot(tmp_path):

@@ -109,10 +109,12 @@ def read_snapshot(path, format=None, *, columns=None, allow_pickle=False, array=
         fail(path, "no such file" if not os.path.exists(path) else "not a file")
     name = guess_format(path) if format is None else format
     fmt = _format(name, path)
-    given = {"allow_pickle": allow_pickle or None, "array": array, "step": step, "time": time}
+    given = {"array": array, "step": step, "time": time}
     stray = [k for k, v in given.items() if v is not None and k not in fmt.options]
     if stray:
         fail(path, f"{stray[0]}={given[stray[0]]!r}: format {name!r} takes no {stray[0]}")
+    if "allow_pickle" in fmt.options:        # a permission, not a choice: ignored where moot
+        given["allow_pickle"] = allow_pickle
     if columns is not None and not isinstance(columns, dict):
         fail(path, f"columns={columns!r}: must be a mapping {{ours: theirs}}")
     options = {k: v for k, v in given.items() if v is not None}

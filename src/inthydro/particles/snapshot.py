@@ -29,6 +29,8 @@ POSITIONS = ("x", "y", "z")
 VELOCITIES = ("vx", "vy", "vz")
 #: our names, in the order a snapshot lists them; other columns follow in the file's order
 VOCABULARY = POSITIONS + VELOCITIES + ("rho", "p", "T", "m", "h", "id", "type")
+#: ours that are real numbers, whatever a file wrote them as (a CSV's "1" is x = 1.0)
+QUANTITIES = POSITIONS + VELOCITIES + ("rho", "p", "T", "m", "h")
 
 
 @dataclass
@@ -85,7 +87,7 @@ def _as_column(name, values, source):
     if values.ndim != 1:
         fail(source, f"column {name!r} has shape {values.shape}: a snapshot's columns are 1-D, "
                      "one value per particle (mismatched dimension)")
-    if values.dtype.kind == "f":
+    if values.dtype.kind == "f" or (name in QUANTITIES and values.dtype.kind in "iu"):
         return values.astype(np.float64, copy=False)
     if values.dtype.kind in "iu":
         return values
