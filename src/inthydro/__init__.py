@@ -7,11 +7,14 @@ Public API::
     kernel(name, r0)                        a radial kernel f, W, fhat, moments (Eqs. 1-6, 30-32)
     kernels()                               the kernel names
     Interpolant(grid, kernel, quadrature)   I[A] = grad(f * A): grad, div, div_tensor (Eq. 1)
+    sample(run, points, time=None)          a run's fields at arbitrary points (docs/theory.md §11)
 
 and, by module: ``fluid`` (separable equations of state, transport laws), ``models.integral``
 (Eqs. 10-12), ``models.navier_stokes`` (the reference, Eqs. 7-9), ``models.linear`` (exact
 linear modes), ``simulation`` (marching), ``cases`` (case files), ``io`` (netCDF, plots),
-``study`` (convergence sweeps); the command line is ``inthydro run | plot | converge | kernels``.
+``study`` (convergence sweeps), ``particles`` (snapshots of particle codes: read, write, start,
+compare); the command line is ``inthydro run | plot | converge | kernels | sample | compare |
+particles``.
 """
 from importlib.metadata import PackageNotFoundError, version as _version
 
@@ -26,4 +29,12 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
 __all__ = ["Grid", "Kernel", "kernel", "kernels", "Interpolant", "backends", "make_transforms",
-           "__version__"]
+           "sample", "__version__"]
+
+
+def __getattr__(name):
+    """``inthydro.sample``, imported when first asked for (it brings xarray and finufft)."""
+    if name == "sample":
+        from .particles.sample import sample
+        return sample
+    raise AttributeError(f"module 'inthydro' has no attribute {name!r}")

@@ -74,5 +74,5 @@ def particle_state(run, spacing, layout="lattice", jitter=0.0, seed=0, smoothing
         out["h"] = ("particle", np.full(pos.shape[0], float(smoothing_length)))
     out.attrs.update(time=0.0, ndim=grid.ndim, spacing=float(spacing), layout=layout,
                      jitter=float(jitter), seed=int(seed), volume=volume,
-                     box=list(grid.length))
+                     box_lo=[0.0] * grid.ndim, box_hi=list(grid.length))
     return out
