@@ -105,6 +105,17 @@ def test_closed_values_from_the_paper_and_literature():
                                atol=1e-14)
     np.testing.assert_allclose(inthydro.kernel("quintic-spline", 1.0).fhat(kap, 1),
                                sinc(kap / 6) ** 6, atol=1e-14)
+    # Lucy (1977): (1 + 3q)(1 - q)^3 normalized by 5/4, 5/π, 105/(16π) (the constants of LAMMPS's
+    # SPH package); ⟨q²⟩ = 1/7, 5/28, 1/4 by Beta integrals, so c2 = 1/21, 5/112, 1/24; in 1D it is
+    # Wendland's ψ_{1,1}, the 1D wendland-c2
+    lucy = inthydro.kernel("lucy", R0)
+    for d, norm, c2 in ((1, 5 / 4, 1 / 21), (2, 5 / math.pi, 5 / 112), (3, 105 / (16 * math.pi), 1 / 24)):
+        q = np.array([0.0, 0.2, 0.55, 0.9, 1.0, 1.3])
+        exact = np.where(q < 1, norm * (1 + 3 * q) * (1 - q) ** 3, 0.0) / R0**d
+        np.testing.assert_allclose(lucy.f(q * R0, d), exact, rtol=1e-14, atol=0)
+        assert lucy.c2(d) == pytest.approx(c2, rel=1e-14)
+    np.testing.assert_allclose(inthydro.kernel("lucy", 1.0).fhat(kap, 1),
+                               inthydro.kernel("wendland-c2", 1.0).fhat(kap, 1), atol=1e-15)
     # Wendland's dimension walk: ψ_{1,k+1} is the 'montée' of ψ_{3,k}, so their 1D and 3D
     # transforms coincide: C4 in 1D ≡ C2 in 3D and C6 in 1D ≡ C4 in 3D
     for lo, hi in (("wendland-c4", "wendland-c2"), ("wendland-c6", "wendland-c4")):
@@ -121,6 +132,14 @@ def test_zeros_and_negative_lobes():
     for name in ("gaussian", "exponential", "wendland-c2", "wendland-c4", "wendland-c6"):
         for d in DIMS:  # positive definite: f̂ > 0
             assert inthydro.kernel(name, 1.0).fhat_zero(d) == (None, None, None), (name, d)
+    # Lucy's kernel is ψ_{1,1}: positive definite in 1D only; in 2D and 3D f̂ changes sign
+    lucy = inthydro.kernel("lucy", 1.0)
+    assert lucy.fhat_zero(1) == (None, None, None)
+    for d in (2, 3):
+        zero, tol, lobe = lucy.fhat_zero(d)
+        assert lucy.fhat(zero, d) == pytest.approx(0.0, abs=1e-12) and tol == 1e-12 and lobe[1] < 0
+        assert lucy.fhat(zero - 0.05, d) > 0 > lucy.fhat(zero + 0.05, d)
+        assert f"{zero:.{2 if d == 2 else 3}f}" == {2: "15.79", 3: "9.558"}[d]   # docs/theory.md §2
 
 
 def test_spectral_kernel_is_the_exact_gradient_limit():

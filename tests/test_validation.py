@@ -117,7 +117,7 @@ REFUSED = [
      "model.backend='fftw': must be one of numpy, pyfftw, scipy (did you mean 'pyfftw'?)"),
     (("name = \"gaussian\"", "name = \"gausian\""),
      "kernel.name='gausian': must be one of exponential, gaussian, cubic-spline, quintic-spline, "
-     "wendland-c2, wendland-c4, wendland-c6, spectral (did you mean 'gaussian'?)"),
+     "wendland-c2, wendland-c4, wendland-c6, lucy, spectral (did you mean 'gaussian'?)"),
 ]
 
 

@@ -1,5 +1,5 @@
-"""The kernel library: exponential (the paper's Eqs. 30–32), Gaussian, the SPH spline and
-Wendland kernels, and the spectral limit.
+"""The kernel library: exponential (the paper's Eqs. 30–32), Gaussian, the SPH spline,
+Wendland and Lucy kernels, and the spectral limit.
 
 Conventions (docs/theory.md §2): for the exponential and Gaussian kernels r0 is the decay length;
 for compact kernels r0 is the support radius, ``f = 0`` for ``r >= r0``.
@@ -237,6 +237,23 @@ class WendlandC4(Wendland):
 class WendlandC6(Wendland):
     name = "wendland-c6"
     forms = {1: (7, [1.0, 7.0, 19.0, 21.0]), 3: (8, [1.0, 8.0, 25.0, 32.0])}
+
+
+@register_kernel
+class Lucy(PiecewisePolynomial):
+    """Lucy's kernel (Lucy 1977, AJ 82, 1013, Eq. 13): the profile ``(1 + 3q)(1 - q)³`` on
+    ``q = r/r0 < 1`` in every dimension, r0 the support radius; ``f = 5/(4 r0)``, ``5/(π r0²)``,
+    ``105/(16π r0³)`` times the profile in 1D, 2D, 3D.  The kernel of LAMMPS's SPH and SDPD
+    packages, where the pair coefficient ``h`` is r0 (docs/theory.md §2).
+
+    In 1D it is Wendland's ψ_{1,1}, our ``wendland-c2`` there; in 2D and 3D it is not positive
+    definite (``wendland-c2`` uses ``(1 - q)⁴(1 + 4q)`` there)."""
+
+    name = "lucy"
+
+    def _pieces(self, d):
+        # (1 + 3q)(1 - q)^3 with q = 1 + s: (4 + 3s)(-s)^3
+        return [(0.0, 1.0, Polynomial([4.0, 3.0]) * Polynomial([0.0, -1.0]) ** 3)]
 
 
 @register_kernel
