@@ -16,7 +16,7 @@ from ..interpolant import Interpolant
 from ..models.integral import BatchLayout, IntegralModel
 from ..models.navier_stokes import NavierStokesModel
 from ..simulation import Simulation, output_times
-from ..smoothing import kernel
+from ..smoothing import conventions, kernel
 from .initial import INITIAL
 from .resources import check_frames, check_memory, check_steps
 
@@ -66,7 +66,7 @@ class Run:
 def build(case):
     """The :class:`Run` of a resolved case (see :mod:`inthydro.cases.schema`).  Defaults that
     depend on other keys are written into ``case``: ``time.cfl = 0.5`` when no ``dt`` is given,
-    ``output.every = t_end``.
+    ``output.every = t_end``, ``kernel.r0`` from ``kernel.h`` in ``kernel.convention``.
 
     Everything that can be checked from the case is checked before any array is allocated: the
     number of frames and the memory of the run (:mod:`.resources`), a kernel wider than half the
@@ -88,8 +88,9 @@ def build(case):
         raise ValueError(f"fluid.b={fc['b']!r}: b * initial.density must be < 1 (van der Waals)")
     integral = mc["equations"] == "integral"
     if integral:
+        name = _our_kernel(kc, grid.ndim)
         with _section("kernel"):
-            ker = _kernel(kc, grid)
+            ker = _kernel(kc, name, grid)
         fields = BatchLayout(grid.ndim, eos, transport).fields(mc["dealias"])
     else:
         fields = NavierStokesModel.batch_fields(grid.ndim, transport)
@@ -114,17 +115,30 @@ def build(case):
     return Run(case, grid, model, simulation, state, output_times(tc["t_end"], every), memory)
 
 
-def _kernel(kc, grid):
-    """The case's kernel, refused when it is wider than half the box (it would reach its own
-    periodic images), with a warning when it removes most of the box's longest wave or when
-    the lattice quadrature samples it on fewer than one point per r0 (Eq. 45)."""
+def _our_kernel(kc, ndim):
+    """Our name for the case's ``kernel.name`` in ``kernel.convention``; given ``kernel.h``,
+    the r0 it maps to is written into the case (recorded as ``kernel_r0``), as given
+    ``kernel.r0`` is (:mod:`inthydro.smoothing.conventions`)."""
+    if "h" in kc:
+        name, r0 = conventions.resolve(kc["convention"], kc["name"], kc["h"], ndim)
+        kc.setdefault("r0", r0)
+        return name
+    return conventions.entry(kc["convention"], kc["name"], ndim).kernel
+
+
+def _kernel(kc, name, grid):
+    """The case's kernel, our ``name`` with ``kernel.r0``, refused when it is wider than half
+    the box (it would reach its own periodic images), with a warning when it removes most of the
+    box's longest wave or when the lattice quadrature samples it on fewer than one point per r0
+    (Eq. 45)."""
     if "r0" not in kc:
-        raise ValueError("r0: missing (required for model.equations='integral')")
+        raise ValueError("r0: missing (give kernel.r0 or kernel.h; required for "
+                         "model.equations='integral')")
     r0, half = kc["r0"], 0.5 * min(grid.length)
     if r0 >= half:
         raise ValueError(f"r0={r0!r}: the kernel is wider than half the box ({half:.6g}): it "
                          "reaches its own periodic images, and the flow is smoothed away")
-    ker = kernel(kc["name"], r0)
+    ker = kernel(name, r0)
     k_box = 2 * math.pi / max(grid.length)
     kept = float(ker.fhat(k_box, grid.ndim))
     if kept < 0.5:

@@ -114,9 +114,23 @@ def _backend(key, value):
     return value if _str(key, value) == "" else _choice(*sorted(_REGISTRY))(key, value)
 
 
-def _kernel_name(key, value):
-    from ..smoothing import kernel_names
-    return _choice(*kernel_names())(key, value)
+def _convention(key, value):
+    from ..smoothing.conventions import CONVENTIONS
+    return _choice(*CONVENTIONS)(key, value)
+
+
+def _check_kernel(kc, ndim):
+    """``kernel.name`` in ``kernel.convention`` and ``ndim`` dimensions, and one width: ``r0``
+    (ours) or ``h`` (the code's smoothing length, from which r0 is derived).  Both may be given
+    only as a run records them, r0 the one h gives."""
+    from ..smoothing.conventions import entry
+    conv, code = kc["convention"], entry(kc["convention"], kc["name"], ndim)
+    if "h" in kc and "r0" in kc and kc["r0"] != code.factor * kc["h"]:
+        raise ValueError(f"kernel.r0={kc['r0']!r}, kernel.h={kc['h']!r}: give one of them, not "
+                         f"both (h gives r0 = {code.factor * kc['h']!r})")
+    if "r0" in kc and "h" not in kc and conv != "inthydro":
+        raise ValueError(f"kernel.r0={kc['r0']!r}: kernel.convention={conv!r} takes kernel.h, the "
+                         f"code's smoothing length (r0 = {code.factor:g} h is derived from it)")
 
 
 def _initial_type(key, value):
@@ -129,7 +143,8 @@ TWO_PI = 2.0 * math.pi
 #: section -> key -> (default, converter); every converter names the key and the value it rejects
 SCHEMA = {
     "grid": {"shape": (REQUIRED, _shape), "length": ([TWO_PI], _lengths)},
-    "kernel": {"name": ("exponential", _kernel_name), "r0": (OPTIONAL, _positive),
+    "kernel": {"name": ("exponential", _str), "convention": ("inthydro", _convention),
+               "r0": (OPTIONAL, _positive), "h": (OPTIONAL, _positive),
                "quadrature": ("continuum", _choice(*QUADRATURES)),
                "weight": ("volume", _choice(*WEIGHTS))},
     "model": {"equations": ("integral", _choice("integral", "navier-stokes")),
@@ -186,7 +201,7 @@ def read(path):
 DERIVED = {f"{c}_{x}_exponent": f"{x}_exponent" for c in COEFFICIENTS for x in ("temperature", "density")}
 
 #: keys of which a case gives at most one; overriding one drops the other from the file
-EXCLUSIVE = {("time", "dt"): "cfl", ("time", "cfl"): "dt"}
+EXCLUSIVE = {("time", "dt"): "cfl", ("time", "cfl"): "dt", ("kernel", "r0"): "h", ("kernel", "h"): "r0"}
 
 
 def resolve(raw, overrides=()):
@@ -225,6 +240,7 @@ def resolve(raw, overrides=()):
                 out[key] = list(default) if isinstance(default, list) else default
     for key, shared in DERIVED.items():
         resolved["fluid"].setdefault(key, resolved["fluid"][shared])
+    _check_kernel(resolved["kernel"], len(resolved["grid"]["shape"]))
     return resolved
 
 

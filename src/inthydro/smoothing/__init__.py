@@ -3,3 +3,4 @@
 from .base import Kernel, kernel, kernel_names, register_kernel, sphere_measure  # noqa: F401
 from . import library  # noqa: F401  (registers the kernels)
 from .profile import ProfileKernel  # noqa: F401
+from . import conventions  # noqa: F401  (the particle codes' kernels: h -> r0)

@@ -20,6 +20,7 @@ from .._checks import figure_path, writable_path
 from ..cases import build, dumps, load, parse_set, resolve
 from ..cases.resources import available_memory, size
 from ..fft import available_cores
+from ..smoothing import conventions
 from ..io.netcdf import STUDY_SOURCE as SOURCE
 from .fit import add_orders
 from .references import analytic_state, check_reference, resample
@@ -94,6 +95,17 @@ def _check_outputs(out, plot, resume, overwrite):
     return cache
 
 
+def _in_our_terms(kc, ndim):
+    """The case's kernel stated as ours (convention ``inthydro``, our name, r0): a sweep's
+    ``--r0`` and ``--kernel`` are ours, whatever convention the case file is written in."""
+    if kc["convention"] != "inthydro" or "h" in kc:
+        if "h" in kc:
+            kc["name"], kc["r0"] = conventions.resolve(kc["convention"], kc["name"], kc.pop("h"), ndim)
+        else:
+            kc["name"] = conventions.entry(kc["convention"], kc["name"], ndim).kernel
+        kc["convention"] = "inthydro"
+
+
 def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference="navier-stokes",
              overrides=(), out=None, plot=None, resume=False, overwrite=False, workers=None,
              log=None):
@@ -106,7 +118,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
 
     base, _ = load(case_path, overrides)
     swept = {("model", "equations"): f"integral runs against reference={reference!r}",
-             ("kernel", "r0"): "--r0"}
+             ("kernel", "r0"): "--r0", ("kernel", "h"): "--r0"}
     swept.update({key: option for key, option, given in (
         (("kernel", "name"), "--kernel", kernels), (("kernel", "quadrature"), "--quadrature", quadratures),
         (("grid", "shape"), "--n", ns)) if given})
@@ -114,6 +126,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
     check_reference(reference, base)
     cache = _check_outputs(out, plot, resume, overwrite)
     d = len(base["grid"]["shape"])
+    _in_our_terms(base["kernel"], d)
     r0s = sorted(_distinct("r0", r0s), reverse=True)
     if any(not (isinstance(r, (int, float)) and math.isfinite(r) and r > 0) for r in r0s):
         raise ValueError(f"r0={r0s!r}: every r0 must be a finite number > 0")
