@@ -125,9 +125,7 @@ def _pysph_gaussian(r, h, d):   # Gaussian.kernel: (1/sqrt(pi))^d exp(-q^2) h^-d
 
 PYSPH = (
     CodeKernel(("CubicSpline",), "cubic-spline", 2.0, (1, 2, 3), _pysph_cubic),
-    CodeKernel(("QuinticSpline",), "quintic-spline", 3.0, (1, 2, 3), _pysph_quintic,
-               scale={3: 359.0 / 360.0},
-               note="3D normalisation 1/(120 pi h^3) where the M6 spline needs 3/(359 pi h^3)"),
+    CodeKernel(("QuinticSpline",), "quintic-spline", 3.0, (1, 2, 3), _pysph_quintic),
     CodeKernel(("WendlandQuinticC2_1D",), "wendland-c2", 2.0, (1,),
                _pysph_wendland({1: 5.0 / 8.0}, lambda q: (1 - 0.5 * q) ** 3 * (1.5 * q + 1))),
     CodeKernel(("WendlandQuintic",), "wendland-c2", 2.0, (2, 3),
@@ -147,8 +145,7 @@ PYSPH = (
     CodeKernel(("Gaussian",), "gaussian", 1.0, (1, 2, 3), _pysph_gaussian, cutoff=3.0,
                # the mass of the untruncated gaussian inside r = 3h: P(d/2, 9)
                integral={d: float(special.gammainc(d / 2, 9.0)) for d in DIMENSIONS},
-               note="truncated at 3h, normalised as the untruncated one: integral P(d/2, 9) "
-                    "= erf 3, 1 - e^-9, erf 3 - 6 e^-9/sqrt(pi)"),
+               note="truncated at 3h, normalised as the untruncated gaussian: integral P(d/2, 9)"),
 )
 
 
