@@ -105,7 +105,15 @@ def test_dispersion_peaks_zeros_and_lobes(results):
         assert np.isnan(ds.first_zero.sel(kernel=positive)).all()
         assert np.isnan(ds.lobe_min.sel(kernel=positive)).all()
         frozen = ds.grid_has_frozen_mode
-        assert frozen.sel(r0_over_dx=[1.0, 2.0]).sum() == 0           # none at r0/dx <= 2
+        # none at r0/dx <= 2 but Lucy's in 3D, whose f̂ changes sign at 9.558 < 2√3 π
+        assert frozen.drop_sel(kernel="lucy").sel(r0_over_dx=[1.0, 2.0]).sum() == 0
+        for d, expected in ((1, [0, 0, 0, 0]), (2, [0, 0, 1, 1]), (3, [0, 1, 1, 1])):
+            assert list(frozen.sel(kernel="lucy", d=d).values) == expected, d
+        assert printed(float(ds.first_zero.sel(kernel="lucy", d=2)), "15.79")
+        assert printed(float(ds.first_zero.sel(kernel="lucy", d=3)), "9.558")
+        assert printed(float(ds.lobe_min.sel(kernel="lucy", d=3)), "-1.7e-3")
+        assert printed(float(ds.lobe_at.sel(kernel="lucy", d=3)), "10.23")
+        assert printed(float(ds.grid_max_kr0.sel(d=3, r0_over_dx=2.0)), "10.88")
         for kernel in ("cubic-spline", "quintic-spline"):
             assert list(frozen.sel(kernel=kernel, d=1).values) == [0, 0, 0, 1]
             for d in (2, 3):
@@ -119,7 +127,8 @@ def test_r0_convergence_orders_and_the_c2_constant(results):
         tg, kh = ds.sel(flow="taylor_green"), ds.sel(flow="kelvin_helmholtz")
         orders = dict(zip(tg.kernel.values, tg["order_r0_l2_vx"].values))
         assert printed(orders["exponential"], "1.905") and printed(orders["gaussian"], "1.996")
-        for kernel in ("cubic-spline", "quintic-spline", "wendland-c2", "wendland-c4", "wendland-c6"):
+        for kernel in ("cubic-spline", "quintic-spline", "wendland-c2", "wendland-c4", "wendland-c6",
+                       "lucy"):
             assert printed(orders[kernel], "2.001"), kernel
         q = tg["cells_per_r0"].values
         assert printed(q[0], "1.02") and printed(q[-1], "0.13")
@@ -127,8 +136,10 @@ def test_r0_convergence_orders_and_the_c2_constant(results):
         assert printed(scaled.min(), "0.0742") and printed(scaled.max(), "0.0745")
         assert scaled.max() / scaled.min() - 1 < 0.003 + 0.0005
         kh_orders = kh["order_r0_l2_vx"].values
-        assert printed(kh_orders.min(), "1.945") and printed(kh_orders.max(), "1.989")
-        assert kh_orders.argmin() == 0 and kh_orders.argmax() == 1       # exponential, gaussian
+        assert printed(kh_orders.min(), "1.945") and printed(kh_orders.max(), "1.990")
+        assert kh.kernel.values[kh_orders.argmin()] == "exponential"
+        assert kh.kernel.values[kh_orders.argmax()] == "lucy"
+        assert len(kh.kernel) == 8    # "all eight kernels"
         q = kh["cells_per_r0"].values
         assert printed(q[0], "0.64") and printed(q[-1], "0.08")
         at = kh["scaled_error"].isel(r0_index=2).values

@@ -217,3 +217,18 @@ def test_h_on_the_command_line_records_r0_and_restarts(tmp_path, capsys):
     assert main([*ours, "--restart", str(out), "--set", "time.t_end=0.4"]) == 2
     assert "kernel.name='cubic-spline': differs from the restart file's 'CubicSpline'" in \
         capsys.readouterr().err
+
+
+def test_a_study_states_the_cases_kernel_in_our_terms():
+    """A convergence study sweeps our r0 and our kernels: a case written in a code's convention
+    is restated as ours before the sweep (the same kernel, the same r0)."""
+    from inthydro.study.sweep import _in_our_terms
+    for given in ({"name": "WendlandQuintic", "convention": "pysph", "h": 0.05},
+                  {"name": "WendlandQuintic", "convention": "pysph", "h": 0.05, "r0": 0.1}):
+        kc = dict(given, quadrature="continuum")
+        _in_our_terms(kc, 2)
+        assert kc == {"name": "wendland-c2", "convention": "inthydro", "r0": 0.1,
+                      "quadrature": "continuum"}
+    kc = {"name": "gaussian", "convention": "inthydro", "r0": 0.2}
+    _in_our_terms(kc, 2)
+    assert kc == {"name": "gaussian", "convention": "inthydro", "r0": 0.2}

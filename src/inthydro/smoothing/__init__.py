@@ -1,5 +1,6 @@
 """Radial smoothing kernels ``f``, ``W = -f'``, their moments and Fourier transforms (Eqs. 1–6,
-30–32).  Importing this package registers the library's kernels."""
+30–32), and (``conventions``) the particle codes' kernels and smoothing lengths mapped to ours.
+Importing this package registers the library's kernels."""
 from .base import Kernel, kernel, kernel_names, register_kernel, sphere_measure  # noqa: F401
 from . import library  # noqa: F401  (registers the kernels)
 from .profile import ProfileKernel  # noqa: F401
