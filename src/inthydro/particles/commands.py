@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 
 from .._checks import writable_path
 
@@ -122,14 +123,23 @@ def _cmd_particles(args):
 
 def _smoothing_length(case, args):
     """h of the case's kernel in the convention of ``--convention``, else of the output format's
-    code, else of the case's own convention; None for a run without a kernel (navier-stokes)."""
-    from ..smoothing.conventions import smoothing_length
+    code, else of the case's own; None for a run without a kernel (navier-stokes), and, with a
+    warning, when the format's code has no such kernel (``--convention`` given: an error)."""
+    from ..smoothing.conventions import entry, smoothing_length
 
-    kc = case["kernel"]
+    kc, d = case["kernel"], len(case["grid"]["shape"])
     if case["model"]["equations"] != "integral" or "r0" not in kc:
         return None
-    convention = args.convention or FORMAT_CONVENTIONS.get(args.format) or kc.get("convention", "inthydro")
-    return smoothing_length(convention, kc["name"], kc["r0"])
+    ours = entry(kc["convention"], kc["name"], d).kernel
+    convention = args.convention or FORMAT_CONVENTIONS.get(args.format) or kc["convention"]
+    try:
+        return smoothing_length(convention, ours, kc["r0"], d)
+    except ValueError as exc:
+        if args.convention:
+            raise
+        warnings.warn(f"format={args.format!r}: no h written ({exc}); give --h or --convention",
+                      stacklevel=2)
+        return None
 
 
 def register(add):

@@ -188,9 +188,11 @@ def read(path, *, step=None, time=None, **_):
 
 def _box(ds, columns):
     a = ds.attrs
-    if "box_lo" in a and "box_hi" in a:
-        return np.asarray(a["box_lo"], float), np.asarray(a["box_hi"], float)
     lo, hi = np.full(3, -0.5), np.full(3, 0.5)
+    if "box_lo" in a and "box_hi" in a:     # a 2D box keeps LAMMPS's z bounds of a 2D run
+        given_lo, given_hi = np.atleast_1d(a["box_lo"]), np.atleast_1d(a["box_hi"])
+        lo[:given_lo.size], hi[:given_hi.size] = given_lo, given_hi
+        return lo, hi
     for k, axis in enumerate(POSITIONS):
         if axis in columns:
             lo[k], hi[k] = columns[axis].min(), columns[axis].max()
