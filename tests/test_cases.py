@@ -261,3 +261,26 @@ def test_taylor_green_scales_with_the_box(length):
         laplacian = sum(_spectral_gradient(grid, grad_p[a])[a] for a in range(3))
         source = -rho0 * sum(D[b][a] * D[a][b] for a in range(3) for b in range(3))
         assert np.abs(laplacian - source).max() < 1e-12 * np.abs(source).max()
+
+
+def test_the_wcsph_taylor_green_case_is_the_sph_benchmark(tmp_path, capsys):
+    """cases/taylor_green_wcsph_2d.toml: PySPH's QuinticSpline at h = 0.02 is our quintic spline
+    of support r0 = 3h; isothermal (no e), frames at the listed times; the reference's peak speed
+    decays as the incompressible vortex's exp(-8π² t/Re) to within Ma² = 0.01, and the integral
+    model's more slowly (k_eff = k f̂ < k weakens the viscous damping, docs/theory.md §6)."""
+    path = CASES / "taylor_green_wcsph_2d.toml"
+    speeds = {}
+    for model in ("integral", "navier-stokes"):
+        out = tmp_path / f"{model}.nc"
+        assert main(["run", str(path), "--quiet", "--out", str(out), "--set", "grid.shape=[32, 32]",
+                     "--set", "time.t_end=0.1", "--set", f"model.equations={model}"]) == 0
+        with xr.open_dataset(out) as ds:
+            assert list(ds.time.values) == [0.0, 0.05, 0.1] and "e" not in ds
+            if model == "integral":
+                assert ds.attrs["kernel_name"] == "QuinticSpline"
+                assert ds.attrs["kernel_r0"] == pytest.approx(0.06, rel=1e-15)
+            np.testing.assert_allclose(ds.p, 100.0 * (ds.rho - 1.0), rtol=0, atol=1e-12)
+            speeds[model] = float(np.hypot(ds.vx, ds.vy).isel(time=-1).max())
+    decay = math.exp(-8 * math.pi**2 / 100 * 0.1)
+    assert abs(speeds["navier-stokes"] / decay - 1) < 0.01
+    assert speeds["integral"] > speeds["navier-stokes"]
