@@ -144,9 +144,9 @@ def _series(ds, names, out):
 
 
 def plot_comparison(errors, run, out, field=None, overwrite=False):
-    """The figure of ``inthydro compare``: the reference ``field`` (default the speed, else the
-    first compared field) at the snapshot's time, with the particles over it coloured by their
-    error (2D; in 3D the mid-plane ``z`` slice and the particles within a grid spacing of it)."""
+    """The figure of ``inthydro compare``: the particles coloured by their error in ``field``
+    (default the speed, else the first compared field), under the contours of the reference field
+    at the snapshot's time (2D; in 3D the mid-plane ``z`` slice and the particles within a grid spacing of it)."""
     from ..particles.sample import GridFrames
 
     out = figure_path("out", out, overwrite)
@@ -164,7 +164,8 @@ def plot_comparison(errors, run, out, field=None, overwrite=False):
     x, y = (frames.ds[ax].values for ax in ("x", "y"))
     px, py = errors["x"].values, errors["y"].values
     err = errors[f"{field}_error"].values
-    title = f"{field}: reference at t = {errors.attrs['time']:.6g}, particles coloured by error"
+    title = (f"{field}: the reference at t = {errors.attrs['time']:.6g} (contours), "
+             "the particles coloured by their error")
     if frames.ndim == 3:
         k = frames.shape[2] // 2
         z0, dz = float(frames.ds["z"].values[k]), frames.length[2] / frames.shape[2]
@@ -173,22 +174,22 @@ def plot_comparison(errors, run, out, field=None, overwrite=False):
         px, py, err = px[near], py[near], err[near]
         title += f", z = {z0:.4g}"
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 6.8))
-    image = ax.pcolormesh(x, y, ref.T, cmap="Greys", shading="nearest")
+    fig, ax = plt.subplots(figsize=(6.6, 5.6))
     limit = float(np.max(np.abs(err))) if err.size else 1.0
     dots = ax.scatter(np.mod(px - x[0], frames.length[0]) + x[0],
                       np.mod(py - y[0], frames.length[1]) + y[0], c=err, cmap="RdBu_r",
-                      vmin=-(limit or 1.0), vmax=limit or 1.0, s=max(2.0, 4000.0 / max(err.size, 1)),
+                      vmin=-(limit or 1.0), vmax=limit or 1.0, s=min(60.0, max(2.0, 6.0e4 / max(err.size, 1))),
                       edgecolors="none")
+    lines = ax.contour(x, y, ref.T, levels=8, colors="k", linewidths=0.7)
+    ax.clabel(lines, fontsize=7, fmt="%.3g")
+    ax.set_xlim(x[0], x[0] + frames.length[0])
+    ax.set_ylim(y[0], y[0] + frames.length[1])
     ax.set_aspect("equal")
     ax.set_xlabel(_label(frames.ds["x"]))
     ax.set_ylabel(_label(frames.ds["y"]))
     fig.colorbar(dots, ax=ax, label=f"{field} error (particle - reference)", fraction=0.046, pad=0.03)
-    fig.colorbar(image, ax=ax, label=f"{field} (reference)", orientation="horizontal",
-                 fraction=0.046, pad=0.12)
     ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return field
 
