@@ -45,3 +45,12 @@ def linear_fluid():
     p = LINEAR_PARAMS
     return (IdealGas(p["gas_constant"], p["gamma"]),
             Transport(p["viscosity"], p["bulk_viscosity"], p["conductivity"]))
+
+
+def smooth_state(model):
+    """A band-limited 2D state (modes |k| <= 2) with flow, density and temperature variation."""
+    X, Y = model.grid.mesh()
+    rho = 1.0 + 0.1 * np.sin(X) * np.cos(Y)
+    v = np.stack([0.3 * np.sin(X) * np.cos(Y) + 0.1, -0.3 * np.cos(X) * np.sin(Y) + 0.05 * np.cos(2 * X)])
+    T = 1.0 + 0.1 * np.cos(X + Y)
+    return model.conserved(rho, v, T)

@@ -13,7 +13,7 @@ from inthydro.models.integral import BatchLayout, IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.stepping import classic_rk4
 
-from helpers import assert_conserved
+from helpers import assert_conserved, smooth_state
 from reference_integral import DirectIntegralModel
 
 TAIT = Tait(rest_density=1.0, sound_speed=1.3, exponent=7.0, background_pressure=0.2,
@@ -36,15 +36,6 @@ def _state(model, rho, v, T):
     return model.conserved(rho, v, T)
 
 
-def _smooth_state(model):
-    """A band-limited 2D state (modes |k| <= 2) with flow, density and temperature variation."""
-    X, Y = model.grid.mesh()
-    rho = 1.0 + 0.1 * np.sin(X) * np.cos(Y)
-    v = np.stack([0.3 * np.sin(X) * np.cos(Y) + 0.1, -0.3 * np.cos(X) * np.sin(Y) + 0.05 * np.cos(2 * X)])
-    T = 1.0 + 0.1 * np.cos(X + Y)
-    return model.conserved(rho, v, T)
-
-
 @pytest.mark.parametrize("fluid", FLUIDS)
 @pytest.mark.parametrize("tr", ["T^0.7", "own laws"])
 def test_pair_form_with_the_delta_kernel_meets_the_flux_form(fluid, tr):
@@ -55,7 +46,7 @@ def test_pair_form_with_the_delta_kernel_meets_the_flux_form(fluid, tr):
     ns = NavierStokesModel(grid, eos, TRANSPORT[tr], isothermal=T0)
     integral = IntegralModel(inthydro.Interpolant(grid, inthydro.kernel("spectral", 1.0)), eos,
                              TRANSPORT[tr], isothermal=T0)
-    y = _smooth_state(ns)
+    y = smooth_state(ns)
     assert y.shape[0] == (3 if T0 else 4)
     want = ns.rhs(y)
     assert np.abs(integral.rhs(y) - want).max() <= 1e-12 * np.abs(want).max()

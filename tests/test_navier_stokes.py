@@ -12,16 +12,7 @@ from inthydro.models import linear
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 
-from helpers import LINEAR_PARAMS, assert_conserved, linear_fluid, run_mode_1d
-
-
-def _smooth_state(model):
-    """A band-limited 2D state (modes |k| <= 2) with flow, density and temperature variation."""
-    X, Y = model.grid.mesh()
-    rho = 1.0 + 0.1 * np.sin(X) * np.cos(Y)
-    v = np.stack([0.3 * np.sin(X) * np.cos(Y) + 0.1, -0.3 * np.cos(X) * np.sin(Y) + 0.05 * np.cos(2 * X)])
-    T = 1.0 + 0.1 * np.cos(X + Y)
-    return model.conserved(rho, v, T)
+from helpers import LINEAR_PARAMS, assert_conserved, linear_fluid, run_mode_1d, smooth_state
 
 
 @pytest.mark.parametrize("eos", [IdealGas(1.0, 1.4), VanDerWaals(1.0, 1.4, a=0.3, b=0.2)])
@@ -35,7 +26,7 @@ def test_pair_form_with_the_delta_kernel_meets_the_flux_form(eos, tr):
     grid = inthydro.Grid((64, 64), 2 * math.pi)
     ns = NavierStokesModel(grid, eos, tr)
     integral = IntegralModel(inthydro.Interpolant(grid, inthydro.kernel("spectral", 1.0)), eos, tr)
-    y = _smooth_state(ns)
+    y = smooth_state(ns)
     want = ns.rhs(y)
     assert np.abs(integral.rhs(y) - want).max() <= 1e-12 * np.abs(want).max()
 
@@ -44,7 +35,7 @@ def test_conserves_mass_momentum_energy_to_round_off():
     grid = inthydro.Grid((16, 12), (2 * math.pi, 1.5 * math.pi))
     model = NavierStokesModel(grid, VanDerWaals(1.0, 1.4, a=0.3, b=0.2),
                               Transport(PowerLaw(0.05, 0.5, 0.7), 0.02, PowerLaw(0.08, 1.0, 0.4)))
-    y0 = _smooth_state(model)
+    y0 = smooth_state(model)
     y = assert_conserved(model, y0, 0.01, 300)
     assert np.abs(y - y0).max() > 1e-2  # the flow did evolve
 

@@ -142,21 +142,25 @@ def _smoothing_length(case, args):
         return None
 
 
+def _run_and_points(p, points, out, out_help, **points_kw):
+    """The two inputs of ``sample`` and ``compare`` (a run's file, the points) and ``--out``."""
+    p.add_argument("file", help="a run's file (netCDF)")
+    p.add_argument("points", help=points, **points_kw)
+    p.add_argument("--out", required=True, metavar=out, help=out_help)
+
+
 def register(add):
     """Add the particle commands with ``add(name, help=…)`` (a sub-parser factory)."""
     p = add("sample", help="the fields of a run at points (a CSV of x, y[, z] or a particle snapshot)")
-    p.add_argument("file", help="a run's file (netCDF)")
-    p.add_argument("points", help="the points: CSV with x, y[, z] columns, or a particle snapshot")
-    p.add_argument("--out", required=True, metavar="VALUES.nc|.csv", help="the values at the points")
+    _run_and_points(p, "the points: CSV with x, y[, z] columns, or a particle snapshot",
+                    "VALUES.nc|.csv", "the values at the points")
     p.add_argument("--var", metavar="LIST", help="the fields to sample, comma-separated (default: all)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     _snapshot_options(p)
     p.set_defaults(func=_cmd_sample)
 
     p = add("compare", help="a particle snapshot's errors against a run at the particles' positions")
-    p.add_argument("file", help="a run's file (netCDF)")
-    p.add_argument("points", metavar="snapshot", help="the particle snapshot")
-    p.add_argument("--out", required=True, metavar="ERRORS.nc", help="the errors (netCDF)")
+    _run_and_points(p, "the particle snapshot", "ERRORS.nc", "the errors (netCDF)", metavar="snapshot")
     p.add_argument("--plot", metavar="FIG.png", help="particles coloured by error over the reference")
     p.add_argument("--field", help="the field of the figure (default: the speed)")
     p.add_argument("--weight", default="volume", choices=("volume", "mass", "count"),
