@@ -16,7 +16,7 @@ import sys
 
 import numpy as np
 
-from inthydro.particles.sample import METHODS, fourier_series
+from inthydro.particles.sampling import METHODS, fourier_series
 from timing import Spread, interleaved, per_round, warnings_for
 
 GRIDS = [(64, 64), (24, 24, 24)]
@@ -25,7 +25,7 @@ FIELDS = 5
 CHILD = """
 import json, sys
 import numpy as np
-from inthydro.particles.sample import METHODS, fourier_series
+from inthydro.particles.sampling import METHODS, fourier_series
 
 def hwm():
     for line in open("/proc/self/status"):

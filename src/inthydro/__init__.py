@@ -35,6 +35,6 @@ __all__ = ["Grid", "Kernel", "kernel", "kernels", "Interpolant", "backends", "ma
 def __getattr__(name):
     """``inthydro.sample``, imported when first asked for (it brings xarray and finufft)."""
     if name == "sample":
-        from .particles.sample import sample
+        from .particles.sampling import sample
         return sample
     raise AttributeError(f"module 'inthydro' has no attribute {name!r}")

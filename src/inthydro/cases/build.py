@@ -109,6 +109,9 @@ def build(case):
     if "every" in oc and "times" in oc:
         raise ValueError(f"output.every={oc['every']!r}, output.times={oc['times']!r}: give one "
                          "of them, not both")
+    if "times" not in oc:
+        oc.setdefault("every", tc["t_end"])
+    check_frames(case)           # before the frame times are listed: there may be 1e8 of them
     if "times" in oc:
         times = listed_times(tc["t_end"], oc["times"])
         late = [t for t in oc["times"] if t > tc["t_end"]]
@@ -117,8 +120,7 @@ def build(case):
                           f"{tc['t_end']!r}, the first {late[0]!r}; they are written only by a "
                           "restart to a later t_end", CaseWarning, stacklevel=2)
     else:
-        times = output_times(tc["t_end"], oc.setdefault("every", tc["t_end"]))
-    check_frames(case)
+        times = output_times(tc["t_end"], oc["every"])
     memory = check_memory(case, fields, state.size)
 
     transforms = make_transforms(grid.shape, mc["backend"] or None)

@@ -8,9 +8,16 @@ particle initial conditions from a case, and the comparison of a snapshot with a
     particle_state(run, spacing, ...)       particles of a case's initial state
     compare(run, snapshot, time=None, ...)  a snapshot's errors at its particles
 """
-from .compare import compare
-from .formats import FORMATS, read_snapshot, write_snapshot
-from .initial import particle_state
-from .sample import sample
+#: each name of the API, by the module that defines it: imported when first asked for, so that
+#: the command line, which registers the particle commands, starts without xarray and h5py
+_API = {"compare": "compare", "FORMATS": "formats", "read_snapshot": "formats",
+        "write_snapshot": "formats", "particle_state": "initial", "sample": "sampling"}
 
-__all__ = ["FORMATS", "compare", "particle_state", "read_snapshot", "sample", "write_snapshot"]
+__all__ = sorted(_API)
+
+
+def __getattr__(name):
+    if name not in _API:
+        raise AttributeError(f"module 'inthydro.particles' has no attribute {name!r}")
+    from importlib import import_module
+    return getattr(import_module(f".{_API[name]}", __name__), name)

@@ -53,7 +53,7 @@ def _time(args):
 
 def _cmd_sample(args):
     from .formats import write_snapshot
-    from .sample import sample
+    from .sampling import sample
 
     ext = os.path.splitext(args.out)[1].lower()
     if ext not in (".nc", ".csv"):

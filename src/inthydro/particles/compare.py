@@ -19,7 +19,7 @@ import numpy as np
 import xarray as xr
 
 from .._checks import did_you_mean
-from .sample import sample
+from .sampling import sample
 
 WEIGHTS = ("volume", "mass", "count")
 #: the fields compared when both the snapshot and the run have them

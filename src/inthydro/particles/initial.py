@@ -1,5 +1,5 @@
 """Particle initial conditions from a case: positions on a lattice (optionally jittered), and
-every field sampled exactly from the case's initial state (:mod:`.sample`), so that a particle
+every field sampled exactly from the case's initial state (:mod:`.sampling`), so that a particle
 run starts from the state the grid run starts from (docs/theory.md §11).
 
 Particles sit at the cell centres of a lattice of spacing ``Δp``, ``x = (i + ½) Δp`` (as PySPH's
@@ -15,7 +15,7 @@ import math
 import numpy as np
 import xarray as xr
 
-from .sample import sample
+from .sampling import sample
 
 LAYOUTS = ("lattice", "perturbed")
 

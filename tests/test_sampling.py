@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from inthydro.particles.sample import INTERPOLATIONS, direct_sum, fourier_series, nufft_sum, \
+from inthydro.particles.sampling import INTERPOLATIONS, direct_sum, fourier_series, nufft_sum, \
     phases, sample, GridFrames
 
 
