@@ -164,7 +164,8 @@ def snapshot(rng, n=40, ndim=3):
              "m": rng.uniform(0.1, 1, n), "h": np.full(n, 0.3), "id": np.arange(1, n + 1),
              "type": rng.integers(1, 3, n)}
     return xr.Dataset({k: ("particle", v) for k, v in data.items()},
-                      attrs={"time": 0.30000000000000004, "step": 7})
+                      attrs={"time": 0.30000000000000004, "step": 7,
+                             "box_lo": [-1.0] * ndim, "box_hi": [2.0] * ndim})
 
 
 @pytest.mark.parametrize("fmt, ext, extras", [
@@ -183,6 +184,21 @@ def test_round_trip_exact(fmt, ext, extras, ndim, rng, tmp_path):
         assert back[name].dtype.kind == ds[name].dtype.kind, name
     assert back.attrs["time"] == ds.attrs["time"] and back.attrs["step"] == 7
     assert back.attrs["ndim"] == ndim and back.attrs["format"] == fmt
+    if fmt == "lammps":
+        assert list(back.attrs["box_hi"][:ndim]) == [2.0] * ndim
+
+
+def test_a_dump_without_a_box_says_its_box_is_the_extent(rng, tmp_path):
+    """A snapshot that records no box (PySPH's do not) gets the particles' extent, which is
+    not a period: a warning says so; a 1D snapshot has no LAMMPS dump."""
+    ds = snapshot(rng, ndim=2)
+    for key in ("box_lo", "box_hi"):
+        del ds.attrs[key]
+    with pytest.warns(UserWarning, match="records no box .* the particles' extent, not a period"):
+        write_snapshot(ds, tmp_path / "s.dump")
+    assert read_snapshot(tmp_path / "s.dump").attrs["box_hi"][0] == pytest.approx(float(ds.x.max()))
+    with pytest.raises(ValueError, match="LAMMPS runs in 2D or 3D: a 1D snapshot has no dump"):
+        write_snapshot(snapshot(rng, ndim=1), tmp_path / "one.dump")
 
 
 @pytest.mark.parametrize("ndim", [2, 3])

@@ -35,7 +35,8 @@ def _particles(tmp_path, fmt, ext, *extra):
 def test_a_case_own_particles_compare_with_zero_error(tmp_path, tg_file, capsys, fmt, ext, exact):
     """The issue's test: ``compare`` of ``particles`` of the same case at t = 0 is zero
     (≤ 1e-12) in every float64 format; SPHinXsys's .vtp holds float32, its own precision."""
-    start = _particles(tmp_path, fmt, ext, "--layout", "perturbed", "--jitter", "0.5")
+    own = [] if fmt == "pysph" else ["--convention", "inthydro"]   # LAMMPS, SPHinXsys: no gaussian
+    start = _particles(tmp_path, fmt, ext, "--layout", "perturbed", "--jitter", "0.5", *own)
     errors = tmp_path / "errors.nc"
     columns = ["--columns", "rho=Density,p=Pressure"] if fmt == "sphinxsys" else []
     assert main(["compare", str(tg_file), str(start), "--time", "0", "--out", str(errors),
@@ -121,8 +122,93 @@ def test_bad_snapshots_exit_2_with_one_line(tmp_path, tg_file, capsys):
     assert main(["compare", str(tg_file), str(start), "--time", "0.15", "--out", out]) == 2
     assert "no frame at that time (frames at 0.1 and 0.2)" in _error(capsys)
     assert main(["sample", str(tg_file), str(start), "--out", str(tmp_path / "v.txt")]) == 2
-    assert "must end in .nc or .csv" in _error(capsys)
+    assert "the values (netCDF or CSV) needs one of the extensions .nc, .csv" in _error(capsys)
     assert main(["particles", TG, *SMALL, "--spacing", "0.3", "--format", "csv",
                  "--out", str(tmp_path / "p.csv")]) == 2
     assert "spacing=0.3: must divide the box length x" in _error(capsys)
     assert not (tmp_path / "p.csv").exists() and not (tmp_path / "e.nc").exists()
+
+
+def test_nothing_read_or_written_is_lost(tmp_path, tg_file, capsys):
+    """An output that is an input, or the other output, is refused even with --overwrite; an
+    output's extension must be its format's."""
+    start = _particles(tmp_path, "csv", ".csv")
+    capsys.readouterr()
+    copy = tmp_path / "copy.nc"
+    copy.write_bytes(tg_file.read_bytes())
+    same = tmp_path / "same.png"
+    runs = {
+        ("compare", str(copy), str(start), "--out", str(copy), "--overwrite"):
+            f"out={str(copy)!r}: the same file as file",
+        ("compare", str(copy), str(start), "--out", str(tmp_path / "e.nc"), "--plot",
+         str(tmp_path / "e.nc")): "plot=",
+        ("compare", str(copy), str(start), "--out", str(same)): "the errors' file (netCDF) needs one of the extensions .nc",
+        ("sample", str(copy), str(start), "--time", "0", "--out", str(start), "--overwrite"):
+            "the same file as points",
+        ("particles", TG, *SMALL, "--spacing", "0.05", "--format", "pysph", "--out",
+         str(tmp_path / "p.csv")): "format 'pysph' needs one of the extensions .hdf5, .h5",
+        ("particles", TG, *SMALL, "--spacing", "0.05", "--format", "csv", "--h", "-1", "--out",
+         str(tmp_path / "p.csv")): "h=-1.0: must be a number > 0",
+        ("particles", TG, *SMALL, "--spacing", "0.05", "--format", "pysp", "--out",
+         str(tmp_path / "p.csv")): "format='pysp': must be one of pysph, pysph-npz, lammps",
+    }
+    for argv, message in runs.items():
+        assert main(list(argv)) == 2, argv
+        assert message in _error(capsys), argv
+    assert copy.read_bytes() == tg_file.read_bytes() and not same.exists()
+    assert not (tmp_path / "e.nc").exists() and not (tmp_path / "p.csv").exists()
+
+
+def test_h_is_written_in_a_convention_the_code_has(tmp_path, capsys):
+    """A kernel the format's code does not have is an error (PySPH has no exponential kernel);
+    --convention inthydro writes h = r0; a navier-stokes case writes no h, and says so."""
+    exponential = SMALL + ["--set", "kernel.name=exponential"]
+    out = tmp_path / "p.hdf5"
+    assert main(["particles", TG, *exponential, "--spacing", "0.05", "--format", "pysph",
+                 "--out", str(out)]) == 2
+    assert "not a kernel of kernel.convention='pysph'" in _error(capsys)
+    assert main(["particles", TG, *exponential, "--spacing", "0.05", "--format", "pysph",
+                 "--convention", "inthydro", "--out", str(out)]) == 0
+    assert (read_snapshot(out).h == 0.04).all()
+    ns = tmp_path / "ns.csv"
+    assert main(["particles", TG, *SMALL, "--set", "model.equations=navier-stokes", "--spacing",
+                 "0.05", "--format", "csv", "--out", str(ns)]) == 0
+    assert "no kernel: no h written (give --h)" in capsys.readouterr().err
+    assert "h" not in read_snapshot(ns)
+
+
+def test_a_snapshot_must_say_its_time_and_have_the_run_box(tmp_path, tg_file, capsys):
+    """A LAMMPS dump without ITEM: TIME is not read as the last frame; a box of another period
+    is refused; a 1D case's particles read back as 1D."""
+    start = _particles(tmp_path, "lammps", ".dump", "--h", "0.04")
+    capsys.readouterr()
+    text = start.read_text()
+    untimed = tmp_path / "untimed.dump"
+    untimed.write_text(text.replace("ITEM: TIME\n0\n", ""))
+    e = str(tmp_path / "e.nc")
+    assert main(["compare", str(tg_file), str(untimed), "--out", e]) == 2
+    assert _error(capsys).endswith("the run has 3 frames, t = 0 to 0.2 (give --time)")
+    assert main(["compare", str(tg_file), str(untimed), "--time", "0", "--quiet", "--out", e]) == 0
+    wide = tmp_path / "wide.dump"
+    wide.write_text(text.replace("0.0000000000000000e+00 1.0000000000000000e+00\n",
+                                 "0.0000000000000000e+00 2.0000000000000000e+00\n", 1))
+    assert main(["compare", str(tg_file), str(wide), "--out", str(tmp_path / "w.nc")]) == 2
+    assert ("snapshot: its box along x, 0 to 2 (period 2), is not the run's period 1"
+            in _error(capsys))
+    sound = str(CASES / "sound_wave_1d.toml")
+    one = tmp_path / "one.hdf5"
+    assert main(["particles", sound, "--set", "kernel.name=gaussian", "--spacing",
+                 repr(2 * np.pi / 32), "--format", "pysph", "--out", str(one)]) == 0
+    assert read_snapshot(one).attrs["ndim"] == 1 and "y" not in read_snapshot(one)
+
+
+def test_columns_of_other_names_are_named_not_dropped_silently(tmp_path, tg_file, capsys):
+    snap = tmp_path / "uv.csv"
+    snap.write_text("x,y,u,v,rho\n0.1,0.2,0.0,0.0,1.0\n0.3,0.4,0.0,0.0,1.0\n")
+    assert main(["compare", str(tg_file), str(snap), "--time", "0", "--weight", "count",
+                 "--out", str(tmp_path / "e.nc")]) == 0
+    assert ("not in the snapshot, not compared: vx, vy, p, T (read a column of another name with "
+            "--columns, e.g. vx=u)") in capsys.readouterr().out
+    assert main(["compare", str(tg_file), str(snap), "--time", "0", "--weight", "count",
+                 "--columns", "vx=u,vy=v", "--out", str(tmp_path / "f.nc")]) == 0
+    assert "speed_l1" in capsys.readouterr().out

@@ -58,6 +58,10 @@ def test_bad_particle_layouts_are_named():
         particle_state(run, 0.05, jitter=0.1)
     with pytest.raises(ValueError, match="^layout='hex': must be one of lattice, perturbed"):
         particle_state(run, 0.05, "hex")
+    with pytest.raises(ValueError, match=r"^layout='perturbed': needs a jitter > 0"):
+        particle_state(run, 0.05, "perturbed")
+    with pytest.raises(ValueError, match=r"^spacing=1e-06: 7.5e\+11 particles need about .* of memory"):
+        particle_state(run, 1e-6)                                  # refused before any is made
 
 
 def initial_frame(run):
@@ -96,6 +100,10 @@ def test_errors_and_the_sph_metrics_by_their_definitions(rng):
     assert float(e.speed_linf) == pytest.approx(abs(vmag.max() - vmag_e.max()) / vmag_e.max(), rel=1e-12)
     p, p_e = noisy.p.values - noisy.p.values.mean(), ref["p"] - ref["p"].mean()
     assert float(e.p_l1) == pytest.approx(np.average(np.abs(p - p_e)) / np.abs(p_e).max(), rel=1e-12)
+    by_volume = compare(frame, noisy.assign(m=noisy.m * (1 + 0.5 * rng.random(n))))
+    for key in ("speed_l1", "speed_linf", "p_l1"):      # PySPH's equal weights, whatever --weight
+        assert float(by_volume[key]) == pytest.approx(float(e[key]), rel=1e-12), key
+    assert float(by_volume.l1[i]) != pytest.approx(float(e.l1[i]), rel=1e-3)
     without_offset = compare(frame, noisy.assign(p=noisy.p - 0.3), weight="count")
     assert float(without_offset.p_l1) == pytest.approx(float(e.p_l1), rel=1e-9)
     assert float(e.l1[list(e.field.values).index("p")]) > 0.29        # the plain L1 sees it
@@ -106,7 +114,8 @@ def test_weights_volume_mass_and_count():
     np.testing.assert_allclose(weights_of(ps, "volume"), [1 / 3.5, 2 / 3.5, 0.5 / 3.5])
     np.testing.assert_allclose(weights_of(ps, "mass"), [0.25, 0.5, 0.25])
     np.testing.assert_allclose(weights_of(ps, "count"), [1 / 3] * 3)
-    with pytest.raises(ValueError, match="^weight='volume': the snapshot has no m column; use weight='count'"):
+    with pytest.raises(ValueError, match=r"^weight='volume': the snapshot has no m column; read one "
+                                         r"of another name with --columns \(m=NAME\), or use weight='count'"):
         weights_of(ps.drop_vars("m"), "volume")
     with pytest.raises(ValueError, match="^weight='mas': must be one of volume, mass, count.*'mass'"):
         weights_of(ps, "mas")

@@ -103,7 +103,9 @@ def test_time_must_be_a_frame_unless_interpolated():
     ds = run_like({"a": np.stack([decaying_wave(x, t) for t in times])}, [1.0], times)
     p = np.array([[0.2]])
     assert sample(ds, p, time=0.3).attrs["frames"] == [3]       # within 1e-9 of the frame
-    assert sample(ds, p).attrs["time"] == times[-1]             # no time: the last frame
+    with pytest.raises(ValueError, match=r"^time: not given, and the points record none; the run "
+                                         r"has 4 frames, t = 0 to 0.3 \(give --time\)$"):
+        sample(ds, p)                                           # never silently the last frame
     snapshot = xr.Dataset({"x": ("particle", [0.2])}, attrs={"time": 0.1})
     assert sample(ds, snapshot).attrs["frames"] == [1]           # the snapshot's own time
     with pytest.raises(ValueError, match=r"^time=0.15: no frame at that time \(frames at 0.1 and 0.2\)"):

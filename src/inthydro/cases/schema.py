@@ -102,6 +102,8 @@ def _choice(*options):
 
 
 def _times(key, value):
+    if value == []:
+        raise ValueError(f"{key}={value!r}: must be increasing times >= 0 (omit the key for none)")
     times = _floats(key, value)
     times = times if isinstance(times, list) else [times]
     if not times or any(t < 0 for t in times) or any(b <= a for a, b in zip(times, times[1:])):

@@ -6,7 +6,7 @@ import math
 import os
 import warnings
 
-from .._checks import writable_path
+from .._checks import did_you_mean, writable_path
 
 #: which kernel convention ``particles`` writes h in, by output format (the format's code)
 FORMAT_CONVENTIONS = {"pysph": "pysph", "pysph-npz": "pysph", "lammps": "lammps-sdpd",
@@ -33,10 +33,30 @@ def _snapshot_options(p):
                                             "(default: the last)")
     p.add_argument("--allow-pickle", action="store_true",
                    help="read a PySPH .npz, which holds pickled objects: only for files you trust")
-    p.add_argument("--time", type=float, help="compare at this time (default: the snapshot's "
-                                              "time, else the run's last frame)")
+    p.add_argument("--time", type=float, help="the time of the points (default: the snapshot's "
+                                              "own; required when it records none)")
     p.add_argument("--interpolate", choices=("linear", "cubic"),
                    help="between frames: linear (order 2) or cubic (order 4) in time")
+
+
+def _outputs(outputs, inputs=()):
+    """Each ``(key, path, overwrite)`` output writable; no output the same file as another or as
+    an input (``inputs``: paths), ``--overwrite`` or not: nothing read or written is lost."""
+    seen = {os.path.realpath(p): f"{name}" for name, p in inputs}
+    for key, path, overwrite in outputs:
+        if path is None:
+            continue
+        real = os.path.realpath(path)
+        if real in seen:
+            raise ValueError(f"{key}={os.fspath(path)!r}: the same file as {seen[real]}")
+        seen[real] = f"{key}={os.fspath(path)!r}"
+        writable_path(key, path, overwrite)
+
+
+def _extension(key, path, allowed, what):
+    if os.path.splitext(os.fspath(path))[1].lower() not in allowed:
+        raise ValueError(f"{key}={os.fspath(path)!r}: {what} needs one of the extensions "
+                         f"{', '.join(allowed)}")
 
 
 def _read_points(args):
@@ -55,10 +75,9 @@ def _cmd_sample(args):
     from .formats import write_snapshot
     from .sampling import sample
 
+    _extension("out", args.out, (".nc", ".csv"), "the values (netCDF or CSV)")
+    _outputs([("out", args.out, args.overwrite)], [("file", args.file), ("points", args.points)])
     ext = os.path.splitext(args.out)[1].lower()
-    if ext not in (".nc", ".csv"):
-        raise ValueError(f"out={args.out!r}: must end in .nc or .csv")
-    writable_path("out", args.out, args.overwrite)
     variables = [v.strip() for v in args.var.split(",")] if args.var else None
     values = sample(args.file, _read_points(args), _time(args), variables=variables,
                     interpolate=args.interpolate)
@@ -76,7 +95,9 @@ def _cmd_compare(args):
     from .compare import compare
     from .._checks import figure_path
 
-    writable_path("out", args.out, args.overwrite)
+    _extension("out", args.out, (".nc",), "the errors' file (netCDF)")
+    _outputs([("out", args.out, args.overwrite), ("plot", args.plot, args.overwrite)],
+             [("file", args.file), ("snapshot", args.points)])
     if args.plot:
         figure_path("plot", args.plot, args.overwrite)
     errors = compare(args.file, _read_points(args), _time(args), weight=args.weight,
@@ -100,18 +121,29 @@ def summary(errors):
                                            for k in ("l1", "l2", "linf", "rel_l2")))
     sph = [f"{k} {float(errors[k]):.4e}" for k in ("speed_l1", "speed_linf", "p_l1") if k in errors]
     if sph:
-        lines.append("SPH Taylor-Green metrics: " + ", ".join(sph))
+        lines.append("SPH Taylor-Green metrics (equal weights): " + ", ".join(sph))
+    missing = errors.attrs.get("not_compared", "")
+    if missing:
+        lines.append(f"not in the snapshot, not compared: {missing} (read a column of another "
+                     "name with --columns, e.g. vx=u)")
     return "\n".join(lines)
 
 
 def _cmd_particles(args):
     from ..cases import build, load
-    from .formats import write_snapshot
-    from .initial import particle_state
+    from .formats import FORMATS, write_snapshot
+    from .initial import check_size, particle_state
 
-    writable_path("out", args.out, args.overwrite)
+    if args.format not in FORMATS:
+        raise ValueError(f"format={args.format!r}: must be one of {', '.join(FORMATS)}"
+                         f"{did_you_mean(args.format, FORMATS)}")
+    _extension("out", args.out, FORMATS[args.format].extensions, f"format {args.format!r}")
+    if args.h is not None and not (math.isfinite(args.h) and args.h > 0):
+        raise ValueError(f"h={args.h!r}: must be a number > 0")
+    _outputs([("out", args.out, args.overwrite)], [("case", args.case)])
     case, _ = load(args.case, args.set)
     run = build(case)
+    check_size(run.grid, args.spacing, args.out)
     h = args.h if args.h is not None else _smoothing_length(case, args)
     state = particle_state(run, args.spacing, args.layout, args.jitter, args.seed, h)
     state.attrs["case"] = os.fspath(args.case)
@@ -123,23 +155,22 @@ def _cmd_particles(args):
 
 def _smoothing_length(case, args):
     """h of the case's kernel in the convention of ``--convention``, else of the output format's
-    code, else of the case's own; None for a run without a kernel (navier-stokes), and, with a
-    warning, when the format's code has no such kernel (``--convention`` given: an error)."""
+    code, else of the case's own: an error when that code has no such kernel (give ``--h``); None,
+    with a warning, for a run without a kernel (navier-stokes)."""
     from ..smoothing.conventions import entry, smoothing_length
 
     kc, d = case["kernel"], len(case["grid"]["shape"])
     if case["model"]["equations"] != "integral" or "r0" not in kc:
+        warnings.warn("model.equations='navier-stokes' has no kernel: no h written (give --h)",
+                      stacklevel=2)
         return None
     ours = entry(kc["convention"], kc["name"], d).kernel
     convention = args.convention or FORMAT_CONVENTIONS.get(args.format) or kc["convention"]
     try:
         return smoothing_length(convention, ours, kc["r0"], d)
     except ValueError as exc:
-        if args.convention:
-            raise
-        warnings.warn(f"format={args.format!r}: no h written ({exc}); give --h or --convention",
-                      stacklevel=2)
-        return None
+        raise ValueError(f"{exc}; the file needs h in {convention}'s convention: give --h, or "
+                         "--convention inthydro for h = r0") from None
 
 
 def _run_and_points(p, points, out, out_help, **points_kw):

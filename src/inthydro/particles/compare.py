@@ -2,12 +2,13 @@
 (docs/theory.md §11): per-field L1, L2 and L∞ errors, and the Taylor–Green metrics SPH papers
 report (PySPH's ``examples/taylor_green.py``).
 
-Averages are weighted by each particle's volume ``m/ρ`` (``volume``), its mass (``mass``) or
-equally (``count``, what PySPH's metrics use); with weights ``w``:
+The norms are weighted by each particle's volume ``m/ρ`` (``volume``), its mass (``mass``) or
+equally (``count``); with weights ``w``:
 
 * ``l1 = Σ w |a − a_ref| / Σ w``, ``l2 = (Σ w (a − a_ref)² / Σ w)^½``, ``linf = max |a − a_ref|``,
   and each relative to the same norm of ``a_ref`` (``rel_l1`` …; NaN where that norm is 0);
-* of the speed ``s = |v|``: ``speed_l1 = ⟨|s − s_ref|⟩ / ⟨|s_ref|⟩`` and
+* PySPH's metrics, with its equal weights (``np.average``) whatever the norms' weights; of the
+  speed ``s = |v|``: ``speed_l1 = ⟨|s − s_ref|⟩ / ⟨|s_ref|⟩`` and
   ``speed_linf = |max s − max s_ref| / max s_ref`` (PySPH's ``l1`` and ``linf``, with the reference
   sampled at the particles, so that an exact snapshot scores 0);
 * of the pressure, each with its mean removed: ``p_l1 = ⟨|p' − p'_ref|⟩ / max |p'_ref|``
@@ -36,13 +37,15 @@ def weights_of(snapshot, weight):
     missing = [c for c in need if c not in snapshot]
     if missing:
         raise ValueError(f"weight={weight!r}: the snapshot has no {' or '.join(missing)} column; "
-                         "use weight='count' for equal weights")
+                         f"read one of another name with --columns ({missing[0]}=NAME), or use "
+                         "weight='count' for equal weights")
     if weight == "count":
         w = np.ones(n)
     elif weight == "mass":
         w = np.asarray(snapshot["m"], dtype=float)
     else:
-        w = np.asarray(snapshot["m"], dtype=float) / np.asarray(snapshot["rho"], dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.asarray(snapshot["m"], dtype=float) / np.asarray(snapshot["rho"], dtype=float)
     if not (np.isfinite(w).all() and (w >= 0).all() and w.sum() > 0):
         raise ValueError(f"weight={weight!r}: the snapshot's weights are not finite and >= 0")
     return w / w.sum()
@@ -85,24 +88,25 @@ def compare(run, snapshot, time=None, *, weight="volume", interpolate=None):
     for key, values in table.items():
         out[key] = ("field", np.array(values))
     vel = [f"v{ax}" for ax in axes]
-    if all(v in fields for v in vel):
+    if all(v in fields for v in vel):        # PySPH's metrics: equal weights, np.average
         s = np.sqrt(sum(np.asarray(snapshot[v], dtype=float) ** 2 for v in vel))
         s_ref = np.sqrt(sum(ref[v].values ** 2 for v in vel))
-        out["speed_l1"] = np.dot(w, np.abs(s - s_ref)) / np.dot(w, s_ref)
+        out["speed_l1"] = np.mean(np.abs(s - s_ref)) / np.mean(s_ref)
         out["speed_linf"] = abs(s.max() - s_ref.max()) / s_ref.max()
         out["speed_ref"] = ("particle", s_ref)
         out["speed_error"] = ("particle", s - s_ref)
     if "p" in fields:
         p = np.asarray(snapshot["p"], dtype=float)
         p_ref = ref["p"].values
-        p, p_ref = p - np.dot(w, p), p_ref - np.dot(w, p_ref)
-        out["p_l1"] = np.dot(w, np.abs(p - p_ref)) / np.abs(p_ref).max()
+        p, p_ref = p - p.mean(), p_ref - p_ref.mean()
+        out["p_l1"] = np.mean(np.abs(p - p_ref)) / np.abs(p_ref).max()
     for key, text in METRICS.items():
         if key in out:
             out[key].attrs["long_name"] = text
     out.attrs.update({k: v for k, v in ref.attrs.items() if k in ("time", "frames", "method",
                                                                   "interpolation")})
-    out.attrs.update(weight=weight, particles=int(snapshot.sizes["particle"]))
+    out.attrs.update(weight=weight, particles=int(snapshot.sizes["particle"]),
+                     not_compared=", ".join(f for f in FIELDS if f in ref and f not in snapshot))
     return out
 
 

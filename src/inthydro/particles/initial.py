@@ -11,6 +11,7 @@ displaced positions.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import xarray as xr
@@ -30,9 +31,11 @@ def grid_dataset(grid, fields, time=0.0):
     return xr.Dataset(data, coords={"time": [float(time)], **dict(zip(axes, grid.coords))})
 
 
-def lattice(grid, spacing):
-    """Cell-centred lattice positions of spacing ``spacing``, ``(npoints, d)``; the spacing must
-    divide every box length (to 1e-9), so that the lattice is periodic like the grid."""
+def lattice_counts(grid, spacing):
+    """Particles per axis of a lattice of ``spacing``, which must divide every box length (to
+    1e-9), so that the lattice is periodic like the grid."""
+    if not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing > 0):
+        raise ValueError(f"spacing={spacing!r}: must be a number > 0")
     counts = []
     for ax, L in zip(grid.axes, grid.length):
         n = L / spacing
@@ -40,6 +43,38 @@ def lattice(grid, spacing):
             raise ValueError(f"spacing={spacing!r}: must divide the box length {ax}: {L:.9g} "
                              f"(L/spacing = {n:.9g})")
         counts.append(int(round(n)))
+    return counts
+
+
+#: bytes per particle and column while the particles are made (positions, samples, the Dataset
+#: and the writer's copy), and columns per particle: id, positions, velocities, rho, p, T, m, h
+BYTES_MADE, COLUMNS = 32, lambda d: 2 * d + 6
+
+
+def check_size(grid, spacing, path=None):
+    """Refuse a lattice whose particles do not fit in the memory available, or whose file would
+    not fit on the disk of ``path`` — before any particle is made."""
+    from ..cases.resources import available_memory, size
+    count = math.prod(lattice_counts(grid, spacing))
+    need = count * COLUMNS(grid.ndim) * BYTES_MADE
+    have = available_memory()
+    if have is not None and need > have:
+        raise ValueError(f"spacing={spacing!r}: {count:.3g} particles need about {size(need)} "
+                         f"of memory, {size(have)} available")
+    if path is not None:
+        import shutil
+        folder = os.path.dirname(os.path.abspath(os.fspath(path)))
+        disk, free = count * COLUMNS(grid.ndim) * 8, shutil.disk_usage(folder).free
+        if disk > free:
+            raise ValueError(f"spacing={spacing!r}: {count:.3g} particles make a file of about "
+                             f"{size(disk)}; {folder!r} has {size(free)} free")
+    return count
+
+
+def lattice(grid, spacing):
+    """Cell-centred lattice positions of spacing ``spacing``, ``(npoints, d)``
+    (:func:`lattice_counts` of them per axis)."""
+    counts = lattice_counts(grid, spacing)
     axes = [(np.arange(n) + 0.5) * (L / n) for n, L in zip(counts, grid.length)]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.stack([m.ravel() for m in mesh], axis=1)
@@ -48,15 +83,16 @@ def lattice(grid, spacing):
 def particle_state(run, spacing, layout="lattice", jitter=0.0, seed=0, smoothing_length=None):
     """The particles of ``run`` (a :class:`~inthydro.cases.build.Run`) at ``t = 0``, as a particle
     Dataset: ``id``, positions, velocities, ``rho``, ``p``, ``T``, ``m`` and, when given, ``h``."""
-    if not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing > 0):
-        raise ValueError(f"spacing={spacing!r}: must be a number > 0")
     if layout not in LAYOUTS:
         raise ValueError(f"layout={layout!r}: must be one of {', '.join(LAYOUTS)}")
     if not (0.0 <= jitter < 1.0):
         raise ValueError(f"jitter={jitter!r}: must be >= 0 and < 1 (a fraction of the spacing)")
     if layout == "lattice" and jitter:
         raise ValueError(f"jitter={jitter!r}: needs layout='perturbed'")
+    if layout == "perturbed" and not jitter:
+        raise ValueError("layout='perturbed': needs a jitter > 0 (a fraction of the spacing)")
     grid = run.grid
+    check_size(grid, spacing)
     pos = lattice(grid, spacing)
     if layout == "perturbed":
         pos = pos + np.random.default_rng(seed).uniform(-0.5, 0.5, pos.shape) * (jitter * spacing)

@@ -26,6 +26,8 @@ and ``box_tilt`` (triclinic; then the bounds are LAMMPS's bounding box, as it wr
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .snapshot import POSITIONS, Raw, columns_of, fail, same_time
@@ -210,8 +212,14 @@ def write(ds, path):
     a time) and ``format float %.17g`` (every value exactly): ``id type x y z [vx vy vz] [mass]``
     then the other variables under their names; 2D (or 1D) snapshots with z = 0 (and y = 0),
     as LAMMPS stores them.  The box: the attributes ``box_lo/box_hi`` (``boundary``), else the
-    particles' extent."""
+    particles' extent, with a warning: a periodic box that large is not the run's period.  LAMMPS
+    runs in 2D or 3D only: a 1D snapshot is refused."""
     columns = columns_of(ds)
+    if "y" not in columns:
+        fail(ds.attrs.get("source", path), "LAMMPS runs in 2D or 3D: a 1D snapshot has no dump")
+    if not ("box_lo" in ds.attrs and "box_hi" in ds.attrs):
+        warnings.warn(f"{path}: the snapshot records no box (box_lo, box_hi): the dump's box is "
+                      "the particles' extent, not a period", stacklevel=3)
     n = len(columns["x"])
     lo, hi = _box(ds, columns)
     out = {"id": columns.pop("id", np.arange(1, n + 1)), "type": columns.pop("type", np.ones(n, int))}

@@ -231,13 +231,29 @@ def positions(points, ndim):
     return pos
 
 
+def check_box(snapshot, frames):
+    """A snapshot that records its box (``box_lo``, ``box_hi``: LAMMPS does) must have the run's
+    period on every axis of the run, else its positions would be wrapped into another box."""
+    lo, hi = snapshot.attrs.get("box_lo"), snapshot.attrs.get("box_hi")
+    if lo is None or hi is None:
+        return
+    lo, hi = np.atleast_1d(lo).astype(float), np.atleast_1d(hi).astype(float)
+    for a, ax in enumerate(frames.axes[:min(lo.size, hi.size)]):
+        period = hi[a] - lo[a]
+        if abs(period - frames.length[a]) > 1e-9 * frames.length[a]:
+            raise ValueError(f"snapshot: its box along {ax}, {lo[a]:.9g} to {hi[a]:.9g} (period "
+                             f"{period:.9g}), is not the run's period {frames.length[a]:.9g}")
+
+
 # ---- the entry point ----------------------------------------------------------------------
 def sample(source, points, time=None, *, variables=None, interpolate=None, method="auto"):
     """The fields of a run at ``points``, as an xarray Dataset on the ``particle`` dimension.
 
     ``source``: a run's netCDF file or its Dataset.  ``points``: ``(npoints, d)`` positions or a
     particle snapshot (:func:`inthydro.particles.read_snapshot`).  ``time``: the snapshot's own
-    time when it records one, else the last frame; a time between frames needs ``interpolate``
+    time when it records one, else required unless the run has one frame (a snapshot without a
+    time, a LAMMPS dump without ``ITEM: TIME``, is never silently read as the last frame); a time
+    between frames needs ``interpolate``
     (``"linear"`` or ``"cubic"``).  ``variables``: the fields to sample (default all).
     ``method``: ``"auto"`` (finufft beyond a few million point-modes), ``"direct"``, ``"finufft"``.
     The result holds the positions as given and one variable per field with its units; its
@@ -249,9 +265,16 @@ def sample(source, points, time=None, *, variables=None, interpolate=None, metho
             raise ValueError(f"variable={name!r}: not a field of the run (fields: "
                              f"{', '.join(frames.names)}){did_you_mean(name, frames.names)}")
     pos = positions(points, frames.ndim)
+    if isinstance(points, xr.Dataset):
+        check_box(points, frames)
     if time is None:
-        snapshot_time = points.attrs.get("time") if isinstance(points, xr.Dataset) else None
-        time = float(frames.times[-1]) if snapshot_time is None else float(snapshot_time)
+        time = points.attrs.get("time") if isinstance(points, xr.Dataset) else None
+    if time is None:
+        t = frames.times
+        if t.size > 1:
+            raise ValueError(f"time: not given, and the points record none; the run has {t.size} "
+                             f"frames, t = {t[0]:.9g} to {t[-1]:.9g} (give --time)")
+        time = float(t[0])
     weights = frames.weights(float(time), interpolate)
     values = frames.fields_at(names, float(time), interpolate)
     coef = fourier_series(values)

@@ -132,9 +132,13 @@ def build(raw: Raw, *, format, source, columns=None) -> xr.Dataset:
         fail(source, "columns of unequal length: " + "; ".join(
             f"{_listing(names, 6)} {'has' if len(names) == 1 else 'have'} {m}"
             for m, names in sorted(groups.items(), key=lambda g: -len(g[1]))))
-    if "z" in named and not named["z"].any() and ("vz" not in named or not named["vz"].any()):
-        named.pop("z")
-        named.pop("vz", None)
+    for axis in ("z", "y"):     # a 2D (1D) run stored with z (and y) identically 0
+        if axis not in named or axis != [a for a in POSITIONS if a in named][-1]:
+            continue
+        v = "v" + axis
+        if not named[axis].any() and (v not in named or not named[v].any()):
+            named.pop(axis)
+            named.pop(v, None)
     axes = check_positions(named, source)
     if not len(named["x"]):
         fail(source, "the snapshot holds no particles")
