@@ -11,6 +11,7 @@ from ._checks import writable_path
 from .cases import SCHEMA, build, load
 from .cases.resources import check_disk
 from .diagnostics import diagnostics
+from .fluctuations.stream import restore, state_text
 from .io import FrameWriter, read_restart
 from .simulation import RunFailure
 
@@ -78,8 +79,14 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
         writable_path("out", out, overwrite)
     run = build(case)
     model, every = run.model, case["output"]["diagnostics_every"]
+    noise = run.simulation.noise
     if info is not None:
         y, t, step = info["state"], info["time"], info["step"]
+        if noise is not None:       # continue the file's random stream
+            if "random_state" not in info:
+                raise ValueError(f"restart={os.fspath(restart)!r}: holds no state of the random "
+                                 "stream to continue (not a fluctuating run's file)")
+            restore(noise.rng, info["random_state"])
     else:
         y, t, step = run.state, run.times[0], 0
     targets = [target for target in run.times if target > t * (1 + 1e-12) + 1e-300]
@@ -101,16 +108,22 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
     if progress is not None:
         progress.start(t, step, run.times[-1])
 
+    #: the random stream's state after the last good step (a failed step has drawn past it)
+    stream = {"state": None if noise is None else state_text(noise.rng)}
+
     def frame(t, y, step):
-        """A frame, with a diagnostics sample at its step (so also at t_end)."""
+        """A frame, with a diagnostics sample at its step (so also at t_end), and the state of
+        the random stream after that step."""
         writer.sample(t, step, diagnostics(model, y))
-        writer.write(t, y, step)
+        writer.write(t, y, step, random_state=stream["state"])
 
     with writer:
         if not append:
             frame(t, y, step)
 
         def on_step(y, t, step, h):
+            if noise is not None:
+                stream["state"] = state_text(noise.rng)
             if step % every == 0:
                 writer.sample(t, step, diagnostics(model, y))
             if progress is not None:

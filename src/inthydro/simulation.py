@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from .stepping import cfl_timestep, next_step, stepper_named
+from .stepping import STOCHASTIC_STEPPERS, cfl_timestep, next_step, stepper_named
 
 
 class RunFailure(RuntimeError):
@@ -25,13 +25,30 @@ class RunFailure(RuntimeError):
 
 
 class Simulation:
-    """Advance ``model`` with ``integrator`` (``rk4`` or ``ssp-rk3``) and either a fixed ``dt`` or
-    ``dt = cfl / max(model.rates(y))`` recomputed every step."""
+    """Advance ``model`` with ``integrator`` and either a fixed ``dt`` or
+    ``dt = cfl / max(model.rates(y))`` recomputed every step.
 
-    def __init__(self, model, integrator="rk4", dt=None, cfl=None):
+    A deterministic integrator (``rk4``, ``ssp-rk3``) takes no ``noise``; a stochastic one
+    (``euler-maruyama``, ``rk3-stochastic``) needs it: a
+    :class:`~inthydro.stepping.StochasticEquation` whose drift is ``model.rhs``.  Each refuses
+    the other kind of run: a deterministic scheme would drop the noise, and a stochastic one
+    without noise is a deterministic scheme under another name (Euler–Maruyama's forward Euler
+    is unstable for sound)."""
+
+    def __init__(self, model, integrator="rk4", dt=None, cfl=None, noise=None):
         self._make_step = stepper_named(integrator)
         if (dt is None) == (cfl is None):
             raise ValueError(f"dt={dt!r}, cfl={cfl!r}: give exactly one of dt and cfl")
+        stochastic = integrator in STOCHASTIC_STEPPERS
+        if stochastic and noise is None:
+            raise ValueError(f"integrator={integrator!r}: a stochastic integrator needs "
+                             "fluctuations (fluctuations.enabled = true)")
+        if noise is not None and not stochastic:
+            raise ValueError(f"integrator={integrator!r}: a deterministic integrator cannot "
+                             "integrate fluctuations; use one of "
+                             f"{', '.join(STOCHASTIC_STEPPERS)}")
+        self.noise = noise
+        self._equation = noise if stochastic else model.rhs
         self.model = model
         self.integrator = integrator
         self.dt = dt
@@ -49,7 +66,7 @@ class Simulation:
         if step is None:
             if len(self._steps) > 8:  # adaptive steps rarely repeat: keep only a few
                 self._steps.clear()
-            step = self._steps[h] = self._make_step(self.model.rhs, h)
+            step = self._steps[h] = self._make_step(self._equation, h)
         return step
 
     def advance(self, y, t, target, step=0, on_step=None):

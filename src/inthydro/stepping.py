@@ -36,14 +36,85 @@ def ssp_rk3(rhs, dt):
     return step
 
 
+class StochasticEquation:
+    """``dy = drift(y) dt + noise(y, z) √dt`` with unit white noise ``z``: what a stochastic
+    stepper integrates.  ``drift`` is a right-hand side (a model's ``rhs``), ``fluxes`` a
+    :class:`~inthydro.fluctuations.noise.RandomFluxes` (``sample(rng)``, ``tendency(y, z)``:
+    the noise's tendency per unit ``1/√Δt``), ``rng`` the numpy Generator the noise is drawn
+    from, step after step (its state is what a restart saves)."""
+
+    def __init__(self, drift, fluxes, rng):
+        self.drift = drift
+        self.fluxes = fluxes
+        self.rng = rng
+
+    def sample(self):
+        return self.fluxes.sample(self.rng)
+
+    def noise(self, y, z):
+        return self.fluxes.tendency(y, z)
+
+
+def euler_maruyama(equation, dt):
+    """Euler–Maruyama (Maruyama 1955; Kloeden & Platen, *Numerical Solution of SDEs*, 1992,
+    §9.1): ``y + Δt f(y) + √Δt g(y) z``, one noise sample and one evaluation per step.  Weakly
+    first order; its deterministic part is forward Euler, unstable for undamped sound at any
+    Δt (amplification ``√(1 + (ω Δt)²)``): the baseline, not for long runs without enough
+    dissipation at every k."""
+    root = math.sqrt(dt)
+
+    def step(y):
+        z = equation.sample()
+        return y + dt * equation.drift(y) + root * equation.noise(y, z)
+
+    return step
+
+
+#: the weights of the second noise sample in the three stages (Donev et al. 2010, Sec. 3.2)
+RK3_BETAS = ((2.0 * math.sqrt(2.0) + math.sqrt(3.0)) / 5.0,
+             (-4.0 * math.sqrt(2.0) + 3.0 * math.sqrt(3.0)) / 5.0,
+             (math.sqrt(2.0) - 2.0 * math.sqrt(3.0)) / 10.0)
+
+
+def rk3_stochastic(equation, dt):
+    """The stochastic third-order Runge–Kutta scheme of Donev, Vanden-Eijnden, Garcia & Bell,
+    *On the accuracy of finite-volume schemes for fluctuating hydrodynamics*, Commun. Appl.
+    Math. Comput. Sci. 5, 149 (2010), Sec. 3.2: the stages of SSP-RK3 (:func:`ssp_rk3`), each
+    with the noise ``W_i = W_A + β_i W_B`` of two independent samples per step,
+    ``β = ((2√2+√3)/5, (−4√2+3√3)/5, (√2−2√3)/10)``.  The stage weights ``(1/6, 1/6, 2/3)``
+    give ``W_A`` weight 1 and ``W_B`` weight 0 (the increment has the variance of one sample)
+    while the second sample cancels the leading error of the static structure factor for
+    the linearized equations; the deterministic part is SSP-RK3, stable as that one is."""
+    root = math.sqrt(dt)
+    b1, b2, b3 = RK3_BETAS
+
+    def R(y, za, zb, beta):
+        return dt * equation.drift(y) + root * equation.noise(y, za + beta * zb)
+
+    def step(y):
+        za, zb = equation.sample(), equation.sample()
+        y1 = y + R(y, za, zb, b1)
+        y2 = 0.75 * y + 0.25 * (y1 + R(y1, za, zb, b2))
+        return (1.0 / 3.0) * y + (2.0 / 3.0) * (y2 + R(y2, za, zb, b3))
+
+    return step
+
+
 STEPPERS = {"rk4": classic_rk4, "ssp-rk3": ssp_rk3}
+#: steppers of a :class:`StochasticEquation` (a fluctuating run): ``(equation, dt) -> step``
+STOCHASTIC_STEPPERS = {"euler-maruyama": euler_maruyama, "rk3-stochastic": rk3_stochastic}
+INTEGRATORS = (*STEPPERS, *STOCHASTIC_STEPPERS)
 
 
 def stepper_named(name):
-    """The stepper factory called ``name`` (``rk4`` or ``ssp-rk3``): ``(rhs, dt) -> step``."""
-    if name not in STEPPERS:
-        raise ValueError(f"integrator={name!r}: must be one of {', '.join(STEPPERS)}")
-    return STEPPERS[name]
+    """The stepper factory called ``name``: ``rk4`` or ``ssp-rk3``, ``(rhs, dt) -> step``;
+    ``euler-maruyama`` or ``rk3-stochastic``, ``(equation, dt) -> step``
+    (:data:`STOCHASTIC_STEPPERS`)."""
+    if name in STEPPERS:
+        return STEPPERS[name]
+    if name in STOCHASTIC_STEPPERS:
+        return STOCHASTIC_STEPPERS[name]
+    raise ValueError(f"integrator={name!r}: must be one of {', '.join(INTEGRATORS)}")
 
 
 def cfl_timestep(rates, cfl):

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fft import make_transforms
+from ..fluctuations.noise import RandomFluxes
+from ..fluctuations.stream import generator
 from ..fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
 from ..grid import Grid
 from ..interpolant import Interpolant
@@ -18,6 +20,7 @@ from ..models.navier_stokes import NavierStokesModel
 from ..models.state import StateLayout
 from ..simulation import Simulation, listed_times, output_times
 from ..smoothing import conventions, kernel
+from ..stepping import StochasticEquation
 from .initial import INITIAL, background
 from .resources import check_frames, check_memory, check_steps
 
@@ -136,9 +139,24 @@ def build(case):
     if "dt" not in tc:
         tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")
-    simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl)
+    noise = _fluctuations(case["fluctuations"], model)
+    with _section("time"):
+        simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
     check_steps(case, simulation.dt_limit(state))
     return Run(case, grid, model, simulation, state, times, memory)
+
+
+def _fluctuations(xc, model):
+    """The :class:`~inthydro.stepping.StochasticEquation` of ``[fluctuations]`` (None when not
+    enabled): the model's rhs, its random fluxes with ``k_B = boltzmann``, and a numpy
+    Generator on the PCG64 bit generator seeded with ``seed`` (docs/theory.md §13)."""
+    if not xc["enabled"]:
+        return None
+    if "boltzmann" not in xc:
+        raise ValueError("fluctuations.boltzmann: missing (required when fluctuations.enabled "
+                         "= true)")
+    rng = generator(xc["seed"])
+    return StochasticEquation(model.rhs, RandomFluxes(model, xc["boltzmann"]), rng)
 
 
 def _our_kernel(kc, ndim):

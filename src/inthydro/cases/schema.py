@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .._checks import did_you_mean
 from ..interpolant import QUADRATURES, WEIGHTS
-from ..stepping import STEPPERS
+from ..stepping import INTEGRATORS
 from .build import COEFFICIENTS, EOS
 
 REQUIRED = object()
@@ -75,6 +75,13 @@ def _counting(key, value):
     value = _int(key, value)
     if value < 1:
         raise ValueError(f"{key}={value!r}: must be an integer >= 1")
+    return value
+
+
+def _seed(key, value):
+    value = _int(key, value)
+    if value < 0:
+        raise ValueError(f"{key}={value!r}: must be an integer >= 0")
     return value
 
 
@@ -175,7 +182,9 @@ SCHEMA = {
                 "pressure": (OPTIONAL, _positive), "mode": (1, _counting),
                 "velocity": (1.0, _float), "thickness": (0.1, _positive), "width": (0.5, _positive)},
     "time": {"t_end": (REQUIRED, _positive), "dt": (OPTIONAL, _positive),
-             "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", _choice(*STEPPERS))},
+             "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", _choice(*INTEGRATORS))},
+    "fluctuations": {"enabled": (False, _bool), "boltzmann": (OPTIONAL, _positive),
+                     "seed": (0, _seed)},
     "output": {"every": (OPTIONAL, _positive), "times": (OPTIONAL, _times),
                "diagnostics_every": (10, _counting),
                "title": ("", _str), "units": ("nondimensional", _choice("nondimensional", "SI"))},

@@ -41,6 +41,9 @@ SOURCE = (f"inthydro {__version__}: integral hydrodynamics of Romero-Rochin & Ru
 #: the ``source`` attribute of a convergence study's file (``inthydro converge``)
 STUDY_SOURCE = "inthydro converge"
 
+#: the variable on ``time`` holding a fluctuating run's random-stream state (docs/theory.md §13)
+RANDOM_STATE = "random_state"
+
 FIELDS = {"rho": ("mass density", "density"), "T": ("temperature", "temperature"),
           "p": ("pressure", "pressure"), "e": ("total energy density (kinetic + internal)", "energy density")}
 
@@ -97,6 +100,10 @@ class FrameWriter:
             long_name, kind = FIELDS[name] if name in FIELDS else (
                 f"velocity, {name[1]} component", "velocity")
             var.setncatts({"long_name": long_name, "units": units(kind, d, system)})
+        if case.get("fluctuations", {}).get("enabled"):
+            var = ds.createVariable(RANDOM_STATE, str, ("time",))
+            var.setncatts({"long_name": "state of the random stream after this frame's step "
+                           "(numpy Generator, PCG64 bit generator, as JSON)", "units": "1"})
         ds.createDimension("diagnostics_time", None)
         dt = ds.createVariable("diagnostics_time", "f8", ("diagnostics_time",))
         dt.setncatts({"long_name": "time of the diagnostics samples",
@@ -144,12 +151,18 @@ class FrameWriter:
             self._pending.append((t, step, values))
             self.last_sample_step = step
 
-    def write(self, t, y, step):
+    def write(self, t, y, step, random_state=None):
         """Append the frame of state ``y`` at time ``t`` (after ``step`` steps) and the buffered
-        diagnostics, and flush them to disk."""
+        diagnostics, and flush them to disk; ``random_state`` (a fluctuating run's
+        :func:`~inthydro.fluctuations.stream.state_text`) goes with the frame."""
         ds, n = self._ds, self.frames
         ds["time"][n] = t
         ds["step"][n] = step
+        if RANDOM_STATE in ds.variables:
+            if random_state is None:
+                raise ValueError(f"{RANDOM_STATE}: a fluctuating run's frame needs the state of "
+                                 "its random stream")
+            ds[RANDOM_STATE][n] = random_state
         for name, field in self.model.fields(y).items():
             ds[name][n] = field.T          # (x, y, z) in memory, (z, y, x) in the file
         self._write_samples()
@@ -191,7 +204,8 @@ class FrameWriter:
 def read_restart(path):
     """What a restart needs from a run's file: ``{"time", "step", "frames", "case", "state"}``
     with ``state = (rho, rho v, e)`` of the last frame (``(rho, rho v)`` for an isothermal run,
-    whose file has no e), stacked like a model state."""
+    whose file has no e), stacked like a model state, and for a fluctuating run
+    ``random_state``, the frame's state of the random stream (JSON text)."""
     path = os.fspath(path)
     try:
         ds = netCDF4.Dataset(path)
@@ -216,8 +230,11 @@ def read_restart(path):
         rho = last("rho")
         v = np.stack([last(f"v{ax}") for ax in axes])
         parts = [rho[None], rho * v] + ([last("e")[None]] if "e" in ds.variables else [])
-        return {"time": float(ds["time"][n - 1]), "step": int(ds["step"][n - 1]), "frames": n,
+        info = {"time": float(ds["time"][n - 1]), "step": int(ds["step"][n - 1]), "frames": n,
                 "case": case, "state": np.concatenate(parts)}
+        if RANDOM_STATE in ds.variables:
+            info["random_state"] = str(ds[RANDOM_STATE][n - 1])
+        return info
 
 
 def _record_case(ds, case, case_text):

@@ -210,6 +210,40 @@ class IntegralModel(FluidModel):
             return I.inverse(I.forward(out) * self.grid.dealias_mask, out=out)
         return self.grid.remove_nyquist(out)
 
+    def random_flux_tendency(self, v, stress, heat=None):
+        """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current
+        ``Q`` (``(d, *shape)`` or None) at velocity ``v``, through the interpolant like the
+        dissipative fluxes they balance (docs/theory.md §13): momentum ``Σ_a I_a[Σ_ab]``, energy
+        the pair ``v_b I_a[Σ_ab] + Σ_ab I_a[v_b]`` (the work of Σ, docs/theory.md §3) plus
+        ``I·Q``.  Each pair sums to zero on the grid, so the totals of ρ, j, e do not change;
+        no ρ term.  Projected on the model's modes, like :meth:`rhs`."""
+        I, d = self.interp, self.ndim
+        pairs = [(a, b) for a in range(d) for b in range(a, d)]
+        index = {}
+        for n, (a, b) in enumerate(pairs):
+            index[a, b] = index[b, a] = n
+        fields = [stress[a, b] for a, b in pairs]
+        if self.energy:
+            fields += list(v) + ([] if heat is None else list(heat))
+        hat = I.forward(np.stack(fields))
+        M = I.multiplier
+        back = [dot(M, np.stack([hat[index[a, b]] for a in range(d)])) for b in range(d)]
+        if self.energy:
+            n = len(pairs)
+            vhat = hat[n:n + d]
+            back += [M[a] * vhat[b] for a in range(d) for b in range(d)]     # I_a[v_b]
+            if heat is not None:
+                back.append(dot(M, hat[n + d:n + 2 * d]))
+        got = I.inverse(np.stack(back))
+        out = np.zeros((self.state.size,) + self.grid.shape)
+        out[1:d + 1] = got[:d]
+        if self.energy:
+            Dv = got[d:d + d * d].reshape((d, d) + self.grid.shape)
+            out[d + 1] = dot(v, got[:d]) + double_dot(stress, Dv)
+            if heat is not None:
+                out[d + 1] += got[d + d * d]
+        return self.project(out)
+
     def _temperature(self, sl):
         """Slab ``sl`` of T: in the forward batch, apart, or the scalar T0 when isothermal."""
         if not self.energy:

@@ -153,6 +153,32 @@ class NavierStokesModel(FluidModel):
             self.grid.remove_nyquist_modes(tendency)
         return F.inverse(tendency)
 
+    def random_flux_tendency(self, v, stress, heat=None):
+        """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current
+        ``Q`` (``(d, *shape)`` or None) at velocity ``v``: the fluctuating Landau–Lifshitz
+        terms ``∂_t j = ∇·Σ``, ``∂_t e = ∇·(Σ·v + Q)`` with spectral divergences (docs/theory.md
+        §13), so the totals of j and e do not change; no ρ term.  On the model's modes."""
+        F, d, ik = self.transforms, self.ndim, self._ik
+        pairs = [(a, b) for a in range(d) for b in range(a, d)]
+        index = {}
+        for n, (a, b) in enumerate(pairs):
+            index[a, b] = index[b, a] = n
+        fields = [stress[a, b] for a, b in pairs]
+        if self.energy:
+            flux = tensor_dot_vector(stress, v)
+            if heat is not None:
+                flux = flux + heat
+            fields += list(flux)
+        hat = F.forward(np.stack(fields))
+        tend = np.zeros((self.state.size,) + self.grid.spectral_shape, dtype=complex)
+        for b in range(d):
+            tend[1 + b] = dot(ik, np.stack([hat[index[a, b]] for a in range(d)]))
+        if self.energy:
+            tend[d + 1] = dot(ik, hat[len(pairs):])
+        if not self.dealias:
+            self.grid.remove_nyquist_modes(tend)
+        return F.inverse(tend)
+
     def _fill(self, y, sl):
         first, fin = self._first, self._bufs["first"][0]
         d = self.ndim

@@ -1,0 +1,99 @@
+"""The Landau–Lifshitz random fluxes of fluctuating hydrodynamics (paper Sec. II D, Eqs. 20–25,
+with the one-point covariances of docs/theory.md §13) as cell noise on the grid.
+
+A random stress ``Σ`` (symmetric) and a random heat current ``Q``, white in space and time,
+
+    ⟨Σ_ab Σ_gn⟩ = 2 k_B T [η (δ_ag δ_bn + δ_an δ_bg − ⅔ δ_ab δ_gn) + ζ δ_ab δ_gn] / (ΔV Δt),
+    ⟨Q_a Q_b⟩  = 2 k_B T² κ δ_ab / (ΔV Δt),
+
+with T, η(ρ, T), ζ(ρ, T), κ(ρ, T) at the current state, cell by cell (the paper, below Eq. 44).
+This module draws the unit noise and forms ``Σ`` and ``Q`` *per unit* ``1/√Δt`` (the stepper,
+which knows Δt, applies that factor: :mod:`inthydro.stepping`); the model turns them into
+tendencies with its own derivative (``random_flux_tendency``): the integral model through its
+interpolant, so that the noise carries ``i k f̂(k)`` like its dissipative terms and balances
+them at every k; the reference through the spectral ``i k``.
+
+The stress is built from ``d(d+1)/2`` unit normals per cell: the symmetric ``S`` with
+``S_aa = √2 z_aa``, ``S_ab = S_ba = z_ab`` (``⟨S_ab S_gn⟩ = δ_ag δ_bn + δ_an δ_bg``), its
+traceless part ``S̃`` and its trace ``tr S``, independent of ``S̃`` with variance ``2d``:
+
+    Σ = √(2 k_B T η/ΔV) S̃ + √(2 k_B T ζ'/ΔV) (tr S/√(2d)) 1,   ζ' = ζ + η (2/d − ⅔),
+
+which has the covariance above in any d (``ζ' = ζ`` in 3D, ``ζ + η/3`` in 2D, ``ζ + 4η/3`` in
+1D, where S̃ = 0).  The heat current takes d more normals per cell (none when isothermal or
+κ = 0).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._checks import finite_number
+
+
+class RandomFluxes:
+    """The random stress and heat current of ``model`` (an integral or navier-stokes model)
+    for Boltzmann's constant ``boltzmann`` in the case's units.
+
+    :meth:`sample` draws the unit noise ``z`` of one evaluation (shape ``(components,
+    *grid.shape)``), :meth:`tendency` the model's tendency of ``(Σ, Q)`` built from it at a
+    state, per unit ``1/√Δt``."""
+
+    def __init__(self, model, boltzmann):
+        self.model = model
+        self.boltzmann = finite_number("boltzmann", boltzmann, above=0)
+        d = model.ndim
+        self._pairs = [(a, b) for a in range(d) for b in range(a, d)]
+        tr = model.transport
+        self._viscous = tr.viscous
+        self._heat = model.energy and tr.conducting
+        self._stress_size = len(self._pairs) if self._viscous else 0
+        #: unit normals per cell: d(d+1)/2 for the stress (when viscous), d for Q (when conducting)
+        self.components = self._stress_size + (d if self._heat else 0)
+
+    def __repr__(self):
+        return f"RandomFluxes({self.model!r}, boltzmann={self.boltzmann!r})"
+
+    def sample(self, rng):
+        """Unit white noise for one evaluation, drawn from the numpy Generator ``rng``."""
+        return rng.standard_normal((self.components,) + self.model.grid.shape)
+
+    def fluxes(self, y, z):
+        """``(v, Σ, Q)`` at state ``y`` for unit noise ``z``, per unit ``1/√Δt``: Σ of shape
+        ``(d, d, *grid.shape)`` (zero when η = ζ = 0), Q ``(d, *grid.shape)`` or None."""
+        model, d = self.model, self.model.ndim
+        rho, v, T = model.primitives(y)
+        tr, kB, dV = model.transport, self.boltzmann, model.grid.cell_volume
+        stress = np.zeros((d, d) + rho.shape)
+        if self._viscous:
+            S = np.empty_like(stress)
+            for n, (a, b) in enumerate(self._pairs):
+                if a == b:
+                    S[a, a] = math.sqrt(2.0) * z[n]
+                else:
+                    S[a, b] = S[b, a] = z[n]
+            trace = np.trace(S)
+            eta = np.broadcast_to(tr.eta(rho, T), rho.shape)
+            zeta = tr.zeta(rho, T) + eta * (2.0 / d - 2.0 / 3.0)
+            shear = np.sqrt(2.0 * kB * T * eta / dV)
+            bulk = np.sqrt(2.0 * kB * T * zeta / dV) * trace / math.sqrt(2.0 * d)
+            for a in range(d):
+                S[a, a] -= trace / d
+            np.multiply(shear, S, out=stress)
+            for a in range(d):
+                stress[a, a] += bulk
+        heat = None
+        if self._heat:
+            kappa = tr.kappa(rho, T)
+            heat = np.sqrt(2.0 * kB * T * T * kappa / dV) * z[self._stress_size:]
+        return v, stress, heat
+
+    def tendency(self, y, z):
+        """``d y/dt`` of the random fluxes at state ``y`` for unit noise ``z``, per unit
+        ``1/√Δt``: momentum ``∇·Σ``, energy ``∇·(Σ·v) + ∇·Q`` in the model's own conserving
+        form (``random_flux_tendency``), nothing for mass."""
+        if not self.components:
+            return np.zeros_like(y)
+        v, stress, heat = self.fluxes(y, z)
+        return self.model.random_flux_tendency(v, stress, heat)
