@@ -274,3 +274,33 @@ def test_fluctuations_keys_are_checked(tmp_path, capsys):
     assert "time.integrator='rk4': a deterministic integrator cannot" in capsys.readouterr().err
     assert main(["run", case, "--quiet", "--set", "fluctuations.enabled=false"]) == 2
     assert "time.integrator='rk3-stochastic': a stochastic integrator needs" in capsys.readouterr().err
+
+
+def test_equilibrium_velocity_structure_factor_is_flat_at_kT_over_rho():
+    """A 32² integral model (Gaussian kernel) started from a sample of the equilibrium
+    distribution and run with RK3 at a small Δt for 4 time units: ``S_vv(k) = ΔV ⟨|v̂|²⟩/N`` at
+    the last frame equals ``k_B T0/ρ0`` within 3σ on the low-|k| and high-|k| shells, σ = S/√n
+    for n independent modes (|v̂|² of a complex normal mode is exponential: its spread is its
+    mean)."""
+    grid = Grid((32, 32))
+    heavy = Transport(0.5, 0.5, 0.5)
+    model = _model("gaussian", grid, transport=heavy)
+    kB, dV = 1e-6, grid.cell_volume
+    rng = generator(11)
+    rho = RHO0 + np.sqrt(RHO0 * kB * T0 / (R * T0 * dV)) * rng.standard_normal(grid.shape)
+    v = np.sqrt(kB * T0 / (RHO0 * dV)) * rng.standard_normal((2,) + grid.shape)
+    T = T0 + np.sqrt(kB * T0**2 / (RHO0 * CV * dV)) * rng.standard_normal(grid.shape)
+    state = model.project(model.conserved(rho, v, T))
+    equation = StochasticEquation(model.rhs, RandomFluxes(model, kB), rng)
+    out, _ = Simulation(model, "rk3-stochastic", dt=0.02, noise=equation).advance(state, 0.0, 4.0)
+    _, v, _ = model.primitives(out)
+    vhat = _spectra(v - v.mean(axis=(1, 2), keepdims=True))
+    S = dV * np.abs(vhat) ** 2 / grid.size                        # (2, 32, 17)
+    kx, ky = np.meshgrid(np.arange(17), np.fft.fftfreq(32, 1 / 32))
+    independent = (kx > 0) & (kx < 16) & (np.abs(ky) < 16)       # one of each ±k pair, no Nyquist
+    kmag = np.hypot(kx, ky)
+    expected = kB * T0 / RHO0
+    for shell in (independent & (kmag < 8), independent & (kmag >= 8)):
+        samples = S[:, shell].ravel()
+        sigma = expected / np.sqrt(samples.size)
+        assert abs(samples.mean() - expected) < 3 * sigma, (samples.mean() / expected, samples.size)
