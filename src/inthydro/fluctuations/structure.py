@@ -1,0 +1,497 @@
+"""Static and dynamic structure factors of a run's frames (docs/theory.md §12).
+
+Static, per grid wavevector ``k`` and for every pair ``A, B`` of the fields::
+
+    S_AB(k) = ΔV ⟨δÂ(k) δB̂(k)*⟩ / N,      Â(k) = Σ_x A(x) e^{-i k·x}   (the unnormalised DFT)
+
+with ``N`` the number of cells, ``ΔV`` the cell volume and ``δA`` the field less its mean over the
+frame (which only removes ``k = 0``; that mode is excluded).  White noise of variance ``σ²`` per
+cell has ``S = ΔV σ²`` at every ``k`` (FHDeX's normalisation), the continuum's ``∫⟨δA(r) δB(0)⟩ dr``.
+``⟨·⟩`` is the average over the frames at ``t ≥ t_first + discard``.
+
+Shells: ``Δk = min_a 2π/L_a``; shell ``n ≥ 1`` holds the modes with ``(n − ½) Δk ≤ |k| < (n + ½) Δk``
+and its coordinate ``k`` is the mean ``|k|`` of those modes (``k_lower``, ``k_upper`` the bounds,
+``modes`` their number; empty shells are left out).  Shells beyond ``min_a π N_a/L_a`` are the
+box's corners: averages over fewer, anisotropic modes.  The Nyquist modes of an even axis
+(``m_a = −N_a/2``) are reported per wavevector, flagged by ``nyquist``, and left out of the shells
+unless ``include_nyquist``: the models never evolve them (docs/theory.md §5), so in a run they hold
+0, not fluctuations.
+
+Errors.  Successive frames are correlated (a frame spacing shorter than a mode's decay time), so
+the frame-to-frame scatter alone underestimates the error of the mean.  For each shell and
+each quantity the per-frame shell average is a time series ``x_t``; its integrated autocorrelation
+time ``τ = ½ + Σ_{t=1}^{W} ρ(t)`` (in frames) is summed over Sokal's automatic window, the
+smallest ``W ≥ 5 τ(W)``, and the standard error is ``√(2τ C(0) / (n − 2τ))`` with ``C(0)`` the
+variance about the mean of ``n`` frames (exact for uncorrelated frames, ``τ = ½``, where it is
+``s/√n``); ``neff = n/(2τ)`` is the effective number of independent frames.  The per-wavevector
+errors use the frame-to-frame variance of each mode and the ``τ`` of its shell (an isotropic
+fluid's modes decay at rates that depend on ``|k|`` only).  A window that never closes (a run
+shorter than ~10 correlation times) warns.  The shell average accounts for the modes' mutual
+dependence by construction (``Â(−k) = Â(k)*`` enters each frame's average), which a count of
+modes would not.
+
+Dynamic (one field ``A``), per shell or per chosen mode, from a uniformly spaced time series::
+
+    S_AA(k, ω) = ∫ dt e^{+iωt} F(k, t),     F(k, t) = ΔV ⟨δÂ(k, t) δÂ(k, 0)*⟩ / N,
+
+so that ``∫ S_AA(k, ω) dω/2π = S_AA(k)``.  A wave ``δA ∝ cos(k·x − ω0 t)``, travelling along
+``+k``, peaks at ``ω = +ω0`` at the mode ``k`` (and at ``−ω0`` at ``−k``): shells average both,
+and are even in ω for isotropic fluctuations.  Estimated by Welch's method: segments of ``segment``
+frames overlapping by half, each multiplied by the window ``w_j`` (scipy's names; ``hann`` by
+default), ``S(ω_m) = ΔV |Δt Σ_j w_j δÂ_j e^{iω_m t_j}|² / (N Δt Σ_j w_j²)`` at
+``ω_m = 2π m/(segment Δt)``, averaged over segments and the shell's modes.  By Parseval,
+``Σ_m S(ω_m) Δω/2π`` is exactly the ``w²``-weighted mean of ``ΔV |δÂ_j|²/N`` (variable
+``*_integral``).  The estimate is the spectrum convolved with the window's spectral kernel (width
+``~ 4π/(segment Δt)`` for hann) and aliased at ``±π/Δt``.  Its standard error is the scatter over
+segments, ``s/√K``, times ``√(1 + 2ρ₁(K − 1)/K)`` with ``ρ₁ = (Σ_j w_j w_{j+segment/2})²/(Σ_j w_j²)²``
+(1/9 for hann) the correlation of half-overlapping periodograms of a process white on the
+window's resolution (Welch 1967).
+"""
+from __future__ import annotations
+
+import math
+import re
+import warnings
+
+import numpy as np
+import xarray as xr
+
+from .._checks import did_you_mean, finite_number
+from ..particles.sampling import GridFrames
+
+#: the fields a structure factor uses by default, in this order, where the run has them
+DEFAULT_FIELDS = ("rho", "vx", "vy", "vz", "T")
+#: Sokal's window constant: the smallest W with W >= C tau(W)
+SOKAL_C = 5.0
+#: at least this many frames after the transient
+MIN_FRAMES = 4
+#: frame spacings equal to within this fraction of the spacing count as uniform
+UNIFORM_RTOL = 1e-6
+
+
+# ---- statistics ---------------------------------------------------------------------------
+def integrated_time(x, c=SOKAL_C):
+    """Integrated autocorrelation time (in samples) of each column of ``x`` (``(n, m)``, real),
+    ``τ = ½ + Σ_{t=1}^{W} ρ(t)`` over Sokal's window (smallest ``W ≥ c τ(W)``); returns ``(τ,
+    closed)``, ``closed`` False where no window up to ``n − 1`` satisfies the condition."""
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    d = x - x.mean(axis=0)
+    spec = np.fft.rfft(d, n=2 * n, axis=0)
+    acov = np.fft.irfft(spec * np.conj(spec), n=2 * n, axis=0)[:n] / n
+    c0 = acov[0]
+    rho = acov[1:] / np.where(c0 > 0, c0, 1.0)
+    tau = 0.5 + np.cumsum(rho, axis=0)                        # tau[W - 1] = tau(W)
+    ok = np.arange(1, n)[:, None] >= c * tau
+    closed = ok.any(axis=0)
+    first = np.where(closed, ok.argmax(axis=0), n - 2)
+    t = tau[first, np.arange(x.shape[1])]
+    t = np.where(c0 > 0, t, 0.5)
+    return np.maximum(t, 1.0 / n), closed
+
+
+def mean_and_error(x, tau=None):
+    """``(mean, standard error, τ, closed)`` of the columns of ``x`` (``(n, m)``): the error of a
+    correlated series, ``√(2τ C(0)/(n − 2τ))`` (see the module's docstring)."""
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    closed = np.ones(x.shape[1], dtype=bool)
+    if tau is None:
+        tau, closed = integrated_time(x)
+    c0 = x.var(axis=0)
+    denom = n - 2.0 * tau
+    err = np.sqrt(np.where(denom > 0, 2.0 * tau * c0 / np.where(denom > 0, denom, 1.0), np.nan))
+    return x.mean(axis=0), err, tau, closed
+
+
+# ---- units --------------------------------------------------------------------------------
+_TOKEN = re.compile(r"^([A-Za-z]+)(-?\d+)?$")
+
+
+def product_units(*factors):
+    """UDUNITS product of ``(units, power)`` factors, exponents collected (``("kg m-3", 2),
+    ("m", 2)`` → ``kg2 m-4``); ``1`` when dimensionless; a plain concatenation when a factor is
+    not a product of ``symbol[exponent]`` tokens."""
+    powers, plain = {}, []
+    for units, power in factors:
+        units = str(units).strip()
+        if units in ("", "1"):
+            continue
+        tokens = units.split()
+        if all(_TOKEN.match(t) for t in tokens):
+            for t in tokens:
+                sym, exp = _TOKEN.match(t).groups()
+                powers[sym] = powers.get(sym, 0) + power * int(exp or 1)
+        else:
+            plain.append(f"({units})^{power}" if power != 1 else f"({units})")
+    parts = [sym if p == 1 else f"{sym}{p}" for sym, p in powers.items() if p != 0]
+    return " ".join(parts + plain) or "1"
+
+
+def _field_units(frames, name):
+    return frames.ds[name].attrs.get("units", "1")
+
+
+def _length_units(frames):
+    return frames.ds[frames.axes[0]].attrs.get("units", "1")
+
+
+def _time_units(frames):
+    return frames.ds["time"].attrs.get("units", "1")
+
+
+# ---- the grid's wavevectors ---------------------------------------------------------------
+class Wavevectors:
+    """The modes of a run's grid in FFT order (``(x, y, z)`` axes): integer labels ``m_a``
+    (``−N_a/2`` for an even axis's Nyquist), wavenumbers, ``|k|``, the Nyquist mask and the
+    shell of each mode (0: not in any shell)."""
+
+    def __init__(self, frames, include_nyquist=False):
+        self.shape = frames.shape
+        self.length = frames.length
+        self.m = [np.rint(np.fft.fftfreq(n) * n).astype(int) for n in self.shape]
+        mesh = np.meshgrid(*self.m, indexing="ij")
+        self.labels = mesh
+        self.k = [2.0 * np.pi * m / L for m, L in zip(mesh, self.length)]
+        self.kmag = np.sqrt(sum(k ** 2 for k in self.k))
+        self.nyquist = np.zeros(self.shape, dtype=bool)
+        for m, n in zip(mesh, self.shape):
+            if n % 2 == 0:
+                self.nyquist |= m == -(n // 2)
+        self.dk = min(2.0 * np.pi / L for L in self.length)
+        index = np.rint(self.kmag / self.dk).astype(int)
+        use = index > 0
+        if not include_nyquist:
+            use &= ~self.nyquist
+        self.shell = np.where(use, index, 0)
+        counts = np.bincount(self.shell.ravel())
+        counts[0] = 0
+        self.shells = np.flatnonzero(counts)                  # shell numbers that hold modes
+        self.counts = counts[self.shells]
+        sums = np.bincount(self.shell.ravel(), weights=self.kmag.ravel())
+        self.kshell = sums[self.shells] / self.counts
+        self.isotropic_kmax = min(np.pi * n / L for n, L in zip(self.shape, self.length))
+        self._average = None
+
+    def shell_mean(self, values):
+        """Average of ``values`` (``(..., *shape)``, real) over each shell's modes:
+        ``(..., nshells)``."""
+        from scipy.sparse import csr_matrix
+        if self._average is None:
+            s = self.shell.ravel()
+            rows = np.flatnonzero(s > 0)
+            column = np.searchsorted(self.shells, s[rows])
+            weight = 1.0 / self.counts[column]
+            self._average = csr_matrix((weight, (rows, column)), shape=(s.size, self.shells.size))
+        lead = values.shape[:values.ndim - len(self.shape)]
+        flat = values.reshape((math.prod(lead), -1))
+        return np.asarray(self._average.T @ flat.T).T.reshape(lead + (self.shells.size,))
+
+
+# ---- reading the frames -------------------------------------------------------------------
+def _fields(frames, fields):
+    if fields is None:
+        names = [f for f in DEFAULT_FIELDS if f in frames.names]
+        if not names:
+            raise ValueError(f"fields: the run has none of {', '.join(DEFAULT_FIELDS)} (fields: "
+                             f"{', '.join(frames.names)})")
+        return names
+    if isinstance(fields, str):
+        fields = [fields]
+    names = list(fields)
+    if not names:
+        raise ValueError("fields=[]: name at least one field")
+    for name in names:
+        if name not in frames.names:
+            raise ValueError(f"fields={name!r}: not a field of the run (fields: "
+                             f"{', '.join(frames.names)}){did_you_mean(name, frames.names)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"fields={names!r}: a field is repeated")
+    return names
+
+
+def _frames_after(frames, discard):
+    discard = finite_number("discard", discard, at_least=0.0)
+    t = frames.times
+    span = float(t[-1] - t[0])
+    if discard > span * (1 + 1e-12):
+        raise ValueError(f"discard={discard:g}: beyond the run's frames (t = {t[0]:.9g} to "
+                         f"{t[-1]:.9g}, a span of {span:.9g})")
+    tol = 1e-9 * max(abs(t[0]), span, 1.0)
+    index = np.flatnonzero(t >= t[0] + discard - tol)
+    if index.size < MIN_FRAMES:
+        raise ValueError(f"discard={discard:g}: leaves {index.size} frame(s) of the run's "
+                         f"{t.size}; at least {MIN_FRAMES} are needed")
+    return index
+
+
+#: frames read and transformed together: at most this many grid values per field
+BLOCK_VALUES = 1 << 21
+
+
+def _spectra(frames, names, index):
+    """Yield ``(position, δÂ)`` for blocks of the frames ``index``: ``δÂ`` is ``(nblock, nfields,
+    *shape)`` complex, each field less its mean over the frame, in ``(x, y, z)`` FFT order."""
+    block = max(1, BLOCK_VALUES // math.prod(frames.shape))
+    axes = tuple(range(2, 2 + frames.ndim))
+    for start in range(0, index.size, block):
+        chosen = index[start:start + block]
+        values = np.stack([np.asarray(frames.ds[name].isel(time=chosen)
+                                      .transpose("time", *frames.axes).values, dtype=np.float64)
+                           for name in names], axis=1)
+        values -= values.mean(axis=axes, keepdims=True)
+        yield start, np.fft.fftn(values, axes=axes)
+
+
+def _cell_volume(frames):
+    return math.prod(L / n for L, n in zip(frames.length, frames.shape))
+
+
+# ---- static -------------------------------------------------------------------------------
+def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False, per_mode=True):
+    """The static structure factors ``S_AB(k)`` of a run's frames (module docstring;
+    docs/theory.md §12), as an xarray Dataset.
+
+    ``source``: a run's netCDF file or its Dataset (fields on ``(time, [z,] [y,] x)``).
+    ``fields``: the fields (default: those of rho, vx, vy, vz, T the run has); every pair
+    ``A ≤ B`` in that order gives ``S_A_B`` (its real part) and, for ``A ≠ B``, ``S_A_B_imag``.
+    ``discard``: the transient, a time: frames before ``t_first + discard`` are left out.
+
+    On the shells (dimension ``k``): each quantity with ``_stderr`` (standard error, from the
+    frames' scatter and their integrated autocorrelation time), ``_tau`` (that time, in frames)
+    and ``_neff`` (the effective number of independent frames); ``modes``, ``k_lower``,
+    ``k_upper``.  Per wavevector (``per_mode``; dimensions ``k_z, k_y, k_x`` of the run's axes,
+    centred on k = 0): ``*_mode`` and ``*_mode_stderr``, ``nyquist`` and ``shell``.  Units from
+    the file's: ``[A][B][length]^d``."""
+    frames = GridFrames(source)
+    names = _fields(frames, fields)
+    index = _frames_after(frames, discard)
+    wv = Wavevectors(frames, include_nyquist)
+    if wv.shells.size == 0:
+        raise ValueError(f"grid shape {frames.shape}: has no mode with k != 0 outside the Nyquist "
+                         "modes")
+    norm = _cell_volume(frames) / math.prod(frames.shape)
+    pairs = [(a, b) for i, a in enumerate(names) for b in names[i:]]
+    parts = [(a, b, "real") for a, b in pairs] + [(a, b, "imag") for a, b in pairs if a != b]
+    n = index.size
+    series = np.empty((n, len(parts), wv.shells.size))
+    total = np.zeros((len(parts),) + frames.shape)
+    square = np.zeros_like(total)
+    where = {name: i for i, name in enumerate(names)}
+    for start, spec in _spectra(frames, names, index):
+        values = np.empty((spec.shape[0], len(parts)) + frames.shape)
+        for p, (a, b, part) in enumerate(parts):
+            prod = spec[:, where[a]] * np.conj(spec[:, where[b]]) * norm
+            values[:, p] = prod.real if part == "real" else prod.imag
+        series[start:start + spec.shape[0]] = wv.shell_mean(values)
+        if per_mode:
+            total += values.sum(axis=0)
+            square += (values ** 2).sum(axis=0)
+    flat = series.reshape(n, -1)
+    mean, err, tau, closed = mean_and_error(flat)
+    shape = (len(parts), wv.shells.size)
+    mean, err, tau, closed = (v.reshape(shape) for v in (mean, err, tau, closed))
+    if not closed.all():
+        warnings.warn(f"static_structure: {n} frames are too few for the correlation time of "
+                      f"{int((~closed).sum())} shell value(s) (Sokal's window never closed): "
+                      "their errors are underestimated; use a longer run", stacklevel=2)
+    d = frames.ndim
+    lunits = _length_units(frames)
+    kunits = product_units((lunits, -1))
+    out = xr.Dataset(coords={"k": ("k", wv.kshell, {"long_name": "mean |k| of the shell's modes",
+                                                     "units": kunits})})
+    out["k_lower"] = ("k", (wv.shells - 0.5) * wv.dk, {"long_name": "shell's lower bound of |k|",
+                                                        "units": kunits})
+    out["k_upper"] = ("k", (wv.shells + 0.5) * wv.dk, {"long_name": "shell's upper bound of |k|",
+                                                        "units": kunits})
+    out["modes"] = ("k", wv.counts, {"long_name": "grid wavevectors in the shell", "units": "1"})
+    mode_dims = tuple(f"k_{ax}" for ax in reversed(frames.axes))
+    order = tuple(reversed(range(d)))
+
+    def on_modes(values):                      # (x, y, z) FFT order -> (k_z, k_y, k_x), centred
+        return np.fft.fftshift(values).transpose(order)
+
+    if per_mode:
+        for a, ax in enumerate(frames.axes):
+            out.coords[f"k_{ax}"] = (f"k_{ax}", np.fft.fftshift(2 * np.pi * wv.m[a] / frames.length[a]),
+                                     {"long_name": f"wavenumber along {ax}", "units": kunits})
+        out["nyquist"] = (mode_dims, on_modes(wv.nyquist).astype(np.int8),
+                          {"long_name": "1 on the Nyquist modes of an even axis", "units": "1"})
+        out["shell"] = (mode_dims, on_modes(wv.shell),
+                        {"long_name": "shell number (k ~ shell * dk; 0: in no shell)", "units": "1"})
+        shell_tau = np.zeros((len(parts), wv.shells.max() + 1))
+        shell_tau[:, wv.shells] = tau
+    for p, (a, b, part) in enumerate(parts):
+        name = f"S_{a}_{b}" + ("_imag" if part == "imag" else "")
+        units = product_units((_field_units(frames, a), 1), (_field_units(frames, b), 1),
+                              (lunits, d))
+        what = f"{'imaginary' if part == 'imag' else 'real'} part of S_{a}{b}" if a != b else f"S_{a}{a}"
+        out[name] = ("k", mean[p], {"long_name": f"static structure factor: {what}",
+                                    "units": units})
+        out[f"{name}_stderr"] = ("k", err[p], {"long_name": f"standard error of {name}",
+                                              "units": units})
+        out[f"{name}_tau"] = ("k", tau[p], {"long_name": f"integrated autocorrelation time of "
+                                                       f"{name} in frames", "units": "1"})
+        out[f"{name}_neff"] = ("k", n / (2 * tau[p]), {"long_name": "effective number of "
+                                                                    "independent frames",
+                                                       "units": "1"})
+        if per_mode:
+            m = total[p] / n
+            c0 = np.maximum(square[p] / n - m ** 2, 0.0)
+            tm = np.where(wv.shell > 0, shell_tau[p][wv.shell], 0.5)
+            denom = n - 2 * tm
+            e = np.sqrt(np.where(denom > 0, 2 * tm * c0 / np.where(denom > 0, denom, 1), np.nan))
+            out[f"{name}_mode"] = (mode_dims, on_modes(m), {"long_name": f"{what} per wavevector",
+                                                           "units": units})
+            out[f"{name}_mode_stderr"] = (mode_dims, on_modes(e),
+                                          {"long_name": f"standard error of {name}_mode "
+                                                        "(its shell's tau)", "units": units})
+    t = frames.times[index]
+    out.attrs.update(fields=" ".join(names), frames=int(n), time_first=float(t[0]),
+                     time_last=float(t[-1]), discard=float(discard), cell_volume=_cell_volume(frames),
+                     cells=int(math.prod(frames.shape)), dk=wv.dk, isotropic_kmax=wv.isotropic_kmax,
+                     include_nyquist=int(bool(include_nyquist)), kind="static",
+                     convention="S_AB(k) = dV <dA(k) dB(k)*> / N, A(k) = sum_x A(x) exp(-i k.x); "
+                                "shells (n - 1/2) dk <= |k| < (n + 1/2) dk; docs/theory.md §12")
+    return out
+
+
+# ---- dynamic ------------------------------------------------------------------------------
+def _modes(k, frames):
+    """The chosen modes as FFT indices ``(nmodes, d)``, checked."""
+    d = frames.ndim
+    out = []
+    for item in k:
+        m = tuple(np.atleast_1d(item).tolist())
+        if len(m) != d or not all(isinstance(v, (int, np.integer)) for v in m):
+            raise ValueError(f"k={item!r}: a mode is {d} integers (m_x, ...) for a {d}D run")
+        if all(v == 0 for v in m):
+            raise ValueError(f"k={item!r}: the k = 0 mode has no fluctuation (the mean)")
+        for v, n, ax in zip(m, frames.shape, frames.axes):
+            low, high = -(n // 2), (n - 1) // 2
+            if not low <= v <= high:
+                raise ValueError(f"k={item!r}: m_{ax}={v} outside {low}..{high} for N_{ax}={n}")
+        out.append(m)
+    if not out:
+        raise ValueError("k=[]: name at least one mode")
+    return out
+
+
+def _uniform_spacing(frames, index):
+    t = frames.times[index]
+    step = np.diff(t)
+    dt = float((t[-1] - t[0]) / (t.size - 1))
+    if not (dt > 0 and np.all(np.abs(step - dt) <= UNIFORM_RTOL * dt)):
+        raise ValueError(f"time: the frames are not uniformly spaced (spacings {step.min():.9g} to "
+                         f"{step.max():.9g}); the dynamic structure factor needs uniform frames "
+                         "(write them with [output] every)")
+    return dt
+
+
+def _window(window, length):
+    from scipy.signal import get_window
+    try:
+        w = get_window(window, length)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"window={window!r}: not a window scipy.signal.get_window knows "
+                         f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+    return np.asarray(w, dtype=float)
+
+
+def dynamic_structure(source, field="rho", k=None, window="hann", *, segment=None, discard=0.0,
+                      include_nyquist=False):
+    """The dynamic structure factor ``S_AA(k, ω)`` of one field (module docstring;
+    docs/theory.md §12), as an xarray Dataset on ``(k, omega)`` (shells) or ``(mode, omega)``.
+
+    ``k``: None for the |k| shells (as :func:`static_structure`), or a list of modes by their
+    integer labels ``(m_x[, m_y[, m_z]])``, ``k_a = 2π m_a/L_a``.  ``window``: scipy's window name
+    (``hann``, ``boxcar``, ...).  ``segment``: frames per Welch segment (default a quarter of the
+    frames, giving 7 half-overlapping segments); the frames after ``discard`` must be uniformly
+    spaced.  Holds ``S_A_A`` (units ``[A]²[length]^d[time]``), ``S_A_A_stderr``, and
+    ``S_A_A_integral`` = ``Σ_ω S Δω/2π``, which equals the static ``S_AA(k)`` (a ``w²``-weighted mean
+    over the frames)."""
+    frames = GridFrames(source)
+    (name,) = _fields(frames, [field] if isinstance(field, str) else field)
+    index = _frames_after(frames, discard)
+    dt = _uniform_spacing(frames, index)
+    n = index.size
+    if segment is None:
+        segment = max(n // 4, MIN_FRAMES)
+    if isinstance(segment, bool) or not isinstance(segment, (int, np.integer)) or \
+            not MIN_FRAMES <= segment <= n:
+        raise ValueError(f"segment={segment!r}: must be an integer from {MIN_FRAMES} to the "
+                         f"{n} frames after the transient")
+    segment = int(segment)
+    w = _window(window, segment)
+    hop = max(segment // 2, 1)
+    starts = list(range(0, n - segment + 1, hop))
+    wv = Wavevectors(frames, include_nyquist)
+    norm = _cell_volume(frames) / math.prod(frames.shape)
+    if k is None:
+        if wv.shells.size == 0:
+            raise ValueError(f"grid shape {frames.shape}: has no mode with k != 0")
+        select = None
+    else:
+        chosen = _modes(k, frames)
+        select = tuple(np.array([m[a] % frames.shape[a] for m in chosen]) for a in range(frames.ndim))
+    sum_w2 = float(np.sum(w ** 2))
+    periodograms = []
+    for s in starts:
+        part = index[s:s + segment]
+        a = np.concatenate([spec[:, 0] if select is None else spec[(slice(None), 0) + select]
+                            for _, spec in _spectra(frames, [name], part)])   # (segment, ...)
+        x = np.fft.ifft(w.reshape((-1,) + (1,) * (a.ndim - 1)) * a, axis=0) * segment * dt
+        p = np.abs(x) ** 2 * norm / (dt * sum_w2)
+        periodograms.append(p if select is not None else wv.shell_mean(p))
+    P = np.stack(periodograms)                                             # (K, segment, m)
+    K = P.shape[0]
+    mean = P.mean(axis=0)
+    overlap = float(np.sum(w[:segment - hop] * w[hop:]) / sum_w2) ** 2 if K > 1 else 0.0
+    if K > 1:
+        err = P.std(axis=0, ddof=1) / math.sqrt(K) * math.sqrt(1 + 2 * overlap * (K - 1) / K)
+    else:
+        err = np.full_like(mean, np.nan)
+    omega = 2 * np.pi * np.fft.fftfreq(segment, dt)
+    order = np.argsort(omega)
+    domega = 2 * np.pi / (segment * dt)
+    integral = mean.sum(axis=0) * domega / (2 * np.pi)
+    d = frames.ndim
+    lunits, tunits = _length_units(frames), _time_units(frames)
+    units = product_units((_field_units(frames, name), 2), (lunits, d), (tunits, 1))
+    sunits = product_units((_field_units(frames, name), 2), (lunits, d))
+    kunits = product_units((lunits, -1))
+    dim = "k" if select is None else "mode"
+    out = xr.Dataset(coords={"omega": ("omega", omega[order],
+                                       {"long_name": "angular frequency (S ~ integral of "
+                                                     "exp(+i omega t) F(k, t) dt)",
+                                        "units": product_units((tunits, -1))})})
+    if select is None:
+        out.coords["k"] = ("k", wv.kshell, {"long_name": "mean |k| of the shell's modes",
+                                            "units": kunits})
+        out["modes"] = ("k", wv.counts, {"long_name": "grid wavevectors in the shell", "units": "1"})
+    else:
+        out.coords["mode"] = ("mode", np.arange(len(chosen)))
+        for a, ax in enumerate(frames.axes):
+            out[f"m_{ax}"] = ("mode", [m[a] for m in chosen], {"long_name": f"mode label along "
+                                                                            f"{ax}", "units": "1"})
+            out[f"k_{ax}"] = ("mode", [2 * np.pi * m[a] / frames.length[a] for m in chosen],
+                              {"long_name": f"wavenumber along {ax}", "units": kunits})
+        kk = np.sqrt(sum((2 * np.pi * np.array([m[a] for m in chosen]) / frames.length[a]) ** 2
+                         for a in range(d)))
+        out.coords["kmag"] = ("mode", kk, {"long_name": "|k|", "units": kunits})
+    key = f"S_{name}_{name}"
+    out[key] = ((dim, "omega"), mean[order].T, {"long_name": f"dynamic structure factor S_{name}"
+                                                             f"{name}(k, omega)", "units": units})
+    out[f"{key}_stderr"] = ((dim, "omega"), err[order].T, {"long_name": f"standard error of {key}",
+                                                           "units": units})
+    out[f"{key}_integral"] = (dim, integral, {"long_name": f"sum over omega of {key} domega/2pi "
+                                                           "(the static S)", "units": sunits})
+    t = frames.times[index]
+    out.attrs.update(field=name, frames=int(n), time_first=float(t[0]), time_last=float(t[-1]),
+                     discard=float(discard), frame_spacing=dt, window=str(window),
+                     segment=segment, segments=K, segment_overlap=segment - hop,
+                     overlap_correlation=overlap, kind="dynamic",
+                     include_nyquist=int(bool(include_nyquist)),
+                     convention="S(k, w) = int exp(+i w t) F(k, t) dt, F(k, t) = dV <dA(k, t) "
+                                "dA(k, 0)*> / N; int S dw/2pi = S(k); docs/theory.md §12")
+    return out
