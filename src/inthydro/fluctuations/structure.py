@@ -447,14 +447,18 @@ def dynamic_structure(source, field="rho", k=None, window="hann", *, segment=Non
     K = P.shape[0]
     mean = P.mean(axis=0)
     overlap = float(np.sum(w[:segment - hop] * w[hop:]) / sum_w2) ** 2 if K > 1 else 0.0
+    domega = 2 * np.pi / (segment * dt)
+    per_segment = P.sum(axis=1) * domega / (2 * np.pi)                    # (K, m)
     if K > 1:
-        err = P.std(axis=0, ddof=1) / math.sqrt(K) * math.sqrt(1 + 2 * overlap * (K - 1) / K)
+        inflate = math.sqrt(1 + 2 * overlap * (K - 1) / K)
+        err = P.std(axis=0, ddof=1) / math.sqrt(K) * inflate
+        integral_err = per_segment.std(axis=0, ddof=1) / math.sqrt(K) * inflate
     else:
         err = np.full_like(mean, np.nan)
+        integral_err = np.full(mean.shape[1:], np.nan)
     omega = 2 * np.pi * np.fft.fftfreq(segment, dt)
     order = np.argsort(omega)
-    domega = 2 * np.pi / (segment * dt)
-    integral = mean.sum(axis=0) * domega / (2 * np.pi)
+    integral = per_segment.mean(axis=0)
     d = frames.ndim
     lunits, tunits = _length_units(frames), _time_units(frames)
     units = product_units((_field_units(frames, name), 2), (lunits, d), (tunits, 1))
@@ -486,6 +490,9 @@ def dynamic_structure(source, field="rho", k=None, window="hann", *, segment=Non
                                                            "units": units})
     out[f"{key}_integral"] = (dim, integral, {"long_name": f"sum over omega of {key} domega/2pi "
                                                            "(the static S)", "units": sunits})
+    out[f"{key}_integral_stderr"] = (dim, integral_err, {"long_name": f"standard error of "
+                                                                      f"{key}_integral",
+                                                         "units": sunits})
     t = frames.times[index]
     out.attrs.update(field=name, frames=int(n), time_first=float(t[0]), time_last=float(t[-1]),
                      discard=float(discard), frame_spacing=dt, window=str(window),

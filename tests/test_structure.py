@@ -1,0 +1,279 @@
+"""Structure factors (docs/theory.md §12) against synthetic frames whose statistics are known in
+closed form: white noise (S = ΔV σ²), filtered white noise (S = M(k)² ΔV σ²), AR(1) sequences of
+frames (correlated in time), and Ornstein–Uhlenbeck modes (Lorentzian S(k, ω)).  Tolerances are
+3 of the reported standard errors, or the sampling error of the z-scores' variance.
+
+"Every k within 3σ" is read family-wise: M values are held to the bound that all M normal
+z-scores pass as often as one passes 3σ (P = 0.9973), 3.8σ for 10 values, 4.2σ for 40; a
+fixed 3σ on each of 90 values would fail one in four honest runs and reward picking the seed."""
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from inthydro.fluctuations.structure import dynamic_structure, mean_and_error, static_structure
+
+
+def frames_dataset(fields, length, dt=0.1, units=None):
+    """A run-like Dataset: ``fields`` {name: (time, x, y, z)-ordered array}, CF dims (time, z, y, x)."""
+    first = next(iter(fields.values()))
+    shape = first.shape[1:]
+    axes = ("x", "y", "z")[:len(shape)]
+    units = units or {}
+    coords = {ax: (ax, np.arange(n) * L / n, {"units": units.get("length", "1")})
+              for ax, n, L in zip(axes, shape, length)}
+    coords["time"] = ("time", np.arange(first.shape[0]) * dt, {"units": units.get("time", "1")})
+    order = (0,) + tuple(reversed(range(1, len(shape) + 1)))
+    data = {name: (("time",) + tuple(reversed(axes)), np.transpose(a, order),
+                   {"units": units.get(name, "1")}) for name, a in fields.items()}
+    return xr.Dataset(data, coords=coords)
+
+
+def cell_volume(shape, length):
+    return math.prod(L / n for n, L in zip(shape, length))
+
+
+def family_bound(m, p=0.0027):
+    """|z| that m independent standard normals all stay below with probability 1 - p."""
+    from scipy.stats import norm
+    return float(norm.isf(0.5 * (1 - (1 - p) ** (1.0 / m))))
+
+
+def within(z):
+    z = np.asarray(z).ravel()
+    return bool(np.all(np.abs(z) < family_bound(z.size)))
+
+
+def shell_z(S, name, expected):
+    return (S[name].values - expected) / S[f"{name}_stderr"].values
+
+
+@pytest.mark.parametrize("shape, length", [((16, 12), (2.0, 1.5)), ((15, 13), (1.0, 1.0)),
+                                           ((8, 7, 6), (1.0, 0.9, 0.8))])
+def test_white_noise_is_flat_at_dV_sigma2_with_zero_cross_terms(shape, length, rng):
+    sigma = {"rho": 0.5, "vx": 2.0, "T": 0.1}
+    n = 300
+    fields = {f: rng.normal(0.0, s, size=(n,) + shape) for f, s in sigma.items()}
+    S = static_structure(frames_dataset(fields, length))
+    dV = cell_volume(shape, length)
+    for f, s in sigma.items():
+        z = shell_z(S, f"S_{f}_{f}", dV * s ** 2)
+        assert within(z), (f, z)
+        # every wavevector, pooled: E[z^2] = 1 (±k are one sample, hence half the modes)
+        zm = ((S[f"S_{f}_{f}_mode"] - dV * s ** 2) / S[f"S_{f}_{f}_mode_stderr"]).where(S.shell > 0)
+        m = int(zm.count()) // 2
+        assert abs(float((zm ** 2).mean()) - 1) < 3 * math.sqrt(2.0 / m) * 1.5, float((zm ** 2).mean())
+    for a, b in (("rho", "vx"), ("rho", "T"), ("vx", "T")):
+        for part in ("", "_imag"):
+            z = shell_z(S, f"S_{a}_{b}{part}", 0.0)
+            assert within(z), (a, b, part, z)
+    assert int(S.modes.sum()) == math.prod(shape) - 1 - int(S.nyquist.sum())
+    assert S.attrs["frames"] == n and S.attrs["cells"] == math.prod(shape)
+
+
+def test_nyquist_modes_are_reported_and_join_the_shells_when_asked(rng):
+    shape, length, s = (16, 16), (1.0, 1.0), 1.3
+    a = rng.normal(0.0, s, size=(200,) + shape)
+    S = static_structure(frames_dataset({"rho": a}, length), include_nyquist=True)
+    dV = cell_volume(shape, length)
+    assert int(S.nyquist.sum()) == 31 and int(S.modes.sum()) == 255
+    assert within(shell_z(S, "S_rho_rho", dV * s ** 2))
+    # a white field's Nyquist modes hold the same S as the rest (they are real coefficients)
+    ny = ((S.S_rho_rho_mode - dV * s ** 2) / S.S_rho_rho_mode_stderr).where(S.nyquist == 1)
+    assert abs(float((ny ** 2).mean()) - 1) < 3 * math.sqrt(2.0 / 16) * 1.5
+
+
+def test_the_standard_error_is_the_scatter_over_repetitions(rng):
+    """200 independent runs of white noise: in every shell the scatter of S over the runs is the
+    reported standard error (their ratio within 3 of its sampling error, 1/√(2·200)), and the
+    z-scores have mean 0 and variance 1 within that variance's sampling error.  (With a few
+    hundred frames the z-scores' variance exceeds 1 by the error of the estimated τ, a
+    Student-like tail: 1.18 ± 0.06 at 256 frames; 1024 frames are used here.)"""
+    shape, length, s, n, runs = (8, 8), (1.0, 1.0), 1.0, 1024, 200
+    dV = cell_volume(shape, length)
+    values, errors = [], []
+    for _ in range(runs):
+        S = static_structure(frames_dataset({"rho": rng.normal(0.0, s, (n,) + shape)}, length),
+                             per_mode=False)
+        values.append(S.S_rho_rho.values)
+        errors.append(S.S_rho_rho_stderr.values)
+    values, errors = np.array(values), np.array(errors)
+    ratio = values.std(axis=0, ddof=1) / np.sqrt((errors ** 2).mean(axis=0))
+    assert np.all(np.abs(ratio - 1) < 3 / math.sqrt(2 * runs)), ratio
+    z = ((values - dV * s ** 2) / errors).ravel()
+    assert abs(z.mean()) < 3 / math.sqrt(z.size)
+    spread = math.sqrt(np.var(z ** 2) / z.size)                    # sampling error of E[z^2]
+    assert abs(np.mean(z ** 2) - 1) < 3 * spread, (np.mean(z ** 2), spread)
+
+
+def filtered(rng, n, shape, length, sigma, multiplier):
+    """White noise of variance σ² filtered by the real, isotropic multiplier M(|k|)."""
+    k = np.meshgrid(*[2 * np.pi * np.fft.fftfreq(m, L / m) for m, L in zip(shape, length)],
+                    indexing="ij")
+    kk = np.sqrt(sum(c ** 2 for c in k))
+    axes = tuple(range(1, len(shape) + 1))
+    white = rng.normal(0.0, sigma, (n,) + shape)
+    return np.fft.ifftn(np.fft.fftn(white, axes=axes) * multiplier(kk), axes=axes).real, kk
+
+
+def test_a_filtered_field_has_the_multiplier_squared_spectrum(rng):
+    shape, length, s = (24, 20), (1.0, 1.0), 0.7
+    M = lambda k: 1.0 / (1.0 + (k / 20.0) ** 2)                     # noqa: E731
+    a, kk = filtered(rng, 300, shape, length, s, M)
+    S = static_structure(frames_dataset({"rho": a}, length))
+    dV = cell_volume(shape, length)
+    shell = np.fft.ifftshift(S.shell.values.T)                      # back to (x, y) FFT order
+    expected = np.array([np.mean(M(kk[shell == m]) ** 2) for m in np.unique(shell[shell > 0])])
+    expected *= dV * s ** 2
+    assert expected[0] / expected[-1] > 5                           # the spectrum is not flat
+    z = (S.S_rho_rho.values - expected) / S.S_rho_rho_stderr.values
+    assert within(z), z
+
+
+def test_correlated_frames_get_the_error_of_their_correlation_time(rng):
+    """Frames from an AR(1) sequence, x' = a x + √(1 − a²) σ ξ: |Â|² has autocorrelation a^{2t},
+    τ = (1 + a²)/(2(1 − a²)) frames; the errors account for it (z-scores of variance 1) where
+    the frames' own scatter (τ = ½) would be too small by √(2τ)."""
+    shape, length, s, a, n = (12, 12), (1.0, 1.0), 1.0, 0.9, 1500
+    dV = cell_volume(shape, length)
+    tau_true = (1 + a * a) / (2 * (1 - a * a))
+    z, taus, naive = [], [], []
+    for _ in range(12):
+        x = np.empty((n,) + shape)
+        x[0] = rng.normal(0.0, s, shape)
+        noise = rng.normal(0.0, s * math.sqrt(1 - a * a), (n,) + shape)
+        for t in range(1, n):
+            x[t] = a * x[t - 1] + noise[t]
+        S = static_structure(frames_dataset({"rho": x}, length), per_mode=False)
+        z.append(shell_z(S, "S_rho_rho", dV * s ** 2))
+        taus.append(S.S_rho_rho_tau.values)
+        naive.append(z[-1] * np.sqrt(2 * S.S_rho_rho_tau.values))
+    z, taus, naive = map(np.concatenate, (z, taus, naive))
+    spread = math.sqrt(np.var(z ** 2) / z.size)
+    assert abs(np.mean(z ** 2) - 1) < 3 * spread, (np.mean(z ** 2), spread)
+    assert np.mean(naive ** 2) > 2 * tau_true * 0.7                 # the naive error: far too small
+    assert abs(taus.mean() - tau_true) < 3 * taus.std() / math.sqrt(taus.size) + 0.1 * tau_true
+
+
+def test_mean_and_error_of_uncorrelated_samples_is_s_over_root_n(rng):
+    x = rng.normal(size=(500, 3))
+    mean, err, tau, closed = mean_and_error(x, tau=np.full(3, 0.5))
+    assert np.allclose(err, x.std(axis=0, ddof=1) / math.sqrt(500), rtol=1e-12)
+    assert np.allclose(mean, x.mean(axis=0))
+
+
+# ---- dynamic ------------------------------------------------------------------------------
+def ou_modes(rng, n, shape, length, dt, gamma, omega0, S0, both=False):
+    """Real fields whose modes k (half of them; the rest their conjugates) are exact complex OU
+    processes with F(k, t) = S0 e^{-γ|t|} e^{-iω0 t} (a wave along +k), or, with ``both``,
+    S0 e^{-γ|t|} cos(ω0 t) (equal waves along ±k)."""
+    N = math.prod(shape)
+    dV = cell_volume(shape, length)
+    var = N * S0 / dV                                               # E|Â|^2
+    r = math.exp(-gamma * dt)
+
+    def ou(freq, v):
+        a = np.empty((n,) + shape, dtype=complex)
+        xi = (rng.normal(size=(n,) + shape) + 1j * rng.normal(size=(n,) + shape)) / math.sqrt(2)
+        a[0] = math.sqrt(v) * xi[0]
+        step = r * np.exp(-1j * freq * dt)
+        for t in range(1, n):
+            a[t] = step * a[t - 1] + math.sqrt(v * (1 - r * r)) * xi[t]
+        return a
+
+    A = ou(omega0, var / 2) + ou(-omega0, var / 2) if both else ou(omega0, var)
+    m = np.meshgrid(*[np.rint(np.fft.fftfreq(s) * s).astype(int) for s in shape], indexing="ij")
+    flat = np.ravel_multi_index(tuple(mm % s for mm, s in zip(m, shape)), shape)
+    partner = np.ravel_multi_index(tuple((-mm) % s for mm, s in zip(m, shape)), shape)
+    upper = flat < partner                                          # one of each ±k pair
+    spec = np.zeros_like(A)
+    Af = A.reshape(n, -1)
+    sf = spec.reshape(n, -1)
+    sf[:, flat[upper]] = Af[:, flat[upper]]
+    sf[:, partner[upper]] = np.conj(Af[:, flat[upper]])
+    axes = tuple(range(1, len(shape) + 1))
+    return np.fft.ifftn(spec, axes=axes).real
+
+
+def windowed_expectation(omega, dt, gamma, omega0, S0, w, both=False):
+    """E of the estimator: Δt Σ_τ F(τΔt) e^{iωτΔt} Σ_j w_j w_{j+τ} / Σ w², F in closed form."""
+    L = w.size
+    tau = np.arange(-(L - 1), L)
+    R = np.correlate(w, w, mode="full")
+    env = S0 * np.exp(-gamma * np.abs(tau) * dt)
+    F = env * (np.cos(omega0 * tau * dt) if both else np.exp(-1j * omega0 * tau * dt))
+    return (dt * (F[None, :] * R[None, :] * np.exp(1j * np.outer(omega, tau * dt))).sum(axis=1)
+            / np.sum(w * w)).real
+
+
+def lorentzian(omega, gamma, omega0, S0, both=False):
+    one = lambda w0: 2 * gamma * S0 / (gamma ** 2 + (omega - w0) ** 2)   # noqa: E731
+    return 0.5 * (one(omega0) + one(-omega0)) if both else one(omega0)
+
+
+def pooled_ok(z):
+    spread = math.sqrt(np.var(z ** 2) / (z.size / 2))              # neighbouring ω correlated
+    return abs(np.mean(z ** 2) - 1) < 3 * spread, (np.mean(z ** 2), spread)
+
+
+@pytest.mark.parametrize("both", [False, True])
+def test_ou_modes_give_the_windowed_lorentzian_and_integrate_to_S(rng, both):
+    from scipy.signal import get_window
+    shape, length, dt, gamma, omega0, S0 = (8, 6), (1.0, 1.0), 0.05, 1.0, 6.0, 0.3
+    n, segment = 4096, 512
+    a = ou_modes(rng, n, shape, length, dt, gamma, omega0, S0, both)
+    ds = frames_dataset({"rho": a}, length, dt=dt)
+    modes = [(1, 0), (-1, 0), (2, 1)]
+    D = dynamic_structure(ds, "rho", k=modes, segment=segment)
+    assert D.attrs["segments"] == 15 and D.S_rho_rho.dims == ("mode", "omega")
+    omega = D.omega.values
+    w = get_window("hann", segment)
+    for i, (mx, my) in enumerate(modes):
+        # mode -k carries the conjugate: its wave runs the other way, its peak is at -ω0
+        sign = -1 if (mx, my) == (-1, 0) else 1
+        expected = windowed_expectation(omega, dt, gamma, sign * omega0, S0, w, both)
+        est, err = D.S_rho_rho.values[i], D.S_rho_rho_stderr.values[i]
+        ok, info = pooled_ok((est - expected) / err)
+        assert ok, (modes[i], info)
+        # the window's smoothing of the (sampled) Lorentzian: within 3 % near its peaks
+        peak = np.abs(np.abs(omega) - omega0) < 2 * gamma if both else np.abs(omega - sign * omega0) < 2 * gamma
+        true = lorentzian(omega, gamma, sign * omega0, S0, both)
+        assert np.max(np.abs(expected[peak] / true[peak] - 1)) < 0.03
+        if not both:
+            assert omega[np.argmax(expected)] == pytest.approx(sign * omega0, abs=0.25)
+        # ∫ S dω/2π = S(k)
+        integral, ierr = float(D.S_rho_rho_integral[i]), float(D.S_rho_rho_integral_stderr[i])
+        assert abs(integral - S0) < 3 * ierr, (integral, S0, ierr)
+        assert ierr < 0.1 * S0
+
+
+def test_shells_of_a_dynamic_structure_factor_are_even_in_omega(rng):
+    shape, length, dt = (8, 8), (1.0, 1.0), 0.05
+    a = ou_modes(rng, 2048, shape, length, dt, 1.0, 6.0, 0.3)
+    D = dynamic_structure(frames_dataset({"rho": a}, length, dt=dt), "rho", segment=256)
+    S = D.S_rho_rho.values
+    # ±k both in each shell, their waves opposite: S(k, ω) = S(k, -ω) exactly (ω = 0 ... ±)
+    inner = S[:, 1:]
+    assert np.allclose(inner, inner[:, ::-1], rtol=1e-12)
+    static = static_structure(frames_dataset({"rho": a}, length, dt=dt), per_mode=False)
+    z = (D.S_rho_rho_integral.values - static.S_rho_rho.values) / static.S_rho_rho_stderr.values
+    assert within(z), z
+
+
+def test_dynamic_refuses_non_uniform_frames_and_bad_modes(rng):
+    a = rng.normal(size=(20, 8, 8))
+    ds = frames_dataset({"rho": a}, (1.0, 1.0))
+    t = ds.time.values.copy()
+    t[5:] += 0.01
+    with pytest.raises(ValueError, match="not uniformly spaced"):
+        dynamic_structure(ds.assign_coords(time=t))
+    for bad, match in (([(0, 0)],  "k = 0"), ([(4, 0)], "outside"), ([(1,)], "2 integers")):
+        with pytest.raises(ValueError, match=match):
+            dynamic_structure(ds, k=bad)
+    with pytest.raises(ValueError, match="window='nope'"):
+        dynamic_structure(ds, window="nope")
+    with pytest.raises(ValueError, match="discard=5: beyond"):
+        static_structure(ds, discard=5.0)
+    with pytest.raises(ValueError, match="fields='p'"):
+        static_structure(ds, fields=["rho", "p"])
