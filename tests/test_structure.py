@@ -45,6 +45,15 @@ def within(z):
     return bool(np.all(np.abs(z) < family_bound(z.size)))
 
 
+def reflect(values):
+    """values(-k) on a centred (fftshift) mode grid: index i <-> -i about the k = 0 index."""
+    for axis, n in enumerate(values.shape):
+        centre = n // 2
+        index = (2 * centre - np.arange(n)) % n
+        values = np.take(values, index, axis=axis)
+    return values
+
+
 def shell_z(S, name, expected):
     return (S[name].values - expected) / S[f"{name}_stderr"].values
 
@@ -65,9 +74,16 @@ def test_white_noise_is_flat_at_dV_sigma2_with_zero_cross_terms(shape, length, r
         m = int(zm.count()) // 2
         assert abs(float((zm ** 2).mean()) - 1) < 3 * math.sqrt(2.0 / m) * 1.5, float((zm ** 2).mean())
     for a, b in (("rho", "vx"), ("rho", "T"), ("vx", "T")):
-        for part in ("", "_imag"):
-            z = shell_z(S, f"S_{a}_{b}{part}", 0.0)
-            assert within(z), (a, b, part, z)
+        z = shell_z(S, f"S_{a}_{b}", 0.0)
+        assert within(z), (a, b, z)
+        for part in ("", "_imag"):                  # per wavevector, pooled
+            name = f"S_{a}_{b}{part}_mode"
+            zm = (S[name] / S[f"{name}_stderr"]).where(S.shell > 0)
+            m = int(zm.count()) // 2
+            assert abs(float((zm ** 2).mean()) - 1) < 3 * math.sqrt(2.0 / m) * 1.5, (name, float((zm ** 2).mean()))
+        assert f"S_{a}_{b}_imag" not in S                 # odd in k: its shell average is 0
+        odd = S[f"S_{a}_{b}_imag_mode"].values
+        assert np.allclose(reflect(odd), -odd, rtol=0, atol=1e-12 * np.abs(odd).max())
     assert int(S.modes.sum()) == math.prod(shape) - 1 - int(S.nyquist.sum())
     assert S.attrs["frames"] == n and S.attrs["cells"] == math.prod(shape)
 
@@ -277,3 +293,64 @@ def test_dynamic_refuses_non_uniform_frames_and_bad_modes(rng):
         static_structure(ds, discard=5.0)
     with pytest.raises(ValueError, match="fields='p'"):
         static_structure(ds, fields=["rho", "p"])
+
+
+# ---- the command --------------------------------------------------------------------------
+SI = {"length": "m", "time": "s", "rho": "kg m-3", "vx": "m s-1", "T": "K"}
+
+
+@pytest.fixture
+def run_file(tmp_path, rng):
+    shape = (12, 10)
+    fields = {f: rng.normal(0.0, 1.0, (40,) + shape) for f in ("rho", "vx", "T")}
+    path = tmp_path / "run.nc"
+    frames_dataset(fields, (1.0, 1.0), units=SI).to_netcdf(path)
+    return path
+
+
+def test_the_command_writes_the_structure_factors_with_units_and_a_figure(tmp_path, run_file, capsys):
+    from inthydro.cli import main
+    out, fig = tmp_path / "S.nc", tmp_path / "S.png"
+    assert main(["structure", str(run_file), "--discard", "1.0", "--out", str(out), "--plot",
+                 str(fig), "--expected", "rho=0.0083333"]) == 0
+    assert "30 frames" in capsys.readouterr().out
+    with xr.open_dataset(out) as S:
+        assert S.S_rho_rho.attrs["units"] == "kg2 m-4"          # (kg m-3)^2 m^2 in 2D
+        assert S.S_rho_vx_imag_mode.attrs["units"] == "kg s-1"        # kg m-3 m s-1 m2
+        assert S.S_T_T.attrs["units"] == "K2 m2" and S.k.attrs["units"] == "m-1"
+        assert {"S_rho_vx_stderr", "S_vx_T_neff", "S_vx_T_imag_mode", "modes", "S_T_T_mode"} <= set(S.data_vars)
+        assert S.attrs["frames"] == 30 and S.attrs["time_first"] == pytest.approx(1.0)
+    assert fig.stat().st_size > 10_000
+    dyn = tmp_path / "D.nc"
+    assert main(["structure", str(run_file), "--dynamic", "--segment", "16", "--mode", "1,0",
+                 "--out", str(dyn), "--plot", str(tmp_path / "D.png"), "--quiet"]) == 0
+    with xr.open_dataset(dyn) as D:
+        assert D.S_rho_rho.dims == ("mode", "omega")
+        assert D.S_rho_rho.attrs["units"] == "kg2 m-4 s" and D.omega.attrs["units"] == "s-1"
+    # never replaced without --overwrite
+    assert main(["structure", str(run_file), "--out", str(out)]) == 2
+    assert "file exists" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--fields", "rho,p"], "fields='p': not a field"),
+    (["--discard", "10"], "discard=10: beyond the run's frames"),
+    (["--dynamic", "--fields", "rho,vx"], "--dynamic takes one field"),
+])
+def test_the_command_refuses_bad_input_in_one_line(tmp_path, run_file, capsys, extra, message):
+    from inthydro.cli import main
+    assert main(["structure", str(run_file), "--out", str(tmp_path / "S.nc"), *extra]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1, err
+
+
+def test_the_command_refuses_non_uniform_frames_for_dynamic(tmp_path, run_file, capsys):
+    from inthydro.cli import main
+    with xr.open_dataset(run_file) as ds:
+        t = ds.time.values.copy()
+        t[10:] += 0.03
+        ds.assign_coords(time=("time", t, ds.time.attrs)).to_netcdf(tmp_path / "uneven.nc")
+    assert main(["structure", str(tmp_path / "uneven.nc"), "--dynamic",
+                 "--out", str(tmp_path / "D.nc")]) == 2
+    err = capsys.readouterr().err
+    assert "not uniformly spaced" in err and err.count("\n") == 1

@@ -197,6 +197,8 @@ def build_parser():
     p.set_defaults(func=_cmd_converge)
     from .particles.commands import register
     register(add)
+    from .fluctuations.commands import register as register_fluctuations
+    register_fluctuations(add)
     return parser
 
 

@@ -25,7 +25,8 @@ smallest ``W ≥ 5 τ(W)``, and the standard error is ``√(2τ C(0) / (n − 2�
 variance about the mean of ``n`` frames (exact for uncorrelated frames, ``τ = ½``, where it is
 ``s/√n``); ``neff = n/(2τ)`` is the effective number of independent frames.  The per-wavevector
 errors use the frame-to-frame variance of each mode and the ``τ`` of its shell (an isotropic
-fluid's modes decay at rates that depend on ``|k|`` only).  A window that never closes (a run
+fluid's modes decay at rates that depend on ``|k|`` only; an imaginary part takes the ``τ`` of
+its real part).  A window that never closes (a run
 shorter than ~10 correlation times) warns.  The shell average accounts for the modes' mutual
 dependence by construction (``Â(−k) = Â(k)*`` enters each frame's average), which a count of
 modes would not.
@@ -254,7 +255,9 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
 
     ``source``: a run's netCDF file or its Dataset (fields on ``(time, [z,] [y,] x)``).
     ``fields``: the fields (default: those of rho, vx, vy, vz, T the run has); every pair
-    ``A ≤ B`` in that order gives ``S_A_B`` (its real part) and, for ``A ≠ B``, ``S_A_B_imag``.
+    ``A ≤ B`` in that order gives ``S_A_B`` (its real part) and, for ``A ≠ B`` and per
+    wavevector only, ``S_A_B_imag_mode``: ``S_AB(−k) = S_AB(k)*`` makes the imaginary part odd in
+    ``k``, so that its shell average is 0 identically (it is not reported there).
     ``discard``: the transient, a time: frames before ``t_first + discard`` are left out.
 
     On the shells (dimension ``k``): each quantity with ``_stderr`` (standard error, from the
@@ -274,7 +277,7 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     pairs = [(a, b) for i, a in enumerate(names) for b in names[i:]]
     parts = [(a, b, "real") for a, b in pairs] + [(a, b, "imag") for a, b in pairs if a != b]
     n = index.size
-    series = np.empty((n, len(parts), wv.shells.size))
+    series = np.empty((n, len(pairs), wv.shells.size))
     total = np.zeros((len(parts),) + frames.shape)
     square = np.zeros_like(total)
     where = {name: i for i, name in enumerate(names)}
@@ -283,13 +286,13 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
         for p, (a, b, part) in enumerate(parts):
             prod = spec[:, where[a]] * np.conj(spec[:, where[b]]) * norm
             values[:, p] = prod.real if part == "real" else prod.imag
-        series[start:start + spec.shape[0]] = wv.shell_mean(values)
+        series[start:start + spec.shape[0]] = wv.shell_mean(values[:, :len(pairs)])
         if per_mode:
             total += values.sum(axis=0)
             square += (values ** 2).sum(axis=0)
     flat = series.reshape(n, -1)
     mean, err, tau, closed = mean_and_error(flat)
-    shape = (len(parts), wv.shells.size)
+    shape = (len(pairs), wv.shells.size)
     mean, err, tau, closed = (v.reshape(shape) for v in (mean, err, tau, closed))
     if not closed.all():
         warnings.warn(f"static_structure: {n} frames are too few for the correlation time of "
@@ -319,26 +322,28 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
                           {"long_name": "1 on the Nyquist modes of an even axis", "units": "1"})
         out["shell"] = (mode_dims, on_modes(wv.shell),
                         {"long_name": "shell number (k ~ shell * dk; 0: in no shell)", "units": "1"})
-        shell_tau = np.zeros((len(parts), wv.shells.max() + 1))
+        shell_tau = np.zeros((len(pairs), wv.shells.max() + 1))
         shell_tau[:, wv.shells] = tau
     for p, (a, b, part) in enumerate(parts):
         name = f"S_{a}_{b}" + ("_imag" if part == "imag" else "")
         units = product_units((_field_units(frames, a), 1), (_field_units(frames, b), 1),
                               (lunits, d))
         what = f"{'imaginary' if part == 'imag' else 'real'} part of S_{a}{b}" if a != b else f"S_{a}{a}"
-        out[name] = ("k", mean[p], {"long_name": f"static structure factor: {what}",
-                                    "units": units})
-        out[f"{name}_stderr"] = ("k", err[p], {"long_name": f"standard error of {name}",
-                                              "units": units})
-        out[f"{name}_tau"] = ("k", tau[p], {"long_name": f"integrated autocorrelation time of "
-                                                       f"{name} in frames", "units": "1"})
-        out[f"{name}_neff"] = ("k", n / (2 * tau[p]), {"long_name": "effective number of "
-                                                                    "independent frames",
-                                                       "units": "1"})
+        q = pairs.index((a, b))                 # the real part's shell: its tau serves both
+        if part == "real":
+            out[name] = ("k", mean[q], {"long_name": f"static structure factor: {what}",
+                                        "units": units})
+            out[f"{name}_stderr"] = ("k", err[q], {"long_name": f"standard error of {name}",
+                                                  "units": units})
+            out[f"{name}_tau"] = ("k", tau[q], {"long_name": f"integrated autocorrelation time "
+                                                           f"of {name} in frames", "units": "1"})
+            out[f"{name}_neff"] = ("k", n / (2 * tau[q]), {"long_name": "effective number of "
+                                                                        "independent frames",
+                                                           "units": "1"})
         if per_mode:
             m = total[p] / n
             c0 = np.maximum(square[p] / n - m ** 2, 0.0)
-            tm = np.where(wv.shell > 0, shell_tau[p][wv.shell], 0.5)
+            tm = np.where(wv.shell > 0, shell_tau[q][wv.shell], 0.5)
             denom = n - 2 * tm
             e = np.sqrt(np.where(denom > 0, 2 * tm * c0 / np.where(denom > 0, denom, 1), np.nan))
             out[f"{name}_mode"] = (mode_dims, on_modes(m), {"long_name": f"{what} per wavevector",
