@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from .._checks import finite_number
+from ..models.layout import symmetric_pairs
 
 
 class RandomFluxes:
@@ -44,7 +45,7 @@ class RandomFluxes:
         self.model = model
         self.boltzmann = finite_number("boltzmann", boltzmann, above=0)
         d = model.ndim
-        self._pairs = [(a, b) for a in range(d) for b in range(a, d)]
+        self._pairs, _ = symmetric_pairs(d)
         tr = model.transport
         self._viscous = tr.viscous
         self._heat = model.energy and tr.conducting

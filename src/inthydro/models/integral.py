@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import FluidModel
-from .layout import Slots, double_dot, dot, slabs, vector_dot_tensor
+from .layout import Slots, double_dot, dot, slabs, symmetric_pairs, vector_dot_tensor
 from .state import StateLayout
 
 
@@ -218,10 +218,7 @@ class IntegralModel(FluidModel):
         ``I·Q``.  Each pair sums to zero on the grid, so the totals of ρ, j, e do not change;
         no ρ term.  Projected on the model's modes, like :meth:`rhs`."""
         I, d = self.interp, self.ndim
-        pairs = [(a, b) for a in range(d) for b in range(a, d)]
-        index = {}
-        for n, (a, b) in enumerate(pairs):
-            index[a, b] = index[b, a] = n
+        pairs, index = symmetric_pairs(d)
         fields = [stress[a, b] for a, b in pairs]
         if self.energy:
             fields += list(v) + ([] if heat is None else list(heat))

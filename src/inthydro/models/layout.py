@@ -63,3 +63,14 @@ def tensor_dot_vector(t, v):
 def double_dot(s, t):
     """``Σ_ab s_ab t_ab``."""
     return dot(s.reshape((-1,) + s.shape[2:]), t.reshape((-1,) + t.shape[2:]))
+
+
+def symmetric_pairs(d):
+    """The independent components ``(a, b)``, ``a <= b``, of a symmetric d×d tensor, and
+    ``index[a, b] = index[b, a]``: where each sits in that list (a random stress is drawn and
+    transformed by its independent components)."""
+    pairs = [(a, b) for a in range(d) for b in range(a, d)]
+    index = {}
+    for n, (a, b) in enumerate(pairs):
+        index[a, b] = index[b, a] = n
+    return pairs, index

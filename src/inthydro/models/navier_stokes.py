@@ -19,7 +19,7 @@ import numpy as np
 
 from ..fft import make_transforms
 from .base import FluidModel
-from .layout import Slots, dot, slabs, tensor_dot_vector
+from .layout import Slots, dot, slabs, symmetric_pairs, tensor_dot_vector
 from .state import StateLayout
 
 
@@ -159,10 +159,7 @@ class NavierStokesModel(FluidModel):
         terms ``∂_t j = ∇·Σ``, ``∂_t e = ∇·(Σ·v + Q)`` with spectral divergences (docs/theory.md
         §13), so the totals of j and e do not change; no ρ term.  On the model's modes."""
         F, d, ik = self.transforms, self.ndim, self._ik
-        pairs = [(a, b) for a in range(d) for b in range(a, d)]
-        index = {}
-        for n, (a, b) in enumerate(pairs):
-            index[a, b] = index[b, a] = n
+        pairs, index = symmetric_pairs(d)
         fields = [stress[a, b] for a, b in pairs]
         if self.energy:
             flux = tensor_dot_vector(stress, v)
