@@ -34,6 +34,27 @@ def writable_path(name, path, overwrite=False):
     return path
 
 
+def distinct_outputs(outputs, inputs=()):
+    """Each ``(key, path, overwrite)`` output writable; no output the same file as another or as
+    an input (``inputs``: paths), ``--overwrite`` or not: nothing read or written is lost."""
+    seen = {os.path.realpath(p): f"{name}" for name, p in inputs}
+    for key, path, overwrite in outputs:
+        if path is None:
+            continue
+        real = os.path.realpath(path)
+        if real in seen:
+            raise ValueError(f"{key}={os.fspath(path)!r}: the same file as {seen[real]}")
+        seen[real] = f"{key}={os.fspath(path)!r}"
+        writable_path(key, path, overwrite)
+
+
+def require_extension(key, path, allowed, what):
+    """``path`` ends in one of ``allowed`` (what it will hold, ``what``, needs them)."""
+    if os.path.splitext(os.fspath(path))[1].lower() not in allowed:
+        raise ValueError(f"{key}={os.fspath(path)!r}: {what} needs one of the extensions "
+                         f"{', '.join(allowed)}")
+
+
 #: the image formats a figure may be written in (matplotlib's, by the file's extension)
 FIGURES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps")
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .._checks import figure_path
+from .._checks import distinct_outputs, figure_path, require_extension
 
 
 def _expected(text):
@@ -29,12 +29,11 @@ def _mode(text):
 
 
 def _cmd_structure(args):
-    from ..particles.commands import _extension, _outputs
     from .plot import plot_structure
     from .structure import dynamic_structure, static_structure
 
-    _extension("out", args.out, (".nc",), "the structure factors (netCDF)")
-    _outputs([("out", args.out, args.overwrite), ("plot", args.plot, args.overwrite)],
+    require_extension("out", args.out, (".nc",), "the structure factors (netCDF)")
+    distinct_outputs([("out", args.out, args.overwrite), ("plot", args.plot, args.overwrite)],
              [("file", args.file)])
     if args.plot:
         figure_path("plot", args.plot, args.overwrite)

@@ -57,7 +57,7 @@ import warnings
 import numpy as np
 import xarray as xr
 
-from .._checks import did_you_mean, finite_number
+from .._checks import finite_number
 from ..particles.sampling import GridFrames
 
 #: the fields a structure factor uses by default, in this order, where the run has them
@@ -203,9 +203,7 @@ def _fields(frames, fields):
     if not names:
         raise ValueError("fields=[]: name at least one field")
     for name in names:
-        if name not in frames.names:
-            raise ValueError(f"fields={name!r}: not a field of the run (fields: "
-                             f"{', '.join(frames.names)}){did_you_mean(name, frames.names)}")
+        frames.check_field(name, "fields")
     if len(set(names)) != len(names):
         raise ValueError(f"fields={names!r}: a field is repeated")
     return names
@@ -244,10 +242,6 @@ def _spectra(frames, names, index):
         yield start, np.fft.fftn(values, axes=axes)
 
 
-def _cell_volume(frames):
-    return math.prod(L / n for L, n in zip(frames.length, frames.shape))
-
-
 # ---- static -------------------------------------------------------------------------------
 def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False, per_mode=True):
     """The static structure factors ``S_AB(k)`` of a run's frames (module docstring;
@@ -273,7 +267,7 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     if wv.shells.size == 0:
         raise ValueError(f"grid shape {frames.shape}: has no mode with k != 0 outside the Nyquist "
                          "modes")
-    norm = _cell_volume(frames) / math.prod(frames.shape)
+    norm = frames.cell_volume / math.prod(frames.shape)
     pairs = [(a, b) for i, a in enumerate(names) for b in names[i:]]
     parts = [(a, b, "real") for a, b in pairs] + [(a, b, "imag") for a, b in pairs if a != b]
     n = index.size
@@ -353,7 +347,7 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
                                                         "(its shell's tau)", "units": units})
     t = frames.times[index]
     out.attrs.update(fields=" ".join(names), frames=int(n), time_first=float(t[0]),
-                     time_last=float(t[-1]), discard=float(discard), cell_volume=_cell_volume(frames),
+                     time_last=float(t[-1]), discard=float(discard), cell_volume=frames.cell_volume,
                      cells=int(math.prod(frames.shape)), dk=wv.dk, isotropic_kmax=wv.isotropic_kmax,
                      include_nyquist=int(bool(include_nyquist)), kind="static",
                      convention="S_AB(k) = dV <dA(k) dB(k)*> / N, A(k) = sum_x A(x) exp(-i k.x); "
@@ -431,7 +425,7 @@ def dynamic_structure(source, field="rho", k=None, window="hann", *, segment=Non
     hop = max(segment // 2, 1)
     starts = list(range(0, n - segment + 1, hop))
     wv = Wavevectors(frames, include_nyquist)
-    norm = _cell_volume(frames) / math.prod(frames.shape)
+    norm = frames.cell_volume / math.prod(frames.shape)
     if k is None:
         if wv.shells.size == 0:
             raise ValueError(f"grid shape {frames.shape}: has no mode with k != 0")

@@ -6,7 +6,7 @@ import math
 import os
 import warnings
 
-from .._checks import did_you_mean, writable_path
+from .._checks import did_you_mean, distinct_outputs, require_extension
 
 #: which kernel convention ``particles`` writes h in, by output format (the format's code)
 FORMAT_CONVENTIONS = {"pysph": "pysph", "pysph-npz": "pysph", "lammps": "lammps-sdpd",
@@ -39,26 +39,6 @@ def _snapshot_options(p):
                    help="between frames: linear (order 2) or cubic (order 4) in time")
 
 
-def _outputs(outputs, inputs=()):
-    """Each ``(key, path, overwrite)`` output writable; no output the same file as another or as
-    an input (``inputs``: paths), ``--overwrite`` or not: nothing read or written is lost."""
-    seen = {os.path.realpath(p): f"{name}" for name, p in inputs}
-    for key, path, overwrite in outputs:
-        if path is None:
-            continue
-        real = os.path.realpath(path)
-        if real in seen:
-            raise ValueError(f"{key}={os.fspath(path)!r}: the same file as {seen[real]}")
-        seen[real] = f"{key}={os.fspath(path)!r}"
-        writable_path(key, path, overwrite)
-
-
-def _extension(key, path, allowed, what):
-    if os.path.splitext(os.fspath(path))[1].lower() not in allowed:
-        raise ValueError(f"{key}={os.fspath(path)!r}: {what} needs one of the extensions "
-                         f"{', '.join(allowed)}")
-
-
 def _read_points(args):
     from .formats import read_snapshot
     return read_snapshot(args.points, args.format, columns=_columns(args.columns or ""),
@@ -75,8 +55,8 @@ def _cmd_sample(args):
     from .formats import write_snapshot
     from .sampling import sample
 
-    _extension("out", args.out, (".nc", ".csv"), "the values (netCDF or CSV)")
-    _outputs([("out", args.out, args.overwrite)], [("file", args.file), ("points", args.points)])
+    require_extension("out", args.out, (".nc", ".csv"), "the values (netCDF or CSV)")
+    distinct_outputs([("out", args.out, args.overwrite)], [("file", args.file), ("points", args.points)])
     ext = os.path.splitext(args.out)[1].lower()
     variables = [v.strip() for v in args.var.split(",")] if args.var else None
     values = sample(args.file, _read_points(args), _time(args), variables=variables,
@@ -95,8 +75,8 @@ def _cmd_compare(args):
     from .compare import compare
     from .._checks import figure_path
 
-    _extension("out", args.out, (".nc",), "the errors' file (netCDF)")
-    _outputs([("out", args.out, args.overwrite), ("plot", args.plot, args.overwrite)],
+    require_extension("out", args.out, (".nc",), "the errors' file (netCDF)")
+    distinct_outputs([("out", args.out, args.overwrite), ("plot", args.plot, args.overwrite)],
              [("file", args.file), ("snapshot", args.points)])
     if args.plot:
         figure_path("plot", args.plot, args.overwrite)
@@ -137,10 +117,10 @@ def _cmd_particles(args):
     if args.format not in FORMATS:
         raise ValueError(f"format={args.format!r}: must be one of {', '.join(FORMATS)}"
                          f"{did_you_mean(args.format, FORMATS)}")
-    _extension("out", args.out, FORMATS[args.format].extensions, f"format {args.format!r}")
+    require_extension("out", args.out, FORMATS[args.format].extensions, f"format {args.format!r}")
     if args.h is not None and not (math.isfinite(args.h) and args.h > 0):
         raise ValueError(f"h={args.h!r}: must be a number > 0")
-    _outputs([("out", args.out, args.overwrite)], [("case", args.case)])
+    distinct_outputs([("out", args.out, args.overwrite)], [("case", args.case)])
     case, _ = load(args.case, args.set)
     run = build(case)
     check_size(run.grid, args.spacing, args.out)

@@ -70,6 +70,17 @@ class GridFrames:
     def ndim(self):
         return len(self.axes)
 
+    @property
+    def cell_volume(self):
+        """``ΔV = Π_a L_a / N_a``."""
+        return math.prod(L / n for L, n in zip(self.length, self.shape))
+
+    def check_field(self, name, key):
+        """Refuse a ``name`` that is not a field of the run, in a message naming ``key``."""
+        if name not in self.names:
+            raise ValueError(f"{key}={name!r}: not a field of the run (fields: "
+                             f"{', '.join(self.names)}){did_you_mean(name, self.names)}")
+
     def field(self, name, index):
         """Frame ``index`` of field ``name``, float64 in ``(x, y, z)`` index order."""
         return np.asarray(self.ds[name].isel(time=index).transpose(*self.axes).values,
@@ -261,9 +272,7 @@ def sample(source, points, time=None, *, variables=None, interpolate=None, metho
     frames = GridFrames(source)
     names = list(frames.names if variables is None else variables)
     for name in names:
-        if name not in frames.names:
-            raise ValueError(f"variable={name!r}: not a field of the run (fields: "
-                             f"{', '.join(frames.names)}){did_you_mean(name, frames.names)}")
+        frames.check_field(name, "variable")
     pos = positions(points, frames.ndim)
     if isinstance(points, xr.Dataset):
         check_box(points, frames)
