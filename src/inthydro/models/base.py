@@ -27,6 +27,9 @@ class FluidModel:
     dealias = False
     #: the largest |k| (or |k f̂(k)|) a derivative of the model applies
     max_wavenumber: float
+    #: the effective wavevector ``m(k)`` of the model's derivative, ``∂_a → i m_a(k)``:
+    #: ``(d, *grid.spectral_shape)``, ``k f̂(k)`` for the integral model, ``k`` for the reference
+    wavevectors: np.ndarray
 
     @property
     def ndim(self):

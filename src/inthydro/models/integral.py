@@ -173,6 +173,9 @@ class IntegralModel(FluidModel):
         #: T on the grid when it is needed but not transformed
         self._T = np.empty(self.grid.shape) if layout.T_apart else None
         M = interpolant.multiplier
+        #: the effective wavevector ``m(k)`` of the model's derivative, ``I_a → i m_a(k)``
+        #: (``k f̂(k)`` for the continuum quadrature; docs/theory.md §6): ``(d, *spectral_shape)``
+        self.wavevectors = M.imag
         #: ``Σ_a (i m_a)² = -|m|²``, the interpolant applied twice (``I·I``)
         self._laplacian = np.sum(M * M, axis=0).real
         self._slabs = slabs(self.grid.shape)

@@ -64,6 +64,9 @@ class NavierStokesModel(FluidModel):
         if self.dealias:
             ik = ik * grid.dealias_mask
         self._ik = ik
+        #: the wavevector ``k`` of the spectral derivative, 0 at the Nyquist entry of an even
+        #: axis (and outside the 2/3 band when dealiased): ``(d, *spectral_shape)``
+        self.wavevectors = ik.imag
         self.max_wavenumber = float(np.sqrt(np.max(np.sum(np.abs(ik) ** 2, axis=0))))
         d = grid.ndim
         self._viscous = transport.viscous

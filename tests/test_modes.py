@@ -1,0 +1,98 @@
+"""The per-mode linearization of the fluctuating equations (inthydro.fluctuations.modes) against
+each model's own right-hand side and random fluxes: the drift read off ``rhs`` by central
+differences, the noise covariance from unit noise at one cell, at every k of a 12×10 grid, for
+the integral model (continuum and lattice quadratures, ideal gas and van der Waals, isothermal)
+and the reference."""
+import numpy as np
+import pytest
+
+from inthydro import Grid, Interpolant, kernel
+from inthydro.fluctuations.modes import LinearFluctuations
+from inthydro.fluctuations.noise import RandomFluxes
+from inthydro.fluid import IdealGas, LinearEOS, Transport, VanDerWaals
+from inthydro.models.integral import IntegralModel
+from inthydro.models.navier_stokes import NavierStokesModel
+
+RHO0, T0, KB = 1.1, 0.8, 1e-3
+TRANSPORT = Transport(0.05, 0.02, 0.07)
+VDW = VanDerWaals(1.0, 1.4, a=0.3, b=0.2)
+
+CASES = {
+    "gaussian, ideal gas": ("gaussian", "continuum", IdealGas(1.0, 1.4), None),
+    "exponential lattice, ideal gas": ("exponential", "lattice", IdealGas(1.0, 5 / 3), None),
+    "wendland-c4, van der Waals": ("wendland-c4", "continuum", VDW, None),
+    "navier-stokes, van der Waals": ("navier-stokes", None, VDW, None),
+    "gaussian, linear EOS with energy": ("gaussian", "continuum", LinearEOS(1.0, 2.0), None),
+    "gaussian, isothermal van der Waals": ("gaussian", "continuum", VDW, T0),
+    "navier-stokes, isothermal": ("navier-stokes", None, IdealGas(1.0, 1.4), T0),
+}
+
+
+def _model(name, quadrature, eos, isothermal, grid):
+    if name == "navier-stokes":
+        return NavierStokesModel(grid, eos, TRANSPORT, isothermal=isothermal)
+    interp = Interpolant(grid, kernel(name, 0.9), quadrature=quadrature)
+    return IntegralModel(interp, eos, TRANSPORT, isothermal=isothermal)
+
+
+def _spectra(fields):
+    return np.fft.rfftn(fields, axes=tuple(range(1, fields.ndim)))
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_drift_and_noise_are_the_models_own_at_every_k(case):
+    grid = Grid((12, 10), (2 * np.pi, 5.0))
+    model = _model(*CASES[case], grid)
+    modes = LinearFluctuations(model, KB, RHO0, T0)
+    n, J = modes.size, modes.jacobian
+    y0 = model.conserved(np.full(grid.shape, RHO0), np.zeros((2,) + grid.shape), np.full(grid.shape, T0))
+    np.testing.assert_allclose(model.rhs(y0), 0.0, atol=1e-13)
+    # J is ∂(ρ, j, e)/∂(ρ, v, T): check it against the model's own conserved()
+    eps = 1e-6
+    for c in range(n):
+        x = np.zeros(n)
+        x[c] = eps
+        hi = model.conserved(np.full((1, 1), RHO0 + x[0]), np.array(x[1:3]).reshape(2, 1, 1),
+                             np.full((1, 1), T0 + (x[3] if n == 4 else 0.0)))
+        lo = model.conserved(np.full((1, 1), RHO0 - x[0]), -np.array(x[1:3]).reshape(2, 1, 1),
+                             np.full((1, 1), T0 - (x[3] if n == 4 else 0.0)))
+        np.testing.assert_allclose((hi - lo)[:, 0, 0] / (2 * eps), J[:, c], rtol=1e-8, atol=1e-9)
+    Jinv = np.linalg.inv(J)
+    # the model's drift, one primitive direction at one cell at a time
+    columns = []
+    for c in range(n):
+        dy = np.zeros_like(y0)
+        dy[:, 0, 0] = eps * J[:, c]
+        rate = (model.rhs(y0 + dy) - model.rhs(y0 - dy)) / (2 * eps)
+        columns.append(_spectra(np.tensordot(Jinv, rate, axes=1)))
+    measured = np.moveaxis(np.stack(columns, axis=1), (0, 1), (-2, -1))     # (..., n, n)
+    L = modes.drift()
+    scale = np.abs(L).max()
+    np.testing.assert_allclose(measured, L, rtol=0, atol=3e-8 * scale)
+    assert not L[~modes.evolved].any()
+    # the model's noise: ΔV B B† (primitive amplitudes) is Q = −(L C + C L†) at every k
+    fluxes = RandomFluxes(model, KB)
+    columns = []
+    for c in range(fluxes.components):
+        z = np.zeros((fluxes.components,) + grid.shape)
+        z[c, 0, 0] = 1.0
+        columns.append(_spectra(np.tensordot(Jinv, fluxes.tendency(y0, z), axes=1)))
+    B = np.moveaxis(np.stack(columns, axis=1), (0, 1), (-2, -1))
+    noise = grid.cell_volume * B @ np.conj(np.swapaxes(B, -1, -2))
+    Q = modes.noise_covariance(L)
+    np.testing.assert_allclose(noise, Q, rtol=0, atol=1e-12 * np.abs(Q).max())
+    assert np.abs(Q).max() > 0
+
+
+def test_the_equilibrium_covariance_is_thermodynamics():
+    """C = diag(ρ0 k_B T0/(∂P/∂ρ)_T, k_B T0/ρ0, k_B T0/ρ0, k_B T0²/(ρ0 c_v)) for van der Waals
+    by hand: (∂P/∂ρ)_T = RT/(1−bρ)² − 2aρ, c_v = R/(γ−1)."""
+    model = _model("gaussian", "continuum", VDW, None, Grid((8, 8)))
+    modes = LinearFluctuations(model, KB, RHO0, T0)
+    cT2 = T0 / (1 - 0.2 * RHO0) ** 2 - 2 * 0.3 * RHO0
+    expected = [RHO0 * KB * T0 / cT2, KB * T0 / RHO0, KB * T0 / RHO0, KB * T0**2 / (RHO0 * 2.5)]
+    np.testing.assert_allclose(np.diag(modes.covariance), expected, rtol=1e-14)
+    assert modes.variables == ("rho", "vx", "vy", "T")
+    with pytest.raises(ValueError, match=r"^\(dP/drho\)_T=-.*must be > 0"):
+        LinearFluctuations(_model("gaussian", "continuum", VanDerWaals(1.0, 1.4, a=3.0), None,
+                                  Grid((8, 8))), KB, 1.0, 0.5)
