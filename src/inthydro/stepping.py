@@ -100,9 +100,20 @@ def rk3_stochastic(equation, dt):
     return step
 
 
+def ornstein_uhlenbeck(equation, dt):
+    """The exact per-mode exponential update of the fluctuating equations linearized about a
+    uniform state at rest (Gillespie, Phys. Rev. E 54, 2084, 1996): static and dynamic
+    statistics exact for any Δt; the physics of it lives in
+    :func:`inthydro.fluctuations.exact.ornstein_uhlenbeck`, which this names in the registry."""
+    from .fluctuations.exact import ornstein_uhlenbeck as exact
+
+    return exact(equation, dt)
+
+
 STEPPERS = {"rk4": classic_rk4, "ssp-rk3": ssp_rk3}
 #: steppers of a :class:`StochasticEquation` (a fluctuating run): ``(equation, dt) -> step``
-STOCHASTIC_STEPPERS = {"euler-maruyama": euler_maruyama, "rk3-stochastic": rk3_stochastic}
+STOCHASTIC_STEPPERS = {"euler-maruyama": euler_maruyama, "rk3-stochastic": rk3_stochastic,
+                       "ornstein-uhlenbeck": ornstein_uhlenbeck}
 INTEGRATORS = (*STEPPERS, *STOCHASTIC_STEPPERS)
 
 

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fft import make_transforms
+from ..fluctuations.equilibrium import equilibrium_sample
 from ..fluctuations.noise import RandomFluxes
 from ..fluctuations.stream import generator
 from ..fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
@@ -140,6 +141,8 @@ def build(case):
         tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")
     noise = _fluctuations(case["fluctuations"], model)
+    if noise is not None and case["fluctuations"]["start"] == "equilibrium":
+        state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng)
     with _section("time"):
         simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
     check_steps(case, simulation.dt_limit(state))

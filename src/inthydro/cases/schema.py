@@ -184,7 +184,7 @@ SCHEMA = {
     "time": {"t_end": (REQUIRED, _positive), "dt": (OPTIONAL, _positive),
              "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", _choice(*INTEGRATORS))},
     "fluctuations": {"enabled": (False, _bool), "boltzmann": (OPTIONAL, _positive),
-                     "seed": (0, _seed)},
+                     "seed": (0, _seed), "start": ("initial", _choice("initial", "equilibrium"))},
     "output": {"every": (OPTIONAL, _positive), "times": (OPTIONAL, _times),
                "diagnostics_every": (10, _counting),
                "title": ("", _str), "units": ("nondimensional", _choice("nondimensional", "SI"))},

@@ -1,0 +1,37 @@
+"""A start in local thermodynamic equilibrium: the fluctuations of ρ, v and T drawn from their
+equilibrium distribution (docs/theory.md §13), so that a fluctuating run need not wait for its
+slowest modes to fill up from a uniform state.
+
+Cell by cell, independently, about the local state ``(ρ, v, T)``:
+
+    δρ ~ N(0, ρ k_B T / (c_T² ΔV)),   δv_a ~ N(0, k_B T / (ρ ΔV)),   δT ~ N(0, k_B T² / (ρ c_v ΔV)),
+
+``c_T² = (∂P/∂ρ)_T`` — white in space, so every mode has the covariance ``C`` of
+:class:`~inthydro.fluctuations.modes.LinearFluctuations` (``S_AB = ΔV⟨δÂ δB̂*⟩/N``), the
+stationary one of the linearized fluctuating equations at every k.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def equilibrium_sample(model, y, boltzmann, rng):
+    """``y`` plus a sample of the local equilibrium fluctuations (module doc), drawn from the numpy
+    Generator ``rng``, on the modes the model evolves (:meth:`~inthydro.models.base.FluidModel.project`).
+    The totals of ρ and j are those of ``y`` (the sample's means are removed); the total energy
+    grows by the fluctuations' own, ``≈ (d/2 + 1/2) N k_B T`` for an ideal gas, as it must."""
+    grid, eos = model.grid, model.eos
+    rho, v, T = model.primitives(y)
+    dV, d = grid.cell_volume, model.ndim
+    cT2 = eos.dP_drho(rho, T)
+    if not np.all(cT2 > 0):
+        raise ValueError(f"fluctuations.start='equilibrium': (dP/drho)_T = {np.min(cT2):.6g} <= 0 "
+                         "somewhere: no equilibrium density fluctuations there")
+    z = rng.standard_normal((d + 2,) + grid.shape)
+    drho = np.sqrt(rho * boltzmann * T / (cT2 * dV)) * z[0]
+    dv = np.sqrt(boltzmann * T / (rho * dV)) * z[1:d + 1]
+    dT = np.sqrt(boltzmann * T * T / (rho * eos.cv * dV)) * z[d + 1] if model.energy else 0.0
+    drho -= drho.mean()
+    out = model.conserved(rho + drho, v + dv, T + dT)
+    out[1:d + 1] -= (out[1:d + 1] - y[1:d + 1]).mean(axis=tuple(range(1, d + 1)), keepdims=True)
+    return model.project(out)

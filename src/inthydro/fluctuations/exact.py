@@ -1,0 +1,93 @@
+"""The exact update of the linearized fluctuating equations: an Ornstein–Uhlenbeck process per
+mode (docs/theory.md §13).
+
+Linearized about a uniform state at rest, each evolved mode's conserved amplitudes
+``ŷ = (δρ̂, δĵ, δê)`` obey ``dŷ = L_c ŷ dt + noise`` with the drift ``L_c = J L J⁻¹`` and the
+stationary covariance ``(N/ΔV) C_c``, ``C_c = J C Jᵀ``, of
+:class:`~inthydro.fluctuations.modes.LinearFluctuations`.  Over a step h the exact solution is
+(Gillespie, Phys. Rev. E 54, 2084, 1996, for the scalar case; Risken, *The Fokker–Planck
+Equation*, §3.7, for the matrix one)
+
+    ŷ(t + h) = E ŷ(t) + R ξ̂ / √ΔV,   E = exp(L_c h),   R R† = C_c − E C_c E†,
+
+with R the principal square root and ``ξ̂`` the DFT of unit white noise in every cell (``⟨ξ̂ ξ̂†⟩ = N``, with the symmetry of a real
+field's spectrum).  The covariance ``C_c − E C_c E†`` of the increment is the exact
+``∫_0^h e^{L s} Q e^{L† s} ds`` because C is stationary (``L C + C L† = −Q``).  Static statistics
+are therefore exact for any h, and so are the frame-to-frame correlations: the frames of such a
+run are samples of the linear theory's process at the frame times, whatever the step.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from .modes import LinearFluctuations
+
+
+def mean_state(model, y):
+    """``(ρ0, v0, T0)`` of the box averages of a state ``y``: the state a linearization is about."""
+    d = model.ndim
+    mean = y.reshape(y.shape[0], -1).mean(axis=1)
+    rho0, j0 = float(mean[0]), mean[1:d + 1]
+    v0 = j0 / rho0
+    if model.energy:
+        u0 = float(mean[d + 1]) - 0.5 * rho0 * float(v0 @ v0)
+        T0 = float(model.eos.temperature(rho0, u0))
+    else:
+        T0 = model.state.temperature
+    return rho0, v0, T0
+
+
+def ornstein_uhlenbeck(equation, dt):
+    """The exact per-mode exponential update of the equations linearized about the mean state
+    of the first state it steps (module doc): one sample of unit noise per cell and conserved
+    field per step, drawn from ``equation.rng``.
+
+    ``equation`` is a :class:`~inthydro.stepping.StochasticEquation`; its drift (the model's
+    nonlinear rhs) is *not* used — the model (``equation.fluxes.model``) and ``k_B``
+    (``equation.fluxes.boltzmann``) define the linear dynamics.  The mean state must be at rest
+    (the linearization has no advection by a mean flow).  The mean of every field is kept
+    exactly, so the totals are conserved."""
+    fluxes = equation.fluxes
+    model = fluxes.model
+    grid, transforms = model.grid, model.transforms
+    cache = {}
+
+    def operators(y):
+        rho0, v0, T0 = mean_state(model, y)
+        c = float(np.sqrt(model.eos.sound_speed_squared(rho0, T0)))
+        if float(np.sqrt(v0 @ v0)) > 1e-10 * c:
+            raise ValueError(f"integrator='ornstein-uhlenbeck': the mean velocity "
+                             f"{np.array2string(v0, precision=6)} is not 0; the exact update "
+                             "linearizes about a fluid at rest")
+        modes = LinearFluctuations(model, fluxes.boltzmann, rho0, T0)
+        J = modes.jacobian
+        drift = modes.drift_conserved()
+        C = J @ modes.covariance @ J.T
+        E = expm(drift * dt)
+        increment = C - E @ C @ np.conj(np.swapaxes(E, -1, -2))
+        increment = 0.5 * (increment + np.conj(np.swapaxes(increment, -1, -2)))
+        # the principal square root: unique, so R(−k) = R(k)* like E, and the updated spectrum
+        # stays that of a real field (a Cholesky factor would fail on an undamped mode)
+        w, V = np.linalg.eigh(increment)
+        R = (V * np.sqrt(np.clip(w, 0.0, None))[..., None, :]) @ np.conj(np.swapaxes(V, -1, -2))
+        frozen = ~modes.evolved
+        E[frozen] = np.eye(modes.size)
+        R[frozen] = 0.0
+        scale = 1.0 / math.sqrt(grid.cell_volume)
+        # (n, n, *spectral_shape) for broadcasting against (n, *spectral_shape) spectra
+        return (np.moveaxis(E, (-2, -1), (0, 1)).copy(),
+                np.moveaxis(R * scale, (-2, -1), (0, 1)).copy())
+
+    def step(y):
+        if "E" not in cache:
+            cache["E"], cache["R"] = operators(y)
+        E, R = cache["E"], cache["R"]
+        yhat = transforms.forward(y)
+        noise = transforms.forward(equation.rng.standard_normal(y.shape))
+        out = np.einsum("ab...,b...->a...", E, yhat) + np.einsum("ab...,b...->a...", R, noise)
+        return transforms.inverse(out)
+
+    return step
