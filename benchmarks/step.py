@@ -1,4 +1,5 @@
-"""Time one RK4 step of the integral and navier-stokes models beside its FFT floor.
+"""Time one RK4 step of the integral and navier-stokes models beside its FFT floor, and a
+fluctuating step beside a deterministic one.
 
     python benchmarks/step.py [--repeat 5] [--backend NAME[,NAME...]] [--quick]
 
@@ -15,6 +16,14 @@ transforms and more, so a step faster than its floor means the machine was busy 
 With several backends named, all their floors and steps of one grid and model are timed in
 the same rounds, and a last column gives each step against the first backend's, round by
 round.
+
+The second table times, on the same grids and models (first backend), one step of
+``rk3-stochastic`` (Donev et al. 2010: SSP-RK3's three stages, two noise samples per step,
+the random fluxes folded into each stage's rhs: docs/theory.md §13) against one deterministic
+``ssp-rk3`` step, interleaved, and gives fluctuating/deterministic per round (target ≤ 1.5):
+the cost of the noise — its normals (``2 (d(d+1)/2 + d)`` per cell per step), its amplitudes
+and the random fluxes' transforms (none more for the reference; ``d(d+1)/2 + d`` forward and
+``d + 1`` inverse per stage for the integral model).
 """
 import argparse
 import math
@@ -27,7 +36,8 @@ from inthydro.fft import make_transforms
 from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.stepping import classic_rk4
+from inthydro.fluctuations.noise import RandomFluxes
+from inthydro.stepping import StochasticEquation, classic_rk4, rk3_stochastic, ssp_rk3
 from timing import Spread, interleaved, per_round, summed, warnings_for
 
 
@@ -91,7 +101,7 @@ def main():
     vs = f"  step/{backends[0]} [q1-q3]" if len(backends) > 1 else ""
     print(f"{'grid':>11} {'model':>13} {'backend':>7} {'thr':>3} {'FFTs/step':>9} {'1 fwd ms':>8} "
           f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9}  {'step/floor [q1-q3]':<18}{vs}")
-    warnings = []
+    warnings, fluctuating = [], []
     for shape in shapes:
         d = len(shape)
         grid = inthydro.Grid(shape, 2 * np.pi)
@@ -124,6 +134,8 @@ def main():
                     transforms, batches, np.random.default_rng(0))
                 calls[f"{key} step"] = lambda step=step, y=y: step(y)
                 rows.append((key, transforms.threads, 4 * count["forward"], 4 * count["inverse"]))
+                if backend == backends[0]:
+                    fluctuating.append((shape, name, model, y))
             t = interleaved(calls, args.repeat)
             first = rows[0][0]
             for key, threads, n_fwd, n_inv in rows:
@@ -140,6 +152,22 @@ def main():
                       f"{1e3 * Spread.of(floor).median:9.2f} "
                       f"{1e3 * Spread.of(t[f'{key} step']).median:9.2f}  "
                       f"{Spread.of(ratio).text():<18}  {against}".rstrip(), flush=True)
+    print()
+    print(f"{'grid':>11} {'model':>13} {'backend':>7} {'ssp-rk3 ms':>10} {'rk3-stoch ms':>12}  "
+          "fluct/det [q1-q3] (target <= 1.5)")
+    for shape, name, model, y in fluctuating:
+        grid_name = "x".join(map(str, shape))
+        equation = StochasticEquation(model.rhs, RandomFluxes(model, 1e-6),
+                                      np.random.default_rng(0))
+        calls = {"det": lambda s=ssp_rk3(model.rhs, 1e-4), y=y: s(y),
+                 "fluct": lambda s=rk3_stochastic(equation, 1e-4), y=y: s(y)}
+        t = interleaved(calls, args.repeat)
+        ratio = per_round(t["fluct"], t["det"])
+        warnings += warnings_for(f"{grid_name} {name} fluctuating/deterministic", ratio,
+                                 at_least=1.0)
+        print(f"{grid_name:>11} {name:>13} {model.transforms.name:>7} "
+              f"{1e3 * Spread.of(t['det']).median:10.2f} {1e3 * Spread.of(t['fluct']).median:12.2f}  "
+              f"{Spread.of(ratio).text()}", flush=True)
     for line in warnings:
         print(line)
     print(f"{len(warnings)} warning(s); {args.repeat} interleaved rounds per (grid, model)")

@@ -304,3 +304,56 @@ def test_equilibrium_velocity_structure_factor_is_flat_at_kT_over_rho():
         samples = S[:, shell].ravel()
         sigma = expected / np.sqrt(samples.size)
         assert abs(samples.mean() - expected) < 3 * sigma, (samples.mean() / expected, samples.size)
+
+
+@pytest.mark.parametrize("name", ["gaussian", "gaussian-dealiased", "navier-stokes"])
+@pytest.mark.parametrize("transport", ["constant", "state-dependent", "no heat"])
+@pytest.mark.parametrize("isothermal", [None, T0])
+def test_the_random_fluxes_folded_into_the_rhs_equal_the_two_apart(name, transport, isothermal):
+    """``model.rhs(y, random=(Σ, Q))`` — the random fluxes folded into one evaluation, which the
+    steppers use — is ``rhs(y) + random_flux_tendency(v, Σ, Q)`` to round-off, for a van der
+    Waals fluid on a nonlinear state; and the integral model's evaluation takes the documented
+    ``d(d+1)/2 + d`` forward and ``d + 1`` inverse transforms more (fewer without heat current),
+    the reference's none more."""
+    from inthydro.fluid import VanDerWaals
+
+    grid = Grid((16, 12))
+    tr = {"constant": Transport(ETA, ZETA, KAPPA), "state-dependent": _state_dependent(),
+          "no heat": Transport(ETA, ZETA, 0.0)}[transport]
+    eos = VanDerWaals(R, GAMMA, 0.1, 0.1)
+    if name == "navier-stokes":
+        model = NavierStokesModel(grid, eos, tr, isothermal=isothermal)
+    else:
+        interp = Interpolant(grid, kernel("gaussian", 0.5), dealias=name.endswith("dealiased"))
+        model = IntegralModel(interp, eos, tr, isothermal=isothermal)
+    x, y = grid.mesh()
+    state = model.project(model.conserved(RHO0 * (1 + 0.1 * np.sin(x) * np.cos(y)),
+                                          np.stack([0.2 * np.sin(y) + 0 * x, 0.1 * np.cos(x) + 0 * y]),
+                                          T0 * (1 + 0.05 * np.cos(x + y))))
+    fluxes = RandomFluxes(model, 1e-2)
+    z = fluxes.sample(generator(5))
+    v, stress, heat = fluxes.fluxes(state, z)
+    assert (heat is None) == (isothermal is not None or transport == "no heat")
+    apart = model.rhs(state) + model.random_flux_tendency(v, stress, heat)
+    F = model.transforms
+    F.reset_counts()
+    folded = model.rhs(state, random=(stress, heat))
+    assert np.abs(folded - apart).max() <= 1e-14 * np.abs(apart).max()
+    deterministic = model.fft_count()
+    if name == "navier-stokes":
+        assert F.counts == deterministic
+    else:
+        d, heat_fields = 2, heat is not None
+        more = {"forward": d * (d + 1) // 2 + d * heat_fields, "inverse": d + heat_fields}
+        expected = {k: deterministic[k] + more[k] for k in more}
+        assert F.counts == expected == model.fft_count(random=True)
+    # the stepper's increment is the folded evaluation, and the two apart for another drift
+    equation = StochasticEquation(model.rhs, fluxes, generator(0))
+    dt = 1e-3
+    np.testing.assert_allclose(equation.increment(state, z, dt),
+                               dt * model.rhs(state) + np.sqrt(dt) * fluxes.tendency(state, z),
+                               rtol=0, atol=1e-14 * np.abs(apart).max())
+    other = StochasticEquation(lambda s: 2.0 * model.rhs(s), fluxes, generator(0))
+    np.testing.assert_allclose(other.increment(state, z, dt),
+                               2 * dt * model.rhs(state) + np.sqrt(dt) * fluxes.tendency(state, z),
+                               rtol=1e-13, atol=0)

@@ -54,6 +54,15 @@ class StochasticEquation:
     def noise(self, y, z):
         return self.fluxes.tendency(y, z)
 
+    def increment(self, y, z, dt):
+        """``Δt f(y) + √Δt g(y) z``: in one evaluation of the model's rhs when the fluxes can
+        fold themselves into it (``fluxes.increment``, for ``drift`` the model's own rhs), else
+        the two apart."""
+        fused = getattr(self.fluxes, "increment", None)
+        if fused is not None and self.drift == self.fluxes.model.rhs:
+            return fused(y, z, dt)
+        return dt * self.drift(y) + math.sqrt(dt) * self.noise(y, z)
+
 
 def euler_maruyama(equation, dt):
     """Euler–Maruyama (Maruyama 1955; Kloeden & Platen, *Numerical Solution of SDEs*, 1992,
@@ -61,11 +70,8 @@ def euler_maruyama(equation, dt):
     first order; its deterministic part is forward Euler, unstable for undamped sound at any
     Δt (amplification ``√(1 + (ω Δt)²)``): the baseline, not for long runs without enough
     dissipation at every k."""
-    root = math.sqrt(dt)
-
     def step(y):
-        z = equation.sample()
-        return y + dt * equation.drift(y) + root * equation.noise(y, z)
+        return y + equation.increment(y, equation.sample(), dt)
 
     return step
 
@@ -85,11 +91,10 @@ def rk3_stochastic(equation, dt):
     give ``W_A`` weight 1 and ``W_B`` weight 0 (the increment has the variance of one sample)
     while the second sample cancels the leading error of the static structure factor for
     the linearized equations; the deterministic part is SSP-RK3, stable as that one is."""
-    root = math.sqrt(dt)
     b1, b2, b3 = RK3_BETAS
 
     def R(y, za, zb, beta):
-        return dt * equation.drift(y) + root * equation.noise(y, za + beta * zb)
+        return equation.increment(y, za + beta * zb, dt)
 
     def step(y):
         za, zb = equation.sample(), equation.sample()

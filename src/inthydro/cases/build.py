@@ -109,6 +109,9 @@ def build(case):
         fields = BatchLayout(grid.ndim, eos_m, transport_m, state.energy).fields(mc["dealias"])
     else:
         fields = NavierStokesModel.batch_fields(grid.ndim, transport_m, state.energy)
+    if case["fluctuations"]["enabled"]:
+        fields += _noise_fields(grid.ndim, eos_m, transport_m, state.energy, integral,
+                                mc["dealias"])
     oc = case["output"]
     if "every" in oc and "times" in oc:
         raise ValueError(f"output.every={oc['every']!r}, output.times={oc['times']!r}: give one "
@@ -147,6 +150,17 @@ def build(case):
         simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
     check_steps(case, simulation.dt_limit(state))
     return Run(case, grid, model, simulation, state, times, memory)
+
+
+def _noise_fields(d, eos, transport, energy, integral, dealias):
+    """Grid fields a fluctuating run holds beyond a deterministic one: the batches of the
+    evaluations with random fluxes (integral model), two unit noise samples and their stage
+    combination (``d(d+1)/2 + d`` components each), the stress and the heat current."""
+    components = d * (d + 1) // 2 + d
+    extra = 3 * components + d * d + d
+    if integral:
+        extra += BatchLayout(d, eos, transport, energy, random=True).fields(dealias)
+    return extra
 
 
 def _fluctuations(xc, model):

@@ -62,33 +62,46 @@ class RandomFluxes:
 
     def fluxes(self, y, z):
         """``(v, Σ, Q)`` at state ``y`` for unit noise ``z``, per unit ``1/√Δt``: Σ of shape
-        ``(d, d, *grid.shape)`` (zero when η = ζ = 0), Q ``(d, *grid.shape)`` or None."""
+        ``(d, d, *grid.shape)`` (zero when η = ζ = 0), Q ``(d, *grid.shape)`` or None.
+
+        With ``S_aa = √2 z_aa``, ``S_ab = z_ab`` and ``t = tr S``: ``Σ_ab = A z_ab`` off the
+        diagonal and ``Σ_aa = √2 A z_aa + (B/√(2d) − A/d) t`` on it, ``A = √(2 k_B T η/ΔV)``,
+        ``B = √(2 k_B T ζ'/ΔV)`` (module doc), without forming S."""
         model, d = self.model, self.model.ndim
         rho, v, T = model.primitives(y)
         tr, kB, dV = model.transport, self.boltzmann, model.grid.cell_volume
         stress = np.zeros((d, d) + rho.shape)
         if self._viscous:
-            S = np.empty_like(stress)
+            eta = tr.eta(rho, T)
+            zeta = tr.zeta(rho, T) + eta * (2.0 / d - 2.0 / 3.0)
+            kT = (2.0 * kB / dV) * T
+            shear = np.sqrt(kT * eta)
+            trace = math.sqrt(2.0) * sum(z[n] for n, (a, b) in enumerate(self._pairs) if a == b)
+            mixed = (np.sqrt(kT * zeta) / math.sqrt(2.0 * d) - shear / d) * trace
             for n, (a, b) in enumerate(self._pairs):
                 if a == b:
-                    S[a, a] = math.sqrt(2.0) * z[n]
+                    np.multiply(math.sqrt(2.0) * shear, z[n], out=stress[a, a])
+                    stress[a, a] += mixed
                 else:
-                    S[a, b] = S[b, a] = z[n]
-            trace = np.trace(S)
-            eta = np.broadcast_to(tr.eta(rho, T), rho.shape)
-            zeta = tr.zeta(rho, T) + eta * (2.0 / d - 2.0 / 3.0)
-            shear = np.sqrt(2.0 * kB * T * eta / dV)
-            bulk = np.sqrt(2.0 * kB * T * zeta / dV) * trace / math.sqrt(2.0 * d)
-            for a in range(d):
-                S[a, a] -= trace / d
-            np.multiply(shear, S, out=stress)
-            for a in range(d):
-                stress[a, a] += bulk
+                    np.multiply(shear, z[n], out=stress[a, b])
+                    stress[b, a] = stress[a, b]
         heat = None
         if self._heat:
             kappa = tr.kappa(rho, T)
-            heat = np.sqrt(2.0 * kB * T * T * kappa / dV) * z[self._stress_size:]
+            heat = (np.sqrt((2.0 * kB / dV) * kappa) * T) * z[self._stress_size:]
         return v, stress, heat
+
+    def increment(self, y, z, dt):
+        """``Δt f(y) + √Δt g(y) z`` in one evaluation of the model's rhs, the random fluxes
+        folded into its own (``model.rhs(y, random=(Σ, Q))``): the same as the drift and
+        :meth:`tendency` apart, to round-off, with fewer transforms (none more for the
+        reference, ``d(d+1)/2 + d`` forward and ``d + 1`` inverse for the integral model)."""
+        _, stress, heat = self.fluxes(y, z)
+        scale = 1.0 / math.sqrt(dt)
+        stress *= scale
+        if heat is not None:
+            heat *= scale
+        return dt * self.model.rhs(y, random=(stress, heat))
 
     def tendency(self, y, z):
         """``d y/dt`` of the random fluxes at state ``y`` for unit noise ``z``, per unit

@@ -27,12 +27,17 @@ class BatchLayout:
     ``eta``'s, ``zeta``'s or ``kappa``'s shape, None when constant), and ``split``: η and ζ both
     present with different shapes, so that their viscous forces are formed apart.
 
+    ``random = True`` adds the random fluxes of a fluctuating evaluation (docs/theory.md §13):
+    the random stress's independent components and the heat current forward, their
+    divergences ``I·Σ`` and ``I·Q`` inverse — ``d(d+1)/2 + d`` and ``d + 1`` fields (no heat
+    current: ``d(d+1)/2`` and ``d``); the work ``Σ:I[v]`` reuses ``I[v]``.
+
     ``energy = False`` is the isothermal model (``eos`` and ``transport`` already held at T0,
     :meth:`~.state.StateLayout.fluid`): no e, no T, no heat, no ``I·(g v)``.  With the energy
     equation T is transformed only when something takes its gradient (the heat current, a term
     ``h = T``); else it is a grid field of its own (``T_apart``)."""
 
-    def __init__(self, d, eos, transport, energy=True):
+    def __init__(self, d, eos, transport, energy=True, random=False):
         tr = transport
         self.d = d
         self.energy = energy
@@ -97,6 +102,14 @@ class BatchLayout:
             if term.h is not None and not term.h_is_temperature:
                 fwd.add(f"h{m}")
                 inv.add(f"Ih{m}", d)
+        self.random = bool(random)
+        if self.random:
+            if tr.viscous:
+                fwd.add("Sig", d * (d + 1) // 2)
+                inv.add("divSig", d)
+            if self.heat:
+                fwd.add("Q", d)
+                inv.add("divQ")
         self.forward, self.inverse = fwd, inv
 
     def fields(self, dealias=False):
@@ -145,7 +158,10 @@ class IntegralModel(FluidModel):
     Waals terms or Tait's, one term) ``+1`` forward and ``+d`` inverse; each distinct shape of
     a density-dependent η or ζ ``+1`` forward and ``+d`` inverse (its temperature factor is a
     constant at T0, and s v enters only the energy equation), η and ζ of different shapes
-    ``+d`` inverse; dealiasing ``+(d+1)`` each way.  :meth:`fft_count` returns the numbers for this instance.
+    ``+d`` inverse; dealiasing ``+(d+1)`` each way.  An evaluation with random fluxes
+(``rhs(y, random=…)``, docs/theory.md §13) adds ``d(d+1)/2`` forward (Σ) and ``d`` inverse (I·Σ)
+when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 + 18 becomes
+12 + 21 in 2D.  :meth:`fft_count` returns the numbers for this instance.
 
     The batches live in the transforms' workspaces, shared by every model on the same transforms
     and batch size: evaluations may follow one another but must not run concurrently.
@@ -165,11 +181,8 @@ class IntegralModel(FluidModel):
         self._viscous, self._heat = transport.viscous, layout.heat
         self._terms = eos.pressure_terms
         self._shapes, self._shape_of, self._split = layout.shapes, layout.shape_of, layout.split
-        fwd, inv = layout.forward, layout.inverse
-        self._fwd, self._inv = fwd, inv
-        # the transforms' own buffers: no copies in or out (valid within one evaluation)
-        self._fwd_in, self._fwd_out = interpolant.workspace("forward", (fwd.size,))
-        self._inv_in, self._inv_out = interpolant.workspace("inverse", (inv.size,))
+        self._batches = {False: self._batches_of(layout)}
+        self._use(False)
         #: T on the grid when it is needed but not transformed
         self._T = np.empty(self.grid.shape) if layout.T_apart else None
         M = interpolant.multiplier
@@ -184,22 +197,49 @@ class IntegralModel(FluidModel):
     def __repr__(self):
         return f"IntegralModel({self.interp!r}, {self.eos!r}, {self.transport!r})"
 
+    def _batches_of(self, layout):
+        """A layout's slots and the transforms' own buffers for them: no copies in or out
+        (valid within one evaluation)."""
+        fwd, inv = layout.forward, layout.inverse
+        return (fwd, inv, *self.interp.workspace("forward", (fwd.size,)),
+                *self.interp.workspace("inverse", (inv.size,)))
+
+    def _use(self, random):
+        """Evaluate with the batches of a deterministic (``random = False``) or a fluctuating
+        evaluation, the latter laid out on first use."""
+        if random not in self._batches:
+            self._batches[random] = self._batches_of(
+                BatchLayout(self.ndim, self.eos, self.transport, self.energy, random=True))
+        (self._fwd, self._inv, self._fwd_in, self._fwd_out, self._inv_in,
+         self._inv_out) = self._batches[random]
+
     def gradient(self, a):
         """The model's gradient of a scalar field: the interpolant ``I[a]`` (Eq. 1)."""
         return self.interp.grad(a)
 
-    def fft_count(self):
-        """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call (see the class doc)."""
+    def fft_count(self, random=False):
+        """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call (see the class doc),
+        with random fluxes when ``random``."""
         extra = self.state.size if self.dealias else 0
-        return {"forward": self._fwd.size + extra, "inverse": self._inv.size + extra}
+        if random not in self._batches:
+            self._use(random)
+        fwd, inv = self._batches[random][:2]
+        return {"forward": fwd.size + extra, "inverse": inv.size + extra}
 
-    def rhs(self, y):
+    def rhs(self, y, random=None):
         """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18) at
         state ``y``, projected on the model's modes; returns a new array of the same shape.
+
+        ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``) and heat current
+        (``(d, *shape)`` or None), adds their tendency in the same evaluation: the same as
+        ``rhs(y) + random_flux_tendency(v, Σ, Q)`` for the state's v, with ``d(d+1)/2 + d``
+        more forward and ``d + 1`` more inverse transforms in the same batches.
 
         Three passes, each over slabs of the first axis small enough for the cache: fields into
         the forward batch, derivatives into the inverse batch, pointwise pairs into the result."""
         I = self.interp
+        self._use(random is not None)
+        self._random = random
         for sl in self._slabs:
             self._fill(y, sl)
         I.forward(self._fwd_in, out=self._fwd_out)
@@ -281,6 +321,12 @@ class IntegralModel(FluidModel):
                     np.multiply(g, v, out=f(f"gv{m}"))
             if f"h{m}" in fwd:
                 f(f"h{m}")[...] = term.h(T)
+        if "Sig" in fwd:
+            sig, stress = f("Sig"), self._random[0]
+            for n, (a, b) in enumerate(symmetric_pairs(d)[0]):
+                np.copyto(sig[n], stress[a, b, sl])
+        if "Q" in fwd:
+            np.copyto(f("Q"), self._random[1][:, sl])
 
     def _differentiate(self, sl):
         """Slab ``sl`` of the half spectrum: every derivative as a product with ``i m_a``."""
@@ -335,6 +381,15 @@ class IntegralModel(FluidModel):
                 div_into(f"divgv{m}", hat(f"gv{m}"))
             if f"h{m}" in fwd:
                 grad_into(f"Ih{m}", hat(f"h{m}"))
+        if "Sig" in fwd:                                          # I·Σ and I·Q (§13)
+            sig, index = hat("Sig"), symmetric_pairs(d)[1]
+            force = slot("divSig")
+            for b in range(d):
+                np.multiply(M[0], sig[index[0, b]], out=force[b])
+                for a in range(1, d):
+                    force[b] += M[a] * sig[index[a, b]]
+        if "Q" in fwd:
+            div_into("divQ", hat("Q"))
 
     def _assemble(self, out, sl):
         """Slab ``sl`` of the tendency: the pairs ``-(Y I[X] + X I[Y])`` of Eqs. 10–12 (10–11
@@ -414,3 +469,12 @@ class IntegralModel(FluidModel):
                 de += kappa0 * got("divG")
             else:
                 de += kappa0 * (f(f"s{i}") * got("divG") + dot(got("G"), got(f"Is{i}")))
+        # random fluxes (docs/theory.md §13): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
+        if "divSig" in self._inv:
+            force = got("divSig")
+            mom += force
+            if energy:
+                stress = self._random[0][(slice(None), slice(None), sl)]
+                de += dot(v, force) + double_dot(stress, Dv)
+        if "divQ" in self._inv:
+            de += got("divQ")

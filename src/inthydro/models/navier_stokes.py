@@ -130,8 +130,13 @@ class NavierStokesModel(FluidModel):
         return {"forward": self._first.size + self._fluxes.size,
                 "inverse": self._deriv.size + self.state.size}
 
-    def rhs(self, y):
+    def rhs(self, y, random=None):
         """Eqs. 7–9 at state ``y``; returns a new array of the same shape.
+
+        ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``) and heat current
+        (``(d, *shape)`` or None), adds them to the viscous stress and the heat current in the
+        fluxes (``∂_t j = … + ∇·Σ``, ``∂_t e = … + ∇·(Σ·v + Q)``, docs/theory.md §13): the same
+        as ``rhs(y) + random_flux_tendency(v, Σ, Q)``, without a transform more.
 
         Pointwise work runs slab by slab along the first axis (cache-sized): fields, then their
         derivatives, then the fluxes, then the tendency's divergence."""
@@ -147,7 +152,7 @@ class NavierStokesModel(FluidModel):
             F.inverse(dout, out=din)
         xin, xout = self._bufs["fluxes"]
         for sl in self._slabs:
-            self._flux(y, sl)
+            self._flux(y, sl, random)
         F.forward(xin, out=xout)
         for sl in self._spectral_slabs:
             self._divergence(sl)
@@ -200,8 +205,9 @@ class NavierStokesModel(FluidModel):
         if self._heat:
             np.multiply(ik, first.view(fout, "T", sl), out=deriv.view(dout, "DT", sl))
 
-    def _flux(self, y, sl):
-        """Slab of the fluxes ``j v + P 1 − Π`` and ``(e + P) v − Π·v − κ∇T`` (Eqs. 8, 9)."""
+    def _flux(self, y, sl, random=None):
+        """Slab of the fluxes ``j v + P 1 − Π`` and ``(e + P) v − Π·v − κ∇T`` (Eqs. 8, 9),
+        with ``Π + Σ`` and ``−κ∇T + Q`` given random fluxes ``(Σ, Q)``."""
         d, tr, has_energy = self.ndim, self.transport, self.energy
         rho, j = y[0, sl], y[1:d + 1, sl]
         # recovered again: in 2D the fluxes' batch is the first batch's workspace, overwritten here
@@ -224,12 +230,21 @@ class NavierStokesModel(FluidModel):
                 energy -= tensor_dot_vector(Pi, v)
         if self._heat:
             energy -= tr.kappa(rho, T) * deriv.view(din, "DT", sl)
+        stress = None
+        if random is not None:
+            stress, heat = random[0][(slice(None), slice(None), sl)], random[1]
+            if has_energy:
+                energy -= tensor_dot_vector(stress, v)
+                if heat is not None:
+                    energy -= heat[:, sl]
         for n, (a, b) in enumerate(self._pairs):
             np.multiply(j[a], v[b], out=mom[n])
             if a == b:
                 mom[n] += P
             if self._viscous:
                 mom[n] -= Pi[a, b]
+            if stress is not None:
+                mom[n] -= stress[a, b]
 
     def _divergence(self, sl):
         """Slab of the tendency's spectrum: ``-i k_a F̂_ab`` and ``-i k·F̂_e``."""
