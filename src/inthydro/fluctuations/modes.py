@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import finite_number
+from ..stepping import RK3_BETAS, STOCHASTIC_STEPPERS
 
 
 class LinearFluctuations:
@@ -124,3 +125,110 @@ class LinearFluctuations:
         L = self.drift() if drift is None else drift
         J = self.jacobian
         return J @ L @ np.linalg.inv(J)
+
+
+# ---- the Δt bias of the stochastic steppers (docs/theory.md §13) ----------------------------
+#: The stages of each stochastic stepper of :mod:`inthydro.stepping`, as data, in the Shu–Osher
+#: form of those functions: stage i is ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}) + √Δt g
+#: (w_i · z))`` from ``y_0 = y``, with ``w_i`` the weights of the step's independent unit noise
+#: samples ``z = (z_A[, z_B])`` in that stage; each entry is ``(a_i, c_i, w_i)``.  Euler–Maruyama
+#: is one stage on one sample; rk3-stochastic the three SSP-RK3 stages with ``W_i = W_A + β_i W_B``.
+#: ``tests/test_bias.py`` holds these to the steppers themselves, applied to a linear equation.
+STOCHASTIC_STAGES = {
+    "euler-maruyama": ((0.0, 1.0, (1.0,)),),
+    "rk3-stochastic": ((0.0, 1.0, (1.0, RK3_BETAS[0])),
+                       (0.75, 0.25, (1.0, RK3_BETAS[1])),
+                       (1.0 / 3.0, 2.0 / 3.0, (1.0, RK3_BETAS[2]))),
+}
+
+
+def _stages(scheme):
+    if scheme not in STOCHASTIC_STAGES:
+        raise ValueError(f"scheme={scheme!r}: must be one of {', '.join(STOCHASTIC_STEPPERS)}")
+    return STOCHASTIC_STAGES[scheme]
+
+
+def step_maps(drift, scheme, dt):
+    """One step of the stochastic stepper ``scheme`` on the linear equation ``dx = L x dt +
+    B dW`` of each mode, ``x' = A x + √Δt Σ_j P_j B z_j``: returns ``(A, (P_A[, P_B]))``, each
+    ``(..., n, n)`` for the drift ``L`` ``(..., n, n)`` (:meth:`LinearFluctuations.drift`).
+
+    Propagated through the stages of :data:`STOCHASTIC_STAGES` with ``X = Δt L``: from
+    ``A_0 = 1``, ``P_{j,0} = 0``, stage i gives ``A_i = a_i 1 + c_i (1 + X) A_{i−1}`` and
+    ``P_{j,i} = c_i ((1 + X) P_{j,i−1} + w_{ij} 1)``.  Euler–Maruyama: ``A = 1 + X``,
+    ``P_A = 1``; rk3-stochastic: ``A = 1 + X + X²/2 + X³/6`` (SSP-RK3's), ``P_A = 1 + X/2 +
+    X²/6``, ``P_B = O(X)`` (the weights of ``β`` sum to 0)."""
+    dt = finite_number("dt", dt, above=0)
+    stages = _stages(scheme)
+    L = np.asarray(drift)
+    eye = np.broadcast_to(np.eye(L.shape[-1], dtype=L.dtype), L.shape)
+    one_plus = eye + dt * L
+    A = eye.copy()
+    P = [np.zeros_like(L) for _ in stages[0][2]]
+    for a, c, weights in stages:
+        A = a * eye + c * (one_plus @ A)
+        P = [c * (one_plus @ p + w * eye) for p, w in zip(P, weights)]
+    return A, tuple(P)
+
+
+def _adjoint(matrices):
+    return np.conj(np.swapaxes(matrices, -1, -2))
+
+
+def spectral_radius(matrices):
+    """``max |eigenvalue|`` of each of ``matrices`` ``(..., n, n)``: ``(...)``."""
+    return np.abs(np.linalg.eigvals(matrices)).max(axis=-1)
+
+
+def solve_discrete_lyapunov(A, Q):
+    """``X = A X A† + Q`` for each of the stacks ``A``, ``Q`` ``(..., n, n)``, by the ``n²``
+    linear equations ``(1 − A ⊗ A*) vec X = vec Q`` (row-major ``vec``; scipy's
+    ``solve_discrete_lyapunov(A, Q, method="direct")`` mode by mode).  Needs the spectral
+    radius of each ``A`` below 1 (otherwise no stationary ``X`` exists); not checked here."""
+    A, Q = np.asarray(A), np.asarray(Q)
+    n = A.shape[-1]
+    kron = np.einsum("...ik,...jl->...ijkl", A, np.conj(A)).reshape(A.shape[:-2] + (n * n, n * n))
+    system = np.eye(n * n) - kron
+    x = np.linalg.solve(system, Q.reshape(Q.shape[:-2] + (n * n, 1)))
+    return x.reshape(Q.shape)
+
+
+#: a step whose spectral radius at some evolved mode is within this of 1 (or above) has no
+#: stationary covariance that can be computed: unstable, or too close to neutral
+NEUTRAL_MARGIN = 1e-10
+
+
+def discrete_covariance(modes, scheme, dt):
+    """The stationary covariance ``C_Δt`` of the stochastic stepper ``scheme`` (a name in
+    :data:`~inthydro.stepping.STOCHASTIC_STEPPERS`) at step ``dt`` for the linearized equations
+    ``modes`` (a :class:`LinearFluctuations`), per wavevector of the half spectrum:
+    ``(*spectral_shape, n, n)`` complex, in the normalisation of the structure factors (its
+    diagonal is the static ``S_AA(k)`` that a run with that stepper has; ``modes.covariance``
+    is the Δt → 0 limit).  It is the solution of the discrete Lyapunov equation of one step
+    ``x' = A x + √Δt Σ_j P_j B z_j`` (:func:`step_maps`; docs/theory.md §13),
+
+        C_Δt = A C_Δt A† + Δt Σ_j P_j Q P_j†,      Q = B B† = −(L C + C L†),
+
+    solved mode by mode for the bias ``E = C_Δt − C`` (``E = A E A† + R``, ``R = Δt Σ_j P_j Q
+    P_j† + A C A† − C``), so that a small bias keeps its digits.  Zero on the modes the model
+    does not evolve (as the drift and the noise).  A ``ValueError`` where the step is unstable
+    at an evolved mode (spectral radius of ``A`` ≥ 1 − :data:`NEUTRAL_MARGIN`: no stationary
+    state), naming the worst mode."""
+    L = modes.drift()
+    Q = modes.noise_covariance(L)
+    A, P = step_maps(L, scheme, dt)
+    evolved = modes.evolved
+    radius = np.where(evolved, spectral_radius(A), 0.0)
+    if radius.max() >= 1.0 - NEUTRAL_MARGIN:
+        worst = np.unravel_index(np.argmax(radius), radius.shape)
+        m = modes.wavevectors[(slice(None),) + worst]
+        raise ValueError(f"dt={dt!r}: {scheme} is unstable at the mode {tuple(int(i) for i in worst)} "
+                         f"of the half spectrum (|m| = {np.sqrt(np.sum(m * m)):.6g}: spectral radius "
+                         f"{radius.max():.12g} of its step, >= 1 - {NEUTRAL_MARGIN:g}); no "
+                         "stationary covariance")
+    A, P, Q = A[evolved], [p[evolved] for p in P], Q[evolved]
+    C = modes.covariance
+    residual = dt * sum(p @ Q @ _adjoint(p) for p in P) + A @ C @ _adjoint(A) - C
+    out = np.zeros(L.shape, dtype=complex)
+    out[evolved] = C + solve_discrete_lyapunov(A, residual)
+    return out
