@@ -18,8 +18,9 @@ import pytest
 import scipy.linalg
 
 from inthydro import Grid, Interpolant, kernel
-from inthydro.fluctuations.modes import (LinearFluctuations, discrete_covariance,
-                                         solve_discrete_lyapunov, spectral_radius, step_maps)
+from inthydro.fluctuations.modes import (STOCHASTIC_STAGES, LinearFluctuations,
+                                         discrete_covariance, solve_discrete_lyapunov,
+                                         spectral_radius, step_maps)
 from inthydro.fluctuations.noise import RandomFluxes
 from inthydro.fluctuations.stream import generator
 from inthydro.fluctuations.structure import Wavevectors, static_structure
@@ -65,7 +66,7 @@ class _LinearEquation:
         return np.einsum("...ij,...j->...i", self.G, z)
 
 
-@pytest.mark.parametrize("scheme", list(STOCHASTIC_STEPPERS))
+@pytest.mark.parametrize("scheme", list(STOCHASTIC_STAGES))
 def test_one_step_of_the_stepper_is_the_predicted_linear_map(scheme):
     """The real stepper (``inthydro.stepping``) on a linear equation with fixed samples
     ``z_A (, z_B)``: ``y' = A y + √Δt Σ_j P_j G z_j`` with :func:`step_maps` to round-off, for

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import finite_number
-from ..stepping import RK3_BETAS, STOCHASTIC_STEPPERS
+from ..stepping import RK3_BETAS
 
 
 class LinearFluctuations:
@@ -144,7 +144,7 @@ STOCHASTIC_STAGES = {
 
 def _stages(scheme):
     if scheme not in STOCHASTIC_STAGES:
-        raise ValueError(f"scheme={scheme!r}: must be one of {', '.join(STOCHASTIC_STEPPERS)}")
+        raise ValueError(f"scheme={scheme!r}: must be one of {', '.join(STOCHASTIC_STAGES)}")
     return STOCHASTIC_STAGES[scheme]
 
 
@@ -200,10 +200,10 @@ NEUTRAL_MARGIN = 1e-10
 
 def discrete_covariance(modes, scheme, dt):
     """The stationary covariance ``C_Δt`` of the stochastic stepper ``scheme`` (a name in
-    :data:`~inthydro.stepping.STOCHASTIC_STEPPERS`) at step ``dt`` for the linearized equations
-    ``modes`` (a :class:`LinearFluctuations`), per wavevector of the half spectrum:
-    ``(*spectral_shape, n, n)`` complex, in the normalisation of the structure factors (its
-    diagonal is the static ``S_AA(k)`` that a run with that stepper has; ``modes.covariance``
+    :data:`STOCHASTIC_STAGES`: ``euler-maruyama`` or ``rk3-stochastic``) at step ``dt`` for the
+    linearized equations ``modes`` (a :class:`LinearFluctuations`), per wavevector of the half
+    spectrum: ``(*spectral_shape, n, n)`` complex, in the normalisation of the structure factors
+    (its diagonal is the static ``S_AA(k)`` that a run with that stepper has; ``modes.covariance``
     is the Δt → 0 limit).  It is the solution of the discrete Lyapunov equation of one step
     ``x' = A x + √Δt Σ_j P_j B z_j`` (:func:`step_maps`; docs/theory.md §13),
 
