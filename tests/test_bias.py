@@ -49,11 +49,13 @@ def _random_stable_drifts(rng, count, n):
     return -(G @ np.conj(np.swapaxes(G, -1, -2)) / n + 0.2 * np.eye(n)) + 1j * (H + np.swapaxes(H, -1, -2))
 
 
-class _LinearEquation:
-    """A :class:`~inthydro.stepping.StochasticEquation`'s interface for ``dy = L y dt + G dW``
-    per mode (``y`` ``(modes, n)``), handing out the given noise samples in order."""
+class _LinearEquation(StochasticEquation):
+    """A :class:`~inthydro.stepping.StochasticEquation` for ``dy = L y dt + G dW`` per mode
+    (``y`` ``(modes, n)``), handing out the given noise samples in order (its increment is the
+    drift and the noise apart: no fluxes to fold)."""
 
     def __init__(self, L, G, samples):
+        super().__init__(self.drift, None, None)
         self.L, self.G, self.samples = L, G, list(samples)
 
     def drift(self, y):

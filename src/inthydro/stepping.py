@@ -64,22 +64,53 @@ class StochasticEquation:
         return dt * self.drift(y) + math.sqrt(dt) * self.noise(y, z)
 
 
-def euler_maruyama(equation, dt):
-    """Euler–Maruyama (Maruyama 1955; Kloeden & Platen, *Numerical Solution of SDEs*, 1992,
-    §9.1): ``y + Δt f(y) + √Δt g(y) z``, one noise sample and one evaluation per step.  Weakly
-    first order; its deterministic part is forward Euler, unstable for undamped sound at any
-    Δt (amplification ``√(1 + (ω Δt)²)``): the baseline, not for long runs without enough
-    dissipation at every k."""
-    def step(y):
-        return y + equation.increment(y, equation.sample(), dt)
+def stochastic_stages(stages):
+    """The stepper ``(equation, dt) -> step`` of a stochastic Runge–Kutta tableau in Shu–Osher
+    form: from ``y_0 = y``, stage i is ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}) + √Δt
+    g(y_{i−1}) (w_i · z))`` for ``stages[i] = (a_i, c_i, w_i)``, with ``z = (z_A[, z_B])`` the
+    step's independent unit noise samples (as many as ``w_i`` has entries), and each stage's
+    increment one evaluation (:meth:`StochasticEquation.increment`)."""
+    samples = len(stages[0][2])
 
-    return step
+    def factory(equation, dt):
+        def step(y):
+            z = [equation.sample() for _ in range(samples)]
+            previous = y
+            for a, c, weights in stages:
+                noise = z[0] if weights[0] == 1.0 else weights[0] * z[0]
+                for w, sample in zip(weights[1:], z[1:]):
+                    noise = noise + w * sample
+                stage = previous + equation.increment(previous, noise, dt)
+                previous = c * stage if a == 0.0 else a * y + c * stage
+            return previous
+
+        return step
+
+    return factory
 
 
 #: the weights of the second noise sample in the three stages (Donev et al. 2010, Sec. 3.2)
 RK3_BETAS = ((2.0 * math.sqrt(2.0) + math.sqrt(3.0)) / 5.0,
              (-4.0 * math.sqrt(2.0) + 3.0 * math.sqrt(3.0)) / 5.0,
              (math.sqrt(2.0) - 2.0 * math.sqrt(3.0)) / 10.0)
+
+#: The stochastic steppers as tableaus (:func:`stochastic_stages`): ``(a_i, c_i, w_i)`` per stage.
+#: :mod:`inthydro.fluctuations.modes` propagates the same data to predict their Δt bias.
+STOCHASTIC_STAGES = {
+    "euler-maruyama": ((0.0, 1.0, (1.0,)),),
+    "rk3-stochastic": ((0.0, 1.0, (1.0, RK3_BETAS[0])),
+                       (0.75, 0.25, (1.0, RK3_BETAS[1])),
+                       (1.0 / 3.0, 2.0 / 3.0, (1.0, RK3_BETAS[2]))),
+}
+
+
+def euler_maruyama(equation, dt):
+    """Euler–Maruyama (Maruyama 1955; Kloeden & Platen, *Numerical Solution of SDEs*, 1992,
+    §9.1): ``y + Δt f(y) + √Δt g(y) z``, one noise sample and one evaluation per step.  Weakly
+    first order; its deterministic part is forward Euler, unstable for undamped sound at any
+    Δt (amplification ``√(1 + (ω Δt)²)``): the baseline, not for long runs without enough
+    dissipation at every k.  The one-stage tableau of :data:`STOCHASTIC_STAGES`."""
+    return stochastic_stages(STOCHASTIC_STAGES["euler-maruyama"])(equation, dt)
 
 
 def rk3_stochastic(equation, dt):
@@ -90,19 +121,9 @@ def rk3_stochastic(equation, dt):
     ``β = ((2√2+√3)/5, (−4√2+3√3)/5, (√2−2√3)/10)``.  The stage weights ``(1/6, 1/6, 2/3)``
     give ``W_A`` weight 1 and ``W_B`` weight 0 (the increment has the variance of one sample)
     while the second sample cancels the leading error of the static structure factor for
-    the linearized equations; the deterministic part is SSP-RK3, stable as that one is."""
-    b1, b2, b3 = RK3_BETAS
-
-    def R(y, za, zb, beta):
-        return equation.increment(y, za + beta * zb, dt)
-
-    def step(y):
-        za, zb = equation.sample(), equation.sample()
-        y1 = y + R(y, za, zb, b1)
-        y2 = 0.75 * y + 0.25 * (y1 + R(y1, za, zb, b2))
-        return (1.0 / 3.0) * y + (2.0 / 3.0) * (y2 + R(y2, za, zb, b3))
-
-    return step
+    the linearized equations; the deterministic part is SSP-RK3, stable as that one is.
+    The three-stage tableau of :data:`STOCHASTIC_STAGES`."""
+    return stochastic_stages(STOCHASTIC_STAGES["rk3-stochastic"])(equation, dt)
 
 
 def ornstein_uhlenbeck(equation, dt):

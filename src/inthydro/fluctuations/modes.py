@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import finite_number
-from ..stepping import RK3_BETAS
+from ..stepping import STOCHASTIC_STAGES
 
 
 class LinearFluctuations:
@@ -128,18 +128,10 @@ class LinearFluctuations:
 
 
 # ---- the Δt bias of the stochastic steppers (docs/theory.md §13) ----------------------------
-#: The stages of each stochastic stepper of :mod:`inthydro.stepping`, as data, in the Shu–Osher
-#: form of those functions: stage i is ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}) + √Δt g
-#: (w_i · z))`` from ``y_0 = y``, with ``w_i`` the weights of the step's independent unit noise
-#: samples ``z = (z_A[, z_B])`` in that stage; each entry is ``(a_i, c_i, w_i)``.  Euler–Maruyama
-#: is one stage on one sample; rk3-stochastic the three SSP-RK3 stages with ``W_i = W_A + β_i W_B``.
-#: ``tests/test_bias.py`` holds these to the steppers themselves, applied to a linear equation.
-STOCHASTIC_STAGES = {
-    "euler-maruyama": ((0.0, 1.0, (1.0,)),),
-    "rk3-stochastic": ((0.0, 1.0, (1.0, RK3_BETAS[0])),
-                       (0.75, 0.25, (1.0, RK3_BETAS[1])),
-                       (1.0 / 3.0, 2.0 / 3.0, (1.0, RK3_BETAS[2]))),
-}
+#: The stages of each stochastic stepper, :data:`inthydro.stepping.STOCHASTIC_STAGES` — the data
+#: the steppers themselves are built from (``tests/test_bias.py`` also holds the two to each other
+#: on a linear equation): stage i is ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}) + √Δt g
+#: (w_i · z))`` from ``y_0 = y``.
 
 
 def _stages(scheme):
