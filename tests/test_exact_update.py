@@ -260,7 +260,13 @@ def test_static_structure_factors_are_the_thermodynamic_values_at_every_k(name, 
     cT2 = FLUIDS[fluid].dP_drho(RHO0, T0)
     np.testing.assert_allclose(C, [RHO0 * KB * T0 / cT2, KB * T0 / RHO0, KB * T0 / RHO0,
                                    KB * T0 ** 2 / (RHO0 * FLUIDS[fluid].cv)], rtol=1e-14)
-    _check_static(ModeStatistics(frames, modes))
+    if fluid == "vdw":                                   # clearly non-ideal (docs/theory.md §13)
+        assert C[0] / (RHO0 * KB * T0 / IDEAL.dP_drho(RHO0, T0)) == pytest.approx(1.8, abs=0.05)
+    if name == "gaussian":                               # the nearly undamped corners
+        assert 1e-8 < 40.0 / _far_apart(modes) < 1e-6
+    statistics = ModeStatistics(frames, modes)
+    assert statistics.kmag.size == 480
+    _check_static(statistics)
 
 
 def _exponential(L, h):
