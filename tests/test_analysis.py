@@ -13,7 +13,7 @@ import inthydro
 
 ANALYSIS = Path(__file__).resolve().parent.parent / "analysis"
 SCRIPTS = ["eq6_operator", "dispersion", "r0_convergence", "eq45_window", "lattice_vs_continuum",
-           "aliasing", "conservation"]
+           "aliasing", "conservation", "structure_factors"]
 
 
 def printed(value, text):
@@ -238,3 +238,45 @@ def test_conservation_drift_is_round_off(results):
                       <= eps * np.sqrt(ds.step.values[1:]))
         assert list(ds.quadrature.values) == ["continuum", "lattice"]
         assert math.isfinite(float(ds.max_drift.min()))
+
+
+def test_structure_factors_static_flat_and_the_smoothed_lines(results):
+    with data(results, "structure_factors") as ds:
+        relaxed = ds.relaxed.values.astype(bool)
+        used = np.broadcast_to(relaxed[:, None, :], ds.static_z.shape)
+        assert int(used.sum()) == 276
+        assert printed(float(np.abs(ds.static_z.values[used]).max()), "2.94")
+        assert printed(float(ds.static_ratio.values[used].mean()), "0.9989")
+        gauss = ds.relaxed.sel(model="gaussian").values.astype(bool)
+        assert int((~gauss).sum()) == 15 and printed(float(ds.k.values[gauss].max()), "6.09")
+        assert not np.any(gauss[np.argmin(gauss):])           # the unrelaxed ones are the last
+        assert relaxed[[0, 2, 3]].all()
+        assert printed(float(inthydro.kernel("gaussian", 0.42).fhat(np.array([20.0]), 2)[0]), "2e-8")
+        assert [printed(float(f), t) for f, t in zip(ds.fhat.values, ("0.80", "0.64", "0.33"))] == [True] * 3
+        table = {5: ("2.311", "0.003", "2.316", "2.887", "0.139", "0.002", "0.139", "0.217",
+                     "0.127", "0.004", "0.129", "0.200", "0.66", "0.02"),
+                 10: ("2.629", "0.003", "2.627", "4.082", "0.178", "0.003", "0.179", "0.433",
+                      "0.175", "0.006", "0.166", "0.400", "0.67", "0.02"),
+                 25: ("2.140", "0.002", "2.143", "6.455", "0.121", "0.002", "0.119", "1.083",
+                      "0.109", "0.004", "0.110", "1.000", "0.68", "0.02")}
+        for k2, texts in table.items():
+            row = ds.sel(k2=k2)
+            got = []
+            for line in ("frequency", "damping", "thermal"):
+                got += [row.fitted.sel(line=line), row.fitted_stderr.sel(line=line),
+                        row.hydrodynamic.sel(line=line), row.unsmoothed.sel(line=line)]
+            got += [row.fitted.sel(line="ratio"), row.fitted_stderr.sel(line="ratio")]
+            assert all(printed(float(g), t) for g, t in zip(got, texts)), (k2, got)
+            assert printed(float(row.hydrodynamic.sel(line="ratio")), "0.667")
+        assert printed(float(np.abs(ds.z_hydrodynamic).max()), "1.8")
+        width_and_place = ds.z_unsmoothed.sel(line=["thermal", "frequency", "damping"])
+        assert printed(float(np.abs(width_and_place).min()), "19")
+        assert int(np.argmin(np.abs(width_and_place.values))) == 0         # the central width, |k|² = 5
+        position = np.abs(ds.z_unsmoothed.sel(line="frequency"))
+        assert printed(float(position.min()), "227") and printed(float(position.max()), "2155")
+        diff = ds.exact - ds.hydrodynamic
+        assert printed(float(100 * np.abs(diff / ds.hydrodynamic).sel(line="frequency").max()), "0.17")
+        widths = np.abs(diff / ds.fitted_stderr).sel(line=["thermal", "damping"])
+        assert float(widths.max()) < 0.05
+        assert printed(float(np.abs(diff / ds.fitted_stderr).sel(line="ratio").max()), "0.45")
+        assert printed(float(ds.exact.sel(line="S")[0]), "1e-4")

@@ -135,3 +135,27 @@ def test_the_run_shows_the_smoothed_lines_at_three_k(built):
             if name != "ratio":     # γ − 1 whatever m: not a signature of the smoothing
                 z_bare = (getattr(got, name) - getattr(bare, name)) / err[name]
                 assert abs(z_bare) > 2 * bound, (k2, name, z_bare)
+
+
+@pytest.mark.parametrize("name, t_end", [("equilibrium_fluctuations_2d", 5.0),
+                                         ("equilibrium_fluctuations_3d", 2.0)])
+def test_the_shipped_equilibrium_cases_run(name, t_end, tmp_path, capsys):
+    """Each case through the command at a reduced length: frames 0.5 apart, the random stream
+    saved, mass and momentum conserved, ρ fluctuating at the equilibrium level: the cell
+    variance of the last frame is S_ρρ/ΔV (the ideal gas's ρ0 k_B T0/c_T² = k_B) times the share
+    of the evolved modes, ((N−1)^d − 1)/N^d (no k = 0, no Nyquist modes), within 3 of its
+    one-frame sampling errors √(2/cells)."""
+    import xarray as xr
+    from inthydro.cli import main
+    out = tmp_path / "run.nc"
+    case = CASE.with_name(f"{name}.toml")
+    assert main(["run", str(case), "--out", str(out), "--quiet", "--set", f"time.t_end={t_end}"]) == 0
+    with xr.open_dataset(out) as ds:
+        assert ds.sizes["time"] == int(t_end / 0.5) + 1 and "random_state" in ds
+        mass = ds["mass"].values
+        assert np.all(np.abs(mass - mass[0]) <= 1e-13 * mass[0])
+        assert np.all(np.abs(ds["momentum_x"].values) < 1e-13)
+        dV = math.prod(float(ds[a][1] - ds[a][0]) for a in ("x", "y", "z") if a in ds.dims)
+        rho = ds["rho"].isel(time=-1).values
+        share = ((rho.shape[0] - 1) ** rho.ndim - 1) / rho.size
+        assert float(rho.var()) * dV / share == pytest.approx(1e-4, rel=3 * math.sqrt(2 / rho.size))
