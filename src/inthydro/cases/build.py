@@ -11,6 +11,7 @@ import numpy as np
 
 from ..fft import make_transforms
 from ..fluctuations.noise import RandomFluxes
+from ..fluctuations.pairs import PairFluxes, pair_count
 from ..fluctuations.stream import generator
 from ..fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
 from ..grid import Grid
@@ -106,6 +107,9 @@ def build(case):
         with _section("kernel"):
             ker = _kernel(kc, name, grid)
         fields = BatchLayout(grid.ndim, eos_m, transport_m, state.energy).fields(mc["dealias"])
+        xc = case["fluctuations"]
+        if xc["enabled"] and xc["form"] == "pair":   # two samples and their sum, every pair
+            fields += 3 * pair_count(grid, ker) * (grid.ndim * (grid.ndim + 3) // 2)
     else:
         fields = NavierStokesModel.batch_fields(grid.ndim, transport_m, state.energy)
     oc = case["output"]
@@ -148,15 +152,22 @@ def build(case):
 
 def _fluctuations(xc, model):
     """The :class:`~inthydro.stepping.StochasticEquation` of ``[fluctuations]`` (None when not
-    enabled): the model's rhs, its random fluxes with ``k_B = boltzmann``, and a numpy
-    Generator on the PCG64 bit generator seeded with ``seed`` (docs/theory.md §13)."""
+    enabled): the model's rhs, its random fluxes with ``k_B = boltzmann`` — through the
+    interpolant, or the paper's pair noise of Eqs. 42–44 when ``form = "pair"`` (lattice
+    quadrature only) — and a numpy Generator on the PCG64 bit generator seeded with ``seed``
+    (docs/theory.md §13)."""
     if not xc["enabled"]:
         return None
     if "boltzmann" not in xc:
         raise ValueError("fluctuations.boltzmann: missing (required when fluctuations.enabled "
                          "= true)")
+    form = xc["form"]
+    if form == "pair" and getattr(getattr(model, "interp", None), "quadrature", None) != "lattice":
+        raise ValueError("fluctuations.form='pair': the paper's pair noise (Eqs. 42-44) needs "
+                         "model.equations = 'integral' and kernel.quadrature = 'lattice'")
+    fluxes = (PairFluxes if form == "pair" else RandomFluxes)(model, xc["boltzmann"])
     rng = generator(xc["seed"])
-    return StochasticEquation(model.rhs, RandomFluxes(model, xc["boltzmann"]), rng)
+    return StochasticEquation(model.rhs, fluxes, rng)
 
 
 def _our_kernel(kc, ndim):
