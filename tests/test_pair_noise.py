@@ -145,6 +145,8 @@ def test_a_pair_noise_run_has_the_predicted_velocity_structure_factor():
     for shell, sign in ((independent & (kmag < 3.5), -1), (independent & (kmag >= 6), +1)):
         measured = power[shell].sum()
         predicted = len(frames) * trace[shell].sum()
+        ratio = predicted / (len(frames) * equilibrium * shell.sum())
+        assert ratio == pytest.approx(0.506 if sign < 0 else 5.02, abs=0.005)   # docs/theory.md §13
         sigma = np.sqrt(len(frames) * trace2[shell].sum())
         assert abs(measured - predicted) < 3 * sigma, (measured / predicted, shell.sum())
         assert sign * (measured - len(frames) * equilibrium * shell.sum()) > 10 * sigma
@@ -188,3 +190,14 @@ def test_the_form_key_runs_pairs_on_the_lattice_and_refuses_them_elsewhere(tmp_p
         assert len(err.strip().splitlines()) == 1
     assert main(["run", str(path), "--quiet", "--set", "fluctuations.form=pairs"]) == 2
     assert "fluctuations.form='pairs'" in capsys.readouterr().err
+
+
+def test_the_pairs_per_cell_of_the_docs():
+    """docs/theory.md §13's pair counts on 32² (L = 2π): Wendland C4 at 2Δx, gaussian at 2Δx,
+    exponential at Δx and 2Δx (cut at 20.7 r0, where e^{−r/r0} = 1e-9)."""
+    grid = Grid((32, 32))
+    dx = grid.spacing[0]
+    counts = [pair_count(grid, kernel(name, q * dx)) for name, q in
+              (("wendland-c4", 2), ("gaussian", 2), ("exponential", 1), ("exponential", 2))]
+    assert counts == [4, 162, 676, 2704]
+    assert kernel("exponential", 1.0).truncation(2, 1e-9) == pytest.approx(20.7, abs=0.05)
