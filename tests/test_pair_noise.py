@@ -190,6 +190,12 @@ def test_the_form_key_runs_pairs_on_the_lattice_and_refuses_them_elsewhere(tmp_p
         assert len(err.strip().splitlines()) == 1
     assert main(["run", str(path), "--quiet", "--set", "fluctuations.form=pairs"]) == 2
     assert "fluctuations.form='pairs'" in capsys.readouterr().err
+    # the exact update's statistics are those of the balanced noise, not the pairs': refused
+    assert main(["run", str(path), "--quiet", "--out", str(tmp_path / "x.nc"),
+                 "--set", "time.integrator=ornstein-uhlenbeck"]) == 2
+    err = capsys.readouterr().err
+    assert "fluctuations.form='pair': time.integrator='ornstein-uhlenbeck' updates" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x.nc").exists()
 
 
 def test_the_pairs_per_cell_of_the_docs():

@@ -148,6 +148,12 @@ def build(case):
         tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")
     noise = _fluctuations(case["fluctuations"], model)
+    if noise is not None and tc["integrator"] == "ornstein-uhlenbeck" \
+            and case["fluctuations"]["form"] != "interpolant":
+        raise ValueError(f"fluctuations.form={case['fluctuations']['form']!r}: "
+                         "time.integrator='ornstein-uhlenbeck' updates the linearized equations "
+                         "with the noise that balances their dissipation (form = 'interpolant') "
+                         "only")
     if noise is not None and case["fluctuations"]["start"] == "equilibrium":
         state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng)
     with _section("time"):

@@ -24,6 +24,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from .modes import LinearFluctuations
+from .noise import RandomFluxes
 
 
 def mean_state(model, y):
@@ -51,6 +52,10 @@ def ornstein_uhlenbeck(equation, dt):
     (the linearization has no advection by a mean flow).  The mean of every field is kept
     exactly, so the totals are conserved."""
     fluxes = equation.fluxes
+    if not isinstance(fluxes, RandomFluxes):
+        raise ValueError(f"integrator='ornstein-uhlenbeck': updates the linearized equations "
+                         f"with the noise that balances their dissipation (fluctuations.form = "
+                         f"'interpolant'), not {type(fluxes).__name__}")
     model = fluxes.model
     grid, transforms = model.grid, model.transforms
     cache = {}
