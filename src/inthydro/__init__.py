@@ -14,7 +14,8 @@ and, by module: ``fluid`` (separable equations of state, transport laws), ``mode
 linear modes), ``simulation`` (marching), ``cases`` (case files), ``io`` (netCDF, plots),
 ``study`` (convergence sweeps), ``particles`` (snapshots of particle codes: read, write, start,
 compare), ``fluctuations`` (random fluxes, exact update, structure factors and their
-predictions); the command line is ``inthydro run | plot | converge | kernels | sample | compare | particles | structure``.
+predictions); the command line is
+``inthydro run | plot | converge | kernels | sample | compare | particles | structure``.
 """
 from importlib.metadata import PackageNotFoundError, version as _version
 
