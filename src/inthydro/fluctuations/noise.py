@@ -33,6 +33,19 @@ from .._checks import finite_number
 from ..models.layout import symmetric_pairs
 
 
+def unit_noise_layout(fluxes, model):
+    """Set on ``fluxes`` what its unit noise holds for ``model``: ``_pairs`` (the stress's
+    independent components), ``_viscous``, ``_heat``, ``_stress_size`` and ``components`` —
+    ``d(d+1)/2`` unit normals for the stress (when viscous) and ``d`` for Q (when conducting),
+    per cell here and per pair of cells in :class:`~inthydro.fluctuations.pairs.PairFluxes`."""
+    d, tr = model.ndim, model.transport
+    fluxes._pairs, _ = symmetric_pairs(d)
+    fluxes._viscous = tr.viscous
+    fluxes._heat = model.energy and tr.conducting
+    fluxes._stress_size = len(fluxes._pairs) if fluxes._viscous else 0
+    fluxes.components = fluxes._stress_size + (d if fluxes._heat else 0)
+
+
 class RandomFluxes:
     """The random stress and heat current of ``model`` (an integral or navier-stokes model)
     for Boltzmann's constant ``boltzmann`` in the case's units.
@@ -44,14 +57,7 @@ class RandomFluxes:
     def __init__(self, model, boltzmann):
         self.model = model
         self.boltzmann = finite_number("boltzmann", boltzmann, above=0)
-        d = model.ndim
-        self._pairs, _ = symmetric_pairs(d)
-        tr = model.transport
-        self._viscous = tr.viscous
-        self._heat = model.energy and tr.conducting
-        self._stress_size = len(self._pairs) if self._viscous else 0
-        #: unit normals per cell: d(d+1)/2 for the stress (when viscous), d for Q (when conducting)
-        self.components = self._stress_size + (d if self._heat else 0)
+        unit_noise_layout(self, model)
 
     def __repr__(self):
         return f"RandomFluxes({self.model!r}, boltzmann={self.boltzmann!r})"

@@ -41,7 +41,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
 from .._checks import finite_number
-from ..models.layout import symmetric_pairs
+from .noise import unit_noise_layout
 
 #: the pair noise's variance is ∝ w², so the pairs are cut where w falls below 1e-9 of its scale
 #: (w² below 1e-18, the criterion the lattice kernel applies to w itself)
@@ -122,14 +122,7 @@ class PairFluxes:
         self.interp = _check_lattice(model)
         self.model = model
         self.boltzmann = finite_number("boltzmann", boltzmann, above=0)
-        d = model.ndim
-        self._pairs, _ = symmetric_pairs(d)
-        tr = model.transport
-        self._viscous = tr.viscous
-        self._heat = model.energy and tr.conducting
-        self._stress_size = len(self._pairs) if self._viscous else 0
-        #: unit normals per pair: d(d+1)/2 for the stress (when viscous), d for Q (when conducting)
-        self.components = self._stress_size + (d if self._heat else 0)
+        unit_noise_layout(self, model)
         self.offsets = PairOffsets(self.interp)
         n = len(self.offsets)
         self._batches = [slice(i, min(i + BATCH, n)) for i in range(0, n, BATCH)]
