@@ -1,0 +1,66 @@
+"""The kernel's convolutions beside the interpolant: the multipliers the continuum limits of SPH
+schemes need (docs/theory.md §14), on the same grid, kernel and transforms as an
+:class:`~inthydro.Interpolant`.
+
+``smoothing``
+    ``f̂(|k|)``: ``f * A``, the SPH interpolant ``Σ_j m_j A_j/ρ_j W_ij`` in the limit; the
+    summation density ``ρ = f * σ``.
+``laplacian``
+    ``−Λ(k)``, ``Λ(k) = 2 ∫_0^k q f̂(q) dq``: the convolution with ``2 F(r) = 2 f'(r)/r`` less its
+    own integral, ``2 ∫ F(r − r') [A(r') − A(r)] dr'`` — the weight of Morris et al.'s (1997)
+    laminar viscosity in the limit η → 0.  ``Λ → k²`` as r0 → 0; for small k
+    ``Λ = k² (1 − c2 (k r0)²/2 + …)``.  Real and even: a symmetric operator.
+``gradient``
+    ``i k`` (0 at the Nyquist entry of an even axis): the exact spectral derivative, for the
+    advection of the particle fields (SPH's derivative is Lagrangian).
+
+Each is masked by the 2/3 rule when the interpolant is dealiased.  Only the continuum quadrature
+has these (the lattice one would sample a kernel singular at the origin for the exponential).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .smoothing.base import gauss_legendre
+
+
+def morris_symbol(kernel, k, ndim, nodes=12):
+    """``Λ(k) = 2 ∫_0^k q f̂(q) dq`` at every ``k`` (any shape), by Gauss–Legendre quadrature
+    between consecutive distinct values (exact for the spectral kernel, ``Λ = k²``)."""
+    k = np.asarray(k, dtype=float)
+    values, inverse = np.unique(k.ravel(), return_inverse=True)
+    edges = np.concatenate([[0.0], values])
+    x, w = gauss_legendre(nodes)
+    lo, width = edges[:-1, None], np.diff(edges)[:, None]
+    q = lo + width * x[None, :]
+    pieces = (width * w[None, :] * q * kernel.fhat(q, ndim)).sum(axis=1)
+    return (2.0 * np.cumsum(pieces))[inverse].reshape(k.shape)
+
+
+class Convolutions:
+    """The multipliers of the module doc for ``interpolant``'s grid and kernel."""
+
+    def __init__(self, interpolant):
+        if interpolant.quadrature != "continuum":
+            raise ValueError(f"quadrature={interpolant.quadrature!r}: the SPH forms need the "
+                             "continuum quadrature")
+        g, ker = interpolant.grid, interpolant.kernel
+        self.grid, self.kernel = g, ker
+        mask = g.dealias_mask if interpolant.dealias else 1.0
+        #: ``f̂(|k|)`` on the half spectrum
+        self.smoothing = ker.fhat(g.kmag, g.ndim) * mask
+        #: ``−Λ(|k|)``, the Morris weight's smoothed Laplacian
+        self.laplacian = -morris_symbol(ker, g.kmag, g.ndim) * mask
+        ks = g.broadcast(g.derivative_wavenumbers())
+        #: ``i k_a``, shape ``(ndim, *spectral_shape)``
+        self.gradient = 1j * np.stack([np.broadcast_to(k, g.spectral_shape) * mask for k in ks])
+
+    @property
+    def max_wavenumber(self):
+        """The largest ``|k|`` the exact gradient applies."""
+        return float(np.sqrt(np.max(np.sum(np.abs(self.gradient) ** 2, axis=0))))
+
+    @property
+    def max_laplacian(self):
+        """``max Λ``, the largest rate factor of the Morris viscosity."""
+        return float(np.max(-self.laplacian))

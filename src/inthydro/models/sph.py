@@ -1,0 +1,321 @@
+"""The continuum limits of SPH schemes at fixed smoothing length (docs/theory.md §14).
+
+A particle scheme with kernel ``W_SPH = f`` (our f, Eq. 3; ``∇_i W_ij = ∇f(r_i − r_j)``) has, as
+the particle spacing → 0 at fixed r0, a limit in which the particle fields are advected exactly
+(SPH's ``d/dt`` is Lagrangian: ``∂t + v·∇`` with the spectral ∇), the particle mass density
+``σ = m n`` obeys exact continuity, and every ``Σ_j m_j F_ij`` is ``∫ σ(r') F(r, r') dr'`` — a
+convolution with the kernel, done with the interpolant's multiplier ``i k f̂`` or the
+:class:`~inthydro.convolutions.Convolutions` beside it.
+
+State ``y = (σ, j, ρ)`` of shape ``(d+2, *grid.shape)`` with continuity density — the particle
+mass density σ, the particle momentum density ``j = σ v``, the SPH density ρ (``ρ_SPH``) — or
+``(σ, j)`` (``d+1``) with summation density, where ``ρ = f * σ`` is no state of its own.  The
+model is barotropic and isothermal: ``p = P(ρ_SPH, T0)``.  Right-hand sides:
+
+* ``∂t σ = −∇·j``;
+* ``∂t j_b = −(v_b ∇·j + j_a ∂_a v_b) + σ a_b`` (``σ̇ v + σ v̇`` with ``v̇ = −v·∇v + a``),
+  ``a`` the scheme's acceleration;
+* continuity density: ``∂t ρ = −v·∇ρ + v·I[σ] − I·j`` (``Σ_j m_j v_ij·∇_i W_ij``);
+* pressure ``symmetric`` (``p_i/ρ_i² + p_j/ρ_j²``): ``a = −(p/ρ²) I[σ] − I[σ p/ρ²]``;
+  ``sum-over-product`` (``(p_i + p_j)/(ρ_i ρ_j)``): ``a = −(p/ρ) I[σ/ρ] − (1/ρ) I[σ p/ρ]``;
+* viscosity ``morris``: ``a += (μ/ρ) (Δ_F[Z v] − v Δ_F[Z])``, ``Z = σ/ρ``, Δ_F the multiplier
+  ``−Λ(k)``; ``monaghan``: Monaghan's artificial viscosity, its pair sum over the grid's
+  offsets inside the kernel (:class:`MonaghanPairs`), the switch kept.
+
+Mass ``∫σ`` and momentum ``∫j`` are conserved to round-off by every form (each term is a pair of
+an antisymmetric or a symmetric operator, docs/theory.md §14); ρ_SPH's total is not a conserved
+quantity.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from ..convolutions import Convolutions
+from .base import FluidModel
+from .layout import dot
+from .state import StateLayout
+
+PRESSURE = ("symmetric", "sum-over-product")
+VISCOSITY = ("none", "morris", "monaghan")
+DENSITY = ("continuity", "summation")
+#: Monaghan's regularization ``μ_ij = h v_ij·r_ij / (r_ij² + ε h²)``
+MONAGHAN_EPSILON = 0.01
+
+
+def _choice(name, value, allowed):
+    if value not in allowed:
+        raise ValueError(f"{name}={value!r}: must be one of {', '.join(allowed)}")
+    return value
+
+
+class SPHStateLayout(StateLayout):
+    """``(σ, j[, ρ_SPH])`` of an isothermal SPH limit at ``temperature``: ``continuity`` keeps
+    the SPH density as a field of the state (index ``d + 1``)."""
+
+    def __init__(self, ndim, temperature, continuity=True):
+        super().__init__(ndim, temperature)
+        self.continuity = bool(continuity)
+        self.size = ndim + 1 + self.continuity
+
+    def __repr__(self):
+        return f"SPHStateLayout({self.ndim}, {self.temperature}, continuity={self.continuity})"
+
+    def names(self, axes):
+        return ["sigma"] + [f"j{ax}" for ax in axes] + (["rho"] if self.continuity else [])
+
+    def velocity_and_temperature(self, eos, y, v=None, T=None):
+        d = self.ndim
+        v = np.divide(y[1:d + 1], y[0], out=v)
+        if T is None:
+            return v, np.full(y[0].shape, self.temperature)
+        T[...] = self.temperature
+        return v, T
+
+    def conserved(self, eos, rho, v, T):
+        """Particles on a lattice with ``m = ρ Δp^d`` and ``ρ_i = ρ``: ``σ = ρ_SPH = ρ``."""
+        parts = [rho[None], rho * v] + ([rho[None]] if self.continuity else [])
+        return np.concatenate(parts)
+
+
+class MonaghanPairs:
+    """Monaghan's artificial viscosity as a pair sum over the grid's offsets ``s`` inside the
+    kernel: the force density on the fluid at r,
+
+    ``Σ_s ΔV σ(r) σ(r−s) α h c̄ min(0, v_ij·s) / (ρ̄ (s² + ε h²)) f'(|s|) s/|s|``,
+
+    ``v_ij = v(r) − v(r−s)``, ``c̄``, ``ρ̄`` the pair's means — ``Σ_j m_j`` read as
+    ``Σ_j ΔV σ_j`` (the lattice quadrature of the continuum integral, docs/theory.md §7 and §14).
+    Each pair is formed once and given to both points with opposite signs: momentum is
+    conserved to round-off."""
+
+    def __init__(self, grid, kernel, alpha, h, rtol=1e-12):
+        if kernel.name == "spectral":
+            raise ValueError("viscosity='monaghan': kernel 'spectral' (a delta function) has no "
+                             "pair weights")
+        self.alpha, self.h = alpha, h
+        d = grid.ndim
+        cutoff = kernel.truncation(d, rtol) * kernel.r0
+        reach = [int(math.floor(cutoff / dx)) for dx in grid.spacing]
+        self.pairs = []
+        for n in itertools.product(*[range(-r, r + 1) for r in reach]):
+            if n <= (0,) * d:                 # half the offsets: each pair once
+                continue
+            s = np.array(n, dtype=float) * np.array(grid.spacing)
+            r = float(np.sqrt(s @ s))
+            if r >= cutoff:
+                continue
+            dW = -float(kernel.W(r, d))              # f'(r) = −W (Eq. 3)
+            weight = grid.cell_volume * dW / (r * (r * r + MONAGHAN_EPSILON * h * h))
+            self.pairs.append((n, s, weight))
+        #: ``Σ_s ΔV |f'(s)| s / (s² + ε h²)`` over all offsets: bounds the operator's rate
+        self.rate_factor = 2 * sum(abs(w) * float(s @ s) for _, s, w in self.pairs)
+
+    def force(self, sigma, v, rho, c):
+        """The force density (``(d, *shape)``) of the module doc at fields σ, v, ρ_SPH, c."""
+        d = sigma.ndim
+        out = np.zeros(v.shape)
+        axes = tuple(range(d))
+        for n, s, w in self.pairs:
+            roll = lambda a: np.roll(a, n, axis=tuple(range(a.ndim - d, a.ndim)))  # noqa: E731
+            vj = roll(v)
+            x = sum((v[a] - vj[a]) * s[a] for a in range(d))
+            g = (sigma * roll(sigma)) * (0.5 * (c + roll(c))) * (2.0 / (rho + roll(rho)))
+            P = (self.alpha * self.h * w) * g * np.minimum(x, 0.0)
+            back = np.roll(P, tuple(-m for m in n), axis=axes)
+            for a in range(d):
+                out[a] += s[a] * P
+                out[a] -= s[a] * back
+        return out
+
+
+class SPHModel(FluidModel):
+    """The continuum limit of an SPH scheme (docs/theory.md §14) on the interpolant's grid.
+
+    Parameters
+    ----------
+    interpolant : :class:`~inthydro.Interpolant` (continuum quadrature)
+    eos : a barotropic equation of state (LinearEOS, Tait) or any, held at ``temperature``
+    transport : :class:`~inthydro.fluid.Transport`; its constant η is Morris's μ
+    temperature : T0 (the model is isothermal)
+    pressure, viscosity, density : the forms (:data:`PRESSURE`, :data:`VISCOSITY`,
+        :data:`DENSITY`)
+    alpha : Monaghan's α; h : the smoothing length of Monaghan's ``μ_ij`` (the code's h)
+    """
+
+    def __init__(self, interpolant, eos, transport, temperature, pressure="symmetric",
+                 viscosity="none", density="continuity", alpha=1.0, h=None):
+        self.pressure_form = _choice("pressure", pressure, PRESSURE)
+        self.viscosity_form = _choice("viscosity", viscosity, VISCOSITY)
+        self.density_form = _choice("density", density, DENSITY)
+        self.interp = interpolant
+        self.grid = interpolant.grid
+        self.transforms = interpolant.transforms
+        self.dealias = interpolant.dealias
+        self.conv = Convolutions(interpolant)
+        self._state = SPHStateLayout(self.grid.ndim, temperature, density == "continuity")
+        self.eos, self.transport = self._state.fluid(eos, transport)
+        if viscosity == "morris" and not self.transport.eta_law.constant:
+            raise ValueError("viscosity='morris': needs a constant fluid.viscosity (μ_i + μ_j "
+                             "of a state-dependent μ is not implemented)")
+        self.mu = self.transport.viscosity if viscosity == "morris" else 0.0
+        self.monaghan = None
+        if viscosity == "monaghan":
+            if not (alpha > 0 and math.isfinite(alpha)):
+                raise ValueError(f"viscosity_alpha={alpha!r}: must be > 0")
+            h = interpolant.kernel.r0 if h is None else h
+            self.monaghan = MonaghanPairs(self.grid, interpolant.kernel, float(alpha), float(h))
+        self.wavevectors = interpolant.multiplier.imag
+        self.max_wavenumber = self.conv.max_wavenumber
+
+    def __repr__(self):
+        return (f"SPHModel({self.interp!r}, {self.eos!r}, pressure={self.pressure_form!r}, "
+                f"viscosity={self.viscosity_form!r}, density={self.density_form!r})")
+
+    # ---- fields -----------------------------------------------------------------------------
+    def density(self, y):
+        """ρ_SPH of state ``y``: the state's field (continuity) or ``f * σ`` (summation)."""
+        if self._state.continuity:
+            return y[self.ndim + 1]
+        return self.interp.inverse(self.conv.smoothing * self.interp.forward(y[0]))
+
+    def primitives(self, y):
+        """``(ρ_SPH, v, T0)``: the SPH density is what the scheme's pressure sees."""
+        v, T = self._state.velocity_and_temperature(self.eos, y)
+        return self.density(y), v, T
+
+    def field_names(self):
+        return super().field_names() + ["sigma"]
+
+    def fields(self, y):
+        """``rho`` (ρ_SPH), ``vx…``, ``T``, ``p = P(ρ_SPH)`` and ``sigma``."""
+        out = super().fields(y)
+        out["sigma"] = y[0]
+        return out
+
+    def gradient(self, a):
+        return self.interp.grad(a)
+
+    def rates(self, y):
+        """As :meth:`FluidModel.rates` with the exact ``|k|`` of the advection, ``c max|k f̂|``
+        for sound, ``max(μ/ρ) max Λ`` for Morris's viscosity and the pair sum's bound for
+        Monaghan's."""
+        rho, v, T = self.primitives(y)
+        c = self.eos.sound_speed(rho, T)
+        speed = float(np.max(np.sqrt(np.sum(v * v, axis=0))))
+        kf = self.interp.max_wavenumber
+        rates = {"acoustic": speed * self.max_wavenumber + float(np.max(c)) * kf,
+                 "viscous": float(np.max(self.mu / rho)) * self.conv.max_laplacian}
+        if self.monaghan is not None:
+            m = self.monaghan
+            rates["viscous"] += m.alpha * m.h * float(np.max(c * y[0] / rho)) * m.rate_factor
+        return rates
+
+    # ---- right-hand side --------------------------------------------------------------------
+    def rhs(self, y, random=None):
+        """``d/dt y`` of the module doc, projected on the model's modes."""
+        if random is not None:
+            raise ValueError("random: the SPH forms have no random fluxes")
+        d, I, C = self.ndim, self.interp, self.conv
+        sigma, j = y[0], y[1:d + 1]
+        v = j / sigma
+        rho = self.density(y)
+        T0 = self._state.temperature
+        p = self.eos.pressure(rho, T0)
+        if self.pressure_form == "symmetric":
+            X = [sigma * p / rho**2]
+        else:
+            X = [sigma / rho, sigma * p / rho]
+        Z = sigma / rho
+        fields = [sigma[None], j, v, *[x[None] for x in X]]
+        if self._state.continuity:
+            fields.append(rho[None])
+        if self.mu:
+            fields += [Z[None], Z * v]
+        hat = I.forward(np.concatenate(fields))
+        s_hat, j_hat, v_hat = hat[0], hat[1:d + 1], hat[d + 1:2 * d + 1]
+        n = 2 * d + 1
+        x_hat = hat[n:n + len(X)]
+        n += len(X)
+        G, M = C.gradient, I.multiplier
+        back = [dot(G, j_hat)[None],                               # ∇·j
+                (G[:, None] * v_hat[None]).reshape((d * d,) + s_hat.shape),   # ∂_a v_b
+                M * s_hat]                                          # I[σ]
+        back += [M * xh for xh in x_hat]                            # I[X]
+        if self._state.continuity:
+            back += [dot(M, j_hat)[None], G * hat[n]]               # I·j, ∇ρ
+            n += 1
+        if self.mu:
+            back += [(C.laplacian * hat[n])[None], C.laplacian * hat[n + 1:n + 1 + d]]
+        got = I.inverse(np.concatenate(back))
+        div_j, Dv = got[0], got[1:1 + d * d].reshape((d, d) + sigma.shape)
+        m = 1 + d * d
+        I_sigma = got[m:m + d]
+        m += d
+        IX = [got[m + i * d:m + (i + 1) * d] for i in range(len(X))]
+        m += d * len(X)
+        if self.pressure_form == "symmetric":
+            acc = -(p / rho**2) * I_sigma - IX[0]
+        else:
+            acc = -(p / rho) * IX[0] - IX[1] / rho
+        out = np.empty_like(y)
+        if self._state.continuity:
+            div_I_j, grad_rho = got[m], got[m + 1:m + 1 + d]
+            out[d + 1] = -dot(v, grad_rho) + dot(v, I_sigma) - div_I_j
+            m += 1 + d
+        if self.mu:
+            lap_Z, lap_Zv = got[m], got[m + 1:m + 1 + d]
+            acc += (self.mu / rho) * (lap_Zv - v * lap_Z)
+        out[0] = -div_j
+        force = sigma * acc
+        if self.monaghan is not None:
+            force += self.monaghan.force(sigma, v, rho, self.eos.sound_speed(rho, T0))
+        for b in range(d):
+            out[1 + b] = -(v[b] * div_j + dot(j, Dv[:, b])) + force[b]
+        return self.project(out)
+
+
+def mode_matrix(k, k_eff, smoothing, laplacian, rho0, c2, p0, viscosity=0.0,
+                density="continuity"):
+    """``M`` with ``d/dt (δσ, δρ, δv) = M (δσ, δρ, δv)`` (continuity density) or
+    ``d/dt (δσ, δv)`` (summation density, ``δρ = f̂ δσ``) for one Fourier mode about the
+    uniform state ``σ = ρ = ρ0``, ``v = 0`` (docs/theory.md §14): ``k`` the exact wavevector of
+    σ's continuity (d components, 0 at a Nyquist entry), ``k_eff = k f̂`` the interpolant's,
+    ``smoothing = f̂``, ``laplacian = −Λ``, ``c2 = dP/dρ`` and ``p0 = P`` at ρ0, ``viscosity``
+    Morris's μ (0 without):
+
+    ``∂t δσ = −i ρ0 k·δv``,  ``∂t δρ = −i ρ0 k_eff·δv``,
+    ``ρ0 ∂t δv = −i k_eff [A δσ + B δρ] − μ Λ δv``,  ``A = 2 p0/ρ0``, ``B = c² − 2 p0/ρ0``,
+
+    the same for both pressure forms.  A plane wave (``k ∥ k_eff``) with ``p0 = 0`` has sound
+    ``λ = −μΛ/(2ρ0) ± i √(c² |k_eff|·|k|_ρ − (μΛ/2ρ0)²)`` with ``|k|_ρ = |k_eff|`` (continuity)
+    or ``|k| f̂`` (summation): both ``c k f̂`` without viscosity."""
+    k = np.atleast_1d(np.asarray(k, dtype=float))
+    m = np.atleast_1d(np.asarray(k_eff, dtype=float))
+    d = k.size
+    A, B = 2.0 * p0 / rho0, c2 - 2.0 * p0 / rho0
+    nu = viscosity * laplacian / rho0
+    n = 2 if density == "continuity" else 1
+    M = np.zeros((n + d, n + d), dtype=complex)
+    M[0, n:] = -1j * rho0 * k
+    if density == "continuity":
+        M[1, n:] = -1j * rho0 * m
+        M[n:, 0] = -1j * m * A / rho0
+        M[n:, 1] = -1j * m * B / rho0
+    else:
+        M[n:, 0] = -1j * m * (A + B * smoothing) / rho0
+    M[n:, n:] = nu * np.eye(d)
+    return M
+
+
+def transverse_rate(laplacian, rho0, viscosity):
+    """``λ = −μ Λ/ρ0`` of a shear mode (Morris; 0 without viscosity)."""
+    return viscosity * laplacian / rho0
+
+
+def monaghan_viscosity(alpha, h, c, ndim):
+    """The small-k kinematic viscosity of Monaghan's viscosity without its switch,
+    ``ν = α h c / (2(d + 2))``, with the force ``ν (∇²v + 2∇∇·v)`` (docs/theory.md §14)."""
+    return alpha * h * c / (2.0 * (ndim + 2))

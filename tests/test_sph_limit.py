@@ -1,0 +1,197 @@
+"""The continuum limits of SPH schemes (inthydro.models.sph, docs/theory.md §14): each form's
+linear-mode matrix against the model's own rhs linearized at every k of a 12×10 grid, mass and
+momentum conserved to round-off, the summation density equal to ``f * σ``, Morris's weight
+against its closed form, Monaghan's viscosity against its small-k limit, and every form
+approaching its r0 → 0 limit (navier-stokes for the inviscid forms) at O(r0²)."""
+import numpy as np
+import pytest
+
+from inthydro import Grid, Interpolant, kernel
+from inthydro.convolutions import Convolutions, morris_symbol
+from inthydro.fluid import LinearEOS, Tait, Transport
+from inthydro.models.navier_stokes import NavierStokesModel
+from inthydro.models.sph import SPHModel, mode_matrix, monaghan_viscosity
+from inthydro.stepping import classic_rk4
+
+RHO0 = 1.1
+FORMS = [(p, v, d) for p in ("symmetric", "sum-over-product") for v in ("none", "morris")
+         for d in ("continuity", "summation")]
+
+
+def _spectra(fields):
+    return np.fft.rfftn(fields, axes=tuple(range(1, fields.ndim)))
+
+
+@pytest.mark.parametrize("form", FORMS, ids=["-".join(f) for f in FORMS])
+def test_mode_matrix_is_the_models_own_at_every_k(form):
+    pressure, viscosity, density = form
+    grid = Grid((12, 10), (2 * np.pi, 5.0))
+    eos = Tait(1.0, 1.5, 7.0, background_pressure=0.4)       # p0 = P(1.1) != 0 and c != c0
+    model = SPHModel(Interpolant(grid, kernel("gaussian", 0.9)), eos, Transport(0.07), 1.0,
+                     pressure, viscosity, density)
+    y0 = model.conserved(np.full(grid.shape, RHO0), np.zeros((2,) + grid.shape), 1.0)
+    np.testing.assert_allclose(model.rhs(y0), 0.0, atol=1e-13)
+    n, eps = y0.shape[0], 1e-6
+    columns = []
+    for c in range(n):              # primitives (σ, v, [ρ]) one at a time at one cell
+        dy = np.zeros_like(y0)
+        dy[c, 0, 0] = eps * (RHO0 if 1 <= c <= 2 else 1.0)
+        rate = (model.rhs(y0 + dy) - model.rhs(y0 - dy)) / (2 * eps)
+        rate[1:3] /= RHO0
+        columns.append(_spectra(rate))
+    measured = np.moveaxis(np.stack(columns, axis=1), (0, 1), (-2, -1))
+    # reorder the state (σ, v, [ρ]) as the matrix's (σ, [ρ], v)
+    order = [0, 3, 1, 2] if density == "continuity" else [0, 1, 2]
+    measured = measured[..., order, :][..., :, order]
+    conv = Convolutions(model.interp)
+    kd = np.stack([np.broadcast_to(k, grid.spectral_shape) for k in
+                   grid.broadcast(grid.derivative_wavenumbers())])
+    m = model.interp.multiplier.imag
+    c2 = float(eos.dP_drho(RHO0, 1.0))
+    p0 = float(eos.pressure(RHO0, 1.0))
+    mu = 0.07 if viscosity == "morris" else 0.0
+    worst = 0.0
+    probe = np.ones(grid.spectral_shape, complex)
+    nyquist = grid.remove_nyquist_modes(probe[None])[0] == 0
+    for index in np.ndindex(grid.spectral_shape):
+        if nyquist[index]:          # removed from every tendency (docs/theory.md §5)
+            np.testing.assert_allclose(measured[index], 0.0, atol=1e-9)
+            continue
+        M = mode_matrix(kd[(slice(None),) + index], m[(slice(None),) + index],
+                        conv.smoothing[index], conv.laplacian[index], RHO0, c2, p0, mu, density)
+        worst = max(worst, np.abs(measured[index] - M).max() / max(np.abs(M).max(), 1.0))
+    assert worst < 1e-7
+
+
+def test_sound_and_shear_rates_in_closed_form():
+    """The eigenvalues of mode_matrix for a plane wave, p0 = 0: ``λ = −Γ ± i√(c²k²f̂² − Γ²)``
+    with ``Γ = μΛ/(2ρ0)``, and the shear rate ``−μΛ/ρ0``; continuity density has a zero mode
+    more (``δρ − f̂ δσ``)."""
+    k, fh, lam, mu, c2 = 2.0, 0.6, 3.5, 0.1, 4.0
+    G = mu * lam / (2 * RHO0)
+    sound = -G + 1j * np.sqrt(c2 * (k * fh) ** 2 - G**2)
+    for density in ("continuity", "summation"):
+        M = mode_matrix([k, 0.0], [k * fh, 0.0], fh, -lam, RHO0, c2, 0.0, mu, density)
+        ev = np.sort_complex(np.linalg.eigvals(M))
+        want = [sound.conjugate(), sound, -2 * G] + ([0.0] if density == "continuity" else [])
+        np.testing.assert_allclose(ev, np.sort_complex(np.array(want)), atol=1e-12)
+
+
+def test_morris_symbol_closed_forms():
+    """Λ = 2∫_0^k q f̂ dq: (4/r0²)(1 − e^{−k²r0²/4}) for the gaussian, k² for the spectral
+    kernel, and ``k²(1 − c2 (k r0)²/2)`` at small k for a compact kernel."""
+    k = np.linspace(0.0, 40.0, 97)
+    r0 = 0.3
+    np.testing.assert_allclose(morris_symbol(kernel("gaussian", r0), k, 2),
+                               4 / r0**2 * (1 - np.exp(-(k * r0) ** 2 / 4)), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(morris_symbol(kernel("spectral", r0), k, 3), k**2, rtol=1e-13)
+    ker = kernel("wendland-c4", 1.0)
+    ks = np.array([0.01, 0.02])
+    c2 = ker.c2(2) if callable(getattr(ker, "c2", None)) else ker.c2
+    rel = morris_symbol(ker, ks, 2) / ks**2 - (1 - c2 * ks**2 / 2)
+    assert np.all(np.abs(rel) < 3 * ks**4)
+
+
+def _flow(grid, amplitude=0.1):
+    X, Y = grid.mesh()
+    rho = 1.0 + 0.05 * np.cos(X) * np.cos(2 * Y)
+    v = amplitude * np.stack([np.sin(X) * np.cos(Y) + 0.5 * np.cos(Y),
+                              -np.cos(X) * np.sin(Y) + 0.3 * np.sin(2 * X)])
+    return rho, v
+
+
+@pytest.mark.parametrize("viscosity", ["none", "morris", "monaghan"])
+def test_mass_and_momentum_are_conserved_to_round_off(viscosity):
+    grid = Grid((16, 18), (2 * np.pi, 2 * np.pi))
+    for pressure, density in [("symmetric", "continuity"), ("sum-over-product", "summation")]:
+        model = SPHModel(Interpolant(grid, kernel("wendland-c2", 1.2)), LinearEOS(1.0, 2.0, 0.5),
+                         Transport(0.05), 1.0, pressure, viscosity, density, alpha=0.8)
+        rho, v = _flow(grid, 0.5)
+        y = model.project(model.conserved(rho, v, 1.0))
+        n = grid.ndim + 1
+        before = model.totals(y)[:n]
+        step = classic_rk4(model.rhs, 0.02)
+        for _ in range(10):
+            y = step(y)
+        scale = np.abs(y[:n]).reshape(n, -1).sum(axis=1) * grid.cell_volume
+        assert np.all(np.abs(model.totals(y)[:n] - before) <= 1e-13 * scale)
+
+
+def test_summation_density_is_the_smoothed_mass_density():
+    """ρ_SPH = f * σ: for σ a sum of modes, ``Σ f̂(k) a_k cos(k·x)`` with the gaussian's f̂."""
+    grid = Grid((20, 16), (2 * np.pi, 4.0))
+    r0 = 0.7
+    model = SPHModel(Interpolant(grid, kernel("gaussian", r0)), LinearEOS(1.0, 1.0), Transport(),
+                     1.0, density="summation")
+    X, Y = grid.mesh()
+    ky = 2 * np.pi / 4.0
+    sigma = 1.0 + 0.2 * np.cos(X) + 0.1 * np.sin(3 * X + 2 * ky * Y)
+    want = (1.0 + 0.2 * np.exp(-r0**2 / 4) * np.cos(X)
+            + 0.1 * np.exp(-(9 + 4 * ky**2) * r0**2 / 4) * np.sin(3 * X + 2 * ky * Y))
+    y = model.conserved(sigma, np.zeros((2,) + grid.shape), 1.0)
+    np.testing.assert_allclose(model.fields(y)["rho"], want, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(model.fields(y)["sigma"], sigma)
+
+
+def test_monaghan_is_homogeneous_and_its_odd_part_has_the_closed_form_viscosity():
+    """Monaghan's force is positively homogeneous of degree 1 in v (the switch), and
+    ``a(v) − a(−v)`` (the switch-free operator) damps a long shear wave at
+    ``ν k²``, ``ν = α h c/(2(d+2))``, and a long sound-free compression wave at ``3ν k²``."""
+    L, N, h, alpha, c = 1.0, 96, 1 / 24, 1.0, 1.0
+    grid = Grid((N, N), (L, L))
+    model = SPHModel(Interpolant(grid, kernel("gaussian", h)), LinearEOS(1.0, c), Transport(), 1.0,
+                     viscosity="monaghan", alpha=alpha, h=h)
+    pairs = model.monaghan
+    X, _ = grid.mesh()
+    k = 2 * np.pi / L
+    ones = np.ones(grid.shape)
+    nu = monaghan_viscosity(alpha, h, c, 2)
+    for component, factor in ((1, 1.0), (0, 3.0)):
+        v = np.zeros((2,) + grid.shape)
+        v[component] = 1e-3 * np.sin(k * X) * ones
+        f = pairs.force(ones, v, ones, c * ones)
+        np.testing.assert_allclose(pairs.force(ones, 2.5 * v, ones, c * ones), 2.5 * f,
+                                   rtol=1e-12, atol=1e-18)
+        odd = f - pairs.force(ones, -v, ones, c * ones)
+        rate = -2 * np.mean(odd[component] * np.sin(k * X)) / 1e-3
+        # O((k h)²) from the kernel's width, and the lattice sum at Δx = h/4
+        assert rate == pytest.approx(factor * nu * k**2, rel=0.02)
+
+
+def _advance(model, y, dt, steps):
+    step = classic_rk4(model.rhs, dt)
+    for _ in range(steps):
+        y = step(y)
+    return y
+
+
+def test_every_form_approaches_its_limit_as_r0_squared():
+    """On a smooth 2D flow (24², t = 0.5): each inviscid form against navier-stokes, Morris's
+    against its own r0 → 0 limit (the spectral kernel: ``ν∇²v``, navier-stokes with ζ = −η/3),
+    the velocity error at r0 = 0.05 and 0.025; the measured order is 2 (1.95–2.05)."""
+    grid = Grid((24, 24), (2 * np.pi, 2 * np.pi))
+    eos, dt, steps = LinearEOS(1.0, 2.0), 0.01, 50
+    rho, v = _flow(grid)
+
+    def run(model):
+        y = _advance(model, model.project(model.conserved(rho, v, 1.0)), dt, steps)
+        return model.primitives(y)[1]
+
+    ns = run(NavierStokesModel(grid, eos, Transport(), isothermal=1.0))
+    limits = {}
+    forms = [("symmetric", "none", "continuity"), ("sum-over-product", "none", "summation"),
+             ("symmetric", "morris", "continuity")]
+    for form in forms:
+        errors = []
+        for r0 in (0.05, 0.025, None):
+            name = "spectral" if r0 is None else "gaussian"
+            model = SPHModel(Interpolant(grid, kernel(name, r0 or 1.0)), eos, Transport(0.05),
+                             1.0, *form)
+            errors.append(run(model))
+        ref = ns if form[1] == "none" else errors[2]
+        e = [np.sqrt(np.mean((u - ref) ** 2)) for u in errors[:2]]
+        limits[form] = np.sqrt(np.mean((errors[2] - ns) ** 2))
+        assert 1.95 < np.log2(e[0] / e[1]) < 2.05, (form, e)
+    # the inviscid forms' r0 → 0 limit is navier-stokes up to the grid's aliasing
+    for form in forms[:2]:
+        assert limits[form] < 1e-8
