@@ -195,3 +195,55 @@ def test_every_form_approaches_its_limit_as_r0_squared():
     # the inviscid forms' r0 → 0 limit is navier-stokes up to the grid's aliasing
     for form in forms[:2]:
         assert limits[form] < 1e-8
+
+
+CASE = """[grid]
+shape = [16, 16]
+length = 1.0
+[kernel]
+convention = "pysph"
+name = "Gaussian"
+h = 0.0625
+[model]
+energy = false
+form = "sph"
+viscosity = "morris"
+[fluid]
+eos = "linear"
+sound_speed = 10.0
+viscosity = 0.01
+[initial]
+type = "taylor_green"
+[time]
+t_end = 0.004
+dt = 0.001
+"""
+
+
+def test_a_case_runs_the_sph_form_and_writes_rho_and_sigma(tmp_path, capsys):
+    import xarray as xr
+
+    from inthydro.cli import main
+
+    case = tmp_path / "tg.toml"
+    case.write_text(CASE)
+    assert main(["run", str(case), "--out", str(tmp_path / "tg.nc"), "--quiet"]) == 0
+    with xr.open_dataset(tmp_path / "tg.nc") as ds:
+        assert {"rho", "sigma", "vx", "vy", "p"} <= set(ds.data_vars)
+        np.testing.assert_array_equal(ds.rho[0], ds.sigma[0])     # σ = ρ_SPH = ρ at t = 0
+        assert float(np.abs(ds.rho[-1] - ds.sigma[-1]).max()) > 0  # continuity density drifts
+        assert ds.attrs["model_form"] == "sph"
+    bad = {"model.viscosity=bogus": "model.viscosity='bogus': must be one of none, morris, monaghan",
+           "model.energy=true": "model.form='sph': needs model.energy=false",
+           "kernel.quadrature=lattice": "kernel.quadrature='lattice': model.form='sph' needs",
+           "model.viscosity_alpha=-1": "model.viscosity_alpha=-1"}
+    for override, message in bad.items():
+        capsys.readouterr()
+        assert main(["run", str(case), "--out", str(tmp_path / "x.nc"), "--set", override]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
+    capsys.readouterr()
+    assert main(["run", str(case), "--out", str(tmp_path / "y.nc"), "--quiet",
+                 "--set", "model.viscosity=none"]) == 0
+    assert ("inthydro: warning: fluid.viscosity=0.01: model.form='sph' with model.viscosity="
+            "'none' does not use it") in capsys.readouterr().err

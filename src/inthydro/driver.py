@@ -43,6 +43,9 @@ def check_restart_case(old, new):
 def _restart_from(restart, case, out):
     """The restart file's state and where the continued run goes: ``(info, out, append)``;
     refused before any work when the file cannot be continued as asked."""
+    if case["model"]["form"] == "sph":
+        raise ValueError(f"restart={os.fspath(restart)!r}: model.form='sph' cannot restart yet "
+                         "(its state σ, j, ρ_SPH is not what a run's file holds)")
     info = read_restart(restart)
     check_restart_case(info["case"], case)
     t_end = case["time"]["t_end"]

@@ -18,6 +18,7 @@ from ..grid import Grid
 from ..interpolant import Interpolant
 from ..models.integral import BatchLayout, IntegralModel
 from ..models.navier_stokes import NavierStokesModel
+from ..models.sph import SPHModel
 from ..models.state import StateLayout
 from ..simulation import Simulation, listed_times, output_times
 from ..smoothing import conventions, kernel
@@ -102,11 +103,14 @@ def build(case):
                       "heat current; the conductivity is not used", CaseWarning, stacklevel=2)
     eos_m, transport_m = state.fluid(eos, transport)
     integral = mc["equations"] == "integral"
+    sph = _check_sph(case, state)
     if integral:
         name = _our_kernel(kc, grid.ndim)
         with _section("kernel"):
             ker = _kernel(kc, name, grid)
         fields = BatchLayout(grid.ndim, eos_m, transport_m, state.energy).fields(mc["dealias"])
+        if sph:
+            fields = SPHModel.batch_fields(grid.ndim, mc)
     else:
         fields = NavierStokesModel.batch_fields(grid.ndim, transport_m, state.energy)
     if case["fluctuations"]["enabled"]:
@@ -128,14 +132,20 @@ def build(case):
                           "restart to a later t_end", CaseWarning, stacklevel=2)
     else:
         times = output_times(tc["t_end"], oc["every"])
-    memory = check_memory(case, fields, state.size)
+    memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"))
 
     transforms = make_transforms(grid.shape, mc["backend"] or None)
     if integral:
         with _section("kernel"):
             interp = Interpolant(grid, ker, kc["quadrature"], kc["weight"], transforms=transforms,
                                  dealias=mc["dealias"])
-        model = IntegralModel(interp, eos, transport, isothermal=state.temperature)
+        if sph:
+            with _section("model"):
+                model = SPHModel(interp, eos, transport, state.temperature, mc["pressure"],
+                                 mc["viscosity"], mc["density"], mc["viscosity_alpha"],
+                                 kc.get("h", kc["r0"]))
+        else:
+            model = IntegralModel(interp, eos, transport, isothermal=state.temperature)
     else:
         model = NavierStokesModel(grid, eos, transport, transforms=transforms, dealias=mc["dealias"],
                                   isothermal=state.temperature)
@@ -150,6 +160,32 @@ def build(case):
         simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
     check_steps(case, simulation.dt_limit(state))
     return Run(case, grid, model, simulation, state, times, memory)
+
+
+def _check_sph(case, state):
+    """Whether the case asks for the SPH forms (``model.form = "sph"``, docs/theory.md §14),
+    refused where they do not apply and warned of fluid keys they do not use."""
+    mc, fc = case["model"], case["fluid"]
+    if mc["form"] != "sph":
+        return False
+    if mc["equations"] != "integral":
+        raise ValueError(f"model.form='sph': needs model.equations='integral', not "
+                         f"{mc['equations']!r}")
+    if state.energy:
+        raise ValueError("model.form='sph': needs model.energy=false (the SPH forms are "
+                         "barotropic and isothermal)")
+    if case["kernel"]["quadrature"] != "continuum":
+        raise ValueError(f"kernel.quadrature={case['kernel']['quadrature']!r}: model.form='sph' "
+                         "needs the continuum quadrature")
+    if case["fluctuations"]["enabled"]:
+        raise ValueError("fluctuations.enabled=true: model.form='sph' has no random fluxes")
+    unused = [k for k in ("bulk_viscosity",) if fc[k]]
+    if mc["viscosity"] != "morris" and fc["viscosity"]:
+        unused.insert(0, "viscosity")
+    for key in unused:
+        warnings.warn(f"fluid.{key}={fc[key]!r}: model.form='sph' with model.viscosity="
+                      f"{mc['viscosity']!r} does not use it", CaseWarning, stacklevel=3)
+    return True
 
 
 def _noise_fields(d, eos, transport, energy, integral, dealias):

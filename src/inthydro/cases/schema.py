@@ -13,6 +13,9 @@ from pathlib import Path
 
 from .._checks import did_you_mean
 from ..interpolant import QUADRATURES, WEIGHTS
+from ..models.sph import DENSITY as SPH_DENSITY
+from ..models.sph import PRESSURE as SPH_PRESSURE
+from ..models.sph import VISCOSITY as SPH_VISCOSITY
 from ..stepping import INTEGRATORS
 from .build import COEFFICIENTS, EOS
 
@@ -165,7 +168,12 @@ SCHEMA = {
                "quadrature": ("continuum", _choice(*QUADRATURES)),
                "weight": ("volume", _choice(*WEIGHTS))},
     "model": {"equations": ("integral", _choice("integral", "navier-stokes")),
-              "dealias": (False, _bool), "energy": (True, _bool), "backend": ("", _backend)},
+              "dealias": (False, _bool), "energy": (True, _bool), "backend": ("", _backend),
+              "form": ("paper", _choice("paper", "sph")),
+              "pressure": ("symmetric", _choice(*SPH_PRESSURE)),
+              "viscosity": ("none", _choice(*SPH_VISCOSITY)),
+              "density": ("continuity", _choice(*SPH_DENSITY)),
+              "viscosity_alpha": (1.0, _positive)},
     "fluid": {"eos": ("ideal", _choice(*EOS)), "gas_constant": (1.0, _positive),
               "gamma": (5.0 / 3.0, _float), "a": (0.0, _float), "b": (0.0, _float),
               "rest_density": (1.0, _positive), "sound_speed": (1.0, _positive),

@@ -170,6 +170,19 @@ class SPHModel(FluidModel):
         self.wavevectors = interpolant.multiplier.imag
         self.max_wavenumber = self.conv.max_wavenumber
 
+    @staticmethod
+    def batch_fields(d, forms):
+        """Grid fields one evaluation holds in its transforms (for the memory estimate), for
+        ``forms`` a ``[model]`` section: forward σ, j, v, the pressure fields, [ρ], [Z, Z v];
+        inverse ∇·j, ∂v, I[σ], I of each pressure field, [I·j, ∇ρ], [Δ_F Z, Δ_F(Z v)]; the
+        tendency; Monaghan's pair fields."""
+        n_p = 1 if forms["pressure"] == "symmetric" else 2
+        cont = forms["density"] == "continuity"
+        mu = forms["viscosity"] == "morris"
+        forward = 1 + 2 * d + n_p + cont + mu * (1 + d)
+        inverse = 1 + d * d + d + d * n_p + cont * (1 + d) + mu * (1 + d)
+        return forward + inverse + (d + 1 + cont) + 6 * (forms["viscosity"] == "monaghan")
+
     def __repr__(self):
         return (f"SPHModel({self.interp!r}, {self.eos!r}, pressure={self.pressure_form!r}, "
                 f"viscosity={self.viscosity_form!r}, density={self.density_form!r})")
