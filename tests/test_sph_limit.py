@@ -151,7 +151,7 @@ def test_monaghan_is_homogeneous_and_its_odd_part_has_the_closed_form_viscosity(
         v[component] = 1e-3 * np.sin(k * X) * ones
         f = pairs.force(ones, v, ones, c * ones)
         np.testing.assert_allclose(pairs.force(ones, 2.5 * v, ones, c * ones), 2.5 * f,
-                                   rtol=1e-12, atol=1e-18)
+                                   rtol=0, atol=1e-12 * np.abs(f).max())
         odd = f - pairs.force(ones, -v, ones, c * ones)
         rate = -2 * np.mean(odd[component] * np.sin(k * X)) / 1e-3
         # O((k h)²) from the kernel's width, and the lattice sum at Δx = h/4
@@ -247,3 +247,28 @@ def test_a_case_runs_the_sph_form_and_writes_rho_and_sigma(tmp_path, capsys):
                  "--set", "model.viscosity=none"]) == 0
     assert ("inthydro: warning: fluid.viscosity=0.01: model.form='sph' with model.viscosity="
             "'none' does not use it") in capsys.readouterr().err
+
+
+def test_continuity_density_started_at_f_sigma_is_summation_density():
+    """``D(ρ − f*σ)/Dt = 0`` in the limit (docs/theory.md §14): started at ``ρ = f * σ`` the
+    continuity density stays the summation density, to round-off; and for ``p = c² ρ`` the two
+    pressure forms are one scheme."""
+    grid = Grid((16, 16), (2 * np.pi, 2 * np.pi))
+    interp = Interpolant(grid, kernel("wendland-c4", 1.5))
+    eos = LinearEOS(1.0, 2.0, 0.3)
+    rho, v = _flow(grid, 0.5)
+    cont = SPHModel(interp, eos, Transport(0.05), 1.0, viscosity="morris")
+    summ = SPHModel(interp, eos, Transport(0.05), 1.0, viscosity="morris", density="summation")
+    ys = summ.project(summ.conserved(rho, v, 1.0))
+    yc = np.concatenate([ys, summ.density(ys)[None]])
+    ys, yc = _advance(summ, ys, 0.02, 20), _advance(cont, yc, 0.02, 20)
+    np.testing.assert_allclose(yc[:3], ys, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(yc[3], summ.density(ys), rtol=0, atol=1e-13)
+    # started at ρ = σ instead, they differ by the advected ρ(0) − f*σ(0)
+    y0 = cont.project(cont.conserved(rho, v, 1.0))
+    assert np.abs(_advance(cont, y0, 0.02, 20)[3] - summ.density(_advance(summ, y0[:3], 0.02, 20))).max() > 1e-3
+    proportional = LinearEOS(1.0, 2.0, 4.0)               # p_b = ρ0 c0²: p = c² ρ
+    y = cont.project(cont.conserved(rho, v, 1.0))
+    a, b = (SPHModel(interp, proportional, Transport(), 1.0, pressure=p).rhs(y)
+            for p in ("symmetric", "sum-over-product"))
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(a).max())

@@ -91,7 +91,7 @@ class MonaghanPairs:
     Each pair is formed once and given to both points with opposite signs: momentum is
     conserved to round-off."""
 
-    def __init__(self, grid, kernel, alpha, h, rtol=1e-12):
+    def __init__(self, grid, kernel, alpha, h, rtol=1e-8):
         if kernel.name == "spectral":
             raise ValueError("viscosity='monaghan': kernel 'spectral' (a delta function) has no "
                              "pair weights")
@@ -99,6 +99,11 @@ class MonaghanPairs:
         d = grid.ndim
         cutoff = kernel.truncation(d, rtol) * kernel.r0
         reach = [int(math.floor(cutoff / dx)) for dx in grid.spacing]
+        if any(r >= N for r, N in zip(reach, grid.shape)):
+            raise ValueError(f"viscosity='monaghan': the kernel's reach {cutoff:.4g} is not "
+                             "less than the box")
+        #: the largest offset per axis, in cells
+        self.reach = tuple(reach)
         self.pairs = []
         for n in itertools.product(*[range(-r, r + 1) for r in reach]):
             if n <= (0,) * d:                 # half the offsets: each pair once
@@ -114,21 +119,44 @@ class MonaghanPairs:
         self.rate_factor = 2 * sum(abs(w) * float(s @ s) for _, s, w in self.pairs)
 
     def force(self, sigma, v, rho, c):
-        """The force density (``(d, *shape)``) of the module doc at fields σ, v, ρ_SPH, c."""
-        d = sigma.ndim
+        """The force density (``(d, *shape)``) of the class doc at fields σ, v, ρ_SPH, c.
+
+        The fields are padded periodically by the reach once, so that the fields at ``r − s``
+        are a view; the reactions go into a padded sum folded back at the end."""
+        d, shape, R = sigma.ndim, sigma.shape, self.reach
+        pad = ((0, 0),) + tuple((r, r) for r in R)
+        fields = np.pad(np.concatenate([sigma[None], rho[None], c[None], v]), pad, mode="wrap")
         out = np.zeros(v.shape)
-        axes = tuple(range(d))
+        back = np.zeros((d,) + tuple(N + 2 * r for N, r in zip(shape, R)))
         for n, s, w in self.pairs:
-            roll = lambda a: np.roll(a, n, axis=tuple(range(a.ndim - d, a.ndim)))  # noqa: E731
-            vj = roll(v)
-            x = sum((v[a] - vj[a]) * s[a] for a in range(d))
-            g = (sigma * roll(sigma)) * (0.5 * (c + roll(c))) * (2.0 / (rho + roll(rho)))
-            P = (self.alpha * self.h * w) * g * np.minimum(x, 0.0)
-            back = np.roll(P, tuple(-m for m in n), axis=axes)
+            window = tuple(slice(r - m, r - m + N) for r, m, N in zip(R, n, shape))
+            other = fields[(slice(None),) + window]          # the fields at r − s
+            x = (v[0] - other[3]) * s[0]
+            for a in range(1, d):
+                x += (v[a] - other[3 + a]) * s[a]
+            np.minimum(x, 0.0, out=x)
+            # σ_i σ_j c̄ / ρ̄ = σ_i σ_j (c_i + c_j)/(ρ_i + ρ_j)
+            P = (self.alpha * self.h * w) * (sigma * other[0]) * ((c + other[2]) / (rho + other[1])) * x
             for a in range(d):
-                out[a] += s[a] * P
-                out[a] -= s[a] * back
-        return out
+                if s[a]:
+                    out[a] += s[a] * P
+                    back[(a,) + window] += s[a] * P             # the reaction on r − s
+        # fold the padded reactions back onto the periodic grid
+        for axis, (N, r) in enumerate(zip(shape, R)):
+            if r == 0:
+                continue
+            ax = axis + 1
+            body = np.take(back, range(r, r + N), axis=ax)
+            lo = np.take(back, range(0, r), axis=ax)
+            hi = np.take(back, range(r + N, 2 * r + N), axis=ax)
+            idx_lo = [slice(None)] * back.ndim
+            idx_lo[ax] = slice(N - r, N)
+            idx_hi = [slice(None)] * back.ndim
+            idx_hi[ax] = slice(0, r)
+            body[tuple(idx_lo)] += lo
+            body[tuple(idx_hi)] += hi
+            back = body
+        return out - back
 
 
 class SPHModel(FluidModel):
