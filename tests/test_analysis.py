@@ -13,7 +13,7 @@ import inthydro
 
 ANALYSIS = Path(__file__).resolve().parent.parent / "analysis"
 SCRIPTS = ["eq6_operator", "dispersion", "r0_convergence", "eq45_window", "lattice_vs_continuum",
-           "aliasing", "conservation"]
+           "aliasing", "conservation", "sph_forms"]
 
 
 def printed(value, text):
@@ -238,3 +238,30 @@ def test_conservation_drift_is_round_off(results):
                       <= eps * np.sqrt(ds.step.values[1:]))
         assert list(ds.quadrature.values) == ["continuum", "lattice"]
         assert math.isfinite(float(ds.max_drift.min()))
+
+
+def test_sph_forms_orders_constants_and_the_monaghan_limit(results):
+    with data(results, "sph_forms") as ds:
+        tg, kh = ds.sel(flow="taylor_green"), ds.sel(flow="kelvin_helmholtz")
+        ns = lambda s, form, i: float(s.error_ns.sel(form=form).isel(r0=i))  # noqa: E731
+        assert printed(ns(tg, "sym-cont-morris", 0), "4.63e-3")
+        assert printed(ns(tg, "paper", 0), "7.67e-3")
+        assert printed(float(tg.error_paper.sel(form="sym-cont-morris").isel(r0=0)), "5.89e-3")
+        assert printed(abs(ns(tg, "sop-cont-morris", 0) - ns(tg, "sym-cont-morris", 0)), "1.5e-6")
+        assert printed(ns(tg, "sym-sum-morris", 0), "7.56e-3")
+        assert printed(float(tg.order.sel(form="sym-cont-morris")), "2.05")
+        assert printed(float(tg.constant.sel(form="sym-cont-morris")), "0.757")
+        assert printed(float(tg.order.sel(form="paper")), "1.96")
+        assert printed(float(tg.constant.sel(form="paper")), "2.10")
+        assert printed(float(tg.error_limit.sel(form="sym-cont-morris")), "2.15e-5")
+        for i, text in enumerate(("2.69e-2", "3.74e-2", "4.84e-2")):
+            assert printed(ns(tg, "sym-cont-monaghan", i), text)
+        assert printed(float(tg.error_inviscid), "5.36e-2")
+        assert printed(ns(tg, "sym-cont-monaghan", 0) / float(tg.error_inviscid), "0.5")
+        assert printed(ns(kh, "sym-cont-morris", 0), "1.09e-4")
+        assert printed(ns(kh, "paper", 0), "9.26e-4")
+        assert printed(ns(kh, "paper", 0) / ns(kh, "sym-cont-morris", 0), "8.5")
+        assert printed(float(kh.order.sel(form="sym-cont-morris")), "2.02")
+        assert printed(float(kh.error_own.sel(form="sym-cont-morris").isel(r0=2)), "6.02e-6")
+        assert printed(ns(kh, "sym-cont-morris", 2), "1.15e-5")
+        assert printed(float(kh.error_limit.sel(form="sym-cont-morris")), "9.75e-6")
