@@ -272,3 +272,17 @@ def test_continuity_density_started_at_f_sigma_is_summation_density():
     a, b = (SPHModel(interp, proportional, Transport(), 1.0, pressure=p).rhs(y)
             for p in ("symmetric", "sum-over-product"))
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(a).max())
+
+
+def test_bad_state_names_sigma_and_the_sph_density():
+    grid = Grid((8, 8), (1.0, 1.0))
+    model = SPHModel(Interpolant(grid, kernel("gaussian", 0.1)), LinearEOS(1.0, 1.0), Transport(),
+                     1.0)
+    y = model.conserved(np.ones(grid.shape), np.zeros((2,) + grid.shape), 1.0)
+    assert model.bad_state(y) is None
+    y[3, 2, 5] = -0.5
+    assert model.bad_state(y) == ("rho = -0.5", (2, 5))
+    y[0, 1, 1] = 0.0
+    assert model.bad_state(y) == ("sigma = 0", (1, 1))
+    y[1, 0, 3] = np.nan
+    assert model.bad_state(y) == ("jx = nan", (0, 3))

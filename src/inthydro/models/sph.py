@@ -239,6 +239,21 @@ class SPHModel(FluidModel):
     def gradient(self, a):
         return self.interp.grad(a)
 
+    def bad_state(self, y):
+        """None for finite values with ``σ > 0`` and ``ρ_SPH > 0`` admitted by the equation of
+        state, else ``(what, index)`` of the first offending point."""
+        names = self._state.names(self.grid.axes)
+        finite = np.isfinite(y)
+        if not finite.all():
+            comp, *index = np.argwhere(~finite)[0]
+            return f"{names[comp]} = {y[(comp, *index)]}", tuple(index)
+        rho = self.density(y)
+        for name, field in (("sigma", y[0]), ("rho", rho)):
+            if (field <= 0).any():
+                index = tuple(np.argwhere(field <= 0)[0])
+                return f"{name} = {field[index]:.6g}", index
+        return self.eos.violation(rho, self._state.temperature)
+
     def rates(self, y):
         """As :meth:`FluidModel.rates` with the exact ``|k|`` of the advection, ``c max|k f̂|``
         for sound, ``max(μ/ρ) max Λ`` for Morris's viscosity and the pair sum's bound for
