@@ -266,7 +266,8 @@ def test_continuity_density_started_at_f_sigma_is_summation_density():
     np.testing.assert_allclose(yc[3], summ.density(ys), rtol=0, atol=1e-13)
     # started at ρ = σ instead, they differ by the advected ρ(0) − f*σ(0)
     y0 = cont.project(cont.conserved(rho, v, 1.0))
-    assert np.abs(_advance(cont, y0, 0.02, 20)[3] - summ.density(_advance(summ, y0[:3], 0.02, 20))).max() > 1e-3
+    apart = _advance(cont, y0, 0.02, 20)[3] - summ.density(_advance(summ, y0[:3], 0.02, 20))
+    assert np.abs(apart).max() > 1e-3
     proportional = LinearEOS(1.0, 2.0, 4.0)               # p_b = ρ0 c0²: p = c² ρ
     y = cont.project(cont.conserved(rho, v, 1.0))
     a, b = (SPHModel(interp, proportional, Transport(), 1.0, pressure=p).rhs(y)

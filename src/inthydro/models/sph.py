@@ -89,7 +89,8 @@ class MonaghanPairs:
     ``v_ij = v(r) − v(r−s)``, ``c̄``, ``ρ̄`` the pair's means — ``Σ_j m_j`` read as
     ``Σ_j ΔV σ_j`` (the lattice quadrature of the continuum integral, docs/theory.md §7 and §14).
     Each pair is formed once and given to both points with opposite signs: momentum is
-    conserved to round-off."""
+    conserved to round-off.  Offsets beyond ``kernel.truncation(d, rtol)`` (where W has fallen
+    below ``rtol`` of its scale; the support of a compact kernel) are dropped."""
 
     def __init__(self, grid, kernel, alpha, h, rtol=1e-8):
         if kernel.name == "spectral":
@@ -136,7 +137,8 @@ class MonaghanPairs:
                 x += (v[a] - other[3 + a]) * s[a]
             np.minimum(x, 0.0, out=x)
             # σ_i σ_j c̄ / ρ̄ = σ_i σ_j (c_i + c_j)/(ρ_i + ρ_j)
-            P = (self.alpha * self.h * w) * (sigma * other[0]) * ((c + other[2]) / (rho + other[1])) * x
+            P = ((self.alpha * self.h * w) * (sigma * other[0])
+                 * ((c + other[2]) / (rho + other[1])) * x)
             for a in range(d):
                 if s[a]:
                     out[a] += s[a] * P
@@ -345,9 +347,9 @@ def mode_matrix(k, k_eff, smoothing, laplacian, rho0, c2, p0, viscosity=0.0,
     ``∂t δσ = −i ρ0 k·δv``,  ``∂t δρ = −i ρ0 k_eff·δv``,
     ``ρ0 ∂t δv = −i k_eff [A δσ + B δρ] − μ Λ δv``,  ``A = 2 p0/ρ0``, ``B = c² − 2 p0/ρ0``,
 
-    the same for both pressure forms.  A plane wave (``k ∥ k_eff``) with ``p0 = 0`` has sound
-    ``λ = −μΛ/(2ρ0) ± i √(c² |k_eff|·|k|_ρ − (μΛ/2ρ0)²)`` with ``|k|_ρ = |k_eff|`` (continuity)
-    or ``|k| f̂`` (summation): both ``c k f̂`` without viscosity."""
+    the same for every pressure form of Eq. 50.  A plane wave (``k ∥ k_eff``) has sound at
+    ``λ = −Γ ± i √(k² f̂ (A + B f̂) − Γ²)``, ``Γ = μΛ/(2ρ0)``, with both densities: ``c k f̂``
+    for ``p0 = 0`` without viscosity."""
     k = np.atleast_1d(np.asarray(k, dtype=float))
     m = np.atleast_1d(np.asarray(k_eff, dtype=float))
     d = k.size
