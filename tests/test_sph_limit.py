@@ -287,3 +287,26 @@ def test_bad_state_names_sigma_and_the_sph_density():
     assert model.bad_state(y) == ("sigma = 0", (1, 1))
     y[1, 0, 3] = np.nan
     assert model.bad_state(y) == ("jx = nan", (0, 3))
+
+
+def test_particles_of_the_summation_limit_carry_sigma_as_their_mass():
+    """Particles from an SPH run (``inthydro particles``): ``m = σ ΔV`` (= ρ ΔV at t = 0), and
+    with summation density the sampled rho is ``f * σ``, what the particle code's own sum gives
+    in the limit."""
+    import tomllib
+
+    from inthydro.cases import resolve
+    from inthydro.cases.build import build
+    from inthydro.particles.initial import particle_state
+
+    raw = tomllib.loads(CASE)
+    raw["model"]["density"] = "summation"
+    raw["initial"]["amplitude"] = 1.0
+    run = build(resolve(raw))
+    state = particle_state(run, 1 / 16)
+    # Taylor–Green's density, from P(ρ) = p: ρ = 1 + (cos 4πx + cos 4πy)/(4 c0²)
+    x, y = state.x.values, state.y.values
+    want = 1.0 + (np.cos(4 * np.pi * x) + np.cos(4 * np.pi * y)) / 400.0
+    np.testing.assert_allclose(state.m.values / (1 / 16) ** 2, want, rtol=1e-12)
+    fhat = np.exp(-(4 * np.pi / 16) ** 2 / 4)                  # the gaussian's, r0 = h = 1/16
+    np.testing.assert_allclose(state.rho.values, 1.0 + fhat * (want - 1.0), rtol=1e-12)

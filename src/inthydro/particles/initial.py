@@ -98,14 +98,16 @@ def particle_state(run, spacing, layout="lattice", jitter=0.0, seed=0, smoothing
         pos = pos + np.random.default_rng(seed).uniform(-0.5, 0.5, pos.shape) * (jitter * spacing)
     fields = run.model.fields(run.state)
     names = ["rho"] + [f"v{ax}" for ax in grid.axes] + ["p", "T"]
-    values = sample(grid_dataset(grid, {n: fields[n] for n in names}), pos)
+    # the SPH limit (docs/theory.md §14): the particles' mass is σ ΔV, not ρ_SPH ΔV
+    mass_density = "sigma" if "sigma" in fields else "rho"
+    values = sample(grid_dataset(grid, {n: fields[n] for n in {*names, mass_density}}), pos)
     volume = spacing ** grid.ndim
     out = xr.Dataset({"id": ("particle", np.arange(pos.shape[0]))})
     for a, ax in enumerate(grid.axes):
         out[ax] = ("particle", pos[:, a])
     for name in names:
         out[name] = values[name]
-    out["m"] = ("particle", values["rho"].values * volume)
+    out["m"] = ("particle", values[mass_density].values * volume)
     if smoothing_length is not None:
         out["h"] = ("particle", np.full(pos.shape[0], float(smoothing_length)))
     out.attrs.update(time=0.0, ndim=grid.ndim, spacing=float(spacing), layout=layout,
