@@ -1,8 +1,10 @@
 """Each analysis script as it is (the sizes docs/results.md reports): it runs, writes its netCDF
 and PNG, and every number results.md prints of it holds at the precision printed."""
 import math
+import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -27,15 +29,29 @@ def printed(value, text):
     return f"{value:.{digits}f}" == text
 
 
+#: the scripts' order of launch: the longest first, so that the cores finish together
+LONGEST_FIRST = ["r0_convergence", "eq45_window", "aliasing", "structure_factors", "conservation",
+                 "sph_forms", "lattice_vs_continuum", "dispersion", "eq6_operator"]
+
+
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
+    """Every script run once, as many at a time as the process may use cores, each on one
+    thread (their results do not depend on either)."""
     out = tmp_path_factory.mktemp("analysis")
+    env = dict(os.environ, INTHYDRO_THREADS="1")
+
+    def run(name):
+        return subprocess.run([sys.executable, str(ANALYSIS / f"{name}.py"), "--out", str(out)],
+                              capture_output=True, text=True, env=env)
+
+    order = LONGEST_FIRST + [name for name in SCRIPTS if name not in LONGEST_FIRST]
+    with ThreadPoolExecutor(max_workers=max(1, len(os.sched_getaffinity(0)))) as pool:
+        runs = dict(zip(order, pool.map(run, order)))
     done = {}
     for name in SCRIPTS:
-        run = subprocess.run([sys.executable, str(ANALYSIS / f"{name}.py"), "--out", str(out)],
-                             capture_output=True, text=True)
-        assert run.returncode == 0, run.stderr
-        done[name] = (out / f"{name}.nc", out / f"{name}.png", run.stdout)
+        assert runs[name].returncode == 0, runs[name].stderr
+        done[name] = (out / f"{name}.nc", out / f"{name}.png", runs[name].stdout)
     return done
 
 
