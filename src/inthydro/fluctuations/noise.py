@@ -66,9 +66,10 @@ class RandomFluxes:
         """Unit white noise for one evaluation, drawn from the numpy Generator ``rng``."""
         return rng.standard_normal((self.components,) + self.model.grid.shape)
 
-    def fluxes(self, y, z):
-        """``(v, Σ, Q)`` at state ``y`` for unit noise ``z``, per unit ``1/√Δt``: Σ of shape
-        ``(d, d, *grid.shape)`` (zero when η = ζ = 0), Q ``(d, *grid.shape)`` or None.
+    def fluxes(self, y, z, scale=1.0):
+        """``(v, Σ, Q)`` at state ``y`` for unit noise ``z``, per unit ``1/√Δt`` (times
+        ``scale``): Σ of shape ``(d, d, *grid.shape)`` (zero when η = ζ = 0), Q ``(d, *grid.shape)``
+        or None.
 
         With ``S_aa = √2 z_aa``, ``S_ab = z_ab`` and ``t = tr S``: ``Σ_ab = A z_ab`` off the
         diagonal and ``Σ_aa = √2 A z_aa + (B/√(2d) − A/d) t`` on it, ``A = √(2 k_B T η/ΔV)``,
@@ -80,7 +81,7 @@ class RandomFluxes:
         if self._viscous:
             eta = tr.eta(rho, T)
             zeta = tr.zeta(rho, T) + eta * (2.0 / d - 2.0 / 3.0)
-            kT = (2.0 * kB / dV) * T
+            kT = (2.0 * kB * scale * scale / dV) * T
             shear = np.sqrt(kT * eta)
             trace = math.sqrt(2.0) * sum(z[n] for n, (a, b) in enumerate(self._pairs) if a == b)
             mixed = (np.sqrt(kT * zeta) / math.sqrt(2.0 * d) - shear / d) * trace
@@ -94,7 +95,7 @@ class RandomFluxes:
         heat = None
         if self._heat:
             kappa = tr.kappa(rho, T)
-            heat = (np.sqrt((2.0 * kB / dV) * kappa) * T) * z[self._stress_size:]
+            heat = (np.sqrt((2.0 * kB * scale * scale / dV) * kappa) * T) * z[self._stress_size:]
         return v, stress, heat
 
     def increment(self, y, z, dt):
@@ -102,11 +103,7 @@ class RandomFluxes:
         folded into its own (``model.rhs(y, random=(Σ, Q))``): the same as the drift and
         :meth:`tendency` apart, to round-off, with fewer transforms (none more for the
         reference, ``d(d+1)/2 + d`` forward and ``d + 1`` inverse for the integral model)."""
-        _, stress, heat = self.fluxes(y, z)
-        scale = 1.0 / math.sqrt(dt)
-        stress *= scale
-        if heat is not None:
-            heat *= scale
+        _, stress, heat = self.fluxes(y, z, scale=1.0 / math.sqrt(dt))
         return dt * self.model.rhs(y, random=(stress, heat))
 
     def tendency(self, y, z):
