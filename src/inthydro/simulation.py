@@ -29,7 +29,7 @@ class Simulation:
     ``dt = cfl / max(model.rates(y))`` recomputed every step.
 
     A deterministic integrator (``rk4``, ``ssp-rk3``) takes no ``noise``; a stochastic one
-    (``euler-maruyama``, ``rk3-stochastic``) needs it: a
+    (``euler-maruyama``, ``rk3-stochastic``, ``ornstein-uhlenbeck``) needs it: a
     :class:`~inthydro.stepping.StochasticEquation` whose drift is ``model.rhs``.  Each refuses
     the other kind of run: a deterministic scheme would drop the noise, and a stochastic one
     without noise is a deterministic scheme under another name (Euler–Maruyama's forward Euler
