@@ -21,6 +21,7 @@ pooled ``⟨z²⟩ = 1`` within 3 of its own sampling error — a 3σ test on ea
 would fail by chance, and a χ² alone would miss one bad mode among thousands.
 """
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -536,3 +537,47 @@ def test_equilibrium_start_with_the_exact_update_is_reproducible_and_restarts_ex
     assert main(["run", case, "--quiet", "--set", "fluctuations.start=thermal"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("inthydro: error: fluctuations.start='thermal'") and "\n" not in err, err
+
+
+def test_the_exact_update_warns_far_from_uniform_and_the_equilibrium_start_is_checked(tmp_path, capsys):
+    """A state far from its uniform mean (a Kelvin–Helmholtz shear layer at Mach ~0.8) runs under
+    the exact update with a one-line warning that the nonlinear terms are dropped; a small
+    perturbation runs without one; an equilibrium start whose sample is non-physical (k_B far too
+    large for the cell) is refused before anything is written, naming k_B."""
+    from inthydro.cli import main
+
+    case = Path(__file__).resolve().parent.parent / "cases" / "equilibrium_fluctuations_2d.toml"
+    out = tmp_path / "kh.nc"
+    assert main(["run", str(case), "--quiet", "--out", str(out), "--set", "time.t_end=1.0",
+                 "--set", "initial.type=kelvin_helmholtz"]) == 0
+    err = capsys.readouterr().err
+    assert "integrator='ornstein-uhlenbeck': the state is far from its uniform mean" in err
+    assert main(["run", str(case), "--quiet", "--out", str(tmp_path / "eq.nc"),
+                 "--set", "time.t_end=1.0"]) == 0
+    assert "far from its uniform mean" not in capsys.readouterr().err
+    bad = tmp_path / "bad.nc"
+    assert main(["run", str(case), "--quiet", "--out", str(bad),
+                 "--set", "fluctuations.boltzmann=1.0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fluctuations.boltzmann=1.0: the equilibrium start is non-physical" in err[0]
+    assert not bad.exists()
+
+
+def test_structure_warns_on_a_failed_run_and_refuses_nyquist_modes(tmp_path, capsys):
+    """`inthydro structure` of a run that failed says so; a Nyquist mode (either sign) is refused."""
+    import netCDF4
+    from inthydro.cli import main
+
+    case = Path(__file__).resolve().parent.parent / "cases" / "equilibrium_fluctuations_2d.toml"
+    run = tmp_path / "run.nc"
+    assert main(["run", str(case), "--quiet", "--out", str(run), "--set", "time.t_end=5.0"]) == 0
+    for label in ("6,0", "-6,0", "1,-6"):
+        assert main(["structure", str(run), "--dynamic", f"--mode={label}", "--out",
+                     str(tmp_path / "d.nc"), "--overwrite", "--quiet"]) == 2
+        assert "is the Nyquist mode of N_" in capsys.readouterr().err
+    assert main(["structure", str(run), "--out", str(tmp_path / "s.nc"), "--quiet"]) == 0
+    assert "status" not in capsys.readouterr().err
+    with netCDF4.Dataset(run, "a") as ds:
+        ds.setncattr("status", "failed: t=4, step 8: non-physical state")
+    assert main(["structure", str(run), "--out", str(tmp_path / "s2.nc"), "--quiet"]) == 0
+    assert "the run's status is 'failed: t=4" in capsys.readouterr().err

@@ -284,7 +284,8 @@ def test_dynamic_refuses_non_uniform_frames_and_bad_modes(rng):
     t[5:] += 0.01
     with pytest.raises(ValueError, match="not uniformly spaced"):
         dynamic_structure(ds.assign_coords(time=t))
-    for bad, match in (([(0, 0)],  "k = 0"), ([(4, 0)], "outside"), ([(1,)], "2 integers")):
+    for bad, match in (([(0, 0)],  "k = 0"), ([(4, 0)], "Nyquist"), ([(-4, 1)], "Nyquist"),
+                       ([(5, 0)], "outside"), ([(1,)], "2 integers")):
         with pytest.raises(ValueError, match=match):
             dynamic_structure(ds, k=bad)
     with pytest.raises(ValueError, match="window='nope'"):

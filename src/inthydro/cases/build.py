@@ -166,6 +166,12 @@ def build(case):
                          "only")
     if noise is not None and case["fluctuations"]["start"] == "equilibrium":
         state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng)
+        bad = model.bad_state(state)
+        if bad is not None:
+            raise ValueError(f"fluctuations.boltzmann={noise.fluxes.boltzmann!r}: the equilibrium "
+                             f"start is non-physical, {bad[0]} at "
+                             f"{model.grid.describe_point(bad[1])}: the fluctuations of a cell of "
+                             f"volume {grid.cell_volume:.4g} are too large for this k_B")
     with _section("time"):
         simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
     check_steps(case, simulation.dt_limit(state))

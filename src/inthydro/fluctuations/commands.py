@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 from .._checks import distinct_outputs, figure_path, require_extension
 
@@ -28,6 +29,14 @@ def _mode(text):
         raise ValueError(f"mode={text!r}: expected integers m_x,m_y[,m_z]") from None
 
 
+def _run_status(path):
+    """The ``status`` a run's file records (None for a file without one)."""
+    import netCDF4
+
+    with netCDF4.Dataset(path) as ds:
+        return getattr(ds, "status", None)
+
+
 def _cmd_structure(args):
     from .plot import plot_structure
     from .structure import dynamic_structure, static_structure
@@ -49,6 +58,10 @@ def _cmd_structure(args):
         if args.mode or args.segment is not None:
             raise ValueError("mode/segment: only with --dynamic")
         S = static_structure(args.file, fields, args.discard, per_mode=not args.shells_only)
+    status = _run_status(args.file)
+    if status and status != "completed":
+        warnings.warn(f"file={str(args.file)!r}: the run's status is {status!r}; its last "
+                      "frames may not be a fluid in equilibrium", UserWarning, stacklevel=2)
     S.attrs["source_file"] = str(args.file)
     S.to_netcdf(args.out)
     if args.plot:
@@ -71,7 +84,8 @@ def register(add):
     p.add_argument("--fields", metavar="LIST",
                    help="comma-separated fields (default: those of rho, vx, vy, vz, T present)")
     p.add_argument("--mode", action="append", default=[], metavar="MX,MY[,MZ]",
-                   help="--dynamic: a mode by its integer labels (repeatable; default: |k| shells)")
+                   help="--dynamic: a mode by its integer labels (repeatable; default: |k| shells); "
+                        "a negative first label needs the = form, --mode=-1,2")
     p.add_argument("--window", default="hann", help="--dynamic: the window (scipy's names)")
     p.add_argument("--segment", type=int, metavar="FRAMES",
                    help="--dynamic: frames per segment (default: a quarter of them)")

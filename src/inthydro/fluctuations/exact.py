@@ -19,12 +19,18 @@ run are samples of the linear theory's process at the frame times, whatever the 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from scipy.linalg import expm
 
 from .modes import LinearFluctuations
 from .noise import RandomFluxes
+
+
+#: the largest relative departure from the uniform mean (|δρ/ρ0|, |δT/T0|, |v|/c) at which the
+#: exact update runs without a warning that it drops every nonlinear term
+FAR_FROM_UNIFORM = 0.1
 
 
 def mean_state(model, y):
@@ -67,6 +73,14 @@ def ornstein_uhlenbeck(equation, dt):
             raise ValueError(f"integrator='ornstein-uhlenbeck': the mean velocity "
                              f"{np.array2string(v0, precision=6)} is not 0; the exact update "
                              "linearizes about a fluid at rest")
+        rho, v, T = model.primitives(y)
+        far = max(float(np.max(np.abs(rho / rho0 - 1.0))), float(np.max(np.abs(T / T0 - 1.0))),
+                  float(np.max(np.sqrt(np.sum(v * v, axis=0)))) / c)
+        if far > FAR_FROM_UNIFORM:
+            warnings.warn(f"integrator='ornstein-uhlenbeck': the state is far from its uniform "
+                          f"mean (largest |δρ/ρ0|, |δT/T0|, |v|/c = {far:.3g}); the exact update "
+                          "evolves the linearized equations, without advection or any other "
+                          "nonlinear term", UserWarning, stacklevel=2)
         modes = LinearFluctuations(model, fluxes.boltzmann, rho0, T0)
         J = modes.jacobian
         drift = modes.drift_conserved()

@@ -367,7 +367,10 @@ def _modes(k, frames):
         if all(v == 0 for v in m):
             raise ValueError(f"k={item!r}: the k = 0 mode has no fluctuation (the mean)")
         for v, n, ax in zip(m, frames.shape, frames.axes):
-            low, high = -(n // 2), (n - 1) // 2
+            low, high = -((n - 1) // 2), (n - 1) // 2
+            if n % 2 == 0 and abs(v) == n // 2:
+                raise ValueError(f"k={item!r}: m_{ax}={v} is the Nyquist mode of N_{ax}={n}, "
+                                 "which no model evolves (docs/theory.md §5)")
             if not low <= v <= high:
                 raise ValueError(f"k={item!r}: m_{ax}={v} outside {low}..{high} for N_{ax}={n}")
         out.append(m)
