@@ -442,7 +442,8 @@ def test_the_update_conserves_the_totals_and_leaves_the_frozen_modes(name, fluid
     board = 1e-4 * (-1.0) ** x
     y0[1] += board                                     # momentum on the x Nyquist mode
     sim = _simulation(model, 1.0, seed=2)
-    y, steps = sim.advance(y0, 0.0, 20.0)
+    with pytest.warns(UserWarning, match="far from its uniform mean"):   # k_B = 1e-3 on 16²
+        y, steps = sim.advance(y0, 0.0, 20.0)
     assert steps == 20
     scale = model.totals(np.abs(y0))
     assert np.all(np.abs(model.totals(y) - model.totals(y0)) <= 1e-14 * scale.max())
