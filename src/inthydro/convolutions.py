@@ -51,9 +51,8 @@ class Convolutions:
         self.smoothing = ker.fhat(g.kmag, g.ndim) * mask
         #: ``−Λ(|k|)``, the Morris weight's smoothed Laplacian
         self.laplacian = -morris_symbol(ker, g.kmag, g.ndim) * mask
-        ks = g.broadcast(g.derivative_wavenumbers())
         #: ``i k_a``, shape ``(ndim, *spectral_shape)``
-        self.gradient = 1j * np.stack([np.broadcast_to(k, g.spectral_shape) * mask for k in ks])
+        self.gradient = g.gradient_multiplier(interpolant.dealias)
 
     @property
     def max_wavenumber(self):

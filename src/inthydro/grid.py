@@ -142,6 +142,14 @@ class Grid:
             ks.append(k)
         return tuple(ks)
 
+    def gradient_multiplier(self, dealias=False):
+        """``i k_a`` of the spectral first derivative on the half spectrum, ``(ndim,
+        *spectral_shape)`` complex: :attr:`derivative_wavenumbers` (0 at the Nyquist entry of an
+        even axis), times :attr:`dealias_mask` when ``dealias``."""
+        mask = self.dealias_mask if dealias else 1.0
+        ks = self.broadcast(self.derivative_wavenumbers())
+        return 1j * np.stack([np.broadcast_to(k, self.spectral_shape) * mask for k in ks])
+
     def broadcast(self, vectors_1d):
         """Reshape one 1D array per axis so that they broadcast over the (spectral or
         physical) grid."""

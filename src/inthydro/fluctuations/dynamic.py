@@ -30,7 +30,6 @@ has the ⅔ trace in every d (docs/theory.md §13), so the longitudinal viscosit
 """
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
@@ -41,14 +40,9 @@ from scipy.linalg import expm
 
 def drift_at(modes, wavevectors):
     """``L`` of ``modes`` (a :class:`~inthydro.fluctuations.modes.LinearFluctuations`) at
-    effective wavevectors ``wavevectors`` ``(d, ...)`` of one's choosing: ``(..., n, n)``."""
-    m = np.asarray(wavevectors, dtype=float)
-    if m.shape[:1] != (modes.model.ndim,):
-        raise ValueError(f"wavevectors shape {m.shape}: the first axis must have the model's "
-                         f"{modes.model.ndim} components")
-    at = copy.copy(modes)
-    at.wavevectors = m
-    return at.drift()
+    effective wavevectors ``wavevectors`` ``(d, ...)`` of one's choosing: ``(..., n, n)``
+    (:meth:`~inthydro.fluctuations.modes.LinearFluctuations.drift`)."""
+    return modes.drift(wavevectors)
 
 
 def autocorrelation(drift, covariance, lags):

@@ -88,11 +88,18 @@ class LinearFluctuations:
         return (f"LinearFluctuations({self.model!r}, boltzmann={self.boltzmann!r}, "
                 f"rho0={self.rho0!r}, T0={self.T0!r})")
 
-    def drift(self):
+    def drift(self, wavevectors=None):
         """``L(k)`` for every wavevector of the half spectrum: ``(*spectral_shape, n, n)``
-        complex (zero where the model evolves nothing)."""
+        complex (zero where the model evolves nothing); or, given effective ``wavevectors``
+        ``(d, ...)`` of one's choosing, ``L`` at those: ``(..., n, n)``."""
         d, n, rho0, T0 = self.model.ndim, self.size, self.rho0, self.T0
-        m = np.moveaxis(self.wavevectors, 0, -1)                     # (..., d)
+        if wavevectors is None:
+            wavevectors = self.wavevectors
+        wavevectors = np.asarray(wavevectors, dtype=float)
+        if wavevectors.shape[:1] != (d,):
+            raise ValueError(f"wavevectors shape {wavevectors.shape}: the first axis must have "
+                             f"the model's {d} components")
+        m = np.moveaxis(wavevectors, 0, -1)                          # (..., d)
         m2 = np.sum(m * m, axis=-1)
         L = np.zeros(m.shape[:-1] + (n, n), dtype=complex)
         v = slice(1, d + 1)

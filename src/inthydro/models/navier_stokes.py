@@ -59,10 +59,7 @@ class NavierStokesModel(FluidModel):
         self.transport = transport
         self.transforms = transforms
         self.dealias = bool(dealias)
-        ik = [1j * k for k in grid.broadcast(grid.derivative_wavenumbers())]
-        ik = np.stack([np.broadcast_to(k, grid.spectral_shape) for k in ik])
-        if self.dealias:
-            ik = ik * grid.dealias_mask
+        ik = grid.gradient_multiplier(self.dealias)
         self._ik = ik
         #: the wavevector ``k`` of the spectral derivative, 0 at the Nyquist entry of an even
         #: axis (and outside the 2/3 band when dealiased): ``(d, *spectral_shape)``
