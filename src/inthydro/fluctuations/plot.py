@@ -63,6 +63,10 @@ def plot_structure(S, out, expected=None, overwrite=False):
         ax.set_visible(False)
     fig.suptitle(f"static structure factors, {S.attrs['frames']} frames, t = "
                  f"{S.attrs['time_first']:.4g} to {S.attrs['time_last']:.4g}", fontsize=9)
+    return _save(fig, out, plt)
+
+
+def _save(fig, out, plt):
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
@@ -91,7 +95,4 @@ def _dynamic(S, out, plt):
     ax.legend(fontsize=6, ncol=2)
     ax.set_title(f"dynamic structure factor of {f}: {S.attrs['segments']} {S.attrs['window']} "
                  f"segments of {S.attrs['segment']} frames", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out, plt)
