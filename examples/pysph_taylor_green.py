@@ -25,8 +25,8 @@ the limits of docs/theory.md §14):
 =====================================================  ============================================
 PySPH equation (group)                                 the term of the limit
 =====================================================  ============================================
-``IsothermalEOS(rho0=1, c0=10, p0=0)`` (group 1):      ``p = P(ρ_SPH) = c0² (ρ − ρ0)``, the case's
-  ``p_i = c0² (ρ_i − ρ0)``                             ``fluid.eos = "linear"``
+``IsothermalEOS(rho0=1, c0=10, p0=0)`` (group 1,      ``p = P(ρ_SPH) = c0² (ρ − ρ0)``, the case's
+  ``real=False``): ``p_i = c0² (ρ_i − ρ0)``            ``fluid.eos = "linear"``
 ``ContinuityEquation`` (basic_equations, group 2):     continuity density,
   ``dρ_i/dt = Σ_j m_j v_ij·∇_i W_ij``                  ``∂t ρ = −v·∇ρ + v·I[σ] − I·j``
 ``MomentumEquation(alpha=0, beta=0)`` (wc.basic):      symmetric pressure (Eq. 50, α = 2, β = 0),
@@ -41,7 +41,11 @@ PySPH equation (group)                                 the term of the limit
                                                        x, v and ρ at the fixed dt
 =====================================================  ============================================
 
-and the particles' masses, fixed, move with them: ``σ = m n`` obeys exact continuity, the
+The equation of state runs on the periodic ghosts too (``real=False``): PySPH copies the ghosts'
+ρ and p from their particles when it updates the domain, before the stage's pressure is computed,
+so with ``real=True`` the ghosts carry the pressure of the previous stage — an error of order dt
+in every pair across the box's edge, which set a floor of 3.8e-4 at Δp = h/2 here (1.4e-4 without
+it).  The particles' masses, fixed, move with them: ``σ = m n`` obeys exact continuity, the
 limit's ``∂t σ = −∇·j``.  ``MorrisViscosity`` is Morris's formula with a constant μ, written here
 because PySPH's ``LaminarViscosity`` is another pair form (``4ν/(ρ_i + ρ_j)`` for
 ``(μ_i + μ_j)/(ρ_i ρ_j)``), whose limit is not §14's; it takes Morris's regularization η = 0, as
@@ -148,7 +152,7 @@ def equations():
     from pysph.sph.wc.basic import MomentumEquation
 
     return [
-        Group(equations=[IsothermalEOS("fluid", None, rho0=RHO0, c0=C0, p0=0.0)]),
+        Group(equations=[IsothermalEOS("fluid", None, rho0=RHO0, c0=C0, p0=0.0)], real=False),
         Group(equations=[
             ContinuityEquation("fluid", ["fluid"]),
             MomentumEquation("fluid", ["fluid"], c0=C0, alpha=0.0, beta=0.0),

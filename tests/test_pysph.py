@@ -42,11 +42,11 @@ def test_particle_error_falls_at_fixed_h(table):
     assert [r["h_over_spacing"] for r in rows] == pytest.approx([1.0, 1.5, 2.0])
     errors = [r["error_limit"] for r in rows]
     assert errors[0] > errors[1] > errors[2]
-    # the measured order, each interval and overall (7.97 and 7.26, 7.68 overall)
+    # the measured order, each interval and overall (8.13 and 10.46, 9.10 overall)
     assert min(table["orders"]) > 6.0
     assert table["order"] > 6.0
-    # at Δp = h/2 the particle error is a tenth of the smoothing error
-    assert errors[-1] < 0.1 * rows[-1]["limit_ns"]
+    # at Δp = h/2 the particle error is a thirtieth of the smoothing error
+    assert errors[-1] < rows[-1]["limit_ns"] / 30
 
 
 def test_error_against_navier_stokes_levels_off_at_the_smoothing_error(table):
@@ -60,19 +60,43 @@ def test_error_against_navier_stokes_levels_off_at_the_smoothing_error(table):
     # navier-stokes at each particle set is its grid rms, 4.63e-3 (docs/results.md, SPH forms)
     for r in rows:
         assert r["limit_ns"] == pytest.approx(4.63e-3, rel=3e-3)
-    # the total error approaches it: within 5% at h/2, from 17 times it at Δp = h
-    assert rows[0]["error_ns"] > 10 * rows[0]["limit_ns"]
-    assert rows[-1]["error_ns"] == pytest.approx(rows[-1]["limit_ns"], rel=0.05)
+    # the total error approaches it: within 2% at h/2, from 17 times it at Δp = h
+    assert rows[0]["error_ns"] > 17 * rows[0]["limit_ns"]
+    assert rows[-1]["error_ns"] == pytest.approx(rows[-1]["limit_ns"], rel=0.02)
+
+
+NUMBER = re.compile(r"-?\d+\.\d+(?:e[-+]\d+)?")
+
+
+def _agree(printed, value):
+    """``printed`` is ``value`` to its last digit (within 0.6 of a unit there: a rounding that
+    another machine's last bits could flip still passes, any other difference fails)."""
+    mantissa, _, exponent = printed.partition("e")
+    digits = len(mantissa.split(".")[1])
+    unit = 10.0 ** (int(exponent or 0) - digits)
+    return abs(float(printed) - value) <= 0.6 * unit
 
 
 def test_docs_table_is_this_table(table):
-    """docs/particles.md prints the table that format_table writes, number by number."""
+    """docs/particles.md prints the table that format_table writes, number by number, and its
+    prose the table's numbers."""
     text = (REPO / "docs" / "particles.md").read_text()
     printed = _example().format_table(table)
-    assert printed in text, printed
-    # and the prose's numbers are the table's
-    prose = re.search(r"<!-- pysph-numbers -->(.*?)<!-- /pysph-numbers -->", text, re.S)[1]
+    header = printed.splitlines()[0]
+    start = text.index(header)
+    docs = text[start:text.index("```", start)].strip()
     rows = table["rows"]
+    values = ([[table["h"], table["t_end"]], []]
+              + [[r["spacing"], r["h_over_spacing"], r["dt"], r["error_limit"], r["error_ns"],
+                  r["limit_ns"]] for r in rows]
+              + [table["orders"] + [table["order"]]])
+    assert len(docs.splitlines()) == len(printed.splitlines()) == len(values)
+    for got, want, raw in zip(docs.splitlines(), printed.splitlines(), values):
+        assert NUMBER.sub("#", got) == NUMBER.sub("#", want), (got, want)
+        shown = NUMBER.findall(got)
+        assert len(shown) == len(raw) and all(map(_agree, shown, raw)), (got, raw)
+    prose = re.search(r"<!-- pysph-numbers -->(.*?)<!-- /pysph-numbers -->", text, re.S)[1]
+    shown = NUMBER.findall(prose)
     for value in (rows[0]["error_limit"], rows[1]["error_limit"], rows[2]["error_limit"],
                   rows[2]["error_ns"], rows[2]["limit_ns"], table["order"]):
-        assert (f"{value:.2e}" if value < 1 else f"{value:.2f}") in prose, value
+        assert any(_agree(a, value) for a in shown), value
