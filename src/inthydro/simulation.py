@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 
-from .stepping import STOCHASTIC_STEPPERS, cfl_timestep, next_step, stepper_named
+from .stepping import (EXPONENTIAL_STEPPERS, STOCHASTIC_STEPPERS, cfl_timestep, next_step,
+                       stepper_named)
 
 
 class RunFailure(RuntimeError):
@@ -33,7 +34,14 @@ class Simulation:
     :class:`~inthydro.stepping.StochasticEquation` whose drift is ``model.rhs``.  Each refuses
     the other kind of run: a deterministic scheme would drop the noise, and a stochastic one
     without noise is a deterministic scheme under another name (Euler–Maruyama's forward Euler
-    is unstable for sound)."""
+    is unstable for sound).
+
+    An exponential integrator (``etdrk4``, ``if-rk4``) steps a
+    :class:`~inthydro.exponential.SplitEquation` of the model: the linear part about the mean
+    state exact, so its ``cfl`` step comes from the rates of the rest alone
+    (:meth:`~inthydro.exponential.SplitEquation.rates`: advection less the mean flow, departures
+    of c, ν, χ from the mean state's), rounded down to the ladder
+    :func:`~inthydro.exponential.ladder` so that a run's steps repeat."""
 
     def __init__(self, model, integrator="rk4", dt=None, cfl=None, noise=None):
         self._make_step = stepper_named(integrator)
@@ -48,7 +56,13 @@ class Simulation:
                              "integrate fluctuations; use one of "
                              f"{', '.join(STOCHASTIC_STEPPERS)}")
         self.noise = noise
-        self._equation = noise if stochastic else model.rhs
+        self.exponential = integrator in EXPONENTIAL_STEPPERS
+        if self.exponential:
+            from .exponential import SplitEquation
+
+            self._equation = SplitEquation(model)
+        else:
+            self._equation = noise if stochastic else model.rhs
         self.model = model
         self.integrator = integrator
         self.dt = dt
@@ -59,6 +73,10 @@ class Simulation:
         """The step size allowed at state ``y``."""
         if self.dt is not None:
             return self.dt
+        if self.exponential:
+            from .exponential import ladder
+
+            return ladder(cfl_timestep(self._equation.rates(y), self.cfl))
         return cfl_timestep(self.model.rates(y), self.cfl)
 
     def _stepper(self, h):

@@ -136,19 +136,41 @@ def ornstein_uhlenbeck(equation, dt):
     return exact(equation, dt)
 
 
+def etdrk4(equation, dt):
+    """ETDRK4 (Cox & Matthews 2002) for a :class:`~inthydro.exponential.SplitEquation`: the
+    linear part about the mean state exact (:func:`inthydro.exponential.etdrk4`)."""
+    from .exponential import etdrk4 as stepper
+
+    return stepper(equation, dt)
+
+
+def integrating_factor_rk4(equation, dt):
+    """Lawson's integrating-factor RK4 (1967) for a :class:`~inthydro.exponential.SplitEquation`
+    (:func:`inthydro.exponential.integrating_factor_rk4`)."""
+    from .exponential import integrating_factor_rk4 as stepper
+
+    return stepper(equation, dt)
+
+
 STEPPERS = {"rk4": classic_rk4, "ssp-rk3": ssp_rk3}
+#: steppers of a :class:`~inthydro.exponential.SplitEquation` (the linear part about the mean
+#: state exact, docs/theory.md §15): ``(equation, dt) -> step``
+EXPONENTIAL_STEPPERS = {"etdrk4": etdrk4, "if-rk4": integrating_factor_rk4}
 #: steppers of a :class:`StochasticEquation` (a fluctuating run): ``(equation, dt) -> step``
 STOCHASTIC_STEPPERS = {"euler-maruyama": euler_maruyama, "rk3-stochastic": rk3_stochastic,
                        "ornstein-uhlenbeck": ornstein_uhlenbeck}
-INTEGRATORS = (*STEPPERS, *STOCHASTIC_STEPPERS)
+INTEGRATORS = (*STEPPERS, *EXPONENTIAL_STEPPERS, *STOCHASTIC_STEPPERS)
 
 
 def stepper_named(name):
     """The stepper factory called ``name``: ``rk4`` or ``ssp-rk3``, ``(rhs, dt) -> step``;
-    ``euler-maruyama`` or ``rk3-stochastic``, ``(equation, dt) -> step``
-    (:data:`STOCHASTIC_STEPPERS`)."""
+    ``etdrk4`` or ``if-rk4``, ``(equation, dt) -> step`` for a split equation
+    (:data:`EXPONENTIAL_STEPPERS`); ``euler-maruyama`` or ``rk3-stochastic``,
+    ``(equation, dt) -> step`` (:data:`STOCHASTIC_STEPPERS`)."""
     if name in STEPPERS:
         return STEPPERS[name]
+    if name in EXPONENTIAL_STEPPERS:
+        return EXPONENTIAL_STEPPERS[name]
     if name in STOCHASTIC_STEPPERS:
         return STOCHASTIC_STEPPERS[name]
     raise ValueError(f"integrator={name!r}: must be one of {', '.join(INTEGRATORS)}")
