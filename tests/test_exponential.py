@@ -225,3 +225,21 @@ def test_ladder_rounds_down_by_at_most_an_eighth_octave():
         assert limit * 2 ** (-1 / 8) < ladder(limit) <= limit
         assert math.log2(ladder(limit)) * 8 == pytest.approx(round(math.log2(ladder(limit)) * 8),
                                                              abs=1e-9)
+
+
+def test_a_cli_run_with_etdrk4_restarts_and_agrees_with_an_uninterrupted_one(tmp_path):
+    from test_restart import _assert_same_run, _run as run
+
+    etd = ["--set", "time.integrator=etdrk4"]
+    whole, part = tmp_path / "whole.nc", tmp_path / "part.nc"
+    assert run("--out", str(whole), "--set", "time.t_end=0.8", *etd) == 0
+    assert run("--out", str(part), "--set", "time.t_end=0.4", *etd) == 0
+    assert run("--restart", str(part), "--set", "time.t_end=0.8", *etd) == 0
+    _assert_same_run(whole, part)
+    assert run("--restart", str(part), "--set", "time.t_end=1.2") == 2   # the integrator is kept
+
+
+def test_an_exponential_integrator_refuses_fluctuations():
+    grid = Grid((8, 8), (1.0, 1.0))
+    with pytest.raises(ValueError, match="^integrator='etdrk4': a deterministic integrator cannot"):
+        Simulation(_model("navier-stokes", grid), "etdrk4", cfl=0.5, noise=object())
