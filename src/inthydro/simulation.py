@@ -81,6 +81,12 @@ class Simulation:
 
     def _stepper(self, h):
         step = self._steps.get(h)
+        if step is None and self.exponential:
+            # a landing step within round-off of a made one reuses its coefficients (making them
+            # costs more than a step); the difference, below 1e-12 h, is round-off of the step
+            for made, made_step in self._steps.items():
+                if abs(made - h) <= 1e-12 * made:
+                    return made_step
         if step is None:
             if len(self._steps) > 8:  # adaptive steps rarely repeat: keep only a few
                 self._steps.clear()
