@@ -27,6 +27,77 @@ _THETA = 0.5
 _TERMS = 16
 
 
+def _products(A, B, out=None, tmp=None):
+    """``A @ B`` per mode for stacks in component-major layout, ``(n, p, M) @ (p, q, M)``:
+    broadcast multiply-adds over the modes (numpy's matmul on a stack of 3×3 matrices spends
+    about a microsecond a matrix in its loop; this, ten nanoseconds)."""
+    n, p, q = A.shape[0], A.shape[1], B.shape[1]
+    if out is None:
+        out = np.empty((n, q) + A.shape[2:], dtype=np.result_type(A, B))
+    if tmp is None and p > 1:
+        tmp = np.empty(A.shape[2:], dtype=out.dtype)
+    for i in range(n):
+        for j in range(q):
+            np.multiply(A[i, 0], B[0, j], out=out[i, j])
+            for k in range(1, p):
+                np.multiply(A[i, k], B[k, j], out=tmp)
+                out[i, j] += tmp
+    return out
+
+
+def _add_identity(X, scale):
+    for i in range(X.shape[0]):
+        X[i, i] += scale
+    return X
+
+
+def _phi_stack(A, order):
+    """:func:`phi_functions` of a stack ``A`` in component-major layout ``(n, n, M)``; returns
+    a list of ``order + 1`` arrays of that layout."""
+    n, M = A.shape[0], A.shape[2]
+    norm = np.abs(A).sum(axis=0).max(axis=0)
+    with np.errstate(divide="ignore"):
+        s = np.ceil(np.log2(norm / _THETA))
+    s = np.where(norm > _THETA, s, 0).astype(int)
+    # sorted by their number of doublings, the matrices that still double form a suffix
+    index = np.argsort(s, kind="stable")
+    s = s[index]
+    X = A[:, :, index] * np.ldexp(1.0, -s)
+    tmp = np.empty(M, dtype=complex)
+    top = _add_identity(np.zeros((n, n, M), dtype=complex), 1.0)
+    for j in range(_TERMS, 0, -1):
+        top = _products(X, top, tmp=tmp)
+        top *= 1.0 / (order + j)
+        _add_identity(top, 1.0)
+    phis = [None] * (order + 1)
+    phis[order] = top / math.factorial(order)
+    for k in range(order - 1, -1, -1):
+        phis[k] = _add_identity(_products(X, phis[k + 1], tmp=tmp), 1.0 / math.factorial(k))
+    for i in range(int(s[-1]) if M else 0):
+        a = int(np.searchsorted(s, i, side="right"))          # s > i from here on
+        part = [p[:, :, a:] for p in phis]
+        for p, new in zip(part, _doubled(part, tmp[a:])):
+            p[...] = new
+    out = []
+    for p in phis:
+        back = np.empty_like(p)
+        back[:, :, index] = p
+        out.append(back)
+    return out
+
+
+def _doubled(phis, tmp=None):
+    """``φ_k(2X)`` from ``φ_0(X), …, φ_order(X)`` (component-major stacks):
+    ``φ_0(2X) = φ_0(X)²``, ``φ_k(2X) = 2^{−k} [φ_0(X) φ_k(X) + Σ_{j=1}^{k} φ_j(X)/(k−j)!]``."""
+    doubled = [_products(phis[0], phis[0], tmp=tmp)]
+    for k in range(1, len(phis)):
+        total = _products(phis[0], phis[k], tmp=tmp)
+        for j in range(1, k + 1):
+            total += phis[j] * (1.0 / math.factorial(k - j))
+        doubled.append(total * 0.5 ** k)
+    return doubled
+
+
 def phi_functions(A, order):
     """``(φ_0(A), …, φ_order(A))`` of each matrix of the stack ``A`` ``(..., n, n)``, with
     ``φ_0(z) = e^z``, ``φ_{k+1}(z) = (φ_k(z) − 1/k!)/z`` (entire functions; ``φ_k(0) = 1/k!``).
@@ -36,37 +107,86 @@ def phi_functions(A, order):
     the lower ones by ``φ_k = 1/k! + X φ_{k+1}``, then ``s`` doublings
     ``φ_k(2X) = 2^{−k} [φ_0(X) φ_k(X) + Σ_{j=1}^{k} φ_j(X)/(k−j)!]`` — no cancellation near
     ``z = 0``, none for confluent or defective eigenvalues, and no overflow for strongly damped
-    ones.  Each matrix gets its own ``s``."""
+    ones.  Each matrix gets its own ``s``: sorted by it, each doubling runs on the matrices that
+    still need it, with the products as broadcast multiply-adds over the stack."""
     A = np.asarray(A, dtype=complex)
-    n = A.shape[-1]
-    eye = np.eye(n, dtype=complex)
-    norm = np.abs(A).sum(axis=-2).max(axis=-1)
-    with np.errstate(divide="ignore"):
-        s = np.ceil(np.log2(norm / _THETA))
-    s = np.where(norm > _THETA, s, 0).astype(int)
-    X = A * np.ldexp(1.0, -s)[..., None, None]
-    top = np.broadcast_to(eye, A.shape).copy()
-    for j in range(_TERMS, 0, -1):
-        top = eye + (X @ top) / (order + j)
-    phis = [None] * (order + 1)
-    phis[order] = top / math.factorial(order)
-    for k in range(order - 1, -1, -1):
-        phis[k] = eye / math.factorial(k) + X @ phis[k + 1]
-    for i in range(int(s.max()) if s.size else 0):
-        active = (s > i)[..., None, None]
-        doubled = [phis[0] @ phis[0]]
-        for k in range(1, order + 1):
-            total = phis[0] @ phis[k]
-            for j in range(1, k + 1):
-                total = total + phis[j] / math.factorial(k - j)
-            doubled.append(total / 2.0 ** k)
-        phis = [np.where(active, new, old) for new, old in zip(doubled, phis)]
-    return tuple(phis)
+    lead, n = A.shape[:-2], A.shape[-1]
+    flat = np.moveaxis(A.reshape((-1, n, n)), 0, -1)
+    return tuple(np.moveaxis(p, -1, 0).reshape(lead + (n, n)) for p in _phi_stack(flat, order))
+
+
+class ModeOperator:
+    """A function ``f(L)`` of the linear part in the mode basis of a
+    :class:`MeanStateLinearization`: ``block`` ``(r, r, *spectral_shape)`` on the longitudinal
+    amplitudes ``(δρ, m̂·δv, δT)`` and ``scalar`` ``(*spectral_shape)`` on each transverse
+    one — ``r² + 1`` complex numbers per mode, for any d."""
+
+    def __init__(self, block, scalar):
+        self.block = block
+        self.scalar = scalar
+
+    @property
+    def nbytes(self):
+        return self.block.nbytes + self.scalar.nbytes
+
+    def apply(self, z, out, tmp, mode="set"):
+        """``out (=, +=, −=) f(L) z`` for mode amplitudes ``z`` ``(n, *spectral_shape)`` (not
+        ``out``), with ``tmp`` one complex field of scratch: plain broadcast products."""
+        B, r = self.block, self.block.shape[0]
+        for i in range(r):
+            for k in range(r):
+                if k == 0 and mode == "set":
+                    np.multiply(B[i, 0], z[0], out=out[i])
+                    continue
+                np.multiply(B[i, k], z[k], out=tmp)
+                (np.subtract if mode == "sub" else np.add)(out[i], tmp, out=out[i])
+        for q in range(r, z.shape[0]):
+            if mode == "set":
+                np.multiply(self.scalar, z[q], out=out[q])
+            else:
+                np.multiply(self.scalar, z[q], out=tmp)
+                (np.subtract if mode == "sub" else np.add)(out[q], tmp, out=out[q])
+        return out
+
+
+class _ChangeOfBasis:
+    """``z = P⁻¹ ŷ`` and ``ŷ = P z`` with per-mode real matrices stored by entry: an entry zero
+    on every mode is skipped, one equal on every mode is a number, the rest real arrays."""
+
+    def __init__(self, matrix):
+        n = matrix.shape[-1]
+        self.rows = []
+        for a in range(n):
+            row = []
+            for b in range(n):
+                entry = matrix[..., a, b]
+                first = float(entry.flat[0])
+                if np.all(entry == first):
+                    if first != 0.0:
+                        row.append((b, first))
+                else:
+                    row.append((b, np.ascontiguousarray(entry)))
+            self.rows.append(row)
+        self.nbytes = sum(c.nbytes for row in self.rows for _, c in row if not np.isscalar(c))
+
+    def __call__(self, src, out, tmp):
+        """``out = P src`` (``src``, ``out`` ``(n, *spectral_shape)`` complex, distinct; ``tmp``
+        one complex field of scratch)."""
+        for a, row in enumerate(self.rows):
+            if not row:
+                out[a] = 0.0
+            for i, (b, c) in enumerate(row):
+                if i == 0:
+                    np.multiply(src[b], c, out=out[a])
+                else:
+                    np.multiply(src[b], c, out=tmp)
+                    out[a] += tmp
+        return out
 
 
 class MeanStateLinearization:
     """The linear operator ``L`` of ``model`` about the uniform state ``(rho0, v0, T0)``, per
-    wavevector of the half spectrum, and the matrix functions of it that a step needs.
+    wavevector of the half spectrum, and the functions of it that a step needs.
 
     In primitive amplitudes ``x = (δρ, δv, δT)`` (``(δρ, δv)`` isothermal), with ``m̂ = m/|m|``,
     ``L_x = B M Bᵀ + λ_⊥ (1 − m̂ m̂ᵀ)_v − i (m·v0) 1``: ``M`` the longitudinal block of
@@ -75,75 +195,174 @@ class MeanStateLinearization:
     primitive equations are those at rest plus the advection ``v0·∇`` (Galilean invariance of
     the linear terms, in both models), so the mean flow is exact too.  On the conserved
     amplitudes ``L = J L_x J⁻¹`` with ``J = ∂(ρ, j[, e])/∂(ρ, v[, T])`` at ``(ρ0, v0, T0)``.
-    A function ``f(L) = J [B f(M − i m·v0) Bᵀ + f(λ_⊥ − i m·v0) (1 − m̂ m̂ᵀ)_v] J⁻¹`` needs the
-    functions of a 3×3 (2×2) matrix and a number per mode only.  The modes the model does not
-    evolve (``m = 0``: ``k = 0``, removed Nyquist and dealiased modes) have ``L = 0`` and
-    ``f(L) = f(0) 1`` exactly, so the totals move only by what ``N`` moves them: round-off."""
+
+    The steppers work in the **mode basis** ``z = P⁻¹ ŷ``, ``P = J Q̃ᵀ``, with ``Q̃`` the
+    per-mode rotation of the velocity onto ``(m̂, e_1[, e_2])`` (an orthonormal frame with
+    ``m̂`` first): ``z = (δρ, m̂·δv[, δT], e_1·δv[, e_2·δv])``.  There every function of ``L`` is
+    block diagonal, ``f(L) = diag(f(M − i m·v0), f(λ_⊥ − i m·v0) 1)``: a
+    :class:`ModeOperator`, ``r² + 1`` complex numbers per mode (``r = 3``, 2 isothermal)
+    instead of ``n²``.  The modes the model does not evolve (``m = 0``: ``k = 0``, removed
+    Nyquist and dealiased modes) have ``L = 0`` and ``f(L) = f(0) 1`` exactly, and ``P = 1``
+    there, so the totals move only by what ``N`` moves them: round-off."""
 
     def __init__(self, model, rho0, v0, T0):
         modes = LinearFluctuations(model, 1.0, rho0, T0)   # k_B: its covariance is not used here
         d, n = model.ndim, modes.size
-        self.model, self.size = model, n
+        self.model, self.size, self.ndim = model, n, d
         self.rho0, self.T0 = rho0, T0
         self.v0 = v0 = np.asarray(v0, dtype=float)
         m = modes.wavevectors
         self.evolved = modes.evolved
+        self.spectral_shape = self.evolved.shape
         length = np.sqrt(np.sum(m * m, axis=0))
         along = np.zeros_like(m)
         along[0] = length
         drift = modes.drift(along)                        # L_x with m along the first axis
         self._long_index = [0, 1] + ([d + 1] if modes.energy else [])
         idx = self._long_index
+        #: the number of longitudinal amplitudes, 3 (2 isothermal)
+        self.block_size = r = len(idx)
         self.longitudinal = drift[..., idx, :][..., :, idx]
         self.transverse = -modes.eta * length ** 2 / rho0
         self.advection = -1j * np.tensordot(v0, m, axes=1)
         unit = np.where(self.evolved, m / np.where(self.evolved, length, 1.0), 0.0)
         unit[0] = np.where(self.evolved, unit[0], 1.0)
-        unit = np.moveaxis(unit, 0, -1)                   # (..., d)
-        self._embed = np.zeros(unit.shape[:-1] + (n, len(idx)))
-        self._embed[..., 0, 0] = 1.0
-        self._embed[..., 1:d + 1, 1] = unit
-        if modes.energy:
-            self._embed[..., d + 1, 2] = 1.0
-        self._perp = np.zeros(unit.shape[:-1] + (n, n))
-        self._perp[..., 1:d + 1, 1:d + 1] = np.eye(d) - unit[..., :, None] * unit[..., None, :]
+        frame = _frame(unit)                              # (d, d, ...): rows m̂, e_1, e_2
         J = modes.jacobian.copy()
         J[1:d + 1, 0] = v0
         if modes.energy:
             J[d + 1, 0] += 0.5 * float(v0 @ v0)
             J[d + 1, 1:d + 1] = rho0 * v0
         self.jacobian, self._inverse = J, np.linalg.inv(J)
-        #: ``L`` on the conserved amplitudes, ``(n, n, *spectral_shape)``
-        self.matrix = self._assemble(
-            self.longitudinal + self.advection[..., None, None] * np.eye(len(idx)),
-            self.transverse + self.advection, zero=0.0)
+        # x = R z: the primitive amplitudes from the mode amplitudes (R = Q̃ᵀ, orthogonal)
+        R = np.zeros(self.spectral_shape + (n, n))
+        R[..., 0, 0] = 1.0
+        if modes.energy:
+            R[..., d + 1, 2] = 1.0
+        vel = np.moveaxis(frame, (0, 1), (-1, -2))         # (..., a, row): δv_a = Σ frame_row,a z
+        R[..., 1:d + 1, 1] = vel[..., :, 0]
+        R[..., 1:d + 1, r:] = vel[..., :, 1:]
+        P = J @ R
+        Pinv = np.swapaxes(R, -1, -2) @ self._inverse
+        P[~self.evolved] = np.eye(n)
+        Pinv[~self.evolved] = np.eye(n)
+        self.from_modes = _ChangeOfBasis(P)
+        self.to_modes = _ChangeOfBasis(Pinv)
+        self._embed = np.zeros(self.spectral_shape + (n, r))
+        self._embed[..., 0, 0] = 1.0
+        self._embed[..., 1:d + 1, 1] = np.moveaxis(unit, 0, -1)
+        if modes.energy:
+            self._embed[..., d + 1, 2] = 1.0
+        self._perp = np.zeros(self.spectral_shape + (n, n))
+        u = np.moveaxis(unit, 0, -1)
+        self._perp[..., 1:d + 1, 1:d + 1] = np.eye(d) - u[..., :, None] * u[..., None, :]
+        self._matrix = None
 
     @classmethod
     def of_state(cls, model, y):
         """The linearization about the mean state of ``y`` (:func:`~.fluctuations.exact.mean_state`)."""
         return cls(model, *mean_state(model, y))
 
-    def _assemble(self, block, scalar, zero):
+    @property
+    def nbytes(self):
+        """Bytes held for the change of basis (the operators are the steppers')."""
+        return self.from_modes.nbytes + self.to_modes.nbytes
+
+    # ---- the compact operators (the steppers' path) ----------------------------------------
+    def _shifted(self, scale):
+        r = self.block_size
+        block = scale * (self.longitudinal + self.advection[..., None, None] * np.eye(r))
+        return np.moveaxis(block, (-2, -1), (0, 1)), scale * (self.transverse + self.advection)
+
+    def generator(self):
+        """``L`` itself as a :class:`ModeOperator`."""
+        block, scalar = self._shifted(1.0)
+        return ModeOperator(np.ascontiguousarray(block, dtype=complex), scalar.astype(complex))
+
+    def operators(self, scale, order):
+        """``(φ_0(scale L), …, φ_order(scale L))`` as :class:`ModeOperator` s: the functions of
+        the r×r block and of the transverse number per mode (:func:`phi_functions`)."""
+        return self.operators_at({scale: order})[scale]
+
+    def operators_at(self, orders):
+        """``{scale: [φ_0(scale L), …, φ_order(scale L)]}`` for ``orders`` ``{scale: order}``:
+        where half a scale is there too (ETDRK4's h/2 and h), the functions at the scale are
+        one doubling (:func:`_doubled`, the step of scaling and squaring) of those at its half,
+        made to the larger of the two orders — half the work of making each."""
+        shape, made, out = self.spectral_shape, {}, {}
+        for scale in sorted(orders, key=abs):
+            order = orders[scale]
+            half = made.get(scale / 2)
+            if half is not None and len(half[0]) > order:
+                blocks, scalars = (_doubled(half[0][:order + 1]),
+                                   [p[0, 0] for p in _doubled([q[None, None] for q in
+                                                               half[1][:order + 1]])])
+            else:
+                order_here = max(order, orders.get(2 * scale, -1))
+                block, scalar = self._shifted(scale)
+                blocks = _phi_stack(block.reshape(block.shape[:2] + (-1,)), order_here)
+                scalars = _scalar_phis(scalar.reshape(-1), order_here)
+            made[scale] = (blocks, scalars)
+            out[scale] = [ModeOperator(b.reshape(b.shape[:2] + shape), q.reshape(shape))
+                          for b, q in zip(blocks[:order + 1], scalars[:order + 1])]
+        return out
+
+    # ---- the full n×n matrices (for tests: the reference the compact path is checked against)
+    def _assemble(self, op, zero):
         """``J [B block Bᵀ + scalar (1 − m̂ m̂ᵀ)_v] J⁻¹`` as ``(n, n, *spectral_shape)``, and
         ``zero 1`` on the modes not evolved."""
         B = self._embed
-        full = B @ block @ np.swapaxes(B, -1, -2) + scalar[..., None, None] * self._perp
+        block = np.moveaxis(op.block, (0, 1), (-2, -1))
+        full = B @ block @ np.swapaxes(B, -1, -2) + op.scalar[..., None, None] * self._perp
         full = self.jacobian @ full @ self._inverse
         full[~self.evolved] = zero * np.eye(self.size)
         return np.moveaxis(full, (-2, -1), (0, 1)).copy()
 
+    @property
+    def matrix(self):
+        """``L`` on the conserved amplitudes, ``(n, n, *spectral_shape)`` (made on first use)."""
+        if self._matrix is None:
+            self._matrix = self._assemble(self.generator(), zero=0.0)
+        return self._matrix
+
     def functions(self, scale, order):
-        """``(φ_0(scale L), …, φ_order(scale L))``, each ``(n, n, *spectral_shape)``."""
-        r = len(self._long_index)
-        shift = self.advection[..., None, None] * np.eye(r)
-        block = phi_functions(scale * (self.longitudinal + shift), order)
-        scalar = phi_functions((scale * (self.transverse + self.advection))[..., None, None], order)
-        return [self._assemble(b, s[..., 0, 0], 1.0 / math.factorial(k))
-                for k, (b, s) in enumerate(zip(block, scalar))]
+        """``(φ_0(scale L), …, φ_order(scale L))`` as full matrices, each
+        ``(n, n, *spectral_shape)``."""
+        return [self._assemble(op, 1.0 / math.factorial(k))
+                for k, op in enumerate(self.operators(scale, order))]
 
     def apply(self, matrix, spectrum):
         """``matrix ŷ`` mode by mode: ``(n, n, *spectral_shape)`` on ``(n, *spectral_shape)``."""
         return np.einsum("ab...,b...->a...", matrix, spectrum)
+
+    def apply_operator(self, op, spectrum):
+        """``f(L) ŷ`` for a :class:`ModeOperator` on conserved amplitudes ``ŷ``, through the
+        mode basis: a new array."""
+        tmp = np.empty(self.spectral_shape, dtype=complex)
+        z = self.to_modes(spectrum, np.empty_like(spectrum, dtype=complex), tmp)
+        fz = op.apply(z, np.empty_like(z), tmp)
+        return self.from_modes(fz, z, tmp)
+
+
+def _frame(unit):
+    """Rows ``m̂, e_1[, e_2]`` of an orthonormal frame per mode, ``(d, d, ...)``, for unit
+    vectors ``unit`` ``(d, ...)``: in 2D ``e_1 = (−m̂_y, m̂_x)``; in 3D ``e_1`` the normalized
+    cross product of m̂ with the axis it is least aligned with, ``e_2 = m̂ × e_1``."""
+    d = unit.shape[0]
+    if d == 1:
+        return unit[None]
+    if d == 2:
+        return np.stack([unit, np.stack([-unit[1], unit[0]])])
+    least = np.argmin(np.abs(unit), axis=0)
+    axis = np.stack([least == a for a in range(3)]).astype(float)
+    e1 = np.cross(unit, axis, axis=0)
+    e1 /= np.sqrt(np.sum(e1 * e1, axis=0))
+    return np.stack([unit, e1, np.cross(unit, e1, axis=0)])
+
+
+def _scalar_phis(z, order):
+    """``φ_0(z), …, φ_order(z)`` of numbers (:func:`phi_functions` of 1×1 matrices)."""
+    return [p[0, 0] for p in _phi_stack(z[None, None].astype(complex), order)]
 
 
 class SplitEquation:
@@ -208,6 +427,56 @@ class SplitEquation:
         return rates
 
 
+def _aligned_empty(shape, dtype, align=64):
+    """An uninitialized C-contiguous array whose data starts on an ``align``-byte boundary (the
+    FFT plans write into such arrays directly instead of through a copy)."""
+    dtype = np.dtype(dtype)
+    nbytes = math.prod(shape) * dtype.itemsize
+    raw = np.empty(nbytes + align, dtype=np.uint8)
+    start = (-raw.ctypes.data) % align
+    return raw[start:start + nbytes].view(dtype).reshape(shape)
+
+
+class _SpectralIO:
+    """The exponential steppers' transforms, all in one place (a distributed layout replaces
+    this): batches of the ``n`` conserved fields in the transforms' own workspaces
+    (:meth:`~inthydro.fft.Transforms.workspace`), so that nothing is allocated per transform
+    and the plans read and write their own aligned arrays."""
+
+    def __init__(self, transforms, n):
+        self.transforms = transforms
+        self.lead = (n,)
+
+    def forward(self, y):
+        """``ŷ`` of a state ``y``: the forward workspace's output, valid until the next forward
+        transform of ``n`` fields (anyone's: use it at once)."""
+        F = self.transforms
+        return F.forward(y, out=F.workspace("forward", self.lead)[1])
+
+    def inverse_input(self):
+        """The array :meth:`inverse` transforms: fill it, then call :meth:`inverse`."""
+        return self.transforms.workspace("inverse", self.lead)[0]
+
+    def inverse(self, out=None):
+        """The field of :meth:`inverse_input`'s spectrum, into ``out`` (a new array if None)."""
+        F = self.transforms
+        return F.inverse(F.workspace("inverse", self.lead)[0], out=out)
+
+
+def _stage_plan(stages):
+    """Each stage as ``[((k, f), [(kind, j, w), ...]), ...]``: the terms sharing one function
+    ``φ_k(f h L)`` grouped, their sources ``("z", b, 1)`` (the stage ``U_b``, not times h) or
+    ``("N", j, w)`` (``w h N(U_j)``), with the groups of an operator first."""
+    plan = []
+    for b, gamma, terms in stages:
+        groups = {(0, gamma): [("z", b, 1.0)]}
+        for j, entry in terms.items():
+            for k, f, w in entry:
+                groups.setdefault((k, f), []).append(("N", j, w))
+        plan.append(sorted(groups.items(), key=lambda item: item[0][1] == 0))
+    return plan
+
+
 def exponential_stages(stages):
     """The stepper ``(equation, dt) -> step`` of an exponential Runge–Kutta method given as data
     (Hochbruck & Ostermann, Acta Numerica 19, 209, 2010, §2.3).  From ``U_0 = y``, stage i is
@@ -217,66 +486,111 @@ def exponential_stages(stages):
 
     for ``stages[i-1] = (b_i, γ_i, {j: ((k, f, w), …)})`` (``φ_k(0 · Δt L) = 1/k!``); the last
     stage is the step.  ``equation`` is a :class:`SplitEquation`; the operators are made on the
-    first state stepped.  Per step: one forward transform of the state, and per evaluation of
-    ``N`` one inverse (the stage) and one forward (its rhs)."""
+    first state stepped (and again if its mean state moves).
+
+    The stages live in the mode basis of :class:`MeanStateLinearization` (``z = P⁻¹ ŷ``), where
+    every coefficient is a :class:`ModeOperator`; terms that share a function ``φ_k(f Δt L)``
+    are summed before it is applied once (ETDRK4: ten applications per step and four of ``L``,
+    for ``N = rhs − L``), in arrays made on the first step.  FFTs per step, in batches of the
+    ``n`` conserved fields (:class:`_SpectralIO`): one forward of the state, and per stage one
+    inverse (the stage; the last one is the step) and one forward (its rhs) — ``5n`` forward
+    and ``4n`` inverse for four stages — plus the model's own in each of its four rhs
+    evaluations.  The step's ``nbytes`` is what its operators and arrays hold."""
+    plan = _stage_plan(stages)
     needed = {}
-    for _, gamma, terms in stages:
-        needed[gamma] = max(needed.get(gamma, 0), 0)
-        for entry in terms.values():
-            for k, f, _ in entry:
+    for groups in plan:
+        for (k, f), _ in groups:
+            if f != 0:
                 needed[f] = max(needed.get(f, 0), k)
+    kept = sorted({b for b, _, _ in stages})            # stages that a later one starts from
+    evaluated = sorted({j for _, _, terms in stages for j in terms})
 
     def factory(equation, dt):
-        F = equation.transforms
+        io = _SpectralIO(equation.transforms, equation.model.state.size)
         cache = {}
 
-        def operators(y):
+        def prepare(y):
             lin = equation.linearization(y)
-            if cache.get("linear") is not lin:
-                cache.clear()
-                cache["linear"] = lin
-                phis = {f: (None if f == 0 else lin.functions(f * dt, order))
-                        for f, order in needed.items()}
-                coefficient = {}
+            if cache.get("linear") is lin:
+                return cache
+            cache.clear()
+            ops = {}
+            made = lin.operators_at({f * dt: order for f, order in needed.items()})
+            for f in needed:
+                for k, op in enumerate(made[f * dt]):
+                    ops[k, f] = op
+            ops["L"] = lin.generator()
+            shape = (lin.size,) + lin.spectral_shape
+            cache.update(linear=lin, ops=ops,
+                         z={b: np.empty(shape, dtype=complex) for b in kept},
+                         N={j: np.empty(shape, dtype=complex) for j in evaluated},
+                         stage=np.empty(shape, dtype=complex),
+                         sum=np.empty(shape, dtype=complex),
+                         tmp=np.empty(lin.spectral_shape, dtype=complex),
+                         field=_aligned_empty((lin.size,) + equation.model.grid.shape, float))
+            step.nbytes = (sum(op.nbytes for op in ops.values()) + lin.nbytes
+                           + sum(a.nbytes for a in (*cache["z"].values(), *cache["N"].values(),
+                                                   cache["stage"], cache["sum"], cache["field"])))
+            return cache
 
-                def combine(entry):
-                    key = tuple(entry)
-                    if key not in coefficient:
-                        if all(f == 0 for _, f, _ in entry):     # a multiple of the identity
-                            coefficient[key] = dt * sum(w / math.factorial(k) for k, _, w in entry)
-                        else:
-                            coefficient[key] = dt * sum(w * (phis[f][k] if f else
-                                                             np.eye(lin.size)[(...,) + (None,) *
-                                                                              lin.evolved.ndim]
-                                                             / math.factorial(k))
-                                                        for k, f, w in entry)
-                    return coefficient[key]
-
-                cache["stages"] = [(b, None if gamma == 0 else phis[gamma][0],
-                                    [(j, combine(entry)) for j, entry in terms.items()])
-                                   for b, gamma, terms in stages]
-            return cache["linear"], cache["stages"]
+        def evaluate(j, field, c):
+            """``N(U_j)`` in the mode basis, from the field ``U_j`` and its modes."""
+            lin, tmp = c["linear"], c["tmp"]
+            out = c["N"][j]
+            lin.to_modes(io.forward(equation.rhs(field)), out, tmp)
+            c["ops"]["L"].apply(c["z"][j] if j in c["z"] else c["stage"], out, tmp, mode="sub")
 
         def step(y):
-            lin, plan = operators(y)
-            spectra = [F.forward(y)]
-            fields = [y]
-            tendencies = []
-            for b, exponential, terms in plan:
-                while len(tendencies) < max(j for j, _ in terms) + 1:
-                    j = len(tendencies)
-                    tendencies.append(F.forward(equation.rhs(fields[j]))
-                                      - lin.apply(lin.matrix, spectra[j]))
-                out = spectra[b] if exponential is None else lin.apply(exponential, spectra[b])
-                for j, c in terms:
-                    out = out + (c * tendencies[j] if np.ndim(c) == 0 else lin.apply(c, tendencies[j]))
-                spectra.append(out)
-                fields.append(F.inverse(out))
-            return fields[-1]
+            c = prepare(y)
+            lin, ops, tmp = c["linear"], c["ops"], c["tmp"]
+            lin.to_modes(io.forward(y), c["z"][0], tmp)
+            if 0 in c["N"]:
+                evaluate(0, y, c)
+            for i, groups in enumerate(plan, start=1):
+                out = c["z"][i] if i in c["z"] else c["stage"]
+                first = True
+                for (k, f), sources in groups:
+                    terms = [(c["z"][j] if kind == "z" else c["N"][j], w * (1.0 if kind == "z" else dt))
+                             for kind, j, w in sources]
+                    if f == 0:                       # φ_k(0) = 1/k!: a number
+                        for src, w in terms:
+                            w = w / math.factorial(k)
+                            if first:
+                                np.multiply(src, w, out=out)
+                            else:
+                                _axpy(out, w, src, tmp)
+                            first = False
+                        continue
+                    if len(terms) == 1 and terms[0][1] == 1.0:
+                        combined = terms[0][0]
+                    else:
+                        combined = c["sum"]
+                        np.multiply(terms[0][0], terms[0][1], out=combined)
+                        for src, w in terms[1:]:
+                            _axpy(combined, w, src, tmp)
+                    ops[k, f].apply(combined, out, tmp, mode="set" if first else "add")
+                    first = False
+                lin.from_modes(out, io.inverse_input(), tmp)
+                if i == len(plan):
+                    return io.inverse()
+                io.inverse(out=c["field"])
+                if i in c["N"]:
+                    evaluate(i, c["field"], c)
 
+        step.nbytes = 0
         return step
 
     return factory
+
+
+def _axpy(y, a, x, tmp):
+    """``y += a x`` in place (``tmp`` a scratch array of one field)."""
+    if a == 1.0:
+        y += x
+        return
+    for yi, xi in zip(y, x):
+        np.multiply(xi, a, out=tmp)
+        yi += tmp
 
 
 #: the exponential Runge–Kutta methods as data (:func:`exponential_stages`)
