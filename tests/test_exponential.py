@@ -243,3 +243,91 @@ def test_an_exponential_integrator_refuses_fluctuations():
     grid = Grid((8, 8), (1.0, 1.0))
     with pytest.raises(ValueError, match="^integrator='etdrk4': a deterministic integrator cannot"):
         Simulation(_model("navier-stokes", grid), "etdrk4", cfl=0.5, noise=object())
+
+
+@pytest.mark.parametrize("name,isothermal,shape", [("gaussian", None, (8, 6)),
+                                                   ("navier-stokes", 0.8, (8, 6)),
+                                                   ("navier-stokes", None, (6, 5, 4)),
+                                                   ("gaussian", 0.8, (6, 5, 4))])
+def test_the_compact_operators_are_the_exponentials_of_the_full_matrix(name, isothermal, shape):
+    """Per mode, φ_0(hL) ŷ through the mode basis and the r×r block equals scipy's expm of the
+    full n×n matrix L (assembled with the projector 1 − m̂ m̂ᵀ, not the frame) on ŷ, and the
+    assembled full φ_k equal the compact ones, to round-off; the step size h/2 doubled to h
+    equals h made directly.  2D and 3D (the frame m̂, e_1, e_2), a mean flow, both models."""
+    grid = Grid(shape, (2 * np.pi, 5.0, 3.0)[:len(shape)])
+    model = _model(name, grid, isothermal)
+    v0 = np.array([0.3, -0.2, 0.1])[:len(shape)]
+    lin = MeanStateLinearization(model, 1.1, v0, 0.8)
+    F = model.transforms
+    yhat = F.forward(model.project(np.random.default_rng(2).standard_normal(
+        (model.state.size,) + grid.shape)))
+    h = 0.7
+    compact = lin.operators(h, 3)
+    got = lin.apply_operator(compact[0], yhat)
+    L = lin.matrix
+    for index in np.ndindex(*lin.spectral_shape):
+        want = expm(h * L[(...,) + index]) @ yhat[(...,) + index]
+        np.testing.assert_allclose(got[(...,) + index], want, rtol=0,
+                                   atol=1e-14 * np.abs(yhat).max())
+    for op, full in zip(compact, lin.functions(h, 3)):
+        np.testing.assert_allclose(lin.apply_operator(op, yhat), lin.apply(full, yhat), rtol=0,
+                                   atol=1e-14 * np.abs(yhat).max())
+    np.testing.assert_allclose(lin.apply_operator(lin.generator(), yhat), lin.apply(L, yhat),
+                               rtol=0, atol=1e-14 * np.abs(lin.apply(L, yhat)).max())
+    doubled = lin.operators_at({h / 2: 1, h: 3})[h]
+    for a, b in zip(doubled, compact):
+        np.testing.assert_allclose(a.block, b.block, rtol=0, atol=1e-14 * np.abs(b.block).max())
+        np.testing.assert_allclose(a.scalar, b.scalar, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("name", ["gaussian", "navier-stokes"])
+def test_a_step_transforms_as_its_docstring_says_and_never_reuses_a_returned_state(name):
+    """Per step 5n forward and 4n inverse field transforms beside the model's own in four rhs
+    evaluations (exponential_stages' doc); a returned state is a new array that later steps (of
+    any step size, which share the stages' arrays) leave alone, and sharing changes nothing."""
+    grid = Grid((16, 16), (2 * np.pi, 2 * np.pi))
+    model = _model(name, grid)
+    y0 = _taylor_green(model)
+    equation = SplitEquation(model)
+    step, other = (stepper_named("etdrk4")(equation, h) for h in (0.05, 0.02))
+    step.prepare(y0)
+    F, n = model.transforms, model.state.size
+    own = model.fft_count()
+    F.reset_counts()
+    y1 = step(y0)
+    assert F.counts == {"forward": 5 * n + 4 * own["forward"], "inverse": 4 * n + 4 * own["inverse"]}
+    kept = y1.copy()
+    y2 = other(y1)
+    y3 = step(y2)
+    assert y1 is not y2 and y3 is not y2 and np.array_equal(y1, kept)
+    alone = stepper_named("etdrk4")(SplitEquation(model), 0.05)
+    alone.prepare(y0)                        # the same linearization (y2's mean is y0's ± ulps)
+    np.testing.assert_array_equal(alone(y2), y3)
+
+
+def test_the_coefficients_held_are_within_the_memory_estimate_and_the_cache_keeps_two_sizes():
+    """What a step holds (operators, and the equation's shared stage arrays and change of basis)
+    is below :func:`memory_per_mode`, which the case's memory check counts; a run with landing
+    steps keeps the coefficients of two step sizes at most, the run's own among them."""
+    from inthydro.exponential import memory_per_mode
+
+    grid = Grid((16, 12, 10), (2 * np.pi,) * 3)
+    model = _model("navier-stokes", grid)
+    X, Y, Z = (a + np.zeros(grid.shape) for a in grid.mesh())
+    y0 = model.conserved(1.0 + 0.01 * np.cos(X), np.stack([0.1 * np.sin(Y), 0 * X, 0 * X]),
+                         1.0 + 0 * X)
+    sim = Simulation(model, "etdrk4", dt=0.03)
+    y, _ = sim.advance(y0, 0.0, 0.1)        # steps 0.03, 0.03, then 0.02 twice (rest split)
+    y, _ = sim.advance(y, 0.1, 0.27)        # 0.03 ×4, then 0.025 twice: a third size
+    assert Simulation.EXPONENTIAL_STEP_SIZES == 2
+    assert sorted(sim._steps) == pytest.approx([0.025, 0.03], rel=1e-12)   # 0.02 went
+    step = sim._steps[0.03]
+    equation = sim._equation
+    buffers = equation.buffers(equation._linear, [], [])
+    held = (step.nbytes + equation._linear.nbytes
+            + sum(a.nbytes for v in buffers.values()
+                  for a in (v.values() if isinstance(v, dict) else [v])))
+    per_mode, per_point = memory_per_mode(3, True, "etdrk4", 1)
+    modes = np.prod(equation._linear.spectral_shape)
+    assert (per_mode * modes + per_point * grid.size) / 3 < held
+    assert held <= per_mode * modes + per_point * grid.size

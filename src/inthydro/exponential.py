@@ -383,9 +383,29 @@ class SplitEquation:
         self.model = model
         self.transforms = model.transforms
         self._linear = None
+        self._buffers = {}
 
     def rhs(self, y):
         return self.model.rhs(y)
+
+    def buffers(self, lin, kept, evaluated):
+        """The arrays the steps of every step size share (they never run at once): the stages
+        ``kept`` and the ``N`` of the stages ``evaluated`` in the mode basis, the current stage,
+        a sum of them, one complex field of scratch and a stage on the grid (aligned for the
+        transforms' plans)."""
+        shape = (lin.size,) + lin.spectral_shape
+        if self._buffers.get("linear") is not lin:
+            self._buffers = {
+                "linear": lin, "z": {}, "N": {},
+                "stage": np.empty(shape, dtype=complex), "sum": np.empty(shape, dtype=complex),
+                "tmp": np.empty(lin.spectral_shape, dtype=complex),
+                "field": _aligned_empty((lin.size,) + self.model.grid.shape, float)}
+        for name, wanted in (("z", kept), ("N", evaluated)):
+            for i in wanted:
+                if i not in self._buffers[name]:
+                    self._buffers[name][i] = np.empty(shape, dtype=complex)
+        return {k: v for k, v in self._buffers.items() if k != "linear"}
+
 
     def linearization(self, y):
         """The :class:`MeanStateLinearization` about the mean state of ``y``."""
@@ -477,6 +497,47 @@ def _stage_plan(stages):
     return plan
 
 
+def _needs(stages):
+    """What a tableau's steps need: ``{f: highest k}`` of the functions ``φ_k(f h L)`` (f > 0),
+    the stages that a later one starts from (kept in the mode basis) and the stages whose ``N``
+    a later one uses."""
+    needed = {}
+    for groups in _stage_plan(stages):
+        for (k, f), _ in groups:
+            if f != 0:
+                needed[f] = max(needed.get(f, 0), k)
+    kept = sorted({b for b, _, _ in stages})
+    evaluated = sorted({j for _, _, terms in stages for j in terms})
+    return needed, kept, evaluated
+
+
+def memory_per_mode(ndim, energy, integrator, step_sizes=1):
+    """``(bytes per mode of the half spectrum, bytes per grid point)`` that the exponential
+    stepper ``integrator`` holds with ``step_sizes`` step sizes made: per step size its
+    operators (``r² + 1`` complex numbers each, and ``L``); once the linearization's change of
+    basis (at most ``2 (d + 1)²`` real numbers), the stages' mode arrays (``n`` complex each)
+    and the transient of making one step size's operators (their stacks at the highest order,
+    sorted copies, products); per grid point a stage on the grid (``n`` reals)."""
+    n = ndim + (2 if energy else 1)
+    r = 3 if energy else 2
+    needed, kept, evaluated = _needs(TABLEAUS[integrator])
+    operators = sum(order + 1 for order in needed.values()) + 1
+    top = max(needed.values())
+    per_mode = (16 * (r * r + 1) * operators * step_sizes + 8 * 2 * (ndim + 1) ** 2
+                + 16 * n * (len(kept) + len(evaluated) + 2) + 16
+                + 16 * (r * r + 1) * (2 * (top + 1) + 4))
+    return per_mode, 8 * n
+
+
+def exponential_fields(shape, energy, integrator, step_sizes):
+    """:func:`memory_per_mode` on a grid of ``shape`` in fields' worth (16 bytes a grid point,
+    the unit of :func:`~inthydro.cases.resources.bytes_per_point`), rounded up."""
+    per_mode, per_point = memory_per_mode(len(shape), energy, integrator, step_sizes)
+    points = math.prod(shape)
+    modes = points // shape[-1] * (shape[-1] // 2 + 1)
+    return math.ceil((per_mode * modes + per_point * points) / (16 * points))
+
+
 def exponential_stages(stages):
     """The stepper ``(equation, dt) -> step`` of an exponential Runge–Kutta method given as data
     (Hochbruck & Ostermann, Acta Numerica 19, 209, 2010, §2.3).  From ``U_0 = y``, stage i is
@@ -495,15 +556,11 @@ def exponential_stages(stages):
     ``n`` conserved fields (:class:`_SpectralIO`): one forward of the state, and per stage one
     inverse (the stage; the last one is the step) and one forward (its rhs) — ``5n`` forward
     and ``4n`` inverse for four stages — plus the model's own in each of its four rhs
-    evaluations.  The step's ``nbytes`` is what its operators and arrays hold."""
+    evaluations.  The step's ``nbytes`` is what its operators hold; the stages' arrays are the
+    equation's (:meth:`SplitEquation.buffers`), shared by its step sizes.  The memory of both:
+    :func:`memory_per_mode`."""
     plan = _stage_plan(stages)
-    needed = {}
-    for groups in plan:
-        for (k, f), _ in groups:
-            if f != 0:
-                needed[f] = max(needed.get(f, 0), k)
-    kept = sorted({b for b, _, _ in stages})            # stages that a later one starts from
-    evaluated = sorted({j for _, _, terms in stages for j in terms})
+    needed, kept, evaluated = _needs(stages)
 
     def factory(equation, dt):
         io = _SpectralIO(equation.transforms, equation.model.state.size)
@@ -520,17 +577,8 @@ def exponential_stages(stages):
                 for k, op in enumerate(made[f * dt]):
                     ops[k, f] = op
             ops["L"] = lin.generator()
-            shape = (lin.size,) + lin.spectral_shape
-            cache.update(linear=lin, ops=ops,
-                         z={b: np.empty(shape, dtype=complex) for b in kept},
-                         N={j: np.empty(shape, dtype=complex) for j in evaluated},
-                         stage=np.empty(shape, dtype=complex),
-                         sum=np.empty(shape, dtype=complex),
-                         tmp=np.empty(lin.spectral_shape, dtype=complex),
-                         field=_aligned_empty((lin.size,) + equation.model.grid.shape, float))
-            step.nbytes = (sum(op.nbytes for op in ops.values()) + lin.nbytes
-                           + sum(a.nbytes for a in (*cache["z"].values(), *cache["N"].values(),
-                                                   cache["stage"], cache["sum"], cache["field"])))
+            cache.update(linear=lin, ops=ops, **equation.buffers(lin, kept, evaluated))
+            step.nbytes = sum(op.nbytes for op in ops.values())
             return cache
 
         def evaluate(j, field, c):
@@ -538,7 +586,7 @@ def exponential_stages(stages):
             lin, tmp = c["linear"], c["tmp"]
             out = c["N"][j]
             lin.to_modes(io.forward(equation.rhs(field)), out, tmp)
-            c["ops"]["L"].apply(c["z"][j] if j in c["z"] else c["stage"], out, tmp, mode="sub")
+            c["ops"]["L"].apply(c["z"].get(j, c["stage"]), out, tmp, mode="sub")
 
         def step(y):
             c = prepare(y)
@@ -578,6 +626,8 @@ def exponential_stages(stages):
                     evaluate(i, c["field"], c)
 
         step.nbytes = 0
+        #: make the operators for the mean state of a state now (else on its first step)
+        step.prepare = prepare
         return step
 
     return factory

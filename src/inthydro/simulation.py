@@ -79,18 +79,30 @@ class Simulation:
             return ladder(cfl_timestep(self._equation.rates(y), self.cfl))
         return cfl_timestep(self.model.rates(y), self.cfl)
 
+    #: step sizes whose exponential coefficients are kept (the latest used): the run's step and
+    #: the landing step of the current output interval (each holds ``r² + 1`` complex numbers per
+    #: mode for each of its functions: :func:`~inthydro.exponential.memory_per_mode`)
+    EXPONENTIAL_STEP_SIZES = 2
+
     def _stepper(self, h):
         step = self._steps.get(h)
         if step is None and self.exponential:
             # a landing step within round-off of a made one reuses its coefficients (making them
             # costs more than a step); the difference, below 1e-12 h, is round-off of the step
-            for made, made_step in self._steps.items():
+            for made in self._steps:
                 if abs(made - h) <= 1e-12 * made:
-                    return made_step
-        if step is None:
-            if len(self._steps) > 8:  # adaptive steps rarely repeat: keep only a few
-                self._steps.clear()
-            step = self._steps[h] = self._make_step(self._equation, h)
+                    h, step = made, self._steps[made]
+                    break
+        if step is not None:
+            if self.exponential:       # the latest used last: the least recently used goes first
+                self._steps[h] = self._steps.pop(h)
+            return step
+        if self.exponential:
+            while len(self._steps) >= self.EXPONENTIAL_STEP_SIZES:
+                self._steps.pop(next(iter(self._steps)))
+        elif len(self._steps) > 8:  # adaptive steps rarely repeat: keep only a few
+            self._steps.clear()
+        step = self._steps[h] = self._make_step(self._equation, h)
         return step
 
     def advance(self, y, t, target, step=0, on_step=None):

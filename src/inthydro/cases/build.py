@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..exponential import exponential_fields
 from ..fft import make_transforms
 from ..fluctuations.equilibrium import equilibrium_sample
 from ..fluctuations.noise import RandomFluxes
@@ -23,7 +24,7 @@ from ..models.sph import SPHModel
 from ..models.state import StateLayout
 from ..simulation import Simulation, listed_times, output_times
 from ..smoothing import conventions, kernel
-from ..stepping import StochasticEquation
+from ..stepping import EXPONENTIAL_STEPPERS, StochasticEquation
 from .initial import INITIAL, background
 from .resources import check_frames, check_memory, check_steps
 
@@ -136,6 +137,9 @@ def build(case):
                           "restart to a later t_end", CaseWarning, stacklevel=2)
     else:
         times = output_times(tc["t_end"], oc["every"])
+    if tc["integrator"] in EXPONENTIAL_STEPPERS:   # coefficients and stages, in fields' worth
+        fields += exponential_fields(grid.shape, state.energy, tc["integrator"],
+                                     Simulation.EXPONENTIAL_STEP_SIZES)
     memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"))
 
     transforms = make_transforms(grid.shape, mc["backend"] or None)
