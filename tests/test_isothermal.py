@@ -93,11 +93,11 @@ VISCOUS = Transport(0.05, 0.02, 0.0)
     ((16, 12), IdealGas(), 1.0, TRANSPORT["own laws"], False, 7, 18),
     # inviscid: no viscous force (-d)
     ((16, 12), IdealGas(), 1.0, Transport(), False, 5, 10),
-    # energy equation, linear law: the ideal gas's 2d+3, 2d²+4d+2
-    ((16, 12), LINEAR, None, CONSTANT, False, 7, 18),
+    # energy equation, linear law: the ideal gas's 2d+3, 2d²+4d+1
+    ((16, 12), LINEAR, None, CONSTANT, False, 7, 17),
     # ... without conductivity: no T̂, I[T], I·I[T] (-1, -d-1)
-    ((16, 12), LINEAR, None, VISCOUS, False, 6, 15),
-    # energy equation, Tait: +1+d, +d+1, no I·j (-1); 3D without κ: 8 + 28 before Tait's term
+    ((16, 12), LINEAR, None, VISCOUS, False, 6, 14),
+    # energy equation, Tait: +1+d, +d+1; 3D without κ: 8 + 27 before Tait's term
     ((16, 12), TAIT, None, CONSTANT, False, 10, 20),
     ((8, 10, 6), TAIT, None, VISCOUS, False, 12, 31),
 ])

@@ -97,8 +97,7 @@ class BatchLayout:
                 if energy:
                     fwd.add(f"gv{m}", d)
                     inv.add(f"divgv{m}")
-            elif energy and "divj" not in inv:
-                inv.add("divj")
+            # a g ∝ ρ takes I·(g v) = c I·j from the trace of I[j], already transformed
             if term.h is not None and not term.h_is_temperature:
                 fwd.add(f"h{m}")
                 inv.add(f"Ih{m}", d)
@@ -138,15 +137,14 @@ class IntegralModel(FluidModel):
     transform (docs/theory.md §5); a dealiased model masks the tendency's spectrum instead.
 
     FFT count per evaluation (single-field transforms), d dimensions, ideal gas, constant η, ζ, κ
-    all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``2d² + 4d + 2``
-    (I[ρ], I[v], I[j], I[e], I[T], the viscous force, I·I[T], I·j) — 7 + 18 in 2D, 9 + 32 in
-    3D.  Additions: each distinct shape ``(ρ/ρ_ref)^a (T/T_ref)^b`` of a state-dependent
+    all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``2d² + 4d + 1``
+    (I[ρ], I[v], I[j], I[e], I[T], the viscous force, I·I[T]) — 7 + 17 in 2D, 9 + 31 in 3D;
+    ``I·j`` is the trace of I[j], not transformed apart.  Additions: each distinct shape ``(ρ/ρ_ref)^a (T/T_ref)^b`` of a state-dependent
     coefficient ``+1`` forward (the shape s) and ``+d`` inverse (I[s]); a state-dependent η
     ``+d`` forward (s v) and ``+d²`` inverse (I[s v]); a state-dependent ζ of another shape than
     η's ``+d`` forward and ``+1`` inverse (I·(s v)); η and ζ of different shapes ``+d`` inverse
     (a second viscous force).  Each equation-of-state term whose ``g`` is not ∝ ρ (plus a
-    constant) ``+1 + d`` forward and ``+d + 1`` inverse (I[g], I·(g v)), and I·j goes (``-1``
-    inverse) when no term is ∝ ρ; one whose ``h`` is neither T nor 1 ``+1`` forward and ``+d``
+    constant) ``+1 + d`` forward and ``+d + 1`` inverse (I[g], I·(g v)); one whose ``h`` is neither T nor 1 ``+1`` forward and ``+d``
     inverse; zero viscosity drops the force (``-d`` inverse), zero conductivity ``-1``;
     dealiasing ``+(d+2)`` each way.  A barotropic equation of state (:class:`~inthydro.fluid.Tait`,
     :class:`~inthydro.fluid.LinearEOS`: ``g = c0² ρ + const``, no extra transform) without
@@ -160,8 +158,8 @@ class IntegralModel(FluidModel):
     constant at T0, and s v enters only the energy equation), η and ζ of different shapes
     ``+d`` inverse; dealiasing ``+(d+1)`` each way.  An evaluation with random fluxes
 (``rhs(y, random=…)``, docs/theory.md §13) adds ``d(d+1)/2`` forward (Σ) and ``d`` inverse (I·Σ)
-when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 + 18 becomes
-12 + 21 in 2D.  :meth:`fft_count` returns the numbers for this instance.
+when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 + 17 becomes
+12 + 20 in 2D.  :meth:`fft_count` returns the numbers for this instance.
 
     The batches live in the transforms' workspaces, shared by every model on the same transforms
     and batch size: evaluations may follow one another but must not run concurrently.
@@ -180,6 +178,8 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         layout = BatchLayout(self.ndim, eos, transport, self._state.energy)
         self._viscous, self._heat = transport.viscous, layout.heat
         self._terms = eos.pressure_terms
+        #: a term with g ∝ ρ (plus a constant): its I·(g v) takes I·j
+        self._proportional = any(t.g_per_density is not None for t in self._terms)
         self._shapes, self._shape_of, self._split = layout.shapes, layout.shape_of, layout.split
         self._batches = {False: self._batches_of(layout)}
         self._use(False)
@@ -372,8 +372,6 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
                 np.multiply(M[:, None], hat(f"sv{i}")[None], out=slot(f"Dsv{i}"))
             if f"divsv{i}" in inv:
                 div_into(f"divsv{i}", hat(f"sv{i}"))
-        if "divj" in inv:
-            div_into("divj", hat("j"))
         for m in range(len(self._terms)):
             if f"g{m}" in fwd:
                 grad_into(f"Ig{m}", hat(f"g{m}"))
@@ -400,6 +398,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         rho, v, j = f("rho"), f("v"), f("j")
         Dv = got("Dv")
         theta = np.trace(Dv)                                           # θ = I_n[v_n]
+        divj = np.trace(got("Dj")) if energy and self._proportional else None  # I·j = I_n[j_n]
         mom = out[1:d + 1]
         # Eq. 10 and the convective pairs of Eqs. 11, 12
         np.multiply(rho, theta, out=out[0])
@@ -417,7 +416,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             c, offset = term.g_per_density, term.g_offset
             Ig = c * got("Irho") if c is not None else got(f"Ig{m}")
             if energy:
-                divgv = c * got("divj") if c is not None else got(f"divgv{m}")
+                divgv = c * divj if c is not None else got(f"divgv{m}")
                 if offset:
                     divgv = divgv + offset * theta
             if term.h is None:                                          # h ≡ 1: I[h] = 0
