@@ -15,7 +15,14 @@ whose quartiles lie far apart, or that fell below 1 in some round: a step does t
 transforms and more, so a step faster than its floor means the machine was busy during it.
 With several backends named, all their floors and steps of one grid and model are timed in
 the same rounds, and a last column gives each step against the first backend's, round by
-round.
+round.  The step is ``classic_rk4``'s into a buffer of the caller (``step(y, out)``): no
+allocation per step.
+
+``B/pt`` is the peak memory of one model and its stepper per grid point: what numpy allocated
+(tracemalloc, which sees numpy's and pyfftw's arrays but not FFTW's plans) from before the
+transforms are made to the end of one RK4 step, over the points of the grid; ``256³ GB`` is that
+times 256³ (3D grids) and whether it fits in 12 GB.  Measured before the timings, on objects
+of its own.
 
 The second table times, on the same grids and models (first backend), one step of
 ``rk3-stochastic`` (Donev et al. 2010: SSP-RK3's three stages, two noise samples per step,
@@ -28,6 +35,7 @@ and the random fluxes' transforms (none more for the reference; ``d(d+1)/2 + d``
 import argparse
 import math
 import time
+import tracemalloc
 
 import numpy as np
 
@@ -87,6 +95,31 @@ def floor_calls(transforms, batches, rng):
     return forwards, inverses
 
 
+def build(name, grid, backend, eos, transport):
+    """The transforms, the model (gaussian kernel, continuum quadrature for the integral one)."""
+    transforms = make_transforms(grid.shape, backend)
+    if name == "integral":
+        interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.1),
+                                      transforms=transforms)
+        return transforms, IntegralModel(interp, eos, transport)
+    return transforms, NavierStokesModel(grid, eos, transport, transforms=transforms)
+
+
+def peak_bytes_per_point(name, grid, backend, eos, transport, fields):
+    """Peak bytes numpy allocated per grid point to build a model and take one RK4 step from
+    the state ``fields(model)`` (see the module doc)."""
+    tracemalloc.start()
+    try:
+        tracemalloc.reset_peak()
+        _, model = build(name, grid, backend, eos, transport)
+        y = fields(model)
+        classic_rk4(model.rhs, 1e-4)(y)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    return peak / math.prod(grid.shape)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="timed rounds (default 5)")
@@ -100,7 +133,8 @@ def main():
     eos, transport = IdealGas(1.0, 5 / 3), Transport(0.01, 0.005, 0.02)
     vs = f"  step/{backends[0]} [q1-q3]" if len(backends) > 1 else ""
     print(f"{'grid':>11} {'model':>13} {'backend':>7} {'thr':>3} {'FFTs/step':>9} {'1 fwd ms':>8} "
-          f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9}  {'step/floor [q1-q3]':<18}{vs}")
+          f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9}  {'step/floor [q1-q3]':<18} "
+          f"{'B/pt':>5} {'256³ GB':>9}{vs}")
     warnings, fluctuating = [], []
     for shape in shapes:
         d = len(shape)
@@ -112,14 +146,14 @@ def main():
         T = 1.0 + 0.1 * np.cos(X[0] + X[1])
         for name in ("integral", "navier-stokes"):
             calls, rows = {}, []
+            bpp = peak_bytes_per_point(name, grid, backends[0], eos, transport,
+                                       lambda model: model.conserved(rho, v, T))
+            fits = "-"
+            if d == 3:
+                need = bpp * 256 ** 3 / 1e9
+                fits = f"{need:.1f} {'fits' if need <= 12 else 'no'}"
             for backend in backends:
-                transforms = make_transforms(shape, backend)
-                if name == "integral":
-                    interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.1),
-                                                  transforms=transforms)
-                    model = IntegralModel(interp, eos, transport)
-                else:
-                    model = NavierStokesModel(grid, eos, transport, transforms=transforms)
+                transforms, model = build(name, grid, backend, eos, transport)
                 y = model.conserved(rho, v, T)
                 step = classic_rk4(model.rhs, 1e-4)
                 count = model.fft_count()
@@ -132,7 +166,7 @@ def main():
                 key = transforms.name
                 calls[f"{key} fwd"], calls[f"{key} inv"] = floor_calls(
                     transforms, batches, np.random.default_rng(0))
-                calls[f"{key} step"] = lambda step=step, y=y: step(y)
+                calls[f"{key} step"] = lambda step=step, y=y, out=np.empty_like(y): step(y, out)
                 rows.append((key, transforms.threads, 4 * count["forward"], 4 * count["inverse"]))
                 if backend == backends[0]:
                     fluctuating.append((shape, name, model, y))
@@ -151,7 +185,8 @@ def main():
                       f"{1e3 * Spread.of(t[f'{key} inv']).median / n_inv:8.3f} "
                       f"{1e3 * Spread.of(floor).median:9.2f} "
                       f"{1e3 * Spread.of(t[f'{key} step']).median:9.2f}  "
-                      f"{Spread.of(ratio).text():<18}  {against}".rstrip(), flush=True)
+                      f"{Spread.of(ratio).text():<18} {bpp:5.0f} {fits:>9}  "
+                      f"{against}".rstrip(), flush=True)
     print()
     print(f"{'grid':>11} {'model':>13} {'backend':>7} {'ssp-rk3 ms':>10} {'rk3-stoch ms':>12}  "
           "fluct/det [q1-q3] (target <= 1.5)")

@@ -6,22 +6,68 @@ autonomous right-hand side ``rhs(y)`` (JAX-CFD's shape); ``y`` is any array (or 
 """
 from __future__ import annotations
 
+import inspect
 import math
+
+import numpy as np
 
 
 def classic_rk4(rhs, dt):
     """The classical fourth-order Runge–Kutta method (Kutta 1901; Hairer, Nørsett & Wanner,
-    *Solving ODEs I*, Table 1.2): four evaluations of ``rhs`` per step."""
-    half = 0.5 * dt
+    *Solving ODEs I*, Table 1.2): four evaluations of ``rhs`` per step.
 
-    def step(y):
-        k1 = rhs(y)
-        k2 = rhs(y + half * k1)
-        k3 = rhs(y + half * k2)
-        k4 = rhs(y + dt * k3)
-        return y + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    For an ndarray ``y`` the step keeps three state-sized buffers (the stage, the sum
+    ``k1 + 2 k2 + 2 k3 + k4`` and the stage's ``k``) from one call to the next, and an ``rhs``
+    that takes ``out=`` writes each ``k`` into its buffer: no allocation per step but the new
+    state it returns (or none: ``step(y, out=buffer)``, ``buffer`` not ``y``).  Any other ``y``
+    (an object with ``+`` and scalar ``*``) steps as the formula reads."""
+    half = 0.5 * dt
+    writes = _takes_out(rhs)
+    buffers = {}
+
+    def evaluate(x, k):
+        if writes:
+            return rhs(x, out=k)
+        np.copyto(k, rhs(x))
+        return k
+
+    def step(y, out=None):
+        if not isinstance(y, np.ndarray):
+            k1 = rhs(y)
+            k2 = rhs(y + half * k1)
+            k3 = rhs(y + half * k2)
+            k4 = rhs(y + dt * k3)
+            return y + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        key = (y.shape, y.dtype)
+        if key not in buffers:
+            buffers.clear()
+            buffers[key] = tuple(np.empty(y.shape, y.dtype) for _ in range(3))
+        x, total, k = buffers[key]
+        evaluate(y, total)                                      # k1
+        np.multiply(total, half, out=x)
+        x += y
+        for c in (half, dt):                                    # k2 and k3
+            evaluate(x, k)
+            np.multiply(k, c, out=x)
+            x += y
+            k *= 2.0
+            total += k
+        total += evaluate(x, k)                                 # k4
+        if out is None:
+            out = np.empty(y.shape, y.dtype)
+        np.multiply(total, dt / 6.0, out=out)
+        out += y
+        return out
 
     return step
+
+
+def _takes_out(rhs):
+    """Whether ``rhs`` accepts an ``out=`` keyword to write its result into."""
+    try:
+        return "out" in inspect.signature(rhs).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 def ssp_rk3(rhs, dt):

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import fused as _fused
 from .base import FluidModel
 from .layout import Slots, double_dot, dot, slabs, symmetric_pairs, vector_dot_tensor
 from .state import StateLayout
@@ -165,7 +166,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
     and batch size: evaluations may follow one another but must not run concurrently.
     """
 
-    def __init__(self, interpolant, eos, transport, isothermal=None):
+    def __init__(self, interpolant, eos, transport, isothermal=None, fused=None):
         self.interp = interpolant
         self.grid = interpolant.grid
         self.transforms = interpolant.transforms
@@ -193,6 +194,37 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         self._laplacian = np.sum(M * M, axis=0).real
         self._slabs = slabs(self.grid.shape)
         self._spectral_slabs = slabs(self.grid.spectral_shape)
+        self._kernel = self._fused_kernel(fused)
+
+    def _fused_kernel(self, fused):
+        """The arguments of the fused kernels (:mod:`.fused`) for this configuration, or None
+        (the numpy path).  ``fused``: None uses them where they apply (numba installed,
+        constant η, ζ, κ, every pressure term ``(c ρ + g_offset) h`` with ``h = T`` or 1);
+        False never; True requires them."""
+        terms = _fused.terms_of(self.eos) if _fused.AVAILABLE else None
+        applies = terms is not None and self.transport.constant
+        if fused and not applies:
+            why = "numba is not installed" if not _fused.AVAILABLE else (
+                "it needs constant transport and pressure terms (c rho + offset) h, h = T or 1")
+            raise ValueError(f"fused={fused!r}: no fused kernel for {self!r}: {why}")
+        if fused is False or not applies:
+            return None
+        fwd, inv = self._batches[False][:2]
+        tr = self.transport
+        return {
+            "fields": tuple(fwd.start(n) for n in ("rho", "v", "j", "e", "T")),
+            "slots": tuple(inv.start(n) for n in ("Irho", "Dv", "Dj", "Ie", "G", "V", "divG")),
+            "m": np.ascontiguousarray(self.interp.multiplier.imag).reshape(self.ndim, -1),
+            "lap": np.ascontiguousarray(self._laplacian).reshape(-1),
+            "terms": terms, "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
+            "nyquist": _fused.NyquistRemover(self.grid, self.state.size),
+        }
+
+    @property
+    def fused(self):
+        """Whether :meth:`rhs` runs the fused kernels (:mod:`.fused`) when there are no random
+        fluxes."""
+        return self._kernel is not None
 
     def __repr__(self):
         return f"IntegralModel({self.interp!r}, {self.eos!r}, {self.transport!r})"
@@ -226,9 +258,10 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         fwd, inv = self._batches[random][:2]
         return {"forward": fwd.size + extra, "inverse": inv.size + extra}
 
-    def rhs(self, y, random=None):
+    def rhs(self, y, random=None, out=None):
         """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18) at
-        state ``y``, projected on the model's modes; returns a new array of the same shape.
+        state ``y``, projected on the model's modes; returns a new array of the same shape, or
+        writes into ``out`` (of that shape, not ``y``) and returns it.
 
         ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``) and heat current
         (``(d, *shape)`` or None), adds their tendency in the same evaluation: the same as
@@ -236,22 +269,50 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         more forward and ``d + 1`` more inverse transforms in the same batches.
 
         Three passes, each over slabs of the first axis small enough for the cache: fields into
-        the forward batch, derivatives into the inverse batch, pointwise pairs into the result."""
+        the forward batch, derivatives into the inverse batch, pointwise pairs into the result;
+        with the fused kernels (:attr:`fused`) the last two are one pass each, and the Nyquist
+        modes go in one read and one write pass."""
         I = self.interp
         self._use(random is not None)
         self._random = random
+        kernel = self._kernel if random is None else None
+        if kernel is not None and out is not None and not out.flags.c_contiguous:
+            return np.copyto(out, self.rhs(y)) or out     # the kernels write C order
         for sl in self._slabs:
             self._fill(y, sl)
         I.forward(self._fwd_in, out=self._fwd_out)
-        for sl in self._spectral_slabs:
-            self._differentiate(sl)
+        if kernel is not None:
+            _fused.threads(self.transforms.threads)
+            self._differentiate_fused(kernel)
+        else:
+            for sl in self._spectral_slabs:
+                self._differentiate(sl)
         I.inverse(self._inv_in, out=self._inv_out)
-        out = np.empty_like(y)
-        for sl in self._slabs:
-            self._assemble(out[:, sl], sl)
+        if out is None:
+            out = np.empty(y.shape)
+        if kernel is not None:
+            self._assemble_fused(kernel, out)
+        else:
+            for sl in self._slabs:
+                self._assemble(out[:, sl], sl)
         if self.dealias:
             return I.inverse(I.forward(out) * self.grid.dealias_mask, out=out)
+        if kernel is not None:
+            return kernel["nyquist"](out)
         return self.grid.remove_nyquist(out)
+
+    def _differentiate_fused(self, k):
+        """:meth:`_differentiate` in one pass (:func:`.fused.integral_spectral`)."""
+        eta, zeta, _ = k["transport"]
+        _fused.integral_spectral(self.ndim, k["m"], k["lap"], _fused.flat(self._fwd_out),
+                                 _fused.flat(self._inv_in), *k["fields"], *k["slots"],
+                                 eta, zeta)
+
+    def _assemble_fused(self, k, out):
+        """:meth:`_assemble` in one pass (:func:`.fused.integral_assemble`)."""
+        _fused.integral_assemble(self.ndim, _fused.flat(self._fwd_in), _fused.flat(self._inv_out),
+                                 _fused.flat(out), *k["fields"], *k["slots"], *k["terms"],
+                                 *k["transport"])
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current

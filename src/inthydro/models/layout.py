@@ -21,6 +21,10 @@ class Slots:
         self._blocks[name] = (slice(self.size, self.size + n), lead)
         self.size += n
 
+    def start(self, name):
+        """The first field of block ``name`` in the batch, -1 when there is none."""
+        return self._blocks[name][0].start if name in self._blocks else -1
+
     def __contains__(self, name):
         return name in self._blocks
 

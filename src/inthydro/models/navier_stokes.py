@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..fft import make_transforms
+from ..fluid.eos import IdealGas
+from . import fused as _fused
 from .base import FluidModel
 from .layout import Slots, dot, slabs, symmetric_pairs, tensor_dot_vector
 from .state import StateLayout
@@ -49,7 +51,7 @@ class NavierStokesModel(FluidModel):
     """
 
     def __init__(self, grid, eos, transport, transforms=None, backend=None, dealias=False,
-                 isothermal=None):
+                 isothermal=None, fused=None):
         if transforms is None:
             transforms = make_transforms(grid.shape, backend)
         self.grid = grid
@@ -85,6 +87,37 @@ class NavierStokesModel(FluidModel):
         #: −i k·ĵ (Eq. 7), kept apart until the tendency is assembled: the batch of ∇v and ∇T
         #: may share the tendency's workspace (2D, viscous, not conducting: d² = d + 2 fields)
         self._mass = np.empty(grid.spectral_shape, dtype=complex)
+        self._kernel = self._fused_kernel(fused)
+
+    def _fused_kernel(self, fused):
+        """The arguments of the fused kernels (:mod:`.fused`), or None (the numpy path).
+        ``fused``: None uses them where they apply (numba installed, constant η, ζ, κ, the
+        ideal gas or an isothermal fluid whose pressure terms are ``c ρ + offset``); False
+        never; True requires them."""
+        terms = _fused.terms_of(self.eos) if _fused.AVAILABLE else None
+        applies = (terms is not None and self.transport.constant
+                   and (not self.energy or type(self.eos) is IdealGas))
+        if fused and not applies:
+            why = "numba is not installed" if not _fused.AVAILABLE else (
+                "it needs constant transport and the ideal gas or an isothermal c rho + offset")
+            raise ValueError(f"fused={fused!r}: no fused kernel for {self!r}: {why}")
+        if fused is False or not applies:
+            return None
+        tr, first = self.transport, self._first
+        index = np.array([[self._index[a, b] for b in range(self.ndim)]
+                          for a in range(self.ndim)])
+        return {"k": np.ascontiguousarray(self._ik.imag).reshape(self.ndim, -1),
+                "first": (first.start("j"), first.start("v"), first.start("T")),
+                "deriv": (self._deriv.start("Dv"), self._deriv.start("DT")),
+                "energy": self._fluxes.start("energy"), "index": index,
+                "eos": (self.eos.cv if self.energy else 0.0,
+                        0.0 if self.energy else self.state.temperature, *terms),
+                "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity)}
+
+    @property
+    def fused(self):
+        """Whether :meth:`rhs` runs the fused kernels (:mod:`.fused`)."""
+        return self._kernel is not None
 
     @staticmethod
     def batches(d, transport, energy=True):
@@ -127,8 +160,9 @@ class NavierStokesModel(FluidModel):
         return {"forward": self._first.size + self._fluxes.size,
                 "inverse": self._deriv.size + self.state.size}
 
-    def rhs(self, y, random=None):
-        """Eqs. 7–9 at state ``y``; returns a new array of the same shape.
+    def rhs(self, y, random=None, out=None):
+        """Eqs. 7–9 at state ``y``; returns a new array of the same shape, or writes into
+        ``out`` (of that shape, not ``y``) and returns it.
 
         ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``) and heat current
         (``(d, *shape)`` or None), adds them to the viscous stress and the heat current in the
@@ -136,27 +170,46 @@ class NavierStokesModel(FluidModel):
         as ``rhs(y) + random_flux_tendency(v, Σ, Q)``, without a transform more.
 
         Pointwise work runs slab by slab along the first axis (cache-sized): fields, then their
-        derivatives, then the fluxes, then the tendency's divergence."""
+        derivatives, then the fluxes, then the tendency's divergence; with the fused kernels
+        (:attr:`fused`, no random fluxes) the last three are one pass each."""
         F = self.transforms
+        kernel = self._kernel if random is None else None
+        if kernel is not None:
+            _fused.threads(F.threads)
+            y = np.ascontiguousarray(y, dtype=np.float64)
         fin, fout = self._bufs["first"]
         for sl in self._slabs:
             self._fill(y, sl)
         F.forward(fin, out=fout)
         din, dout = self._bufs["deriv"]
-        for sl in self._spectral_slabs:
-            self._differentiate(sl)
+        if kernel is not None:
+            _fused.ns_spectral(self.ndim, kernel["k"], _fused.flat(fout), _fused.flat(dout),
+                               self._mass.reshape(-1), *kernel["first"], *kernel["deriv"])
+        else:
+            for sl in self._spectral_slabs:
+                self._differentiate(sl)
         if self._deriv.size:
             F.inverse(dout, out=din)
         xin, xout = self._bufs["fluxes"]
-        for sl in self._slabs:
-            self._flux(y, sl, random)
+        if kernel is not None:
+            _fused.ns_flux(self.ndim, _fused.flat(y), _fused.flat(din), _fused.flat(xin),
+                           *kernel["deriv"], kernel["energy"], *kernel["eos"],
+                           *kernel["transport"])
+        else:
+            for sl in self._slabs:
+                self._flux(y, sl, random)
         F.forward(xin, out=xout)
-        for sl in self._spectral_slabs:
-            self._divergence(sl)
         tendency = self._bufs["tendency"][0]
+        if kernel is not None:
+            _fused.ns_divergence(self.ndim, kernel["k"], _fused.flat(xout), kernel["index"],
+                                 self._mass.reshape(-1), _fused.flat(tendency),
+                                 kernel["energy"])
+        else:
+            for sl in self._spectral_slabs:
+                self._divergence(sl)
         if not self.dealias:   # the dealiased ik already vanishes there
             self.grid.remove_nyquist_modes(tendency)
-        return F.inverse(tendency)
+        return F.inverse(tendency, out=out)
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current

@@ -1,0 +1,164 @@
+"""The fused kernels (inthydro.models.fused, numba) against the numpy path they replace, which
+stays the reference: the same tendency to round-off in every configuration they take, the same
+transforms, and the numpy path wherever they do not apply; the buffered RK4 step against its
+formula."""
+import math
+
+import numpy as np
+import pytest
+
+import inthydro
+from inthydro.fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
+from inthydro.models import fused
+from inthydro.models.integral import IntegralModel
+from inthydro.models.navier_stokes import NavierStokesModel
+from inthydro.stepping import classic_rk4
+
+pytestmark = pytest.mark.skipif(not fused.AVAILABLE, reason="numba is not installed")
+
+LINEAR = LinearEOS(rest_density=1.0, sound_speed=1.3, background_pressure=0.1, heat_capacity=1.5)
+TAIT = Tait(rest_density=1.0, sound_speed=1.3, exponent=7.0, background_pressure=0.2,
+            heat_capacity=1.5)
+TRANSPORT = {"all": Transport(0.05, 0.02, 0.08), "viscous": Transport(0.05, 0.02, 0.0),
+             "shear only": Transport(0.05, 0.0, 0.08), "bulk only": Transport(0.0, 0.03, 0.0),
+             "inviscid": Transport()}
+# (eos, isothermal T0): the energy equation with g ∝ ρ and h = T or 1, and isothermal fluids
+FLUIDS = {"ideal": (IdealGas(1.0, 1.4), None), "linear": (LINEAR, None),
+          "ideal at T0": (IdealGas(1.0, 1.4), 1.3), "tait at T0": (TAIT, 1.0),
+          "vdw at T0": (VanDerWaals(1.0, 1.4, a=0.3, b=0.2), 1.5)}
+
+
+def _state(model, shape, rng):
+    d = len(shape)
+    return model.conserved(1.0 + 0.1 * rng.standard_normal(shape),
+                           0.2 * rng.standard_normal((d,) + shape),
+                           1.0 + 0.1 * rng.standard_normal(shape))
+
+
+def _agree(got, want):
+    assert np.abs(got - want).max() <= 1e-13 * np.abs(want).max()
+
+
+@pytest.mark.parametrize("shape", [(16,), (16, 12), (9, 7), (8, 10, 6)])
+@pytest.mark.parametrize("quadrature,dealias", [("continuum", False), ("lattice", False),
+                                                ("continuum", True)])
+@pytest.mark.parametrize("fluid", list(FLUIDS))
+def test_fused_integral_tendency_is_the_numpy_one(shape, quadrature, dealias, fluid, rng):
+    """One fused pass of the products and of the pairs, the Nyquist modes removed in one read
+    and one write pass: the numpy path's tendency to 1e-13, with its transform count, for
+    every transport (η, ζ, κ each zero or not)."""
+    grid = inthydro.Grid(shape, (2 * math.pi, 5.0, 4.0)[:len(shape)])
+    interp = inthydro.Interpolant(grid, inthydro.kernel("wendland-c4", 1.2), quadrature,
+                                  dealias=dealias)
+    for tr in TRANSPORT.values():
+        _integral_agrees(interp, *FLUIDS[fluid], tr, rng)
+
+
+def _integral_agrees(interp, eos, T0, tr, rng):
+    shape = interp.grid.shape
+    want_model = IntegralModel(interp, eos, tr, isothermal=T0, fused=False)
+    supported = fused.terms_of(want_model.eos) is not None
+    if not supported:       # van der Waals' g is not ∝ ρ: refused when asked, numpy otherwise
+        with pytest.raises(ValueError, match="^fused=True: no fused kernel"):
+            IntegralModel(interp, eos, tr, isothermal=T0, fused=True)
+        assert not IntegralModel(interp, eos, tr, isothermal=T0).fused
+        return
+    model = IntegralModel(interp, eos, tr, isothermal=T0)
+    assert model.fused and not want_model.fused
+    y = _state(model, shape, rng)
+    want = want_model.rhs(y)
+    interp.transforms.reset_counts()
+    out = np.full_like(y, np.nan)
+    got = model.rhs(y, out=out)
+    assert got is out
+    assert interp.transforms.counts == model.fft_count() == want_model.fft_count()
+    _agree(got, want)
+    _agree(model.rhs(np.asfortranarray(y), out=np.empty(y.shape, order="F")), want)
+
+
+@pytest.mark.parametrize("shape", [(16,), (16, 12), (9, 7), (8, 10, 6)])
+@pytest.mark.parametrize("dealias", [False, True])
+@pytest.mark.parametrize("T0", [None, 1.3])
+def test_fused_reference_tendency_is_the_numpy_one(shape, dealias, T0, rng):
+    """Fused products, fluxes and divergences: the numpy path's tendency to 1e-13, with the
+    energy equation of the ideal gas and isothermal, for every transport."""
+    grid = inthydro.Grid(shape, 2 * math.pi)
+    for tr in TRANSPORT.values():
+        _reference_agrees(grid, shape, dealias, T0, tr, rng)
+
+
+def _reference_agrees(grid, shape, dealias, T0, tr, rng):
+    eos = IdealGas(1.0, 1.4)
+    want_model = NavierStokesModel(grid, eos, tr, dealias=dealias, isothermal=T0, fused=False)
+    model = NavierStokesModel(grid, eos, tr, dealias=dealias, isothermal=T0,
+                              transforms=want_model.transforms)
+    assert model.fused
+    y = _state(model, shape, rng)
+    want = want_model.rhs(y)
+    _agree(model.rhs(y, out=np.empty_like(y)), want)
+    _agree(model.rhs(np.asfortranarray(y)), want)
+
+
+@pytest.mark.parametrize("name", ["integral", "navier-stokes"])
+def test_configurations_without_a_kernel_take_the_numpy_path(name, rng):
+    """State-dependent transport, pressure terms of other forms, random fluxes: numpy."""
+    grid = inthydro.Grid((16, 12), 2 * math.pi)
+    interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.5))
+    make = ((lambda eos, tr: IntegralModel(interp, eos, tr)) if name == "integral" else
+            (lambda eos, tr: NavierStokesModel(grid, eos, tr)))
+    varying = Transport(PowerLaw(0.05, 0.0, 0.7), 0.02, 0.08)
+    for eos, tr in ((IdealGas(), varying), (VanDerWaals(1.0, 1.4, a=0.3, b=0.2),
+                                             TRANSPORT["all"]), (TAIT, TRANSPORT["all"])):
+        assert not make(eos, tr).fused
+    model = make(IdealGas(), TRANSPORT["all"])
+    assert model.fused
+    reference = make(IdealGas(), TRANSPORT["all"])
+    reference._kernel = None                 # the same batches, through numpy
+    y = _state(model, (16, 12), rng)
+    stress = 0.01 * rng.standard_normal((2, 2, 16, 12))
+    stress = stress + np.swapaxes(stress, 0, 1)
+    heat = 0.01 * rng.standard_normal((2, 16, 12))
+    _agree(model.rhs(y, random=(stress, heat)), reference.rhs(y, random=(stress, heat)))
+
+
+@pytest.mark.parametrize("shape", [(8,), (8, 6), (7, 6), (6, 5, 4), (6, 6, 6), (5, 7, 3)])
+def test_nyquist_remover_is_the_grids(shape, rng):
+    """The one-pass removal (inclusion–exclusion of the commuting projections) equals
+    Grid.remove_nyquist, axis by axis, to round-off."""
+    grid = inthydro.Grid(shape, 1.0)
+    a = rng.standard_normal((3,) + shape)
+    want = grid.remove_nyquist(a.copy())
+    got = fused.NyquistRemover(grid, 3)(a)
+    assert np.abs(got - want).max() <= 1e-14
+    spectrum = np.fft.rfftn(got, axes=tuple(range(1, len(shape) + 1)))
+    assert np.abs(grid.remove_nyquist_modes(spectrum.copy()) - spectrum).max() <= 1e-13
+
+
+def test_buffered_rk4_is_the_formula(rng):
+    """With an rhs that writes into out= and one that does not: the step of Kutta's formula
+    to round-off, y left alone, and step(y, out) writing into out."""
+    A = rng.standard_normal((5, 5))
+    y0 = rng.standard_normal((5, 3))
+    dt = 0.1
+    k1 = A @ y0
+    k2 = A @ (y0 + 0.5 * dt * k1)
+    k3 = A @ (y0 + 0.5 * dt * k2)
+    k4 = A @ (y0 + dt * k3)
+    want = y0 + dt / 6 * (k1 + 2 * (k2 + k3) + k4)
+    calls = []
+
+    def writes(y, out=None):
+        calls.append(out is not None)
+        return np.matmul(A, y, out=out)
+
+    for rhs in (lambda y: A @ y, writes):
+        step = classic_rk4(rhs, dt)
+        keep = y0.copy()
+        for _ in range(2):                       # the second step reuses the buffers
+            got = step(y0)
+            np.testing.assert_array_equal(y0, keep)
+            assert np.abs(got - want).max() <= 1e-15 * np.abs(want).max()
+        out = np.empty_like(y0)
+        assert step(y0, out) is out
+        np.testing.assert_array_equal(out, got)
+    assert calls == [True] * 12
