@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from inthydro.cases import resolve
-from inthydro.cases.resources import bytes_per_point, frame_count
+from inthydro.cases.resources import FUSED_BYTES, bytes_per_point, frame_count
 from inthydro.fluid import IdealGas, Isothermal, Tait, Transport, VanDerWaals
 from inthydro.models.integral import BatchLayout
 from inthydro.models.navier_stokes import NavierStokesModel
@@ -30,7 +30,7 @@ run = build(case)
 y, _ = run.simulation.advance(run.state, 0.0, 3 * case["time"]["dt"])
 diagnostics(run.model, y)
 run.model.fields(y)
-print(peak() - base)
+print(peak() - base, int(getattr(run.model, "fused", False)))
 """
 
 CONFIGS = {
@@ -69,9 +69,10 @@ def test_the_estimate_bounds_the_measured_peak(name):
         points *= n
     run = subprocess.run([sys.executable, "-c", PEAK, json.dumps(raw)], capture_output=True,
                          text=True, check=True)
-    measured = int(run.stdout) / points
-    estimate = bytes_per_point(len(shape), fields(), *state)
-    assert measured <= estimate <= 1.4 * measured, (measured, estimate)
+    measured, fused = map(int, run.stdout.split())
+    # per point, and the fused kernels' code once (a run whose model runs them)
+    estimate = points * bytes_per_point(len(shape), fields(), *state) + fused * FUSED_BYTES
+    assert measured <= estimate <= 1.4 * measured, (measured / points, estimate / points)
 
 
 @pytest.mark.parametrize("t_end,every", [(1.0, 0.25), (1.0, 0.3), (0.9, 0.3), (2.0, 5.0), (1.0, 1 / 3)])

@@ -42,13 +42,14 @@ def check_frames(case):
 
 def bytes_per_point(ndim, batch_fields, state_fields=None):
     """Peak memory of a run per grid point: each field of the model's transform batches is a
-    real array and its half spectrum (16 bytes a point), the Runge–Kutta stages, their
-    temporaries, the lattice kernel, the diagnostics and the output's fields about fifteen
-    states of ``state_fields`` fields (``d + 2``, ``d + 1`` when isothermal), and the
-    multipliers ``d`` complex half spectra.  The measured peaks of resident memory
+    real array and its half spectrum (16 bytes a point), the Runge–Kutta stages (RK4 keeps
+    three between steps, alive while the diagnostics and the output's fields are formed),
+    their temporaries, the lattice kernel, the diagnostics and the output's fields about
+    seventeen states of ``state_fields`` fields (``d + 2``, ``d + 1`` when isothermal), and
+    the multipliers ``d`` complex half spectra.  The measured peaks of resident memory
     (tests/test_resources.py) lie below it."""
     state_fields = ndim + 2 if state_fields is None else state_fields
-    return 16 * batch_fields + 120 * state_fields + 16 * ndim
+    return 16 * batch_fields + 136 * state_fields + 16 * ndim
 
 
 def available_memory():
@@ -75,10 +76,18 @@ def size(n):
         n /= 1000
 
 
+#: resident memory of the fused kernels (:mod:`inthydro.models.fused`): numba's compiled code
+#: and LLVM, once per process whatever the grid (measured: 56 MB for the reference's kernels)
+FUSED_BYTES = 64 << 20
+
+
 def check_memory(case, batch_fields, state_fields=None):
-    """Refuse a grid whose run would need more memory than is available."""
+    """Refuse a grid whose run would need more memory than is available (with
+    :data:`FUSED_BYTES` when numba is installed: the model may run fused kernels)."""
+    from ..models.fused import AVAILABLE
     shape = case["grid"]["shape"]
     need = math.prod(shape) * bytes_per_point(len(shape), batch_fields, state_fields)
+    need += FUSED_BYTES if AVAILABLE else 0
     have = available_memory()
     if have is not None and need > have:
         raise ValueError(f"grid.shape={shape!r}: the run needs about {size(need)} of memory, "
