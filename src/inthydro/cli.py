@@ -15,6 +15,7 @@ import warnings
 import numpy as np
 
 from . import __version__
+from .parallel import launched_rank, launched_ranks
 from .smoothing import kernel, kernel_names
 from .study import REFERENCES
 
@@ -57,21 +58,23 @@ def _cmd_run(args):
     from .progress import Progress
     from .simulation import RunFailure
 
-    progress = Progress(quiet=args.quiet)
+    root = launched_rank() == 0             # only rank 0 of an mpirun job prints
+    progress = Progress(quiet=args.quiet or not root)
     history = " ".join(["inthydro"] + list(args.argv))
     try:
         out, steps = run_case(args.case, args.set, args.out, args.overwrite, restart=args.restart,
                               progress=progress, history=history)
     except RunFailure as failure:
         progress.close()
-        print(f"inthydro: run failed: {failure}", file=sys.stderr)
+        if root:
+            print(f"inthydro: run failed: {failure}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as stop:
         progress.close()
         print(f"inthydro: interrupted ({_signal_name(stop)}); the finished frames are kept",
               file=sys.stderr)
         return _interrupted_status(stop)
-    if not args.quiet:
+    if not args.quiet and root:
         print(f"inthydro: {args.case}: {steps} steps, written to {out}")
     return 0
 
@@ -216,13 +219,20 @@ def main(argv=None):
     args = parser.parse_args(argv)
     args.argv = argv
     warnings.showwarning = _warn
+    root = launched_rank() == 0
+    if not root:            # rank 0 alone prints, under mpirun: the others' would repeat it
+        warnings.simplefilter("ignore")
     previous = signal.signal(signal.SIGTERM, _on_signal)
     try:
+        if launched_ranks() > 1 and args.command != "run":
+            raise ValueError(f"command={args.command!r}: runs on one process; only 'inthydro "
+                             f"run' is distributed (mpirun -n {launched_ranks()})")
         return args.func(args)
     except (ValueError, OSError) as exc:
         if args.debug:
             raise
-        print(f"inthydro: error: {exc}", file=sys.stderr)
+        if root:
+            print(f"inthydro: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as stop:
         print(f"inthydro: interrupted ({_signal_name(stop)})", file=sys.stderr)

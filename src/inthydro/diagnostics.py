@@ -48,14 +48,19 @@ def vorticity(model, v):
 
 def diagnostics(model, y):
     """``{name: value}`` for state ``y`` (see the module doc)."""
+    layout = model.grid.layout
     rho, v, T = model.primitives(y)
     dV = model.grid.cell_volume
     speed2 = np.sum(v * v, axis=0)
     out = dict(zip(names(model.grid.axes, model.energy), map(float, model.totals(y))))
-    out["kinetic_energy"] = float(0.5 * np.sum(rho * speed2) * dV)
     w = vorticity(model, v)
-    out["enstrophy"] = 0.0 if w is None else float(0.5 * np.sum(w * w) * dV)
-    out["max_mach"] = float(np.max(np.sqrt(speed2) / model.eos.sound_speed(rho, T)))
-    out["min_rho"] = float(np.min(rho))
-    out["min_T"] = float(np.min(T))
+    # over every rank's block on a distributed grid: one sum and one max reduction
+    sums = layout.sum(np.array([np.sum(rho * speed2), 0.0 if w is None else np.sum(w * w)]))
+    out["kinetic_energy"] = float(0.5 * sums[0] * dV)
+    out["enstrophy"] = float(0.5 * sums[1] * dV)
+    top = layout.max(np.array([np.max(np.sqrt(speed2) / model.eos.sound_speed(rho, T)),
+                               -np.min(rho), -np.min(T)]))
+    out["max_mach"] = float(top[0])
+    out["min_rho"] = float(-top[1])
+    out["min_T"] = float(-top[2])
     return out

@@ -1,5 +1,8 @@
 """Run a case file from start (or from a restart file) to finish: resolve, build, march from
-output time to output time, write each frame as it completes.  What ``inthydro run`` calls."""
+output time to output time, write each frame as it completes.  What ``inthydro run`` calls.
+
+Under ``mpirun`` every rank runs this same code on its block of the grid
+(:mod:`inthydro.parallel`); rank 0 writes the one output file."""
 from __future__ import annotations
 
 import os
@@ -46,7 +49,7 @@ def _restart_from(restart, case, out):
     if case["model"]["form"] == "sph":
         raise ValueError(f"restart={os.fspath(restart)!r}: model.form='sph' cannot restart yet "
                          "(its state σ, j, ρ_SPH is not what a run's file holds)")
-    info = read_restart(restart)
+    info = read_restart(restart, state=False)     # the state after the build: each rank's block
     check_restart_case(info["case"], case)
     t_end = case["time"]["t_end"]
     if not t_end > info["time"]:
@@ -83,8 +86,13 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
     run = build(case)
     model, every = run.model, case["output"]["diagnostics_every"]
     noise = run.simulation.noise
+    layout = run.grid.layout
     if info is not None:
-        y, t, step = info["state"], info["time"], info["step"]
+        # this rank's block of the last frame, on any number of ranks; every rank has read
+        # before rank 0 reopens the file to append
+        y = read_restart(restart, block=layout.local_slice)["state"]
+        layout.barrier()
+        t, step = info["time"], info["step"]
         if noise is not None:       # continue the file's random stream
             if "random_state" not in info:
                 raise ValueError(f"restart={os.fspath(restart)!r}: holds no state of the random "

@@ -2,7 +2,9 @@
 
 Backends register themselves with :func:`register_backend`; :func:`make_transforms` picks one by
 argument, else by the environment variable ``INTHYDRO_FFT``, else the available backend of highest
-priority (pyfftw, then scipy).  Physics never calls these directly: the :class:`~inthydro.Interpolant`
+priority (pyfftw, then scipy); on a distributed layout (:mod:`inthydro.parallel`, a run under
+``mpirun``) the one backend that transforms distributed fields, ``mpi4py-fft``, registered when
+mpi4py-fft is installed.  Physics never calls these directly: the :class:`~inthydro.Interpolant`
 does.
 
 The priorities follow measurement, timed interleaved (``benchmarks/interpolant.py``, and RK4
@@ -19,6 +21,7 @@ budget stated in docstrings.
 """
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 import pickle
@@ -45,10 +48,12 @@ def register_backend(name: str, priority: int = 0):
     return deco
 
 
-def backends() -> list[str]:
-    """Names of the registered backends that can run here, best first."""
+def backends(distributed: bool = False) -> list[str]:
+    """Names of the registered backends of one process's fields that can run here, best first;
+    ``distributed``: those of a distributed layout's (``mpi4py-fft``) instead."""
     names = sorted(_REGISTRY, key=lambda n: -_REGISTRY[n][0])
-    return [n for n in names if _REGISTRY[n][1].available()]
+    return [n for n in names
+            if _REGISTRY[n][1].distributed == distributed and _REGISTRY[n][1].available()]
 
 
 def default_backend() -> str:
@@ -59,15 +64,24 @@ def default_backend() -> str:
     return backends()[0]
 
 
-def make_transforms(shape, backend: str | None = None, threads: int | None = None) -> "Transforms":
-    """Transforms for real fields of spatial ``shape`` with the named (or default) backend."""
-    name = backend or default_backend()
+def make_transforms(shape, backend: str | None = None, threads: int | None = None,
+                    layout=None) -> "Transforms":
+    """Transforms for real fields of spatial ``shape`` with the named (or default) backend,
+    on ``layout`` (:class:`~inthydro.parallel.Layout`; default serial).  A distributed layout
+    takes ``mpi4py-fft`` (the default there; another name is refused)."""
+    distributed = layout is not None and layout.size > 1
+    name = backend or (DISTRIBUTED if distributed else default_backend())
     if name not in _REGISTRY:
         source = "backend" if backend else ENV_BACKEND
         raise ValueError(f"{source}={name!r}: unknown FFT backend; known: {sorted(_REGISTRY)}")
     cls = _REGISTRY[name][1]
     if not cls.available():
         raise ValueError(f"backend={name!r}: not importable on this machine")
+    if distributed and name != DISTRIBUTED:
+        raise ValueError(f"backend={name!r}: transforms one process's fields; a run on "
+                         f"{layout.size} ranks needs {DISTRIBUTED!r}")
+    if name == DISTRIBUTED:
+        return cls(shape, threads=threads, layout=layout)
     return cls(shape, threads=threads)
 
 
@@ -92,10 +106,15 @@ class Transforms:
 
     name = "abstract"
 
+    #: whether the fields are distributed blocks (the ``mpi4py-fft`` backend)
+    distributed = False
+
     def __init__(self, shape, threads=None):
         self.shape = tuple(int(n) for n in shape)
         self.ndim = len(self.shape)
         self.spectral_shape = self.shape[:-1] + (self.shape[-1] // 2 + 1,)
+        #: the shapes of this process's blocks (the global ones unless distributed)
+        self.local_shape, self.local_spectral_shape = self.shape, self.spectral_shape
         self.axes = tuple(range(-self.ndim, 0))
         self.threads = threads or available_cores()
         self.counts = {"forward": 0, "inverse": 0}
@@ -115,12 +134,12 @@ class Transforms:
 
     def forward(self, a, out=None):
         a = np.asarray(a, dtype=np.float64)
-        self.counts["forward"] += self._batch(a, self.shape)
+        self.counts["forward"] += self._batch(a, self.local_shape)
         return self._forward(a, out)
 
     def inverse(self, ahat, out=None):
         ahat = np.asarray(ahat, dtype=np.complex128)
-        self.counts["inverse"] += self._batch(ahat, self.spectral_shape)
+        self.counts["inverse"] += self._batch(ahat, self.local_spectral_shape)
         return self._inverse(ahat, out)
 
     def workspace(self, direction, lead=()):
@@ -135,8 +154,8 @@ class Transforms:
         return self._workspaces[key]
 
     def _make_workspace(self, direction, lead):
-        real = np.empty(lead + self.shape)
-        cplx = np.empty(lead + self.spectral_shape, dtype=np.complex128)
+        real = np.empty(lead + self.local_shape)
+        cplx = np.empty(lead + self.local_spectral_shape, dtype=np.complex128)
         return (real, cplx) if direction == "forward" else (cplx, real)
 
     def reset_counts(self):
@@ -353,3 +372,73 @@ class PyfftwTransforms(Transforms):
             plan.execute()
             np.copyto(out, plan.output_array)
         return out
+
+
+DISTRIBUTED = "mpi4py-fft"
+
+
+def _mpi4py_fft_installed():
+    """Whether mpi4py-fft can be imported, found without importing it (importing it starts MPI)."""
+    return importlib.util.find_spec("mpi4py_fft") is not None
+
+
+class MPIFFTTransforms(Transforms):
+    """mpi4py-fft's ``PFFT`` (FFTW underneath, slab or pencil decomposition) over the blocks of
+    a distributed :class:`~inthydro.parallel.MPILayout`: ``forward`` takes a block of
+    ``local_shape`` and gives this rank's block of the half spectrum, ``local_spectral_shape``,
+    after the transposes (the same global half spectrum as the serial backends).  A batch is
+    transformed field by field.  Without a distributed layout (``backend = "mpi4py-fft"`` named
+    in a serial run) it is a ``PFFT`` on this process alone."""
+
+    distributed = True
+
+    def __init__(self, shape, threads=None, layout=None):
+        super().__init__(shape, threads)
+        effort = os.environ.get(ENV_EFFORT, "FFTW_MEASURE")
+        if layout is None or layout.size == 1:
+            from mpi4py import MPI
+
+            from .parallel import MPILayout
+            layout = MPILayout(self.shape, comm=MPI.COMM_SELF, threads=self.threads,
+                               effort=effort)
+        self.layout = layout
+        self._pfft = layout.pfft
+        self.local_shape = layout.local_shape
+        self.local_spectral_shape = layout.local_spectral_shape
+
+    @classmethod
+    def available(cls):
+        return _mpi4py_fft_installed()
+
+    def __repr__(self):
+        return (f"{type(self).__name__}(shape={self.shape}, ranks={self.layout.size}, "
+                f"{self.layout.decomposition})")
+
+    def _forward(self, a, out):
+        lead = a.shape[: a.ndim - self.ndim]
+        if out is not None and not out.flags.c_contiguous:
+            return self._deliver(self._forward(a, None), out)
+        if out is None:
+            out = np.empty(lead + self.local_spectral_shape, dtype=np.complex128)
+        src = a.reshape((-1,) + self.local_shape)
+        dst = out.reshape((-1,) + self.local_spectral_shape)
+        for k in range(src.shape[0]):
+            self._pfft.forward(src[k], dst[k], normalize=False)
+        return out
+
+    def _inverse(self, ahat, out):
+        lead = ahat.shape[: ahat.ndim - self.ndim]
+        if out is not None and not out.flags.c_contiguous:
+            return self._deliver(self._inverse(ahat, None), out)
+        if out is None:
+            out = np.empty(lead + self.local_shape)
+        src = ahat.reshape((-1,) + self.local_spectral_shape)
+        dst = out.reshape((-1,) + self.local_shape)
+        for k in range(src.shape[0]):
+            # PFFT copies its input into its own arrays first: the caller's is not destroyed
+            self._pfft.backward(src[k], dst[k], normalize=True)
+        return out
+
+
+if _mpi4py_fft_installed():
+    register_backend(DISTRIBUTED, priority=-10)(MPIFFTTransforms)

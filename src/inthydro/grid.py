@@ -12,6 +12,8 @@ from functools import cached_property
 
 import numpy as np
 
+from .parallel import Layout
+
 AXIS_NAMES = ("x", "y", "z")
 
 
@@ -34,9 +36,13 @@ class Grid:
         Points per axis, 1 to 3 axes, each ``N >= 2`` (even or odd).
     length : float or sequence of float
         Box length per axis (a scalar applies to every axis).
+    layout : :class:`~inthydro.parallel.Layout` of ``shape``, the block of the grid this
+        process holds (default: the serial layout, every point).  ``shape`` stays the global
+        shape; arrays are ``local_shape`` in physical space and ``local_spectral_shape`` in
+        spectral space, and every spectral array the grid gives is on that local block.
     """
 
-    def __init__(self, shape, length=2 * math.pi):
+    def __init__(self, shape, length=2 * math.pi, layout=None):
         shape = _as_tuple(shape, "shape")
         if len(shape) > 3:
             raise ValueError(f"shape={shape!r}: at most 3 axes are supported")
@@ -53,6 +59,11 @@ class Grid:
                 raise ValueError(f"length={length!r}: every entry must be a finite number > 0")
         self.shape = tuple(int(n) for n in shape)
         self.length = tuple(float(L) for L in length)
+        if layout is None:
+            layout = Layout(self.shape)
+        elif tuple(layout.shape) != self.shape:
+            raise ValueError(f"layout={layout!r}: shape differs from shape={self.shape!r}")
+        self.layout = layout
 
     def __repr__(self):
         return f"Grid(shape={self.shape}, length={self.length})"
@@ -77,6 +88,17 @@ class Grid:
         return math.prod(self.shape)
 
     @property
+    def local_shape(self) -> tuple[int, ...]:
+        """The shape of this process's block of a field (:attr:`shape` when serial)."""
+        return self.layout.local_shape
+
+    @property
+    def local_spectral_shape(self) -> tuple[int, ...]:
+        """The shape of this process's block of a half spectrum (:attr:`spectral_shape` when
+        serial)."""
+        return self.layout.local_spectral_shape
+
+    @property
     def spacing(self) -> tuple[float, ...]:
         """Grid spacing ``L_a / N_a`` per axis."""
         return tuple(L / n for L, n in zip(self.length, self.shape))
@@ -96,8 +118,10 @@ class Grid:
         return tuple(np.arange(n) * (L / n) for n, L in zip(self.shape, self.length))
 
     def mesh(self, sparse: bool = True) -> tuple[np.ndarray, ...]:
-        """Coordinates broadcast over the grid (``np.meshgrid(..., indexing='ij')``)."""
-        return tuple(np.meshgrid(*self.coords, indexing="ij", sparse=sparse))
+        """Coordinates broadcast over this process's block of the grid
+        (``np.meshgrid(..., indexing='ij')``)."""
+        coords = self.layout.local_physical(self.coords)
+        return tuple(np.meshgrid(*coords, indexing="ij", sparse=sparse))
 
     def describe_point(self, index):
         """``x=…, y=… (grid index (i, j))``: a point of the grid, for messages."""
@@ -144,11 +168,11 @@ class Grid:
 
     def gradient_multiplier(self, dealias=False):
         """``i k_a`` of the spectral first derivative on the half spectrum, ``(ndim,
-        *spectral_shape)`` complex: :attr:`derivative_wavenumbers` (0 at the Nyquist entry of an
-        even axis), times :attr:`dealias_mask` when ``dealias``."""
+        *local_spectral_shape)`` complex: :attr:`derivative_wavenumbers` (0 at the Nyquist entry
+        of an even axis), times :attr:`dealias_mask` when ``dealias``."""
         mask = self.dealias_mask if dealias else 1.0
-        ks = self.broadcast(self.derivative_wavenumbers())
-        return 1j * np.stack([np.broadcast_to(k, self.spectral_shape) * mask for k in ks])
+        ks = self.spectral_broadcast(self.derivative_wavenumbers())
+        return 1j * np.stack([np.broadcast_to(k, self.local_spectral_shape) * mask for k in ks])
 
     def broadcast(self, vectors_1d):
         """Reshape one 1D array per axis so that they broadcast over the (spectral or
@@ -160,11 +184,17 @@ class Grid:
             out.append(v.reshape(shape))
         return tuple(out)
 
+    def spectral_broadcast(self, vectors_1d):
+        """One 1D array per axis of the (global) half spectrum, cut to this process's spectral
+        block and reshaped to broadcast over it."""
+        return self.broadcast(self.layout.local_spectral(vectors_1d))
+
     @cached_property
     def kmag(self) -> np.ndarray:
-        """``|k|`` on the half spectrum (Nyquist entries kept: ``|k|`` is even in each k_a)."""
-        k2 = sum(k**2 for k in self.broadcast(self.wavenumbers))
-        return np.sqrt(np.broadcast_to(k2, self.spectral_shape))
+        """``|k|`` on (this process's block of) the half spectrum (Nyquist entries kept:
+        ``|k|`` is even in each k_a)."""
+        k2 = sum(k**2 for k in self.spectral_broadcast(self.wavenumbers))
+        return np.sqrt(np.broadcast_to(k2, self.local_spectral_shape))
 
     @cached_property
     def _checkerboards(self):
@@ -176,14 +206,17 @@ class Grid:
         whose trailing axes are the grid's; returns ``a``.  In physical space, axis by axis:
         ``a -= s · mean(s a)`` with ``s = (-1)^{i_a}`` — the same as zeroing those modes of the
         spectrum, without a transform.  The checkerboard sums to zero, so the sum of ``a`` over
-        the grid does not change (docs/theory.md §5)."""
+        the grid does not change (docs/theory.md §5).  On a distributed grid ``a`` is this
+        process's block and the mean along an axis the ranks split is summed over them."""
         lead = a.ndim - self.ndim
         for axis, sign in self._checkerboards:
             at = lead + axis
-            alternating = np.tensordot(a, sign / sign.size, axes=([at], [0]))
+            local = sign[self.layout.local_slice[axis]]
+            alternating = np.tensordot(a, local / sign.size, axes=([at], [0]))
+            alternating = self.layout.axis_sum(alternating, axis)
             shape = [1] * a.ndim
-            shape[at] = sign.size
-            a -= np.expand_dims(alternating, at) * sign.reshape(shape)
+            shape[at] = local.size
+            a -= np.expand_dims(alternating, at) * local.reshape(shape)
         return a
 
     def remove_nyquist_modes(self, ahat):
@@ -191,7 +224,9 @@ class Grid:
         :attr:`spectral_shape`): what :meth:`remove_nyquist` does in physical space."""
         lead = (slice(None),) * (ahat.ndim - self.ndim)
         for axis, _ in self._checkerboards:
-            ahat[lead + (slice(None),) * axis + (self.shape[axis] // 2,)] = 0.0
+            j = self.layout.spectral_index(axis, self.shape[axis] // 2)
+            if j is not None:
+                ahat[lead + (slice(None),) * axis + (j,)] = 0.0
         return ahat
 
     @cached_property
@@ -203,7 +238,7 @@ class Grid:
         for a, n in enumerate(self.shape):
             m = np.fft.rfftfreq(n) * n if a == self.ndim - 1 else np.fft.fftfreq(n) * n
             keep.append(np.abs(m) < n / 3.0)
-        mask = np.ones(self.spectral_shape)
-        for k in self.broadcast(keep):
+        mask = np.ones(self.local_spectral_shape)
+        for k in self.spectral_broadcast(keep):
             mask = mask * k
         return mask

@@ -65,9 +65,12 @@ class Interpolant:
         if quadrature == "lattice" and kernel.name == "spectral":
             raise ValueError("quadrature='lattice': kernel 'spectral' (a delta function) has no lattice form")
         if transforms is None:
-            transforms = make_transforms(grid.shape, backend)
+            transforms = make_transforms(grid.shape, backend, layout=grid.layout)
         elif tuple(transforms.shape) != grid.shape:
             raise ValueError(f"transforms={transforms!r}: shape differs from grid.shape={grid.shape}")
+        elif tuple(transforms.local_spectral_shape) != grid.local_spectral_shape:
+            raise ValueError(f"transforms={transforms!r}: its blocks differ from the grid's layout "
+                             f"{grid.layout!r}")
         self.grid = grid
         self.kernel = kernel
         self.quadrature = quadrature
@@ -77,7 +80,7 @@ class Interpolant:
         m = self._continuum_multiplier() if quadrature == "continuum" else self._lattice_multiplier()
         if self.dealias:
             m = m * grid.dealias_mask
-        #: ``i m_a(k)``, shape ``(ndim, *grid.spectral_shape)``
+        #: ``i m_a(k)``, shape ``(ndim, *grid.local_spectral_shape)`` (this process's block)
         self.multiplier = 1j * m
 
     def __repr__(self):
@@ -94,26 +97,36 @@ class Interpolant:
     def max_wavenumber(self) -> float:
         """``max_k |m(k)|``, the largest effective wavenumber ``|k f̂(k)|`` the operator applies
         (its spectral radius): what time-step limits must use."""
-        return float(np.sqrt(np.max(np.sum(np.abs(self.multiplier) ** 2, axis=0))))
+        local = float(np.max(np.sum(np.abs(self.multiplier) ** 2, axis=0)))
+        return float(np.sqrt(self.grid.layout.max(local)))
 
     # ---- construction ------------------------------------------------------------------------
     def _continuum_multiplier(self):
         """``m_a = k_a f̂(|k|)``, zero at the Nyquist wavenumber of an even axis a."""
         g = self.grid
         fhat = self.kernel.fhat(g.kmag, g.ndim)
-        ks = g.broadcast(g.derivative_wavenumbers())
+        ks = g.spectral_broadcast(g.derivative_wavenumbers())
         return np.stack([k * fhat for k in ks])
 
     def lattice_kernel(self):
         """The sampled kernel ``K_a(s) = -w(|s|) ŝ_a`` on the grid of displacements ``s``, summed
         over periodic images, with ``K_a(0) = 0`` and made exactly odd, ``K_a(-s) = -K_a(s)``.
-        Shape ``(ndim, *grid.shape)``; index ``j`` of an axis is the displacement ``j Δx``."""
+        Shape ``(ndim, *grid.local_shape)`` (this process's block of the displacements); index
+        ``j`` of an axis is the displacement ``j Δx``."""
+        g = self.grid
+        index = [np.arange(n)[s] for n, s in zip(g.shape, g.layout.local_slice)]
+        mirror = [(-i) % n for i, n in zip(index, g.shape)]       # K(-s): indices (-j) mod N
+        return 0.5 * (self._sampled_kernel(index) - self._sampled_kernel(mirror))
+
+    def _sampled_kernel(self, index):
+        """``K_a`` at the displacements of the grid indices ``index`` (one 1D array per axis),
+        summed over periodic images."""
         g, ker, d = self.grid, self.kernel, self.grid.ndim
         cutoff = ker.truncation(d) * ker.r0
         # displacements in [-L/2, L/2) per axis (minimum image), then images n L
-        base = [np.fft.fftfreq(n) * L for n, L in zip(g.shape, g.length)]
+        base = [(np.fft.fftfreq(n) * L)[i] for n, L, i in zip(g.shape, g.length, index)]
         reach = [int(math.ceil(cutoff / L + 0.5)) for L in g.length]
-        K = np.zeros((d,) + g.shape)
+        K = np.zeros((d,) + tuple(i.size for i in index))
         for shift in itertools.product(*[range(-r, r + 1) for r in reach]):
             comps = [b + n * L for b, n, L in zip(base, shift, g.length)]
             nearest = sum(np.abs(c).min() ** 2 for c in comps)
@@ -128,11 +141,7 @@ class Interpolant:
             w = np.where(inside, self._pair_weight(r_in), 0.0)
             for a in range(d):
                 K[a] -= w * comps[a] / r_in
-        # exact oddness: K(-s) indices are (-j) mod N on every axis
-        flipped = K
-        for ax in range(1, d + 1):
-            flipped = np.roll(np.flip(flipped, axis=ax), 1, axis=ax)
-        return 0.5 * (K - flipped)
+        return K
 
     def _pair_weight(self, r):
         """The quadrature weight of a pair at distance r: ``ΔV W`` or Eq. 29's ``S_d r^{d-1} ΔV^{1/d} W``."""
@@ -148,6 +157,8 @@ class Interpolant:
         m = self.transforms.forward(K).imag
         for a in range(self.ndim):
             j = self.grid.nyquist_index(a)
+            if j is not None:
+                j = self.grid.layout.spectral_index(a, j)
             if j is not None:
                 index = [a] + [slice(None)] * self.ndim
                 index[1 + a] = j
@@ -201,7 +212,7 @@ class Interpolant:
 
     def _check(self, arr, lead, name):
         arr = np.asarray(arr, dtype=np.float64)
-        want = lead + self.grid.shape
+        want = lead + self.grid.local_shape
         if arr.shape != want:
             raise ValueError(f"{name}: shape {arr.shape}, expected {want}")
         return arr

@@ -3,13 +3,14 @@ model, simulation, initial state and output times — each built once (README, L
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..fft import make_transforms
+from ..fft import ENV_EFFORT, available_cores, make_transforms
 from ..fluctuations.equilibrium import equilibrium_sample
 from ..fluctuations.noise import RandomFluxes
 from ..fluctuations.pairs import PairFluxes, pair_count
@@ -21,6 +22,7 @@ from ..models.integral import BatchLayout, IntegralModel
 from ..models.navier_stokes import NavierStokesModel
 from ..models.sph import SPHModel
 from ..models.state import StateLayout
+from ..parallel import make_layout
 from ..simulation import Simulation, listed_times, output_times
 from ..smoothing import conventions, kernel
 from ..stepping import StochasticEquation
@@ -91,7 +93,11 @@ def build(case):
         length = length * len(shape)
     if len(length) != len(shape):
         raise ValueError(f"grid.length={g['length']!r}: must be one number or {len(shape)} numbers")
-    grid = Grid(tuple(shape), tuple(length))
+    layout = make_layout(tuple(shape), threads=available_cores(),
+                         effort=os.environ.get(ENV_EFFORT, "FFTW_MEASURE"))
+    if layout.distributed:
+        _check_distributed(case, layout)
+    grid = Grid(tuple(shape), tuple(length), layout=layout)
     with _section("fluid"):
         eos = EOS[fc["eos"]](fc)
         transport = transport_of(fc)
@@ -138,7 +144,7 @@ def build(case):
         times = output_times(tc["t_end"], oc["every"])
     memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"))
 
-    transforms = make_transforms(grid.shape, mc["backend"] or None)
+    transforms = make_transforms(grid.shape, mc["backend"] or None, layout=grid.layout)
     if integral:
         with _section("kernel"):
             interp = Interpolant(grid, ker, kc["quadrature"], kc["weight"], transforms=transforms,
@@ -176,6 +182,16 @@ def build(case):
         simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
     check_steps(case, simulation.dt_limit(state))
     return Run(case, grid, model, simulation, state, times, memory)
+
+
+def _check_distributed(case, layout):
+    """Refuse, on a run over several ranks, what is not distributed yet: the fluctuations
+    (their random stream is one process's), the SPH forms and 1D grids."""
+    where = f"a run on {layout.size} ranks"
+    if case["fluctuations"]["enabled"]:
+        raise ValueError(f"fluctuations.enabled=true: not supported on {where} (run it on one)")
+    if case["model"]["form"] == "sph":
+        raise ValueError(f"model.form='sph': not supported on {where} (run it on one)")
 
 
 def _check_sph(case, state):
@@ -290,18 +306,23 @@ def _initial_state(model, ic):
         rho0 = _background(model.eos, ic)[0]
         ic = {k: v for k, v in ic.items() if k != "pressure"}
         ic["density"] = rho0
+    layout = model.grid.layout
     try:
         with np.errstate(over="raise", invalid="raise"):
             rho, v, T = INITIAL[ic["type"]](model.grid, model.eos, ic)
             state = model.conserved(rho, v, T)
+        overflow = False
     except (OverflowError, FloatingPointError):
+        overflow = True
+    if layout.any(overflow):    # on every rank, wherever it overflowed
         numbers = {k: v for k, v in ic.items() if isinstance(v, float)}
         key = max(numbers, key=lambda k: abs(numbers[k]))
         raise ValueError(f"initial.{key}={numbers[key]!r}: the initial state overflows") from None
-    if not model.energy and not np.all(np.abs(T - model.state.temperature)
-                                       <= 1e-12 * model.state.temperature):
-        raise ValueError(f"initial.type={ic['type']!r}: T varies from {np.min(T):.6g} to "
-                         f"{np.max(T):.6g}, but model.energy=false holds it at "
+    if not model.energy and not layout.all(np.all(np.abs(T - model.state.temperature)
+                                                  <= 1e-12 * model.state.temperature)):
+        raise ValueError(f"initial.type={ic['type']!r}: T varies from "
+                         f"{layout.min(np.min(T)):.6g} to "
+                         f"{layout.max(np.max(T)):.6g}, but model.energy=false holds it at "
                          f"T0 = {model.state.temperature:.6g}")
     bad = model.bad_state(state)
     if bad is not None:
@@ -309,7 +330,8 @@ def _initial_state(model, ic):
                          f"{model.grid.describe_point(bad[1])}")
     rho, _, T = model.primitives(state)
     unstable = model.eos.unstable(rho, T)
-    if unstable is not None:
+    unstable = layout.first(None if unstable is None else (0, *unstable))
+    if unstable is not None and layout.is_root:
         warnings.warn(f"initial.type={ic['type']!r}: {unstable[0]} at "
                       f"{model.grid.describe_point(unstable[1])}; the equations have no interface "
                       "energy to hold a phase separation", CaseWarning, stacklevel=3)

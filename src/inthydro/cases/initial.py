@@ -60,7 +60,7 @@ def background(eos, p):
 
 
 def _uniform(grid, rho0, T0):
-    shape = grid.shape
+    shape = grid.local_shape      # this process's block of the grid
     return np.full(shape, rho0), np.zeros((grid.ndim,) + shape), np.full(shape, T0)
 
 
@@ -120,8 +120,8 @@ def taylor_green(grid, eos, p):
     U = np.float64(p["amplitude"])
     k = [2 * math.pi / L for L in grid.length]
     x = [kk * X for kk, X in zip(k, grid.mesh(sparse=False))]
-    rho = np.full(grid.shape, rho0)
-    v = np.zeros((grid.ndim,) + grid.shape)
+    rho = np.full(grid.local_shape, rho0)
+    v = np.zeros((grid.ndim,) + grid.local_shape)
     ratio = k[0] / k[1]
     if grid.ndim == 2:
         v[0] = U * np.sin(x[0]) * np.cos(x[1])
@@ -135,7 +135,7 @@ def taylor_green(grid, eos, p):
             np.cos(2 * x[0]) / kx2 + np.cos(2 * x[1]) / ky2
             + (np.cos(2 * x[0]) / (kx2 + kz2) + np.cos(2 * x[1]) / (ky2 + kz2)) * np.cos(2 * x[2]))
     if eos.barotropic:
-        T = np.full(grid.shape, T0)
+        T = np.full(grid.local_shape, T0)
         return solve_density(eos, pressure, T, rho), v, T
     return rho, v, solve_temperature(eos, rho, pressure, T0)
 
@@ -152,7 +152,7 @@ def heat_pulse(grid, eos, p):
             for x, L in zip(X, grid.length))
     T = T0 * (1.0 + p["amplitude"] * np.exp(-q / (2 * p["width"] ** 2)))
     rho = solve_density(eos, p0, T, rho0)
-    return rho, np.zeros((grid.ndim,) + grid.shape), T
+    return rho, np.zeros((grid.ndim,) + grid.local_shape), T
 
 
 @initial_condition("kelvin_helmholtz")

@@ -18,6 +18,10 @@ Layout (what ``xarray.open_dataset`` shows):
 
 Every frame is flushed to disk as it completes: a run killed between frames leaves a readable
 file holding every finished frame, and :func:`read_restart` continues from its last one.
+
+A distributed run (:mod:`inthydro.parallel`) writes the same one file: every field is gathered
+to rank 0, which alone opens the file and writes; a restart reads each rank's block of the last
+frame, on any number of ranks.
 """
 from __future__ import annotations
 
@@ -72,8 +76,17 @@ class FrameWriter:
     unless ``overwrite``); :meth:`append` reopens a file to continue it."""
 
     def __init__(self, path, model, case, case_text="", overwrite=False, history=None):
+        self.model, self.layout = model, model.grid.layout
+        self._ds = None
+        self.path = self.layout.on_root(self._create, path, model, case, case_text, overwrite,
+                                        history)
+        self.frames = 0
+        self._pending = []
+        self.last_sample_step = -1
+
+    def _create(self, path, model, case, case_text, overwrite, history):
+        """Create the file and its variables (rank 0); its path."""
         path = writable_path("out", path, overwrite)
-        self.path, self.model = path, model
         grid = model.grid
         system = case["output"]["units"]
         d = grid.ndim
@@ -120,9 +133,7 @@ class FrameWriter:
         _record_case(ds, case, case_text)
         ds.setncattr("status", "running")
         ds.sync()
-        self.frames = 0
-        self._pending = []
-        self.last_sample_step = -1
+        return path
 
     @classmethod
     def append(cls, path, model, case, case_text="", history=None):
@@ -130,20 +141,24 @@ class FrameWriter:
         restart's) as the file's case."""
         self = cls.__new__(cls)
         self.path, self.model = os.fspath(path), model
+        self.layout, self._ds, self._pending = model.grid.layout, None, []
+        self.frames, self.last_sample_step = self.layout.on_root(self._reopen, case, case_text,
+                                                                 history)
+        return self
+
+    def _reopen(self, case, case_text, history):
+        """Open the file to append (rank 0): its frame count and last diagnostics step."""
         try:
             ds = self._ds = netCDF4.Dataset(self.path, "a")
         except OSError as exc:
             raise ValueError(f"restart={self.path!r}: cannot open to append ({exc.strerror or exc}); "
                              "give --out NEW.nc to continue into a new file") from None
         _record_case(ds, case, case_text)
-        self.frames = len(ds.dimensions["time"])
         n = len(ds.dimensions["diagnostics_time"])
-        self.last_sample_step = int(ds["diagnostics_step"][n - 1]) if n else -1
-        self._pending = []
         ds.setncattr("history", f"{ds.getncattr('history')}\n{_now()}: {history or command_line()}")
         ds.setncattr("status", "running")
         ds.sync()
-        return self
+        return len(ds.dimensions["time"]), int(ds["diagnostics_step"][n - 1]) if n else -1
 
     def sample(self, t, step, values):
         """Buffer one diagnostics sample (written with the next frame)."""
@@ -156,6 +171,13 @@ class FrameWriter:
         diagnostics, and flush them to disk; ``random_state`` (a fluctuating run's
         :func:`~inthydro.fluctuations.stream.state_text`) goes with the frame."""
         ds, n = self._ds, self.frames
+        fields = self.model.fields(y)
+        if self.layout.distributed:      # every rank's block to rank 0, which writes
+            fields = {name: self.layout.gather(field) for name, field in fields.items()}
+        if ds is None:                   # not rank 0
+            self._pending = []
+            self.frames += 1
+            return
         ds["time"][n] = t
         ds["step"][n] = step
         if RANDOM_STATE in ds.variables:
@@ -163,7 +185,7 @@ class FrameWriter:
                 raise ValueError(f"{RANDOM_STATE}: a fluctuating run's frame needs the state of "
                                  "its random stream")
             ds[RANDOM_STATE][n] = random_state
-        for name, field in self.model.fields(y).items():
+        for name, field in fields.items():
             ds[name][n] = field.T          # (x, y, z) in memory, (z, y, x) in the file
         self._write_samples()
         ds.sync()
@@ -183,7 +205,7 @@ class FrameWriter:
     def close(self, status="completed"):
         """Set ``status`` and close.  Diagnostics sampled after the last frame are dropped: a
         restart continues from that frame, and its own samples follow it."""
-        if self._ds.isopen():
+        if self._ds is not None and self._ds.isopen():
             self._pending = []
             self._ds.setncattr("status", status)
             self._ds.close()
@@ -201,11 +223,14 @@ class FrameWriter:
         return False
 
 
-def read_restart(path):
+def read_restart(path, block=None, state=True):
     """What a restart needs from a run's file: ``{"time", "step", "frames", "case", "state"}``
     with ``state = (rho, rho v, e)`` of the last frame (``(rho, rho v)`` for an isothermal run,
     whose file has no e), stacked like a model state, and for a fluctuating run
-    ``random_state``, the frame's state of the random stream (JSON text)."""
+    ``random_state``, the frame's state of the random stream (JSON text).
+
+    ``block``: one slice per grid axis (x, y, z order; a distributed layout's
+    ``local_slice``): only that block of the state is read.  ``state=False``: no state."""
     path = os.fspath(path)
     try:
         ds = netCDF4.Dataset(path)
@@ -224,14 +249,19 @@ def read_restart(path):
 
         def last(name):   # the last frame in (x, y, z) order, whatever the file's order
             var = ds[name]
-            order = [var.dimensions[1:].index(ax) for ax in axes]
-            return np.transpose(np.asarray(var[n - 1], dtype=np.float64), order)
+            dims = var.dimensions[1:]
+            where = [slice(None)] * len(dims) if block is None else \
+                [block[axes.index(dim)] for dim in dims]
+            order = [dims.index(ax) for ax in axes]
+            return np.transpose(np.asarray(var[(n - 1, *where)], dtype=np.float64), order)
 
-        rho = last("rho")
-        v = np.stack([last(f"v{ax}") for ax in axes])
-        parts = [rho[None], rho * v] + ([last("e")[None]] if "e" in ds.variables else [])
         info = {"time": float(ds["time"][n - 1]), "step": int(ds["step"][n - 1]), "frames": n,
-                "case": case, "state": np.concatenate(parts)}
+                "case": case}
+        if state:
+            rho = last("rho")
+            v = np.stack([last(f"v{ax}") for ax in axes])
+            parts = [rho[None], rho * v] + ([last("e")[None]] if "e" in ds.variables else [])
+            info["state"] = np.concatenate(parts)
         if RANDOM_STATE in ds.variables:
             info["random_state"] = str(ds[RANDOM_STATE][n - 1])
         return info

@@ -75,8 +75,9 @@ class FluidModel:
         return out
 
     def totals(self, y):
-        """``∫ ρ, ∫ j[, ∫ e]`` over the box (cell sums times the cell volume)."""
-        return y.reshape(y.shape[0], -1).sum(axis=1) * self.grid.cell_volume
+        """``∫ ρ, ∫ j[, ∫ e]`` over the box (cell sums times the cell volume; over every
+        rank's block on a distributed grid)."""
+        return self.grid.layout.sum(y.reshape(y.shape[0], -1).sum(axis=1)) * self.grid.cell_volume
 
     def project(self, y):
         """``y`` on the modes the model evolves: without the Nyquist modes of the grid's even axes
@@ -101,27 +102,40 @@ class FluidModel:
         speed = np.sqrt(np.sum(v * v, axis=0)) + self.eos.sound_speed(rho, T)
         tr = self.transport
         nu = (4.0 / 3.0 * tr.eta(rho, T) + tr.zeta(rho, T)) / rho
-        rates = {"acoustic": float(np.max(speed)) * k, "viscous": float(np.max(nu)) * k * k}
+        local = [np.max(speed), np.max(nu)]
         if self.energy:
             chi = tr.kappa(rho, T) / (rho * self.eos.cv)
-            rates["thermal"] = float(np.max(chi)) * k * k
+            local.append(np.max(chi))
+        # one reduction over the ranks: every rank takes the same step
+        top = [float(x) for x in self.grid.layout.max(np.array(local, dtype=np.float64))]
+        rates = {"acoustic": top[0] * k, "viscous": top[1] * k * k}
+        if self.energy:
+            rates["thermal"] = top[2] * k * k
         return rates
 
     def bad_state(self, y):
         """None for a state with finite values, ``ρ > 0``, ``T > 0`` and admitted by the equation
         of state (a real sound speed: :meth:`~inthydro.fluid.eos.EquationOfState.violation`);
-        otherwise a short description of the first offending point: ``(what, index)``."""
+        otherwise a short description of the first offending point: ``(what, index)``, the
+        index global (on a distributed grid, the first over every rank's block, on every rank)."""
+        return self.grid.layout.first(self._bad_point(y))
+
+    def _bad_point(self, y):
+        """:meth:`bad_state` on this process's block: ``(key, what, local index)`` or None,
+        ``key`` ordering the checks as :meth:`bad_state` makes them (and the state's components
+        within the first)."""
         finite = np.isfinite(y)
         if not finite.all():
             comp, *index = np.argwhere(~finite)[0]
             names = self.state.names(self.grid.axes)
-            return f"{names[comp]} = {y[(comp, *index)]}", tuple(index)
+            return (0, int(comp)), f"{names[comp]} = {y[(comp, *index)]}", tuple(index)
         rho = y[0]
         if (rho <= 0).any():
             index = tuple(np.argwhere(rho <= 0)[0])
-            return f"rho = {rho[index]:.6g}", index
+            return (1, 0), f"rho = {rho[index]:.6g}", index
         T = self.primitives(y)[2]
         if not np.isfinite(T).all() or (T <= 0).any():
             index = tuple(np.argwhere(~(T > 0))[0])
-            return f"T = {T[index]:.6g}", index
-        return self.eos.violation(rho, T)
+            return (2, 0), f"T = {T[index]:.6g}", index
+        found = self.eos.violation(rho, T)
+        return None if found is None else ((3, 0), *found)

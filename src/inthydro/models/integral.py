@@ -184,15 +184,15 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         self._batches = {False: self._batches_of(layout)}
         self._use(False)
         #: T on the grid when it is needed but not transformed
-        self._T = np.empty(self.grid.shape) if layout.T_apart else None
+        self._T = np.empty(self.grid.local_shape) if layout.T_apart else None
         M = interpolant.multiplier
         #: the effective wavevector ``m(k)`` of the model's derivative, ``I_a → i m_a(k)``
         #: (``k f̂(k)`` for the continuum quadrature; docs/theory.md §6): ``(d, *spectral_shape)``
         self.wavevectors = M.imag
         #: ``Σ_a (i m_a)² = -|m|²``, the interpolant applied twice (``I·I``)
         self._laplacian = np.sum(M * M, axis=0).real
-        self._slabs = slabs(self.grid.shape)
-        self._spectral_slabs = slabs(self.grid.spectral_shape)
+        self._slabs = slabs(self.grid.local_shape)
+        self._spectral_slabs = slabs(self.grid.local_spectral_shape)
 
     def __repr__(self):
         return f"IntegralModel({self.interp!r}, {self.eos!r}, {self.transport!r})"
@@ -275,10 +275,10 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             if heat is not None:
                 back.append(dot(M, hat[n + d:n + 2 * d]))
         got = I.inverse(np.stack(back))
-        out = np.zeros((self.state.size,) + self.grid.shape)
+        out = np.zeros((self.state.size,) + self.grid.local_shape)
         out[1:d + 1] = got[:d]
         if self.energy:
-            Dv = got[d:d + d * d].reshape((d, d) + self.grid.shape)
+            Dv = got[d:d + d * d].reshape((d, d) + self.grid.local_shape)
             out[d + 1] = dot(v, got[:d]) + double_dot(stress, Dv)
             if heat is not None:
                 out[d + 1] += got[d + d * d]

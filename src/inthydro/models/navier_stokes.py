@@ -51,7 +51,7 @@ class NavierStokesModel(FluidModel):
     def __init__(self, grid, eos, transport, transforms=None, backend=None, dealias=False,
                  isothermal=None):
         if transforms is None:
-            transforms = make_transforms(grid.shape, backend)
+            transforms = make_transforms(grid.shape, backend, layout=grid.layout)
         self.grid = grid
         self._state = StateLayout(grid.ndim, isothermal)
         eos, transport = self._state.fluid(eos, transport)
@@ -64,7 +64,8 @@ class NavierStokesModel(FluidModel):
         #: the wavevector ``k`` of the spectral derivative, 0 at the Nyquist entry of an even
         #: axis (and outside the 2/3 band when dealiased): ``(d, *spectral_shape)``
         self.wavevectors = ik.imag
-        self.max_wavenumber = float(np.sqrt(np.max(np.sum(np.abs(ik) ** 2, axis=0))))
+        self.max_wavenumber = float(np.sqrt(grid.layout.max(
+            float(np.max(np.sum(np.abs(ik) ** 2, axis=0))))))
         d = grid.ndim
         self._viscous = transport.viscous
         self._heat = self._state.energy and transport.conducting
@@ -80,11 +81,11 @@ class NavierStokesModel(FluidModel):
         self._index = {}
         for n, (a, b) in enumerate(self._pairs):
             self._index[a, b] = self._index[b, a] = n
-        self._slabs = slabs(grid.shape)
-        self._spectral_slabs = slabs(grid.spectral_shape)
+        self._slabs = slabs(grid.local_shape)
+        self._spectral_slabs = slabs(grid.local_spectral_shape)
         #: −i k·ĵ (Eq. 7), kept apart until the tendency is assembled: the batch of ∇v and ∇T
         #: may share the tendency's workspace (2D, viscous, not conducting: d² = d + 2 fields)
-        self._mass = np.empty(grid.spectral_shape, dtype=complex)
+        self._mass = np.empty(grid.local_spectral_shape, dtype=complex)
 
     @staticmethod
     def batches(d, transport, energy=True):
@@ -172,7 +173,7 @@ class NavierStokesModel(FluidModel):
                 flux = flux + heat
             fields += list(flux)
         hat = F.forward(np.stack(fields))
-        tend = np.zeros((self.state.size,) + self.grid.spectral_shape, dtype=complex)
+        tend = np.zeros((self.state.size,) + self.grid.local_spectral_shape, dtype=complex)
         for b in range(d):
             tend[1 + b] = dot(ik, np.stack([hat[index[a, b]] for a in range(d)]))
         if self.energy:

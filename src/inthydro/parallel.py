@@ -1,0 +1,329 @@
+"""Where the grid's points live: the layout of a (possibly distributed) run.
+
+A :class:`Layout` knows the global shape of the grid, the block of it this process holds in
+physical space (``local_slice``, ``local_shape``) and in spectral space after the transforms'
+transposes (``local_spectral_slice``, ``local_spectral_shape``: the real-FFT half spectrum
+``(N_1, …, N_{d-1}, N_d//2 + 1)``), and the collective operations that a run needs on top of
+pointwise work: reductions (:meth:`~Layout.sum`, :meth:`~Layout.max`, :meth:`~Layout.min`,
+:meth:`~Layout.any`), a sum along one axis (:meth:`~Layout.axis_sum`), the first offending point
+of a check (:meth:`~Layout.first`), gathering to and scattering from rank 0, and whether this
+process is the one that writes and prints (:attr:`~Layout.is_root`).
+
+The serial layout (``Layout(shape)``) is one rank holding everything: every collective is the
+identity, and mpi4py is never imported.  :func:`make_layout` gives a distributed one
+(:class:`MPILayout`, over mpi4py-fft's ``PFFT``) when the process runs under ``mpirun`` with more
+than one rank: the decomposition is ``$INTHYDRO_DECOMPOSITION`` — ``slab`` (the default: physical
+space cut along x, spectral space along y), ``pencil`` (3D: cut along two axes), or an explicit
+process grid such as ``1x2`` (ranks per axis, ``-1`` for mpi4py's choice).
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+ENV_DECOMPOSITION = "INTHYDRO_DECOMPOSITION"
+#: environment variables by which MPI launchers tell a process the size of its job
+_WORLD_SIZE_VARS = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "MV2_COMM_WORLD_SIZE")
+
+
+def launched_rank() -> int:
+    """This process's rank in the launcher's job (0 when not under ``mpirun``), read from the
+    launcher's environment without importing mpi4py: whether it prints."""
+    for name in ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"):
+        value = os.environ.get(name, "")
+        if value.isdigit():
+            return int(value)
+    return 0
+
+
+def launched_ranks() -> int:
+    """The number of ranks the MPI launcher started (1 when not under ``mpirun``), read from
+    the launcher's environment without importing mpi4py."""
+    for name in _WORLD_SIZE_VARS:
+        value = os.environ.get(name, "")
+        if value.isdigit() and int(value) > 0:
+            return int(value)
+    return 1
+
+
+def _spectral_shape(shape):
+    return tuple(shape[:-1]) + (shape[-1] // 2 + 1,)
+
+
+class Layout:
+    """One rank holding the whole grid of ``shape``: the serial layout, collectives the
+    identity.  :class:`MPILayout` is the distributed one, with the same interface."""
+
+    comm = None
+    rank = 0
+    size = 1
+    decomposition = "serial"
+
+    def __init__(self, shape):
+        self.shape = tuple(int(n) for n in shape)
+        self.ndim = len(self.shape)
+        self.spectral_shape = _spectral_shape(self.shape)
+        self.local_slice = tuple(slice(0, n) for n in self.shape)
+        self.local_spectral_slice = tuple(slice(0, n) for n in self.spectral_shape)
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.shape}, ranks={self.size}, {self.decomposition})"
+
+    @property
+    def distributed(self) -> bool:
+        return self.size > 1
+
+    @property
+    def is_root(self) -> bool:
+        """Whether this process writes files and prints (rank 0)."""
+        return self.rank == 0
+
+    @property
+    def local_shape(self):
+        return tuple(s.stop - s.start for s in self.local_slice)
+
+    @property
+    def local_spectral_shape(self):
+        return tuple(s.stop - s.start for s in self.local_spectral_slice)
+
+    def local(self, a):
+        """This rank's block of a global array ``a`` (trailing axes the grid's)."""
+        return a[(Ellipsis,) + self.local_slice]
+
+    def local_spectral(self, vectors_1d):
+        """This rank's part of one 1D array per axis of the half spectrum."""
+        return tuple(v[s] for v, s in zip(vectors_1d, self.local_spectral_slice))
+
+    def local_physical(self, vectors_1d):
+        """This rank's part of one 1D array per axis of physical space (coordinates)."""
+        return tuple(v[s] for v, s in zip(vectors_1d, self.local_slice))
+
+    def global_index(self, index):
+        """The global grid index of a point given by its index in this rank's block."""
+        return tuple(int(i) + s.start for i, s in zip(index, self.local_slice))
+
+    def spectral_index(self, axis, j):
+        """The local index of global spectral index ``j`` along ``axis``, or None when this
+        rank holds no part of that plane."""
+        s = self.local_spectral_slice[axis]
+        return j - s.start if s.start <= j < s.stop else None
+
+    # ---- collectives (the identity on one rank) ------------------------------------------
+    def sum(self, x):
+        """The sum over ranks of ``x`` (a number or an array of partial sums)."""
+        return x
+
+    def max(self, x):
+        return x
+
+    def min(self, x):
+        return x
+
+    def any(self, flag) -> bool:
+        return bool(flag)
+
+    def all(self, flag) -> bool:
+        return bool(flag)
+
+    def axis_sum(self, partial, axis):
+        """Sum of ``partial`` over the ranks that split physical ``axis`` (the others hold
+        the same points of the remaining axes): completes a sum along that axis."""
+        return partial
+
+    def first(self, found):
+        """The first offending point of a check over the whole grid, on every rank: ``found``
+        is this rank's ``(key, what, index)`` (``key`` orders the findings, index local) or
+        None; returns ``(what, global index)`` of the smallest key, or None."""
+        if found is None:
+            return None
+        key, what, index = found
+        return what, self.global_index(index)
+
+    def bcast(self, value):
+        """Rank 0's ``value`` on every rank."""
+        return value
+
+    def barrier(self):
+        """Wait until every rank is here."""
+
+    def gather(self, a):
+        """The global array on rank 0 from every rank's block ``a`` (leading axes kept);
+        None on the other ranks."""
+        return a
+
+    def scatter(self, a):
+        """Each rank's block of the global array ``a`` given on rank 0 (ignored elsewhere)."""
+        return np.array(a, dtype=np.float64)
+
+    def on_root(self, fn, *args, **kwargs):
+        """``fn(*args, **kwargs)`` run on rank 0, its result (or its exception, raised) on every
+        rank: checks of files and paths that one process makes for all."""
+        return fn(*args, **kwargs)
+
+
+def _process_grid(text, ndim):
+    """mpi4py-fft's ``grid`` argument for a decomposition named ``text``."""
+    if text == "slab":
+        return (-1,)
+    if text == "pencil":
+        return (-1,) * max(1, ndim - 1)
+    try:
+        dims = tuple(int(p) for p in text.lower().split("x"))
+    except ValueError:
+        dims = ()
+    if not dims or len(dims) >= ndim or any(p == 0 or p < -1 for p in dims):
+        raise ValueError(f"{ENV_DECOMPOSITION}={text!r}: must be slab, pencil or ranks per "
+                         f"axis such as 1x2 (fewer than {ndim} numbers, -1 for any)")
+    return dims
+
+
+class MPILayout(Layout):
+    """The grid of ``shape`` distributed over the ranks of ``comm`` by mpi4py-fft's ``PFFT``
+    (``decomposition``: ``slab``, ``pencil`` or a process grid, see the module doc); the
+    transforms of the run (:class:`~inthydro.fft.MPIFFTTransforms`) are that same ``PFFT``."""
+
+    def __init__(self, shape, comm=None, decomposition="slab", threads=1, effort=None):
+        from mpi4py import MPI
+        from mpi4py_fft import PFFT
+
+        super().__init__(shape)
+        if self.ndim < 2:
+            raise ValueError(f"grid.shape={self.shape!r}: a distributed run needs 2 or 3 axes")
+        self.comm = comm = MPI.COMM_WORLD if comm is None else comm
+        self._MPI = MPI
+        self.rank, self.size = comm.Get_rank(), comm.Get_size()
+        self.decomposition = decomposition
+        grid = _process_grid(decomposition, self.ndim)
+        kw = {"threads": threads}
+        if effort:
+            kw["planner_effort"] = effort
+        try:
+            self.pfft = PFFT(comm, self.shape, axes=tuple(range(self.ndim)), dtype=np.float64,
+                             grid=grid, backend="fftw", **kw)
+        except (AssertionError, ValueError, TypeError) as exc:
+            raise ValueError(f"{ENV_DECOMPOSITION}={decomposition!r}: mpi4py-fft cannot lay out "
+                             f"grid.shape={self.shape!r} on {self.size} ranks ({exc})") from None
+        if any(n == 0 for n in self.pfft.shape(False)) or any(n == 0 for n in self.pfft.shape(True)):
+            raise ValueError(f"grid.shape={self.shape!r}: too few points for {self.size} ranks "
+                             f"in the {decomposition} decomposition")
+        self.local_slice = tuple(self.pfft.local_slice(False))
+        self.local_spectral_slice = tuple(self.pfft.local_slice(True))
+        self._slices = comm.allgather(self.local_slice)
+        self._axis_comms = {}
+
+    # ---- collectives ----------------------------------------------------------------------
+    def _reduce(self, x, op):
+        if np.ndim(x) == 0:
+            return self.comm.allreduce(x, op=op)
+        x = np.ascontiguousarray(x)
+        out = np.empty_like(x)
+        self.comm.Allreduce(x, out, op=op)
+        return out
+
+    def sum(self, x):
+        return self._reduce(x, self._MPI.SUM)
+
+    def max(self, x):
+        return self._reduce(x, self._MPI.MAX)
+
+    def min(self, x):
+        return self._reduce(x, self._MPI.MIN)
+
+    def any(self, flag):
+        return bool(self.comm.allreduce(bool(flag), op=self._MPI.LOR))
+
+    def all(self, flag):
+        return bool(self.comm.allreduce(bool(flag), op=self._MPI.LAND))
+
+    def _axis_comm(self, axis):
+        """The ranks holding the same block of every physical axis but ``axis``."""
+        comm = self._axis_comms.get(axis)
+        if comm is None:
+            others = lambda sl: tuple((s.start, s.stop) for a, s in enumerate(sl) if a != axis)  # noqa: E731
+            colors = sorted(set(others(sl) for sl in self._slices))
+            comm = self.comm.Split(colors.index(others(self.local_slice)), self.rank)
+            self._axis_comms[axis] = comm
+        return comm
+
+    def axis_sum(self, partial, axis):
+        comm = self._axis_comm(axis)
+        if comm.Get_size() == 1:
+            return partial
+        partial = np.ascontiguousarray(partial)
+        out = np.empty_like(partial)
+        comm.Allreduce(partial, out, op=self._MPI.SUM)
+        return out
+
+    def first(self, found):
+        if found is not None:
+            key, what, index = found
+            index = self.global_index(index)
+            found = (key, index, what)
+        found = [f for f in self.comm.allgather(found) if f is not None]
+        if not found:
+            return None
+        key, index, what = min(found, key=lambda f: (f[0], f[1]))
+        return what, index
+
+    def bcast(self, value):
+        return self.comm.bcast(value, root=0)
+
+    def barrier(self):
+        self.comm.Barrier()
+
+    def gather(self, a):
+        blocks = self.comm.gather(np.ascontiguousarray(a), root=0)
+        if not self.is_root:
+            return None
+        lead = blocks[0].shape[:blocks[0].ndim - self.ndim]
+        out = np.empty(lead + self.shape, dtype=blocks[0].dtype)
+        for sl, block in zip(self._slices, blocks):
+            out[(Ellipsis,) + sl] = block
+        return out
+
+    def scatter(self, a):
+        parts = None
+        if self.is_root:
+            a = np.asarray(a, dtype=np.float64)
+            parts = [np.ascontiguousarray(a[(Ellipsis,) + sl]) for sl in self._slices]
+        return self.comm.scatter(parts, root=0)
+
+    def on_root(self, fn, *args, **kwargs):
+        result = error = None
+        if self.is_root:
+            try:
+                result = fn(*args, **kwargs)
+            except Exception as exc:   # raised on every rank, not only on rank 0
+                error = exc
+        result, error = self.comm.bcast((result, error), root=0)
+        if error is not None:
+            raise error
+        return result
+
+
+def make_layout(shape, decomposition=None, threads=1, effort=None):
+    """The layout of a run on ``shape``: serial unless this process is one of several ranks
+    started by ``mpirun``, then an :class:`MPILayout` over ``COMM_WORLD`` with
+    ``decomposition`` (default ``$INTHYDRO_DECOMPOSITION``, else ``slab``)."""
+    if launched_ranks() == 1:
+        return Layout(shape)
+    decomposition = decomposition or os.environ.get(ENV_DECOMPOSITION) or "slab"
+    try:
+        import mpi4py_fft  # noqa: F401
+    except ImportError:
+        raise ValueError(f"mpirun -n {launched_ranks()}: a distributed run needs mpi4py and "
+                         "mpi4py-fft (pip install -e \".[mpi]\")") from None
+    layout = MPILayout(shape, decomposition=decomposition, threads=threads, effort=effort)
+    if layout.size == 1:     # a launcher of one rank: the serial layout, its PFFT dropped
+        return Layout(shape)
+    return layout
+
+
+def root_print(layout, *args, **kwargs):
+    """``print`` on rank 0 only."""
+    if layout is None or layout.is_root:
+        print(*args, **kwargs)
+
+
+__all__ = ["Layout", "MPILayout", "make_layout", "launched_rank", "launched_ranks", "root_print"]

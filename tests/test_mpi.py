@@ -1,0 +1,151 @@
+"""Distributed runs (``mpirun -n 2``, mpi4py-fft) against the serial code: the same files to
+1e-12 in 2D and 3D, both quadratures and both models, slab and an axis-1 decomposition, restarts
+from one rank count onto the other, rank 0 alone printing, and what is not distributed refused.
+
+Every distributed run goes through ``mpirun`` in a subprocess; the serial runs are in-process.
+Skipped when mpirun or mpi4py-fft is missing, except under ``CI=true``, where that fails."""
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import netCDF4
+import numpy as np
+import pytest
+
+import inthydro
+from inthydro.cli import main
+
+from test_cases import CASES
+
+HERE = Path(__file__).parent
+MPIRUN = shutil.which("mpirun")
+MISSING = [what for what, ok in (("mpirun", MPIRUN is not None),
+                                 ("mpi4py_fft", importlib.util.find_spec("mpi4py_fft") is not None))
+           if not ok]
+if MISSING and os.environ.get("CI") == "true":
+    raise RuntimeError(f"CI=true: tests/test_mpi.py needs {', '.join(MISSING)} (.ci/run installs them)")
+pytestmark = pytest.mark.skipif(bool(MISSING), reason=f"{', '.join(MISSING)} not installed")
+
+TG2 = str(CASES / "taylor_green_2d.toml")
+TG3 = str(CASES / "taylor_green_3d.toml")
+SHORT = ["time.t_end=0.2", "output.every=0.1", "output.diagnostics_every=2"]
+#: (name, case, overrides, decomposition): small grids, odd and even axes, both quadratures
+RUNS = [
+    ("tg2_continuum", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4"], "slab"),
+    ("tg2_lattice", TG2, ["grid.shape=[12, 15]", "kernel.r0=0.9", "kernel.quadrature='lattice'"],
+     "slab"),
+    ("tg2_reference", TG2, ["grid.shape=[16, 10]", "model.equations='navier-stokes'",
+                            "model.dealias=true"], "slab"),
+    ("tg3_continuum", TG3, ["grid.shape=[8, 6, 10]", "kernel.r0=0.6"], "slab"),
+    ("tg3_lattice", TG3, ["grid.shape=[8, 8, 6]", "kernel.r0=1.2", "kernel.quadrature='lattice'"],
+     "1x2"),
+    ("tg3_reference", TG3, ["grid.shape=[8, 6, 6]", "model.equations='navier-stokes'"], "1x2"),
+]
+
+
+def _mpirun(args, tmp_path, n=2, check=True):
+    """``mpirun -n n`` of this Python with ``args``, in ``tmp_path``: the CompletedProcess."""
+    env = dict(os.environ, INTHYDRO_THREADS="1", HDF5_USE_FILE_LOCKING="FALSE",
+               PYTHONPATH=os.pathsep.join([str(Path(inthydro.__file__).parents[1]),
+                                           os.environ.get("PYTHONPATH", "")]))
+    root = ["--allow-run-as-root"] if hasattr(os, "geteuid") and os.geteuid() == 0 else []
+    cmd = [MPIRUN, *root, "--oversubscribe", "-n", str(n), sys.executable, *args]
+    done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    if check and done.returncode:
+        raise AssertionError(f"{' '.join(cmd)} exited {done.returncode}:\n{done.stderr[-3000:]}")
+    return done
+
+
+def _sets(overrides):
+    return [x for item in overrides for x in ("--set", item)]
+
+
+def _serial(case, overrides, out, restart=None):
+    args = ["run", case, "--quiet", "--out", str(out), *_sets(overrides)]
+    assert main(args + (["--restart", str(restart)] if restart else [])) == 0
+
+
+def _assert_same_file(a_path, b_path, frames=slice(None)):
+    """Two runs' files: the same variables, dimensions and steps, every field and diagnostic
+    to 1e-12 of its scale (momenta, zero to round-off here, of the mass's)."""
+    with netCDF4.Dataset(a_path) as a, netCDF4.Dataset(b_path) as b:
+        assert list(a.variables) == list(b.variables)
+        assert {k: len(v) for k, v in a.dimensions.items()} == \
+            {k: len(v) for k, v in b.dimensions.items()} or frames != slice(None)
+        for name in ("time", "step"):
+            np.testing.assert_array_equal(a[name][frames], b[name][frames])
+        for name in a.variables:
+            var = a[name]
+            if var.dimensions[:1] != ("time",) or name in ("time", "step"):
+                continue
+            x, y = np.asarray(var[frames]), np.asarray(b[name][frames])
+            assert x.shape == y.shape, name
+            assert np.max(np.abs(x - y)) <= 1e-12 * np.max(np.abs(x)), name
+        if frames == slice(None):
+            mass = float(np.max(np.abs(a["mass"][:])))
+            for name in a.variables:
+                if a[name].dimensions == ("diagnostics_time",):
+                    x, y = np.asarray(a[name][:]), np.asarray(b[name][:])
+                    scale = mass if name.startswith("momentum_") else np.max(np.abs(x))
+                    assert np.max(np.abs(x - y)) <= 1e-12 * scale, name
+
+
+@pytest.fixture(scope="module")
+def distributed(tmp_path_factory):
+    """Every distributed run of this module in one ``mpirun -n 2`` (its start-up is most of
+    the time): the runs of :data:`RUNS`, two halves for the restarts, and a restart of a
+    serial file; then the serial runs they are compared with."""
+    tmp = tmp_path_factory.mktemp("mpi")
+    jobs = [{"case": case, "set": SHORT + sets, "out": str(tmp / f"{name}_mpi.nc"),
+             "decomposition": dec} for name, case, sets, dec in RUNS]
+    name, case, sets, _ = RUNS[0]
+    # restarts across rank counts: 2 ranks → 1 and 1 → 2, both to the end of a whole run
+    half = SHORT + sets + ["time.t_end=0.1"]
+    _serial(case, half, tmp / "half_serial.nc")
+    jobs.append({"case": case, "set": half, "out": str(tmp / "half_mpi.nc")})
+    jobs.append({"case": case, "set": SHORT + sets, "out": str(tmp / "rest_mpi.nc"),
+                 "restart": str(tmp / "half_serial.nc")})
+    (tmp / "jobs.json").write_text(json.dumps(jobs))
+    _mpirun([str(HERE / "mpi_runs.py"), str(tmp / "jobs.json")], tmp)
+    for name, case, sets, _ in RUNS:
+        _serial(case, SHORT + sets, tmp / f"{name}_serial.nc")
+    _serial(RUNS[0][1], SHORT + RUNS[0][2], tmp / "rest_serial.nc", restart=tmp / "half_mpi.nc")
+    return tmp
+
+
+@pytest.mark.parametrize("name", [run[0] for run in RUNS])
+def test_two_ranks_write_the_serial_file(distributed, name):
+    _assert_same_file(distributed / f"{name}_serial.nc", distributed / f"{name}_mpi.nc")
+
+
+def test_restart_onto_another_rank_count(distributed):
+    """A serial file continued on 2 ranks, and a 2-rank file continued serially, end where the
+    uninterrupted serial run does (their files start at the restart frame, t = 0.1)."""
+    whole = distributed / "tg2_continuum_serial.nc"
+    for continued in ("rest_mpi.nc", "rest_serial.nc"):
+        with netCDF4.Dataset(distributed / continued) as c:
+            assert list(c["time"][:]) == [0.1, 0.2]
+        _assert_same_file(whole, distributed / continued, frames=slice(-1, None))
+    _assert_same_file(distributed / "half_serial.nc", distributed / "half_mpi.nc")
+
+
+def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
+    case = ["run", TG2, *_sets(["grid.shape=[8, 8]", "time.t_end=0.05", "kernel.r0=0.5",
+                                "kernel.quadrature='lattice'"])]
+    done = _mpirun(["-m", "inthydro.cli", *case, "--out", "a.nc"], tmp_path)
+    assert done.stdout.count("steps, written to a.nc") == 1, done.stdout
+    # one warning (the lattice's r0 check, r0 < dx), one progress line per frame: rank 0's
+    assert done.stderr.count("inthydro: warning: kernel.r0=0.5") == 1, done.stderr
+    assert done.stderr.count("frame written: t = 0.05/0.05") == 1, done.stderr
+    bad = _mpirun(["-m", "inthydro.cli", *case, "--out", "b.nc", "--set",
+                   "fluctuations.enabled=true", "--set", "time.integrator='euler-maruyama'"],
+                  tmp_path, check=False)
+    assert bad.returncode != 0
+    lines = [line for line in bad.stderr.splitlines() if line.startswith("inthydro: error:")]
+    assert lines == ["inthydro: error: fluctuations.enabled=true: not supported on a run on 2 "
+                     "ranks (run it on one)"], bad.stderr
+    assert not (tmp_path / "b.nc").exists()
