@@ -18,6 +18,8 @@ import pytest
 
 import inthydro
 from inthydro.cli import main
+from inthydro.fft import backends
+from inthydro.parallel import Layout, _process_grid
 
 from test_cases import CASES
 
@@ -28,7 +30,7 @@ MISSING = [what for what, ok in (("mpirun", MPIRUN is not None),
            if not ok]
 if MISSING and os.environ.get("CI") == "true":
     raise RuntimeError(f"CI=true: tests/test_mpi.py needs {', '.join(MISSING)} (.ci/run installs them)")
-pytestmark = pytest.mark.skipif(bool(MISSING), reason=f"{', '.join(MISSING)} not installed")
+needs_mpi = pytest.mark.skipif(bool(MISSING), reason=f"{', '.join(MISSING)} not installed")
 
 TG2 = str(CASES / "taylor_green_2d.toml")
 TG3 = str(CASES / "taylor_green_3d.toml")
@@ -94,6 +96,34 @@ def _assert_same_file(a_path, b_path, frames=slice(None)):
                     assert np.max(np.abs(x - y)) <= 1e-12 * scale, name
 
 
+def test_a_serial_run_never_imports_mpi(tmp_path):
+    """The serial layout is the whole grid, its collectives the identity, and a serial run
+    (also one rank under mpirun) does not start MPI."""
+    code = ("import sys; from inthydro.cases import build, load; "
+            f"run = build(load({TG2!r}, ['grid.shape=[8, 6]'])[0]); L = run.grid.layout; "
+            "print(L.size, L.local_shape, L.local_spectral_shape, run.model.transforms.name, "
+            "'mpi4py' in sys.modules)")
+    env = dict(os.environ, PYTHONPATH=str(Path(inthydro.__file__).parents[1]))
+    for name in ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "MV2_COMM_WORLD_SIZE"):
+        env.pop(name, None)
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.split() == ["1", "(8,", "6)", "(8,", "4)", backends()[0], "False"], \
+        done.stdout
+    layout = Layout((8, 6))
+    a = np.arange(48.0).reshape(8, 6)
+    assert layout.gather(a) is a and layout.sum(3.0) == 3.0 and layout.first(None) is None
+    assert layout.first(((0,), "rho = -1", (2, 3))) == ("rho = -1", (2, 3))
+
+
+def test_decompositions_are_named_or_refused():
+    assert _process_grid("slab", 3) == (-1,) and _process_grid("pencil", 3) == (-1, -1)
+    assert _process_grid("1x2", 3) == (1, 2)
+    for bad in ("cube", "2x2x2", "0x2"):
+        with pytest.raises(ValueError, match=f"^INTHYDRO_DECOMPOSITION='{bad}': must be"):
+            _process_grid(bad, 3)
+
+
 @pytest.fixture(scope="module")
 def distributed(tmp_path_factory):
     """Every distributed run of this module in one ``mpirun -n 2`` (its start-up is most of
@@ -117,11 +147,13 @@ def distributed(tmp_path_factory):
     return tmp
 
 
+@needs_mpi
 @pytest.mark.parametrize("name", [run[0] for run in RUNS])
 def test_two_ranks_write_the_serial_file(distributed, name):
     _assert_same_file(distributed / f"{name}_serial.nc", distributed / f"{name}_mpi.nc")
 
 
+@needs_mpi
 def test_restart_onto_another_rank_count(distributed):
     """A serial file continued on 2 ranks, and a 2-rank file continued serially, end where the
     uninterrupted serial run does (their files start at the restart frame, t = 0.1)."""
@@ -133,6 +165,7 @@ def test_restart_onto_another_rank_count(distributed):
     _assert_same_file(distributed / "half_serial.nc", distributed / "half_mpi.nc")
 
 
+@needs_mpi
 def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
     case = ["run", TG2, *_sets(["grid.shape=[8, 8]", "time.t_end=0.05", "kernel.r0=0.5",
                                 "kernel.quadrature='lattice'"])]
