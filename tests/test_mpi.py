@@ -116,6 +116,25 @@ def test_a_serial_run_never_imports_mpi(tmp_path):
     assert layout.first(((0,), "rho = -1", (2, 3))) == ("rho = -1", (2, 3))
 
 
+@needs_mpi
+def test_the_mpi4py_fft_backend_named_in_a_serial_run():
+    """``model.backend = "mpi4py-fft"`` on one process (a PFFT of its own): the tendency of the
+    serial backends to 1e-12, both quadratures, 3D."""
+    code = ("import numpy as np; from inthydro.cases import build, load\n"
+            "for q in ('continuum', 'lattice'):\n"
+            f"    sets = ['grid.shape=[6, 8, 5]', 'kernel.r0=1.2', 'kernel.quadrature=' + repr(q)]\n"
+            f"    a, b = (build(load({TG3!r}, sets + ['model.backend=' + repr(n)])[0])\n"
+            "            for n in ('numpy', 'mpi4py-fft'))\n"
+            "    assert b.model.transforms.name == 'mpi4py-fft'\n"
+            "    ra, rb = a.model.rhs(a.state), b.model.rhs(a.state)\n"
+            "    print(float(np.max(np.abs(ra - rb)) / np.max(np.abs(ra))))\n")
+    env = dict(os.environ, PYTHONPATH=str(Path(inthydro.__file__).parents[1]))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    errors = [float(x) for x in done.stdout.split()]
+    assert len(errors) == 2 and max(errors) <= 1e-12, errors
+
+
 def test_decompositions_are_named_or_refused():
     assert _process_grid("slab", 3) == (-1,) and _process_grid("pencil", 3) == (-1, -1)
     assert _process_grid("1x2", 3) == (1, 2)
