@@ -329,7 +329,7 @@ def main(argv=None):
     errors = {key: error(run.fields, reference) for key, run in runs.items()}
 
     print(f"\n{'code':>8} {'N':>4} {'steps':>5} {'dt':>8} {'scheme':>13} {'error':>9} "
-          f"{'wall s [min-max]':>24} {'front':>5}")
+          f"{'wall s [min-max]':>26} {'front':>5}")
     fronts = {}
     for code in ("inthydro", "dedalus"):
         keys = [key for key in runs if key[0] == code]
@@ -343,7 +343,7 @@ def main(argv=None):
             s = Spread.of(walls[key])
             spread = f"{s.median:.4f} [{s.low:.4f}-{s.high:.4f}]"
             print(f"{code:>8} {key[1]:>4} {key[2]:>5} {T_END / key[2]:>8.5f} {labels[key]:>13} "
-                  f"{errors[key]:>9.2e} {spread:>24} {'*' if key in on_front else '':>5}")
+                  f"{errors[key]:>9.2e} {spread:>26} {'*' if key in on_front else '':>5}")
 
     if with_dedalus:
         (N1, n1), (N2, n2) = DEDALUS[args.quick][-2:]
