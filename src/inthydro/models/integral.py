@@ -185,15 +185,15 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         self._batches = {False: self._batches_of(layout)}
         self._use(False)
         #: T on the grid when it is needed but not transformed
-        self._T = np.empty(self.grid.shape) if layout.T_apart else None
+        self._T = np.empty(self.grid.local_shape) if layout.T_apart else None
         M = interpolant.multiplier
         #: the effective wavevector ``m(k)`` of the model's derivative, ``I_a → i m_a(k)``
         #: (``k f̂(k)`` for the continuum quadrature; docs/theory.md §6): ``(d, *spectral_shape)``
         self.wavevectors = M.imag
         #: ``Σ_a (i m_a)² = -|m|²``, the interpolant applied twice (``I·I``)
         self._laplacian = np.sum(M * M, axis=0).real
-        self._slabs = slabs(self.grid.shape)
-        self._spectral_slabs = slabs(self.grid.spectral_shape)
+        self._slabs = slabs(self.grid.local_shape)
+        self._spectral_slabs = slabs(self.grid.local_spectral_shape)
         self._kernel = self._fused_kernel(fused)
 
     def _fused_kernel(self, fused):
@@ -202,10 +202,13 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         constant η, ζ, κ, every pressure term ``(c ρ + g_offset) h`` with ``h = T`` or 1);
         False never; True requires them."""
         terms = _fused.terms_of(self.eos) if _fused.AVAILABLE else None
-        applies = terms is not None and self.transport.constant
+        # the kernels index the whole grid (Nyquist planes, slabs): one process's fields only
+        applies = (terms is not None and self.transport.constant
+                   and not self.grid.layout.distributed)
         if fused and not applies:
             why = "numba is not installed" if not _fused.AVAILABLE else (
-                "it needs constant transport and pressure terms (c rho + offset) h, h = T or 1")
+                "it needs one process's fields, constant transport and pressure terms "
+                "(c rho + offset) h, h = T or 1")
             raise ValueError(f"fused={fused!r}: no fused kernel for {self!r}: {why}")
         if fused is False or not applies:
             return None
@@ -336,10 +339,10 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             if heat is not None:
                 back.append(dot(M, hat[n + d:n + 2 * d]))
         got = I.inverse(np.stack(back))
-        out = np.zeros((self.state.size,) + self.grid.shape)
+        out = np.zeros((self.state.size,) + self.grid.local_shape)
         out[1:d + 1] = got[:d]
         if self.energy:
-            Dv = got[d:d + d * d].reshape((d, d) + self.grid.shape)
+            Dv = got[d:d + d * d].reshape((d, d) + self.grid.local_shape)
             out[d + 1] = dot(v, got[:d]) + double_dot(stress, Dv)
             if heat is not None:
                 out[d + 1] += got[d + d * d]
