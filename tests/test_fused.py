@@ -14,6 +14,10 @@ from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.stepping import classic_rk4
 
+import os
+
+if os.environ.get("CI") == "true":
+    assert fused.AVAILABLE, "numba is a dependency: CI installs it, these tests must run there"
 pytestmark = pytest.mark.skipif(not fused.AVAILABLE, reason="numba is not installed")
 
 LINEAR = LinearEOS(rest_density=1.0, sound_speed=1.3, background_pressure=0.1, heat_capacity=1.5)
