@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import fused as _fused
 from .base import FluidModel
 from .layout import Slots, double_dot, dot, slabs, symmetric_pairs, vector_dot_tensor
 from .state import StateLayout
@@ -97,8 +98,7 @@ class BatchLayout:
                 if energy:
                     fwd.add(f"gv{m}", d)
                     inv.add(f"divgv{m}")
-            elif energy and "divj" not in inv:
-                inv.add("divj")
+            # a g ∝ ρ takes I·(g v) = c I·j from the trace of I[j], already transformed
             if term.h is not None and not term.h_is_temperature:
                 fwd.add(f"h{m}")
                 inv.add(f"Ih{m}", d)
@@ -138,15 +138,14 @@ class IntegralModel(FluidModel):
     transform (docs/theory.md §5); a dealiased model masks the tendency's spectrum instead.
 
     FFT count per evaluation (single-field transforms), d dimensions, ideal gas, constant η, ζ, κ
-    all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``2d² + 4d + 2``
-    (I[ρ], I[v], I[j], I[e], I[T], the viscous force, I·I[T], I·j) — 7 + 18 in 2D, 9 + 32 in
-    3D.  Additions: each distinct shape ``(ρ/ρ_ref)^a (T/T_ref)^b`` of a state-dependent
+    all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``2d² + 4d + 1``
+    (I[ρ], I[v], I[j], I[e], I[T], the viscous force, I·I[T]) — 7 + 17 in 2D, 9 + 31 in 3D;
+    ``I·j`` is the trace of I[j], not transformed apart.  Additions: each distinct shape ``(ρ/ρ_ref)^a (T/T_ref)^b`` of a state-dependent
     coefficient ``+1`` forward (the shape s) and ``+d`` inverse (I[s]); a state-dependent η
     ``+d`` forward (s v) and ``+d²`` inverse (I[s v]); a state-dependent ζ of another shape than
     η's ``+d`` forward and ``+1`` inverse (I·(s v)); η and ζ of different shapes ``+d`` inverse
     (a second viscous force).  Each equation-of-state term whose ``g`` is not ∝ ρ (plus a
-    constant) ``+1 + d`` forward and ``+d + 1`` inverse (I[g], I·(g v)), and I·j goes (``-1``
-    inverse) when no term is ∝ ρ; one whose ``h`` is neither T nor 1 ``+1`` forward and ``+d``
+    constant) ``+1 + d`` forward and ``+d + 1`` inverse (I[g], I·(g v)); one whose ``h`` is neither T nor 1 ``+1`` forward and ``+d``
     inverse; zero viscosity drops the force (``-d`` inverse), zero conductivity ``-1``;
     dealiasing ``+(d+2)`` each way.  A barotropic equation of state (:class:`~inthydro.fluid.Tait`,
     :class:`~inthydro.fluid.LinearEOS`: ``g = c0² ρ + const``, no extra transform) without
@@ -160,14 +159,14 @@ class IntegralModel(FluidModel):
     constant at T0, and s v enters only the energy equation), η and ζ of different shapes
     ``+d`` inverse; dealiasing ``+(d+1)`` each way.  An evaluation with random fluxes
 (``rhs(y, random=…)``, docs/theory.md §13) adds ``d(d+1)/2`` forward (Σ) and ``d`` inverse (I·Σ)
-when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 + 18 becomes
-12 + 21 in 2D.  :meth:`fft_count` returns the numbers for this instance.
+when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 + 17 becomes
+12 + 20 in 2D.  :meth:`fft_count` returns the numbers for this instance.
 
     The batches live in the transforms' workspaces, shared by every model on the same transforms
     and batch size: evaluations may follow one another but must not run concurrently.
     """
 
-    def __init__(self, interpolant, eos, transport, isothermal=None):
+    def __init__(self, interpolant, eos, transport, isothermal=None, fused=None):
         self.interp = interpolant
         self.grid = interpolant.grid
         self.transforms = interpolant.transforms
@@ -180,6 +179,8 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         layout = BatchLayout(self.ndim, eos, transport, self._state.energy)
         self._viscous, self._heat = transport.viscous, layout.heat
         self._terms = eos.pressure_terms
+        #: a term with g ∝ ρ (plus a constant): its I·(g v) takes I·j
+        self._proportional = any(t.g_per_density is not None for t in self._terms)
         self._shapes, self._shape_of, self._split = layout.shapes, layout.shape_of, layout.split
         self._batches = {False: self._batches_of(layout)}
         self._use(False)
@@ -193,6 +194,40 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         self._laplacian = np.sum(M * M, axis=0).real
         self._slabs = slabs(self.grid.local_shape)
         self._spectral_slabs = slabs(self.grid.local_spectral_shape)
+        self._kernel = self._fused_kernel(fused)
+
+    def _fused_kernel(self, fused):
+        """The arguments of the fused kernels (:mod:`.fused`) for this configuration, or None
+        (the numpy path).  ``fused``: None uses them where they apply (numba installed,
+        constant η, ζ, κ, every pressure term ``(c ρ + g_offset) h`` with ``h = T`` or 1);
+        False never; True requires them."""
+        terms = _fused.terms_of(self.eos) if _fused.AVAILABLE else None
+        # the kernels index the whole grid (Nyquist planes, slabs): one process's fields only
+        applies = (terms is not None and self.transport.constant
+                   and not self.grid.layout.distributed)
+        if fused and not applies:
+            why = "numba is not installed" if not _fused.AVAILABLE else (
+                "it needs one process's fields, constant transport and pressure terms "
+                "(c rho + offset) h, h = T or 1")
+            raise ValueError(f"fused={fused!r}: no fused kernel for {self!r}: {why}")
+        if fused is False or not applies:
+            return None
+        fwd, inv = self._batches[False][:2]
+        tr = self.transport
+        return {
+            "fields": tuple(fwd.start(n) for n in ("rho", "v", "j", "e", "T")),
+            "slots": tuple(inv.start(n) for n in ("Irho", "Dv", "Dj", "Ie", "G", "V", "divG")),
+            "m": np.ascontiguousarray(self.interp.multiplier.imag).reshape(self.ndim, -1),
+            "lap": np.ascontiguousarray(self._laplacian).reshape(-1),
+            "terms": terms, "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
+            "nyquist": _fused.NyquistRemover(self.grid, self.state.size),
+        }
+
+    @property
+    def fused(self):
+        """Whether :meth:`rhs` runs the fused kernels (:mod:`.fused`) when there are no random
+        fluxes."""
+        return self._kernel is not None
 
     def __repr__(self):
         return f"IntegralModel({self.interp!r}, {self.eos!r}, {self.transport!r})"
@@ -226,9 +261,10 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         fwd, inv = self._batches[random][:2]
         return {"forward": fwd.size + extra, "inverse": inv.size + extra}
 
-    def rhs(self, y, random=None):
+    def rhs(self, y, random=None, out=None):
         """Eqs. 10–12 (pressure kernel Eq. 13, viscous stress Eq. 16, heat current Eq. 18) at
-        state ``y``, projected on the model's modes; returns a new array of the same shape.
+        state ``y``, projected on the model's modes; returns a new array of the same shape, or
+        writes into ``out`` (of that shape, not ``y``) and returns it.
 
         ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``) and heat current
         (``(d, *shape)`` or None), adds their tendency in the same evaluation: the same as
@@ -236,22 +272,50 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         more forward and ``d + 1`` more inverse transforms in the same batches.
 
         Three passes, each over slabs of the first axis small enough for the cache: fields into
-        the forward batch, derivatives into the inverse batch, pointwise pairs into the result."""
+        the forward batch, derivatives into the inverse batch, pointwise pairs into the result;
+        with the fused kernels (:attr:`fused`) the last two are one pass each, and the Nyquist
+        modes go in one read and one write pass."""
         I = self.interp
         self._use(random is not None)
         self._random = random
+        kernel = self._kernel if random is None else None
+        if kernel is not None and out is not None and not out.flags.c_contiguous:
+            return np.copyto(out, self.rhs(y)) or out     # the kernels write C order
         for sl in self._slabs:
             self._fill(y, sl)
         I.forward(self._fwd_in, out=self._fwd_out)
-        for sl in self._spectral_slabs:
-            self._differentiate(sl)
+        if kernel is not None:
+            _fused.threads(self.transforms.threads)
+            self._differentiate_fused(kernel)
+        else:
+            for sl in self._spectral_slabs:
+                self._differentiate(sl)
         I.inverse(self._inv_in, out=self._inv_out)
-        out = np.empty_like(y)
-        for sl in self._slabs:
-            self._assemble(out[:, sl], sl)
+        if out is None:
+            out = np.empty(y.shape)
+        if kernel is not None:
+            self._assemble_fused(kernel, out)
+        else:
+            for sl in self._slabs:
+                self._assemble(out[:, sl], sl)
         if self.dealias:
             return I.inverse(I.forward(out) * self.grid.dealias_mask, out=out)
+        if kernel is not None:
+            return kernel["nyquist"](out)
         return self.grid.remove_nyquist(out)
+
+    def _differentiate_fused(self, k):
+        """:meth:`_differentiate` in one pass (:func:`.fused.integral_spectral`)."""
+        eta, zeta, _ = k["transport"]
+        _fused.integral_spectral(self.ndim, k["m"], k["lap"], _fused.flat(self._fwd_out),
+                                 _fused.flat(self._inv_in), *k["fields"], *k["slots"],
+                                 eta, zeta)
+
+    def _assemble_fused(self, k, out):
+        """:meth:`_assemble` in one pass (:func:`.fused.integral_assemble`)."""
+        _fused.integral_assemble(self.ndim, _fused.flat(self._fwd_in), _fused.flat(self._inv_out),
+                                 _fused.flat(out), *k["fields"], *k["slots"], *k["terms"],
+                                 *k["transport"])
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current
@@ -372,8 +436,6 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
                 np.multiply(M[:, None], hat(f"sv{i}")[None], out=slot(f"Dsv{i}"))
             if f"divsv{i}" in inv:
                 div_into(f"divsv{i}", hat(f"sv{i}"))
-        if "divj" in inv:
-            div_into("divj", hat("j"))
         for m in range(len(self._terms)):
             if f"g{m}" in fwd:
                 grad_into(f"Ig{m}", hat(f"g{m}"))
@@ -400,6 +462,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         rho, v, j = f("rho"), f("v"), f("j")
         Dv = got("Dv")
         theta = np.trace(Dv)                                           # θ = I_n[v_n]
+        divj = np.trace(got("Dj")) if energy and self._proportional else None  # I·j = I_n[j_n]
         mom = out[1:d + 1]
         # Eq. 10 and the convective pairs of Eqs. 11, 12
         np.multiply(rho, theta, out=out[0])
@@ -417,7 +480,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             c, offset = term.g_per_density, term.g_offset
             Ig = c * got("Irho") if c is not None else got(f"Ig{m}")
             if energy:
-                divgv = c * got("divj") if c is not None else got(f"divgv{m}")
+                divgv = c * divj if c is not None else got(f"divgv{m}")
                 if offset:
                     divgv = divgv + offset * theta
             if term.h is None:                                          # h ≡ 1: I[h] = 0
