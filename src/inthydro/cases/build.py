@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..exponential import exponential_fields
 from ..fft import ENV_EFFORT, available_cores, make_transforms
 from ..fluctuations.equilibrium import equilibrium_sample
 from ..fluctuations.noise import RandomFluxes
@@ -25,7 +26,7 @@ from ..models.state import StateLayout
 from ..parallel import make_layout
 from ..simulation import Simulation, listed_times, output_times
 from ..smoothing import conventions, kernel
-from ..stepping import StochasticEquation
+from ..stepping import EXPONENTIAL_STEPPERS, StochasticEquation
 from .initial import INITIAL, background
 from .resources import check_frames, check_memory, check_steps
 
@@ -142,6 +143,9 @@ def build(case):
                           "restart to a later t_end", CaseWarning, stacklevel=2)
     else:
         times = output_times(tc["t_end"], oc["every"])
+    if tc["integrator"] in EXPONENTIAL_STEPPERS:   # coefficients and stages, in fields' worth
+        fields += exponential_fields(grid.shape, state.energy, tc["integrator"],
+                                     Simulation.EXPONENTIAL_STEP_SIZES)
     memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"))
 
     transforms = make_transforms(grid.shape, mc["backend"] or None, layout=grid.layout)
@@ -186,12 +190,17 @@ def build(case):
 
 def _check_distributed(case, layout):
     """Refuse, on a run over several ranks, what is not distributed yet: the fluctuations
-    (their random stream is one process's), the SPH forms and 1D grids."""
+    (their random stream is one process's), the SPH forms, the exponential integrators and 1D
+    grids."""
     where = f"a run on {layout.size} ranks"
     if case["fluctuations"]["enabled"]:
         raise ValueError(f"fluctuations.enabled=true: not supported on {where} (run it on one)")
     if case["model"]["form"] == "sph":
         raise ValueError(f"model.form='sph': not supported on {where} (run it on one)")
+    integrator = case["time"]["integrator"]
+    if integrator in EXPONENTIAL_STEPPERS:
+        raise ValueError(f"time.integrator={integrator!r}: not supported on {where} yet (its "
+                         "per-mode operators are one process's; run it on one)")
 
 
 def _check_sph(case, state):
