@@ -17,3 +17,30 @@ def _private_cache(tmp_path_factory, monkeypatch):
 def rng():
     return np.random.default_rng(20261213)
 
+
+
+def pytest_sessionstart(session):
+    """Compile the fused kernels (inthydro.models.fused, numba, cached on disk) once, before any
+    test: the first tests start several CLI runs at once (tests/test_analysis.py), which would
+    otherwise each compile them, cold, at the same time (~1 min of CPU each)."""
+    from inthydro.fluid import IdealGas, Transport
+    from inthydro.grid import Grid
+    from inthydro.interpolant import Interpolant
+    from inthydro.models import fused
+    from inthydro.models.integral import IntegralModel
+    from inthydro.models.navier_stokes import NavierStokesModel
+    from inthydro.smoothing import kernel
+
+    if not fused.AVAILABLE:
+        return
+    grid = Grid((8, 6))
+    for isothermal in (None, 1.0):
+        models = (IntegralModel(Interpolant(grid, kernel("gaussian", 1.0)), IdealGas(1.0, 1.4),
+                                Transport(0.1, 0.1, 0.1), isothermal=isothermal),
+                  NavierStokesModel(grid, IdealGas(1.0, 1.4), Transport(0.1, 0.1, 0.1),
+                                    isothermal=isothermal))
+        for model in models:
+            y = np.ones((model.state.size,) + grid.shape)
+            if model.energy:
+                y[-1] = 3.0
+            model.rhs(y)
