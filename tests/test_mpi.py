@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import inthydro
+import inthydro.cases
 from inthydro.cli import main
 from inthydro.fft import backends
 from inthydro.parallel import Layout, _process_grid
@@ -47,6 +48,9 @@ RUNS = [
      "1x2"),
     ("tg3_reference", TG3, ["grid.shape=[8, 6, 6]", "model.equations='navier-stokes'"], "1x2"),
 ]
+
+#: (model, grid) of tests/mpi_transforms.py's tendencies
+RUNS_MODELS = (("integral", [8, 6, 10]), ("navier-stokes", [8, 10, 6]))
 
 
 def _mpirun(args, tmp_path, n=2, check=True):
@@ -201,3 +205,57 @@ def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
     assert lines == ["inthydro: error: fluctuations.enabled=true: not supported on a run on 2 "
                      "ranks (run it on one)"], bad.stderr
     assert not (tmp_path / "b.nc").exists()
+
+
+@pytest.fixture(scope="module")
+def transforms(tmp_path_factory):
+    """tests/mpi_transforms.py on 2 ranks (slab, 1x2, 2x1) and on 4 (pencil: a 2x2 process
+    grid in 3D): its arrays and counts."""
+    tmp = tmp_path_factory.mktemp("mpi_transforms")
+    found = {}
+    for n, decs in ((2, ["slab", "1x2", "2x1"]), (4, ["pencil"])):
+        _mpirun([str(HERE / "mpi_transforms.py"), str(tmp / f"r{n}.npz"), *decs], tmp, n=n)
+        found.update(json.loads((tmp / f"r{n}.json").read_text()))
+        found.update(np.load(tmp / f"r{n}.npz"))
+    return found
+
+
+@needs_mpi
+@pytest.mark.parametrize("key", ["slab_3d", "slab_2d", "1x2_3d", "2x1_3d", "pencil_3d",
+                                 "pencil_2d"])
+def test_batched_transforms_are_numpys_with_one_exchange_per_transpose(transforms, key):
+    """A batch of 2x3 fields, transformed in one chunk, is numpy's rfftn of each field and comes
+    back; the 6 fields cost one all-to-all per transpose, not one per field per transpose;
+    a 2x2 process grid (pencil on 4 ranks, 3D) transposes twice, a slab once."""
+    a, f = transforms[f"{key}_input"], transforms[f"{key}_forward"]
+    ndim = int(key[-2])
+    ref = np.fft.rfftn(a, axes=tuple(range(-ndim, 0)))
+    assert np.max(np.abs(f - ref)) <= 1e-14 * np.max(np.abs(ref))
+    assert np.max(np.abs(transforms[f"{key}_back"] - a)) <= 1e-14 * np.max(np.abs(a))
+    info = transforms[key]
+    assert info["transposes"] == (2 if key == "pencil_3d" else 1)
+    assert info["chunk"] == 6                      # small blocks: the whole batch in one
+    assert info["exchanges"] == 2 * info["transposes"]     # one forward, one inverse
+
+
+@needs_mpi
+@pytest.mark.parametrize("dec", ["slab", "1x2", "2x1", "pencil"])
+@pytest.mark.parametrize("model", ["integral", "navier-stokes"])
+def test_distributed_tendency_and_exchanges_per_step(transforms, dec, model):
+    """Each model's tendency on the decomposition is the serial one to 1e-12 (pencil: 4 ranks,
+    2x2), and an RK4 step costs one all-to-all per transpose for each of its batched transforms
+    — the integral model's rhs makes 2 (a forward and an inverse batch), the reference's 4 —
+    where field by field it took one per field transformed (the serial fft_count, 4 times)."""
+    shape = dict(RUNS_MODELS)[model]
+    run = inthydro.cases.build(inthydro.cases.load(TG3, [
+        f"grid.shape={shape}", f"model.equations='{model}'", "kernel.r0=0.6"])[0])
+    serial = run.model.rhs(run.state)
+    rhs = transforms[f"{dec}_{model}_rhs"]
+    assert np.max(np.abs(rhs - serial)) <= 1e-12 * np.max(np.abs(serial))
+    info = transforms[f"{dec}_{model}"]
+    count = run.model.fft_count()
+    assert info["field_transforms"] == 4 * (count["forward"] + count["inverse"])
+    batches = 2 if model == "integral" else 4
+    assert info["exchanges"] == 4 * batches * info["transposes"]
+    assert info["transposes"] == (2 if dec == "pencil" else 1)
+    assert info["ranks"] == (4 if dec == "pencil" else 2)

@@ -382,15 +382,37 @@ def _mpi4py_fft_installed():
     return importlib.util.find_spec("mpi4py_fft") is not None
 
 
+def _same_array(a, b):
+    """Whether ``a`` and ``b`` are views of the same memory with the same layout."""
+    return (a.shape == b.shape and a.strides == b.strides
+            and a.__array_interface__["data"][0] == b.__array_interface__["data"][0])
+
+
 class MPIFFTTransforms(Transforms):
     """mpi4py-fft's ``PFFT`` (FFTW underneath, slab or pencil decomposition) over the blocks of
     a distributed :class:`~inthydro.parallel.MPILayout`: ``forward`` takes a block of
     ``local_shape`` and gives this rank's block of the half spectrum, ``local_spectral_shape``,
-    after the transposes (the same global half spectrum as the serial backends).  A batch is
-    transformed field by field.  Without a distributed layout (``backend = "mpi4py-fft"`` named
-    in a serial run) it is a ``PFFT`` on this process alone."""
+    after the transposes (the same global half spectrum as the serial backends).  Without a
+    distributed layout (``backend = "mpi4py-fft"`` named in a serial run) it is a ``PFFT`` on
+    this process alone.
+
+    A batch is transformed in chunks (:meth:`chunk`): each a ``PFFT`` over ``(m, *shape)``
+    that transforms the spatial axes and never distributes the field axis, on the layout's own
+    process grid (so every field's blocks are the layout's): each transpose moves the whole
+    chunk in one all-to-all, ``transposes`` of them per transform (1 for a slab, 2 for a 3D
+    pencil decomposition), however many fields the chunk holds.  One plan per direction and
+    chunk size, built on first use and kept, as the serial backends keep theirs; the workspace
+    of a one-chunk batch is its plan's own arrays.  ``exchanges`` counts the all-to-alls."""
 
     distributed = True
+
+    #: a batch is transformed in chunks of as many fields as make each message of an exchange
+    #: (a field's bytes for one rank) at least this long: about 3x the bytes an InfiniBand
+    #: HDR link moves in its latency (1.5 µs x 12.5 GB/s ≈ 19 kB), so that latency is at most
+    #: a quarter of the exchange.  Longer chunks only cost cache: here (2 ranks on 2 cores) a
+    #: 256² grid's 25 fields in one PFFT ran 1.2-1.4x slower per field than one at a time,
+    #: a 64³ grid's 16 fields 1.7-2x (``benchmarks/scaling.py``'s batch table).
+    MIN_MESSAGE_BYTES = 64 << 10
 
     def __init__(self, shape, threads=None, layout=None):
         super().__init__(shape, threads)
@@ -402,9 +424,17 @@ class MPIFFTTransforms(Transforms):
             layout = MPILayout(self.shape, comm=MPI.COMM_SELF, threads=self.threads,
                                effort=effort)
         self.layout = layout
-        self._pfft = layout.pfft
         self.local_shape = layout.local_shape
         self.local_spectral_shape = layout.local_spectral_shape
+        transfers = [t for t in layout.pfft.transfer if t.comm.Get_size() > 1]
+        #: all-to-alls between ranks per transform of a chunk: the layout's PFFT's transposes
+        #: over more than one rank (a transpose within one rank is a copy, not counted)
+        self.transposes = len(transfers)
+        #: bytes one field sends each rank of its smallest exchange
+        self.message_bytes = min((16 * math.prod(t.subshapeA) // t.comm.Get_size()
+                                  for t in transfers), default=0)
+        self.exchanges = 0
+        self._plans = {}
 
     @classmethod
     def available(cls):
@@ -414,30 +444,78 @@ class MPIFFTTransforms(Transforms):
         return (f"{type(self).__name__}(shape={self.shape}, ranks={self.layout.size}, "
                 f"{self.layout.decomposition})")
 
-    def _forward(self, a, out):
+    def reset_counts(self):
+        super().reset_counts()
+        self.exchanges = 0
+
+    def _plan(self, direction, n):
+        """The transform of ``n`` fields in ``direction``: a ``PFFT`` over ``(n, *shape)``
+        whose process grid is the layout's with the field axis on this process alone."""
+        key = (direction, n)
+        plan = self._plans.get(key)
+        if plan is None:
+            from mpi4py import MPI
+            from mpi4py_fft import PFFT
+            from mpi4py_fft.pencil import Subcomm
+
+            # the layout's communicators per axis, the field axis first: Subcomm is a tuple
+            # (built this way, not by Subcomm(), so that the blocks are the layout's exactly)
+            subcomm = tuple.__new__(Subcomm, (MPI.COMM_SELF, *self.layout.pfft.subcomm))
+            plan = PFFT(subcomm, (n,) + self.shape, axes=tuple(range(1, self.ndim + 1)),
+                        dtype=np.float64, backend="fftw", collapse=self.layout.collapse,
+                        **self.layout.fft_options)
+            assert plan.shape(False) == (n,) + tuple(self.local_shape)
+            assert plan.shape(True) == (n,) + tuple(self.local_spectral_shape)
+            self._plans[key] = plan
+        return plan.forward if direction == "forward" else plan.backward
+
+    def chunk(self, n):
+        """Fields per transform of a batch of ``n``: enough for messages of
+        :attr:`MIN_MESSAGE_BYTES`, at least one, at most ``n`` (all of them without exchanges)."""
+        if not self.transposes:
+            return max(n, 1)
+        return max(1, min(n, -(-self.MIN_MESSAGE_BYTES // max(self.message_bytes, 1))))
+
+    def exchanges_per_batch(self, n):
+        """All-to-alls of one transform of ``n`` fields: ``transposes`` per chunk."""
+        return self.transposes * -(-n // self.chunk(n))
+
+    def _make_workspace(self, direction, lead):
+        n = math.prod(lead)
+        if self.chunk(n) < n:          # several plans: the batch in ordinary arrays
+            return super()._make_workspace(direction, lead)
+        plan = self._plan(direction, n)
+        return (plan.input_array.reshape(lead + plan.input_array.shape[1:]),
+                plan.output_array.reshape(lead + plan.output_array.shape[1:]))
+
+    def _run(self, direction, a, out, local, **kw):
         lead = a.shape[: a.ndim - self.ndim]
         if out is not None and not out.flags.c_contiguous:
-            return self._deliver(self._forward(a, None), out)
-        if out is None:
-            out = np.empty(lead + self.local_spectral_shape, dtype=np.complex128)
-        src = a.reshape((-1,) + self.local_shape)
-        dst = out.reshape((-1,) + self.local_spectral_shape)
-        for k in range(src.shape[0]):
-            self._pfft.forward(src[k], dst[k], normalize=False)
+            return self._deliver(self._run(direction, a, None, local, **kw), out)
+        fresh = out is None
+        if fresh:
+            dtype = np.complex128 if direction == "forward" else np.float64
+            out = np.empty(lead + local, dtype=dtype)
+        n = math.prod(lead)
+        flat = a.reshape((n,) + a.shape[a.ndim - self.ndim:])
+        dest = out.reshape((n,) + local)
+        per = self.chunk(n)
+        for k in range(0, n, per):
+            plan = self._plan(direction, min(per, n - k))
+            part = flat[k:k + per]
+            # a workspace (the plan's own array) is not copied into itself, nor out of it
+            plan(None if _same_array(part, plan.input_array) else part, **kw)
+            self.exchanges += self.transposes
+            if fresh or not _same_array(dest[k:k + per], plan.output_array):
+                np.copyto(dest[k:k + per], plan.output_array)
         return out
 
+    def _forward(self, a, out):
+        return self._run("forward", a, out, self.local_spectral_shape, normalize=False)
+
     def _inverse(self, ahat, out):
-        lead = ahat.shape[: ahat.ndim - self.ndim]
-        if out is not None and not out.flags.c_contiguous:
-            return self._deliver(self._inverse(ahat, None), out)
-        if out is None:
-            out = np.empty(lead + self.local_shape)
-        src = ahat.reshape((-1,) + self.local_spectral_shape)
-        dst = out.reshape((-1,) + self.local_shape)
-        for k in range(src.shape[0]):
-            # PFFT copies its input into its own arrays first: the caller's is not destroyed
-            self._pfft.backward(src[k], dst[k], normalize=True)
-        return out
+        # the plan copies its input into its own arrays first: the caller's is not destroyed
+        return self._run("inverse", ahat, out, self.local_shape, normalize=True)
 
 
 if _mpi4py_fft_installed():

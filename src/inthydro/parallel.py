@@ -186,6 +186,7 @@ class MPILayout(Layout):
     def __init__(self, shape, comm=None, decomposition="slab", threads=1, effort=None):
         from mpi4py import MPI
         from mpi4py_fft import PFFT
+        from mpi4py_fft.pencil import Subcomm
 
         super().__init__(shape)
         if self.ndim < 2:
@@ -198,10 +199,20 @@ class MPILayout(Layout):
         kw = {"threads": threads}
         if effort:
             kw["planner_effort"] = effort
+        #: the FFTW options of this layout's transforms (threads, planner effort)
+        self.fft_options = kw
         try:
-            self.pfft = PFFT(comm, self.shape, axes=tuple(range(self.ndim)), dtype=np.float64,
-                             grid=grid, backend="fftw", **kw)
-        except (AssertionError, ValueError, TypeError) as exc:
+            dims = list(grid) + [1] * (self.ndim - len(grid))
+            subcomm = Subcomm(comm, dims)
+            sizes = [c.Get_size() for c in subcomm]
+            # a 3D slab cut along x: the y and z transforms as one 2D FFT (collapse), no
+            # transpose between them (a copy on one rank); its spectral blocks are then cut
+            # along z, which needs no more ranks than the half spectrum's N_z//2 + 1 planes
+            self.collapse = (self.ndim == 3 and all(n == 1 for n in sizes[1:])
+                             and sizes[0] <= self.spectral_shape[-1])
+            self.pfft = PFFT(subcomm, self.shape, axes=tuple(range(self.ndim)),
+                             dtype=np.float64, backend="fftw", collapse=self.collapse, **kw)
+        except (AssertionError, ValueError, TypeError, MPI.Exception) as exc:
             raise ValueError(f"{ENV_DECOMPOSITION}={decomposition!r}: mpi4py-fft cannot lay out "
                              f"grid.shape={self.shape!r} on {self.size} ranks ({exc})") from None
         if any(n == 0 for n in self.pfft.shape(False)) or any(n == 0 for n in self.pfft.shape(True)):
