@@ -77,3 +77,40 @@ def test_the_estimate_bounds_the_measured_peak(name):
 @pytest.mark.parametrize("t_end,every", [(1.0, 0.25), (1.0, 0.3), (0.9, 0.3), (2.0, 5.0), (1.0, 1 / 3)])
 def test_the_frame_count_is_that_of_the_output_times(t_end, every):
     assert frame_count(t_end, every) == len(output_times(t_end, every))
+
+
+class _Ranks:
+    """The layout of ``ranks`` ranks splitting ``shape``'s first axis, ``per_node`` to a node,
+    seen from rank 0 (collectives the identity: every rank's block is rank 0's, the largest)."""
+    distributed, is_root, pfft = True, True, None
+
+    def __init__(self, shape, ranks, per_node):
+        self.local_shape = (-(-shape[0] // ranks),) + tuple(shape[1:])
+        self._per_node = per_node
+
+    def max(self, x):
+        return x
+
+    min = max
+
+    def node_ranks(self):
+        return self._per_node
+
+
+def test_a_run_that_fits_across_ranks_is_not_refused(monkeypatch):
+    """8192² (about 55 GB serially) on a machine of 24 GB: refused on one rank, and on 4 ranks
+    that share one node; accepted on 4 ranks on 4 nodes, each rank then needing a quarter of
+    the points' memory plus rank 0's gathered frame (7 fields) and one field more."""
+    from inthydro.cases import resources
+    monkeypatch.setattr(resources, "available_memory", lambda: 24 * 10**9)
+    case = resolve({"grid": {"shape": [8192, 8192]}, "kernel": {"r0": 0.01},
+                    "initial": {"type": "taylor_green", "amplitude": 0.3},
+                    "time": {"t_end": 1.0, "dt": 1e-4}})
+    with pytest.raises(ValueError, match=r"^grid.shape=\[8192, 8192\]: the run needs about "):
+        resources.check_memory(case, 25)
+    with pytest.raises(ValueError, match=r"per rank \(.* GB for the 4 ranks on a node\), "
+                                         r"24 GB available$"):
+        resources.check_memory(case, 25, layout=_Ranks((8192, 8192), 4, 4))
+    serial = 8192**2 * bytes_per_point(2, 25)
+    need = resources.check_memory(case, 25, layout=_Ranks((8192, 8192), 4, 1))
+    assert need == serial / 4 + 8 * 8192**2 * (6 + 1)

@@ -382,6 +382,13 @@ def _mpi4py_fft_installed():
     return importlib.util.find_spec("mpi4py_fft") is not None
 
 
+def transposes_of(layout):
+    """All-to-alls between ranks of one transform on ``layout``'s process grid: 1 for a slab,
+    2 for a 3D pencil decomposition, 0 on one rank."""
+    pfft = getattr(layout, "pfft", None)
+    return 0 if pfft is None else sum(t.comm.Get_size() > 1 for t in pfft.transfer)
+
+
 def _same_array(a, b):
     """Whether ``a`` and ``b`` are views of the same memory with the same layout."""
     return (a.shape == b.shape and a.strides == b.strides
@@ -427,9 +434,9 @@ class MPIFFTTransforms(Transforms):
         self.local_shape = layout.local_shape
         self.local_spectral_shape = layout.local_spectral_shape
         transfers = [t for t in layout.pfft.transfer if t.comm.Get_size() > 1]
-        #: all-to-alls between ranks per transform of a chunk: the layout's PFFT's transposes
-        #: over more than one rank (a transpose within one rank is a copy, not counted)
-        self.transposes = len(transfers)
+        #: all-to-alls between ranks per transform of a chunk (:func:`transposes_of`; a
+        #: transpose within one rank is a copy, not counted)
+        self.transposes = transposes_of(layout)
         #: bytes one field sends each rank of its smallest exchange
         self.message_bytes = min((16 * math.prod(t.subshapeA) // t.comm.Get_size()
                                   for t in transfers), default=0)

@@ -144,6 +144,10 @@ class Layout:
         """Rank 0's ``value`` on every rank."""
         return value
 
+    def node_ranks(self) -> int:
+        """How many of the ranks share this process's node (its memory)."""
+        return 1
+
     def barrier(self):
         """Wait until every rank is here."""
 
@@ -279,6 +283,13 @@ class MPILayout(Layout):
 
     def bcast(self, value):
         return self.comm.bcast(value, root=0)
+
+    def node_ranks(self):
+        node = self.comm.Split_type(self._MPI.COMM_TYPE_SHARED)
+        try:
+            return self.max(node.Get_size())
+        finally:
+            node.Free()
 
     def barrier(self):
         self.comm.Barrier()

@@ -72,7 +72,8 @@ class Run:
     simulation: Simulation
     state: np.ndarray
     times: list
-    #: the estimated peak memory of the run, bytes (:func:`.resources.check_memory`)
+    #: the estimated peak memory of the run (of this rank's process), bytes
+    #: (:func:`.resources.check_memory`)
     memory: float = 0.0
 
 
@@ -142,7 +143,8 @@ def build(case):
                           "restart to a later t_end", CaseWarning, stacklevel=2)
     else:
         times = output_times(tc["t_end"], oc["every"])
-    memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"))
+    memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"),
+                          layout=layout)
 
     transforms = make_transforms(grid.shape, mc["backend"] or None, layout=grid.layout)
     if integral:

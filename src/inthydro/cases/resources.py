@@ -75,15 +75,36 @@ def size(n):
         n /= 1000
 
 
-def check_memory(case, batch_fields, state_fields=None):
-    """Refuse a grid whose run would need more memory than is available."""
+def check_memory(case, batch_fields, state_fields=None, layout=None):
+    """Refuse a grid whose run would need more memory than is available; return the estimated
+    peak of this process, bytes.
+
+    On a distributed ``layout`` (:mod:`inthydro.parallel`) each rank needs
+    :func:`bytes_per_point` for the points of its block (the largest block of any rank), each
+    batch field ``16`` bytes a point more per transpose (the arrays a transform's all-to-all
+    sends and receives), and rank 0 a gathered frame and one field more (the writer gathers
+    field by field); the ranks on one node share its memory, so their sum is what must fit."""
     shape = case["grid"]["shape"]
-    need = math.prod(shape) * bytes_per_point(len(shape), batch_fields, state_fields)
-    have = available_memory()
-    if have is not None and need > have:
-        raise ValueError(f"grid.shape={shape!r}: the run needs about {size(need)} of memory, "
+    if layout is None or not layout.distributed:
+        need = math.prod(shape) * bytes_per_point(len(shape), batch_fields, state_fields)
+        have = available_memory()
+        if have is not None and need > have:
+            raise ValueError(f"grid.shape={shape!r}: the run needs about {size(need)} of memory, "
+                             f"{size(have)} available")
+        return need
+    from ..fft import transposes_of
+    points = layout.max(math.prod(layout.local_shape))
+    per_point = bytes_per_point(len(shape), batch_fields, state_fields)
+    per_rank = points * (per_point + 16 * transposes_of(layout) * batch_fields)
+    root = frame_bytes(case) + 8 * math.prod(shape)
+    ranks = layout.node_ranks()
+    need = ranks * per_rank + root
+    have = layout.min(available_memory() or math.inf)
+    if need > have:
+        raise ValueError(f"grid.shape={shape!r}: the run needs about {size(per_rank)} of memory "
+                         f"per rank ({size(need)} for the {ranks} ranks on a node), "
                          f"{size(have)} available")
-    return need
+    return per_rank + (root if layout.is_root else 0)
 
 
 def frame_bytes(case):
