@@ -13,7 +13,7 @@ The serial layout (``Layout(shape)``) is one rank holding everything: every coll
 identity, and mpi4py is never imported.  :func:`make_layout` gives a distributed one
 (:class:`MPILayout`, over mpi4py-fft's ``PFFT``) when the process runs under ``mpirun`` with more
 than one rank: the decomposition is ``$INTHYDRO_DECOMPOSITION`` — ``slab`` (the default: physical
-space cut along x, spectral space along y), ``pencil`` (3D: cut along two axes), or an explicit
+space cut along x, spectral space along y in 2D and z in 3D), ``pencil`` (3D: cut along two axes), or an explicit
 process grid such as ``1x2`` (ranks per axis, ``-1`` for mpi4py's choice).
 """
 from __future__ import annotations
