@@ -13,7 +13,7 @@ The serial layout (``Layout(shape)``) is one rank holding everything: every coll
 identity, and mpi4py is never imported.  :func:`make_layout` gives a distributed one
 (:class:`MPILayout`, over mpi4py-fft's ``PFFT``) when the process runs under ``mpirun`` with more
 than one rank: the decomposition is ``$INTHYDRO_DECOMPOSITION`` — ``slab`` (the default: physical
-space cut along x, spectral space along y), ``pencil`` (3D: cut along two axes), or an explicit
+space cut along x, spectral space along y in 2D and z in 3D), ``pencil`` (3D: cut along two axes), or an explicit
 process grid such as ``1x2`` (ranks per axis, ``-1`` for mpi4py's choice).
 """
 from __future__ import annotations
@@ -144,6 +144,10 @@ class Layout:
         """Rank 0's ``value`` on every rank."""
         return value
 
+    def node_ranks(self) -> int:
+        """How many of the ranks share this process's node (its memory)."""
+        return 1
+
     def barrier(self):
         """Wait until every rank is here."""
 
@@ -186,6 +190,7 @@ class MPILayout(Layout):
     def __init__(self, shape, comm=None, decomposition="slab", threads=1, effort=None):
         from mpi4py import MPI
         from mpi4py_fft import PFFT
+        from mpi4py_fft.pencil import Subcomm
 
         super().__init__(shape)
         if self.ndim < 2:
@@ -198,10 +203,20 @@ class MPILayout(Layout):
         kw = {"threads": threads}
         if effort:
             kw["planner_effort"] = effort
+        #: the FFTW options of this layout's transforms (threads, planner effort)
+        self.fft_options = kw
         try:
-            self.pfft = PFFT(comm, self.shape, axes=tuple(range(self.ndim)), dtype=np.float64,
-                             grid=grid, backend="fftw", **kw)
-        except (AssertionError, ValueError, TypeError) as exc:
+            dims = list(grid) + [1] * (self.ndim - len(grid))
+            subcomm = Subcomm(comm, dims)
+            sizes = [c.Get_size() for c in subcomm]
+            # a 3D slab cut along x: the y and z transforms as one 2D FFT (collapse), no
+            # transpose between them (a copy on one rank); its spectral blocks are then cut
+            # along z, which needs no more ranks than the half spectrum's N_z//2 + 1 planes
+            self.collapse = (self.ndim == 3 and all(n == 1 for n in sizes[1:])
+                             and sizes[0] <= self.spectral_shape[-1])
+            self.pfft = PFFT(subcomm, self.shape, axes=tuple(range(self.ndim)),
+                             dtype=np.float64, backend="fftw", collapse=self.collapse, **kw)
+        except (AssertionError, ValueError, TypeError, MPI.Exception) as exc:
             raise ValueError(f"{ENV_DECOMPOSITION}={decomposition!r}: mpi4py-fft cannot lay out "
                              f"grid.shape={self.shape!r} on {self.size} ranks ({exc})") from None
         if any(n == 0 for n in self.pfft.shape(False)) or any(n == 0 for n in self.pfft.shape(True)):
@@ -268,6 +283,13 @@ class MPILayout(Layout):
 
     def bcast(self, value):
         return self.comm.bcast(value, root=0)
+
+    def node_ranks(self):
+        node = self.comm.Split_type(self._MPI.COMM_TYPE_SHARED)
+        try:
+            return self.max(node.Get_size())
+        finally:
+            node.Free()
 
     def barrier(self):
         self.comm.Barrier()

@@ -73,7 +73,8 @@ class Run:
     simulation: Simulation
     state: np.ndarray
     times: list
-    #: the estimated peak memory of the run, bytes (:func:`.resources.check_memory`)
+    #: the estimated peak memory of the run (of this rank's process), bytes
+    #: (:func:`.resources.check_memory`)
     memory: float = 0.0
 
 
@@ -146,7 +147,8 @@ def build(case):
     if tc["integrator"] in EXPONENTIAL_STEPPERS:   # coefficients and stages, in fields' worth
         fields += exponential_fields(grid.shape, state.energy, tc["integrator"],
                                      Simulation.EXPONENTIAL_STEP_SIZES)
-    memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"))
+    memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"),
+                          layout=layout)
 
     transforms = make_transforms(grid.shape, mc["backend"] or None, layout=grid.layout)
     if integral:
