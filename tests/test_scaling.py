@@ -54,8 +54,15 @@ def test_a_step_by_hand():
     assert p["fft"] == t["fft"] and p["exchanges"] == 2 * 4 * 41
 
 
-@pytest.mark.parametrize("model,batches", [("integral", (9, 32)),
-                                           ("navier-stokes", (7, 9, 12, 5))])
+def _docs_batches():
+    """The batches docs/scaling.md's model takes as input (its ``batches = {…}`` line)."""
+    import ast
+    import re
+    text = (CASES.parent / "docs" / "scaling.md").read_text()
+    return ast.literal_eval(re.search(r"^>>> batches = (\{.*\})$", text, re.M)[1])
+
+
+@pytest.mark.parametrize("model,batches", sorted(_docs_batches().items()))
 def test_the_batches_docs_scaling_states_are_the_models(model, batches):
     """The 3D Taylor–Green case's batched transforms per tendency (docs/scaling.md's input)."""
     run = build(load(CASES / "taylor_green_3d.toml", ["grid.shape=[8, 8, 8]",
