@@ -6,6 +6,7 @@ import sys
 import pytest
 
 from inthydro.cli import main
+from inthydro.fft import _REGISTRY
 
 GOOD = """
 [grid]
@@ -114,7 +115,9 @@ REFUSED = [
      "time.cfl=0.5: a first step of 1.27e-301 needs 7.85e+299 steps to time.t_end=0.1"),
     (("t_end = 0.1", "t_end = 0.1\ncfl = 1.5"), "time.cfl=1.5: must be <= 1"),
     (("[fluid]", "[model]\nbackend = \"fftw\"\n[fluid]"),
-     "model.backend='fftw': must be one of numpy, pyfftw, scipy (did you mean 'pyfftw'?)"),
+     # the registered backends: mpi4py-fft among them where mpi4py-fft is installed
+     f"model.backend='fftw': must be one of {', '.join(sorted(_REGISTRY))} (did you mean "
+     "'pyfftw'?)"),
     (("name = \"gaussian\"", "name = \"gausian\""),
      "kernel.name='gausian': must be one of exponential, gaussian, cubic-spline, quintic-spline, "
      "wendland-c2, wendland-c4, wendland-c6, lucy, spectral (did you mean 'gaussian'?)"),
