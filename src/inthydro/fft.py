@@ -137,17 +137,32 @@ class Transforms:
         self.counts["forward"] += self._batch(a, self.local_shape)
         return self._forward(a, out)
 
-    def inverse(self, ahat, out=None):
+    def inverse(self, ahat, out=None, normalized=True):
+        """The inverse transform; ``normalized = False`` leaves out its factor ``1/N`` (``N``
+        the points of the grid): for a caller that has folded it into a product it forms
+        anyway (the models' fused kernels), so that no pass of its own scales the batch."""
         ahat = np.asarray(ahat, dtype=np.complex128)
         self.counts["inverse"] += self._batch(ahat, self.local_spectral_shape)
-        return self._inverse(ahat, out)
+        if normalized:
+            return self._inverse(ahat, out)
+        return self._inverse_unnormalized(ahat, out)
+
+    def _inverse_unnormalized(self, ahat, out):
+        """``N`` times :meth:`_inverse` (a backend that can skip its scaling overrides this)."""
+        out = self._inverse(ahat, out)
+        out *= math.prod(self.shape)
+        return out
 
     def workspace(self, direction, lead=()):
         """``(src, dst)``: the arrays a transform of batch shape ``lead`` in ``direction``
         (``"forward"`` or ``"inverse"``) reads and writes.  Passing them as the argument and
         ``out`` skips copies (pyfftw transforms its plan's own aligned arrays).  They are shared
         by every caller of that batch shape and direction: ``dst`` is valid until the next such
-        transform, and an inverse transform may overwrite ``src``."""
+        transform, and an inverse transform may overwrite ``src``.
+
+        A backend may make an inverse workspace in place (pyfftw): ``dst`` is then the real
+        view of ``src``'s memory, each row of the last axis padded to ``2 (n/2 + 1)`` entries
+        (FFTW's layout of an in-place c2r), not C-contiguous."""
         key = (direction, tuple(lead))
         if key not in self._workspaces:
             self._workspaces[key] = self._make_workspace(direction, tuple(lead))
@@ -187,6 +202,11 @@ class ScipyTransforms(Transforms):
         import scipy.fft
         return self._deliver(
             scipy.fft.irfftn(ahat, s=self.shape, axes=self.axes, workers=self.threads), out)
+
+    def _inverse_unnormalized(self, ahat, out):
+        import scipy.fft
+        return self._deliver(scipy.fft.irfftn(ahat, s=self.shape, axes=self.axes,
+                                              workers=self.threads, norm="forward"), out)
 
 
 @register_backend("numpy", priority=0)
@@ -263,14 +283,20 @@ class _ChunkedPlan:
     The plans stay bound to their own arrays (``input_array``, ``output_array``: the workspace).
     :meth:`execute_into` writes one transform into another array and binds every plan back to
     its own arrays before it returns: a plan left bound to a caller's array would, on a later
-    call through pyfftw's ``__call__``, copy another caller's input into it (commit 153f4e1)."""
+    call through pyfftw's ``__call__``, copy another caller's input into it (commit 153f4e1).
 
-    def __init__(self, input_array, output_array, parts, per):
+    An in-place plan (the inverse: ``output_array`` a padded real view of ``input_array``)
+    cannot write elsewhere; ``into`` builds, on the first :meth:`execute_into`, out-of-place
+    plans from the same input whose own outputs are one group's array, shared."""
+
+    def __init__(self, input_array, output_array, parts, per, into=None):
         self.input_array = input_array
         self.output_array = output_array
         self._parts = parts
         self._per = per
-        self._own = [(part.input_array, part.output_array) for part in parts]
+        self._into = into
+        self._into_parts = None if into is not None else parts
+        self._own = None if into is not None else [(p.input_array, p.output_array) for p in parts]
 
     def execute(self):
         for part in self._parts:
@@ -282,17 +308,22 @@ class _ChunkedPlan:
         else return False, having written nothing."""
         if out.shape != self.output_array.shape or not out.flags.c_contiguous:
             return False
+        if self._into_parts is None:
+            self._into_parts = self._into()
+            self._own = [(p.input_array, p.output_array) for p in self._into_parts]
+        parts = self._into_parts
         flat = out.reshape((-1,) + self._own[0][1].shape[1:])
         try:
             try:
-                for k, part in zip(range(0, flat.shape[0], self._per), self._parts):
+                for k, part in zip(range(0, flat.shape[0], self._per), parts):
                     part.update_arrays(part.input_array, flat[k:k + self._per])
             except ValueError:  # misaligned: pyfftw refuses it before writing anything
                 return False
-            self.execute()
+            for part in parts:
+                part.execute()
             return True
         finally:
-            for part, (src, dst) in zip(self._parts, self._own):
+            for part, (src, dst) in zip(parts, self._own):
                 part.update_arrays(src, dst)
 
 
@@ -301,8 +332,9 @@ class PyfftwTransforms(Transforms):
     """FFTW through pyfftw: one plan per batch shape, built once (``FFTW_MEASURE`` unless
     ``$INTHYDRO_FFTW_EFFORT`` names another effort), aligned buffers, threads = available cores,
     wisdom loaded from and saved to :func:`wisdom_path`.  The input is copied into the plan's
-    own array (the inverse scaled by 1/N in that same pass); the result is written straight
-    into a fresh aligned array, or into ``out`` where the plan can take it."""
+    own array (the inverse scaled by 1/N in that same pass, unless ``normalized = False``); the
+    result is written straight into a fresh aligned array, or into ``out`` where the plan can
+    take it.  The inverse workspaces are in place (:meth:`Transforms.workspace`)."""
 
     def __init__(self, shape, threads=None):
         super().__init__(shape, threads)
@@ -325,21 +357,46 @@ class PyfftwTransforms(Transforms):
     CHUNK_BYTES = 8 << 20
 
     def _plan(self, direction, lead):
+        """The plans of a batch of shape ``lead``: the forward one out of place, the inverse
+        one in place (its output the padded real view of its input: no real array of its own,
+        half the batch's memory), with out-of-place plans from the same input made when a
+        result is to go elsewhere (:class:`_ChunkedPlan`)."""
         key = (direction, lead)
         plan = self._plans.get(key)
         if plan is None:
             pyfftw = self._pyfftw
             n = math.prod(lead)
-            real = pyfftw.empty_aligned((n,) + self.shape, dtype=np.float64)
             cplx = pyfftw.empty_aligned((n,) + self.spectral_shape, dtype=np.complex128)
+            if direction == "forward":
+                real = pyfftw.empty_aligned((n,) + self.shape, dtype=np.float64)
+            else:
+                real = cplx.view(np.float64)[..., :self.shape[-1]]
             src, dst = (real, cplx) if direction == "forward" else (cplx, real)
             per = max(1, self.CHUNK_BYTES // (8 * math.prod(self.shape)))
-            flags = (self.effort,)
             kind = "FFTW_FORWARD" if direction == "forward" else "FFTW_BACKWARD"
-            parts = [pyfftw.FFTW(src[k:k + per], dst[k:k + per], axes=self.axes, direction=kind,
-                                 flags=flags, threads=self.threads) for k in range(0, max(n, 1), per)]
-            plan = self._plans[key] = _ChunkedPlan(src.reshape(lead + src.shape[1:]),
-                                                   dst.reshape(lead + dst.shape[1:]), parts, per)
+            starts = range(0, max(n, 1), per)
+
+            def fftw(a, b):
+                return pyfftw.FFTW(a, b, axes=self.axes, direction=kind, flags=(self.effort,),
+                                   threads=self.threads)
+
+            def into():
+                """Out-of-place plans from ``src`` into one group's array (the caller's ``out``
+                is bound at each call); planning may write its input: ``src`` is kept."""
+                own = pyfftw.empty_aligned((min(per, max(n, 1)),) + self.shape, dtype=np.float64)
+                parts = []
+                for k in starts:
+                    part = src[k:k + per]
+                    kept = part.copy()
+                    parts.append(fftw(part, own[:part.shape[0]]))
+                    np.copyto(part, kept)
+                _save_wisdom(pyfftw)
+                return parts
+
+            parts = [fftw(src[k:k + per], dst[k:k + per]) for k in starts]
+            plan = self._plans[key] = _ChunkedPlan(
+                src.reshape(lead + src.shape[1:]), dst.reshape(lead + dst.shape[1:]), parts, per,
+                into=into if direction == "inverse" else None)
             _save_wisdom(pyfftw)
         return plan
 
@@ -358,6 +415,12 @@ class PyfftwTransforms(Transforms):
         # FFTW leaves the inverse unnormalized: scale on the way in, in the pass that copies the
         # input into the plan's own array (c2r destroys its input: never the caller's array)
         np.multiply(ahat, 1.0 / math.prod(self.shape), out=plan.input_array)
+        return self._execute(plan, out, np.float64)
+
+    def _inverse_unnormalized(self, ahat, out):
+        plan = self._plan("inverse", ahat.shape[: ahat.ndim - self.ndim])
+        if ahat is not plan.input_array:    # the workspace's own input: no pass at all
+            np.copyto(plan.input_array, ahat)
         return self._execute(plan, out, np.float64)
 
     def _execute(self, plan, out, dtype):

@@ -170,8 +170,10 @@ class Interpolant:
         """Half spectrum of a field or a batch of fields (leading axes)."""
         return self.transforms.forward(a, out)
 
-    def inverse(self, ahat, out=None):
-        return self.transforms.inverse(ahat, out)
+    def inverse(self, ahat, out=None, normalized=True):
+        """Field(s) of a half spectrum (``normalized = False``: without the 1/N,
+        :meth:`Transforms.inverse <inthydro.fft.Transforms.inverse>`)."""
+        return self.transforms.inverse(ahat, out, normalized)
 
     def workspace(self, direction, lead=()):
         """The transforms' own ``(src, dst)`` arrays for a batch (:meth:`Transforms.workspace`):

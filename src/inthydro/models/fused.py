@@ -57,6 +57,22 @@ def flat(a, lead=1):
     return a.reshape(a.shape[:lead] + (-1,))
 
 
+def padded(real, spectrum):
+    """``(buffer, pad)``: a batch of real fields ``real`` as ``(components, points)`` for a
+    kernel — itself (``pad = 0``) when C-contiguous, else the in-place inverse's padded layout
+    (:meth:`inthydro.fft.Transforms.workspace`: ``real`` the first ``n`` entries of each row of
+    the real view of ``spectrum``, ``pad`` entries more a row)."""
+    if real.flags.c_contiguous:
+        return flat(real), 0
+    buf = spectrum.view(np.float64)
+    n = real.shape[-1]
+    if (buf.shape[:-1] != real.shape[:-1] or real.strides != buf.strides
+            or real.__array_interface__["data"][0] != buf.__array_interface__["data"][0]):
+        raise ValueError(f"array of shape {real.shape} and strides {real.strides}: neither "
+                         "C-contiguous nor the padded real view of its spectra")
+    return flat(buf), buf.shape[-1] - n
+
+
 def terms_of(eos):
     """``(c, offset, h_is_T)`` arrays of the pressure terms ``g = c ρ + offset``, ``h ∈ {T, 1}``,
     or None when a term is of another form (the numpy path then runs)."""
@@ -78,10 +94,10 @@ if AVAILABLE:
 
     @_jit
     def integral_spectral(d, m, lap, hat, out, i_rho, i_v, i_j, i_e, i_T,
-                          o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta):
+                          o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta, scale):
         """The products of :meth:`IntegralModel._differentiate` with ``I_a = i m_a``: I[ρ],
         I_a[v_b], I_a[j_b], I[e], I[T], the viscous force ``η I·I v_b + (η/3 + ζ) I_b θ`` and
-        ``I·I[T]`` (an offset < 0: not formed)."""
+        ``I·I[T]`` (an offset < 0: not formed), each times ``scale`` (the inverse's 1/N)."""
         c_theta = eta / 3.0 + zeta
         n = hat.shape[1]
         for block in prange((n + BLOCK - 1) // BLOCK):
@@ -89,54 +105,60 @@ if AVAILABLE:
             theta = np.zeros(p1 - p0, dtype=np.complex128)
             for a in range(d):
                 for p in range(p0, p1):
-                    out[o_Irho + a, p] = complex(0.0, m[a, p]) * hat[i_rho, p]
+                    out[o_Irho + a, p] = (complex(0.0, m[a, p]) * hat[i_rho, p]) * scale
                 for b in range(d):
                     for p in range(p0, p1):
-                        out[o_Dv + a * d + b, p] = complex(0.0, m[a, p]) * hat[i_v + b, p]
+                        out[o_Dv + a * d + b, p] = (complex(0.0, m[a, p]) * hat[i_v + b, p]) * scale
                     for p in range(p0, p1):
-                        out[o_Dj + a * d + b, p] = complex(0.0, m[a, p]) * hat[i_j + b, p]
+                        out[o_Dj + a * d + b, p] = (complex(0.0, m[a, p]) * hat[i_j + b, p]) * scale
                 if o_Ie >= 0:
                     for p in range(p0, p1):
-                        out[o_Ie + a, p] = complex(0.0, m[a, p]) * hat[i_e, p]
+                        out[o_Ie + a, p] = (complex(0.0, m[a, p]) * hat[i_e, p]) * scale
                 if o_G >= 0:
                     for p in range(p0, p1):
-                        out[o_G + a, p] = complex(0.0, m[a, p]) * hat[i_T, p]
+                        out[o_G + a, p] = (complex(0.0, m[a, p]) * hat[i_T, p]) * scale
                 for p in range(p0, p1):
                     theta[p - p0] += complex(0.0, m[a, p]) * hat[i_v + a, p]
             if o_V >= 0:
                 for b in range(d):
                     for p in range(p0, p1):
-                        out[o_V + b, p] = ((theta[p - p0] * c_theta) * complex(0.0, m[b, p])
-                                           + (eta * lap[p]) * hat[i_v + b, p])
+                        out[o_V + b, p] = (((theta[p - p0] * c_theta) * complex(0.0, m[b, p])
+                                            + (eta * lap[p]) * hat[i_v + b, p]) * scale)
             if o_divG >= 0:
                 for p in range(p0, p1):
-                    out[o_divG, p] = lap[p] * hat[i_T, p]
+                    out[o_divG, p] = (lap[p] * hat[i_T, p]) * scale
 
     @_jit
-    def integral_assemble(d, fwd, inv, out, i_rho, i_v, i_j, i_e, i_T,
+    def integral_assemble(d, fwd, inv, out, row, pad, i_rho, i_v, i_j, i_e, i_T,
                           o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG,
                           c, offset, h_is_T, eta, zeta, kappa):
         """The tendency of :meth:`IntegralModel._assemble` (Eqs. 10–12, 10–11 when ``i_e < 0``)
-        into ``out``: constant transport, pressure terms ``(c ρ + offset) h``, ``h = T`` or 1."""
+        into ``out``: constant transport, pressure terms ``(c ρ + offset) h``, ``h = T`` or 1.
+        ``inv`` may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each."""
         energy = i_e >= 0
         n = fwd.shape[1]
-        for block in prange((n + BLOCK - 1) // BLOCK):
-            p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
+        # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
+        per_row = (row + BLOCK - 1) // BLOCK
+        for block in prange((n // row) * per_row):
+            r, part = block // per_row, block % per_row
+            p0 = r * row + part * BLOCK
+            p1 = min(p0 + BLOCK, (r + 1) * row)
+            s = r * pad          # inv[., p + s] is point p
             nb = p1 - p0
             theta = np.zeros(nb)
             divj = np.zeros(nb)
             work = np.zeros(nb)
             for a in range(d):
                 for p in range(p0, p1):
-                    theta[p - p0] += inv[o_Dv + a * d + a, p]
+                    theta[p - p0] += inv[o_Dv + a * d + a, p + s]
                 for p in range(p0, p1):
-                    divj[p - p0] += inv[o_Dj + a * d + a, p]
+                    divj[p - p0] += inv[o_Dj + a * d + a, p + s]
             # Eq. 10 and the convective pairs of Eqs. 11, 12
             for p in range(p0, p1):
                 out[0, p] = fwd[i_rho, p] * theta[p - p0]
             for a in range(d):
                 for p in range(p0, p1):
-                    out[0, p] += fwd[i_v + a, p] * inv[o_Irho + a, p]
+                    out[0, p] += fwd[i_v + a, p] * inv[o_Irho + a, p + s]
             for p in range(p0, p1):
                 out[0, p] = -out[0, p]
             for b in range(d):
@@ -144,19 +166,19 @@ if AVAILABLE:
                     out[1 + b, p] = fwd[i_j + b, p] * -theta[p - p0]
                 for a in range(d):
                     for p in range(p0, p1):
-                        out[1 + b, p] -= fwd[i_v + a, p] * inv[o_Dj + a * d + b, p]
+                        out[1 + b, p] -= fwd[i_v + a, p] * inv[o_Dj + a * d + b, p + s]
             if energy:
                 for p in range(p0, p1):
                     out[d + 1, p] = fwd[i_e, p] * -theta[p - p0]
                 for a in range(d):
                     for p in range(p0, p1):
-                        out[d + 1, p] -= fwd[i_v + a, p] * inv[o_Ie + a, p]
+                        out[d + 1, p] -= fwd[i_v + a, p] * inv[o_Ie + a, p + s]
             # pressure pairs (Eq. 13), g = c ρ + offset: I[g] = c I[ρ], I·(g v) = c I·j + offset θ
             for t in range(c.shape[0]):
                 if not h_is_T[t]:
                     for b in range(d):
                         for p in range(p0, p1):
-                            out[1 + b, p] -= c[t] * inv[o_Irho + b, p]
+                            out[1 + b, p] -= c[t] * inv[o_Irho + b, p + s]
                     if energy:
                         for p in range(p0, p1):
                             out[d + 1, p] -= c[t] * divj[p - p0] + offset[t] * theta[p - p0]
@@ -164,13 +186,13 @@ if AVAILABLE:
                 for b in range(d):
                     for p in range(p0, p1):
                         g = c[t] * fwd[i_rho, p] + offset[t]
-                        out[1 + b, p] -= (g * inv[o_G + b, p]
-                                          + fwd[i_T, p] * (c[t] * inv[o_Irho + b, p]))
+                        out[1 + b, p] -= (g * inv[o_G + b, p + s]
+                                          + fwd[i_T, p] * (c[t] * inv[o_Irho + b, p + s]))
                 if energy:
                     work[:] = 0.0
                     for b in range(d):
                         for p in range(p0, p1):
-                            work[p - p0] += fwd[i_v + b, p] * inv[o_G + b, p]
+                            work[p - p0] += fwd[i_v + b, p] * inv[o_G + b, p + s]
                     for p in range(p0, p1):
                         g = c[t] * fwd[i_rho, p] + offset[t]
                         divgv = c[t] * divj[p - p0] + offset[t] * theta[p - p0]
@@ -180,12 +202,12 @@ if AVAILABLE:
             if o_V >= 0:
                 for b in range(d):
                     for p in range(p0, p1):
-                        out[1 + b, p] += inv[o_V + b, p]
+                        out[1 + b, p] += inv[o_V + b, p + s]
                 if energy:
                     work[:] = 0.0
                     for b in range(d):
                         for p in range(p0, p1):
-                            work[p - p0] += fwd[i_v + b, p] * inv[o_V + b, p]
+                            work[p - p0] += fwd[i_v + b, p] * inv[o_V + b, p + s]
                     for p in range(p0, p1):
                         out[d + 1, p] += work[p - p0]
                     if eta != 0.0:
@@ -193,10 +215,10 @@ if AVAILABLE:
                         for a in range(d):
                             for b in range(d):
                                 for p in range(p0, p1):
-                                    sigma = inv[o_Dv + a * d + b, p] + inv[o_Dv + b * d + a, p]
+                                    sigma = inv[o_Dv + a * d + b, p + s] + inv[o_Dv + b * d + a, p + s]
                                     if a == b:
                                         sigma -= (2.0 / 3.0) * theta[p - p0]
-                                    work[p - p0] += sigma * inv[o_Dv + a * d + b, p]
+                                    work[p - p0] += sigma * inv[o_Dv + a * d + b, p + s]
                         for p in range(p0, p1):
                             out[d + 1, p] += eta * work[p - p0]
                     if zeta != 0.0:
@@ -205,12 +227,13 @@ if AVAILABLE:
             # heat pair (Eq. 18) with constant κ: κ I·I[T]
             if o_divG >= 0:
                 for p in range(p0, p1):
-                    out[d + 1, p] += kappa * inv[o_divG, p]
+                    out[d + 1, p] += kappa * inv[o_divG, p + s]
 
     @_jit
-    def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_Dv, o_DT):
+    def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_Dv, o_DT, scale):
         """:meth:`NavierStokesModel._differentiate`: ``-i k·ĵ`` (Eq. 7), ``i k_a v̂_b``,
-        ``i k T̂`` (an offset < 0: not formed)."""
+        ``i k T̂`` (an offset < 0: not formed), the last two times ``scale`` (the inverse's
+        1/N)."""
         n = first.shape[1]
         for block in prange((n + BLOCK - 1) // BLOCK):
             p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
@@ -225,23 +248,30 @@ if AVAILABLE:
                 if o_Dv >= 0:
                     for b in range(d):
                         for p in range(p0, p1):
-                            deriv[o_Dv + a * d + b, p] = complex(0.0, k[a, p]) * first[i_v + b, p]
+                            deriv[o_Dv + a * d + b, p] = (complex(0.0, k[a, p])
+                                                          * first[i_v + b, p]) * scale
                 if o_DT >= 0:
                     for p in range(p0, p1):
-                        deriv[o_DT + a, p] = complex(0.0, k[a, p]) * first[i_T, p]
+                        deriv[o_DT + a, p] = (complex(0.0, k[a, p]) * first[i_T, p]) * scale
 
     @_jit
-    def ns_flux(d, y, deriv, fluxes, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
+    def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
                 eta, zeta, kappa):
         """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an
         isothermal fluid at ``T0`` (``cv <= 0``): the symmetric ``j v + P 1 − Π`` and
         ``(e + P) v − Π·v − κ∇T`` with constant η, ζ, κ, into ``fluxes`` (which may be the
-        batch ``deriv`` is in: each block reads what it needs before it writes)."""
+        batch ``deriv`` is in: each block reads what it needs before it writes).  ``deriv``
+        may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each."""
         energy = o_E >= 0
         viscous = o_Dv >= 0
         n = y.shape[1]
-        for block in prange((n + BLOCK - 1) // BLOCK):
-            p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
+        # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
+        per_row = (row + BLOCK - 1) // BLOCK
+        for block in prange((n // row) * per_row):
+            r, part = block // per_row, block % per_row
+            p0 = r * row + part * BLOCK
+            p1 = min(p0 + BLOCK, (r + 1) * row)
+            s = r * pad          # deriv[., p + s] is point p
             nb = p1 - p0
             v = np.empty((d, nb))
             T = np.empty(nb)
@@ -265,18 +295,18 @@ if AVAILABLE:
             if viscous:
                 for a in range(d):
                     for p in range(p0, p1):
-                        theta[p - p0] += deriv[o_Dv + a * d + a, p]
+                        theta[p - p0] += deriv[o_Dv + a * d + a, p + s]
                 for a in range(d):
                     for b in range(d):
                         for p in range(p0, p1):
-                            Pi[a, b, p - p0] = eta * (deriv[o_Dv + a * d + b, p]
-                                                      + deriv[o_Dv + b * d + a, p])
+                            Pi[a, b, p - p0] = eta * (deriv[o_Dv + a * d + b, p + s]
+                                                      + deriv[o_Dv + b * d + a, p + s])
                     for p in range(p0, p1):
                         Pi[a, a, p - p0] += (zeta - (2.0 / 3.0) * eta) * theta[p - p0]
             if o_DT >= 0:
                 for a in range(d):
                     for p in range(p0, p1):
-                        DT[a, p - p0] = deriv[o_DT + a, p]
+                        DT[a, p - p0] = deriv[o_DT + a, p + s]
             # the fluxes may overwrite deriv's batch from here on
             q = 0
             for a in range(d):
@@ -303,13 +333,14 @@ if AVAILABLE:
                         fluxes[o_E + a, p] = fe
 
     @_jit
-    def ns_divergence(d, k, xhat, index, mass, tend, o_E):
-        """:meth:`NavierStokesModel._divergence`: ``-i k_a F̂_ab`` and ``-i k·F̂_e``."""
+    def ns_divergence(d, k, xhat, index, mass, tend, o_E, scale):
+        """:meth:`NavierStokesModel._divergence`: ``-i k_a F̂_ab`` and ``-i k·F̂_e``, with the
+        mass tendency, each times ``scale`` (the inverse's 1/N)."""
         n = xhat.shape[1]
         for block in prange((n + BLOCK - 1) // BLOCK):
             p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
             for p in range(p0, p1):
-                tend[0, p] = mass[p]
+                tend[0, p] = mass[p] * scale
             for b in range(d):
                 for p in range(p0, p1):
                     tend[1 + b, p] = complex(0.0, k[0, p]) * xhat[index[0, b], p]
@@ -317,7 +348,7 @@ if AVAILABLE:
                     for p in range(p0, p1):
                         tend[1 + b, p] += complex(0.0, k[a, p]) * xhat[index[a, b], p]
                 for p in range(p0, p1):
-                    tend[1 + b, p] = -tend[1 + b, p]
+                    tend[1 + b, p] = -tend[1 + b, p] * scale
             if o_E >= 0:
                 for p in range(p0, p1):
                     tend[d + 1, p] = complex(0.0, k[0, p]) * xhat[o_E, p]
@@ -325,7 +356,7 @@ if AVAILABLE:
                     for p in range(p0, p1):
                         tend[d + 1, p] += complex(0.0, k[a, p]) * xhat[o_E + a, p]
                 for p in range(p0, p1):
-                    tend[d + 1, p] = -tend[d + 1, p]
+                    tend[d + 1, p] = -tend[d + 1, p] * scale
 
     @_jit
     def _planes(a, sx, sy, sz, Ax, Ay, Az):

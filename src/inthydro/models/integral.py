@@ -221,6 +221,9 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             "lap": np.ascontiguousarray(self._laplacian).reshape(-1),
             "terms": terms, "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
             "nyquist": _fused.NyquistRemover(self.grid, self.state.size),
+            # the inverse's 1/N, folded into the products (no scaling pass of its own)
+            "scale": 1.0 / self.grid.size,
+            "padded": _fused.padded(self._batches[False][5], self._batches[False][4]),
         }
 
     @property
@@ -290,7 +293,8 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         else:
             for sl in self._spectral_slabs:
                 self._differentiate(sl)
-        I.inverse(self._inv_in, out=self._inv_out)
+        # the fused products carry the 1/N of the inverse already
+        I.inverse(self._inv_in, out=self._inv_out, normalized=kernel is None)
         if out is None:
             out = np.empty(y.shape)
         if kernel is not None:
@@ -309,13 +313,14 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         eta, zeta, _ = k["transport"]
         _fused.integral_spectral(self.ndim, k["m"], k["lap"], _fused.flat(self._fwd_out),
                                  _fused.flat(self._inv_in), *k["fields"], *k["slots"],
-                                 eta, zeta)
+                                 eta, zeta, k["scale"])
 
     def _assemble_fused(self, k, out):
         """:meth:`_assemble` in one pass (:func:`.fused.integral_assemble`)."""
-        _fused.integral_assemble(self.ndim, _fused.flat(self._fwd_in), _fused.flat(self._inv_out),
-                                 _fused.flat(out), *k["fields"], *k["slots"], *k["terms"],
-                                 *k["transport"])
+        inv, pad = k["padded"]
+        _fused.integral_assemble(self.ndim, _fused.flat(self._fwd_in), inv, _fused.flat(out),
+                                 self.grid.shape[-1], pad, *k["fields"], *k["slots"],
+                                 *k["terms"], *k["transport"])
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current

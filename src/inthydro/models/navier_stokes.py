@@ -114,6 +114,9 @@ class NavierStokesModel(FluidModel):
                 "first": (first.start("j"), first.start("v"), first.start("T")),
                 "deriv": (self._deriv.start("Dv"), self._deriv.start("DT")),
                 "energy": self._fluxes.start("energy"), "index": index,
+                # the inverses' 1/N, folded into the products (no scaling pass of their own)
+                "scale": 1.0 / self.grid.size,
+                "padded": _fused.padded(self._bufs["deriv"][0], self._bufs["deriv"][1]),
                 "eos": (self.eos.cv if self.energy else 0.0,
                         0.0 if self.energy else self.state.temperature, *terms),
                 "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity)}
@@ -188,16 +191,19 @@ class NavierStokesModel(FluidModel):
         din, dout = self._bufs["deriv"]
         if kernel is not None:
             _fused.ns_spectral(self.ndim, kernel["k"], _fused.flat(fout), _fused.flat(dout),
-                               self._mass.reshape(-1), *kernel["first"], *kernel["deriv"])
+                               self._mass.reshape(-1), *kernel["first"], *kernel["deriv"],
+                               kernel["scale"])
         else:
             for sl in self._spectral_slabs:
                 self._differentiate(sl)
         if self._deriv.size:
-            F.inverse(dout, out=din)
+            F.inverse(dout, out=din, normalized=kernel is None)
         xin, xout = self._bufs["fluxes"]
         if kernel is not None:
-            _fused.ns_flux(self.ndim, _fused.flat(y), _fused.flat(din), _fused.flat(xin),
-                           *kernel["deriv"], kernel["energy"], *kernel["eos"],
+            deriv, pad = kernel["padded"]
+            _fused.ns_flux(self.ndim, _fused.flat(y), deriv, _fused.flat(xin),
+                           self.grid.shape[-1], pad, *kernel["deriv"], kernel["energy"],
+                           *kernel["eos"],
                            *kernel["transport"])
         else:
             for sl in self._slabs:
@@ -207,13 +213,13 @@ class NavierStokesModel(FluidModel):
         if kernel is not None:
             _fused.ns_divergence(self.ndim, kernel["k"], _fused.flat(xout), kernel["index"],
                                  self._mass.reshape(-1), _fused.flat(tendency),
-                                 kernel["energy"])
+                                 kernel["energy"], kernel["scale"])
         else:
             for sl in self._spectral_slabs:
                 self._divergence(sl)
         if not self.dealias:   # the dealiased ik already vanishes there
             self.grid.remove_nyquist_modes(tendency)
-        return F.inverse(tendency, out=out)
+        return F.inverse(tendency, out=out, normalized=kernel is None)
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current
