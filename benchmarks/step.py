@@ -7,7 +7,7 @@ For 2D 256², 3D 64³ and 128³ (``--quick``: the first two), an ideal gas with 
 the gaussian kernel in the continuum quadrature.  The FFT floor of a step is its transforms
 alone: the batches one RHS evaluation transforms (recorded from one call; their fields must add
 up to the model's own count, ``fft_count``), 4 times over, in the transforms' workspaces as the
-models run theirs, with the same backend; the table gives it per single-field transform too.  Floor and step are timed interleaved, one of each
+models run theirs, with the same backend, the inverses without the 1/N scaling pass; the table gives it per single-field transform too.  Floor and step are timed interleaved, one of each
 per round (see timing.py), and step/floor is formed round by round: the table gives its median
 and [quartiles] over the rounds, the timings their medians.  step/floor says how much the
 pointwise work and the stepper add on top of the transforms.  A warning follows for a ratio
@@ -54,9 +54,9 @@ def transforms_of(rhs, transforms, y):
     recorded by wrapping the transforms' methods for that one call."""
     seen = []
     for direction in ("forward", "inverse"):
-        def spy(arr, out=None, _run=getattr(transforms, direction), _dir=direction):
+        def spy(arr, out=None, _run=getattr(transforms, direction), _dir=direction, **kw):
             seen.append((_dir, arr.shape[:arr.ndim - transforms.ndim]))
-            return _run(arr, out)
+            return _run(arr, out, **kw)
         setattr(transforms, direction, spy)
     try:
         rhs(y)
@@ -67,7 +67,9 @@ def transforms_of(rhs, transforms, y):
 
 def floor_calls(transforms, batches, rng):
     """The step's transforms alone (see the module doc): ``batches`` (one RHS evaluation's,
-    from :func:`transforms_of`) 4 times over, in the transforms' workspaces."""
+    from :func:`transforms_of`) 4 times over, in the transforms' workspaces (the inverse ones
+    in place with pyfftw), the inverses without their 1/N (``normalized=False``: the fused
+    models fold it into their products; a scaling pass is pointwise work, not a transform)."""
     fwd = [transforms.workspace("forward", lead) for d, lead in batches if d == "forward"]
     inv = [transforms.workspace("inverse", lead) for d, lead in batches if d == "inverse"]
     spectra = []
@@ -88,7 +90,7 @@ def floor_calls(transforms, batches, rng):
             for (src, dst), spectrum in zip(inv, spectra):
                 np.copyto(src, spectrum)
                 t0 = time.perf_counter()
-                transforms.inverse(src, out=dst)
+                transforms.inverse(src, out=dst, normalized=False)
                 took += time.perf_counter() - t0
         return took
 

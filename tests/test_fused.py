@@ -43,6 +43,13 @@ def _agree(got, want):
     assert np.abs(got - want).max() <= 1e-13 * np.abs(want).max()
 
 
+def _random_fluxes(shape, rng):
+    """A symmetric random stress and a random heat current (docs/theory.md §13)."""
+    d = len(shape)
+    stress = 0.01 * rng.standard_normal((d, d) + shape)
+    return stress + np.swapaxes(stress, 0, 1), 0.01 * rng.standard_normal((d,) + shape)
+
+
 @pytest.mark.parametrize("shape", [(16,), (16, 12), (9, 7), (8, 10, 6)])
 @pytest.mark.parametrize("quadrature,dealias", [("continuum", False), ("lattice", False),
                                                 ("continuum", True)])
@@ -78,6 +85,11 @@ def _integral_agrees(interp, eos, T0, tr, rng):
     assert interp.transforms.counts == model.fft_count() == want_model.fft_count()
     _agree(got, want)
     _agree(model.rhs(np.asfortranarray(y), out=np.empty(y.shape, order="F")), want)
+    random = _random_fluxes(shape, rng)      # the random fluxes fused too, in their batches
+    want = want_model.rhs(y, random=random)
+    interp.transforms.reset_counts()
+    _agree(model.rhs(y, random=random, out=out), want)
+    assert interp.transforms.counts == model.fft_count(random=True)
 
 
 @pytest.mark.parametrize("shape", [(16,), (16, 12), (9, 7), (8, 10, 6)])
@@ -101,11 +113,14 @@ def _reference_agrees(grid, shape, dealias, T0, tr, rng):
     want = want_model.rhs(y)
     _agree(model.rhs(y, out=np.empty_like(y)), want)
     _agree(model.rhs(np.asfortranarray(y)), want)
+    random = _random_fluxes(shape, rng)      # the random fluxes join the fused fluxes
+    _agree(model.rhs(y, random=random), want_model.rhs(y, random=random))
 
 
 @pytest.mark.parametrize("name", ["integral", "navier-stokes"])
 def test_configurations_without_a_kernel_take_the_numpy_path(name, rng):
-    """State-dependent transport, pressure terms of other forms, random fluxes: numpy."""
+    """State-dependent transport, pressure terms of other forms: numpy; the same batches
+    through numpy (random fluxes included) give the fused tendency."""
     grid = inthydro.Grid((16, 12), 2 * math.pi)
     interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.5))
     make = ((lambda eos, tr: IntegralModel(interp, eos, tr)) if name == "integral" else
@@ -119,9 +134,7 @@ def test_configurations_without_a_kernel_take_the_numpy_path(name, rng):
     reference = make(IdealGas(), TRANSPORT["all"])
     reference._kernel = None                 # the same batches, through numpy
     y = _state(model, (16, 12), rng)
-    stress = 0.01 * rng.standard_normal((2, 2, 16, 12))
-    stress = stress + np.swapaxes(stress, 0, 1)
-    heat = 0.01 * rng.standard_normal((2, 16, 12))
+    stress, heat = _random_fluxes((16, 12), rng)
     _agree(model.rhs(y, random=(stress, heat)), reference.rhs(y, random=(stress, heat)))
 
 

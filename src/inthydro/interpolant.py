@@ -173,7 +173,7 @@ class Interpolant:
     def inverse(self, ahat, out=None, normalized=True):
         """Field(s) of a half spectrum (``normalized = False``: without the 1/N,
         :meth:`Transforms.inverse <inthydro.fft.Transforms.inverse>`)."""
-        return self.transforms.inverse(ahat, out, normalized)
+        return self.transforms.inverse(ahat, out, normalized=normalized)
 
     def workspace(self, direction, lead=()):
         """The transforms' own ``(src, dst)`` arrays for a batch (:meth:`Transforms.workspace`):

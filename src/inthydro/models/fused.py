@@ -1,6 +1,7 @@
 """Fused pointwise kernels of the models' hot path (numba, ``parallel=True``), for the common
 configurations: constant η, ζ, κ and pressure terms ``g = c ρ + g_offset`` with ``h = T`` or
-``h ≡ 1`` (the ideal gas, Tait, the linear law, each isothermal), no random fluxes.
+``h ≡ 1`` (the ideal gas, Tait, the linear law, each isothermal), with or without random
+fluxes.
 
 Each kernel is one pass over the grid (or the half spectrum) that does what the numpy path of
 :class:`~.integral.IntegralModel` and :class:`~.navier_stokes.NavierStokesModel` does in several,
@@ -94,10 +95,13 @@ if AVAILABLE:
 
     @_jit
     def integral_spectral(d, m, lap, hat, out, i_rho, i_v, i_j, i_e, i_T,
-                          o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta, scale):
+                          o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta,
+                          index, i_Sig, i_Q, o_divSig, o_divQ, scale):
         """The products of :meth:`IntegralModel._differentiate` with ``I_a = i m_a``: I[ρ],
-        I_a[v_b], I_a[j_b], I[e], I[T], the viscous force ``η I·I v_b + (η/3 + ζ) I_b θ`` and
-        ``I·I[T]`` (an offset < 0: not formed), each times ``scale`` (the inverse's 1/N)."""
+        I_a[v_b], I_a[j_b], I[e], I[T], the viscous force ``η I·I v_b + (η/3 + ζ) I_b θ``,
+        ``I·I[T]``, and the random fluxes' ``I·Σ`` (Σ by its independent components,
+        ``index[a, b]``) and ``I·Q`` (an offset < 0: not formed), each times ``scale`` (the
+        inverse's 1/N)."""
         c_theta = eta / 3.0 + zeta
         n = hat.shape[1]
         for block in prange((n + BLOCK - 1) // BLOCK):
@@ -127,14 +131,34 @@ if AVAILABLE:
             if o_divG >= 0:
                 for p in range(p0, p1):
                     out[o_divG, p] = (lap[p] * hat[i_T, p]) * scale
+            if o_divSig >= 0:                    # I·Σ (docs/theory.md §13)
+                for b in range(d):
+                    for p in range(p0, p1):
+                        out[o_divSig + b, p] = complex(0.0, m[0, p]) * hat[i_Sig + index[0, b], p]
+                    for a in range(1, d):
+                        for p in range(p0, p1):
+                            out[o_divSig + b, p] += (complex(0.0, m[a, p])
+                                                     * hat[i_Sig + index[a, b], p])
+                    for p in range(p0, p1):
+                        out[o_divSig + b, p] *= scale
+            if o_divQ >= 0:                      # I·Q
+                for p in range(p0, p1):
+                    out[o_divQ, p] = complex(0.0, m[0, p]) * hat[i_Q, p]
+                for a in range(1, d):
+                    for p in range(p0, p1):
+                        out[o_divQ, p] += complex(0.0, m[a, p]) * hat[i_Q + a, p]
+                for p in range(p0, p1):
+                    out[o_divQ, p] *= scale
 
     @_jit
     def integral_assemble(d, fwd, inv, out, row, pad, i_rho, i_v, i_j, i_e, i_T,
                           o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG,
-                          c, offset, h_is_T, eta, zeta, kappa):
+                          c, offset, h_is_T, eta, zeta, kappa, index, i_Sig, o_divSig, o_divQ):
         """The tendency of :meth:`IntegralModel._assemble` (Eqs. 10–12, 10–11 when ``i_e < 0``)
-        into ``out``: constant transport, pressure terms ``(c ρ + offset) h``, ``h = T`` or 1.
-        ``inv`` may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each."""
+        into ``out``: constant transport, pressure terms ``(c ρ + offset) h``, ``h = T`` or 1,
+        and the random fluxes' ``I·Σ``, its work ``v·(I·Σ) + Σ:I[v]`` and ``I·Q`` (an offset
+        < 0: none).  ``inv`` may be padded (:func:`padded`): rows of ``row`` points, ``pad``
+        more each."""
         energy = i_e >= 0
         n = fwd.shape[1]
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
@@ -228,6 +252,27 @@ if AVAILABLE:
             if o_divG >= 0:
                 for p in range(p0, p1):
                     out[d + 1, p] += kappa * inv[o_divG, p + s]
+            # random fluxes (docs/theory.md §13): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
+            if o_divSig >= 0:
+                for b in range(d):
+                    for p in range(p0, p1):
+                        out[1 + b, p] += inv[o_divSig + b, p + s]
+                if energy:
+                    work[:] = 0.0
+                    for b in range(d):
+                        for p in range(p0, p1):
+                            work[p - p0] += fwd[i_v + b, p] * inv[o_divSig + b, p + s]
+                    divj[:] = 0.0                # free by now: Σ:I[v]
+                    for a in range(d):
+                        for b in range(d):
+                            for p in range(p0, p1):
+                                divj[p - p0] += (fwd[i_Sig + index[a, b], p]
+                                                 * inv[o_Dv + a * d + b, p + s])
+                    for p in range(p0, p1):
+                        out[d + 1, p] += work[p - p0] + divj[p - p0]
+            if o_divQ >= 0:
+                for p in range(p0, p1):
+                    out[d + 1, p] += inv[o_divQ, p + s]
 
     @_jit
     def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_Dv, o_DT, scale):
@@ -256,14 +301,17 @@ if AVAILABLE:
 
     @_jit
     def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
-                eta, zeta, kappa):
+                eta, zeta, kappa, stress, heat):
         """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an
         isothermal fluid at ``T0`` (``cv <= 0``): the symmetric ``j v + P 1 − Π`` and
         ``(e + P) v − Π·v − κ∇T`` with constant η, ζ, κ, into ``fluxes`` (which may be the
         batch ``deriv`` is in: each block reads what it needs before it writes).  ``deriv``
-        may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each."""
+        may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each.  Random
+        fluxes (docs/theory.md §13): ``stress`` ``(d², points)`` joins Π, ``heat``
+        ``(d, points)`` the heat current (an array of no points: none)."""
         energy = o_E >= 0
         viscous = o_Dv >= 0
+        random, random_heat = stress.shape[1] > 0, heat.shape[1] > 0
         n = y.shape[1]
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
         per_row = (row + BLOCK - 1) // BLOCK
@@ -317,6 +365,8 @@ if AVAILABLE:
                             f += P[p - p0]
                         if viscous:
                             f -= Pi[a, b, p - p0]
+                        if random:
+                            f -= stress[a * d + b, p]
                         fluxes[q, p] = f
                     q += 1
             if energy:
@@ -330,6 +380,13 @@ if AVAILABLE:
                             fe -= piv
                         if o_DT >= 0:
                             fe -= kappa * DT[a, p - p0]
+                        if random:
+                            sv = stress[a * d, p] * v[0, p - p0]
+                            for b in range(1, d):
+                                sv += stress[a * d + b, p] * v[b, p - p0]
+                            fe -= sv
+                        if random_heat:
+                            fe -= heat[a, p]
                         fluxes[o_E + a, p] = fe
 
     @_jit

@@ -212,23 +212,32 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             raise ValueError(f"fused={fused!r}: no fused kernel for {self!r}: {why}")
         if fused is False or not applies:
             return None
-        fwd, inv = self._batches[False][:2]
         tr = self.transport
-        return {
-            "fields": tuple(fwd.start(n) for n in ("rho", "v", "j", "e", "T")),
-            "slots": tuple(inv.start(n) for n in ("Irho", "Dv", "Dj", "Ie", "G", "V", "divG")),
+        kernel = {
             "m": np.ascontiguousarray(self.interp.multiplier.imag).reshape(self.ndim, -1),
             "lap": np.ascontiguousarray(self._laplacian).reshape(-1),
             "terms": terms, "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
             "nyquist": _fused.NyquistRemover(self.grid, self.state.size),
             # the inverse's 1/N, folded into the products (no scaling pass of its own)
             "scale": 1.0 / self.grid.size,
-            "padded": _fused.padded(self._batches[False][5], self._batches[False][4]),
+            "index": np.array([[symmetric_pairs(self.ndim)[1][a, b] for b in range(self.ndim)]
+                               for a in range(self.ndim)]),
         }
+        return {False: self._kernel_batches(kernel, False)}
+
+    def _kernel_batches(self, kernel, random):
+        """``kernel`` with the slots of the deterministic or the fluctuating batches (the
+        random fluxes' last in both: the other slots are where they are without them)."""
+        fwd, inv, _, _, inv_in, inv_out = self._batches[random]
+        return dict(kernel, fields=tuple(fwd.start(n) for n in ("rho", "v", "j", "e", "T")),
+                    slots=tuple(inv.start(n) for n in ("Irho", "Dv", "Dj", "Ie", "G", "V", "divG")),
+                    random=(fwd.start("Sig"), fwd.start("Q"), inv.start("divSig"),
+                            inv.start("divQ")),
+                    padded=_fused.padded(inv_out, inv_in))
 
     @property
     def fused(self):
-        """Whether :meth:`rhs` runs the fused kernels (:mod:`.fused`) when there are no random
+        """Whether :meth:`rhs` runs the fused kernels (:mod:`.fused`), with or without random
         fluxes."""
         return self._kernel is not None
 
@@ -281,9 +290,13 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         I = self.interp
         self._use(random is not None)
         self._random = random
-        kernel = self._kernel if random is None else None
+        kernel = None
+        if self._kernel is not None:
+            if random is not None and True not in self._kernel:
+                self._kernel[True] = self._kernel_batches(self._kernel[False], True)
+            kernel = self._kernel[random is not None]
         if kernel is not None and out is not None and not out.flags.c_contiguous:
-            return np.copyto(out, self.rhs(y)) or out     # the kernels write C order
+            return np.copyto(out, self.rhs(y, random)) or out     # the kernels write C order
         for sl in self._slabs:
             self._fill(y, sl)
         I.forward(self._fwd_in, out=self._fwd_out)
@@ -311,16 +324,20 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
     def _differentiate_fused(self, k):
         """:meth:`_differentiate` in one pass (:func:`.fused.integral_spectral`)."""
         eta, zeta, _ = k["transport"]
+        i_Sig, i_Q, o_divSig, o_divQ = k["random"]
         _fused.integral_spectral(self.ndim, k["m"], k["lap"], _fused.flat(self._fwd_out),
                                  _fused.flat(self._inv_in), *k["fields"], *k["slots"],
-                                 eta, zeta, k["scale"])
+                                 eta, zeta, k["index"], i_Sig, i_Q, o_divSig, o_divQ,
+                                 k["scale"])
 
     def _assemble_fused(self, k, out):
         """:meth:`_assemble` in one pass (:func:`.fused.integral_assemble`)."""
         inv, pad = k["padded"]
+        i_Sig, _, o_divSig, o_divQ = k["random"]
         _fused.integral_assemble(self.ndim, _fused.flat(self._fwd_in), inv, _fused.flat(out),
                                  self.grid.shape[-1], pad, *k["fields"], *k["slots"],
-                                 *k["terms"], *k["transport"])
+                                 *k["terms"], *k["transport"], k["index"], i_Sig, o_divSig,
+                                 o_divQ)
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current

@@ -119,7 +119,8 @@ class NavierStokesModel(FluidModel):
                 "padded": _fused.padded(self._bufs["deriv"][0], self._bufs["deriv"][1]),
                 "eos": (self.eos.cv if self.energy else 0.0,
                         0.0 if self.energy else self.state.temperature, *terms),
-                "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity)}
+                "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
+                "none": (np.empty((1, 0)), np.empty((1, 0)))}     # no random fluxes
 
     @property
     def fused(self):
@@ -178,12 +179,18 @@ class NavierStokesModel(FluidModel):
 
         Pointwise work runs slab by slab along the first axis (cache-sized): fields, then their
         derivatives, then the fluxes, then the tendency's divergence; with the fused kernels
-        (:attr:`fused`, no random fluxes) the last three are one pass each."""
+        (:attr:`fused`, with or without random fluxes) the last three are one pass each."""
         F = self.transforms
-        kernel = self._kernel if random is None else None
+        kernel = self._kernel
         if kernel is not None:
             _fused.threads(F.threads)
             y = np.ascontiguousarray(y, dtype=np.float64)
+            stress, heat = kernel["none"]
+            if random is not None:      # the random fluxes join the fluxes (§13)
+                stress = _fused.flat(np.ascontiguousarray(random[0], dtype=np.float64), 2)
+                stress = stress.reshape(-1, stress.shape[-1])
+                if random[1] is not None and self.energy:
+                    heat = _fused.flat(np.ascontiguousarray(random[1], dtype=np.float64))
         fin, fout = self._bufs["first"]
         for sl in self._slabs:
             self._fill(y, sl)
@@ -203,8 +210,7 @@ class NavierStokesModel(FluidModel):
             deriv, pad = kernel["padded"]
             _fused.ns_flux(self.ndim, _fused.flat(y), deriv, _fused.flat(xin),
                            self.grid.shape[-1], pad, *kernel["deriv"], kernel["energy"],
-                           *kernel["eos"],
-                           *kernel["transport"])
+                           *kernel["eos"], *kernel["transport"], stress, heat)
         else:
             for sl in self._slabs:
                 self._flux(y, sl, random)
