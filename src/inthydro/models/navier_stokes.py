@@ -114,9 +114,13 @@ class NavierStokesModel(FluidModel):
                 "first": (first.start("j"), first.start("v"), first.start("T")),
                 "deriv": (self._deriv.start("Dv"), self._deriv.start("DT")),
                 "energy": self._fluxes.start("energy"), "index": index,
+                # the inverses' 1/N, folded into the products (no scaling pass of their own)
+                "scale": 1.0 / self.grid.size,
+                "padded": _fused.padded(self._bufs["deriv"][0], self._bufs["deriv"][1]),
                 "eos": (self.eos.cv if self.energy else 0.0,
                         0.0 if self.energy else self.state.temperature, *terms),
-                "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity)}
+                "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
+                "none": (np.empty((1, 0)), np.empty((1, 0)))}     # no random fluxes
 
     @property
     def fused(self):
@@ -175,12 +179,18 @@ class NavierStokesModel(FluidModel):
 
         Pointwise work runs slab by slab along the first axis (cache-sized): fields, then their
         derivatives, then the fluxes, then the tendency's divergence; with the fused kernels
-        (:attr:`fused`, no random fluxes) the last three are one pass each."""
+        (:attr:`fused`, with or without random fluxes) the last three are one pass each."""
         F = self.transforms
-        kernel = self._kernel if random is None else None
+        kernel = self._kernel
         if kernel is not None:
             _fused.threads(F.threads)
             y = np.ascontiguousarray(y, dtype=np.float64)
+            stress, heat = kernel["none"]
+            if random is not None:      # the random fluxes join the fluxes (§13)
+                stress = _fused.flat(np.ascontiguousarray(random[0], dtype=np.float64), 2)
+                stress = stress.reshape(-1, stress.shape[-1])
+                if random[1] is not None and self.energy:
+                    heat = _fused.flat(np.ascontiguousarray(random[1], dtype=np.float64))
         fin, fout = self._bufs["first"]
         for sl in self._slabs:
             self._fill(y, sl)
@@ -188,17 +198,19 @@ class NavierStokesModel(FluidModel):
         din, dout = self._bufs["deriv"]
         if kernel is not None:
             _fused.ns_spectral(self.ndim, kernel["k"], _fused.flat(fout), _fused.flat(dout),
-                               self._mass.reshape(-1), *kernel["first"], *kernel["deriv"])
+                               self._mass.reshape(-1), *kernel["first"], *kernel["deriv"],
+                               kernel["scale"])
         else:
             for sl in self._spectral_slabs:
                 self._differentiate(sl)
         if self._deriv.size:
-            F.inverse(dout, out=din)
+            F.inverse(dout, out=din, normalized=kernel is None)
         xin, xout = self._bufs["fluxes"]
         if kernel is not None:
-            _fused.ns_flux(self.ndim, _fused.flat(y), _fused.flat(din), _fused.flat(xin),
-                           *kernel["deriv"], kernel["energy"], *kernel["eos"],
-                           *kernel["transport"])
+            deriv, pad = kernel["padded"]
+            _fused.ns_flux(self.ndim, _fused.flat(y), deriv, _fused.flat(xin),
+                           self.grid.shape[-1], pad, *kernel["deriv"], kernel["energy"],
+                           *kernel["eos"], *kernel["transport"], stress, heat)
         else:
             for sl in self._slabs:
                 self._flux(y, sl, random)
@@ -207,13 +219,13 @@ class NavierStokesModel(FluidModel):
         if kernel is not None:
             _fused.ns_divergence(self.ndim, kernel["k"], _fused.flat(xout), kernel["index"],
                                  self._mass.reshape(-1), _fused.flat(tendency),
-                                 kernel["energy"])
+                                 kernel["energy"], kernel["scale"])
         else:
             for sl in self._spectral_slabs:
                 self._divergence(sl)
         if not self.dealias:   # the dealiased ik already vanishes there
             self.grid.remove_nyquist_modes(tendency)
-        return F.inverse(tendency, out=out)
+        return F.inverse(tendency, out=out, normalized=kernel is None)
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current
