@@ -44,3 +44,6 @@ def pytest_sessionstart(session):
             if model.energy:
                 y[-1] = 3.0
             model.rhs(y)
+            stress = np.zeros((grid.ndim, grid.ndim) + grid.shape)       # the random fluxes'
+            model.rhs(y, random=(stress, np.zeros((grid.ndim,) + grid.shape)
+                                 if model.energy else None))
