@@ -86,8 +86,35 @@ def terms_of(eos):
             np.array([t.h is not None for t in terms], dtype=np.bool_))
 
 
+def pressure_terms(model, fused, also=True, needs=""):
+    """The pressure terms (:func:`terms_of`) the fused kernels take for ``model``, or None where
+    the numpy path runs: numba installed, constant η, ζ, κ, pressure terms ``(c ρ + offset) h``
+    with ``h = T`` or 1, one process's fields (the kernels index the whole grid: Nyquist planes,
+    slabs), and ``also`` (a model's own condition, ``needs`` saying what it is).  ``fused``:
+    None takes the kernels where they apply, False never, True requires them (else a one-line
+    ValueError)."""
+    terms = terms_of(model.eos) if AVAILABLE else None
+    applies = (terms is not None and model.transport.constant
+               and not model.grid.layout.distributed and also)
+    if fused and not applies:
+        why = "numba is not installed" if not AVAILABLE else (
+            "it needs one process's fields, constant transport and pressure terms "
+            f"(c rho + offset) h, h = T or 1{needs}")
+        raise ValueError(f"fused={fused!r}: no fused kernel for {model!r}: {why}")
+    return terms if applies and fused is not False else None
+
+
 if AVAILABLE:
     _jit = njit(parallel=True, cache=True, fastmath=False, nogil=True)
+
+    @njit(cache=True, inline="always")
+    def _row_block(block, row, per_row, pad):
+        """Block ``block`` of a batch of rows of ``row`` points, each cut in ``per_row`` pieces
+        of at most BLOCK points (consecutive in a padded batch): its points ``p0 … p1 − 1`` and
+        the offset ``s`` of point p in a batch padded by ``pad`` a row (``[., p + s]``)."""
+        r, part = block // per_row, block % per_row
+        p0 = r * row + part * BLOCK
+        return p0, min(p0 + BLOCK, (r + 1) * row), r * pad
 
     # Every kernel runs over blocks of BLOCK points, one field at a time within a block: a
     # point-by-point loop over 40 fields spaced by a power of two in memory maps them all
@@ -164,10 +191,7 @@ if AVAILABLE:
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
         per_row = (row + BLOCK - 1) // BLOCK
         for block in prange((n // row) * per_row):
-            r, part = block // per_row, block % per_row
-            p0 = r * row + part * BLOCK
-            p1 = min(p0 + BLOCK, (r + 1) * row)
-            s = r * pad          # inv[., p + s] is point p
+            p0, p1, s = _row_block(block, row, per_row, pad)   # inv[., p + s]: point p
             nb = p1 - p0
             theta = np.zeros(nb)
             divj = np.zeros(nb)
@@ -316,10 +340,7 @@ if AVAILABLE:
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
         per_row = (row + BLOCK - 1) // BLOCK
         for block in prange((n // row) * per_row):
-            r, part = block // per_row, block % per_row
-            p0 = r * row + part * BLOCK
-            p1 = min(p0 + BLOCK, (r + 1) * row)
-            s = r * pad          # deriv[., p + s] is point p
+            p0, p1, s = _row_block(block, row, per_row, pad)   # deriv[., p + s]: point p
             nb = p1 - p0
             v = np.empty((d, nb))
             T = np.empty(nb)

@@ -201,16 +201,8 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         (the numpy path).  ``fused``: None uses them where they apply (numba installed,
         constant η, ζ, κ, every pressure term ``(c ρ + g_offset) h`` with ``h = T`` or 1);
         False never; True requires them."""
-        terms = _fused.terms_of(self.eos) if _fused.AVAILABLE else None
-        # the kernels index the whole grid (Nyquist planes, slabs): one process's fields only
-        applies = (terms is not None and self.transport.constant
-                   and not self.grid.layout.distributed)
-        if fused and not applies:
-            why = "numba is not installed" if not _fused.AVAILABLE else (
-                "it needs one process's fields, constant transport and pressure terms "
-                "(c rho + offset) h, h = T or 1")
-            raise ValueError(f"fused={fused!r}: no fused kernel for {self!r}: {why}")
-        if fused is False or not applies:
+        terms = _fused.pressure_terms(self, fused)
+        if terms is None:
             return None
         tr = self.transport
         kernel = {

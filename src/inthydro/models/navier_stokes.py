@@ -95,17 +95,10 @@ class NavierStokesModel(FluidModel):
         ``fused``: None uses them where they apply (numba installed, constant η, ζ, κ, the
         ideal gas or an isothermal fluid whose pressure terms are ``c ρ + offset``); False
         never; True requires them."""
-        terms = _fused.terms_of(self.eos) if _fused.AVAILABLE else None
-        # the kernels index the whole grid: one process's fields only
-        applies = (terms is not None and self.transport.constant
-                   and not self.grid.layout.distributed
-                   and (not self.energy or type(self.eos) is IdealGas))
-        if fused and not applies:
-            why = "numba is not installed" if not _fused.AVAILABLE else (
-                "it needs one process's fields, constant transport and the ideal gas or an "
-                "isothermal c rho + offset")
-            raise ValueError(f"fused={fused!r}: no fused kernel for {self!r}: {why}")
-        if fused is False or not applies:
+        terms = _fused.pressure_terms(
+            self, fused, also=not self.energy or type(self.eos) is IdealGas,
+            needs="; with the energy equation, the ideal gas")
+        if terms is None:
             return None
         tr, first = self.transport, self._first
         index = np.array([[self._index[a, b] for b in range(self.ndim)]
