@@ -116,6 +116,19 @@ if AVAILABLE:
         p0 = r * row + part * BLOCK
         return p0, min(p0 + BLOCK, (r + 1) * row), r * pad
 
+    @njit(cache=True, inline="always")
+    def _force_and_work(out, inv, fwd, o, i_v, d, p0, p1, s, work, energy):
+        """Add the force ``inv[o … o + d − 1]`` to the momentum tendencies ``out[1 … d]`` of
+        points ``p0 … p1 − 1`` and, with ``energy``, put its work ``v·force`` in ``work``."""
+        for b in range(d):
+            for p in range(p0, p1):
+                out[1 + b, p] += inv[o + b, p + s]
+        if energy:
+            work[:] = 0.0
+            for b in range(d):
+                for p in range(p0, p1):
+                    work[p - p0] += fwd[i_v + b, p] * inv[o + b, p + s]
+
     # Every kernel runs over blocks of BLOCK points, one field at a time within a block: a
     # point-by-point loop over 40 fields spaced by a power of two in memory maps them all
     # to the same cache sets (45 such streams ran 5-10x slower per byte than 10 here).
@@ -248,14 +261,8 @@ if AVAILABLE:
             # viscous pairs (Eq. 16) with constant η, ζ: the force, and its work
             # v·force + η σ:I[v] + ζ θ²
             if o_V >= 0:
-                for b in range(d):
-                    for p in range(p0, p1):
-                        out[1 + b, p] += inv[o_V + b, p + s]
+                _force_and_work(out, inv, fwd, o_V, i_v, d, p0, p1, s, work, energy)
                 if energy:
-                    work[:] = 0.0
-                    for b in range(d):
-                        for p in range(p0, p1):
-                            work[p - p0] += fwd[i_v + b, p] * inv[o_V + b, p + s]
                     for p in range(p0, p1):
                         out[d + 1, p] += work[p - p0]
                     if eta != 0.0:
@@ -278,14 +285,8 @@ if AVAILABLE:
                     out[d + 1, p] += kappa * inv[o_divG, p + s]
             # random fluxes (docs/theory.md §13): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
             if o_divSig >= 0:
-                for b in range(d):
-                    for p in range(p0, p1):
-                        out[1 + b, p] += inv[o_divSig + b, p + s]
+                _force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work, energy)
                 if energy:
-                    work[:] = 0.0
-                    for b in range(d):
-                        for p in range(p0, p1):
-                            work[p - p0] += fwd[i_v + b, p] * inv[o_divSig + b, p + s]
                     divj[:] = 0.0                # free by now: Σ:I[v]
                     for a in range(d):
                         for b in range(d):
