@@ -115,8 +115,14 @@ class Interpolant:
         ``j`` of an axis is the displacement ``j Δx``."""
         g = self.grid
         index = [np.arange(n)[s] for n, s in zip(g.shape, g.layout.local_slice)]
-        mirror = [(-i) % n for i, n in zip(index, g.shape)]       # K(-s): indices (-j) mod N
-        return 0.5 * (self._sampled_kernel(index) - self._sampled_kernel(mirror))
+        K = self._sampled_kernel(index)
+        if g.layout.distributed:    # K(-s) at indices (-j) mod N: another rank's block, sampled
+            mirror = [(-i) % n for i, n in zip(index, g.shape)]
+            return 0.5 * (K - self._sampled_kernel(mirror))
+        flipped = K                 # the whole grid: K(-s) is K flipped and rolled by one
+        for ax in range(1, g.ndim + 1):
+            flipped = np.roll(np.flip(flipped, axis=ax), 1, axis=ax)
+        return 0.5 * (K - flipped)
 
     def _sampled_kernel(self, index):
         """``K_a`` at the displacements of the grid indices ``index`` (one 1D array per axis),
