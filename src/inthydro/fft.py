@@ -69,7 +69,7 @@ def make_transforms(shape, backend: str | None = None, threads: int | None = Non
     """Transforms for real fields of spatial ``shape`` with the named (or default) backend,
     on ``layout`` (:class:`~inthydro.parallel.Layout`; default serial).  A distributed layout
     takes ``mpi4py-fft`` (the default there; another name is refused)."""
-    distributed = layout is not None and layout.size > 1
+    distributed = layout is not None and layout.distributed
     name = backend or (DISTRIBUTED if distributed else default_backend())
     if name not in _REGISTRY:
         source = "backend" if backend else ENV_BACKEND
@@ -85,11 +85,22 @@ def make_transforms(shape, backend: str | None = None, threads: int | None = Non
     return cls(shape, threads=threads)
 
 
+def fftw_effort() -> str:
+    """FFTW's planning effort: ``$INTHYDRO_FFTW_EFFORT``, else ``FFTW_MEASURE``."""
+    return os.environ.get(ENV_EFFORT, "FFTW_MEASURE")
+
+
+def env_threads() -> int | None:
+    """``$INTHYDRO_THREADS`` when set to a positive integer, else None."""
+    value = os.environ.get(ENV_THREADS, "")
+    return int(value) if value.isdigit() and int(value) > 0 else None
+
+
 def available_cores() -> int:
     """Cores this process may use: ``$INTHYDRO_THREADS`` when set (a parallel study gives each
     worker one), else the CPU affinity."""
-    if os.environ.get(ENV_THREADS, "").isdigit() and int(os.environ[ENV_THREADS]) > 0:
-        return int(os.environ[ENV_THREADS])
+    if env_threads():
+        return env_threads()
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
@@ -219,6 +230,10 @@ class NumpyTransforms(Transforms):
     def _inverse(self, ahat, out):
         return self._deliver(np.fft.irfftn(ahat, s=self.shape, axes=self.axes), out)
 
+    def _inverse_unnormalized(self, ahat, out):
+        return self._deliver(np.fft.irfftn(ahat, s=self.shape, axes=self.axes, norm="forward"),
+                             out)
+
 
 def wisdom_path() -> Path:
     """Where FFTW wisdom is kept: in :func:`~inthydro._checks.cache_dir`."""
@@ -339,7 +354,7 @@ class PyfftwTransforms(Transforms):
     def __init__(self, shape, threads=None):
         super().__init__(shape, threads)
         self._pyfftw = pyfftw = _import_pyfftw()
-        self.effort = os.environ.get(ENV_EFFORT, "FFTW_MEASURE")
+        self.effort = fftw_effort()
         self._plans = {}
         _load_wisdom(pyfftw)
 
@@ -445,6 +460,16 @@ def _mpi4py_fft_installed():
     return importlib.util.find_spec("mpi4py_fft") is not None
 
 
+#: the shortest message a batch's all-to-all sends, bytes: fields are chunked up to it
+MIN_MESSAGE_BYTES = 64 << 10
+
+
+def chunk_fields(n, message_bytes):
+    """Fields per all-to-all of a batch of ``n`` whose single-field message is
+    ``message_bytes``: enough for :data:`MIN_MESSAGE_BYTES`, at least 1, at most ``n``."""
+    return max(1, min(n, -(-MIN_MESSAGE_BYTES // max(int(message_bytes), 1))))
+
+
 def transposes_of(layout):
     """All-to-alls between ranks of one transform on ``layout``'s process grid: 1 for a slab,
     2 for a 3D pencil decomposition, 0 on one rank."""
@@ -482,24 +507,23 @@ class MPIFFTTransforms(Transforms):
     #: a quarter of the exchange.  Longer chunks only cost cache: here (2 ranks on 2 cores) a
     #: 256² grid's 25 fields in one PFFT ran 1.2-1.4x slower per field than one at a time,
     #: a 64³ grid's 16 fields 1.7-2x (``benchmarks/scaling.py``'s batch table).
-    MIN_MESSAGE_BYTES = 64 << 10
+    MIN_MESSAGE_BYTES = MIN_MESSAGE_BYTES
 
     def __init__(self, shape, threads=None, layout=None):
         super().__init__(shape, threads)
-        effort = os.environ.get(ENV_EFFORT, "FFTW_MEASURE")
-        if layout is None or layout.size == 1:
+        if layout is None or not layout.distributed:
             from mpi4py import MPI
 
             from .parallel import MPILayout
             layout = MPILayout(self.shape, comm=MPI.COMM_SELF, threads=self.threads,
-                               effort=effort)
+                               effort=fftw_effort())
         self.layout = layout
         self.local_shape = layout.local_shape
         self.local_spectral_shape = layout.local_spectral_shape
         transfers = [t for t in layout.pfft.transfer if t.comm.Get_size() > 1]
         #: all-to-alls between ranks per transform of a chunk (:func:`transposes_of`; a
         #: transpose within one rank is a copy, not counted)
-        self.transposes = transposes_of(layout)
+        self.transposes = len(transfers)
         #: bytes one field sends each rank of its smallest exchange
         self.message_bytes = min((16 * math.prod(t.subshapeA) // t.comm.Get_size()
                                   for t in transfers), default=0)
@@ -544,11 +568,7 @@ class MPIFFTTransforms(Transforms):
         :attr:`MIN_MESSAGE_BYTES`, at least one, at most ``n`` (all of them without exchanges)."""
         if not self.transposes:
             return max(n, 1)
-        return max(1, min(n, -(-self.MIN_MESSAGE_BYTES // max(self.message_bytes, 1))))
-
-    def exchanges_per_batch(self, n):
-        """All-to-alls of one transform of ``n`` fields: ``transposes`` per chunk."""
-        return self.transposes * -(-n // self.chunk(n))
+        return chunk_fields(n, self.message_bytes)
 
     def _make_workspace(self, direction, lead):
         n = math.prod(lead)

@@ -140,10 +140,6 @@ class Layout:
         key, what, index = found
         return what, self.global_index(index)
 
-    def bcast(self, value):
-        """Rank 0's ``value`` on every rank."""
-        return value
-
     def node_ranks(self) -> int:
         """How many of the ranks share this process's node (its memory)."""
         return 1
@@ -155,10 +151,6 @@ class Layout:
         """The global array on rank 0 from every rank's block ``a`` (leading axes kept);
         None on the other ranks."""
         return a
-
-    def scatter(self, a):
-        """Each rank's block of the global array ``a`` given on rank 0 (ignored elsewhere)."""
-        return np.array(a, dtype=np.float64)
 
     def on_root(self, fn, *args, **kwargs):
         """``fn(*args, **kwargs)`` run on rank 0, its result (or its exception, raised) on every
@@ -281,9 +273,6 @@ class MPILayout(Layout):
         key, index, what = min(found, key=lambda f: (f[0], f[1]))
         return what, index
 
-    def bcast(self, value):
-        return self.comm.bcast(value, root=0)
-
     def node_ranks(self):
         node = self.comm.Split_type(self._MPI.COMM_TYPE_SHARED)
         try:
@@ -303,13 +292,6 @@ class MPILayout(Layout):
         for sl, block in zip(self._slices, blocks):
             out[(Ellipsis,) + sl] = block
         return out
-
-    def scatter(self, a):
-        parts = None
-        if self.is_root:
-            a = np.asarray(a, dtype=np.float64)
-            parts = [np.ascontiguousarray(a[(Ellipsis,) + sl]) for sl in self._slices]
-        return self.comm.scatter(parts, root=0)
 
     def on_root(self, fn, *args, **kwargs):
         result = error = None
@@ -342,10 +324,4 @@ def make_layout(shape, decomposition=None, threads=1, effort=None):
     return layout
 
 
-def root_print(layout, *args, **kwargs):
-    """``print`` on rank 0 only."""
-    if layout is None or layout.is_root:
-        print(*args, **kwargs)
-
-
-__all__ = ["Layout", "MPILayout", "make_layout", "launched_rank", "launched_ranks", "root_print"]
+__all__ = ["Layout", "MPILayout", "make_layout", "launched_rank", "launched_ranks"]

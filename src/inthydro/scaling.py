@@ -23,10 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .fft import MPIFFTTransforms
-
-#: messages shorter than this are batched (the distributed transforms' own rule)
-MIN_MESSAGE_BYTES = MPIFFTTransforms.MIN_MESSAGE_BYTES
+from .fft import MIN_MESSAGE_BYTES, chunk_fields
 
 
 @dataclass(frozen=True)
@@ -69,8 +66,9 @@ def fits(shape, ranks, decomposition):
 
 def chunk(n, message):
     """Fields per all-to-all of a batch of ``n`` whose single-field message is ``message``
-    bytes: enough for :data:`MIN_MESSAGE_BYTES`, at least 1, at most ``n``."""
-    return max(1, min(n, -(-MIN_MESSAGE_BYTES // max(int(message), 1))))
+    bytes: enough for :data:`MIN_MESSAGE_BYTES`, at least 1, at most ``n`` (as the distributed
+    transforms chunk, :func:`inthydro.fft.chunk_fields`)."""
+    return chunk_fields(n, message)
 
 
 def step_time(shape, ranks, decomposition, batches, pointwise, machine):

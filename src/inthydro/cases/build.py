@@ -3,7 +3,6 @@ model, simulation, initial state and output times — each built once (README, L
 from __future__ import annotations
 
 import math
-import os
 import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -11,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exponential import exponential_fields
-from ..fft import ENV_EFFORT, available_cores, make_transforms
+from ..fft import available_cores, fftw_effort, make_transforms
 from ..fluctuations.equilibrium import equilibrium_sample
 from ..fluctuations.noise import RandomFluxes
 from ..fluctuations.pairs import PairFluxes, pair_count
@@ -96,7 +95,7 @@ def build(case):
     if len(length) != len(shape):
         raise ValueError(f"grid.length={g['length']!r}: must be one number or {len(shape)} numbers")
     layout = make_layout(tuple(shape), threads=available_cores(),
-                         effort=os.environ.get(ENV_EFFORT, "FFTW_MEASURE"))
+                         effort=fftw_effort())
     if layout.distributed:
         _check_distributed(case, layout)
     grid = Grid(tuple(shape), tuple(length), layout=layout)

@@ -25,10 +25,10 @@ from __future__ import annotations
 
 import os
 
-from ..fft import ENV_THREADS
+from ..fft import env_threads
 
-if os.environ.get(ENV_THREADS, "").isdigit() and int(os.environ[ENV_THREADS]) > 0:
-    os.environ.setdefault("NUMBA_NUM_THREADS", os.environ[ENV_THREADS])
+if env_threads():
+    os.environ.setdefault("NUMBA_NUM_THREADS", str(env_threads()))
 os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")
 
 try:
