@@ -218,8 +218,7 @@ class MeanStateLinearization:
         along = np.zeros_like(m)
         along[0] = length
         drift = modes.drift(along)                        # L_x with m along the first axis
-        self._long_index = [0, 1] + ([d + 1] if modes.energy else [])
-        idx = self._long_index
+        idx = [0, 1] + ([d + 1] if modes.energy else [])
         #: the number of longitudinal amplitudes, 3 (2 isothermal)
         self.block_size = r = len(idx)
         self.longitudinal = drift[..., idx, :][..., :, idx]
@@ -248,14 +247,7 @@ class MeanStateLinearization:
         Pinv[~self.evolved] = np.eye(n)
         self.from_modes = _ChangeOfBasis(P)
         self.to_modes = _ChangeOfBasis(Pinv)
-        self._embed = np.zeros(self.spectral_shape + (n, r))
-        self._embed[..., 0, 0] = 1.0
-        self._embed[..., 1:d + 1, 1] = np.moveaxis(unit, 0, -1)
-        if modes.energy:
-            self._embed[..., d + 1, 2] = 1.0
-        self._perp = np.zeros(self.spectral_shape + (n, n))
-        u = np.moveaxis(unit, 0, -1)
-        self._perp[..., 1:d + 1, 1:d + 1] = np.eye(d) - u[..., :, None] * u[..., None, :]
+        self._unit = np.moveaxis(unit, 0, -1)             # m̂, (..., d): for the full matrices
         self._matrix = None
 
     @classmethod
@@ -310,10 +302,18 @@ class MeanStateLinearization:
     # ---- the full n×n matrices (for tests: the reference the compact path is checked against)
     def _assemble(self, op, zero):
         """``J [B block Bᵀ + scalar (1 − m̂ m̂ᵀ)_v] J⁻¹`` as ``(n, n, *spectral_shape)``, and
-        ``zero 1`` on the modes not evolved."""
-        B = self._embed
+        ``zero 1`` on the modes not evolved (built here, for tests: a run holds only the
+        compact operators)."""
+        n, r, d, u = self.size, self.block_size, self.ndim, self._unit
+        B = np.zeros(self.spectral_shape + (n, r))                  # the embedding, δv = m̂ δv_∥
+        B[..., 0, 0] = 1.0
+        B[..., 1:d + 1, 1] = u
+        if r == 3:
+            B[..., d + 1, 2] = 1.0
+        perp = np.zeros(self.spectral_shape + (n, n))               # (1 − m̂ m̂ᵀ) on δv
+        perp[..., 1:d + 1, 1:d + 1] = np.eye(d) - u[..., :, None] * u[..., None, :]
         block = np.moveaxis(op.block, (0, 1), (-2, -1))
-        full = B @ block @ np.swapaxes(B, -1, -2) + op.scalar[..., None, None] * self._perp
+        full = B @ block @ np.swapaxes(B, -1, -2) + op.scalar[..., None, None] * perp
         full = self.jacobian @ full @ self._inverse
         full[~self.evolved] = zero * np.eye(self.size)
         return np.moveaxis(full, (-2, -1), (0, 1)).copy()
@@ -677,9 +677,6 @@ def integrating_factor_rk4(equation, dt):
     for ``e^{−tL} y``, fourth order, exact for ``L``, its coefficients ``e^{L h/2}`` and
     ``e^{L h}`` only.  :data:`TABLEAUS` ``["if-rk4"]``."""
     return exponential_stages(TABLEAUS["if-rk4"])(equation, dt)
-
-
-STEPPERS = {"etdrk4": etdrk4, "if-rk4": integrating_factor_rk4}
 
 
 def ladder(limit):

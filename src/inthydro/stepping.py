@@ -127,7 +127,10 @@ def stochastic_stages(stages):
                 for w, sample in zip(weights[1:], z[1:]):
                     noise = noise + w * sample
                 stage = previous + equation.increment(previous, noise, dt)
-                previous = c * stage if a == 0.0 else a * y + c * stage
+                if a != 0.0:
+                    previous = a * y + c * stage
+                else:
+                    previous = stage if c == 1.0 else c * stage
             return previous
 
         return step

@@ -88,6 +88,12 @@ class FluidModel:
         return self.grid.remove_nyquist(np.array(y, dtype=np.float64))
 
     # ---- time-step limits ------------------------------------------------------------------
+    @property
+    def fused(self):
+        """Whether :meth:`rhs` runs the fused kernels (:mod:`.fused`), with or without random
+        fluxes (the models that have them keep their arguments in ``_kernel``)."""
+        return getattr(self, "_kernel", None) is not None
+
     def rates(self, y):
         """Upper bounds of the three rates that limit an explicit step, at state ``y``:
 

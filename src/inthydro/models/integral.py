@@ -17,7 +17,8 @@ import numpy as np
 
 from . import fused as _fused
 from .base import FluidModel
-from .layout import Slots, double_dot, dot, slabs, symmetric_pairs, vector_dot_tensor
+from .layout import (Slots, double_dot, dot, slabs, symmetric_index, symmetric_pairs,
+                     vector_dot_tensor)
 from .state import StateLayout
 
 
@@ -206,14 +207,13 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             return None
         tr = self.transport
         kernel = {
-            "m": np.ascontiguousarray(self.interp.multiplier.imag).reshape(self.ndim, -1),
+            "m": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
             "lap": np.ascontiguousarray(self._laplacian).reshape(-1),
             "terms": terms, "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
             "nyquist": _fused.NyquistRemover(self.grid, self.state.size),
             # the inverse's 1/N, folded into the products (no scaling pass of its own)
             "scale": 1.0 / self.grid.size,
-            "index": np.array([[symmetric_pairs(self.ndim)[1][a, b] for b in range(self.ndim)]
-                               for a in range(self.ndim)]),
+            "index": symmetric_index(self.ndim),
         }
         return {False: self._kernel_batches(kernel, False)}
 
@@ -226,12 +226,6 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
                     random=(fwd.start("Sig"), fwd.start("Q"), inv.start("divSig"),
                             inv.start("divQ")),
                     padded=_fused.padded(inv_out, inv_in))
-
-    @property
-    def fused(self):
-        """Whether :meth:`rhs` runs the fused kernels (:mod:`.fused`), with or without random
-        fluxes."""
-        return self._kernel is not None
 
     def __repr__(self):
         return f"IntegralModel({self.interp!r}, {self.eos!r}, {self.transport!r})"

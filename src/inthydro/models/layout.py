@@ -78,3 +78,10 @@ def symmetric_pairs(d):
     for n, (a, b) in enumerate(pairs):
         index[a, b] = index[b, a] = n
     return pairs, index
+
+
+def symmetric_index(d):
+    """:func:`symmetric_pairs`' ``index`` as a ``(d, d)`` integer array (what the fused kernels
+    take)."""
+    index = symmetric_pairs(d)[1]
+    return np.array([[index[a, b] for b in range(d)] for a in range(d)])

@@ -21,7 +21,7 @@ from ..fft import make_transforms
 from ..fluid.eos import IdealGas
 from . import fused as _fused
 from .base import FluidModel
-from .layout import Slots, dot, slabs, symmetric_pairs, tensor_dot_vector
+from .layout import Slots, dot, slabs, symmetric_index, symmetric_pairs, tensor_dot_vector
 from .state import StateLayout
 
 
@@ -101,9 +101,8 @@ class NavierStokesModel(FluidModel):
         if terms is None:
             return None
         tr, first = self.transport, self._first
-        index = np.array([[self._index[a, b] for b in range(self.ndim)]
-                          for a in range(self.ndim)])
-        return {"k": np.ascontiguousarray(self._ik.imag).reshape(self.ndim, -1),
+        index = symmetric_index(self.ndim)
+        return {"k": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
                 "first": (first.start("j"), first.start("v"), first.start("T")),
                 "deriv": (self._deriv.start("Dv"), self._deriv.start("DT")),
                 "energy": self._fluxes.start("energy"), "index": index,
@@ -114,11 +113,6 @@ class NavierStokesModel(FluidModel):
                         0.0 if self.energy else self.state.temperature, *terms),
                 "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
                 "none": (np.empty((1, 0)), np.empty((1, 0)))}     # no random fluxes
-
-    @property
-    def fused(self):
-        """Whether :meth:`rhs` runs the fused kernels (:mod:`.fused`)."""
-        return self._kernel is not None
 
     @staticmethod
     def batches(d, transport, energy=True):
