@@ -190,14 +190,13 @@ def main():
     print(f"  fit: alpha = {alpha * 1e6:.2f} µs, beta = {beta / 1e9:.2f} GB/s")
 
     print("\nper step on 1 rank: FFT rate, pointwise work")
-    pointwise, rates = {}, []
+    pointwise, rate_of = {}, {}
     for key, step in one["steps"].items():
         model, grid = key.split()
         points = math.prod(int(n) for n in grid.split("x"))
         pair = one["transforms"][key]
         n_fft = 4 * sum(one["batches"][key])
-        rate = 2 * 2.5 * points * math.log2(points) / pair
-        rates.append(rate)
+        rate_of[key] = rate = 2 * 2.5 * points * math.log2(points) / pair
         pointwise[key] = max(step - n_fft * pair / 2, 0.0) / points
         print(f"  {key:26s} {step:8.4f} s/step, {n_fft} transforms at {rate / 1e9:.2f} Gflop/s "
               f"({n_fft * pair / 2:.4f} s), pointwise {pointwise[key] * 1e9:.1f} ns/point")
@@ -209,9 +208,7 @@ def main():
     for key, step in one["steps"].items():
         model, grid = key.split()
         shape = tuple(int(n) for n in grid.split("x"))
-        points = math.prod(shape)
-        pair = one["transforms"][key]
-        here = scaling.Machine("here", 2 * 2.5 * points * math.log2(points) / pair, alpha, beta)
+        here = scaling.Machine("here", rate_of[key], alpha, beta)
         spec = shape if len(shape) == 3 else shape + (1,)
         t2 = scaling.step_time(spec, 2, "slab", one["batches"][key], pointwise[key], here)
         was, batched = 4 * sum(one["batches"][key]), 4 * len(one["batches"][key])
@@ -222,7 +219,7 @@ def main():
     for grid, by in two["chunks"].items():
         print(f"  {grid:10s} " + "  ".join(f"{k:>2s}: {v * 1e6:7.0f}" for k, v in by.items()))
 
-    rate = statistics.median(rates)
+    rate = statistics.median(rate_of.values())
     print(f"\nFFT rate of one rank here: median {rate / 1e9:.2f} Gflop/s")
     grid = "64x64x64" if args.quick else "128x128x128"
     models = {m: (tuple(one["batches"][f"{m} {grid}"]), pointwise[f"{m} {grid}"])

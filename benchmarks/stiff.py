@@ -88,13 +88,17 @@ def problem(name, overrides, t_end, repeat):
     scale = float(np.abs(reference).max())
     configs = [("rk4", n_rk4)] + [(s, n_exp * f) for f in (1, 2, 4) for s in EXPONENTIAL]
     best = {}
+
+    def run(config):
+        """March ``config`` once; keep its fastest setup and stepping so far, and its error."""
+        y, setup, stepping = march(model, config[0], y0, t_end, config[1])
+        old = best.get(config, (math.inf, math.inf))
+        best[config] = (min(setup, old[0]), min(stepping, old[1]),
+                        float(np.abs(y - reference).max()) / scale)
+
     for _ in range(repeat):
         for config in configs:
-            y, setup, stepping = march(model, config[0], y0, t_end, config[1])
-            error = float(np.abs(y - reference).max()) / scale
-            old = best.get(config)
-            best[config] = (min(setup, old[0]) if old else setup,
-                            min(stepping, old[1]) if old else stepping, error)
+            run(config)
     rk4_error = best[("rk4", n_rk4)][2]
     ladders = {s: [n_exp * f for f in (1, 2, 4)] for s in EXPONENTIAL}
     for s in EXPONENTIAL:   # halve the step until RK4's own error is met (at most RK4's steps)
@@ -102,12 +106,7 @@ def problem(name, overrides, t_end, repeat):
             n = 2 * ladders[s][-1]
             ladders[s].append(n)
             configs.append((s, n))
-            for _ in range(1):      # once: these runs are the long ones
-                y, setup, stepping = march(model, s, y0, t_end, n)
-                old = best.get((s, n))
-                best[(s, n)] = (min(setup, old[0]) if old else setup,
-                                min(stepping, old[1]) if old else stepping,
-                                float(np.abs(y - reference).max()) / scale)
+            run((s, n))             # once: these runs are the long ones
     ref_error = rk4_error / 15.0
     print(f"\n{name}, t = {t_end}: rates at t = 0 " + ", ".join(f"{k} {v:.4g}" for k, v in rates.items())
           + f"; RK4 {n_rk4} steps, exponential {n_exp} ({n_rk4 / n_exp:.1f}× longer); "

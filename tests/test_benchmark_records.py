@@ -49,20 +49,27 @@ def test_quote_is_the_record(doc, record, lines):
         f"{doc}: the block quoting {record} is not a run of its lines"
 
 
+def _rows(record, first_word_of_header, nth=0):
+    """The rows, split in words, of the ``nth`` table of ``record`` whose header line starts
+    with that word (up to a blank, ``#`` or WARNING line)."""
+    text = (REPO / record).read_text().splitlines()
+    start = [i for i, line in enumerate(text) if line.split()[:1] == [first_word_of_header]][nth]
+    rows = []
+    for line in text[start + 1:]:
+        if not line.strip() or line.startswith(("WARNING", "#")):
+            break
+        rows.append(line.split())
+    return rows
+
+
 def test_what_docs_scaling_says_of_its_record():
     """docs/scaling.md's reading of the measured points (section 3) holds for the record it
     quotes: at 256² and 64³ two ranks take 0.45–0.7 of one rank's time and the model is within
     25 % of them; at 128³ the model gives 0.45–0.65 of the measured 2-rank time."""
-    text = (REPO / "benchmarks/records/scaling.txt").read_text().splitlines()
-    start = next(i for i, line in enumerate(text) if line.startswith("  case ") and "model 2" in line)
-    rows = {}
-    for line in text[start + 1:]:
-        if not line.strip():
-            break
-        model, grid, one, two, modelled = line.split()[:5]
-        rows[model, grid] = float(one), float(two), float(modelled)
+    rows = _rows("benchmarks/records/scaling.txt", "case")
     assert len(rows) == 6
-    for (model, grid), (one, two, modelled) in rows.items():
+    for model, grid, one, two, modelled, *_ in rows:
+        one, two, modelled = float(one), float(two), float(modelled)
         if grid == "128x128x128":
             assert 0.45 <= modelled / two <= 0.65, (model, grid)
         else:
@@ -70,33 +77,20 @@ def test_what_docs_scaling_says_of_its_record():
             assert abs(modelled / two - 1) <= 0.25, (model, grid)
 
 
-def _rows(record, first_word_of_header):
-    """The rows of the table in ``record`` whose header line starts with that word."""
-    text = (REPO / record).read_text().splitlines()
-    start = next(i for i, line in enumerate(text) if line.split()[:1] == [first_word_of_header])
-    rows = []
-    for line in text[start + 1:]:
-        if not line.strip() or line.startswith(("WARNING", "#")):
-            break
-        rows.append(line.split())
-    return text[start].split(), rows
-
-
 def test_what_readme_says_of_its_records():
     """README's Speed section, read against the records it quotes: every step is about twice
     its floor or more, every 256³ run fits in 12 GB, the fluctuating step costs more than 1.5
     deterministic ones in 3D; Dedalus is 10 or more times slower at equal error except at the
     largest error."""
-    header, rows = _rows("benchmarks/records/step.txt", "grid")
+    rows = _rows("benchmarks/records/step.txt", "grid")
     assert len(rows) == 6
     for row in rows:
         assert float(row[9]) >= 1.9, row             # step/floor (median)
         assert row[-1] == ("fits" if row[0].count("x") == 2 else "-"), row
-    text = (REPO / "benchmarks/records/step.txt").read_text().splitlines()
-    second = [i for i, line in enumerate(text) if line.split()[:1] == ["grid"]][1]
-    for line in text[second + 1:second + 7]:
-        row = line.split()
+    fluctuating = _rows("benchmarks/records/step.txt", "grid", nth=1)
+    assert len(fluctuating) == 6
+    for row in fluctuating:
         if row[0].count("x") == 2:
             assert float(row[5]) > 1.5, row
-    _, ratios = _rows("benchmarks/records/vs_dedalus.txt", "error")
+    ratios = _rows("benchmarks/records/vs_dedalus.txt", "error")
     assert float(ratios[0][3]) < 10 <= min(float(r[3]) for r in ratios[1:])
