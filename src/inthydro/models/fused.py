@@ -438,57 +438,83 @@ if AVAILABLE:
                     tend[d + 1, p] = -tend[d + 1, p] * scale
 
     @_jit
-    def _planes(a, sx, sy, sz, Ax, Ay, Az):
-        """The alternating means of ``a`` (components, nx, ny, nz) along each axis:
-        ``Ax[c, j, k] = mean_i s_i a[c, i, j, k]`` and likewise ``Ay``, ``Az``."""
+    def _planes(a, sx, sy, sz, ex, ey, ez, Ax, Ay, Az):
+        """The alternating means of ``a`` (components, nx, ny, nz) along each even axis (``e* =
+        1``; an odd one's plane is not formed): ``Ax[c, j, k] = mean_i s_i a[c, i, j, k]`` and
+        likewise ``Ay``, ``Az``."""
         nc, nx, ny, nz = a.shape
-        for q in prange(nc * ny):
-            c, j = q // ny, q % ny
-            for k in range(nz):
-                Ax[c, j, k] = 0.0
-            for i in range(nx):
+        if ex != 0.0:
+            for q in prange(nc * ny):
+                c, j = q // ny, q % ny
                 for k in range(nz):
-                    Ax[c, j, k] += sx[i] * a[c, i, j, k]
-            for k in range(nz):
-                Ax[c, j, k] /= nx
-        for q in prange(nc * nx):
-            c, i = q // nx, q % nx
-            for k in range(nz):
-                Ay[c, i, k] = 0.0
-            for j in range(ny):
-                t = 0.0
+                    Ax[c, j, k] = 0.0
+                for i in range(nx):
+                    for k in range(nz):
+                        Ax[c, j, k] += sx[i] * a[c, i, j, k]
                 for k in range(nz):
-                    Ay[c, i, k] += sy[j] * a[c, i, j, k]
-                    t += sz[k] * a[c, i, j, k]
-                Az[c, i, j] = t / nz
-            for k in range(nz):
-                Ay[c, i, k] /= ny
+                    Ax[c, j, k] /= nx
+        if ey != 0.0 or ez != 0.0:                       # Ay and Az in one pass
+            for q in prange(nc * nx):
+                c, i = q // nx, q % nx
+                if ey != 0.0:
+                    for k in range(nz):
+                        Ay[c, i, k] = 0.0
+                for j in range(ny):
+                    t = 0.0
+                    if ey != 0.0 and ez != 0.0:
+                        for k in range(nz):
+                            Ay[c, i, k] += sy[j] * a[c, i, j, k]
+                            t += sz[k] * a[c, i, j, k]
+                    elif ey != 0.0:
+                        for k in range(nz):
+                            Ay[c, i, k] += sy[j] * a[c, i, j, k]
+                    else:
+                        for k in range(nz):
+                            t += sz[k] * a[c, i, j, k]
+                    if ez != 0.0:
+                        Az[c, i, j] = t / nz
+                if ey != 0.0:
+                    for k in range(nz):
+                        Ay[c, i, k] /= ny
 
     @_jit
     def _subtract(a, sx, sy, sz, ex, ey, ez, Ax, Ay, Az):
         """``a`` less its Nyquist modes: ``(1 − N_x)(1 − N_y)(1 − N_z) a`` expanded, the ``N``
         of odd axes (``e* = 0``) left out; every product from the planes: ``N_x a = s_i Ax``,
-        ``N_x N_y a = s_i s_j Bxy[k]`` with ``Bxy = mean_j s_j Ax``, and so on."""
+        ``N_x N_y a = s_i s_j Bxy[k]`` with ``Bxy = mean_j s_j Ax``, and so on (a product with
+        an odd axis is not formed: its plane is not either)."""
         nc, nx, ny, nz = a.shape
         Bxy = np.zeros((nc, nz))
         Bxz = np.zeros((nc, ny))
         Byz = np.zeros((nc, nx))
         C = np.zeros(nc)
         for c in range(nc):
-            for j in range(ny):
-                for k in range(nz):
-                    Bxy[c, k] += sy[j] * Ax[c, j, k] / ny
-                    Bxz[c, j] += sz[k] * Ax[c, j, k] / nz
-            for i in range(nx):
-                for k in range(nz):
-                    Byz[c, i] += sz[k] * Ay[c, i, k] / nz
+            if ex != 0.0 and (ey != 0.0 or ez != 0.0):
+                for j in range(ny):
+                    for k in range(nz):
+                        Bxy[c, k] += sy[j] * Ax[c, j, k] / ny
+                        Bxz[c, j] += sz[k] * Ax[c, j, k] / nz
+            if ey != 0.0 and ez != 0.0:
+                for i in range(nx):
+                    for k in range(nz):
+                        Byz[c, i] += sz[k] * Ay[c, i, k] / nz
             for k in range(nz):
                 C[c] += sz[k] * Bxy[c, k] / nz
+        # an odd axis' plane is not formed: read zeros instead of it, the others as they are
+        Ax = Ax if ex != 0.0 else np.zeros((nc, 1, 1))
+        Ay = Ay if ey != 0.0 else np.zeros((nc, 1, 1))
+        Az = Az if ez != 0.0 else np.zeros((nc, 1, 1))
+        jx, kx = (1, 1) if ex != 0.0 else (0, 0)
+        ky = 1 if ey != 0.0 else 0
+        jz = 1 if ez != 0.0 else 0
         for q in prange(nc * nx):
             c, i = q // nx, q % nx
+            iy = i if ey != 0.0 else 0
+            iz = i if ez != 0.0 else 0
             for j in range(ny):
                 for k in range(nz):
-                    one = ex * sx[i] * Ax[c, j, k] + ey * sy[j] * Ay[c, i, k] + ez * sz[k] * Az[c, i, j]
+                    one = (ex * sx[i] * Ax[c, j * jx, k * kx] + ey * sy[j] * Ay[c, iy, k * ky]
+                           + ez * sz[k] * Az[c, iz, j * jz])
                     two = (ex * ey * sx[i] * sy[j] * Bxy[c, k] + ex * ez * sx[i] * sz[k] * Bxz[c, j]
                            + ey * ez * sy[j] * sz[k] * Byz[c, i])
                     three = ex * ey * ez * sx[i] * sy[j] * sz[k] * C[c]
@@ -509,9 +535,11 @@ class NyquistRemover:
         self.signs = [(-1.0) ** np.arange(n) for n in shape]
         self.even = [1.0 if n % 2 == 0 and n > 1 else 0.0 for n in shape]
         nx, ny, nz = shape
-        self.Ax = np.empty((components, ny, nz))
-        self.Ay = np.empty((components, nx, nz))
-        self.Az = np.empty((components, nx, ny))
+        # the plane of an odd axis is not formed (a 2D grid's Ax would be a whole field)
+        ex, ey, ez = self.even
+        self.Ax = np.empty((components, ny, nz) if ex else (components, 1, 1))
+        self.Ay = np.empty((components, nx, nz) if ey else (components, 1, 1))
+        self.Az = np.empty((components, nx, ny) if ez else (components, 1, 1))
 
     def __call__(self, a):
         """Remove the Nyquist modes of ``a`` in place; returns ``a``."""
@@ -519,6 +547,6 @@ class NyquistRemover:
             return a
         a3 = a.reshape((a.shape[0],) + self.shape3)
         sx, sy, sz = self.signs
-        _planes(a3, sx, sy, sz, self.Ax, self.Ay, self.Az)
+        _planes(a3, sx, sy, sz, *self.even, self.Ax, self.Ay, self.Az)
         _subtract(a3, sx, sy, sz, *self.even, self.Ax, self.Ay, self.Az)
         return a
