@@ -120,18 +120,25 @@ if AVAILABLE:
     def _force_and_work(out, inv, fwd, o, i_v, d, p0, p1, s, work, energy):
         """Add the force ``inv[o … o + d − 1]`` to the momentum tendencies ``out[1 … d]`` of
         points ``p0 … p1 − 1`` and, with ``energy``, put its work ``v·force`` in ``work``."""
+        nb = p1 - p0
         for b in range(d):
-            for p in range(p0, p1):
-                out[1 + b, p] += inv[o + b, p + s]
+            out0 = out[1 + b, p0:p1]
+            inv0 = inv[o + b, p0 + s:p1 + s]
+            for pt in range(nb):
+                out0[pt] += inv0[pt]
         if energy:
             work[:] = 0.0
             for b in range(d):
-                for p in range(p0, p1):
-                    work[p - p0] += fwd[i_v + b, p] * inv[o + b, p + s]
-
+                fwd0 = fwd[i_v + b, p0:p1]
+                inv0 = inv[o + b, p0 + s:p1 + s]
+                for pt in range(nb):
+                    work[pt] += fwd0[pt] * inv0[pt]
     # Every kernel runs over blocks of BLOCK points, one field at a time within a block: a
     # point-by-point loop over 40 fields spaced by a power of two in memory maps them all
     # to the same cache sets (45 such streams ran 5-10x slower per byte than 10 here).
+    # Within a block each loop runs over 1D slices of its fields (``x = a[c, p0:p1]``,
+    # ``x[pt]`` for pt = 0 … nb − 1): an index known to be ≥ 0 needs no wraparound check,
+    # and LLVM vectorizes the loop, which it did not for ``a[c, p]`` with p from p0.
 
     @_jit
     def integral_spectral(d, m, lap, hat, out, i_rho, i_v, i_j, i_e, i_T,
@@ -146,50 +153,87 @@ if AVAILABLE:
         n = hat.shape[1]
         for block in prange((n + BLOCK - 1) // BLOCK):
             p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-            theta = np.zeros(p1 - p0, dtype=np.complex128)
+            nb = p1 - p0
+            theta = np.zeros(nb, dtype=np.complex128)
             for a in range(d):
-                for p in range(p0, p1):
-                    out[o_Irho + a, p] = (complex(0.0, m[a, p]) * hat[i_rho, p]) * scale
+                out0 = out[o_Irho + a, p0:p1]
+                m0 = m[a, p0:p1]
+                hat0 = hat[i_rho, p0:p1]
+                for pt in range(nb):
+                    out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
                 for b in range(d):
-                    for p in range(p0, p1):
-                        out[o_Dv + a * d + b, p] = (complex(0.0, m[a, p]) * hat[i_v + b, p]) * scale
-                    for p in range(p0, p1):
-                        out[o_Dj + a * d + b, p] = (complex(0.0, m[a, p]) * hat[i_j + b, p]) * scale
+                    out0 = out[o_Dv + a * d + b, p0:p1]
+                    m0 = m[a, p0:p1]
+                    hat0 = hat[i_v + b, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
+                    out0 = out[o_Dj + a * d + b, p0:p1]
+                    m0 = m[a, p0:p1]
+                    hat0 = hat[i_j + b, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
                 if o_Ie >= 0:
-                    for p in range(p0, p1):
-                        out[o_Ie + a, p] = (complex(0.0, m[a, p]) * hat[i_e, p]) * scale
+                    out0 = out[o_Ie + a, p0:p1]
+                    m0 = m[a, p0:p1]
+                    hat0 = hat[i_e, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
                 if o_G >= 0:
-                    for p in range(p0, p1):
-                        out[o_G + a, p] = (complex(0.0, m[a, p]) * hat[i_T, p]) * scale
-                for p in range(p0, p1):
-                    theta[p - p0] += complex(0.0, m[a, p]) * hat[i_v + a, p]
+                    out0 = out[o_G + a, p0:p1]
+                    m0 = m[a, p0:p1]
+                    hat0 = hat[i_T, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
+                m0 = m[a, p0:p1]
+                hat0 = hat[i_v + a, p0:p1]
+                for pt in range(nb):
+                    theta[pt] += complex(0.0, m0[pt]) * hat0[pt]
             if o_V >= 0:
                 for b in range(d):
-                    for p in range(p0, p1):
-                        out[o_V + b, p] = (((theta[p - p0] * c_theta) * complex(0.0, m[b, p])
-                                            + (eta * lap[p]) * hat[i_v + b, p]) * scale)
+                    out0 = out[o_V + b, p0:p1]
+                    m0 = m[b, p0:p1]
+                    lap0 = lap[p0:p1]
+                    hat0 = hat[i_v + b, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = (((theta[pt] * c_theta) * complex(0.0, m0[pt])
+                                     + (eta * lap0[pt]) * hat0[pt]) * scale)
             if o_divG >= 0:
-                for p in range(p0, p1):
-                    out[o_divG, p] = (lap[p] * hat[i_T, p]) * scale
+                out0 = out[o_divG, p0:p1]
+                lap0 = lap[p0:p1]
+                hat0 = hat[i_T, p0:p1]
+                for pt in range(nb):
+                    out0[pt] = (lap0[pt] * hat0[pt]) * scale
             if o_divSig >= 0:                    # I·Σ (docs/theory.md §13)
                 for b in range(d):
-                    for p in range(p0, p1):
-                        out[o_divSig + b, p] = complex(0.0, m[0, p]) * hat[i_Sig + index[0, b], p]
+                    out0 = out[o_divSig + b, p0:p1]
+                    m0 = m[0, p0:p1]
+                    hat0 = hat[i_Sig + index[0, b], p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = complex(0.0, m0[pt]) * hat0[pt]
                     for a in range(1, d):
-                        for p in range(p0, p1):
-                            out[o_divSig + b, p] += (complex(0.0, m[a, p])
-                                                     * hat[i_Sig + index[a, b], p])
-                    for p in range(p0, p1):
-                        out[o_divSig + b, p] *= scale
+                        out0 = out[o_divSig + b, p0:p1]
+                        m0 = m[a, p0:p1]
+                        hat0 = hat[i_Sig + index[a, b], p0:p1]
+                        for pt in range(nb):
+                            out0[pt] += complex(0.0, m0[pt]) * hat0[pt]
+                    out0 = out[o_divSig + b, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] *= scale
             if o_divQ >= 0:                      # I·Q
-                for p in range(p0, p1):
-                    out[o_divQ, p] = complex(0.0, m[0, p]) * hat[i_Q, p]
+                out0 = out[o_divQ, p0:p1]
+                m0 = m[0, p0:p1]
+                hat0 = hat[i_Q, p0:p1]
+                for pt in range(nb):
+                    out0[pt] = complex(0.0, m0[pt]) * hat0[pt]
                 for a in range(1, d):
-                    for p in range(p0, p1):
-                        out[o_divQ, p] += complex(0.0, m[a, p]) * hat[i_Q + a, p]
-                for p in range(p0, p1):
-                    out[o_divQ, p] *= scale
-
+                    out0 = out[o_divQ, p0:p1]
+                    m0 = m[a, p0:p1]
+                    hat0 = hat[i_Q + a, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] += complex(0.0, m0[pt]) * hat0[pt]
+                out0 = out[o_divQ, p0:p1]
+                for pt in range(nb):
+                    out0[pt] *= scale
     @_jit
     def integral_assemble(d, fwd, inv, out, row, pad, i_rho, i_v, i_j, i_e, i_T,
                           o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG,
@@ -210,79 +254,116 @@ if AVAILABLE:
             divj = np.zeros(nb)
             work = np.zeros(nb)
             for a in range(d):
-                for p in range(p0, p1):
-                    theta[p - p0] += inv[o_Dv + a * d + a, p + s]
-                for p in range(p0, p1):
-                    divj[p - p0] += inv[o_Dj + a * d + a, p + s]
+                inv0 = inv[o_Dv + a * d + a, p0 + s:p1 + s]
+                for pt in range(nb):
+                    theta[pt] += inv0[pt]
+                inv0 = inv[o_Dj + a * d + a, p0 + s:p1 + s]
+                for pt in range(nb):
+                    divj[pt] += inv0[pt]
             # Eq. 10 and the convective pairs of Eqs. 11, 12
-            for p in range(p0, p1):
-                out[0, p] = fwd[i_rho, p] * theta[p - p0]
+            out0 = out[0, p0:p1]
+            fwd0 = fwd[i_rho, p0:p1]
+            for pt in range(nb):
+                out0[pt] = fwd0[pt] * theta[pt]
             for a in range(d):
-                for p in range(p0, p1):
-                    out[0, p] += fwd[i_v + a, p] * inv[o_Irho + a, p + s]
-            for p in range(p0, p1):
-                out[0, p] = -out[0, p]
+                out0 = out[0, p0:p1]
+                fwd0 = fwd[i_v + a, p0:p1]
+                inv0 = inv[o_Irho + a, p0 + s:p1 + s]
+                for pt in range(nb):
+                    out0[pt] += fwd0[pt] * inv0[pt]
+            out0 = out[0, p0:p1]
+            for pt in range(nb):
+                out0[pt] = -out0[pt]
             for b in range(d):
-                for p in range(p0, p1):
-                    out[1 + b, p] = fwd[i_j + b, p] * -theta[p - p0]
+                out0 = out[1 + b, p0:p1]
+                fwd0 = fwd[i_j + b, p0:p1]
+                for pt in range(nb):
+                    out0[pt] = fwd0[pt] * -theta[pt]
                 for a in range(d):
-                    for p in range(p0, p1):
-                        out[1 + b, p] -= fwd[i_v + a, p] * inv[o_Dj + a * d + b, p + s]
+                    out0 = out[1 + b, p0:p1]
+                    fwd0 = fwd[i_v + a, p0:p1]
+                    inv0 = inv[o_Dj + a * d + b, p0 + s:p1 + s]
+                    for pt in range(nb):
+                        out0[pt] -= fwd0[pt] * inv0[pt]
             if energy:
-                for p in range(p0, p1):
-                    out[d + 1, p] = fwd[i_e, p] * -theta[p - p0]
+                out0 = out[d + 1, p0:p1]
+                fwd0 = fwd[i_e, p0:p1]
+                for pt in range(nb):
+                    out0[pt] = fwd0[pt] * -theta[pt]
                 for a in range(d):
-                    for p in range(p0, p1):
-                        out[d + 1, p] -= fwd[i_v + a, p] * inv[o_Ie + a, p + s]
+                    out0 = out[d + 1, p0:p1]
+                    fwd0 = fwd[i_v + a, p0:p1]
+                    inv0 = inv[o_Ie + a, p0 + s:p1 + s]
+                    for pt in range(nb):
+                        out0[pt] -= fwd0[pt] * inv0[pt]
             # pressure pairs (Eq. 13), g = c ρ + offset: I[g] = c I[ρ], I·(g v) = c I·j + offset θ
             for t in range(c.shape[0]):
                 if not h_is_T[t]:
                     for b in range(d):
-                        for p in range(p0, p1):
-                            out[1 + b, p] -= c[t] * inv[o_Irho + b, p + s]
+                        out0 = out[1 + b, p0:p1]
+                        inv0 = inv[o_Irho + b, p0 + s:p1 + s]
+                        for pt in range(nb):
+                            out0[pt] -= c[t] * inv0[pt]
                     if energy:
-                        for p in range(p0, p1):
-                            out[d + 1, p] -= c[t] * divj[p - p0] + offset[t] * theta[p - p0]
+                        out0 = out[d + 1, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] -= c[t] * divj[pt] + offset[t] * theta[pt]
                     continue
                 for b in range(d):
-                    for p in range(p0, p1):
-                        g = c[t] * fwd[i_rho, p] + offset[t]
-                        out[1 + b, p] -= (g * inv[o_G + b, p + s]
-                                          + fwd[i_T, p] * (c[t] * inv[o_Irho + b, p + s]))
+                    fwd0 = fwd[i_rho, p0:p1]
+                    out0 = out[1 + b, p0:p1]
+                    inv0 = inv[o_G + b, p0 + s:p1 + s]
+                    fwd1 = fwd[i_T, p0:p1]
+                    inv1 = inv[o_Irho + b, p0 + s:p1 + s]
+                    for pt in range(nb):
+                        g = c[t] * fwd0[pt] + offset[t]
+                        out0[pt] -= g * inv0[pt] + fwd1[pt] * (c[t] * inv1[pt])
                 if energy:
                     work[:] = 0.0
                     for b in range(d):
-                        for p in range(p0, p1):
-                            work[p - p0] += fwd[i_v + b, p] * inv[o_G + b, p + s]
-                    for p in range(p0, p1):
-                        g = c[t] * fwd[i_rho, p] + offset[t]
-                        divgv = c[t] * divj[p - p0] + offset[t] * theta[p - p0]
-                        out[d + 1, p] -= g * work[p - p0] + fwd[i_T, p] * divgv
+                        fwd0 = fwd[i_v + b, p0:p1]
+                        inv0 = inv[o_G + b, p0 + s:p1 + s]
+                        for pt in range(nb):
+                            work[pt] += fwd0[pt] * inv0[pt]
+                    fwd0 = fwd[i_rho, p0:p1]
+                    out0 = out[d + 1, p0:p1]
+                    fwd1 = fwd[i_T, p0:p1]
+                    for pt in range(nb):
+                        g = c[t] * fwd0[pt] + offset[t]
+                        divgv = c[t] * divj[pt] + offset[t] * theta[pt]
+                        out0[pt] -= g * work[pt] + fwd1[pt] * divgv
             # viscous pairs (Eq. 16) with constant η, ζ: the force, and its work
             # v·force + η σ:I[v] + ζ θ²
             if o_V >= 0:
                 _force_and_work(out, inv, fwd, o_V, i_v, d, p0, p1, s, work, energy)
                 if energy:
-                    for p in range(p0, p1):
-                        out[d + 1, p] += work[p - p0]
+                    out0 = out[d + 1, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] += work[pt]
                     if eta != 0.0:
                         work[:] = 0.0
                         for a in range(d):
                             for b in range(d):
-                                for p in range(p0, p1):
-                                    sigma = inv[o_Dv + a * d + b, p + s] + inv[o_Dv + b * d + a, p + s]
+                                inv0 = inv[o_Dv + a * d + b, p0 + s:p1 + s]
+                                inv1 = inv[o_Dv + b * d + a, p0 + s:p1 + s]
+                                for pt in range(nb):
+                                    sigma = inv0[pt] + inv1[pt]
                                     if a == b:
-                                        sigma -= (2.0 / 3.0) * theta[p - p0]
-                                    work[p - p0] += sigma * inv[o_Dv + a * d + b, p + s]
-                        for p in range(p0, p1):
-                            out[d + 1, p] += eta * work[p - p0]
+                                        sigma -= (2.0 / 3.0) * theta[pt]
+                                    work[pt] += sigma * inv0[pt]
+                        out0 = out[d + 1, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] += eta * work[pt]
                     if zeta != 0.0:
-                        for p in range(p0, p1):
-                            out[d + 1, p] += zeta * theta[p - p0] * theta[p - p0]
+                        out0 = out[d + 1, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] += zeta * theta[pt] * theta[pt]
             # heat pair (Eq. 18) with constant κ: κ I·I[T]
             if o_divG >= 0:
-                for p in range(p0, p1):
-                    out[d + 1, p] += kappa * inv[o_divG, p + s]
+                out0 = out[d + 1, p0:p1]
+                inv0 = inv[o_divG, p0 + s:p1 + s]
+                for pt in range(nb):
+                    out0[pt] += kappa * inv0[pt]
             # random fluxes (docs/theory.md §13): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
             if o_divSig >= 0:
                 _force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work, energy)
@@ -290,15 +371,18 @@ if AVAILABLE:
                     divj[:] = 0.0                # free by now: Σ:I[v]
                     for a in range(d):
                         for b in range(d):
-                            for p in range(p0, p1):
-                                divj[p - p0] += (fwd[i_Sig + index[a, b], p]
-                                                 * inv[o_Dv + a * d + b, p + s])
-                    for p in range(p0, p1):
-                        out[d + 1, p] += work[p - p0] + divj[p - p0]
+                            fwd0 = fwd[i_Sig + index[a, b], p0:p1]
+                            inv0 = inv[o_Dv + a * d + b, p0 + s:p1 + s]
+                            for pt in range(nb):
+                                divj[pt] += fwd0[pt] * inv0[pt]
+                    out0 = out[d + 1, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] += work[pt] + divj[pt]
             if o_divQ >= 0:
-                for p in range(p0, p1):
-                    out[d + 1, p] += inv[o_divQ, p + s]
-
+                out0 = out[d + 1, p0:p1]
+                inv0 = inv[o_divQ, p0 + s:p1 + s]
+                for pt in range(nb):
+                    out0[pt] += inv0[pt]
     @_jit
     def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_Dv, o_DT, scale):
         """:meth:`NavierStokesModel._differentiate`: ``-i k·ĵ`` (Eq. 7), ``i k_a v̂_b``,
@@ -307,23 +391,35 @@ if AVAILABLE:
         n = first.shape[1]
         for block in prange((n + BLOCK - 1) // BLOCK):
             p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-            for p in range(p0, p1):
-                mass[p] = complex(0.0, k[0, p]) * first[i_j, p]
+            nb = p1 - p0
+            mass0 = mass[p0:p1]
+            k0 = k[0, p0:p1]
+            first0 = first[i_j, p0:p1]
+            for pt in range(nb):
+                mass0[pt] = complex(0.0, k0[pt]) * first0[pt]
             for a in range(1, d):
-                for p in range(p0, p1):
-                    mass[p] += complex(0.0, k[a, p]) * first[i_j + a, p]
-            for p in range(p0, p1):
-                mass[p] = -mass[p]
+                mass0 = mass[p0:p1]
+                k0 = k[a, p0:p1]
+                first0 = first[i_j + a, p0:p1]
+                for pt in range(nb):
+                    mass0[pt] += complex(0.0, k0[pt]) * first0[pt]
+            mass0 = mass[p0:p1]
+            for pt in range(nb):
+                mass0[pt] = -mass0[pt]
             for a in range(d):
                 if o_Dv >= 0:
                     for b in range(d):
-                        for p in range(p0, p1):
-                            deriv[o_Dv + a * d + b, p] = (complex(0.0, k[a, p])
-                                                          * first[i_v + b, p]) * scale
+                        deriv0 = deriv[o_Dv + a * d + b, p0:p1]
+                        k0 = k[a, p0:p1]
+                        first0 = first[i_v + b, p0:p1]
+                        for pt in range(nb):
+                            deriv0[pt] = (complex(0.0, k0[pt]) * first0[pt]) * scale
                 if o_DT >= 0:
-                    for p in range(p0, p1):
-                        deriv[o_DT + a, p] = (complex(0.0, k[a, p]) * first[i_T, p]) * scale
-
+                    deriv0 = deriv[o_DT + a, p0:p1]
+                    k0 = k[a, p0:p1]
+                    first0 = first[i_T, p0:p1]
+                    for pt in range(nb):
+                        deriv0[pt] = (complex(0.0, k0[pt]) * first0[pt]) * scale
     @_jit
     def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
                 eta, zeta, kappa, stress, heat):
@@ -351,66 +447,92 @@ if AVAILABLE:
             DT = np.empty((d, nb))
             jv = np.zeros(nb)
             for a in range(d):
-                for p in range(p0, p1):
-                    v[a, p - p0] = y[1 + a, p] / y[0, p]
+                v0 = v[a]
+                y0 = y[1 + a, p0:p1]
+                y1 = y[0, p0:p1]
+                for pt in range(nb):
+                    v0[pt] = y0[pt] / y1[pt]
             for a in range(d):
-                for p in range(p0, p1):
-                    jv[p - p0] += y[1 + a, p] * v[a, p - p0]
-            for p in range(p0, p1):
-                T[p - p0] = (y[d + 1, p] - 0.5 * jv[p - p0]) / (y[0, p] * cv) if cv > 0.0 else T0
+                y0 = y[1 + a, p0:p1]
+                v0 = v[a]
+                for pt in range(nb):
+                    jv[pt] += y0[pt] * v0[pt]
+            y0 = y[d + 1, p0:p1]
+            y1 = y[0, p0:p1]
+            for pt in range(nb):
+                T[pt] = (y0[pt] - 0.5 * jv[pt]) / (y1[pt] * cv) if cv > 0.0 else T0
             for t in range(c.shape[0]):
-                for p in range(p0, p1):
-                    g = c[t] * y[0, p] + offset[t]
-                    P[p - p0] += g * T[p - p0] if h_is_T[t] else g
+                y0 = y[0, p0:p1]
+                for pt in range(nb):
+                    g = c[t] * y0[pt] + offset[t]
+                    P[pt] += g * T[pt] if h_is_T[t] else g
             if viscous:
                 for a in range(d):
-                    for p in range(p0, p1):
-                        theta[p - p0] += deriv[o_Dv + a * d + a, p + s]
+                    deriv0 = deriv[o_Dv + a * d + a, p0 + s:p1 + s]
+                    for pt in range(nb):
+                        theta[pt] += deriv0[pt]
                 for a in range(d):
                     for b in range(d):
-                        for p in range(p0, p1):
-                            Pi[a, b, p - p0] = eta * (deriv[o_Dv + a * d + b, p + s]
-                                                      + deriv[o_Dv + b * d + a, p + s])
-                    for p in range(p0, p1):
-                        Pi[a, a, p - p0] += (zeta - (2.0 / 3.0) * eta) * theta[p - p0]
+                        Pi0 = Pi[a, b]
+                        deriv0 = deriv[o_Dv + a * d + b, p0 + s:p1 + s]
+                        deriv1 = deriv[o_Dv + b * d + a, p0 + s:p1 + s]
+                        for pt in range(nb):
+                            Pi0[pt] = eta * (deriv0[pt] + deriv1[pt])
+                    Pi0 = Pi[a, a]
+                    for pt in range(nb):
+                        Pi0[pt] += (zeta - (2.0 / 3.0) * eta) * theta[pt]
             if o_DT >= 0:
                 for a in range(d):
-                    for p in range(p0, p1):
-                        DT[a, p - p0] = deriv[o_DT + a, p + s]
+                    DT0 = DT[a]
+                    deriv0 = deriv[o_DT + a, p0 + s:p1 + s]
+                    for pt in range(nb):
+                        DT0[pt] = deriv0[pt]
             # the fluxes may overwrite deriv's batch from here on
             q = 0
             for a in range(d):
                 for b in range(a, d):
-                    for p in range(p0, p1):
-                        f = y[1 + a, p] * v[b, p - p0]
+                    y0 = y[1 + a, p0:p1]
+                    v0 = v[b]
+                    Pi0 = Pi[a, b]
+                    stress0 = stress[a * d + b, p0:p1]
+                    fluxes0 = fluxes[q, p0:p1]
+                    for pt in range(nb):
+                        f = y0[pt] * v0[pt]
                         if a == b:
-                            f += P[p - p0]
+                            f += P[pt]
                         if viscous:
-                            f -= Pi[a, b, p - p0]
+                            f -= Pi0[pt]
                         if random:
-                            f -= stress[a * d + b, p]
-                        fluxes[q, p] = f
+                            f -= stress0[pt]
+                        fluxes0[pt] = f
                     q += 1
             if energy:
                 for a in range(d):
-                    for p in range(p0, p1):
-                        fe = (y[d + 1, p] + P[p - p0]) * v[a, p - p0]
+                    y0 = y[d + 1, p0:p1]
+                    v0 = v[a]
+                    Pi0 = Pi[a, 0]
+                    v1 = v[0]
+                    DT0 = DT[a]
+                    stress0 = stress[a * d, p0:p1]
+                    heat0 = heat[a, p0:p1]
+                    fluxes0 = fluxes[o_E + a, p0:p1]
+                    for pt in range(nb):
+                        fe = (y0[pt] + P[pt]) * v0[pt]
                         if viscous:
-                            piv = Pi[a, 0, p - p0] * v[0, p - p0]
+                            piv = Pi0[pt] * v1[pt]
                             for b in range(1, d):
-                                piv += Pi[a, b, p - p0] * v[b, p - p0]
+                                piv += Pi[a, b, pt] * v[b, pt]
                             fe -= piv
                         if o_DT >= 0:
-                            fe -= kappa * DT[a, p - p0]
+                            fe -= kappa * DT0[pt]
                         if random:
-                            sv = stress[a * d, p] * v[0, p - p0]
+                            sv = stress0[pt] * v1[pt]
                             for b in range(1, d):
-                                sv += stress[a * d + b, p] * v[b, p - p0]
+                                sv += stress[a * d + b, p0 + pt] * v[b, pt]
                             fe -= sv
                         if random_heat:
-                            fe -= heat[a, p]
-                        fluxes[o_E + a, p] = fe
-
+                            fe -= heat0[pt]
+                        fluxes0[pt] = fe
     @_jit
     def ns_divergence(d, k, xhat, index, mass, tend, o_E, scale):
         """:meth:`NavierStokesModel._divergence`: ``-i k_a F̂_ab`` and ``-i k·F̂_e``, with the
@@ -418,25 +540,41 @@ if AVAILABLE:
         n = xhat.shape[1]
         for block in prange((n + BLOCK - 1) // BLOCK):
             p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-            for p in range(p0, p1):
-                tend[0, p] = mass[p] * scale
+            nb = p1 - p0
+            tend0 = tend[0, p0:p1]
+            mass0 = mass[p0:p1]
+            for pt in range(nb):
+                tend0[pt] = mass0[pt] * scale
             for b in range(d):
-                for p in range(p0, p1):
-                    tend[1 + b, p] = complex(0.0, k[0, p]) * xhat[index[0, b], p]
+                tend0 = tend[1 + b, p0:p1]
+                k0 = k[0, p0:p1]
+                xhat0 = xhat[index[0, b], p0:p1]
+                for pt in range(nb):
+                    tend0[pt] = complex(0.0, k0[pt]) * xhat0[pt]
                 for a in range(1, d):
-                    for p in range(p0, p1):
-                        tend[1 + b, p] += complex(0.0, k[a, p]) * xhat[index[a, b], p]
-                for p in range(p0, p1):
-                    tend[1 + b, p] = -tend[1 + b, p] * scale
+                    tend0 = tend[1 + b, p0:p1]
+                    k0 = k[a, p0:p1]
+                    xhat0 = xhat[index[a, b], p0:p1]
+                    for pt in range(nb):
+                        tend0[pt] += complex(0.0, k0[pt]) * xhat0[pt]
+                tend0 = tend[1 + b, p0:p1]
+                for pt in range(nb):
+                    tend0[pt] = -tend0[pt] * scale
             if o_E >= 0:
-                for p in range(p0, p1):
-                    tend[d + 1, p] = complex(0.0, k[0, p]) * xhat[o_E, p]
+                tend0 = tend[d + 1, p0:p1]
+                k0 = k[0, p0:p1]
+                xhat0 = xhat[o_E, p0:p1]
+                for pt in range(nb):
+                    tend0[pt] = complex(0.0, k0[pt]) * xhat0[pt]
                 for a in range(1, d):
-                    for p in range(p0, p1):
-                        tend[d + 1, p] += complex(0.0, k[a, p]) * xhat[o_E + a, p]
-                for p in range(p0, p1):
-                    tend[d + 1, p] = -tend[d + 1, p] * scale
-
+                    tend0 = tend[d + 1, p0:p1]
+                    k0 = k[a, p0:p1]
+                    xhat0 = xhat[o_E + a, p0:p1]
+                    for pt in range(nb):
+                        tend0[pt] += complex(0.0, k0[pt]) * xhat0[pt]
+                tend0 = tend[d + 1, p0:p1]
+                for pt in range(nb):
+                    tend0[pt] = -tend0[pt] * scale
     @_jit
     def _planes(a, sx, sy, sz, ex, ey, ez, Ax, Ay, Az):
         """The alternating means of ``a`` (components, nx, ny, nz) along each even axis (``e* =
