@@ -141,6 +141,44 @@ if AVAILABLE:
     # and LLVM vectorizes the loop, which it did not for ``a[c, p]`` with p from p0.
 
     @_jit
+    def fill(d, y, fwd, i_rho, i_j, i_e, i_v, i_T, cv):
+        """The fields of a forward batch from the state ``y`` (``(ρ, j[, e])``), each into its
+        slot of ``fwd`` (an offset < 0: not wanted): copies of ρ, j, e; ``v = j/ρ``; and the
+        ideal gas' ``T = (e − ½ j·v)/(ρ c_v)`` (:meth:`~.state.StateLayout.velocity_and_temperature`
+        with :class:`~inthydro.fluid.IdealGas`, in its order of operations)."""
+        n = y.shape[1]
+        for block in prange((n + BLOCK - 1) // BLOCK):
+            p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
+            nb = p1 - p0
+            rho = y[0, p0:p1]
+            if i_rho >= 0:
+                fwd[i_rho, p0:p1] = rho
+            if i_e >= 0:
+                fwd[i_e, p0:p1] = y[d + 1, p0:p1]
+            jv = np.zeros(nb)
+            v = np.empty(nb)
+            for a in range(d):
+                j = y[1 + a, p0:p1]
+                if i_j >= 0:
+                    fwd[i_j + a, p0:p1] = j
+                for pt in range(nb):
+                    v[pt] = j[pt] / rho[pt]
+                if i_v >= 0:
+                    fwd[i_v + a, p0:p1] = v
+                if i_T >= 0:
+                    if a == 0:
+                        for pt in range(nb):
+                            jv[pt] = j[pt] * v[pt]
+                    else:
+                        for pt in range(nb):
+                            jv[pt] += j[pt] * v[pt]
+            if i_T >= 0:
+                e = y[d + 1, p0:p1]
+                T = fwd[i_T, p0:p1]
+                for pt in range(nb):
+                    T[pt] = (e[pt] - 0.5 * jv[pt]) / (rho[pt] * cv)
+
+    @_jit
     def integral_spectral(d, m, lap, hat, out, i_rho, i_v, i_j, i_e, i_T,
                           o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta,
                           index, i_Sig, i_Q, o_divSig, o_divQ, scale):

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import fused as _fused
+from ..fluid.eos import IdealGas
 from .base import FluidModel
 from .layout import (Slots, double_dot, dot, slabs, symmetric_index, symmetric_pairs,
                      vector_dot_tensor)
@@ -214,6 +215,9 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             # the inverse's 1/N, folded into the products (no scaling pass of its own)
             "scale": 1.0 / self.grid.size,
             "index": symmetric_index(self.ndim),
+            # the batch's ρ, v, j, e, T in one pass (:func:`.fused.fill`): the ideal gas' T
+            "cv": (self.eos.cv if self.energy else 0.0)
+            if self._T is None and (not self.energy or type(self.eos) is IdealGas) else None,
         }
         return {False: self._kernel_batches(kernel, False)}
 
@@ -283,8 +287,14 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             kernel = self._kernel[random is not None]
         if kernel is not None and out is not None and not out.flags.c_contiguous:
             return np.copyto(out, self.rhs(y, random)) or out     # the kernels write C order
+        fill = kernel is not None and kernel["cv"] is not None
+        if fill:
+            y = np.ascontiguousarray(y, dtype=np.float64)
+            i_rho, i_v, i_j, i_e, i_T = kernel["fields"]
+            _fused.fill(self.ndim, _fused.flat(y), _fused.flat(self._fwd_in), i_rho, i_j, i_e,
+                        i_v, i_T, kernel["cv"])
         for sl in self._slabs:
-            self._fill(y, sl)
+            self._fill(y, sl, state=not fill)
         I.forward(self._fwd_in, out=self._fwd_out)
         if kernel is not None:
             _fused.threads(self.transforms.threads)
@@ -364,20 +374,22 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             return self._T[sl]
         return self._fwd.view(self._fwd_in, "T", sl)
 
-    def _fill(self, y, sl):
-        """Slab ``sl`` of the fields to transform: ρ, v, j, e, T, and as needed the transport
-        shapes s and s v, and the pressure factors g (less its constant), g v, h."""
+    def _fill(self, y, sl, state=True):
+        """Slab ``sl`` of the fields to transform: ρ, v, j, e, T (not when ``state`` is False:
+        the fused :func:`.fused.fill` wrote them), and as needed the transport shapes s and
+        s v, the pressure factors g (less its constant), g v, h, and the random fluxes."""
         d, fwd, fin = self.ndim, self._fwd, self._fwd_in
         f = lambda name: fwd.view(fin, name, sl)  # noqa: E731
         rho, j, v = f("rho"), f("j"), f("v")
-        np.copyto(rho, y[0, sl])
-        np.copyto(j, y[1:d + 1, sl])
         T = self._temperature(sl)
-        if self.energy:
-            np.copyto(f("e"), y[d + 1, sl])
-            self.state.velocity_and_temperature(self.eos, y[:, sl], v=v, T=T)
-        else:
-            np.divide(j, rho, out=v)
+        if state:
+            np.copyto(rho, y[0, sl])
+            np.copyto(j, y[1:d + 1, sl])
+            if self.energy:
+                np.copyto(f("e"), y[d + 1, sl])
+                self.state.velocity_and_temperature(self.eos, y[:, sl], v=v, T=T)
+            else:
+                np.divide(j, rho, out=v)
         for i, law in enumerate(self._shapes):
             s = f(f"s{i}")
             s[...] = law.shape(rho, T)

@@ -112,7 +112,10 @@ class NavierStokesModel(FluidModel):
                 "eos": (self.eos.cv if self.energy else 0.0,
                         0.0 if self.energy else self.state.temperature, *terms),
                 "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
-                "none": (np.empty((1, 0)), np.empty((1, 0)))}     # no random fluxes
+                "none": (np.empty((1, 0)), np.empty((1, 0))),     # no random fluxes
+                # :func:`.fused.fill`'s slots: j, and v, T where the batch has them
+                "fill": (-1, first.start("j"), -1, first.start("v"), first.start("T"),
+                         self.eos.cv if self.energy else 0.0)}
 
     @staticmethod
     def batches(d, transport, energy=True):
@@ -179,8 +182,11 @@ class NavierStokesModel(FluidModel):
                 if random[1] is not None and self.energy:
                     heat = _fused.flat(np.ascontiguousarray(random[1], dtype=np.float64))
         fin, fout = self._bufs["first"]
-        for sl in self._slabs:
-            self._fill(y, sl)
+        if kernel is not None:          # j, v, T in one pass (:func:`.fused.fill`)
+            _fused.fill(self.ndim, _fused.flat(y), _fused.flat(fin), *kernel["fill"])
+        else:
+            for sl in self._slabs:
+                self._fill(y, sl)
         F.forward(fin, out=fout)
         din, dout = self._bufs["deriv"]
         if kernel is not None:
