@@ -42,6 +42,8 @@ import numpy as np
 AVAILABLE = numba is not None
 #: points per block of a kernel (its scratch: a few blocks of float64, in L1)
 BLOCK = 512
+#: chunks of blocks a thread takes, each allocating a kernel's scratch once
+CHUNKS_PER_THREAD = 4
 
 
 def threads(n):
@@ -107,6 +109,12 @@ def pressure_terms(model, fused, also=True, needs=""):
 if AVAILABLE:
     _jit = njit(parallel=True, cache=True, fastmath=False, nogil=True)
 
+    @njit(cache=True)
+    def _size(chunk):
+        """BLOCK, as a function of the chunk: numba hoists an allocation whose size does not
+        depend on the prange index out of the loop, and the threads would share it."""
+        return BLOCK + 0 * chunk
+
     @njit(cache=True, inline="always")
     def _row_block(block, row, per_row, pad):
         """Block ``block`` of a batch of rows of ``row`` points, each cut in ``per_row`` pieces
@@ -147,36 +155,39 @@ if AVAILABLE:
         ideal gas' ``T = (e − ½ j·v)/(ρ c_v)`` (:meth:`~.state.StateLayout.velocity_and_temperature`
         with :class:`~inthydro.fluid.IdealGas`, in its order of operations)."""
         n = y.shape[1]
-        for block in prange((n + BLOCK - 1) // BLOCK):
-            p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-            nb = p1 - p0
-            rho = y[0, p0:p1]
-            if i_rho >= 0:
-                fwd[i_rho, p0:p1] = rho
-            if i_e >= 0:
-                fwd[i_e, p0:p1] = y[d + 1, p0:p1]
-            jv = np.zeros(nb)
-            v = np.empty(nb)
-            for a in range(d):
-                j = y[1 + a, p0:p1]
-                if i_j >= 0:
-                    fwd[i_j + a, p0:p1] = j
-                for pt in range(nb):
-                    v[pt] = j[pt] / rho[pt]
-                if i_v >= 0:
-                    fwd[i_v + a, p0:p1] = v
+        blocks = (n + BLOCK - 1) // BLOCK
+        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
+            jv = np.empty(_size(chunk))
+            v = np.empty(_size(chunk))
+            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+                p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
+                nb = p1 - p0
+                rho = y[0, p0:p1]
+                if i_rho >= 0:
+                    fwd[i_rho, p0:p1] = rho
+                if i_e >= 0:
+                    fwd[i_e, p0:p1] = y[d + 1, p0:p1]
+                for a in range(d):
+                    j = y[1 + a, p0:p1]
+                    if i_j >= 0:
+                        fwd[i_j + a, p0:p1] = j
+                    for pt in range(nb):
+                        v[pt] = j[pt] / rho[pt]
+                    if i_v >= 0:
+                        fwd[i_v + a, p0:p1] = v[:nb]
+                    if i_T >= 0:
+                        if a == 0:
+                            for pt in range(nb):
+                                jv[pt] = j[pt] * v[pt]
+                        else:
+                            for pt in range(nb):
+                                jv[pt] += j[pt] * v[pt]
                 if i_T >= 0:
-                    if a == 0:
-                        for pt in range(nb):
-                            jv[pt] = j[pt] * v[pt]
-                    else:
-                        for pt in range(nb):
-                            jv[pt] += j[pt] * v[pt]
-            if i_T >= 0:
-                e = y[d + 1, p0:p1]
-                T = fwd[i_T, p0:p1]
-                for pt in range(nb):
-                    T[pt] = (e[pt] - 0.5 * jv[pt]) / (rho[pt] * cv)
+                    e = y[d + 1, p0:p1]
+                    T = fwd[i_T, p0:p1]
+                    for pt in range(nb):
+                        T[pt] = (e[pt] - 0.5 * jv[pt]) / (rho[pt] * cv)
 
     @_jit
     def integral_spectral(d, m, lap, hat, out, i_rho, i_v, i_j, i_e, i_T,
@@ -189,89 +200,93 @@ if AVAILABLE:
         inverse's 1/N)."""
         c_theta = eta / 3.0 + zeta
         n = hat.shape[1]
-        for block in prange((n + BLOCK - 1) // BLOCK):
-            p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-            nb = p1 - p0
-            theta = np.zeros(nb, dtype=np.complex128)
-            for a in range(d):
-                out0 = out[o_Irho + a, p0:p1]
-                m0 = m[a, p0:p1]
-                hat0 = hat[i_rho, p0:p1]
-                for pt in range(nb):
-                    out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
-                for b in range(d):
-                    out0 = out[o_Dv + a * d + b, p0:p1]
+        blocks = (n + BLOCK - 1) // BLOCK
+        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
+            theta = np.empty(_size(chunk), dtype=np.complex128)
+            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+                p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
+                nb = p1 - p0
+                theta[:] = 0.0
+                for a in range(d):
+                    out0 = out[o_Irho + a, p0:p1]
                     m0 = m[a, p0:p1]
-                    hat0 = hat[i_v + b, p0:p1]
+                    hat0 = hat[i_rho, p0:p1]
                     for pt in range(nb):
                         out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
-                    out0 = out[o_Dj + a * d + b, p0:p1]
+                    for b in range(d):
+                        out0 = out[o_Dv + a * d + b, p0:p1]
+                        m0 = m[a, p0:p1]
+                        hat0 = hat[i_v + b, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
+                        out0 = out[o_Dj + a * d + b, p0:p1]
+                        m0 = m[a, p0:p1]
+                        hat0 = hat[i_j + b, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
+                    if o_Ie >= 0:
+                        out0 = out[o_Ie + a, p0:p1]
+                        m0 = m[a, p0:p1]
+                        hat0 = hat[i_e, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
+                    if o_G >= 0:
+                        out0 = out[o_G + a, p0:p1]
+                        m0 = m[a, p0:p1]
+                        hat0 = hat[i_T, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
                     m0 = m[a, p0:p1]
-                    hat0 = hat[i_j + b, p0:p1]
+                    hat0 = hat[i_v + a, p0:p1]
                     for pt in range(nb):
-                        out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
-                if o_Ie >= 0:
-                    out0 = out[o_Ie + a, p0:p1]
-                    m0 = m[a, p0:p1]
-                    hat0 = hat[i_e, p0:p1]
-                    for pt in range(nb):
-                        out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
-                if o_G >= 0:
-                    out0 = out[o_G + a, p0:p1]
-                    m0 = m[a, p0:p1]
+                        theta[pt] += complex(0.0, m0[pt]) * hat0[pt]
+                if o_V >= 0:
+                    for b in range(d):
+                        out0 = out[o_V + b, p0:p1]
+                        m0 = m[b, p0:p1]
+                        lap0 = lap[p0:p1]
+                        hat0 = hat[i_v + b, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = (((theta[pt] * c_theta) * complex(0.0, m0[pt])
+                                         + (eta * lap0[pt]) * hat0[pt]) * scale)
+                if o_divG >= 0:
+                    out0 = out[o_divG, p0:p1]
+                    lap0 = lap[p0:p1]
                     hat0 = hat[i_T, p0:p1]
                     for pt in range(nb):
-                        out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
-                m0 = m[a, p0:p1]
-                hat0 = hat[i_v + a, p0:p1]
-                for pt in range(nb):
-                    theta[pt] += complex(0.0, m0[pt]) * hat0[pt]
-            if o_V >= 0:
-                for b in range(d):
-                    out0 = out[o_V + b, p0:p1]
-                    m0 = m[b, p0:p1]
-                    lap0 = lap[p0:p1]
-                    hat0 = hat[i_v + b, p0:p1]
-                    for pt in range(nb):
-                        out0[pt] = (((theta[pt] * c_theta) * complex(0.0, m0[pt])
-                                     + (eta * lap0[pt]) * hat0[pt]) * scale)
-            if o_divG >= 0:
-                out0 = out[o_divG, p0:p1]
-                lap0 = lap[p0:p1]
-                hat0 = hat[i_T, p0:p1]
-                for pt in range(nb):
-                    out0[pt] = (lap0[pt] * hat0[pt]) * scale
-            if o_divSig >= 0:                    # I·Σ (docs/theory.md §13)
-                for b in range(d):
-                    out0 = out[o_divSig + b, p0:p1]
+                        out0[pt] = (lap0[pt] * hat0[pt]) * scale
+                if o_divSig >= 0:                    # I·Σ (docs/theory.md §13)
+                    for b in range(d):
+                        out0 = out[o_divSig + b, p0:p1]
+                        m0 = m[0, p0:p1]
+                        hat0 = hat[i_Sig + index[0, b], p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = complex(0.0, m0[pt]) * hat0[pt]
+                        for a in range(1, d):
+                            out0 = out[o_divSig + b, p0:p1]
+                            m0 = m[a, p0:p1]
+                            hat0 = hat[i_Sig + index[a, b], p0:p1]
+                            for pt in range(nb):
+                                out0[pt] += complex(0.0, m0[pt]) * hat0[pt]
+                        out0 = out[o_divSig + b, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] *= scale
+                if o_divQ >= 0:                      # I·Q
+                    out0 = out[o_divQ, p0:p1]
                     m0 = m[0, p0:p1]
-                    hat0 = hat[i_Sig + index[0, b], p0:p1]
+                    hat0 = hat[i_Q, p0:p1]
                     for pt in range(nb):
                         out0[pt] = complex(0.0, m0[pt]) * hat0[pt]
                     for a in range(1, d):
-                        out0 = out[o_divSig + b, p0:p1]
+                        out0 = out[o_divQ, p0:p1]
                         m0 = m[a, p0:p1]
-                        hat0 = hat[i_Sig + index[a, b], p0:p1]
+                        hat0 = hat[i_Q + a, p0:p1]
                         for pt in range(nb):
                             out0[pt] += complex(0.0, m0[pt]) * hat0[pt]
-                    out0 = out[o_divSig + b, p0:p1]
+                    out0 = out[o_divQ, p0:p1]
                     for pt in range(nb):
                         out0[pt] *= scale
-            if o_divQ >= 0:                      # I·Q
-                out0 = out[o_divQ, p0:p1]
-                m0 = m[0, p0:p1]
-                hat0 = hat[i_Q, p0:p1]
-                for pt in range(nb):
-                    out0[pt] = complex(0.0, m0[pt]) * hat0[pt]
-                for a in range(1, d):
-                    out0 = out[o_divQ, p0:p1]
-                    m0 = m[a, p0:p1]
-                    hat0 = hat[i_Q + a, p0:p1]
-                    for pt in range(nb):
-                        out0[pt] += complex(0.0, m0[pt]) * hat0[pt]
-                out0 = out[o_divQ, p0:p1]
-                for pt in range(nb):
-                    out0[pt] *= scale
     @_jit
     def integral_assemble(d, fwd, inv, out, row, pad, i_rho, i_v, i_j, i_e, i_T,
                           o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG,
@@ -285,179 +300,188 @@ if AVAILABLE:
         n = fwd.shape[1]
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
         per_row = (row + BLOCK - 1) // BLOCK
-        for block in prange((n // row) * per_row):
-            p0, p1, s = _row_block(block, row, per_row, pad)   # inv[., p + s]: point p
-            nb = p1 - p0
-            theta = np.zeros(nb)
-            divj = np.zeros(nb)
-            work = np.zeros(nb)
-            for a in range(d):
-                inv0 = inv[o_Dv + a * d + a, p0 + s:p1 + s]
-                for pt in range(nb):
-                    theta[pt] += inv0[pt]
-                inv0 = inv[o_Dj + a * d + a, p0 + s:p1 + s]
-                for pt in range(nb):
-                    divj[pt] += inv0[pt]
-            # Eq. 10 and the convective pairs of Eqs. 11, 12
-            out0 = out[0, p0:p1]
-            fwd0 = fwd[i_rho, p0:p1]
-            for pt in range(nb):
-                out0[pt] = fwd0[pt] * theta[pt]
-            for a in range(d):
+        blocks = (n // row) * per_row
+        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
+            theta = np.empty(_size(chunk))
+            divj = np.empty(_size(chunk))
+            work = np.empty(_size(chunk))
+            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+                p0, p1, s = _row_block(block, row, per_row, pad)   # inv[., p + s]: point p
+                nb = p1 - p0
+                theta[:] = 0.0
+                divj[:] = 0.0
+                work[:] = 0.0
+                for a in range(d):
+                    inv0 = inv[o_Dv + a * d + a, p0 + s:p1 + s]
+                    for pt in range(nb):
+                        theta[pt] += inv0[pt]
+                    inv0 = inv[o_Dj + a * d + a, p0 + s:p1 + s]
+                    for pt in range(nb):
+                        divj[pt] += inv0[pt]
+                # Eq. 10 and the convective pairs of Eqs. 11, 12
                 out0 = out[0, p0:p1]
-                fwd0 = fwd[i_v + a, p0:p1]
-                inv0 = inv[o_Irho + a, p0 + s:p1 + s]
+                fwd0 = fwd[i_rho, p0:p1]
                 for pt in range(nb):
-                    out0[pt] += fwd0[pt] * inv0[pt]
-            out0 = out[0, p0:p1]
-            for pt in range(nb):
-                out0[pt] = -out0[pt]
-            for b in range(d):
-                out0 = out[1 + b, p0:p1]
-                fwd0 = fwd[i_j + b, p0:p1]
-                for pt in range(nb):
-                    out0[pt] = fwd0[pt] * -theta[pt]
+                    out0[pt] = fwd0[pt] * theta[pt]
                 for a in range(d):
+                    out0 = out[0, p0:p1]
+                    fwd0 = fwd[i_v + a, p0:p1]
+                    inv0 = inv[o_Irho + a, p0 + s:p1 + s]
+                    for pt in range(nb):
+                        out0[pt] += fwd0[pt] * inv0[pt]
+                out0 = out[0, p0:p1]
+                for pt in range(nb):
+                    out0[pt] = -out0[pt]
+                for b in range(d):
                     out0 = out[1 + b, p0:p1]
-                    fwd0 = fwd[i_v + a, p0:p1]
-                    inv0 = inv[o_Dj + a * d + b, p0 + s:p1 + s]
+                    fwd0 = fwd[i_j + b, p0:p1]
                     for pt in range(nb):
-                        out0[pt] -= fwd0[pt] * inv0[pt]
-            if energy:
-                out0 = out[d + 1, p0:p1]
-                fwd0 = fwd[i_e, p0:p1]
-                for pt in range(nb):
-                    out0[pt] = fwd0[pt] * -theta[pt]
-                for a in range(d):
-                    out0 = out[d + 1, p0:p1]
-                    fwd0 = fwd[i_v + a, p0:p1]
-                    inv0 = inv[o_Ie + a, p0 + s:p1 + s]
-                    for pt in range(nb):
-                        out0[pt] -= fwd0[pt] * inv0[pt]
-            # pressure pairs (Eq. 13), g = c ρ + offset: I[g] = c I[ρ], I·(g v) = c I·j + offset θ
-            for t in range(c.shape[0]):
-                if not h_is_T[t]:
-                    for b in range(d):
+                        out0[pt] = fwd0[pt] * -theta[pt]
+                    for a in range(d):
                         out0 = out[1 + b, p0:p1]
-                        inv0 = inv[o_Irho + b, p0 + s:p1 + s]
+                        fwd0 = fwd[i_v + a, p0:p1]
+                        inv0 = inv[o_Dj + a * d + b, p0 + s:p1 + s]
                         for pt in range(nb):
-                            out0[pt] -= c[t] * inv0[pt]
+                            out0[pt] -= fwd0[pt] * inv0[pt]
+                if energy:
+                    out0 = out[d + 1, p0:p1]
+                    fwd0 = fwd[i_e, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = fwd0[pt] * -theta[pt]
+                    for a in range(d):
+                        out0 = out[d + 1, p0:p1]
+                        fwd0 = fwd[i_v + a, p0:p1]
+                        inv0 = inv[o_Ie + a, p0 + s:p1 + s]
+                        for pt in range(nb):
+                            out0[pt] -= fwd0[pt] * inv0[pt]
+                # pressure pairs (Eq. 13), g = c ρ + offset: I[g] = c I[ρ], I·(g v) = c I·j + offset θ
+                for t in range(c.shape[0]):
+                    if not h_is_T[t]:
+                        for b in range(d):
+                            out0 = out[1 + b, p0:p1]
+                            inv0 = inv[o_Irho + b, p0 + s:p1 + s]
+                            for pt in range(nb):
+                                out0[pt] -= c[t] * inv0[pt]
+                        if energy:
+                            out0 = out[d + 1, p0:p1]
+                            for pt in range(nb):
+                                out0[pt] -= c[t] * divj[pt] + offset[t] * theta[pt]
+                        continue
+                    for b in range(d):
+                        fwd0 = fwd[i_rho, p0:p1]
+                        out0 = out[1 + b, p0:p1]
+                        inv0 = inv[o_G + b, p0 + s:p1 + s]
+                        fwd1 = fwd[i_T, p0:p1]
+                        inv1 = inv[o_Irho + b, p0 + s:p1 + s]
+                        for pt in range(nb):
+                            g = c[t] * fwd0[pt] + offset[t]
+                            out0[pt] -= g * inv0[pt] + fwd1[pt] * (c[t] * inv1[pt])
+                    if energy:
+                        work[:] = 0.0
+                        for b in range(d):
+                            fwd0 = fwd[i_v + b, p0:p1]
+                            inv0 = inv[o_G + b, p0 + s:p1 + s]
+                            for pt in range(nb):
+                                work[pt] += fwd0[pt] * inv0[pt]
+                        fwd0 = fwd[i_rho, p0:p1]
+                        out0 = out[d + 1, p0:p1]
+                        fwd1 = fwd[i_T, p0:p1]
+                        for pt in range(nb):
+                            g = c[t] * fwd0[pt] + offset[t]
+                            divgv = c[t] * divj[pt] + offset[t] * theta[pt]
+                            out0[pt] -= g * work[pt] + fwd1[pt] * divgv
+                # viscous pairs (Eq. 16) with constant η, ζ: the force, and its work
+                # v·force + η σ:I[v] + ζ θ²
+                if o_V >= 0:
+                    _force_and_work(out, inv, fwd, o_V, i_v, d, p0, p1, s, work, energy)
                     if energy:
                         out0 = out[d + 1, p0:p1]
                         for pt in range(nb):
-                            out0[pt] -= c[t] * divj[pt] + offset[t] * theta[pt]
-                    continue
-                for b in range(d):
-                    fwd0 = fwd[i_rho, p0:p1]
-                    out0 = out[1 + b, p0:p1]
-                    inv0 = inv[o_G + b, p0 + s:p1 + s]
-                    fwd1 = fwd[i_T, p0:p1]
-                    inv1 = inv[o_Irho + b, p0 + s:p1 + s]
-                    for pt in range(nb):
-                        g = c[t] * fwd0[pt] + offset[t]
-                        out0[pt] -= g * inv0[pt] + fwd1[pt] * (c[t] * inv1[pt])
-                if energy:
-                    work[:] = 0.0
-                    for b in range(d):
-                        fwd0 = fwd[i_v + b, p0:p1]
-                        inv0 = inv[o_G + b, p0 + s:p1 + s]
-                        for pt in range(nb):
-                            work[pt] += fwd0[pt] * inv0[pt]
-                    fwd0 = fwd[i_rho, p0:p1]
+                            out0[pt] += work[pt]
+                        if eta != 0.0:
+                            work[:] = 0.0
+                            for a in range(d):
+                                for b in range(d):
+                                    inv0 = inv[o_Dv + a * d + b, p0 + s:p1 + s]
+                                    inv1 = inv[o_Dv + b * d + a, p0 + s:p1 + s]
+                                    for pt in range(nb):
+                                        sigma = inv0[pt] + inv1[pt]
+                                        if a == b:
+                                            sigma -= (2.0 / 3.0) * theta[pt]
+                                        work[pt] += sigma * inv0[pt]
+                            out0 = out[d + 1, p0:p1]
+                            for pt in range(nb):
+                                out0[pt] += eta * work[pt]
+                        if zeta != 0.0:
+                            out0 = out[d + 1, p0:p1]
+                            for pt in range(nb):
+                                out0[pt] += zeta * theta[pt] * theta[pt]
+                # heat pair (Eq. 18) with constant κ: κ I·I[T]
+                if o_divG >= 0:
                     out0 = out[d + 1, p0:p1]
-                    fwd1 = fwd[i_T, p0:p1]
+                    inv0 = inv[o_divG, p0 + s:p1 + s]
                     for pt in range(nb):
-                        g = c[t] * fwd0[pt] + offset[t]
-                        divgv = c[t] * divj[pt] + offset[t] * theta[pt]
-                        out0[pt] -= g * work[pt] + fwd1[pt] * divgv
-            # viscous pairs (Eq. 16) with constant η, ζ: the force, and its work
-            # v·force + η σ:I[v] + ζ θ²
-            if o_V >= 0:
-                _force_and_work(out, inv, fwd, o_V, i_v, d, p0, p1, s, work, energy)
-                if energy:
-                    out0 = out[d + 1, p0:p1]
-                    for pt in range(nb):
-                        out0[pt] += work[pt]
-                    if eta != 0.0:
-                        work[:] = 0.0
+                        out0[pt] += kappa * inv0[pt]
+                # random fluxes (docs/theory.md §13): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
+                if o_divSig >= 0:
+                    _force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work, energy)
+                    if energy:
+                        divj[:] = 0.0                # free by now: Σ:I[v]
                         for a in range(d):
                             for b in range(d):
+                                fwd0 = fwd[i_Sig + index[a, b], p0:p1]
                                 inv0 = inv[o_Dv + a * d + b, p0 + s:p1 + s]
-                                inv1 = inv[o_Dv + b * d + a, p0 + s:p1 + s]
                                 for pt in range(nb):
-                                    sigma = inv0[pt] + inv1[pt]
-                                    if a == b:
-                                        sigma -= (2.0 / 3.0) * theta[pt]
-                                    work[pt] += sigma * inv0[pt]
+                                    divj[pt] += fwd0[pt] * inv0[pt]
                         out0 = out[d + 1, p0:p1]
                         for pt in range(nb):
-                            out0[pt] += eta * work[pt]
-                    if zeta != 0.0:
-                        out0 = out[d + 1, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] += zeta * theta[pt] * theta[pt]
-            # heat pair (Eq. 18) with constant κ: κ I·I[T]
-            if o_divG >= 0:
-                out0 = out[d + 1, p0:p1]
-                inv0 = inv[o_divG, p0 + s:p1 + s]
-                for pt in range(nb):
-                    out0[pt] += kappa * inv0[pt]
-            # random fluxes (docs/theory.md §13): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
-            if o_divSig >= 0:
-                _force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work, energy)
-                if energy:
-                    divj[:] = 0.0                # free by now: Σ:I[v]
-                    for a in range(d):
-                        for b in range(d):
-                            fwd0 = fwd[i_Sig + index[a, b], p0:p1]
-                            inv0 = inv[o_Dv + a * d + b, p0 + s:p1 + s]
-                            for pt in range(nb):
-                                divj[pt] += fwd0[pt] * inv0[pt]
+                            out0[pt] += work[pt] + divj[pt]
+                if o_divQ >= 0:
                     out0 = out[d + 1, p0:p1]
+                    inv0 = inv[o_divQ, p0 + s:p1 + s]
                     for pt in range(nb):
-                        out0[pt] += work[pt] + divj[pt]
-            if o_divQ >= 0:
-                out0 = out[d + 1, p0:p1]
-                inv0 = inv[o_divQ, p0 + s:p1 + s]
-                for pt in range(nb):
-                    out0[pt] += inv0[pt]
+                        out0[pt] += inv0[pt]
     @_jit
     def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_Dv, o_DT, scale):
         """:meth:`NavierStokesModel._differentiate`: ``-i k·ĵ`` (Eq. 7), ``i k_a v̂_b``,
         ``i k T̂`` (an offset < 0: not formed), the last two times ``scale`` (the inverse's
         1/N)."""
         n = first.shape[1]
-        for block in prange((n + BLOCK - 1) // BLOCK):
-            p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-            nb = p1 - p0
-            mass0 = mass[p0:p1]
-            k0 = k[0, p0:p1]
-            first0 = first[i_j, p0:p1]
-            for pt in range(nb):
-                mass0[pt] = complex(0.0, k0[pt]) * first0[pt]
-            for a in range(1, d):
+        blocks = (n + BLOCK - 1) // BLOCK
+        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
+            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+                p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
+                nb = p1 - p0
                 mass0 = mass[p0:p1]
-                k0 = k[a, p0:p1]
-                first0 = first[i_j + a, p0:p1]
+                k0 = k[0, p0:p1]
+                first0 = first[i_j, p0:p1]
                 for pt in range(nb):
-                    mass0[pt] += complex(0.0, k0[pt]) * first0[pt]
-            mass0 = mass[p0:p1]
-            for pt in range(nb):
-                mass0[pt] = -mass0[pt]
-            for a in range(d):
-                if o_Dv >= 0:
-                    for b in range(d):
-                        deriv0 = deriv[o_Dv + a * d + b, p0:p1]
+                    mass0[pt] = complex(0.0, k0[pt]) * first0[pt]
+                for a in range(1, d):
+                    mass0 = mass[p0:p1]
+                    k0 = k[a, p0:p1]
+                    first0 = first[i_j + a, p0:p1]
+                    for pt in range(nb):
+                        mass0[pt] += complex(0.0, k0[pt]) * first0[pt]
+                mass0 = mass[p0:p1]
+                for pt in range(nb):
+                    mass0[pt] = -mass0[pt]
+                for a in range(d):
+                    if o_Dv >= 0:
+                        for b in range(d):
+                            deriv0 = deriv[o_Dv + a * d + b, p0:p1]
+                            k0 = k[a, p0:p1]
+                            first0 = first[i_v + b, p0:p1]
+                            for pt in range(nb):
+                                deriv0[pt] = (complex(0.0, k0[pt]) * first0[pt]) * scale
+                    if o_DT >= 0:
+                        deriv0 = deriv[o_DT + a, p0:p1]
                         k0 = k[a, p0:p1]
-                        first0 = first[i_v + b, p0:p1]
+                        first0 = first[i_T, p0:p1]
                         for pt in range(nb):
                             deriv0[pt] = (complex(0.0, k0[pt]) * first0[pt]) * scale
-                if o_DT >= 0:
-                    deriv0 = deriv[o_DT + a, p0:p1]
-                    k0 = k[a, p0:p1]
-                    first0 = first[i_T, p0:p1]
-                    for pt in range(nb):
-                        deriv0[pt] = (complex(0.0, k0[pt]) * first0[pt]) * scale
     @_jit
     def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
                 eta, zeta, kappa, stress, heat):
@@ -474,145 +498,154 @@ if AVAILABLE:
         n = y.shape[1]
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
         per_row = (row + BLOCK - 1) // BLOCK
-        for block in prange((n // row) * per_row):
-            p0, p1, s = _row_block(block, row, per_row, pad)   # deriv[., p + s]: point p
-            nb = p1 - p0
-            v = np.empty((d, nb))
-            T = np.empty(nb)
-            P = np.zeros(nb)
-            theta = np.zeros(nb)
-            Pi = np.empty((d, d, nb))
-            DT = np.empty((d, nb))
-            jv = np.zeros(nb)
-            for a in range(d):
-                v0 = v[a]
-                y0 = y[1 + a, p0:p1]
+        blocks = (n // row) * per_row
+        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
+            v = np.empty((d, _size(chunk)))
+            T = np.empty(_size(chunk))
+            P = np.empty(_size(chunk))
+            theta = np.empty(_size(chunk))
+            Pi = np.empty((d, d, _size(chunk)))
+            DT = np.empty((d, _size(chunk)))
+            jv = np.empty(_size(chunk))
+            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+                p0, p1, s = _row_block(block, row, per_row, pad)   # deriv[., p + s]: point p
+                nb = p1 - p0
+                P[:] = 0.0
+                theta[:] = 0.0
+                jv[:] = 0.0
+                for a in range(d):
+                    v0 = v[a]
+                    y0 = y[1 + a, p0:p1]
+                    y1 = y[0, p0:p1]
+                    for pt in range(nb):
+                        v0[pt] = y0[pt] / y1[pt]
+                for a in range(d):
+                    y0 = y[1 + a, p0:p1]
+                    v0 = v[a]
+                    for pt in range(nb):
+                        jv[pt] += y0[pt] * v0[pt]
+                y0 = y[d + 1, p0:p1]
                 y1 = y[0, p0:p1]
                 for pt in range(nb):
-                    v0[pt] = y0[pt] / y1[pt]
-            for a in range(d):
-                y0 = y[1 + a, p0:p1]
-                v0 = v[a]
-                for pt in range(nb):
-                    jv[pt] += y0[pt] * v0[pt]
-            y0 = y[d + 1, p0:p1]
-            y1 = y[0, p0:p1]
-            for pt in range(nb):
-                T[pt] = (y0[pt] - 0.5 * jv[pt]) / (y1[pt] * cv) if cv > 0.0 else T0
-            for t in range(c.shape[0]):
-                y0 = y[0, p0:p1]
-                for pt in range(nb):
-                    g = c[t] * y0[pt] + offset[t]
-                    P[pt] += g * T[pt] if h_is_T[t] else g
-            if viscous:
-                for a in range(d):
-                    deriv0 = deriv[o_Dv + a * d + a, p0 + s:p1 + s]
+                    T[pt] = (y0[pt] - 0.5 * jv[pt]) / (y1[pt] * cv) if cv > 0.0 else T0
+                for t in range(c.shape[0]):
+                    y0 = y[0, p0:p1]
                     for pt in range(nb):
-                        theta[pt] += deriv0[pt]
-                for a in range(d):
-                    for b in range(d):
-                        Pi0 = Pi[a, b]
-                        deriv0 = deriv[o_Dv + a * d + b, p0 + s:p1 + s]
-                        deriv1 = deriv[o_Dv + b * d + a, p0 + s:p1 + s]
+                        g = c[t] * y0[pt] + offset[t]
+                        P[pt] += g * T[pt] if h_is_T[t] else g
+                if viscous:
+                    for a in range(d):
+                        deriv0 = deriv[o_Dv + a * d + a, p0 + s:p1 + s]
                         for pt in range(nb):
-                            Pi0[pt] = eta * (deriv0[pt] + deriv1[pt])
-                    Pi0 = Pi[a, a]
-                    for pt in range(nb):
-                        Pi0[pt] += (zeta - (2.0 / 3.0) * eta) * theta[pt]
-            if o_DT >= 0:
+                            theta[pt] += deriv0[pt]
+                    for a in range(d):
+                        for b in range(d):
+                            Pi0 = Pi[a, b]
+                            deriv0 = deriv[o_Dv + a * d + b, p0 + s:p1 + s]
+                            deriv1 = deriv[o_Dv + b * d + a, p0 + s:p1 + s]
+                            for pt in range(nb):
+                                Pi0[pt] = eta * (deriv0[pt] + deriv1[pt])
+                        Pi0 = Pi[a, a]
+                        for pt in range(nb):
+                            Pi0[pt] += (zeta - (2.0 / 3.0) * eta) * theta[pt]
+                if o_DT >= 0:
+                    for a in range(d):
+                        DT0 = DT[a]
+                        deriv0 = deriv[o_DT + a, p0 + s:p1 + s]
+                        for pt in range(nb):
+                            DT0[pt] = deriv0[pt]
+                # the fluxes may overwrite deriv's batch from here on
+                q = 0
                 for a in range(d):
-                    DT0 = DT[a]
-                    deriv0 = deriv[o_DT + a, p0 + s:p1 + s]
-                    for pt in range(nb):
-                        DT0[pt] = deriv0[pt]
-            # the fluxes may overwrite deriv's batch from here on
-            q = 0
-            for a in range(d):
-                for b in range(a, d):
-                    y0 = y[1 + a, p0:p1]
-                    v0 = v[b]
-                    Pi0 = Pi[a, b]
-                    stress0 = stress[a * d + b, p0:p1]
-                    fluxes0 = fluxes[q, p0:p1]
-                    for pt in range(nb):
-                        f = y0[pt] * v0[pt]
-                        if a == b:
-                            f += P[pt]
-                        if viscous:
-                            f -= Pi0[pt]
-                        if random:
-                            f -= stress0[pt]
-                        fluxes0[pt] = f
-                    q += 1
-            if energy:
-                for a in range(d):
-                    y0 = y[d + 1, p0:p1]
-                    v0 = v[a]
-                    Pi0 = Pi[a, 0]
-                    v1 = v[0]
-                    DT0 = DT[a]
-                    stress0 = stress[a * d, p0:p1]
-                    heat0 = heat[a, p0:p1]
-                    fluxes0 = fluxes[o_E + a, p0:p1]
-                    for pt in range(nb):
-                        fe = (y0[pt] + P[pt]) * v0[pt]
-                        if viscous:
-                            piv = Pi0[pt] * v1[pt]
-                            for b in range(1, d):
-                                piv += Pi[a, b, pt] * v[b, pt]
-                            fe -= piv
-                        if o_DT >= 0:
-                            fe -= kappa * DT0[pt]
-                        if random:
-                            sv = stress0[pt] * v1[pt]
-                            for b in range(1, d):
-                                sv += stress[a * d + b, p0 + pt] * v[b, pt]
-                            fe -= sv
-                        if random_heat:
-                            fe -= heat0[pt]
-                        fluxes0[pt] = fe
+                    for b in range(a, d):
+                        y0 = y[1 + a, p0:p1]
+                        v0 = v[b]
+                        Pi0 = Pi[a, b]
+                        stress0 = stress[a * d + b, p0:p1]
+                        fluxes0 = fluxes[q, p0:p1]
+                        for pt in range(nb):
+                            f = y0[pt] * v0[pt]
+                            if a == b:
+                                f += P[pt]
+                            if viscous:
+                                f -= Pi0[pt]
+                            if random:
+                                f -= stress0[pt]
+                            fluxes0[pt] = f
+                        q += 1
+                if energy:
+                    for a in range(d):
+                        y0 = y[d + 1, p0:p1]
+                        v0 = v[a]
+                        Pi0 = Pi[a, 0]
+                        v1 = v[0]
+                        DT0 = DT[a]
+                        stress0 = stress[a * d, p0:p1]
+                        heat0 = heat[a, p0:p1]
+                        fluxes0 = fluxes[o_E + a, p0:p1]
+                        for pt in range(nb):
+                            fe = (y0[pt] + P[pt]) * v0[pt]
+                            if viscous:
+                                piv = Pi0[pt] * v1[pt]
+                                for b in range(1, d):
+                                    piv += Pi[a, b, pt] * v[b, pt]
+                                fe -= piv
+                            if o_DT >= 0:
+                                fe -= kappa * DT0[pt]
+                            if random:
+                                sv = stress0[pt] * v1[pt]
+                                for b in range(1, d):
+                                    sv += stress[a * d + b, p0 + pt] * v[b, pt]
+                                fe -= sv
+                            if random_heat:
+                                fe -= heat0[pt]
+                            fluxes0[pt] = fe
     @_jit
     def ns_divergence(d, k, xhat, index, mass, tend, o_E, scale):
         """:meth:`NavierStokesModel._divergence`: ``-i k_a F̂_ab`` and ``-i k·F̂_e``, with the
         mass tendency, each times ``scale`` (the inverse's 1/N)."""
         n = xhat.shape[1]
-        for block in prange((n + BLOCK - 1) // BLOCK):
-            p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-            nb = p1 - p0
-            tend0 = tend[0, p0:p1]
-            mass0 = mass[p0:p1]
-            for pt in range(nb):
-                tend0[pt] = mass0[pt] * scale
-            for b in range(d):
-                tend0 = tend[1 + b, p0:p1]
-                k0 = k[0, p0:p1]
-                xhat0 = xhat[index[0, b], p0:p1]
+        blocks = (n + BLOCK - 1) // BLOCK
+        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
+            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+                p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
+                nb = p1 - p0
+                tend0 = tend[0, p0:p1]
+                mass0 = mass[p0:p1]
                 for pt in range(nb):
-                    tend0[pt] = complex(0.0, k0[pt]) * xhat0[pt]
-                for a in range(1, d):
+                    tend0[pt] = mass0[pt] * scale
+                for b in range(d):
                     tend0 = tend[1 + b, p0:p1]
-                    k0 = k[a, p0:p1]
-                    xhat0 = xhat[index[a, b], p0:p1]
+                    k0 = k[0, p0:p1]
+                    xhat0 = xhat[index[0, b], p0:p1]
                     for pt in range(nb):
-                        tend0[pt] += complex(0.0, k0[pt]) * xhat0[pt]
-                tend0 = tend[1 + b, p0:p1]
-                for pt in range(nb):
-                    tend0[pt] = -tend0[pt] * scale
-            if o_E >= 0:
-                tend0 = tend[d + 1, p0:p1]
-                k0 = k[0, p0:p1]
-                xhat0 = xhat[o_E, p0:p1]
-                for pt in range(nb):
-                    tend0[pt] = complex(0.0, k0[pt]) * xhat0[pt]
-                for a in range(1, d):
+                        tend0[pt] = complex(0.0, k0[pt]) * xhat0[pt]
+                    for a in range(1, d):
+                        tend0 = tend[1 + b, p0:p1]
+                        k0 = k[a, p0:p1]
+                        xhat0 = xhat[index[a, b], p0:p1]
+                        for pt in range(nb):
+                            tend0[pt] += complex(0.0, k0[pt]) * xhat0[pt]
+                    tend0 = tend[1 + b, p0:p1]
+                    for pt in range(nb):
+                        tend0[pt] = -tend0[pt] * scale
+                if o_E >= 0:
                     tend0 = tend[d + 1, p0:p1]
-                    k0 = k[a, p0:p1]
-                    xhat0 = xhat[o_E + a, p0:p1]
+                    k0 = k[0, p0:p1]
+                    xhat0 = xhat[o_E, p0:p1]
                     for pt in range(nb):
-                        tend0[pt] += complex(0.0, k0[pt]) * xhat0[pt]
-                tend0 = tend[d + 1, p0:p1]
-                for pt in range(nb):
-                    tend0[pt] = -tend0[pt] * scale
+                        tend0[pt] = complex(0.0, k0[pt]) * xhat0[pt]
+                    for a in range(1, d):
+                        tend0 = tend[d + 1, p0:p1]
+                        k0 = k[a, p0:p1]
+                        xhat0 = xhat[o_E + a, p0:p1]
+                        for pt in range(nb):
+                            tend0[pt] += complex(0.0, k0[pt]) * xhat0[pt]
+                    tend0 = tend[d + 1, p0:p1]
+                    for pt in range(nb):
+                        tend0[pt] = -tend0[pt] * scale
     @_jit
     def _planes(a, sx, sy, sz, ex, ey, ez, Ax, Ay, Az):
         """The alternating means of ``a`` (components, nx, ny, nz) along each even axis (``e* =
