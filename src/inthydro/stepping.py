@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from .models.fused import axpy
+
 
 def classic_rk4(rhs, dt):
     """The classical fourth-order Runge–Kutta method (Kutta 1901; Hairer, Nørsett & Wanner,
@@ -19,7 +21,8 @@ def classic_rk4(rhs, dt):
     For an ndarray ``y`` the step keeps three state-sized buffers (the stage, the sum
     ``k1 + 2 k2 + 2 k3 + k4`` and the stage's ``k``) from one call to the next, and an ``rhs``
     that takes ``out=`` writes each ``k`` into its buffer: no allocation per step but the new
-    state it returns (or none: ``step(y, out=buffer)``, ``buffer`` not ``y``).  Any other ``y``
+    state it returns (or none: ``step(y, out=buffer)``, ``buffer`` not ``y``); each ``y + c k``
+    is one pass (:func:`~inthydro.models.fused.axpy`).  Any other ``y``
     (an object with ``+`` and scalar ``*``) steps as the formula reads."""
     half = 0.5 * dt
     writes = _takes_out(rhs)
@@ -44,20 +47,15 @@ def classic_rk4(rhs, dt):
             buffers[key] = tuple(np.empty(y.shape, y.dtype) for _ in range(3))
         x, total, k = buffers[key]
         evaluate(y, total)                                      # k1
-        np.multiply(total, half, out=x)
-        x += y
+        axpy(x, y, half, total)
         for c in (half, dt):                                    # k2 and k3
             evaluate(x, k)
-            np.multiply(k, c, out=x)
-            x += y
-            k *= 2.0
-            total += k
+            axpy(x, y, c, k)
+            axpy(total, total, 2.0, k)
         total += evaluate(x, k)                                 # k4
         if out is None:
             out = np.empty(y.shape, y.dtype)
-        np.multiply(total, dt / 6.0, out=out)
-        out += y
-        return out
+        return axpy(out, y, dt / 6.0, total)
 
     return step
 

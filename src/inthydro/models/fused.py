@@ -76,6 +76,22 @@ def padded(real, spectrum):
     return flat(buf), buf.shape[-1] - n
 
 
+def axpy(out, y, c, x):
+    """``out = y + c x`` in one pass (numba) for C-contiguous float64 arrays of one shape, else
+    numpy's two; ``out`` may be ``y`` or ``x``.  Returns ``out``."""
+    arrays = (out, y, x)
+    if (AVAILABLE and all(a.dtype == np.float64 and a.flags.c_contiguous for a in arrays)
+            and out.shape == y.shape == x.shape):
+        _axpy(out.reshape(-1), y.reshape(-1), float(c), x.reshape(-1))
+        return out
+    if out is y:
+        out += c * x
+    else:
+        np.multiply(x, c, out=out)
+        out += y
+    return out
+
+
 def terms_of(eos):
     """``(c, offset, h_is_T)`` arrays of the pressure terms ``g = c ρ + offset``, ``h ∈ {T, 1}``,
     or None when a term is of another form (the numpy path then runs)."""
@@ -147,6 +163,16 @@ if AVAILABLE:
     # Within a block each loop runs over 1D slices of its fields (``x = a[c, p0:p1]``,
     # ``x[pt]`` for pt = 0 … nb − 1): an index known to be ≥ 0 needs no wraparound check,
     # and LLVM vectorizes the loop, which it did not for ``a[c, p]`` with p from p0.
+
+    @_jit
+    def _axpy(out, y, c, x):
+        """:func:`axpy` of flat arrays."""
+        n = out.shape[0]
+        for block in prange((n + BLOCK - 1) // BLOCK):
+            p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
+            o, y0, x0 = out[p0:p1], y[p0:p1], x[p0:p1]
+            for pt in range(p1 - p0):
+                o[pt] = y0[pt] + c * x0[pt]
 
     @_jit
     def fill(d, y, fwd, i_rho, i_j, i_e, i_v, i_T, cv):
