@@ -125,6 +125,23 @@ def pressure_terms(model, fused, also=True, needs=""):
 if AVAILABLE:
     _jit = njit(parallel=True, cache=True, fastmath=False, nogil=True)
 
+    @njit(cache=True, inline="always")
+    def _times_im(out, m, x, scale):
+        """``out = (i m) x scale`` on 1D slices of one length."""
+        for pt in range(out.shape[0]):
+            out[pt] = (complex(0.0, m[pt]) * x[pt]) * scale
+
+    @njit(cache=True)
+    def _chunks(blocks):
+        """How many chunks ``blocks`` blocks are cut in: a few a thread, each allocating its
+        scratch once (:func:`_size`)."""
+        return min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+
+    @njit(cache=True, inline="always")
+    def _chunk(chunk, blocks, chunks):
+        """The blocks of chunk ``chunk``: ``range(*_chunk(…))``."""
+        return chunk * blocks // chunks, (chunk + 1) * blocks // chunks
+
     @njit(cache=True)
     def _size(chunk):
         """BLOCK, as a function of the chunk: numba hoists an allocation whose size does not
@@ -182,11 +199,11 @@ if AVAILABLE:
         with :class:`~inthydro.fluid.IdealGas`, in its order of operations)."""
         n = y.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
-        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        chunks = _chunks(blocks)
         for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
             jv = np.empty(_size(chunk))
             v = np.empty(_size(chunk))
-            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+            for block in range(*_chunk(chunk, blocks, chunks)):
                 p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
                 nb = p1 - p0
                 rho = y[0, p0:p1]
@@ -227,42 +244,24 @@ if AVAILABLE:
         c_theta = eta / 3.0 + zeta
         n = hat.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
-        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        chunks = _chunks(blocks)
         for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
             theta = np.empty(_size(chunk), dtype=np.complex128)
-            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+            for block in range(*_chunk(chunk, blocks, chunks)):
                 p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
                 nb = p1 - p0
                 theta[:] = 0.0
                 for a in range(d):
-                    out0 = out[o_Irho + a, p0:p1]
-                    m0 = m[a, p0:p1]
-                    hat0 = hat[i_rho, p0:p1]
-                    for pt in range(nb):
-                        out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
+                    _times_im(out[o_Irho + a, p0:p1], m[a, p0:p1], hat[i_rho, p0:p1], scale)
                     for b in range(d):
-                        out0 = out[o_Dv + a * d + b, p0:p1]
-                        m0 = m[a, p0:p1]
-                        hat0 = hat[i_v + b, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
-                        out0 = out[o_Dj + a * d + b, p0:p1]
-                        m0 = m[a, p0:p1]
-                        hat0 = hat[i_j + b, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
+                        _times_im(out[o_Dv + a * d + b, p0:p1], m[a, p0:p1],
+                                  hat[i_v + b, p0:p1], scale)
+                        _times_im(out[o_Dj + a * d + b, p0:p1], m[a, p0:p1],
+                                  hat[i_j + b, p0:p1], scale)
                     if o_Ie >= 0:
-                        out0 = out[o_Ie + a, p0:p1]
-                        m0 = m[a, p0:p1]
-                        hat0 = hat[i_e, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
+                        _times_im(out[o_Ie + a, p0:p1], m[a, p0:p1], hat[i_e, p0:p1], scale)
                     if o_G >= 0:
-                        out0 = out[o_G + a, p0:p1]
-                        m0 = m[a, p0:p1]
-                        hat0 = hat[i_T, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] = (complex(0.0, m0[pt]) * hat0[pt]) * scale
+                        _times_im(out[o_G + a, p0:p1], m[a, p0:p1], hat[i_T, p0:p1], scale)
                     m0 = m[a, p0:p1]
                     hat0 = hat[i_v + a, p0:p1]
                     for pt in range(nb):
@@ -327,12 +326,12 @@ if AVAILABLE:
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
         per_row = (row + BLOCK - 1) // BLOCK
         blocks = (n // row) * per_row
-        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        chunks = _chunks(blocks)
         for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
             theta = np.empty(_size(chunk))
             divj = np.empty(_size(chunk))
             work = np.empty(_size(chunk))
-            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+            for block in range(*_chunk(chunk, blocks, chunks)):
                 p0, p1, s = _row_block(block, row, per_row, pad)   # inv[., p + s]: point p
                 nb = p1 - p0
                 theta[:] = 0.0
@@ -381,7 +380,8 @@ if AVAILABLE:
                         inv0 = inv[o_Ie + a, p0 + s:p1 + s]
                         for pt in range(nb):
                             out0[pt] -= fwd0[pt] * inv0[pt]
-                # pressure pairs (Eq. 13), g = c ρ + offset: I[g] = c I[ρ], I·(g v) = c I·j + offset θ
+                # pressure pairs (Eq. 13), g = c ρ + offset: I[g] = c I[ρ],
+                # I·(g v) = c I·j + offset θ
                 for t in range(c.shape[0]):
                     if not h_is_T[t]:
                         for b in range(d):
@@ -475,9 +475,9 @@ if AVAILABLE:
         1/N)."""
         n = first.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
-        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        chunks = _chunks(blocks)
         for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
-            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+            for block in range(*_chunk(chunk, blocks, chunks)):
                 p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
                 nb = p1 - p0
                 mass0 = mass[p0:p1]
@@ -497,17 +497,10 @@ if AVAILABLE:
                 for a in range(d):
                     if o_Dv >= 0:
                         for b in range(d):
-                            deriv0 = deriv[o_Dv + a * d + b, p0:p1]
-                            k0 = k[a, p0:p1]
-                            first0 = first[i_v + b, p0:p1]
-                            for pt in range(nb):
-                                deriv0[pt] = (complex(0.0, k0[pt]) * first0[pt]) * scale
+                            _times_im(deriv[o_Dv + a * d + b, p0:p1], k[a, p0:p1],
+                                      first[i_v + b, p0:p1], scale)
                     if o_DT >= 0:
-                        deriv0 = deriv[o_DT + a, p0:p1]
-                        k0 = k[a, p0:p1]
-                        first0 = first[i_T, p0:p1]
-                        for pt in range(nb):
-                            deriv0[pt] = (complex(0.0, k0[pt]) * first0[pt]) * scale
+                        _times_im(deriv[o_DT + a, p0:p1], k[a, p0:p1], first[i_T, p0:p1], scale)
     @_jit
     def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
                 eta, zeta, kappa, stress, heat):
@@ -525,7 +518,7 @@ if AVAILABLE:
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
         per_row = (row + BLOCK - 1) // BLOCK
         blocks = (n // row) * per_row
-        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        chunks = _chunks(blocks)
         for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
             v = np.empty((d, _size(chunk)))
             T = np.empty(_size(chunk))
@@ -534,7 +527,7 @@ if AVAILABLE:
             Pi = np.empty((d, d, _size(chunk)))
             DT = np.empty((d, _size(chunk)))
             jv = np.empty(_size(chunk))
-            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+            for block in range(*_chunk(chunk, blocks, chunks)):
                 p0, p1, s = _row_block(block, row, per_row, pad)   # deriv[., p + s]: point p
                 nb = p1 - p0
                 P[:] = 0.0
@@ -633,9 +626,9 @@ if AVAILABLE:
         mass tendency, each times ``scale`` (the inverse's 1/N)."""
         n = xhat.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
-        chunks = min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        chunks = _chunks(blocks)
         for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
-            for block in range(chunk * blocks // chunks, (chunk + 1) * blocks // chunks):
+            for block in range(*_chunk(chunk, blocks, chunks)):
                 p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
                 nb = p1 - p0
                 tend0 = tend[0, p0:p1]
