@@ -1,5 +1,6 @@
 """Time to accuracy against Dedalus: the 2D compressible Taylor–Green vortex of
-``cases/taylor_green_2d.toml`` solved by inthydro's navier-stokes model (RK4, fixed step) and by
+``cases/taylor_green_2d.toml`` solved by inthydro's navier-stokes model (explicit RK4, and the
+exponential ETDRK4 with the linear part about the mean state exact, each at a fixed step) and by
 Dedalus 3 (an IMEX Runge–Kutta scheme, RK443 by default), error at t = 1 against a converged
 solution versus the wall time of the stepping, both codes in one run.
 
@@ -29,6 +30,16 @@ with ``∇·Π = η∇²u + (η/3 + ζ)∇(∇·u)`` and ``Π:∇u = η(½ E:E �
 ``E = ∇u + ∇uᵀ`` (Eq. 17, constant coefficients).  Both start from the same initial condition
 (:func:`inthydro.cases.initial.taylor_green`: ρ = ρ0, T from P(ρ0, T) = p).
 
+inthydro's settings, on each grid N² of :data:`INTHYDRO`: RK4 at the CFL numbers there (the
+step of its acoustic, viscous and thermal rates at t = 0), and the exponential integrators of
+:data:`EXPONENTIAL` (``time.integrator = "etdrk4"``, docs/theory.md §15) at the CFL numbers there
+of their own CFL step (``cfl`` times the step at CFL 1 of the rates of the nonlinear part at
+t = 0: advection less the mean flow; sound and diffusion about the mean state are in the exact
+linear part; a CFL number above 1 is allowed, as no explicit limit binds) — each CFL step turned
+into a fixed step ``1/steps``, ``steps`` the smallest whole number of steps to t = 1 it allows.
+Like Dedalus' implicit acoustics, ETDRK4 steps past the acoustic limit; unlike it, its linear
+part is exact per Fourier mode (no splitting error in the sound waves).
+
 The converged solution is inthydro at the finest grid and smallest step (64², 800 steps;
 ``--quick`` 48², 400), checked against a coarser one (48², 400 steps; ``--quick`` 32², 200):
 their difference bounds the reference's own error.  The two codes are checked to solve the same
@@ -37,9 +48,13 @@ dt (the scheme's order) must meet the reference to the converged level (< 1e-8).
 
 The error of a run is ``max_f max_x |f − f_ref| / max_x |f_ref|`` over ``f = ρ, v_x, v_y, T``
 on the run's own grid (the reference resampled to it spectrally).  Only the stepping from
-t = 0 to 1 is timed.  inthydro: each (N, steps) setting is built once (grid, FFTW plans) and
-one untimed step taken; every timed run starts again from the initial state (the steps are a
-pure function of it) and includes the per-step state check.  Dedalus: a solver is built,
+t = 0 to 1 is timed.  inthydro: each (N, steps, integrator) setting is built once (grid, FFTW
+plans) and one untimed step taken, which for ETDRK4 also makes its coefficients — the
+functions φ_k(c Δt L) of every mode's linear block, and the change of basis to the modes —
+as Dedalus' first step factorizes its implicit matrices (also left out, below); every timed run
+starts again from the initial state (the steps are a pure function of it) and includes,
+per step, the state check and, for ETDRK4, the mean state's check that the coefficients still
+apply.  Dedalus: a solver is built,
 untimed, for every timed run (a solver set back to t = 0 does not repeat its first run); its
 first step factorizes the implicit matrices for that dt and plans the transforms, so it is
 timed apart and left out, the other ``n − 1`` steps' wall time scaled by ``n/(n − 1)`` (the
@@ -64,6 +79,7 @@ os.environ.setdefault("INTHYDRO_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from inthydro.cases import build, load  # noqa: E402
+from inthydro.stepping import EXPONENTIAL_STEPPERS  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timing import Spread  # noqa: E402
@@ -75,21 +91,26 @@ FIELDS = ("rho", "vx", "vy", "T")
 ORDERS = {"RK443": 3, "RK222": 2, "SBDF2": 2, "SBDF3": 3, "SBDF4": 4}
 #: (N, steps) of the reference and of its check, full and --quick
 REFERENCE = {False: ((64, 800), (48, 400)), True: ((48, 400), (32, 200))}
-#: inthydro: grids and CFL numbers (steps from the CFL step at t = 0)
+#: inthydro: grids and CFL numbers of RK4 (steps from the CFL step at t = 0)
 INTHYDRO = {False: ((12, 16, 20, 24, 32, 40, 48), (0.9, 0.5, 0.25)),
             True: ((12, 16, 24, 32), (0.9, 0.5))}
+#: inthydro's exponential integrators on the same grids: ``{integrator: CFL numbers}`` of their
+#: own CFL step (advection less the mean flow; sound and diffusion are exact, docs/theory.md §15)
+EXPONENTIAL = {False: {"etdrk4": (0.9, 2.0, 4.0)}, True: {"etdrk4": (0.9, 2.0)}}
+#: the label of each integrator in the table
+SCHEMES = {"rk4": "RK4", "etdrk4": "ETDRK4", "if-rk4": "IF-RK4"}
 #: Dedalus: (N, steps); the last two share N, n and 2n steps (the Richardson check)
 DEDALUS = {False: ((16, 5), (16, 10), (16, 20), (24, 20), (24, 40), (24, 80), (32, 80),
                    (32, 160), (32, 320)),
            True: ((16, 10), (24, 20), (32, 40), (32, 80))}
 
 
-def case_of(N, steps=None, cfl=None):
-    """The resolved Taylor–Green case with the navier-stokes model on N², to t = 1, with a
-    fixed step ``1/steps`` or a CFL number."""
+def case_of(N, steps=None, cfl=None, integrator="rk4"):
+    """The resolved Taylor–Green case with the navier-stokes model on N², to t = 1, with
+    ``integrator`` and a fixed step ``1/steps`` or a CFL number."""
     step = f"time.dt={T_END / steps!r}" if steps else f"time.cfl={cfl!r}"
     case, _ = load(CASE, ["model.equations=navier-stokes", f"grid.shape=[{N}, {N}]",
-                          f"time.t_end={T_END!r}", step])
+                          f"time.t_end={T_END!r}", step, f"time.integrator={integrator!r}"])
     return case
 
 
@@ -111,12 +132,14 @@ def fluid_of(case):
 
 
 class InthydroRun:
-    """One (N, steps) setting of inthydro's navier-stokes model, built once; :meth:`time`
-    steps it from t = 0 to 1 and returns the wall time of the stepping."""
+    """One (N, steps, integrator) setting of inthydro's navier-stokes model, built once (the
+    untimed warm-up step plans the transforms and, for an exponential integrator, makes its
+    φ-function coefficients); :meth:`time` steps it from t = 0 to 1 and returns the wall time of
+    the stepping."""
 
-    def __init__(self, N, steps):
-        self.N, self.steps = N, steps
-        self.run = build(case_of(N, steps))
+    def __init__(self, N, steps, integrator="rk4"):
+        self.N, self.steps, self.integrator = N, steps, integrator
+        self.run = build(case_of(N, steps, integrator=integrator))
         self.run.simulation.advance(self.run.state, 0.0, T_END / steps)   # untimed warm-up
         self.fields = None
 
@@ -133,10 +156,15 @@ class InthydroRun:
         return wall
 
 
-def inthydro_steps(N, cfl):
-    """Steps to t = 1 at CFL number ``cfl`` (the CFL step of the initial state)."""
-    run = build(case_of(N, cfl=cfl))
-    return math.ceil(T_END / run.simulation.dt_limit(run.state) - 1e-9)
+def inthydro_steps(N, cfl, integrator="rk4"):
+    """Steps to t = 1 at CFL number ``cfl`` of ``integrator``: the smallest number the CFL step
+    of the initial state allows — for an exponential integrator ``cfl`` times its step at
+    CFL 1 (from the rates of its nonlinear part; a case's ``time.cfl`` stops at 1, the
+    explicit steppers' bound)."""
+    exponential = integrator in EXPONENTIAL_STEPPERS
+    run = build(case_of(N, cfl=1.0 if exponential else cfl, integrator=integrator))
+    dt = run.simulation.dt_limit(run.state) * (cfl if exponential else 1.0)
+    return math.ceil(T_END / dt - 1e-9)
 
 
 def dedalus_available():
@@ -315,20 +343,24 @@ def main(argv=None):
 
     runs, labels = {}, {}
     grids, cfls = INTHYDRO[args.quick]
+    settings = {"rk4": cfls, **EXPONENTIAL[args.quick]}
     for N in grids:
-        for cfl in cfls:
-            steps = inthydro_steps(N, cfl)
-            runs["inthydro", N, steps] = InthydroRun(N, steps)
-            labels["inthydro", N, steps] = f"RK4 cfl {cfl:g}"
+        for integrator, numbers in settings.items():
+            for cfl in numbers:
+                steps = inthydro_steps(N, cfl, integrator)
+                key = "inthydro", N, steps, integrator
+                if key not in runs:          # two CFL numbers may round to the same steps
+                    runs[key] = InthydroRun(N, steps, integrator)
+                    labels[key] = f"{SCHEMES[integrator]} cfl {cfl:g}"
     if with_dedalus:
         fluid = fluid_of(ref_run.run.case)
         for N, steps in DEDALUS[args.quick]:
-            runs["dedalus", N, steps] = DedalusRun(fluid, N, steps, args.scheme)
-            labels["dedalus", N, steps] = args.scheme
+            runs["dedalus", N, steps, args.scheme] = DedalusRun(fluid, N, steps, args.scheme)
+            labels["dedalus", N, steps, args.scheme] = args.scheme
     walls = measure(runs, repeat)
     errors = {key: error(run.fields, reference) for key, run in runs.items()}
 
-    print(f"\n{'code':>8} {'N':>4} {'steps':>5} {'dt':>8} {'scheme':>13} {'error':>9} "
+    print(f"\n{'code':>8} {'N':>4} {'steps':>5} {'dt':>8} {'scheme':>14} {'error':>9} "
           f"{'wall s [min-max]':>26} {'front':>5}")
     fronts = {}
     for code in ("inthydro", "dedalus"):
@@ -339,22 +371,23 @@ def main(argv=None):
         on_front = {key for _, _, key in pareto(medians)}
         fronts[code] = [pareto([(walls[key][r], errors[key], key) for key in keys])
                         for r in range(repeat)]
-        for key in sorted(keys, key=lambda k: (k[1], k[2])):
+        for key in sorted(keys, key=lambda k: (k[1], k[3], k[2])):
             s = Spread.of(walls[key])
             spread = f"{s.median:.4f} [{s.low:.4f}-{s.high:.4f}]"
-            print(f"{code:>8} {key[1]:>4} {key[2]:>5} {T_END / key[2]:>8.5f} {labels[key]:>13} "
+            print(f"{code:>8} {key[1]:>4} {key[2]:>5} {T_END / key[2]:>8.5f} {labels[key]:>14} "
                   f"{errors[key]:>9.2e} {spread:>26} {'*' if key in on_front else '':>5}")
 
     if with_dedalus:
         (N1, n1), (N2, n2) = DEDALUS[args.quick][-2:]
         p = ORDERS[args.scheme]
-        coarse, fine = runs["dedalus", N1, n1].fields, runs["dedalus", N2, n2].fields
+        coarse = runs["dedalus", N1, n1, args.scheme].fields
+        fine = runs["dedalus", N2, n2, args.scheme].fields
         extrapolated = (2**p * fine - coarse) / (2**p - 1)
         agreement = error(extrapolated, reference)
         print(f"\nsame equations: Dedalus {N2}², {n1} and {n2} steps extrapolated in dt "
               f"(order {p}) against the reference: {agreement:.2e} "
               f"({'agree' if agreement < 1e-8 else 'DISAGREE'} at 1e-8); "
-              f"{n2} steps alone: {errors['dedalus', N2, n2]:.2e}")
+              f"{n2} steps alone: {errors['dedalus', N2, n2, args.scheme]:.2e}")
         levels = [10.0**-k for k in range(3, 12)]
         ratios = ratios_at(levels, fronts["inthydro"], fronts["dedalus"])
         print(f"\n{'error':>8} {'inthydro s':>11} {'Dedalus s':>10} {'Dedalus/inthydro [min-max]':>27}")

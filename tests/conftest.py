@@ -1,3 +1,4 @@
+import itertools
 import os
 
 import numpy as np
@@ -33,8 +34,9 @@ def pytest_sessionstart(session):
 
     if not fused.AVAILABLE:
         return
-    grid = Grid((8, 6))
-    for isothermal in (None, 1.0):
+    # a small grid takes the serial compilations, one of 2 PARALLEL_POINTS the parallel ones
+    # (where numba has two threads)
+    for grid, isothermal in itertools.product((Grid((8, 6)), Grid((128, 64))), (None, 1.0)):
         models = (IntegralModel(Interpolant(grid, kernel("gaussian", 1.0)), IdealGas(1.0, 1.4),
                                 Transport(0.1, 0.1, 0.1), isothermal=isothermal),
                   NavierStokesModel(grid, IdealGas(1.0, 1.4), Transport(0.1, 0.1, 0.1),

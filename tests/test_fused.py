@@ -179,3 +179,37 @@ def test_buffered_rk4_is_the_formula(rng):
         assert step(y0, out) is out
         np.testing.assert_array_equal(out, got)
     assert calls == [True] * 12
+
+
+@pytest.mark.skipif(fused.AVAILABLE and fused.numba.config.NUMBA_NUM_THREADS < 2,
+                    reason="numba runs on one thread here: no parallel compilation to compare")
+def test_serial_and_parallel_compilations_agree_to_the_bit(rng):
+    """A model on one thread, or on a grid of fewer than PARALLEL_POINTS a thread, runs the
+    kernels' serial compilations; both compilations give the same tendency to the bit (every
+    point's operations in the same order), for both models and the one-pass Nyquist removal."""
+    shape = (96, 96)
+    points = math.prod(shape)
+    assert not fused.parallel(1, points) and fused.parallel(2, points)
+    assert not fused.parallel(2, 2 * fused.PARALLEL_POINTS - 1)
+    grid = inthydro.Grid(shape, 2 * math.pi)
+    eos, tr = IdealGas(1.0, 1.4), TRANSPORT["all"]
+
+    def models(threads):
+        transforms = inthydro.fft.make_transforms(shape, "numpy", threads=threads)
+        interp = inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.5),
+                                      transforms=transforms)
+        return (IntegralModel(interp, eos, tr), NavierStokesModel(grid, eos, tr,
+                                                                  transforms=transforms))
+
+    serial, parallel = models(1), models(2)
+    y = _state(serial[0], shape, rng)
+    for one, two in zip(serial, parallel):
+        assert one.fused and two.fused
+        kernels = [m._kernel[False] if isinstance(m, IntegralModel) else m._kernel
+                   for m in (one, two)]
+        assert [k["parallel"] for k in kernels] == [False, True]
+        assert np.array_equal(one.rhs(y), two.rhs(y))
+    a = rng.standard_normal((3,) + shape)
+    one, two = fused.NyquistRemover(grid, 3, 1), fused.NyquistRemover(grid, 3, 2)
+    assert not one.parallel and two.parallel
+    assert np.array_equal(one(a.copy()), two(a.copy()))

@@ -35,14 +35,23 @@ def test_inthydro_half_runs_without_dedalus(capsys, monkeypatch):
     # smaller than --quick, to stay within a few seconds: reference 32², checked against 24²
     monkeypatch.setitem(vs_dedalus.REFERENCE, True, ((32, 200), (24, 100)))
     monkeypatch.setitem(vs_dedalus.INTHYDRO, True, ((12, 24), (0.9,)))
+    monkeypatch.setitem(vs_dedalus.EXPONENTIAL, True, {"etdrk4": (0.9,)})
     vs_dedalus.main(["--quick", "--no-dedalus"])
     out = capsys.readouterr().out
     assert out.startswith("Dedalus: not asked for")
     assert "dedalus " not in out and "Dedalus/inthydro" not in out
     rows = [line.split() for line in out.splitlines() if line.lstrip().startswith("inthydro ")]
-    assert [(int(r[1]), r[4:7]) for r in rows] == [(12, ["RK4", "cfl", "0.9"]),
+    assert [(int(r[1]), r[4:7]) for r in rows] == [(12, ["ETDRK4", "cfl", "0.9"]),
+                                                  (12, ["RK4", "cfl", "0.9"]),
+                                                  (24, ["ETDRK4", "cfl", "0.9"]),
                                                   (24, ["RK4", "cfl", "0.9"])]
-    coarse, fine = (float(r[7]) for r in rows)
+    errors = {(int(r[1]), r[4]): float(r[7]) for r in rows}
     # spectral convergence: 24² is orders of magnitude more accurate than 12²
-    assert fine < 1e-6 < 1e-4 < coarse
+    assert errors[24, "RK4"] < 1e-6 < 1e-4 < errors[12, "RK4"]
+    # ETDRK4, the linear part exact, steps at its advective CFL: far fewer steps than RK4's
+    # acoustic one, on 12² within 5 % of RK4's error (the grid's), on 24² below 1e-6
+    steps = {(int(r[1]), r[4]): int(r[2]) for r in rows}
+    assert all(3 * steps[N, "ETDRK4"] < steps[N, "RK4"] for N in (12, 24))
+    assert abs(errors[12, "ETDRK4"] / errors[12, "RK4"] - 1) < 0.05
+    assert errors[24, "ETDRK4"] < 1e-6
     assert float(out.split("steps: ")[1].split()[0]) < 1e-6     # the reference's own check

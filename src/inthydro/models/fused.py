@@ -24,6 +24,7 @@ the cores FFTW needs (see :func:`inthydro.fft._import_pyfftw`).
 from __future__ import annotations
 
 import os
+import types
 
 from ..fft import env_threads
 
@@ -42,12 +43,50 @@ import numpy as np
 AVAILABLE = numba is not None
 #: points per block of a kernel (its scratch: a few blocks of float64, in L1)
 BLOCK = 512
+#: grid points per thread below which a kernel runs its serial compilation: a parallel launch
+#: hands the blocks to numba's worker threads and waits for them, 5-40 µs on this project's
+#: 2-core machine (more when its cores are busy), as much as a whole kernel on a 24² grid; a
+#: thread's share of 8 blocks is ~40-160 µs of work
+PARALLEL_POINTS = 8 * BLOCK
 
 
 def threads(n):
     """Run the next kernels on at most ``n`` threads (numba's own limit at import caps it)."""
     if AVAILABLE:
         numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+
+
+def parallel(threads, points):
+    """Whether a model on ``threads`` threads (capped by numba's) over ``points`` grid points runs
+    the kernels' parallel compilations (:data:`PARALLEL_POINTS` per thread at least), else
+    their serial ones (no thread launch)."""
+    if not AVAILABLE:
+        return False
+    threads = min(int(threads), numba.config.NUMBA_NUM_THREADS)
+    return threads > 1 and points >= threads * PARALLEL_POINTS
+
+
+class Kernel:
+    """A kernel compiled two ways, each on its first call and cached on disk apart:
+    :attr:`parallel` (``prange`` over numba's threads) and :attr:`serial` (``prange`` as
+    ``range``: no thread launch).  The two run the same operations on every point in the same
+    order: their results are the same to the bit.  :meth:`on` picks one for a model."""
+
+    def __init__(self, function):
+        self.__doc__ = function.__doc__
+        self.__name__ = function.__name__
+        self.parallel = njit(parallel=True, cache=True, fastmath=False, nogil=True)(function)
+        # a function of its own name: numba's disk cache is keyed by the function's qualified
+        # name and its bytecode, not by the compilation's flags
+        serial = types.FunctionType(function.__code__, function.__globals__,
+                                    function.__name__ + "_serial", function.__defaults__,
+                                    function.__closure__)
+        serial.__qualname__ = function.__qualname__ + "_serial"
+        self.serial = njit(cache=True, fastmath=False, nogil=True)(serial)
+
+    def on(self, threads, points):
+        """The compilation for ``threads`` threads over ``points`` points (:func:`parallel`)."""
+        return self.parallel if parallel(threads, points) else self.serial
 
 
 def flat(a, lead=1):
@@ -105,8 +144,6 @@ def pressure_terms(model, fused, also=True, needs=""):
 
 
 if AVAILABLE:
-    _jit = njit(parallel=True, cache=True, fastmath=False, nogil=True)
-
     @njit(cache=True, inline="always")
     def _row_block(block, row, per_row, pad):
         """Block ``block`` of a batch of rows of ``row`` points, each cut in ``per_row`` pieces
@@ -133,7 +170,7 @@ if AVAILABLE:
     # point-by-point loop over 40 fields spaced by a power of two in memory maps them all
     # to the same cache sets (45 such streams ran 5-10x slower per byte than 10 here).
 
-    @_jit
+    @Kernel
     def integral_spectral(d, m, lap, hat, out, i_rho, i_v, i_j, i_e, i_T,
                           o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta,
                           index, i_Sig, i_Q, o_divSig, o_divQ, scale):
@@ -190,7 +227,7 @@ if AVAILABLE:
                 for p in range(p0, p1):
                     out[o_divQ, p] *= scale
 
-    @_jit
+    @Kernel
     def integral_assemble(d, fwd, inv, out, row, pad, i_rho, i_v, i_j, i_e, i_T,
                           o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG,
                           c, offset, h_is_T, eta, zeta, kappa, index, i_Sig, o_divSig, o_divQ):
@@ -299,7 +336,7 @@ if AVAILABLE:
                 for p in range(p0, p1):
                     out[d + 1, p] += inv[o_divQ, p + s]
 
-    @_jit
+    @Kernel
     def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_Dv, o_DT, scale):
         """:meth:`NavierStokesModel._differentiate`: ``-i k·ĵ`` (Eq. 7), ``i k_a v̂_b``,
         ``i k T̂`` (an offset < 0: not formed), the last two times ``scale`` (the inverse's
@@ -324,7 +361,7 @@ if AVAILABLE:
                     for p in range(p0, p1):
                         deriv[o_DT + a, p] = (complex(0.0, k[a, p]) * first[i_T, p]) * scale
 
-    @_jit
+    @Kernel
     def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
                 eta, zeta, kappa, stress, heat):
         """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an
@@ -411,7 +448,7 @@ if AVAILABLE:
                             fe -= heat[a, p]
                         fluxes[o_E + a, p] = fe
 
-    @_jit
+    @Kernel
     def ns_divergence(d, k, xhat, index, mass, tend, o_E, scale):
         """:meth:`NavierStokesModel._divergence`: ``-i k_a F̂_ab`` and ``-i k·F̂_e``, with the
         mass tendency, each times ``scale`` (the inverse's 1/N)."""
@@ -437,7 +474,7 @@ if AVAILABLE:
                 for p in range(p0, p1):
                     tend[d + 1, p] = -tend[d + 1, p] * scale
 
-    @_jit
+    @Kernel
     def _planes(a, sx, sy, sz, Ax, Ay, Az):
         """The alternating means of ``a`` (components, nx, ny, nz) along each axis:
         ``Ax[c, j, k] = mean_i s_i a[c, i, j, k]`` and likewise ``Ay``, ``Az``."""
@@ -464,7 +501,7 @@ if AVAILABLE:
             for k in range(nz):
                 Ay[c, i, k] /= ny
 
-    @_jit
+    @Kernel
     def _subtract(a, sx, sy, sz, ex, ey, ez, Ax, Ay, Az):
         """``a`` less its Nyquist modes: ``(1 − N_x)(1 − N_y)(1 − N_z) a`` expanded, the ``N``
         of odd axes (``e* = 0``) left out; every product from the planes: ``N_x a = s_i Ax``,
@@ -501,9 +538,13 @@ class NyquistRemover:
     with the projections ``N_a`` on the Nyquist mode of each even axis, which commute,
     ``(1 − N_x)(1 − N_y)(1 − N_z) = 1 − ΣN_a + ΣN_aN_b − N_xN_yN_z``, every product formed
     from the three planes of alternating means (docs/theory.md §5).  A 2D (1D) grid is a 3D
-    one with a first axis (two axes) of length 1: odd, no Nyquist mode."""
+    one with a first axis (two axes) of length 1: odd, no Nyquist mode.  ``threads``: those
+    of the model's transforms (:func:`parallel` picks the kernels' compilation)."""
 
-    def __init__(self, grid, components):
+    def __init__(self, grid, components, threads=1):
+        self.parallel = parallel(threads, grid.size)
+        self._planes = _planes.on(threads, grid.size)
+        self._subtract = _subtract.on(threads, grid.size)
         shape = (1,) * (3 - grid.ndim) + tuple(grid.shape)
         self.shape3 = shape
         self.signs = [(-1.0) ** np.arange(n) for n in shape]
@@ -519,6 +560,6 @@ class NyquistRemover:
             return a
         a3 = a.reshape((a.shape[0],) + self.shape3)
         sx, sy, sz = self.signs
-        _planes(a3, sx, sy, sz, self.Ax, self.Ay, self.Az)
-        _subtract(a3, sx, sy, sz, *self.even, self.Ax, self.Ay, self.Az)
+        self._planes(a3, sx, sy, sz, self.Ax, self.Ay, self.Az)
+        self._subtract(a3, sx, sy, sz, *self.even, self.Ax, self.Ay, self.Az)
         return a

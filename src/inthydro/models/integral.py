@@ -206,11 +206,15 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         if terms is None:
             return None
         tr = self.transport
+        threads, points = self.transforms.threads, self.grid.size
         kernel = {
+            "parallel": _fused.parallel(threads, points),
+            "spectral": _fused.integral_spectral.on(threads, points),
+            "assemble": _fused.integral_assemble.on(threads, points),
             "m": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
             "lap": np.ascontiguousarray(self._laplacian).reshape(-1),
             "terms": terms, "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
-            "nyquist": _fused.NyquistRemover(self.grid, self.state.size),
+            "nyquist": _fused.NyquistRemover(self.grid, self.state.size, threads),
             # the inverse's 1/N, folded into the products (no scaling pass of its own)
             "scale": 1.0 / self.grid.size,
             "index": symmetric_index(self.ndim),
@@ -287,7 +291,8 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             self._fill(y, sl)
         I.forward(self._fwd_in, out=self._fwd_out)
         if kernel is not None:
-            _fused.threads(self.transforms.threads)
+            if kernel["parallel"]:
+                _fused.threads(self.transforms.threads)
             self._differentiate_fused(kernel)
         else:
             for sl in self._spectral_slabs:
@@ -311,7 +316,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         """:meth:`_differentiate` in one pass (:func:`.fused.integral_spectral`)."""
         eta, zeta, _ = k["transport"]
         i_Sig, i_Q, o_divSig, o_divQ = k["random"]
-        _fused.integral_spectral(self.ndim, k["m"], k["lap"], _fused.flat(self._fwd_out),
+        k["spectral"](self.ndim, k["m"], k["lap"], _fused.flat(self._fwd_out),
                                  _fused.flat(self._inv_in), *k["fields"], *k["slots"],
                                  eta, zeta, k["index"], i_Sig, i_Q, o_divSig, o_divQ,
                                  k["scale"])
@@ -320,7 +325,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         """:meth:`_assemble` in one pass (:func:`.fused.integral_assemble`)."""
         inv, pad = k["padded"]
         i_Sig, _, o_divSig, o_divQ = k["random"]
-        _fused.integral_assemble(self.ndim, _fused.flat(self._fwd_in), inv, _fused.flat(out),
+        k["assemble"](self.ndim, _fused.flat(self._fwd_in), inv, _fused.flat(out),
                                  self.grid.shape[-1], pad, *k["fields"], *k["slots"],
                                  *k["terms"], *k["transport"], k["index"], i_Sig, o_divSig,
                                  o_divQ)

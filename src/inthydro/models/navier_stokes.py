@@ -102,7 +102,12 @@ class NavierStokesModel(FluidModel):
             return None
         tr, first = self.transport, self._first
         index = symmetric_index(self.ndim)
-        return {"k": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
+        threads, points = self.transforms.threads, self.grid.size
+        return {"parallel": _fused.parallel(threads, points),
+                "spectral": _fused.ns_spectral.on(threads, points),
+                "flux": _fused.ns_flux.on(threads, points),
+                "divergence": _fused.ns_divergence.on(threads, points),
+                "k": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
                 "first": (first.start("j"), first.start("v"), first.start("T")),
                 "deriv": (self._deriv.start("Dv"), self._deriv.start("DT")),
                 "energy": self._fluxes.start("energy"), "index": index,
@@ -170,7 +175,8 @@ class NavierStokesModel(FluidModel):
         F = self.transforms
         kernel = self._kernel
         if kernel is not None:
-            _fused.threads(F.threads)
+            if kernel["parallel"]:
+                _fused.threads(F.threads)
             y = np.ascontiguousarray(y, dtype=np.float64)
             stress, heat = kernel["none"]
             if random is not None:      # the random fluxes join the fluxes (§13)
@@ -184,7 +190,7 @@ class NavierStokesModel(FluidModel):
         F.forward(fin, out=fout)
         din, dout = self._bufs["deriv"]
         if kernel is not None:
-            _fused.ns_spectral(self.ndim, kernel["k"], _fused.flat(fout), _fused.flat(dout),
+            kernel["spectral"](self.ndim, kernel["k"], _fused.flat(fout), _fused.flat(dout),
                                self._mass.reshape(-1), *kernel["first"], *kernel["deriv"],
                                kernel["scale"])
         else:
@@ -195,7 +201,7 @@ class NavierStokesModel(FluidModel):
         xin, xout = self._bufs["fluxes"]
         if kernel is not None:
             deriv, pad = kernel["padded"]
-            _fused.ns_flux(self.ndim, _fused.flat(y), deriv, _fused.flat(xin),
+            kernel["flux"](self.ndim, _fused.flat(y), deriv, _fused.flat(xin),
                            self.grid.shape[-1], pad, *kernel["deriv"], kernel["energy"],
                            *kernel["eos"], *kernel["transport"], stress, heat)
         else:
@@ -204,7 +210,7 @@ class NavierStokesModel(FluidModel):
         F.forward(xin, out=xout)
         tendency = self._bufs["tendency"][0]
         if kernel is not None:
-            _fused.ns_divergence(self.ndim, kernel["k"], _fused.flat(xout), kernel["index"],
+            kernel["divergence"](self.ndim, kernel["k"], _fused.flat(xout), kernel["index"],
                                  self._mass.reshape(-1), _fused.flat(tendency),
                                  kernel["energy"], kernel["scale"])
         else:
