@@ -49,3 +49,12 @@ def pytest_sessionstart(session):
             stress = np.zeros((grid.ndim, grid.ndim) + grid.shape)       # the random fluxes'
             model.rhs(y, random=(stress, np.zeros((grid.ndim,) + grid.shape)
                                  if model.energy else None))
+    # the exponential steppers' per-mode products (inthydro.exponential), serial and parallel
+    from inthydro.exponential import ModeOperator, _ChangeOfBasis
+
+    for shape, threads in (((4, 3), 1), ((128, 64), 2)):
+        z = np.ones((4,) + shape, dtype=complex)
+        tmp = np.empty(shape, dtype=complex)
+        ModeOperator(np.ones((3, 3) + shape, dtype=complex), np.ones(shape, dtype=complex),
+                     threads).apply(z, np.empty_like(z), tmp)
+        _ChangeOfBasis(np.ones(shape + (4, 4)), threads)(z, np.empty_like(z), tmp)

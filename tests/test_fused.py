@@ -213,3 +213,38 @@ def test_serial_and_parallel_compilations_agree_to_the_bit(rng):
     one, two = fused.NyquistRemover(grid, 3, 1), fused.NyquistRemover(grid, 3, 2)
     assert not one.parallel and two.parallel
     assert np.array_equal(one(a.copy()), two(a.copy()))
+
+
+def test_mode_products_are_the_numpy_ones(rng):
+    """The exponential steppers' per-mode products (inthydro.exponential: f(L) z on the mode
+    basis, set, added or subtracted, and the change of basis with its skipped, constant and
+    per-mode entries) in one fused pass: the numpy loop's numbers to round-off (numpy's
+    complex products use fused multiply-adds where the CPU has them, numba's do not)."""
+    from inthydro.exponential import ModeOperator, _ChangeOfBasis
+
+    shape, r, n = (7, 5), 3, 4
+
+    def cplx(*s):
+        return rng.standard_normal(s) + 1j * rng.standard_normal(s)
+
+    op = ModeOperator(cplx(r, r, *shape), cplx(*shape))
+    numpy_op = ModeOperator(op.block, op.scalar)
+    numpy_op._kernel = None
+    z, start = cplx(n, *shape), cplx(n, *shape)
+    tmp = np.empty(shape, dtype=complex)
+    for mode in ("set", "add", "sub"):
+        got, want = start.copy(), start.copy()
+        op.apply(z, got, tmp, mode)
+        numpy_op.apply(z, want, tmp, mode)
+        assert np.abs(got - want).max() <= 1e-14 * np.abs(want).max()
+    matrix = rng.standard_normal(shape + (n, n))
+    matrix[..., 0, 1] = 0.0                     # skipped
+    matrix[..., 2, 0] = 0.5                     # a number
+    matrix[..., 3, :] = 0.0                     # a row of zeros
+    basis = _ChangeOfBasis(matrix)
+    numpy_basis = _ChangeOfBasis(matrix)
+    numpy_basis._kernel = None
+    got, want = basis(z, cplx(n, *shape), tmp), numpy_basis(z, cplx(n, *shape), tmp)
+    assert np.abs(got - want).max() <= 1e-14 * np.abs(want).max()
+    assert not np.any(got[3])
+    assert np.allclose(got, np.einsum("...ab,b...->a...", matrix, z), rtol=0, atol=1e-14)

@@ -20,6 +20,7 @@ import numpy as np
 
 from .fluctuations.exact import mean_state
 from .fluctuations.modes import LinearFluctuations
+from .models import fused as _fused
 
 #: the norm below which the scaled matrix's Taylor series is summed (16 terms: a remainder
 #: below 0.5¹⁶/16! ≈ 7e-19)
@@ -115,15 +116,29 @@ def phi_functions(A, order):
     return tuple(np.moveaxis(p, -1, 0).reshape(lead + (n, n)) for p in _phi_stack(flat, order))
 
 
+def _compiled(kernel, threads, points):
+    """The fused kernel ``kernel`` of :mod:`inthydro.models.fused` for ``threads`` threads over
+    ``points`` modes (its serial or parallel compilation), or None where numba is missing."""
+    return getattr(_fused, kernel).on(threads, points) if _fused.AVAILABLE else None
+
+
+def _contiguous(*arrays):
+    return all(a.flags.c_contiguous for a in arrays)
+
+
 class ModeOperator:
     """A function ``f(L)`` of the linear part in the mode basis of a
     :class:`MeanStateLinearization`: ``block`` ``(r, r, *spectral_shape)`` on the longitudinal
     amplitudes ``(δρ, m̂·δv, δT)`` and ``scalar`` ``(*spectral_shape)`` on each transverse
-    one — ``r² + 1`` complex numbers per mode, for any d."""
+    one — ``r² + 1`` complex numbers per mode, for any d.  ``threads``: those of the model's
+    transforms (which compilation of the fused product runs, :func:`.models.fused.parallel`)."""
 
-    def __init__(self, block, scalar):
-        self.block = block
-        self.scalar = scalar
+    def __init__(self, block, scalar, threads=1):
+        self.block = np.ascontiguousarray(block)
+        self.scalar = np.ascontiguousarray(scalar)
+        r = self.block.shape[0]
+        self._flat = self.block.reshape(r, r, -1), self.scalar.reshape(-1)
+        self._kernel = _compiled("mode_apply", threads, self.scalar.size)
 
     @property
     def nbytes(self):
@@ -131,7 +146,12 @@ class ModeOperator:
 
     def apply(self, z, out, tmp, mode="set"):
         """``out (=, +=, −=) f(L) z`` for mode amplitudes ``z`` ``(n, *spectral_shape)`` (not
-        ``out``), with ``tmp`` one complex field of scratch: plain broadcast products."""
+        ``out``), with ``tmp`` one complex field of scratch: plain broadcast products, in one
+        pass where numba is there (:func:`.models.fused.mode_apply`, the same to round-off)."""
+        if self._kernel is not None and _contiguous(z, out):
+            n = z.shape[0]
+            self._kernel(*self._flat, z.reshape(n, -1), out.reshape(n, -1), _SIGNS[mode])
+            return out
         B, r = self.block, self.block.shape[0]
         for i in range(r):
             for k in range(r):
@@ -149,11 +169,16 @@ class ModeOperator:
         return out
 
 
+#: :meth:`ModeOperator.apply`'s modes as the fused kernel's sign
+_SIGNS = {"set": 0, "add": 1, "sub": -1}
+
+
 class _ChangeOfBasis:
     """``z = P⁻¹ ŷ`` and ``ŷ = P z`` with per-mode real matrices stored by entry: an entry zero
-    on every mode is skipped, one equal on every mode is a number, the rest real arrays."""
+    on every mode is skipped, one equal on every mode is a number, the rest real arrays (in
+    one pass where numba is there: :func:`.models.fused.change_of_basis`, the same to round-off)."""
 
-    def __init__(self, matrix):
+    def __init__(self, matrix, threads=1):
         n = matrix.shape[-1]
         self.rows = []
         for a in range(n):
@@ -168,10 +193,41 @@ class _ChangeOfBasis:
                     row.append((b, np.ascontiguousarray(entry)))
             self.rows.append(row)
         self.nbytes = sum(c.nbytes for row in self.rows for _, c in row if not np.isscalar(c))
+        points = math.prod(matrix.shape[:-2])
+        self._kernel = _compiled("change_of_basis", threads, points)
+        if self._kernel is not None:
+            width = max(1, max(len(row) for row in self.rows))
+            count = np.array([len(row) for row in self.rows], dtype=np.int64)
+            column = np.zeros((n, width), dtype=np.int64)
+            slot = np.full((n, width), -1, dtype=np.int64)
+            number = np.zeros((n, width))
+            arrays = [c.reshape(-1) for row in self.rows for _, c in row if not np.isscalar(c)]
+            q = 0
+            for a, row in enumerate(self.rows):
+                for e, (b, c) in enumerate(row):
+                    column[a, e] = b
+                    if np.isscalar(c):
+                        number[a, e] = c
+                    else:
+                        slot[a, e], q = q, q + 1
+            # the per-mode entries are the rows' own arrays, stacked once (no more memory:
+            # the rows' arrays are this stack's rows)
+            stack = np.stack(arrays) if arrays else np.empty((0, 0))
+            q = 0
+            for row in self.rows:
+                for e, (b, c) in enumerate(row):
+                    if not np.isscalar(c):
+                        row[e] = (b, stack[q].reshape(c.shape))
+                        q += 1
+            self._tables = count, column, slot, number, stack
 
     def __call__(self, src, out, tmp):
         """``out = P src`` (``src``, ``out`` ``(n, *spectral_shape)`` complex, distinct; ``tmp``
         one complex field of scratch)."""
+        if self._kernel is not None and _contiguous(src, out):
+            n = out.shape[0]
+            self._kernel(src.reshape(n, -1), out.reshape(n, -1), *self._tables)
+            return out
         for a, row in enumerate(self.rows):
             if not row:
                 out[a] = 0.0
@@ -245,8 +301,10 @@ class MeanStateLinearization:
         Pinv = np.swapaxes(R, -1, -2) @ self._inverse
         P[~self.evolved] = np.eye(n)
         Pinv[~self.evolved] = np.eye(n)
-        self.from_modes = _ChangeOfBasis(P)
-        self.to_modes = _ChangeOfBasis(Pinv)
+        #: the threads of the model's transforms (which compilation the fused products run)
+        self.threads = threads = model.transforms.threads
+        self.from_modes = _ChangeOfBasis(P, threads)
+        self.to_modes = _ChangeOfBasis(Pinv, threads)
         self._unit = np.moveaxis(unit, 0, -1)             # m̂, (..., d): for the full matrices
         self._matrix = None
 
@@ -269,7 +327,8 @@ class MeanStateLinearization:
     def generator(self):
         """``L`` itself as a :class:`ModeOperator`."""
         block, scalar = self._shifted(1.0)
-        return ModeOperator(np.ascontiguousarray(block, dtype=complex), scalar.astype(complex))
+        return ModeOperator(np.ascontiguousarray(block, dtype=complex), scalar.astype(complex),
+                            self.threads)
 
     def operators(self, scale, order):
         """``(φ_0(scale L), …, φ_order(scale L))`` as :class:`ModeOperator` s: the functions of
@@ -295,7 +354,8 @@ class MeanStateLinearization:
                 blocks = _phi_stack(block.reshape(block.shape[:2] + (-1,)), order_here)
                 scalars = _scalar_phis(scalar.reshape(-1), order_here)
             made[scale] = (blocks, scalars)
-            out[scale] = [ModeOperator(b.reshape(b.shape[:2] + shape), q.reshape(shape))
+            out[scale] = [ModeOperator(b.reshape(b.shape[:2] + shape), q.reshape(shape),
+                                       self.threads)
                           for b, q in zip(blocks[:order + 1], scalars[:order + 1])]
         return out
 

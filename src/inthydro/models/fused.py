@@ -532,6 +532,71 @@ if AVAILABLE:
                     a[c, i, j, k] -= one - two + three
 
 
+    # ---- the exponential steppers' per-mode products (inthydro.exponential) ----------------
+    # Each is the loop of numpy products it replaces, point by point in the same order: the same
+    # numbers to round-off (numpy's complex products use fused multiply-adds where the CPU has
+    # them, these do not).
+
+    @Kernel
+    def mode_apply(block, scalar, z, out, sign):
+        """``out (=, +=, −=) f(L) z`` of :meth:`inthydro.exponential.ModeOperator.apply`:
+        ``block`` ``(r, r, M)`` on the first r amplitudes of ``z`` ``(n, M)``, ``scalar``
+        ``(M,)`` on the rest; ``sign`` 0 sets ``out``, +1 adds to it, −1 subtracts."""
+        r, n, M = block.shape[0], z.shape[0], z.shape[1]
+        for blk in prange((M + BLOCK - 1) // BLOCK):
+            p0, p1 = blk * BLOCK, min(M, (blk + 1) * BLOCK)
+            for i in range(r):
+                for k in range(r):
+                    if k == 0 and sign == 0:
+                        for p in range(p0, p1):
+                            out[i, p] = block[i, 0, p] * z[0, p]
+                    elif sign < 0:
+                        for p in range(p0, p1):
+                            out[i, p] = out[i, p] - block[i, k, p] * z[k, p]
+                    else:
+                        for p in range(p0, p1):
+                            out[i, p] = out[i, p] + block[i, k, p] * z[k, p]
+            for q in range(r, n):
+                if sign == 0:
+                    for p in range(p0, p1):
+                        out[q, p] = scalar[p] * z[q, p]
+                elif sign < 0:
+                    for p in range(p0, p1):
+                        out[q, p] = out[q, p] - scalar[p] * z[q, p]
+                else:
+                    for p in range(p0, p1):
+                        out[q, p] = out[q, p] + scalar[p] * z[q, p]
+
+    @Kernel
+    def change_of_basis(src, out, count, column, slot, number, arrays):
+        """``out = P src`` of :class:`inthydro.exponential._ChangeOfBasis`: row ``a`` sums
+        ``count[a]`` entries, entry ``e`` ``src[column[a, e]]`` times ``arrays[slot[a, e]]`` (a
+        real ``(M,)`` per mode) or, where ``slot < 0``, the number ``number[a, e]``; a row
+        without entries is zero."""
+        n, M = out.shape[0], out.shape[1]
+        for blk in prange((M + BLOCK - 1) // BLOCK):
+            p0, p1 = blk * BLOCK, min(M, (blk + 1) * BLOCK)
+            for a in range(n):
+                if count[a] == 0:
+                    for p in range(p0, p1):
+                        out[a, p] = 0.0
+                for e in range(count[a]):
+                    b, q, c = column[a, e], slot[a, e], number[a, e]
+                    if e == 0:
+                        if q >= 0:
+                            for p in range(p0, p1):
+                                out[a, p] = src[b, p] * arrays[q, p]
+                        else:
+                            for p in range(p0, p1):
+                                out[a, p] = src[b, p] * c
+                    elif q >= 0:
+                        for p in range(p0, p1):
+                            out[a, p] = out[a, p] + src[b, p] * arrays[q, p]
+                    else:
+                        for p in range(p0, p1):
+                            out[a, p] = out[a, p] + src[b, p] * c
+
+
 class NyquistRemover:
     """:meth:`Grid.remove_nyquist` of a ``(components, *grid.shape)`` array in one read pass and
     one write pass (numba; numpy's version takes two passes and a transposed copy per axis):
