@@ -337,6 +337,33 @@ if AVAILABLE:
                     out[d + 1, p] += inv[o_divQ, p + s]
 
     @Kernel
+    def ns_fill(d, y, first, i_j, i_v, i_T, cv):
+        """:meth:`NavierStokesModel._fill`: ``j`` into slot ``i_j`` of the first batch, ``v =
+        j/ρ`` into ``i_v`` and the ideal gas' ``T = (e − ½ j·v)/(ρ c_v)`` into ``i_T`` (an
+        offset < 0: not formed)."""
+        n = y.shape[1]
+        for block in prange((n + BLOCK - 1) // BLOCK):
+            p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
+            for a in range(d):
+                for p in range(p0, p1):
+                    first[i_j + a, p] = y[1 + a, p]
+            if i_v >= 0 or i_T >= 0:
+                v = np.empty((d, p1 - p0))
+                for a in range(d):
+                    for p in range(p0, p1):
+                        v[a, p - p0] = y[1 + a, p] / y[0, p]
+                if i_v >= 0:
+                    for a in range(d):
+                        for p in range(p0, p1):
+                            first[i_v + a, p] = v[a, p - p0]
+                if i_T >= 0:
+                    for p in range(p0, p1):
+                        jv = y[1, p] * v[0, p - p0]
+                        for a in range(1, d):
+                            jv += y[1 + a, p] * v[a, p - p0]
+                        first[i_T, p] = (y[d + 1, p] - 0.5 * jv) / (y[0, p] * cv)
+
+    @Kernel
     def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_Dv, o_DT, scale):
         """:meth:`NavierStokesModel._differentiate`: ``-i k·ĵ`` (Eq. 7), ``i k_a v̂_b``,
         ``i k T̂`` (an offset < 0: not formed), the last two times ``scale`` (the inverse's

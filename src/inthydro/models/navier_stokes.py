@@ -104,11 +104,20 @@ class NavierStokesModel(FluidModel):
         index = symmetric_index(self.ndim)
         threads, points = self.transforms.threads, self.grid.size
         return {"parallel": _fused.parallel(threads, points),
+                "fill": _fused.ns_fill.on(threads, points),
                 "spectral": _fused.ns_spectral.on(threads, points),
                 "flux": _fused.ns_flux.on(threads, points),
                 "divergence": _fused.ns_divergence.on(threads, points),
                 "k": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
                 "first": (first.start("j"), first.start("v"), first.start("T")),
+                # the batches the kernels read and write, as (components, points), once
+                "flat": {"fin": _fused.flat(self._bufs["first"][0]),
+                         "fout": _fused.flat(self._bufs["first"][1]),
+                         "dout": _fused.flat(self._bufs["deriv"][1]),
+                         "xin": _fused.flat(self._bufs["fluxes"][0]),
+                         "xout": _fused.flat(self._bufs["fluxes"][1]),
+                         "tendency": _fused.flat(self._bufs["tendency"][0]),
+                         "mass": self._mass.reshape(-1)},
                 "deriv": (self._deriv.start("Dv"), self._deriv.start("DT")),
                 "energy": self._fluxes.start("energy"), "index": index,
                 # the inverses' 1/N, folded into the products (no scaling pass of their own)
@@ -185,14 +194,17 @@ class NavierStokesModel(FluidModel):
                 if random[1] is not None and self.energy:
                     heat = _fused.flat(np.ascontiguousarray(random[1], dtype=np.float64))
         fin, fout = self._bufs["first"]
-        for sl in self._slabs:
-            self._fill(y, sl)
+        if kernel is not None:
+            flat, y_flat = kernel["flat"], _fused.flat(y)
+            kernel["fill"](self.ndim, y_flat, flat["fin"], *kernel["first"], kernel["eos"][0])
+        else:
+            for sl in self._slabs:
+                self._fill(y, sl)
         F.forward(fin, out=fout)
         din, dout = self._bufs["deriv"]
         if kernel is not None:
-            kernel["spectral"](self.ndim, kernel["k"], _fused.flat(fout), _fused.flat(dout),
-                               self._mass.reshape(-1), *kernel["first"], *kernel["deriv"],
-                               kernel["scale"])
+            kernel["spectral"](self.ndim, kernel["k"], flat["fout"], flat["dout"], flat["mass"],
+                               *kernel["first"], *kernel["deriv"], kernel["scale"])
         else:
             for sl in self._spectral_slabs:
                 self._differentiate(sl)
@@ -201,7 +213,7 @@ class NavierStokesModel(FluidModel):
         xin, xout = self._bufs["fluxes"]
         if kernel is not None:
             deriv, pad = kernel["padded"]
-            kernel["flux"](self.ndim, _fused.flat(y), deriv, _fused.flat(xin),
+            kernel["flux"](self.ndim, y_flat, deriv, flat["xin"],
                            self.grid.shape[-1], pad, *kernel["deriv"], kernel["energy"],
                            *kernel["eos"], *kernel["transport"], stress, heat)
         else:
@@ -210,9 +222,9 @@ class NavierStokesModel(FluidModel):
         F.forward(xin, out=xout)
         tendency = self._bufs["tendency"][0]
         if kernel is not None:
-            kernel["divergence"](self.ndim, kernel["k"], _fused.flat(xout), kernel["index"],
-                                 self._mass.reshape(-1), _fused.flat(tendency),
-                                 kernel["energy"], kernel["scale"])
+            kernel["divergence"](self.ndim, kernel["k"], flat["xout"], kernel["index"],
+                                 flat["mass"], flat["tendency"], kernel["energy"],
+                                 kernel["scale"])
         else:
             for sl in self._spectral_slabs:
                 self._divergence(sl)
