@@ -38,7 +38,7 @@ t = 0: advection less the mean flow; sound and diffusion about the mean state ar
 linear part; a CFL number above 1 is allowed, as no explicit limit binds) — each CFL step turned
 into a fixed step ``1/steps``, ``steps`` the smallest whole number of steps to t = 1 it allows.
 Like Dedalus' implicit acoustics, ETDRK4 steps past the acoustic limit; unlike it, its linear
-part is exact per Fourier mode (no splitting error in the sound waves).
+part is exact per Fourier mode (the linearized sound and diffusion carry no error in Δt).
 
 The converged solution is inthydro at the finest grid and smallest step (64², 800 steps;
 ``--quick`` 48², 400), checked against a coarser one (48², 400 steps; ``--quick`` 32², 200):
@@ -49,20 +49,20 @@ dt (the scheme's order) must meet the reference to the converged level (< 1e-8).
 The error of a run is ``max_f max_x |f − f_ref| / max_x |f_ref|`` over ``f = ρ, v_x, v_y, T``
 on the run's own grid (the reference resampled to it spectrally).  Only the stepping from
 t = 0 to 1 is timed.  inthydro: each (N, steps, integrator) setting is built once (grid, FFTW
-plans) and one untimed step taken, which for ETDRK4 also makes its coefficients — the
-functions φ_k(c Δt L) of every mode's linear block, and the change of basis to the modes —
-as Dedalus' first step factorizes its implicit matrices (also left out, below); every timed run
-starts again from the initial state (the steps are a pure function of it) and includes,
-per step, the state check and, for ETDRK4, the mean state's check that the coefficients still
-apply.  Dedalus: a solver is built,
-untimed, for every timed run (a solver set back to t = 0 does not repeat its first run); its
-first step factorizes the implicit matrices for that dt and plans the transforms, so it is
-timed apart and left out, the other ``n − 1`` steps' wall time scaled by ``n/(n − 1)`` (the
-first steps' median is printed at the end).  Every setting of both codes is timed once per round, the
-order rotated each round; the table gives each wall time's median and [min–max] over the
-rounds.  Each code's error–time curve is its Pareto front (settings that no faster setting
-beats in error); the speed ratio Dedalus/inthydro at equal error is read off the two fronts,
-interpolated linearly in log(error)–log(wall), round by round, and given as median [min–max].
+plans) and one untimed step taken, which for ETDRK4 also makes its coefficients — the functions
+φ_k(c Δt L) of every mode's linear block, and the change of basis to the modes — as Dedalus'
+first step factorizes its implicit matrices (both left out; the medians of both are printed at
+the end); every timed run starts again from the initial state (the steps are a pure function of
+it) and includes, per step, the state check and, for ETDRK4, the check that the mean state is
+still the one its coefficients were made for.  Dedalus: a solver is built, untimed, for every
+timed run (a solver set back to t = 0 does not repeat its first run); its first step factorizes
+the implicit matrices for that dt and plans the transforms, so it is timed apart and left out,
+the other ``n − 1`` steps' wall time scaled by ``n/(n − 1)``.  Every setting of both codes is
+timed once per round, the order rotated each round; the table gives each wall time's median and
+[min–max] over the rounds.  Each code's error–time curve is its Pareto front (settings that no
+faster setting beats in error, over all of its integrators); the speed ratio Dedalus/inthydro at
+equal error is read off the two fronts, interpolated linearly in log(error)–log(wall), round by
+round, and given as median [min–max].
 One thread each: ``OMP_NUM_THREADS=1`` (as Dedalus advises) and ``INTHYDRO_THREADS=1`` unless
 set otherwise in the environment.
 """
@@ -140,7 +140,9 @@ class InthydroRun:
     def __init__(self, N, steps, integrator="rk4"):
         self.N, self.steps, self.integrator = N, steps, integrator
         self.run = build(case_of(N, steps, integrator=integrator))
+        t0 = time.perf_counter()
         self.run.simulation.advance(self.run.state, 0.0, T_END / steps)   # untimed warm-up
+        self.first = time.perf_counter() - t0
         self.fields = None
 
     def time(self):
@@ -406,6 +408,10 @@ def main(argv=None):
         firsts = [t for key, run in runs.items() if key[0] == "dedalus" for t in run.first]
         print(f"\nDedalus' first steps (factorization, plans; left out above): median "
               f"{Spread.of(firsts).median:.3f} s")
+    warm = [run.first for key, run in runs.items() if key[0] == "inthydro" and key[3] != "rk4"]
+    if warm:
+        print(f"inthydro's exponential warm-up steps (plans, φ-function coefficients; left out "
+              f"above): median {Spread.of(warm).median:.3f} s")
     print(f"\n{repeat} round(s); stepping only (build, plans, factorization excluded); "
           f"script {time.perf_counter() - began:.0f} s")
 

@@ -80,8 +80,8 @@ def test_what_docs_scaling_says_of_its_record():
 def test_what_readme_says_of_its_records():
     """README's Speed section, read against the records it quotes: every step is about twice
     its floor or more, every 256³ run fits in 12 GB, the fluctuating step costs more than 1.5
-    deterministic ones in 3D; Dedalus is 10 or more times slower at equal error except at the
-    largest error."""
+    deterministic ones in 3D; Dedalus is 10 or more times slower at equal error, at every
+    error."""
     rows = _rows("benchmarks/records/step.txt", "grid")
     assert len(rows) == 6
     for row in rows:
@@ -93,4 +93,4 @@ def test_what_readme_says_of_its_records():
         if row[0].count("x") == 2:
             assert float(row[5]) > 1.5, row
     ratios = _rows("benchmarks/records/vs_dedalus.txt", "error")
-    assert float(ratios[0][3]) < 10 <= min(float(r[3]) for r in ratios[1:])
+    assert len(ratios) >= 5 and min(float(r[3]) for r in ratios) >= 10
