@@ -1,3 +1,4 @@
+import itertools
 import os
 
 import numpy as np
@@ -33,8 +34,9 @@ def pytest_sessionstart(session):
 
     if not fused.AVAILABLE:
         return
-    grid = Grid((8, 6))
-    for isothermal in (None, 1.0):
+    # a small grid takes the serial compilations, one of 2 PARALLEL_POINTS the parallel ones
+    # (where numba has two threads)
+    for grid, isothermal in itertools.product((Grid((8, 6)), Grid((128, 64))), (None, 1.0)):
         models = (IntegralModel(Interpolant(grid, kernel("gaussian", 1.0)), IdealGas(1.0, 1.4),
                                 Transport(0.1, 0.1, 0.1), isothermal=isothermal),
                   NavierStokesModel(grid, IdealGas(1.0, 1.4), Transport(0.1, 0.1, 0.1),
@@ -47,3 +49,15 @@ def pytest_sessionstart(session):
             stress = np.zeros((grid.ndim, grid.ndim) + grid.shape)       # the random fluxes'
             model.rhs(y, random=(stress, np.zeros((grid.ndim,) + grid.shape)
                                  if model.energy else None))
+    for points in (48, 128 * 64):                  # classic_rk4's y + c k (fused.axpy)
+        a = np.ones(points)
+        fused.axpy(a, a, 1.0, a)
+    # the exponential steppers' per-mode products (inthydro.exponential), serial and parallel
+    from inthydro.exponential import ModeOperator, _ChangeOfBasis
+
+    for shape, threads in (((4, 3), 1), ((128, 64), 2)):
+        z = np.ones((4,) + shape, dtype=complex)
+        tmp = np.empty(shape, dtype=complex)
+        ModeOperator(np.ones((3, 3) + shape, dtype=complex), np.ones(shape, dtype=complex),
+                     threads).apply(z, np.empty_like(z), tmp)
+        _ChangeOfBasis(np.ones(shape + (4, 4)), threads)(z, np.empty_like(z), tmp)

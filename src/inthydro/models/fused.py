@@ -24,6 +24,7 @@ the cores FFTW needs (see :func:`inthydro.fft._import_pyfftw`).
 from __future__ import annotations
 
 import os
+import types
 
 from ..fft import env_threads
 
@@ -44,12 +45,50 @@ AVAILABLE = numba is not None
 BLOCK = 512
 #: chunks of blocks a thread takes, each allocating a kernel's scratch once
 CHUNKS_PER_THREAD = 4
+#: grid points per thread below which a kernel runs its serial compilation: a parallel launch
+#: hands the blocks to numba's worker threads and waits for them, 5-40 µs on this project's
+#: 2-core machine (more when its cores are busy), as much as a whole kernel on a 24² grid; a
+#: thread's share of 8 blocks is ~40-160 µs of work
+PARALLEL_POINTS = 8 * BLOCK
 
 
 def threads(n):
     """Run the next kernels on at most ``n`` threads (numba's own limit at import caps it)."""
     if AVAILABLE:
         numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+
+
+def parallel(threads, points):
+    """Whether a model on ``threads`` threads (capped by numba's) over ``points`` grid points runs
+    the kernels' parallel compilations (:data:`PARALLEL_POINTS` per thread at least), else
+    their serial ones (no thread launch)."""
+    if not AVAILABLE:
+        return False
+    threads = min(int(threads), numba.config.NUMBA_NUM_THREADS)
+    return threads > 1 and points >= threads * PARALLEL_POINTS
+
+
+class Kernel:
+    """A kernel compiled two ways, each on its first call and cached on disk apart:
+    :attr:`parallel` (``prange`` over numba's threads) and :attr:`serial` (``prange`` as
+    ``range``: no thread launch).  The two run the same operations on every point in the same
+    order: their results are the same to the bit.  :meth:`on` picks one for a model."""
+
+    def __init__(self, function):
+        self.__doc__ = function.__doc__
+        self.__name__ = function.__name__
+        self.parallel = njit(parallel=True, cache=True, fastmath=False, nogil=True)(function)
+        # a function of its own name: numba's disk cache is keyed by the function's qualified
+        # name and its bytecode, not by the compilation's flags
+        serial = types.FunctionType(function.__code__, function.__globals__,
+                                    function.__name__ + "_serial", function.__defaults__,
+                                    function.__closure__)
+        serial.__qualname__ = function.__qualname__ + "_serial"
+        self.serial = njit(cache=True, fastmath=False, nogil=True)(serial)
+
+    def on(self, threads, points):
+        """The compilation for ``threads`` threads over ``points`` points (:func:`parallel`)."""
+        return self.parallel if parallel(threads, points) else self.serial
 
 
 def flat(a, lead=1):
@@ -82,7 +121,8 @@ def axpy(out, y, c, x):
     arrays = (out, y, x)
     if (AVAILABLE and all(a.dtype == np.float64 and a.flags.c_contiguous for a in arrays)
             and out.shape == y.shape == x.shape):
-        _axpy(out.reshape(-1), y.reshape(-1), float(c), x.reshape(-1))
+        _axpy.on(numba.get_num_threads(), out.size)(out.reshape(-1), y.reshape(-1), float(c),
+                                                    x.reshape(-1))
         return out
     if out is y:
         out += c * x
@@ -123,7 +163,6 @@ def pressure_terms(model, fused, also=True, needs=""):
 
 
 if AVAILABLE:
-    _jit = njit(parallel=True, cache=True, fastmath=False, nogil=True)
 
     @njit(cache=True, inline="always")
     def _times_im(out, m, x, scale):
@@ -181,7 +220,7 @@ if AVAILABLE:
     # ``x[pt]`` for pt = 0 … nb − 1): an index known to be ≥ 0 needs no wraparound check,
     # and LLVM vectorizes the loop, which it did not for ``a[c, p]`` with p from p0.
 
-    @_jit
+    @Kernel
     def _axpy(out, y, c, x):
         """:func:`axpy` of flat arrays."""
         n = out.shape[0]
@@ -191,7 +230,7 @@ if AVAILABLE:
             for pt in range(p1 - p0):
                 o[pt] = y0[pt] + c * x0[pt]
 
-    @_jit
+    @Kernel
     def fill(d, y, fwd, i_rho, i_j, i_e, i_v, i_T, cv):
         """The fields of a forward batch from the state ``y`` (``(ρ, j[, e])``), each into its
         slot of ``fwd`` (an offset < 0: not wanted): copies of ρ, j, e; ``v = j/ρ``; and the
@@ -232,7 +271,7 @@ if AVAILABLE:
                     for pt in range(nb):
                         T[pt] = (e[pt] - 0.5 * jv[pt]) / (rho[pt] * cv)
 
-    @_jit
+    @Kernel
     def integral_spectral(d, m, lap, hat, out, i_rho, i_v, i_j, i_e, i_T,
                           o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta,
                           index, i_Sig, i_Q, o_divSig, o_divQ, scale):
@@ -312,7 +351,8 @@ if AVAILABLE:
                     out0 = out[o_divQ, p0:p1]
                     for pt in range(nb):
                         out0[pt] *= scale
-    @_jit
+
+    @Kernel
     def integral_assemble(d, fwd, inv, out, row, pad, i_rho, i_v, i_j, i_e, i_T,
                           o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG,
                           c, offset, h_is_T, eta, zeta, kappa, index, i_Sig, o_divSig, o_divQ):
@@ -468,7 +508,8 @@ if AVAILABLE:
                     inv0 = inv[o_divQ, p0 + s:p1 + s]
                     for pt in range(nb):
                         out0[pt] += inv0[pt]
-    @_jit
+
+    @Kernel
     def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_Dv, o_DT, scale):
         """:meth:`NavierStokesModel._differentiate`: ``-i k·ĵ`` (Eq. 7), ``i k_a v̂_b``,
         ``i k T̂`` (an offset < 0: not formed), the last two times ``scale`` (the inverse's
@@ -501,7 +542,8 @@ if AVAILABLE:
                                       first[i_v + b, p0:p1], scale)
                     if o_DT >= 0:
                         _times_im(deriv[o_DT + a, p0:p1], k[a, p0:p1], first[i_T, p0:p1], scale)
-    @_jit
+
+    @Kernel
     def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
                 eta, zeta, kappa, stress, heat):
         """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an
@@ -620,7 +662,8 @@ if AVAILABLE:
                             if random_heat:
                                 fe -= heat0[pt]
                             fluxes0[pt] = fe
-    @_jit
+
+    @Kernel
     def ns_divergence(d, k, xhat, index, mass, tend, o_E, scale):
         """:meth:`NavierStokesModel._divergence`: ``-i k_a F̂_ab`` and ``-i k·F̂_e``, with the
         mass tendency, each times ``scale`` (the inverse's 1/N)."""
@@ -665,7 +708,8 @@ if AVAILABLE:
                     tend0 = tend[d + 1, p0:p1]
                     for pt in range(nb):
                         tend0[pt] = -tend0[pt] * scale
-    @_jit
+
+    @Kernel
     def _planes(a, sx, sy, sz, ex, ey, ez, Ax, Ay, Az):
         """The alternating means of ``a`` (components, nx, ny, nz) along each even axis (``e* =
         1``; an odd one's plane is not formed): ``Ax[c, j, k] = mean_i s_i a[c, i, j, k]`` and
@@ -705,7 +749,7 @@ if AVAILABLE:
                     for k in range(nz):
                         Ay[c, i, k] /= ny
 
-    @_jit
+    @Kernel
     def _subtract(a, sx, sy, sz, ex, ey, ez, Ax, Ay, Az):
         """``a`` less its Nyquist modes: ``(1 − N_x)(1 − N_y)(1 − N_z) a`` expanded, the ``N``
         of odd axes (``e* = 0``) left out; every product from the planes: ``N_x a = s_i Ax``,
@@ -749,15 +793,115 @@ if AVAILABLE:
                     a[c, i, j, k] -= one - two + three
 
 
+    # ---- the exponential steppers' per-mode products (inthydro.exponential) ----------------
+    # Each is the loop of numpy products it replaces, point by point in the same order: the same
+    # numbers to round-off (numpy's complex products use fused multiply-adds where the CPU has
+    # them, these do not).
+
+    @Kernel
+    def mode_apply(block, scalar, z, out, sign):
+        """``out (=, +=, −=) f(L) z`` of :meth:`inthydro.exponential.ModeOperator.apply`:
+        ``block`` ``(r, r, M)`` on the first r amplitudes of ``z`` ``(n, M)``, ``scalar``
+        ``(M,)`` on the rest; ``sign`` 0 sets ``out``, +1 adds to it, −1 subtracts."""
+        r, n, M = block.shape[0], z.shape[0], z.shape[1]
+        for blk in prange((M + BLOCK - 1) // BLOCK):
+            p0, p1 = blk * BLOCK, min(M, (blk + 1) * BLOCK)
+            nb = p1 - p0
+            for i in range(r):
+                for k in range(r):
+                    if k == 0 and sign == 0:
+                        out0 = out[i, p0:p1]
+                        block0 = block[i, 0, p0:p1]
+                        z0 = z[0, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = block0[pt] * z0[pt]
+                    elif sign < 0:
+                        out0 = out[i, p0:p1]
+                        block0 = block[i, k, p0:p1]
+                        z0 = z[k, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = out0[pt] - block0[pt] * z0[pt]
+                    else:
+                        out0 = out[i, p0:p1]
+                        block0 = block[i, k, p0:p1]
+                        z0 = z[k, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = out0[pt] + block0[pt] * z0[pt]
+            for q in range(r, n):
+                if sign == 0:
+                    out0 = out[q, p0:p1]
+                    scalar0 = scalar[p0:p1]
+                    z0 = z[q, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = scalar0[pt] * z0[pt]
+                elif sign < 0:
+                    out0 = out[q, p0:p1]
+                    scalar0 = scalar[p0:p1]
+                    z0 = z[q, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = out0[pt] - scalar0[pt] * z0[pt]
+                else:
+                    out0 = out[q, p0:p1]
+                    scalar0 = scalar[p0:p1]
+                    z0 = z[q, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = out0[pt] + scalar0[pt] * z0[pt]
+
+    @Kernel
+    def change_of_basis(src, out, count, column, slot, number, arrays):
+        """``out = P src`` of :class:`inthydro.exponential._ChangeOfBasis`: row ``a`` sums
+        ``count[a]`` entries, entry ``e`` ``src[column[a, e]]`` times ``arrays[slot[a, e]]`` (a
+        real ``(M,)`` per mode) or, where ``slot < 0``, the number ``number[a, e]``; a row
+        without entries is zero."""
+        n, M = out.shape[0], out.shape[1]
+        for blk in prange((M + BLOCK - 1) // BLOCK):
+            p0, p1 = blk * BLOCK, min(M, (blk + 1) * BLOCK)
+            nb = p1 - p0
+            for a in range(n):
+                if count[a] == 0:
+                    out0 = out[a, p0:p1]
+                    for pt in range(nb):
+                        out0[pt] = 0.0
+                for e in range(count[a]):
+                    b, q, c = column[a, e], slot[a, e], number[a, e]
+                    if e == 0:
+                        if q >= 0:
+                            out0 = out[a, p0:p1]
+                            src0 = src[b, p0:p1]
+                            arrays0 = arrays[q, p0:p1]
+                            for pt in range(nb):
+                                out0[pt] = src0[pt] * arrays0[pt]
+                        else:
+                            out0 = out[a, p0:p1]
+                            src0 = src[b, p0:p1]
+                            for pt in range(nb):
+                                out0[pt] = src0[pt] * c
+                    elif q >= 0:
+                        out0 = out[a, p0:p1]
+                        src0 = src[b, p0:p1]
+                        arrays0 = arrays[q, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = out0[pt] + src0[pt] * arrays0[pt]
+                    else:
+                        out0 = out[a, p0:p1]
+                        src0 = src[b, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = out0[pt] + src0[pt] * c
+
+
 class NyquistRemover:
     """:meth:`Grid.remove_nyquist` of a ``(components, *grid.shape)`` array in one read pass and
     one write pass (numba; numpy's version takes two passes and a transposed copy per axis):
     with the projections ``N_a`` on the Nyquist mode of each even axis, which commute,
     ``(1 − N_x)(1 − N_y)(1 − N_z) = 1 − ΣN_a + ΣN_aN_b − N_xN_yN_z``, every product formed
     from the three planes of alternating means (docs/theory.md §5).  A 2D (1D) grid is a 3D
-    one with a first axis (two axes) of length 1: odd, no Nyquist mode."""
+    one with a first axis (two axes) of length 1: odd, no Nyquist mode.  ``threads``: those
+    of the model's transforms (:func:`parallel` picks the kernels' compilation)."""
 
-    def __init__(self, grid, components):
+    def __init__(self, grid, components, threads=1):
+        self.parallel = parallel(threads, grid.size)
+        self._planes = _planes.on(threads, grid.size)
+        self._subtract = _subtract.on(threads, grid.size)
         shape = (1,) * (3 - grid.ndim) + tuple(grid.shape)
         self.shape3 = shape
         self.signs = [(-1.0) ** np.arange(n) for n in shape]
@@ -775,6 +919,6 @@ class NyquistRemover:
             return a
         a3 = a.reshape((a.shape[0],) + self.shape3)
         sx, sy, sz = self.signs
-        _planes(a3, sx, sy, sz, *self.even, self.Ax, self.Ay, self.Az)
-        _subtract(a3, sx, sy, sz, *self.even, self.Ax, self.Ay, self.Az)
+        self._planes(a3, sx, sy, sz, *self.even, self.Ax, self.Ay, self.Az)
+        self._subtract(a3, sx, sy, sz, *self.even, self.Ax, self.Ay, self.Az)
         return a

@@ -207,11 +207,16 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         if terms is None:
             return None
         tr = self.transport
+        threads, points = self.transforms.threads, self.grid.size
         kernel = {
+            "parallel": _fused.parallel(threads, points),
+            "spectral": _fused.integral_spectral.on(threads, points),
+            "assemble": _fused.integral_assemble.on(threads, points),
+            "fill": _fused.fill.on(threads, points),
             "m": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
             "lap": np.ascontiguousarray(self._laplacian).reshape(-1),
             "terms": terms, "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
-            "nyquist": _fused.NyquistRemover(self.grid, self.state.size),
+            "nyquist": _fused.NyquistRemover(self.grid, self.state.size, threads),
             # the inverse's 1/N, folded into the products (no scaling pass of its own)
             "scale": 1.0 / self.grid.size,
             "index": symmetric_index(self.ndim),
@@ -287,17 +292,18 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             kernel = self._kernel[random is not None]
         if kernel is not None and out is not None and not out.flags.c_contiguous:
             return np.copyto(out, self.rhs(y, random)) or out     # the kernels write C order
+        if kernel is not None and kernel["parallel"]:
+            _fused.threads(self.transforms.threads)
         fill = kernel is not None and kernel["cv"] is not None
         if fill:
             y = np.ascontiguousarray(y, dtype=np.float64)
             i_rho, i_v, i_j, i_e, i_T = kernel["fields"]
-            _fused.fill(self.ndim, _fused.flat(y), _fused.flat(self._fwd_in), i_rho, i_j, i_e,
-                        i_v, i_T, kernel["cv"])
+            kernel["fill"](self.ndim, _fused.flat(y), _fused.flat(self._fwd_in), i_rho, i_j, i_e,
+                           i_v, i_T, kernel["cv"])
         for sl in self._slabs:
             self._fill(y, sl, state=not fill)
         I.forward(self._fwd_in, out=self._fwd_out)
         if kernel is not None:
-            _fused.threads(self.transforms.threads)
             self._differentiate_fused(kernel)
         else:
             for sl in self._spectral_slabs:
@@ -321,19 +327,17 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         """:meth:`_differentiate` in one pass (:func:`.fused.integral_spectral`)."""
         eta, zeta, _ = k["transport"]
         i_Sig, i_Q, o_divSig, o_divQ = k["random"]
-        _fused.integral_spectral(self.ndim, k["m"], k["lap"], _fused.flat(self._fwd_out),
-                                 _fused.flat(self._inv_in), *k["fields"], *k["slots"],
-                                 eta, zeta, k["index"], i_Sig, i_Q, o_divSig, o_divQ,
-                                 k["scale"])
+        k["spectral"](self.ndim, k["m"], k["lap"], _fused.flat(self._fwd_out),
+                      _fused.flat(self._inv_in), *k["fields"], *k["slots"], eta, zeta,
+                      k["index"], i_Sig, i_Q, o_divSig, o_divQ, k["scale"])
 
     def _assemble_fused(self, k, out):
         """:meth:`_assemble` in one pass (:func:`.fused.integral_assemble`)."""
         inv, pad = k["padded"]
         i_Sig, _, o_divSig, o_divQ = k["random"]
-        _fused.integral_assemble(self.ndim, _fused.flat(self._fwd_in), inv, _fused.flat(out),
-                                 self.grid.shape[-1], pad, *k["fields"], *k["slots"],
-                                 *k["terms"], *k["transport"], k["index"], i_Sig, o_divSig,
-                                 o_divQ)
+        k["assemble"](self.ndim, _fused.flat(self._fwd_in), inv, _fused.flat(out),
+                      self.grid.shape[-1], pad, *k["fields"], *k["slots"], *k["terms"],
+                      *k["transport"], k["index"], i_Sig, o_divSig, o_divQ)
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current

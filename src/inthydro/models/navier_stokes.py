@@ -102,8 +102,22 @@ class NavierStokesModel(FluidModel):
             return None
         tr, first = self.transport, self._first
         index = symmetric_index(self.ndim)
-        return {"k": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
+        threads, points = self.transforms.threads, self.grid.size
+        return {"parallel": _fused.parallel(threads, points),
+                "fill": _fused.fill.on(threads, points),
+                "spectral": _fused.ns_spectral.on(threads, points),
+                "flux": _fused.ns_flux.on(threads, points),
+                "divergence": _fused.ns_divergence.on(threads, points),
+                "k": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
                 "first": (first.start("j"), first.start("v"), first.start("T")),
+                # the batches the kernels read and write, as (components, points), once
+                "flat": {"fin": _fused.flat(self._bufs["first"][0]),
+                         "fout": _fused.flat(self._bufs["first"][1]),
+                         "dout": _fused.flat(self._bufs["deriv"][1]),
+                         "xin": _fused.flat(self._bufs["fluxes"][0]),
+                         "xout": _fused.flat(self._bufs["fluxes"][1]),
+                         "tendency": _fused.flat(self._bufs["tendency"][0]),
+                         "mass": self._mass.reshape(-1)},
                 "deriv": (self._deriv.start("Dv"), self._deriv.start("DT")),
                 "energy": self._fluxes.start("energy"), "index": index,
                 # the inverses' 1/N, folded into the products (no scaling pass of their own)
@@ -114,8 +128,8 @@ class NavierStokesModel(FluidModel):
                 "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
                 "none": (np.empty((1, 0)), np.empty((1, 0))),     # no random fluxes
                 # :func:`.fused.fill`'s slots: j, and v, T where the batch has them
-                "fill": (-1, first.start("j"), -1, first.start("v"), first.start("T"),
-                         self.eos.cv if self.energy else 0.0)}
+                "fill_slots": (-1, first.start("j"), -1, first.start("v"), first.start("T"),
+                               self.eos.cv if self.energy else 0.0)}
 
     @staticmethod
     def batches(d, transport, energy=True):
@@ -173,7 +187,8 @@ class NavierStokesModel(FluidModel):
         F = self.transforms
         kernel = self._kernel
         if kernel is not None:
-            _fused.threads(F.threads)
+            if kernel["parallel"]:
+                _fused.threads(F.threads)
             y = np.ascontiguousarray(y, dtype=np.float64)
             stress, heat = kernel["none"]
             if random is not None:      # the random fluxes join the fluxes (§13)
@@ -183,16 +198,16 @@ class NavierStokesModel(FluidModel):
                     heat = _fused.flat(np.ascontiguousarray(random[1], dtype=np.float64))
         fin, fout = self._bufs["first"]
         if kernel is not None:          # j, v, T in one pass (:func:`.fused.fill`)
-            _fused.fill(self.ndim, _fused.flat(y), _fused.flat(fin), *kernel["fill"])
+            flat, y_flat = kernel["flat"], _fused.flat(y)
+            kernel["fill"](self.ndim, y_flat, flat["fin"], *kernel["fill_slots"])
         else:
             for sl in self._slabs:
                 self._fill(y, sl)
         F.forward(fin, out=fout)
         din, dout = self._bufs["deriv"]
         if kernel is not None:
-            _fused.ns_spectral(self.ndim, kernel["k"], _fused.flat(fout), _fused.flat(dout),
-                               self._mass.reshape(-1), *kernel["first"], *kernel["deriv"],
-                               kernel["scale"])
+            kernel["spectral"](self.ndim, kernel["k"], flat["fout"], flat["dout"], flat["mass"],
+                               *kernel["first"], *kernel["deriv"], kernel["scale"])
         else:
             for sl in self._spectral_slabs:
                 self._differentiate(sl)
@@ -201,7 +216,7 @@ class NavierStokesModel(FluidModel):
         xin, xout = self._bufs["fluxes"]
         if kernel is not None:
             deriv, pad = kernel["padded"]
-            _fused.ns_flux(self.ndim, _fused.flat(y), deriv, _fused.flat(xin),
+            kernel["flux"](self.ndim, y_flat, deriv, flat["xin"],
                            self.grid.shape[-1], pad, *kernel["deriv"], kernel["energy"],
                            *kernel["eos"], *kernel["transport"], stress, heat)
         else:
@@ -210,9 +225,9 @@ class NavierStokesModel(FluidModel):
         F.forward(xin, out=xout)
         tendency = self._bufs["tendency"][0]
         if kernel is not None:
-            _fused.ns_divergence(self.ndim, kernel["k"], _fused.flat(xout), kernel["index"],
-                                 self._mass.reshape(-1), _fused.flat(tendency),
-                                 kernel["energy"], kernel["scale"])
+            kernel["divergence"](self.ndim, kernel["k"], flat["xout"], kernel["index"],
+                                 flat["mass"], flat["tendency"], kernel["energy"],
+                                 kernel["scale"])
         else:
             for sl in self._spectral_slabs:
                 self._divergence(sl)
