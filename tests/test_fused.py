@@ -248,3 +248,22 @@ def test_mode_products_are_the_numpy_ones(rng):
     assert np.abs(got - want).max() <= 1e-14 * np.abs(want).max()
     assert not np.any(got[3])
     assert np.allclose(got, np.einsum("...ab,b...->a...", matrix, z), rtol=0, atol=1e-14)
+
+
+def test_the_kernels_helpers_keep_them_cacheable(tmp_path):
+    """A kernel built on the block and chunk helpers (:func:`fused.fill`, :func:`fused.axpy`)
+    compiles into numba's disk cache: a helper reading numba's thread count inside a kernel
+    (a dynamic global) had made every process compile every kernel anew (~35 s)."""
+    import subprocess
+    import sys
+
+    code = ("import numpy as np\n"
+            "from inthydro.models import fused\n"
+            "y = np.ones((4, 40)); out = np.zeros((9, 40))\n"
+            "fused.fill.serial(2, y, out, 0, 1, 3, 4, 6, 1.5)\n"
+            "fused.axpy(y, y, 2.0, y)\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    run = subprocess.run([sys.executable, "-W", "error::numba.NumbaWarning", "-c", code],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert list(tmp_path.rglob("*.nbi")), "numba cached nothing"

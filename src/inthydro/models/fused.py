@@ -43,8 +43,10 @@ import numpy as np
 AVAILABLE = numba is not None
 #: points per block of a kernel (its scratch: a few blocks of float64, in L1)
 BLOCK = 512
-#: chunks of blocks a thread takes, each allocating a kernel's scratch once
-CHUNKS_PER_THREAD = 4
+#: chunks of blocks a kernel's threads share at most, each chunk allocating the kernel's scratch
+#: once (a fixed number: numba's thread count read in a kernel would keep it from its disk
+#: cache)
+CHUNKS = 256
 #: grid points per thread below which a kernel runs its serial compilation: a parallel launch
 #: hands the blocks to numba's worker threads and waits for them, 5-40 µs on this project's
 #: 2-core machine (more when its cores are busy), as much as a whole kernel on a 24² grid; a
@@ -172,9 +174,9 @@ if AVAILABLE:
 
     @njit(cache=True)
     def _chunks(blocks):
-        """How many chunks ``blocks`` blocks are cut in: a few a thread, each allocating its
-        scratch once (:func:`_size`)."""
-        return min(blocks, CHUNKS_PER_THREAD * numba.get_num_threads())
+        """How many chunks ``blocks`` blocks are cut in (:data:`CHUNKS` at most), each
+        allocating its scratch once (:func:`_size`)."""
+        return min(blocks, CHUNKS)
 
     @njit(cache=True, inline="always")
     def _chunk(chunk, blocks, chunks):
