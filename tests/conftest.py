@@ -23,6 +23,7 @@ def pytest_sessionstart(session):
     """Compile the fused kernels (inthydro.models.fused, numba, cached on disk) once, before any
     test: the first tests start several CLI runs at once (tests/test_analysis.py), which would
     otherwise each compile them, cold, at the same time (~1 min of CPU each)."""
+    from inthydro.fluctuations.noise import RandomFluxes
     from inthydro.fluid import IdealGas, Transport
     from inthydro.grid import Grid
     from inthydro.interpolant import Interpolant
@@ -47,3 +48,7 @@ def pytest_sessionstart(session):
             stress = np.zeros((grid.ndim, grid.ndim) + grid.shape)       # the random fluxes'
             model.rhs(y, random=(stress, np.zeros((grid.ndim,) + grid.shape)
                                  if model.energy else None))
+            fluxes = RandomFluxes(model, 1.0)                  # the fused random fluxes
+            z = fluxes.sample(np.random.default_rng(0))
+            fluxes.packed(y, z)
+            fluxes.packed(y, (z, z), weights=(1.0, 0.5))

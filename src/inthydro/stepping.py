@@ -94,20 +94,33 @@ class StochasticEquation:
         self.fluxes = fluxes
         self.rng = rng
 
-    def sample(self):
-        return self.fluxes.sample(self.rng)
+    def sample(self, out=None):
+        """A unit noise sample of the fluxes, drawn from :attr:`rng` (into ``out`` when
+        given)."""
+        if out is None:
+            return self.fluxes.sample(self.rng)
+        return self.fluxes.sample(self.rng, out=out)
 
     def noise(self, y, z):
         return self.fluxes.tendency(y, z)
 
-    def increment(self, y, z, dt):
+    def increment(self, y, z, dt, weights=None, out=None):
         """``Δt f(y) + √Δt g(y) z``: in one evaluation of the model's rhs when the fluxes can
         fold themselves into it (``fluxes.increment``, for ``drift`` the model's own rhs), else
-        the two apart."""
+        the two apart.  With ``weights``, ``z`` is a sequence of samples and the noise their
+        combination ``Σ_i w_i z_i``; written into ``out`` (not ``y``) when given."""
         fused = getattr(self.fluxes, "increment", None)
         if fused is not None and self.drift == self.fluxes.model.rhs:
-            return fused(y, z, dt)
-        return dt * self.drift(y) + math.sqrt(dt) * self.noise(y, z)
+            return fused(y, z, dt, weights=weights, out=out)
+        if weights is not None:
+            samples, z = z, (z[0] if weights[0] == 1.0 else weights[0] * z[0])
+            for w, sample in zip(weights[1:], samples[1:]):
+                z = z + w * sample
+        result = dt * self.drift(y) + math.sqrt(dt) * self.noise(y, z)
+        if out is None:
+            return result
+        np.copyto(out, result)
+        return out
 
 
 def stochastic_stages(stages):
@@ -115,22 +128,45 @@ def stochastic_stages(stages):
     form: from ``y_0 = y``, stage i is ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}) + √Δt
     g(y_{i−1}) (w_i · z))`` for ``stages[i] = (a_i, c_i, w_i)``, with ``z = (z_A[, z_B])`` the
     step's independent unit noise samples (as many as ``w_i`` has entries), and each stage's
-    increment one evaluation (:meth:`StochasticEquation.increment`)."""
+    increment one evaluation (:meth:`StochasticEquation.increment`, which takes the samples and
+    ``w_i`` and forms the noise itself).
+
+    ``step(y, out=None)`` keeps its noise samples, two stage buffers and one scratch array
+    from one call to the next and writes each increment into its buffer: no allocation per
+    step but the new state it returns (or none: ``step(y, out=buffer)``, ``buffer`` not
+    ``y``)."""
     samples = len(stages[0][2])
 
     def factory(equation, dt):
-        def step(y):
-            z = [equation.sample() for _ in range(samples)]
+        buffers = {}
+
+        fills = _takes_out(equation.sample)
+
+        def step(y, out=None):
+            y = np.asarray(y)
+            key = (y.shape, y.dtype)
+            if key not in buffers:
+                buffers.clear()
+                buffers[key] = {"stages": tuple(np.empty(y.shape, y.dtype) for _ in range(2)),
+                                "scratch": np.empty(y.shape, y.dtype), "z": [None] * samples}
+            held = buffers[key]
+            z = held["z"]
+            for i in range(samples):
+                z[i] = equation.sample(out=z[i]) if fills and z[i] is not None else equation.sample()
+            if out is None:
+                out = np.empty(y.shape, y.dtype)
             previous = y
-            for a, c, weights in stages:
-                noise = z[0] if weights[0] == 1.0 else weights[0] * z[0]
-                for w, sample in zip(weights[1:], z[1:]):
-                    noise = noise + w * sample
-                stage = previous + equation.increment(previous, noise, dt)
-                if a != 0.0:
-                    previous = a * y + c * stage
-                else:
-                    previous = stage if c == 1.0 else c * stage
+            for i, (a, c, weights) in enumerate(stages):
+                stage = out if i == len(stages) - 1 else held["stages"][i % 2]
+                equation.increment(previous, z, dt, weights=weights, out=stage)
+                stage += previous
+                if a != 0.0:                                # a y + c stage
+                    scratch = np.multiply(y, a, out=held["scratch"])
+                    stage *= c
+                    stage += scratch
+                elif c != 1.0:
+                    stage *= c
+                previous = stage
             return previous
 
         return step

@@ -22,6 +22,12 @@ traceless part ``S̃`` and its trace ``tr S``, independent of ``S̃`` with varia
 which has the covariance above in any d (``ζ' = ζ`` in 3D, ``ζ + η/3`` in 2D, ``ζ + 4η/3`` in
 1D, where S̃ = 0).  The heat current takes d more normals per cell (none when isothermal or
 κ = 0).
+
+The unit noise is drawn on the transforms' threads (:class:`~.stream.UnitNormals`: fixed chunks,
+each its own PCG64 stream seeded from the run's Generator, the same numbers for any thread
+count).  Where the models' fused kernels apply (constant η, ζ, κ; the ideal gas or isothermal),
+:meth:`RandomFluxes.packed` forms the fluxes in one pass (:mod:`.kernels`); the numpy path
+(:meth:`RandomFluxes.fluxes`) is the reference.
 """
 from __future__ import annotations
 
@@ -30,7 +36,10 @@ import math
 import numpy as np
 
 from .._checks import finite_number
+from ..models import fused as _fused
 from ..models.layout import symmetric_pairs
+from . import kernels
+from .stream import UnitNormals
 
 
 def unit_noise_layout(fluxes, model):
@@ -52,19 +61,28 @@ class RandomFluxes:
 
     :meth:`sample` draws the unit noise ``z`` of one evaluation (shape ``(components,
     *grid.shape)``), :meth:`tendency` the model's tendency of ``(Σ, Q)`` built from it at a
-    state, per unit ``1/√Δt``."""
+    state, per unit ``1/√Δt``.  ``fused``: None forms the fluxes with the fused kernel
+    (:mod:`.kernels`) where it applies, False never, True requires it (else a one-line
+    ValueError); :attr:`fused` says which runs."""
 
-    def __init__(self, model, boltzmann):
+    def __init__(self, model, boltzmann, fused=None):
         self.model = model
         self.boltzmann = finite_number("boltzmann", boltzmann, above=0)
         unit_noise_layout(self, model)
+        self._normals = UnitNormals(getattr(model.transforms, "threads", 1))
+        if fused and not kernels.applies(model):
+            raise kernels.refuse(model)
+        self.fused = fused is not False and kernels.applies(model)
+        self._diagonal = kernels.diagonal_flags(model.ndim)
+        self._buffers = None
 
     def __repr__(self):
         return f"RandomFluxes({self.model!r}, boltzmann={self.boltzmann!r})"
 
-    def sample(self, rng):
-        """Unit white noise for one evaluation, drawn from the numpy Generator ``rng``."""
-        return rng.standard_normal((self.components,) + self.model.grid.shape)
+    def sample(self, rng, out=None):
+        """Unit white noise for one evaluation, drawn from the numpy Generator ``rng`` on the
+        transforms' threads (:class:`~.stream.UnitNormals`), into ``out`` when given."""
+        return self._normals.draw(rng, (self.components,) + self.model.grid.shape, out=out)
 
     def fluxes(self, y, z, scale=1.0):
         """``(v, Σ, Q)`` at state ``y`` for unit noise ``z``, per unit ``1/√Δt`` (times
@@ -98,13 +116,79 @@ class RandomFluxes:
             heat = (np.sqrt((2.0 * kB * scale * scale / dV) * kappa) * T) * z[self._stress_size:]
         return v, stress, heat
 
-    def increment(self, y, z, dt):
+    def packed(self, y, z, scale=1.0, weights=None, out=None):
+        """``(Σ, Q)`` of :meth:`fluxes`, Σ by its independent components (``(d(d+1)/2,
+        *grid.shape)`` in :func:`~inthydro.models.layout.symmetric_pairs` order, None when
+        η = ζ = 0) and Q ``(d, *grid.shape)`` or None, for unit noise ``z`` — or, with
+        ``weights``, for the noise ``Σ_i w_i z_i`` of the samples ``z = (z_A, z_B, …)`` —
+        into the arrays ``out = (Σ, Q)`` when given.  One pass of the fused kernel
+        (:mod:`.kernels`) where :attr:`fused`, else the numpy reference."""
+        samples = [z] if weights is None else list(z)
+        weights = (1.0,) if weights is None else tuple(float(w) for w in weights)
+        stress, heat = self._empty() if out is None else out
+        if not self.components:
+            return stress, heat
+        if self.fused and len(samples) <= 2:
+            return self._packed_fused(y, samples, weights, scale, stress, heat)
+        noise = samples[0] if weights[0] == 1.0 else weights[0] * samples[0]
+        for w, sample in zip(weights[1:], samples[1:]):
+            noise = noise + w * sample
+        _, full, q = self.fluxes(y, noise, scale)
+        if stress is not None:
+            for n, (a, b) in enumerate(self._pairs):
+                np.copyto(stress[n], full[a, b])
+        if heat is not None:
+            np.copyto(heat, q)
+        return stress, heat
+
+    def _empty(self):
+        """New arrays for :meth:`packed`'s ``(Σ, Q)`` (None where there is none)."""
+        shape, d = self.model.grid.shape, self.model.ndim
+        return (np.empty((len(self._pairs),) + shape) if self._viscous else None,
+                np.empty((d,) + shape) if self._heat else None)
+
+    def _packed_fused(self, y, samples, weights, scale, stress, heat):
+        """:meth:`packed` in one pass (:func:`.kernels.random_fluxes`)."""
+        model, d = self.model, self.model.ndim
+        tr, kB, dV = model.transport, self.boltzmann, model.grid.cell_volume
+        per_T = 2.0 * kB * scale * scale / dV
+        eta, zeta = tr.viscosity, tr.bulk_viscosity
+        none = np.empty((1, 0))
+        cv = model.eos.cv if model.energy else 0.0
+        T0 = 0.0 if model.energy else model.state.temperature
+        flat = lambda a: none if a is None else _fused.flat(a)  # noqa: E731
+        zA = _fused.flat(np.ascontiguousarray(samples[0], dtype=np.float64))
+        zB = _fused.flat(np.ascontiguousarray(samples[1], dtype=np.float64)) \
+            if len(samples) > 1 else none
+        _fused.threads(model.transforms.threads)
+        kernels.random_fluxes(d, _fused.flat(np.ascontiguousarray(y, dtype=np.float64)), cv, T0,
+                              zA, zB, weights[0], weights[1] if len(weights) > 1 else 0.0,
+                              self._diagonal, self._stress_size, per_T, eta,
+                              zeta + eta * (2.0 / d - 2.0 / 3.0),
+                              math.sqrt(per_T * tr.conductivity) if self._heat else 0.0,
+                              flat(stress), flat(heat))
+        return stress, heat
+
+    def increment(self, y, z, dt, weights=None, out=None):
         """``Δt f(y) + √Δt g(y) z`` in one evaluation of the model's rhs, the random fluxes
         folded into its own (``model.rhs(y, random=(Σ, Q))``): the same as the drift and
         :meth:`tendency` apart, to round-off, with fewer transforms (none more for the
-        reference, ``d(d+1)/2 + d`` forward and ``d + 1`` inverse for the integral model)."""
-        _, stress, heat = self.fluxes(y, z, scale=1.0 / math.sqrt(dt))
-        return dt * self.model.rhs(y, random=(stress, heat))
+        reference, ``d(d+1)/2 + d`` forward and ``d + 1`` inverse for the integral model).
+        ``z`` and ``weights`` as in :meth:`packed` (the stage's ``w_A z_A + w_B z_B``); written
+        into ``out`` (shape of ``y``, not ``y``) when given.  The fluxes go straight into the
+        model's forward batch where it offers one (``model.random_batch()``), else into
+        buffers this object keeps."""
+        batch = getattr(self.model, "random_batch", None)
+        if batch is not None:
+            target = batch()
+        else:
+            if self._buffers is None:
+                self._buffers = self._empty()
+            target = self._buffers
+        stress, heat = self.packed(y, z, 1.0 / math.sqrt(dt), weights, out=target)
+        out = self.model.rhs(y, random=(stress, heat), out=out)
+        out *= dt
+        return out
 
     def tendency(self, y, z):
         """``d y/dt`` of the random fluxes at state ``y`` for unit noise ``z``, per unit

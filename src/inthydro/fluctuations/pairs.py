@@ -130,9 +130,13 @@ class PairFluxes:
     def __repr__(self):
         return f"PairFluxes({self.model!r}, boltzmann={self.boltzmann!r})"
 
-    def sample(self, rng):
-        """Unit white noise for one evaluation, drawn from the numpy Generator ``rng``."""
-        return rng.standard_normal((len(self.offsets), self.components) + self.model.grid.shape)
+    def sample(self, rng, out=None):
+        """Unit white noise for one evaluation, drawn from the numpy Generator ``rng`` (into
+        ``out`` when given: the same numbers)."""
+        shape = (len(self.offsets), self.components) + self.model.grid.shape
+        if out is not None:
+            return rng.standard_normal(out=out.reshape(shape))
+        return rng.standard_normal(shape)
 
     def tendency(self, y, z):
         """``d y/dt`` of the pair noise at state ``y`` for unit noise ``z``, per unit ``1/√Δt``,

@@ -326,14 +326,16 @@ if AVAILABLE:
 
     @_jit
     def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
-                eta, zeta, kappa, stress, heat):
+                eta, zeta, kappa, stress, sindex, heat):
         """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an
         isothermal fluid at ``T0`` (``cv <= 0``): the symmetric ``j v + P 1 − Π`` and
         ``(e + P) v − Π·v − κ∇T`` with constant η, ζ, κ, into ``fluxes`` (which may be the
         batch ``deriv`` is in: each block reads what it needs before it writes).  ``deriv``
         may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each.  Random
-        fluxes (docs/theory.md §13): ``stress`` ``(d², points)`` joins Π, ``heat``
-        ``(d, points)`` the heat current (an array of no points: none)."""
+        fluxes (docs/theory.md §13): ``stress`` joins Π, its component ``Σ_ab`` in row
+        ``sindex[a, b]`` (``(d², points)`` with ``sindex[a, b] = a d + b``, or the independent
+        components with :func:`~.layout.symmetric_index`), ``heat`` ``(d, points)`` the heat
+        current (an array of no points: none)."""
         energy = o_E >= 0
         viscous = o_Dv >= 0
         random, random_heat = stress.shape[1] > 0, heat.shape[1] > 0
@@ -388,7 +390,7 @@ if AVAILABLE:
                         if viscous:
                             f -= Pi[a, b, p - p0]
                         if random:
-                            f -= stress[a * d + b, p]
+                            f -= stress[sindex[a, b], p]
                         fluxes[q, p] = f
                     q += 1
             if energy:
@@ -403,9 +405,9 @@ if AVAILABLE:
                         if o_DT >= 0:
                             fe -= kappa * DT[a, p - p0]
                         if random:
-                            sv = stress[a * d, p] * v[0, p - p0]
+                            sv = stress[sindex[a, 0], p] * v[0, p - p0]
                             for b in range(1, d):
-                                sv += stress[a * d + b, p] * v[b, p - p0]
+                                sv += stress[sindex[a, b], p] * v[b, p - p0]
                             fe -= sv
                         if random_heat:
                             fe -= heat[a, p]

@@ -264,10 +264,12 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         state ``y``, projected on the model's modes; returns a new array of the same shape, or
         writes into ``out`` (of that shape, not ``y``) and returns it.
 
-        ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``) and heat current
-        (``(d, *shape)`` or None), adds their tendency in the same evaluation: the same as
-        ``rhs(y) + random_flux_tendency(v, Σ, Q)`` for the state's v, with ``d(d+1)/2 + d``
-        more forward and ``d + 1`` more inverse transforms in the same batches.
+        ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``, or its independent
+        components, ``(d(d+1)/2, *shape)`` in :func:`~.layout.symmetric_pairs` order) and heat
+        current (``(d, *shape)`` or None), adds their tendency in the same evaluation: the same
+        as ``rhs(y) + random_flux_tendency(v, Σ, Q)`` for the state's v, with ``d(d+1)/2 + d``
+        more forward and ``d + 1`` more inverse transforms in the same batches.  Σ and Q that
+        are already in the forward batch (:meth:`random_batch`) are not copied.
 
         Three passes, each over slabs of the first axis small enough for the cache: fields into
         the forward batch, derivatives into the inverse batch, pointwise pairs into the result;
@@ -306,6 +308,18 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         if kernel is not None:
             return kernel["nyquist"](out)
         return self.grid.remove_nyquist(out)
+
+    def random_batch(self):
+        """``(Σ, Q)``: where the random stress's independent components (``(d(d+1)/2, *shape)``,
+        None when η = ζ = 0) and the heat current (``(d, *shape)``, None without one) of a
+        fluctuating evaluation sit in its forward batch — views of the transforms' workspace,
+        valid until the next evaluation of a model on it.  A caller that writes the random
+        fluxes there and passes these to :meth:`rhs` saves their copy."""
+        self._use(True)
+        fwd, fin = self._fwd, self._fwd_in
+        self._use(False)
+        return (fwd.view(fin, "Sig") if "Sig" in fwd else None,
+                fwd.view(fin, "Q") if "Q" in fwd else None)
 
     def _differentiate_fused(self, k):
         """:meth:`_differentiate` in one pass (:func:`.fused.integral_spectral`)."""
@@ -395,10 +409,16 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
                 f(f"h{m}")[...] = term.h(T)
         if "Sig" in fwd:
             sig, stress = f("Sig"), self._random[0]
-            for n, (a, b) in enumerate(symmetric_pairs(d)[0]):
-                np.copyto(sig[n], stress[a, b, sl])
+            if stress.ndim == self.grid.ndim + 1:                 # independent components
+                if not _same_memory(stress[:, sl], sig):
+                    np.copyto(sig, stress[:, sl])
+            else:
+                for n, (a, b) in enumerate(symmetric_pairs(d)[0]):
+                    np.copyto(sig[n], stress[a, b, sl])
         if "Q" in fwd:
-            np.copyto(f("Q"), self._random[1][:, sl])
+            heat = self._random[1][:, sl]
+            if not _same_memory(heat, f("Q")):
+                np.copyto(f("Q"), heat)
 
     def _differentiate(self, sl):
         """Slab ``sl`` of the half spectrum: every derivative as a product with ``i m_a``."""
@@ -544,8 +564,15 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         if "divSig" in self._inv:
             force = got("divSig")
             mom += force
-            if energy:
-                stress = self._random[0][(slice(None), slice(None), sl)]
+            if energy:                      # Σ from the batch: Σ_ab = Sig[index[a, b]]
+                stress = f("Sig")[symmetric_index(d)]
                 de += dot(v, force) + double_dot(stress, Dv)
         if "divQ" in self._inv:
             de += got("divQ")
+
+
+def _same_memory(a, b):
+    """Whether ``a`` and ``b`` are the same array in memory (the same start, shape and
+    strides): random fluxes already in the forward batch."""
+    return (a.shape == b.shape and a.strides == b.strides
+            and a.__array_interface__["data"][0] == b.__array_interface__["data"][0])

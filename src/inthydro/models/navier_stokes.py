@@ -112,7 +112,8 @@ class NavierStokesModel(FluidModel):
                 "eos": (self.eos.cv if self.energy else 0.0,
                         0.0 if self.energy else self.state.temperature, *terms),
                 "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
-                "none": (np.empty((1, 0)), np.empty((1, 0)))}     # no random fluxes
+                "none": (np.empty((1, 0)), np.empty((1, 0))),     # no random fluxes
+                "full": np.arange(self.ndim ** 2).reshape(self.ndim, self.ndim)}
 
     @staticmethod
     def batches(d, transport, energy=True):
@@ -159,8 +160,9 @@ class NavierStokesModel(FluidModel):
         """Eqs. 7–9 at state ``y``; returns a new array of the same shape, or writes into
         ``out`` (of that shape, not ``y``) and returns it.
 
-        ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``) and heat current
-        (``(d, *shape)`` or None), adds them to the viscous stress and the heat current in the
+        ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``, or its independent
+        components, ``(d(d+1)/2, *shape)`` in :func:`~.layout.symmetric_pairs` order) and heat
+        current (``(d, *shape)`` or None), adds them to the viscous stress and the heat current in the
         fluxes (``∂_t j = … + ∇·Σ``, ``∂_t e = … + ∇·(Σ·v + Q)``, docs/theory.md §13): the same
         as ``rhs(y) + random_flux_tendency(v, Σ, Q)``, without a transform more.
 
@@ -173,9 +175,14 @@ class NavierStokesModel(FluidModel):
             _fused.threads(F.threads)
             y = np.ascontiguousarray(y, dtype=np.float64)
             stress, heat = kernel["none"]
+            sindex = kernel["index"]
             if random is not None:      # the random fluxes join the fluxes (§13)
-                stress = _fused.flat(np.ascontiguousarray(random[0], dtype=np.float64), 2)
-                stress = stress.reshape(-1, stress.shape[-1])
+                stress = np.ascontiguousarray(random[0], dtype=np.float64)
+                if stress.ndim == self.grid.ndim + 1:     # independent components
+                    stress = _fused.flat(stress)
+                else:
+                    stress = stress.reshape(self.ndim * self.ndim, -1)
+                    sindex = kernel["full"]
                 if random[1] is not None and self.energy:
                     heat = _fused.flat(np.ascontiguousarray(random[1], dtype=np.float64))
         fin, fout = self._bufs["first"]
@@ -197,8 +204,10 @@ class NavierStokesModel(FluidModel):
             deriv, pad = kernel["padded"]
             _fused.ns_flux(self.ndim, _fused.flat(y), deriv, _fused.flat(xin),
                            self.grid.shape[-1], pad, *kernel["deriv"], kernel["energy"],
-                           *kernel["eos"], *kernel["transport"], stress, heat)
+                           *kernel["eos"], *kernel["transport"], stress, sindex, heat)
         else:
+            if random is not None and random[0].ndim == self.grid.ndim + 1:
+                random = (random[0][symmetric_index(self.ndim)], random[1])   # Σ_ab in full
             for sl in self._slabs:
                 self._flux(y, sl, random)
         F.forward(xin, out=xout)
