@@ -147,11 +147,13 @@ def _plain_step(stages, model, fluxes, y, z, dt):
 @pytest.mark.parametrize("name", ["integral", "navier-stokes"])
 @pytest.mark.parametrize("integrator", ["rk3-stochastic", "euler-maruyama"])
 @pytest.mark.parametrize("fused", [None, False])
-def test_the_buffered_stochastic_step_is_its_tableau(name, integrator, fused, rng):
+@pytest.mark.parametrize("transport", ["all", "heat only"])
+def test_the_buffered_stochastic_step_is_its_tableau(name, integrator, fused, transport, rng):
     """Two steps of the buffered stepper (noise into kept buffers, stages in place, the fused
     random fluxes where they apply) equal the tableau evaluated the plain way with the same
-    samples to round-off; ``y`` is left alone and ``step(y, out)`` writes into ``out``."""
-    model = _model(name, (16, 12), IdealGas(1.0, 1.4), TRANSPORT["all"], fused=fused)
+    samples to round-off, with a random stress and heat current or a heat current alone;
+    ``y`` is left alone and ``step(y, out)`` writes into ``out``."""
+    model = _model(name, (16, 12), IdealGas(1.0, 1.4), TRANSPORT[transport], fused=fused)
     stages = STOCHASTIC_STAGES[integrator]
     y0 = _state(model, rng)
     dt = 1e-3

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -53,17 +54,18 @@ class UnitNormals:
     chunks, chunk i filled from ``Generator(PCG64(SeedSequence(k_i)))`` with ``k_i`` the i-th
     pair of 64-bit words the run's Generator draws (``rng.integers(0, 2**64, (chunks, 2))``);
     numpy's ``standard_normal(out=…)`` releases the GIL, so the chunks are drawn in parallel.
-    The thread pool is this object's own, started on first use."""
+    The thread pool is this object's own, started on first use (and again in a forked
+    process, where its threads do not exist)."""
 
     def __init__(self, threads=1):
         self.threads = max(1, int(threads))
-        self._pool = None
+        self._pool, self._pool_pid = None, None
 
     def __repr__(self):
         return f"UnitNormals(threads={self.threads})"
 
     def __getstate__(self):
-        return {"threads": self.threads, "_pool": None}      # a pool is not copied
+        return {"threads": self.threads, "_pool": None, "_pool_pid": None}   # nor its pool
 
     def draw(self, rng, shape, out=None):
         """A sample of ``shape`` (C order), into ``out`` (float64, C-contiguous) when given."""
@@ -86,7 +88,8 @@ class UnitNormals:
         if workers <= 1:
             fill(range(chunks))
             return out
-        if self._pool is None:
+        if self._pool is None or self._pool_pid != os.getpid():   # a forked child: anew
+            self._pool_pid = os.getpid()
             self._pool = ThreadPoolExecutor(max_workers=self.threads,
                                             thread_name_prefix="inthydro-normals")
         blocks = [range(chunks * w // workers, chunks * (w + 1) // workers)

@@ -161,8 +161,8 @@ class NavierStokesModel(FluidModel):
         ``out`` (of that shape, not ``y``) and returns it.
 
         ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``, or its independent
-        components, ``(d(d+1)/2, *shape)`` in :func:`~.layout.symmetric_pairs` order) and heat
-        current (``(d, *shape)`` or None), adds them to the viscous stress and the heat current in the
+        components, ``(d(d+1)/2, *shape)`` in :func:`~.layout.symmetric_pairs` order, or None)
+        and heat current (``(d, *shape)`` or None), adds them to the viscous stress and the heat current in the
         fluxes (``∂_t j = … + ∇·Σ``, ``∂_t e = … + ∇·(Σ·v + Q)``, docs/theory.md §13): the same
         as ``rhs(y) + random_flux_tendency(v, Σ, Q)``, without a transform more.
 
@@ -176,13 +176,14 @@ class NavierStokesModel(FluidModel):
             y = np.ascontiguousarray(y, dtype=np.float64)
             stress, heat = kernel["none"]
             sindex = kernel["index"]
-            if random is not None:      # the random fluxes join the fluxes (§13)
+            if random is not None and random[0] is not None:     # they join the fluxes (§13)
                 stress = np.ascontiguousarray(random[0], dtype=np.float64)
                 if stress.ndim == self.grid.ndim + 1:     # independent components
                     stress = _fused.flat(stress)
                 else:
                     stress = stress.reshape(self.ndim * self.ndim, -1)
                     sindex = kernel["full"]
+            if random is not None:
                 if random[1] is not None and self.energy:
                     heat = _fused.flat(np.ascontiguousarray(random[1], dtype=np.float64))
         fin, fout = self._bufs["first"]
@@ -206,7 +207,7 @@ class NavierStokesModel(FluidModel):
                            self.grid.shape[-1], pad, *kernel["deriv"], kernel["energy"],
                            *kernel["eos"], *kernel["transport"], stress, sindex, heat)
         else:
-            if random is not None and random[0].ndim == self.grid.ndim + 1:
+            if random is not None and random[0] is not None and random[0].ndim == self.grid.ndim + 1:
                 random = (random[0][symmetric_index(self.ndim)], random[1])   # Σ_ab in full
             for sl in self._slabs:
                 self._flux(y, sl, random)
@@ -294,9 +295,12 @@ class NavierStokesModel(FluidModel):
             energy -= tr.kappa(rho, T) * deriv.view(din, "DT", sl)
         stress = None
         if random is not None:
-            stress, heat = random[0][(slice(None), slice(None), sl)], random[1]
+            heat = random[1]
+            if random[0] is not None:
+                stress = random[0][(slice(None), slice(None), sl)]
             if has_energy:
-                energy -= tensor_dot_vector(stress, v)
+                if stress is not None:
+                    energy -= tensor_dot_vector(stress, v)
                 if heat is not None:
                     energy -= heat[:, sl]
         for n, (a, b) in enumerate(self._pairs):
