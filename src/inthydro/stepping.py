@@ -139,8 +139,7 @@ def stochastic_stages(stages):
 
     def factory(equation, dt):
         buffers = {}
-
-        fills = _takes_out(equation.sample)
+        fills = _takes_out(equation.sample)      # fluxes that draw into a kept buffer
 
         def step(y, out=None):
             y = np.asarray(y)
