@@ -547,14 +547,16 @@ if AVAILABLE:
 
     @Kernel
     def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
-                eta, zeta, kappa, stress, heat):
+                eta, zeta, kappa, stress, sindex, heat):
         """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an
         isothermal fluid at ``T0`` (``cv <= 0``): the symmetric ``j v + P 1 − Π`` and
         ``(e + P) v − Π·v − κ∇T`` with constant η, ζ, κ, into ``fluxes`` (which may be the
         batch ``deriv`` is in: each block reads what it needs before it writes).  ``deriv``
         may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each.  Random
-        fluxes (docs/theory.md §13): ``stress`` ``(d², points)`` joins Π, ``heat``
-        ``(d, points)`` the heat current (an array of no points: none)."""
+        fluxes (docs/theory.md §13): ``stress`` joins Π, its component ``Σ_ab`` in row
+        ``sindex[a, b]`` (``(d², points)`` with ``sindex[a, b] = a d + b``, or the independent
+        components with :func:`~.layout.symmetric_index`), ``heat`` ``(d, points)`` the heat
+        current (an array of no points: none)."""
         energy = o_E >= 0
         viscous = o_Dv >= 0
         random, random_heat = stress.shape[1] > 0, heat.shape[1] > 0
@@ -625,7 +627,7 @@ if AVAILABLE:
                         y0 = y[1 + a, p0:p1]
                         v0 = v[b]
                         Pi0 = Pi[a, b]
-                        stress0 = stress[a * d + b, p0:p1]
+                        stress0 = stress[sindex[a, b], p0:p1]
                         fluxes0 = fluxes[q, p0:p1]
                         for pt in range(nb):
                             f = y0[pt] * v0[pt]
@@ -644,7 +646,7 @@ if AVAILABLE:
                         Pi0 = Pi[a, 0]
                         v1 = v[0]
                         DT0 = DT[a]
-                        stress0 = stress[a * d, p0:p1]
+                        stress0 = stress[sindex[a, 0], p0:p1]
                         heat0 = heat[a, p0:p1]
                         fluxes0 = fluxes[o_E + a, p0:p1]
                         for pt in range(nb):
@@ -659,7 +661,7 @@ if AVAILABLE:
                             if random:
                                 sv = stress0[pt] * v1[pt]
                                 for b in range(1, d):
-                                    sv += stress[a * d + b, p0 + pt] * v[b, pt]
+                                    sv += stress[sindex[a, b], p0 + pt] * v[b, pt]
                                 fe -= sv
                             if random_heat:
                                 fe -= heat0[pt]
