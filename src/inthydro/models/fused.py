@@ -776,25 +776,34 @@ if AVAILABLE:
                         Byz[c, i] += sz[k] * Ay[c, i, k] / nz
             for k in range(nz):
                 C[c] += sz[k] * Bxy[c, k] / nz
-        # an odd axis' plane is not formed: read zeros instead of it, the others as they are
-        Ax = Ax if ex != 0.0 else np.zeros((nc, 1, 1))
-        Ay = Ay if ey != 0.0 else np.zeros((nc, 1, 1))
-        Az = Az if ez != 0.0 else np.zeros((nc, 1, 1))
-        jx, kx = (1, 1) if ex != 0.0 else (0, 0)
-        ky = 1 if ey != 0.0 else 0
-        jz = 1 if ez != 0.0 else 0
+        # row by row along the last axis: a[k] −= ex s_i Ax[k] + ey s_j Ay[k]
+        # − ex ey s_i s_j Bxy[k] + s_k S, the terms along k of the planes of even axes only
+        # (an odd axis' plane is not formed), S the row's ez (Az − ex s_i Bxz − ey s_j Byz
+        # + ex ey s_i s_j C)
         for q in prange(nc * nx):
             c, i = q // nx, q % nx
-            iy = i if ey != 0.0 else 0
-            iz = i if ez != 0.0 else 0
             for j in range(ny):
-                for k in range(nz):
-                    one = (ex * sx[i] * Ax[c, j * jx, k * kx] + ey * sy[j] * Ay[c, iy, k * ky]
-                           + ez * sz[k] * Az[c, iz, j * jz])
-                    two = (ex * ey * sx[i] * sy[j] * Bxy[c, k] + ex * ez * sx[i] * sz[k] * Bxz[c, j]
-                           + ey * ez * sy[j] * sz[k] * Byz[c, i])
-                    three = ex * ey * ez * sx[i] * sy[j] * sz[k] * C[c]
-                    a[c, i, j, k] -= one - two + three
+                row = a[c, i, j]
+                S = 0.0
+                if ez != 0.0:
+                    S = Az[c, i, j] - ex * sx[i] * Bxz[c, j] - ey * sy[j] * Byz[c, i] + (
+                        ex * ey * sx[i] * sy[j] * C[c])
+                if ex != 0.0 and ey != 0.0:
+                    ax, ay, bxy = Ax[c, j], Ay[c, i], Bxy[c]
+                    fx, fy = sx[i], sy[j]
+                    for k in range(nz):
+                        row[k] -= fx * ax[k] + fy * ay[k] - (fx * fy) * bxy[k] + sz[k] * S
+                elif ex != 0.0:
+                    ax, fx = Ax[c, j], sx[i]
+                    for k in range(nz):
+                        row[k] -= fx * ax[k] + sz[k] * S
+                elif ey != 0.0:
+                    ay, fy = Ay[c, i], sy[j]
+                    for k in range(nz):
+                        row[k] -= fy * ay[k] + sz[k] * S
+                else:
+                    for k in range(nz):
+                        row[k] -= sz[k] * S
 
 
     # ---- the exponential steppers' per-mode products (inthydro.exponential) ----------------
