@@ -51,12 +51,12 @@ def test_quote_is_the_record(doc, record, lines):
 
 def _rows(record, first_word_of_header, nth=0):
     """The rows, split in words, of the ``nth`` table of ``record`` whose header line starts
-    with that word (up to a blank, ``#`` or WARNING line)."""
+    with that word (up to a blank, ``#``, WARNING or "N warning(s)" line)."""
     text = (REPO / record).read_text().splitlines()
     start = [i for i, line in enumerate(text) if line.split()[:1] == [first_word_of_header]][nth]
     rows = []
     for line in text[start + 1:]:
-        if not line.strip() or line.startswith(("WARNING", "#")):
+        if not line.strip() or line.startswith(("WARNING", "#")) or "warning(s)" in line:
             break
         rows.append(line.split())
     return rows
@@ -78,19 +78,26 @@ def test_what_docs_scaling_says_of_its_record():
 
 
 def test_what_readme_says_of_its_records():
-    """README's Speed section, read against the records it quotes: every step is about twice
-    its floor or more, every 256³ run fits in 12 GB, the fluctuating step costs more than 1.5
-    deterministic ones in 3D; Dedalus is 10 or more times slower at equal error, at every
-    error."""
+    """README's Speed section, read against the records it quotes: a step takes 1.7 to 2.4 times
+    its floor, at 128³ a floor of 0.8–0.9 s and a step of 1.3–1.7 s, every 256³ run fits in
+    12 GB; a fluctuating step costs 1.38 to 1.59 deterministic ones, at most 1.5 at 64³ and for
+    the reference at 128³; Dedalus is 45.8 to 74.1 times slower at equal error, 10 or more at
+    every error."""
     rows = _rows("benchmarks/records/step.txt", "grid")
     assert len(rows) == 6
+    ratios = [float(row[9]) for row in rows]                       # step/floor (median)
+    assert (round(min(ratios), 1), round(max(ratios), 1)) == (1.7, 2.4)
     for row in rows:
-        assert float(row[9]) >= 1.9, row             # step/floor (median)
         assert row[-1] == ("fits" if row[0].count("x") == 2 else "-"), row
+        if row[0] == "128x128x128":
+            assert 0.75 <= float(row[7]) / 1000 < 0.95, row          # floor, s
+            assert 1.25 <= float(row[8]) / 1000 < 1.75, row          # step, s
     fluctuating = _rows("benchmarks/records/step.txt", "grid", nth=1)
     assert len(fluctuating) == 6
-    for row in fluctuating:
-        if row[0].count("x") == 2:
-            assert float(row[5]) > 1.5, row
-    ratios = _rows("benchmarks/records/vs_dedalus.txt", "error")
-    assert len(ratios) >= 5 and min(float(r[3]) for r in ratios) >= 10
+    costs = {(row[0], row[1]): float(row[5]) for row in fluctuating}
+    assert (min(costs.values()), max(costs.values())) == (1.38, 1.59)
+    assert {key for key, cost in costs.items() if cost <= 1.5} == {
+        ("64x64x64", "integral"), ("64x64x64", "navier-stokes"),
+        ("128x128x128", "navier-stokes")}
+    dedalus = [float(r[3]) for r in _rows("benchmarks/records/vs_dedalus.txt", "error")]
+    assert len(dedalus) == 6 and (min(dedalus), max(dedalus)) == (45.8, 74.1)
