@@ -18,6 +18,11 @@ the same rounds, and a last column gives each step against the first backend's, 
 round.  The step is ``classic_rk4``'s into a buffer of the caller (``step(y, out)``): no
 allocation per step.
 
+``passes ms`` is the least memory traffic of a step's pointwise work (:func:`pass_floor`): each
+field of every transform written once before it and read once after it, run alone as a copy of
+that many fields; ``bound`` is ``(floor + passes)/floor`` per round, its median: no step that
+keeps its transforms' batches in memory can come closer to its floor than that.
+
 ``B/pt`` is the peak memory of one model and its stepper per grid point: what numpy allocated
 (tracemalloc, which sees numpy's and pyfftw's arrays but not FFTW's plans) from before the
 transforms are made to the end of one RK4 step, over the points of the grid; ``256³ GB`` is that
@@ -40,6 +45,8 @@ import tracemalloc
 import numpy as np
 
 import inthydro
+from inthydro.models import fused  # noqa: F401  (sets numba's threads and layer: first)
+from numba import njit, prange
 from inthydro.fft import make_transforms
 from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
@@ -47,6 +54,18 @@ from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.fluctuations.noise import RandomFluxes
 from inthydro.stepping import StochasticEquation, classic_rk4, rk3_stochastic, ssp_rk3
 from timing import Spread, interleaved, per_round, summed, warnings_for
+
+
+@njit(parallel=True, cache=True)
+def copy_kernel(dst, src):
+    """``dst[:] = src`` on numba's threads, in blocks (the models' fused kernels' memory
+    pattern without their arithmetic)."""
+    n, block = src.shape[0], 1 << 16
+    for b in prange((n + block - 1) // block):
+        p0, p1 = b * block, min(n, (b + 1) * block)
+        d, s = dst[p0:p1], src[p0:p1]
+        for i in range(p1 - p0):
+            d[i] = s[i]
 
 
 def transforms_of(rhs, transforms, y):
@@ -97,6 +116,25 @@ def floor_calls(transforms, batches, rng):
     return forwards, inverses
 
 
+def pass_floor(shape, fields):
+    """The least memory traffic of a step's pointwise work, run alone: every field a transform
+    takes must be written before it and every field it gives read after it, so one right-hand
+    side of ``fields`` single-field transforms moves at least ``2 · fields`` fields of the grid
+    (a half spectrum holds as many bytes as a real field, give or take a plane); here as a
+    parallel copy of ``fields`` float64 fields into as many others (numba, the models' threads),
+    4 times over.  Whatever a step adds to its floor, it adds at least this: ``(floor +
+    passes)/floor`` bounds step/floor from below for any scheme that keeps its transforms'
+    batches in memory."""
+    src = np.random.default_rng(1).standard_normal(fields * math.prod(shape))
+    dst = np.empty_like(src)
+
+    def passes():
+        for _ in range(4):
+            copy_kernel(dst, src)
+
+    return passes
+
+
 def build(name, grid, backend, eos, transport):
     """The transforms, the model (gaussian kernel, continuum quadrature for the integral one)."""
     transforms = make_transforms(grid.shape, backend)
@@ -136,7 +174,7 @@ def main():
     vs = f"  step/{backends[0]} [q1-q3]" if len(backends) > 1 else ""
     print(f"{'grid':>11} {'model':>13} {'backend':>7} {'thr':>3} {'FFTs/step':>9} {'1 fwd ms':>8} "
           f"{'1 inv ms':>8} {'floor ms':>9} {'step ms':>9}  {'step/floor [q1-q3]':<18} "
-          f"{'B/pt':>5} {'256³ GB':>9}{vs}")
+          f"{'passes ms':>9} {'bound':>5} {'B/pt':>5} {'256³ GB':>9}{vs}")
     warnings, fluctuating = [], []
     for shape in shapes:
         d = len(shape)
@@ -169,6 +207,7 @@ def main():
                 calls[f"{key} fwd"], calls[f"{key} inv"] = floor_calls(
                     transforms, batches, np.random.default_rng(0))
                 calls[f"{key} step"] = lambda step=step, y=y, out=np.empty_like(y): step(y, out)
+                calls[f"{key} passes"] = pass_floor(shape, count["forward"] + count["inverse"])
                 rows.append((key, transforms.threads, 4 * count["forward"], 4 * count["inverse"]))
                 if backend == backends[0]:
                     fluctuating.append((shape, name, model, y))
@@ -177,6 +216,7 @@ def main():
             for key, threads, n_fwd, n_inv in rows:
                 floor = summed(t[f"{key} fwd"], t[f"{key} inv"])
                 ratio = per_round(t[f"{key} step"], floor)
+                bound = per_round(summed(floor, t[f"{key} passes"]), floor)
                 warnings += warnings_for(f"{grid_name} {name} ({key}) step/floor", ratio,
                                          at_least=1.0)
                 against = ""
@@ -187,7 +227,9 @@ def main():
                       f"{1e3 * Spread.of(t[f'{key} inv']).median / n_inv:8.3f} "
                       f"{1e3 * Spread.of(floor).median:9.2f} "
                       f"{1e3 * Spread.of(t[f'{key} step']).median:9.2f}  "
-                      f"{Spread.of(ratio).text():<18} {bpp:5.0f} {fits:>9}  "
+                      f"{Spread.of(ratio).text():<18} "
+                      f"{1e3 * Spread.of(t[f'{key} passes']).median:9.2f} "
+                      f"{Spread.of(bound).median:5.2f} {bpp:5.0f} {fits:>9}  "
                       f"{against}".rstrip(), flush=True)
     print()
     print(f"{'grid':>11} {'model':>13} {'backend':>7} {'ssp-rk3 ms':>10} {'rk3-stoch ms':>12}  "

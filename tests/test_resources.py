@@ -30,7 +30,8 @@ run = build(case)
 y, _ = run.simulation.advance(run.state, 0.0, 3 * case["time"]["dt"])
 diagnostics(run.model, y)
 run.model.fields(y)
-print(peak() - base, int(getattr(run.model, "fused", False)))
+from inthydro.models import fused
+print(peak() - base, int(fused.AVAILABLE))
 """
 
 CONFIGS = {
@@ -70,7 +71,8 @@ def test_the_estimate_bounds_the_measured_peak(name):
     run = subprocess.run([sys.executable, "-c", PEAK, json.dumps(raw)], capture_output=True,
                          text=True, check=True)
     measured, fused = map(int, run.stdout.split())
-    # per point, and the fused kernels' code once (a run whose model runs them)
+    # per point, and numba's compiled code once where it is installed: the fused kernels of a
+    # model that runs them, and classic_rk4's one-pass y + c k (fused.axpy) in every run
     estimate = points * bytes_per_point(len(shape), fields(), *state) + fused * FUSED_BYTES
     assert measured <= estimate <= 1.4 * measured, (measured / points, estimate / points)
 

@@ -77,7 +77,8 @@ def size(n):
 
 
 #: resident memory of the fused kernels (:mod:`inthydro.models.fused`): numba's compiled code
-#: and LLVM, once per process whatever the grid (measured: 56 MB for the reference's kernels)
+#: and LLVM, once per process whatever the grid (measured: 56 MB for the reference's kernels;
+#: 45 MB for classic_rk4's ``fused.axpy`` alone, which every RK4 run loads)
 FUSED_BYTES = 64 << 20
 
 
