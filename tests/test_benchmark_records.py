@@ -78,26 +78,28 @@ def test_what_docs_scaling_says_of_its_record():
 
 
 def test_what_readme_says_of_its_records():
-    """README's Speed section, read against the records it quotes: a step takes 1.7 to 2.4 times
-    its floor, at 128³ a floor of 0.8–0.9 s and a step of 1.3–1.7 s, every 256³ run fits in
-    12 GB; a fluctuating step costs 1.38 to 1.59 deterministic ones, at most 1.5 at 64³ and for
-    the reference at 128³; Dedalus is 45.8 to 74.1 times slower at equal error, 10 or more at
-    every error."""
+    """README's Speed section, read against the records it quotes: a step takes 1.48 to 2.09
+    times its floor; the pass floor's bound is 1.21 to 1.43, and a step adds 2.2 to 3.7 times
+    the passes' time to its floor; at 128³ the floor takes 1.2–1.4 s; every 256³ run fits in
+    12 GB; a fluctuating step costs 1.22 to 1.62 deterministic ones, at most 1.5 in four of the
+    six cases; Dedalus is 45.8 to 74.1 times slower at equal error, 10 or more at every error."""
     rows = _rows("benchmarks/records/step.txt", "grid")
     assert len(rows) == 6
     ratios = [float(row[9]) for row in rows]                       # step/floor (median)
-    assert (round(min(ratios), 1), round(max(ratios), 1)) == (1.7, 2.4)
+    assert (min(ratios), max(ratios)) == (1.48, 2.09)
+    bounds = [float(row[12]) for row in rows]                      # (floor + passes)/floor
+    assert (min(bounds), max(bounds)) == (1.21, 1.43)
+    assert all(b < r for b, r in zip(bounds, ratios))
+    added = [(float(row[8]) - float(row[7])) / float(row[11]) for row in rows]  # over passes
+    assert (round(min(added), 1), round(max(added), 1)) == (2.2, 3.7)
     for row in rows:
         assert row[-1] == ("fits" if row[0].count("x") == 2 else "-"), row
         if row[0] == "128x128x128":
-            assert 0.75 <= float(row[7]) / 1000 < 0.95, row          # floor, s
-            assert 1.25 <= float(row[8]) / 1000 < 1.75, row          # step, s
+            assert 1.15 <= float(row[7]) / 1000 < 1.45, row          # floor, s
     fluctuating = _rows("benchmarks/records/step.txt", "grid", nth=1)
     assert len(fluctuating) == 6
-    costs = {(row[0], row[1]): float(row[5]) for row in fluctuating}
-    assert (min(costs.values()), max(costs.values())) == (1.38, 1.59)
-    assert {key for key, cost in costs.items() if cost <= 1.5} == {
-        ("64x64x64", "integral"), ("64x64x64", "navier-stokes"),
-        ("128x128x128", "navier-stokes")}
+    costs = [float(row[5]) for row in fluctuating]
+    assert (min(costs), max(costs)) == (1.22, 1.62)
+    assert sum(cost <= 1.5 for cost in costs) == 4
     dedalus = [float(r[3]) for r in _rows("benchmarks/records/vs_dedalus.txt", "error")]
     assert len(dedalus) == 6 and (min(dedalus), max(dedalus)) == (45.8, 74.1)
