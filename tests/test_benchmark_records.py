@@ -79,10 +79,11 @@ def test_what_docs_scaling_says_of_its_record():
 
 def test_what_readme_says_of_its_records():
     """README's Speed section, read against the records it quotes: a step takes 1.48 to 2.09
-    times its floor; the pass floor's bound is 1.21 to 1.43, and a step adds 2.2 to 3.7 times
-    the passes' time to its floor; at 128³ the floor takes 1.2–1.4 s; every 256³ run fits in
-    12 GB; a fluctuating step costs 1.22 to 1.62 deterministic ones, at most 1.5 in four of the
-    six cases; Dedalus is 45.8 to 74.1 times slower at equal error, 10 or more at every error."""
+    times its floor; the pass floor's bound is 1.21 to 1.43 (beyond 1.3 for the integral model
+    at 256² and 64³, within 0.1 of it elsewhere), and a step adds 2.2 to 3.7 times the passes'
+    time to its floor; at 128³ the floor takes 1.2–1.4 s; every 256³ run fits in 12 GB; a
+    fluctuating step costs 1.22 to 1.62 deterministic ones, at most 1.5 in four of the six
+    cases; Dedalus is 45.8 to 74.1 times slower at equal error, 10 or more at every error."""
     rows = _rows("benchmarks/records/step.txt", "grid")
     assert len(rows) == 6
     ratios = [float(row[9]) for row in rows]                       # step/floor (median)
@@ -90,12 +91,15 @@ def test_what_readme_says_of_its_records():
     bounds = [float(row[12]) for row in rows]                      # (floor + passes)/floor
     assert (min(bounds), max(bounds)) == (1.21, 1.43)
     assert all(b < r for b, r in zip(bounds, ratios))
+    beyond = {(row[0], row[1]) for row in rows if float(row[12]) > 1.3}
+    assert beyond == {("256x256", "integral"), ("64x64x64", "integral")}
+    assert all(1.3 - float(row[12]) < 0.1 for row in rows)
     added = [(float(row[8]) - float(row[7])) / float(row[11]) for row in rows]  # over passes
     assert (round(min(added), 1), round(max(added), 1)) == (2.2, 3.7)
     for row in rows:
         assert row[-1] == ("fits" if row[0].count("x") == 2 else "-"), row
-        if row[0] == "128x128x128":
-            assert 1.15 <= float(row[7]) / 1000 < 1.45, row          # floor, s
+    floors = {round(float(row[7]) / 1000, 1) for row in rows if row[0] == "128x128x128"}
+    assert floors == {1.2, 1.4}                                     # s
     fluctuating = _rows("benchmarks/records/step.txt", "grid", nth=1)
     assert len(fluctuating) == 6
     costs = [float(row[5]) for row in fluctuating]

@@ -23,7 +23,9 @@ def test_document(document, tmp_path, record_property):
     summary = ", ".join(f"{n} {lang}" for lang, n in counts.items() if n) or "nothing"
     record_property("blocks_run", len(ran))
     print(f"{name}: ran {summary} ({', '.join(str(b.line) for b in ran)})")
-    if not ran:
+    # a document without fenced blocks (docs/results.md: its numbers are test_analysis.py's)
+    # has nothing to run; one whose blocks exist but none ran would be a runner's fault
+    if not ran and "```" in document.read_text():
         warnings.warn(f"{name}: no block of this document runs", stacklevel=1)
 
 
