@@ -1,7 +1,8 @@
 """The random fluxes of :class:`~inthydro.fluctuations.noise.RandomFluxes` in one fused pass
-(numba, ``parallel=True``), for constant η, ζ, κ and the ideal gas (``T = u/(ρ c_v)``) or an
-isothermal fluid at T0 (:func:`applies`): the configurations of the models' fused kernels
-(:mod:`inthydro.models.fused`) and the isothermal ones of any equation of state.
+(numba, compiled parallel and serial as :class:`~inthydro.models.fused.Kernel`), for constant
+η, ζ, κ and the ideal gas (``T = u/(ρ c_v)``) or an isothermal fluid at T0 (:func:`applies`):
+the configurations of the models' fused kernels (:mod:`inthydro.models.fused`) and the
+isothermal ones of any equation of state.
 
 One pass over the grid forms, from the state and the stage's noise ``w_A z_A + w_B z_B``, the
 random stress by its independent components and the heat current per unit ``1/√Δt``
@@ -50,9 +51,9 @@ def diagonal_flags(d):
 
 
 if AVAILABLE:
-    from numba import njit, prange
+    from numba import prange
 
-    @njit(parallel=True, cache=True, fastmath=False, nogil=True)
+    @_fused.Kernel
     def random_fluxes(d, y, cv, T0, zA, zB, wA, wB, diagonal, o_heat, kT_per_T, eta, zeta1,
                       heat_per_T, stress, heat):
         """The random stress's independent components ``stress`` ``(d(d+1)/2, points)`` and

@@ -160,13 +160,14 @@ class RandomFluxes:
         zA = _fused.flat(np.ascontiguousarray(samples[0], dtype=np.float64))
         zB = _fused.flat(np.ascontiguousarray(samples[1], dtype=np.float64)) \
             if len(samples) > 1 else none
-        _fused.threads(model.transforms.threads)
-        kernels.random_fluxes(d, _fused.flat(np.ascontiguousarray(y, dtype=np.float64)), cv, T0,
-                              zA, zB, weights[0], weights[1] if len(weights) > 1 else 0.0,
-                              self._diagonal, self._stress_size, per_T, eta,
-                              zeta + eta * (2.0 / d - 2.0 / 3.0),
-                              math.sqrt(per_T * tr.conductivity) if self._heat else 0.0,
-                              flat(stress), flat(heat))
+        threads, points = model.transforms.threads, model.grid.size
+        if _fused.parallel(threads, points):
+            _fused.threads(threads)
+        kernels.random_fluxes.on(threads, points)(
+            d, _fused.flat(np.ascontiguousarray(y, dtype=np.float64)), cv, T0, zA, zB,
+            weights[0], weights[1] if len(weights) > 1 else 0.0, self._diagonal,
+            self._stress_size, per_T, eta, zeta + eta * (2.0 / d - 2.0 / 3.0),
+            math.sqrt(per_T * tr.conductivity) if self._heat else 0.0, flat(stress), flat(heat))
         return stress, heat
 
     def increment(self, y, z, dt, weights=None, out=None):
