@@ -111,14 +111,21 @@ class StochasticEquation:
         if fused is not None and self.drift == self.fluxes.model.rhs:
             return fused(y, z, dt, weights=weights, out=out)
         if weights is not None:
-            samples, z = z, (z[0] if weights[0] == 1.0 else weights[0] * z[0])
-            for w, sample in zip(weights[1:], samples[1:]):
-                z = z + w * sample
+            z = weighted_noise(z, weights)
         result = dt * self.drift(y) + math.sqrt(dt) * self.noise(y, z)
         if out is None:
             return result
         np.copyto(out, result)
         return out
+
+
+def weighted_noise(samples, weights):
+    """``Σ_i w_i z_i``, the noise of a stochastic stage from the step's samples (a weight of 1
+    on the first takes it as it is)."""
+    noise = samples[0] if weights[0] == 1.0 else weights[0] * samples[0]
+    for w, sample in zip(weights[1:], samples[1:]):
+        noise = noise + w * sample
+    return noise
 
 
 def stochastic_stages(stages):

@@ -38,6 +38,7 @@ import numpy as np
 from .._checks import finite_number
 from ..models import fused as _fused
 from ..models.layout import symmetric_pairs
+from ..stepping import weighted_noise
 from . import kernels
 from .stream import UnitNormals
 
@@ -130,10 +131,7 @@ class RandomFluxes:
             return stress, heat
         if self.fused and len(samples) <= 2:
             return self._packed_fused(y, samples, weights, scale, stress, heat)
-        noise = samples[0] if weights[0] == 1.0 else weights[0] * samples[0]
-        for w, sample in zip(weights[1:], samples[1:]):
-            noise = noise + w * sample
-        _, full, q = self.fluxes(y, noise, scale)
+        _, full, q = self.fluxes(y, weighted_noise(samples, weights), scale)
         if stress is not None:
             for n, (a, b) in enumerate(self._pairs):
                 np.copyto(stress[n], full[a, b])

@@ -185,9 +185,17 @@ if AVAILABLE:
 
     @njit(cache=True)
     def _size(chunk):
-        """BLOCK, as a function of the chunk: numba hoists an allocation whose size does not
-        depend on the prange index out of the loop, and the threads would share it."""
+        """BLOCK, as a function of the chunk: numba may hoist an allocation whose size does not
+        depend on the prange index out of the loop (its allocation hoisting); one whose size
+        does stays each chunk's own."""
         return BLOCK + 0 * chunk
+
+    @njit(cache=True, inline="always")
+    def _row_blocks(n, row):
+        """``(per_row, blocks)`` of a batch of ``n`` points in rows of ``row``, each row cut in
+        ``per_row`` pieces of at most BLOCK points (:func:`_row_block`)."""
+        per_row = (row + BLOCK - 1) // BLOCK
+        return per_row, (n // row) * per_row
 
     @njit(cache=True, inline="always")
     def _row_block(block, row, per_row, pad):
@@ -215,6 +223,7 @@ if AVAILABLE:
                 inv0 = inv[o + b, p0 + s:p1 + s]
                 for pt in range(nb):
                     work[pt] += fwd0[pt] * inv0[pt]
+
     # Every kernel runs over blocks of BLOCK points, one field at a time within a block: a
     # point-by-point loop over 40 fields spaced by a power of two in memory maps them all
     # to the same cache sets (45 such streams ran 5-10x slower per byte than 10 here).
@@ -366,8 +375,7 @@ if AVAILABLE:
         energy = i_e >= 0
         n = fwd.shape[1]
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
-        per_row = (row + BLOCK - 1) // BLOCK
-        blocks = (n // row) * per_row
+        per_row, blocks = _row_blocks(n, row)
         chunks = _chunks(blocks)
         for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
             theta = np.empty(_size(chunk))
@@ -562,8 +570,7 @@ if AVAILABLE:
         random, random_heat = stress.shape[1] > 0, heat.shape[1] > 0
         n = y.shape[1]
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
-        per_row = (row + BLOCK - 1) // BLOCK
-        blocks = (n // row) * per_row
+        per_row, blocks = _row_blocks(n, row)
         chunks = _chunks(blocks)
         for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
             v = np.empty((d, _size(chunk)))

@@ -220,10 +220,14 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             # the inverse's 1/N, folded into the products (no scaling pass of its own)
             "scale": 1.0 / self.grid.size,
             "index": symmetric_index(self.ndim),
-            # the batch's ρ, v, j, e, T in one pass (:func:`.fused.fill`): the ideal gas' T
-            "cv": (self.eos.cv if self.energy else 0.0)
-            if self._T is None and (not self.energy or type(self.eos) is IdealGas) else None,
+            # the batch's ρ, v, j, e, T in one pass (:func:`.fused.fill`, whose T is the ideal
+            # gas'), or None: the numpy fill
+            "cv": None,
         }
+        if self._T is None and not self.energy:
+            kernel["cv"] = 0.0
+        elif self._T is None and type(self.eos) is IdealGas:
+            kernel["cv"] = self.eos.cv
         return {False: self._kernel_batches(kernel, False)}
 
     def _kernel_batches(self, kernel, random):
