@@ -110,26 +110,27 @@ def test_shared_transforms_give_the_direct_right_hand_side(shape, quadrature, eo
 
 
 @pytest.mark.parametrize("shape,eos,transport,dealias,forward,inverse", [
-    # ideal gas, constant η, ζ, κ: forward 2d+3, inverse 2d²+4d+1 (I·j is the trace of I[j])
+    # ideal gas, constant η, ζ, κ: forward 2d+3, inverse d²+d(d+1)/2+4d+1 (I[j], the strain
+    # rate E of I[v]; I·j is the trace of I[j])
     ((32,), "ideal", "constant", False, 5, 7),
-    ((16, 12), "ideal", "constant", False, 7, 17),
-    ((8, 10, 6), "ideal", "constant", False, 9, 31),
+    ((16, 12), "ideal", "constant", False, 7, 16),
+    ((8, 10, 6), "ideal", "constant", False, 9, 28),
     # dealiasing: + (d+2) each way
-    ((16, 12), "ideal", "constant", True, 11, 21),
-    # T-dependent transport: +1+d forward, +d+d² inverse
-    ((16, 12), "ideal", "T^0.7", False, 10, 23),
+    ((16, 12), "ideal", "constant", True, 11, 20),
+    # T-dependent transport: +1+d forward, +d+d(d+1)/2 inverse
+    ((16, 12), "ideal", "T^0.7", False, 10, 21),
     # van der Waals: g1 = Rρ/(1-bρ) and g2 = -aρ² are not ∝ ρ (+1+d, +d+1 each)
-    ((16, 12), "vdw", "constant", False, 13, 23),
-    ((8, 10, 6), "vdw", "T^0.7", False, 21, 51),
+    ((16, 12), "vdw", "constant", False, 13, 22),
+    ((8, 10, 6), "vdw", "T^0.7", False, 21, 45),
     # inviscid, non-conducting: no viscous force (-d), no I·I[T] (-1)
-    ((16, 12), "ideal", "inviscid", False, 7, 14),
-    # three shapes (+3 fwd, +3d inv), η's s v (+d fwd, +d² inv), ζ's own s v (+d fwd, +1 inv),
+    ((16, 12), "ideal", "inviscid", False, 7, 13),
+    # three shapes (+3 fwd, +3d inv), η's s v (+d fwd, +d(d+1)/2 inv), ζ's own s v (+d fwd, +1 inv),
     # η and ζ apart (+d inv)
-    ((16, 12), "ideal", "own laws", False, 14, 30),
+    ((16, 12), "ideal", "own laws", False, 14, 28),
     # one shape (+1, +d), ζ's own s v (+d, +1), η (constant) and ζ apart (+d)
-    ((16, 12), "ideal", "zeta, kappa ∝ rho", False, 10, 22),
-    # one shape shared by η and κ (+1, +d), η's s v (+d, +d²); no ζ
-    ((16, 12), "ideal", "eta, kappa ∝ rho^2 T", False, 10, 23),
+    ((16, 12), "ideal", "zeta, kappa ∝ rho", False, 10, 21),
+    # one shape shared by η and κ (+1, +d), η's s v (+d, +d(d+1)/2); no ζ
+    ((16, 12), "ideal", "eta, kappa ∝ rho^2 T", False, 10, 21),
 ])
 def test_fft_count_per_evaluation_is_the_documented_one(shape, eos, transport, dealias, forward,
                                                         inverse, rng):

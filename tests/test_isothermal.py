@@ -76,30 +76,30 @@ VISCOUS = Transport(0.05, 0.02, 0.0)
 
 
 @pytest.mark.parametrize("shape,eos,T0,tr,dealias,forward,inverse", [
-    # isothermal ideal gas, constant η, ζ: forward 2d+1 (ρ, v, j), inverse 2d²+2d
+    # isothermal ideal gas, constant η, ζ: forward 2d+1 (ρ, v, j), inverse d²+d(d+1)/2+2d
     ((32,), IdealGas(), 1.0, CONSTANT, False, 3, 4),
-    ((16, 12), IdealGas(), 1.0, CONSTANT, False, 5, 12),
-    ((8, 10, 6), IdealGas(), 1.0, CONSTANT, False, 7, 24),
+    ((16, 12), IdealGas(), 1.0, CONSTANT, False, 5, 11),
+    ((8, 10, 6), IdealGas(), 1.0, CONSTANT, False, 7, 21),
     # dealiasing: + (d+1) each way
-    ((16, 12), IdealGas(), 1.0, CONSTANT, True, 8, 15),
+    ((16, 12), IdealGas(), 1.0, CONSTANT, True, 8, 14),
     # the linear law shares ρ̂: no transform of its own
-    ((16, 12), LINEAR, 1.0, CONSTANT, False, 5, 12),
+    ((16, 12), LINEAR, 1.0, CONSTANT, False, 5, 11),
     # Tait's g and the folded van der Waals terms are not ∝ ρ: +1, +d (one term)
-    ((16, 12), TAIT, 1.0, CONSTANT, False, 6, 14),
-    ((16, 12), VDW, 1.0, CONSTANT, False, 6, 14),
+    ((16, 12), TAIT, 1.0, CONSTANT, False, 6, 13),
+    ((16, 12), VDW, 1.0, CONSTANT, False, 6, 13),
     # η, ζ ∝ T^0.7 are constants at T0
-    ((16, 12), IdealGas(), 1.0, TRANSPORT["T^0.7"], False, 5, 12),
+    ((16, 12), IdealGas(), 1.0, TRANSPORT["T^0.7"], False, 5, 11),
     # two density shapes (+2, +2d), η and ζ apart (+d)
-    ((16, 12), IdealGas(), 1.0, TRANSPORT["own laws"], False, 7, 18),
+    ((16, 12), IdealGas(), 1.0, TRANSPORT["own laws"], False, 7, 17),
     # inviscid: no viscous force (-d)
-    ((16, 12), IdealGas(), 1.0, Transport(), False, 5, 10),
-    # energy equation, linear law: the ideal gas's 2d+3, 2d²+4d+1
-    ((16, 12), LINEAR, None, CONSTANT, False, 7, 17),
+    ((16, 12), IdealGas(), 1.0, Transport(), False, 5, 9),
+    # energy equation, linear law: the ideal gas's 2d+3, d²+d(d+1)/2+4d+1
+    ((16, 12), LINEAR, None, CONSTANT, False, 7, 16),
     # ... without conductivity: no T̂, I[T], I·I[T] (-1, -d-1)
-    ((16, 12), LINEAR, None, VISCOUS, False, 6, 14),
-    # energy equation, Tait: +1+d, +d+1; 3D without κ: 8 + 27 before Tait's term
-    ((16, 12), TAIT, None, CONSTANT, False, 10, 20),
-    ((8, 10, 6), TAIT, None, VISCOUS, False, 12, 31),
+    ((16, 12), LINEAR, None, VISCOUS, False, 6, 13),
+    # energy equation, Tait: +1+d, +d+1; 3D without κ: 8 + 24 before Tait's term
+    ((16, 12), TAIT, None, CONSTANT, False, 10, 19),
+    ((8, 10, 6), TAIT, None, VISCOUS, False, 12, 28),
 ])
 def test_fft_count_per_evaluation_is_the_documented_one(shape, eos, T0, tr, dealias, forward,
                                                         inverse, rng):
@@ -118,10 +118,10 @@ def test_fft_count_per_evaluation_is_the_documented_one(shape, eos, T0, tr, deal
                                                          - (2 * (d + 1) if dealias else 0))
 
 
-@pytest.mark.parametrize("shape,forward,inverse", [((32,), 3, 3), ((16, 12), 7, 7),
-                                                   ((8, 6, 6), 12, 13)])
+@pytest.mark.parametrize("shape,forward,inverse", [((32,), 3, 3), ((16, 12), 7, 6),
+                                                   ((8, 6, 6), 12, 10)])
 def test_navier_stokes_fft_count_isothermal(shape, forward, inverse):
-    """No energy flux, no T̂, ∇T: forward 2d + d(d+1)/2, inverse d² + d + 1."""
+    """No energy flux, no T̂: forward 2d + d(d+1)/2, inverse d(d+1)/2 + d + 1."""
     grid = inthydro.Grid(shape, 2 * math.pi)
     model = NavierStokesModel(grid, IdealGas(), Transport(0.1, 0.0, 0.1), isothermal=1.0)
     y = model.conserved(np.ones(shape), np.zeros((grid.ndim,) + shape), None)

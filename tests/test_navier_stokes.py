@@ -40,8 +40,10 @@ def test_conserves_mass_momentum_energy_to_round_off():
     assert np.abs(y - y0).max() > 1e-2  # the flow did evolve
 
 
-@pytest.mark.parametrize("shape,forward,inverse", [((32,), 5, 5), ((16, 12), 10, 10), ((8, 6, 6), 16, 17)])
+@pytest.mark.parametrize("shape,forward,inverse", [((32,), 5, 4), ((16, 12), 10, 7), ((8, 6, 6), 16, 11)])
 def test_fft_count_per_evaluation_is_the_documented_one(shape, forward, inverse):
+    """Constant η, κ: forward 2d + 1 + d(d+1)/2 + d, inverse d(d+1)/2 (the strain rate) + d + 2
+    (κ∇²T is spectral)."""
     grid = inthydro.Grid(shape, 2 * math.pi)
     model = NavierStokesModel(grid, IdealGas(), Transport(0.1, 0.0, 0.1))
     rho = np.ones(shape)

@@ -11,8 +11,8 @@ passed flattened, ``(components, points)``: the kernels do not depend on the dim
 
 Why numba and not numexpr (benchmarks/step.py, 2 cores): numexpr evaluates one output per
 expression, re-reading the inputs for each, while the tendency of the integral model is ``d + 2``
-outputs sharing θ, σ and the pressure factors, and the spectral products are ``2d² + 4d + 1``
-outputs of 9 inputs; one numba pass writes them all.  On a single 10-input expression at 128³
+outputs sharing θ, σ and the pressure factors, and the spectral products are
+``d² + d(d+1)/2 + 4d + 1`` outputs of 9 inputs; one numba pass writes them all.  On a single 10-input expression at 128³
 numexpr and numba ran level (44 ms and 41 ms, numpy 69 ms), so the gain is in the fusion.
 
 Threads: numba reads ``NUMBA_NUM_THREADS`` once, at import; when it is unset and
@@ -284,10 +284,11 @@ if AVAILABLE:
 
     @Kernel
     def integral_spectral(d, m, lap, hat, out, i_rho, i_v, i_j, i_e, i_T,
-                          o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta,
+                          o_Irho, o_Ev, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta,
                           index, i_Sig, i_Q, o_divSig, o_divQ, scale):
         """The products of :meth:`IntegralModel._differentiate` with ``I_a = i m_a``: I[ρ],
-        I_a[v_b], I_a[j_b], I[e], I[T], the viscous force ``η I·I v_b + (η/3 + ζ) I_b θ``,
+        ``E_ab = (I_a[v_b] + I_b[v_a])/2`` at ``o_Ev`` (by independent components, a <= b),
+        I_a[j_b], I[e], I[T], the viscous force ``η I·I v_b + (η/3 + ζ) I_b θ``,
         ``I·I[T]``, and the random fluxes' ``I·Σ`` (Σ by its independent components,
         ``index[a, b]``) and ``I·Q`` (an offset < 0: not formed), each times ``scale`` (the
         inverse's 1/N)."""
@@ -304,8 +305,6 @@ if AVAILABLE:
                 for a in range(d):
                     _times_im(out[o_Irho + a, p0:p1], m[a, p0:p1], hat[i_rho, p0:p1], scale)
                     for b in range(d):
-                        _times_im(out[o_Dv + a * d + b, p0:p1], m[a, p0:p1],
-                                  hat[i_v + b, p0:p1], scale)
                         _times_im(out[o_Dj + a * d + b, p0:p1], m[a, p0:p1],
                                   hat[i_j + b, p0:p1], scale)
                     if o_Ie >= 0:
@@ -316,6 +315,16 @@ if AVAILABLE:
                     hat0 = hat[i_v + a, p0:p1]
                     for pt in range(nb):
                         theta[pt] += complex(0.0, m0[pt]) * hat0[pt]
+                q = 0
+                for a in range(d):
+                    for b in range(a, d):
+                        out0 = out[o_Ev + q, p0:p1]
+                        ma, mb = m[a, p0:p1], m[b, p0:p1]
+                        va, vb = hat[i_v + a, p0:p1], hat[i_v + b, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] = (0.5 * (complex(0.0, ma[pt]) * vb[pt]
+                                               + complex(0.0, mb[pt]) * va[pt])) * scale
+                        q += 1
                 if o_V >= 0:
                     for b in range(d):
                         out0 = out[o_V + b, p0:p1]
@@ -365,13 +374,13 @@ if AVAILABLE:
 
     @Kernel
     def integral_assemble(d, fwd, inv, out, row, pad, i_rho, i_v, i_j, i_e, i_T,
-                          o_Irho, o_Dv, o_Dj, o_Ie, o_G, o_V, o_divG,
+                          o_Irho, o_Ev, o_Dj, o_Ie, o_G, o_V, o_divG,
                           c, offset, h_is_T, eta, zeta, kappa, index, i_Sig, o_divSig, o_divQ):
         """The tendency of :meth:`IntegralModel._assemble` (Eqs. 10–12, 10–11 when ``i_e < 0``)
         into ``out``: constant transport, pressure terms ``(c ρ + offset) h``, ``h = T`` or 1,
         and the random fluxes' ``I·Σ``, its work ``v·(I·Σ) + Σ:I[v]`` and ``I·Q`` (an offset
-        < 0: none).  ``inv`` may be padded (:func:`padded`): rows of ``row`` points, ``pad``
-        more each."""
+        < 0: none).  ``inv`` holds the strain rate ``E_ab`` at ``o_Ev + index[a, b]``; it may
+        be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each."""
         energy = i_e >= 0
         n = fwd.shape[1]
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
@@ -388,7 +397,7 @@ if AVAILABLE:
                 divj[:] = 0.0
                 work[:] = 0.0
                 for a in range(d):
-                    inv0 = inv[o_Dv + a * d + a, p0 + s:p1 + s]
+                    inv0 = inv[o_Ev + index[a, a], p0 + s:p1 + s]
                     for pt in range(nb):
                         theta[pt] += inv0[pt]
                     inv0 = inv[o_Dj + a * d + a, p0 + s:p1 + s]
@@ -475,14 +484,13 @@ if AVAILABLE:
                         out0 = out[d + 1, p0:p1]
                         for pt in range(nb):
                             out0[pt] += work[pt]
-                        if eta != 0.0:
+                        if eta != 0.0:         # σ:I[v] = σ:E, σ = 2E − (2/3) θ 1
                             work[:] = 0.0
                             for a in range(d):
                                 for b in range(d):
-                                    inv0 = inv[o_Dv + a * d + b, p0 + s:p1 + s]
-                                    inv1 = inv[o_Dv + b * d + a, p0 + s:p1 + s]
+                                    inv0 = inv[o_Ev + index[a, b], p0 + s:p1 + s]
                                     for pt in range(nb):
-                                        sigma = inv0[pt] + inv1[pt]
+                                        sigma = 2.0 * inv0[pt]
                                         if a == b:
                                             sigma -= (2.0 / 3.0) * theta[pt]
                                         work[pt] += sigma * inv0[pt]
@@ -503,11 +511,11 @@ if AVAILABLE:
                 if o_divSig >= 0:
                     _force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work, energy)
                     if energy:
-                        divj[:] = 0.0                # free by now: Σ:I[v]
+                        divj[:] = 0.0                # free by now: Σ:I[v] = Σ:E
                         for a in range(d):
                             for b in range(d):
                                 fwd0 = fwd[i_Sig + index[a, b], p0:p1]
-                                inv0 = inv[o_Dv + a * d + b, p0 + s:p1 + s]
+                                inv0 = inv[o_Ev + index[a, b], p0 + s:p1 + s]
                                 for pt in range(nb):
                                     divj[pt] += fwd0[pt] * inv0[pt]
                         out0 = out[d + 1, p0:p1]
@@ -520,10 +528,12 @@ if AVAILABLE:
                         out0[pt] += inv0[pt]
 
     @Kernel
-    def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_Dv, o_DT, scale):
-        """:meth:`NavierStokesModel._differentiate`: ``-i k·ĵ`` (Eq. 7), ``i k_a v̂_b``,
-        ``i k T̂`` (an offset < 0: not formed), the last two times ``scale`` (the inverse's
-        1/N)."""
+    def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_E, kappa, scale):
+        """:meth:`NavierStokesModel._differentiate` for a constant κ: ``mass[0] = -i k·ĵ``
+        (Eq. 7), ``mass[1] = −κ k² T̂`` (where ``mass`` has that row), and the strain rate
+        ``E_ab = (i k_a v̂_b + i k_b v̂_a)/2`` by its independent components times ``scale``
+        (the inverse's 1/N; ``o_E < 0``: not formed)."""
+        heat = mass.shape[0] > 1
         n = first.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
         chunks = _chunks(blocks)
@@ -531,42 +541,59 @@ if AVAILABLE:
             for block in range(*_chunk(chunk, blocks, chunks)):
                 p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
                 nb = p1 - p0
-                mass0 = mass[p0:p1]
+                mass0 = mass[0, p0:p1]
                 k0 = k[0, p0:p1]
                 first0 = first[i_j, p0:p1]
                 for pt in range(nb):
                     mass0[pt] = complex(0.0, k0[pt]) * first0[pt]
                 for a in range(1, d):
-                    mass0 = mass[p0:p1]
+                    mass0 = mass[0, p0:p1]
                     k0 = k[a, p0:p1]
                     first0 = first[i_j + a, p0:p1]
                     for pt in range(nb):
                         mass0[pt] += complex(0.0, k0[pt]) * first0[pt]
-                mass0 = mass[p0:p1]
+                mass0 = mass[0, p0:p1]
                 for pt in range(nb):
                     mass0[pt] = -mass0[pt]
-                for a in range(d):
-                    if o_Dv >= 0:
-                        for b in range(d):
-                            _times_im(deriv[o_Dv + a * d + b, p0:p1], k[a, p0:p1],
-                                      first[i_v + b, p0:p1], scale)
-                    if o_DT >= 0:
-                        _times_im(deriv[o_DT + a, p0:p1], k[a, p0:p1], first[i_T, p0:p1], scale)
+                if heat:                                   # κ∇²T of Eq. 9
+                    heat0 = mass[1, p0:p1]
+                    first0 = first[i_T, p0:p1]
+                    for pt in range(nb):
+                        heat0[pt] = 0.0
+                    for a in range(d):
+                        k0 = k[a, p0:p1]
+                        for pt in range(nb):
+                            heat0[pt] -= (k0[pt] * k0[pt]) * first0[pt]
+                    for pt in range(nb):
+                        heat0[pt] *= kappa
+                if o_E >= 0:
+                    q = 0
+                    for a in range(d):
+                        for b in range(a, d):
+                            E0 = deriv[o_E + q, p0:p1]
+                            ka, kb = k[a, p0:p1], k[b, p0:p1]
+                            va, vb = first[i_v + a, p0:p1], first[i_v + b, p0:p1]
+                            for pt in range(nb):
+                                E0[pt] = (0.5 * (complex(0.0, ka[pt]) * vb[pt]
+                                                 + complex(0.0, kb[pt]) * va[pt])) * scale
+                            q += 1
 
     @Kernel
-    def ns_flux(d, y, deriv, fluxes, row, pad, o_Dv, o_DT, o_E, cv, T0, c, offset, h_is_T,
-                eta, zeta, kappa, stress, sindex, heat):
+    def ns_flux(d, y, deriv, fluxes, row, pad, o_S, index, o_E, cv, T0, c, offset, h_is_T,
+                eta, zeta, stress, sindex, heat):
         """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an
         isothermal fluid at ``T0`` (``cv <= 0``): the symmetric ``j v + P 1 − Π`` and
-        ``(e + P) v − Π·v − κ∇T`` with constant η, ζ, κ, into ``fluxes`` (which may be the
-        batch ``deriv`` is in: each block reads what it needs before it writes).  ``deriv``
+        ``(e + P) v − Π·v`` with constant η, ζ (a constant κ's heat term is spectral), into
+        ``fluxes`` (which may be the batch ``deriv`` is in: each block reads what it needs
+        before it writes).  Π from the strain rate in ``deriv`` at ``o_S`` (< 0: inviscid),
+        ``E_ab`` in row ``o_S + index[a, b]``.  ``deriv``
         may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each.  Random
         fluxes (docs/theory.md §13): ``stress`` joins Π, its component ``Σ_ab`` in row
         ``sindex[a, b]`` (``(d², points)`` with ``sindex[a, b] = a d + b``, or the independent
         components with :func:`~.layout.symmetric_index`), ``heat`` ``(d, points)`` the heat
         current (an array of no points: none)."""
         energy = o_E >= 0
-        viscous = o_Dv >= 0
+        viscous = o_S >= 0
         random, random_heat = stress.shape[1] > 0, heat.shape[1] > 0
         n = y.shape[1]
         # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
@@ -578,7 +605,6 @@ if AVAILABLE:
             P = np.empty(_size(chunk))
             theta = np.empty(_size(chunk))
             Pi = np.empty((d, d, _size(chunk)))
-            DT = np.empty((d, _size(chunk)))
             jv = np.empty(_size(chunk))
             for block in range(*_chunk(chunk, blocks, chunks)):
                 p0, p1, s = _row_block(block, row, per_row, pad)   # deriv[., p + s]: point p
@@ -608,25 +634,18 @@ if AVAILABLE:
                         P[pt] += g * T[pt] if h_is_T[t] else g
                 if viscous:
                     for a in range(d):
-                        deriv0 = deriv[o_Dv + a * d + a, p0 + s:p1 + s]
+                        deriv0 = deriv[o_S + index[a, a], p0 + s:p1 + s]
                         for pt in range(nb):
                             theta[pt] += deriv0[pt]
                     for a in range(d):
                         for b in range(d):
                             Pi0 = Pi[a, b]
-                            deriv0 = deriv[o_Dv + a * d + b, p0 + s:p1 + s]
-                            deriv1 = deriv[o_Dv + b * d + a, p0 + s:p1 + s]
+                            deriv0 = deriv[o_S + index[a, b], p0 + s:p1 + s]
                             for pt in range(nb):
-                                Pi0[pt] = eta * (deriv0[pt] + deriv1[pt])
+                                Pi0[pt] = (2.0 * eta) * deriv0[pt]
                         Pi0 = Pi[a, a]
                         for pt in range(nb):
                             Pi0[pt] += (zeta - (2.0 / 3.0) * eta) * theta[pt]
-                if o_DT >= 0:
-                    for a in range(d):
-                        DT0 = DT[a]
-                        deriv0 = deriv[o_DT + a, p0 + s:p1 + s]
-                        for pt in range(nb):
-                            DT0[pt] = deriv0[pt]
                 # the fluxes may overwrite deriv's batch from here on
                 q = 0
                 for a in range(d):
@@ -652,7 +671,6 @@ if AVAILABLE:
                         v0 = v[a]
                         Pi0 = Pi[a, 0]
                         v1 = v[0]
-                        DT0 = DT[a]
                         stress0 = stress[sindex[a, 0], p0:p1]
                         heat0 = heat[a, p0:p1]
                         fluxes0 = fluxes[o_E + a, p0:p1]
@@ -663,8 +681,6 @@ if AVAILABLE:
                                 for b in range(1, d):
                                     piv += Pi[a, b, pt] * v[b, pt]
                                 fe -= piv
-                            if o_DT >= 0:
-                                fe -= kappa * DT0[pt]
                             if random:
                                 sv = stress0[pt] * v1[pt]
                                 for b in range(1, d):
@@ -677,7 +693,9 @@ if AVAILABLE:
     @Kernel
     def ns_divergence(d, k, xhat, index, mass, tend, o_E, scale):
         """:meth:`NavierStokesModel._divergence`: ``-i k_a F̂_ab`` and ``-i k·F̂_e``, with the
-        mass tendency, each times ``scale`` (the inverse's 1/N)."""
+        mass tendency ``mass[0]`` and the spectral heat term ``mass[1]`` (where ``mass`` has
+        that row), each times ``scale`` (the inverse's 1/N)."""
+        heat = mass.shape[0] > 1
         n = xhat.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
         chunks = _chunks(blocks)
@@ -686,7 +704,7 @@ if AVAILABLE:
                 p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
                 nb = p1 - p0
                 tend0 = tend[0, p0:p1]
-                mass0 = mass[p0:p1]
+                mass0 = mass[0, p0:p1]
                 for pt in range(nb):
                     tend0[pt] = mass0[pt] * scale
                 for b in range(d):
@@ -717,8 +735,13 @@ if AVAILABLE:
                         for pt in range(nb):
                             tend0[pt] += complex(0.0, k0[pt]) * xhat0[pt]
                     tend0 = tend[d + 1, p0:p1]
-                    for pt in range(nb):
-                        tend0[pt] = -tend0[pt] * scale
+                    if heat:
+                        mass0 = mass[1, p0:p1]
+                        for pt in range(nb):
+                            tend0[pt] = (mass0[pt] - tend0[pt]) * scale
+                    else:
+                        for pt in range(nb):
+                            tend0[pt] = -tend0[pt] * scale
 
     @Kernel
     def _planes(a, sx, sy, sz, ex, ey, ez, Ax, Ay, Az):

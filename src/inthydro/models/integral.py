@@ -69,7 +69,10 @@ class BatchLayout:
         fwd, inv = Slots(), Slots()
         for name, n in (("rho", ()), ("v", (d,)), ("j", (d,))):
             fwd.add(name, *n)
-        for name, n in (("Irho", (d,)), ("Dv", (d, d)), ("Dj", (d, d))):
+        # I[v] and I[s v] only by their symmetric parts E (σ and the viscous work need no
+        # more), by independent components (:func:`~.layout.symmetric_pairs`); I[j] whole
+        pairs = d * (d + 1) // 2
+        for name, n in (("Irho", (d,)), ("Ev", (pairs,)), ("Dj", (d, d))):
             inv.add(name, *n)
         if energy:
             fwd.add("e")
@@ -89,7 +92,7 @@ class BatchLayout:
         # s v enters only the viscous work of the energy equation
         if energy and eta_s is not None:
             fwd.add(f"sv{eta_s}", d)
-            inv.add(f"Dsv{eta_s}", d, d)
+            inv.add(f"Esv{eta_s}", pairs)
         if energy and zeta_s is not None and zeta_s != eta_s:
             fwd.add(f"sv{zeta_s}", d)
             inv.add(f"divsv{zeta_s}")
@@ -140,11 +143,12 @@ class IntegralModel(FluidModel):
     transform (docs/theory.md §5); a dealiased model masks the tendency's spectrum instead.
 
     FFT count per evaluation (single-field transforms), d dimensions, ideal gas, constant η, ζ, κ
-    all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``2d² + 4d + 1``
-    (I[ρ], I[v], I[j], I[e], I[T], the viscous force, I·I[T]) — 7 + 17 in 2D, 9 + 31 in 3D;
-    ``I·j`` is the trace of I[j], not transformed apart.  Additions: each distinct shape ``(ρ/ρ_ref)^a (T/T_ref)^b`` of a state-dependent
+    all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``d² + d(d+1)/2 + 4d + 1``
+    (I[ρ], the symmetric part ``E_ab = (I_a[v_b] + I_b[v_a])/2`` of I[v], I[j], I[e], I[T],
+    the viscous force, I·I[T]) — 7 + 16 in 2D, 9 + 28 in 3D; ``I·j`` is the trace of I[j],
+    not transformed apart.  Additions: each distinct shape ``(ρ/ρ_ref)^a (T/T_ref)^b`` of a state-dependent
     coefficient ``+1`` forward (the shape s) and ``+d`` inverse (I[s]); a state-dependent η
-    ``+d`` forward (s v) and ``+d²`` inverse (I[s v]); a state-dependent ζ of another shape than
+    ``+d`` forward (s v) and ``+d(d+1)/2`` inverse (the symmetric part of I[s v]); a state-dependent ζ of another shape than
     η's ``+d`` forward and ``+1`` inverse (I·(s v)); η and ζ of different shapes ``+d`` inverse
     (a second viscous force).  Each equation-of-state term whose ``g`` is not ∝ ρ (plus a
     constant) ``+1 + d`` forward and ``+d + 1`` inverse (I[g], I·(g v)); one whose ``h`` is neither T nor 1 ``+1`` forward and ``+d``
@@ -154,15 +158,16 @@ class IntegralModel(FluidModel):
     conductivity has no use for I[T]: ``-1`` forward, ``-d`` inverse (and ``-1`` for I·I[T]).
 
     Isothermal (no e, no T, no heat, no I·(g v)): forward ``2d + 1`` (ρ, v, j), inverse
-    ``2d² + 2d`` (I[ρ], I[v], I[j], the viscous force) — 5 + 12 in 2D, 7 + 24 in 3D — for the
+    ``d² + d(d+1)/2 + 2d`` (I[ρ], E, I[j], the viscous force) — 5 + 11 in 2D, 7 + 21 in 3D —
+    for the
     ideal gas and the linear law (``g = c ρ + const``); a ``g`` not ∝ ρ (the folded van der
     Waals terms or Tait's, one term) ``+1`` forward and ``+d`` inverse; each distinct shape of
     a density-dependent η or ζ ``+1`` forward and ``+d`` inverse (its temperature factor is a
     constant at T0, and s v enters only the energy equation), η and ζ of different shapes
     ``+d`` inverse; dealiasing ``+(d+1)`` each way.  An evaluation with random fluxes
 (``rhs(y, random=…)``, docs/theory.md §13) adds ``d(d+1)/2`` forward (Σ) and ``d`` inverse (I·Σ)
-when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 + 17 becomes
-12 + 20 in 2D.  :meth:`fft_count` returns the numbers for this instance.
+when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 + 16 becomes
+12 + 19 in 2D.  :meth:`fft_count` returns the numbers for this instance.
 
     The batches live in the transforms' workspaces, shared by every model on the same transforms
     and batch size: evaluations may follow one another but must not run concurrently.
@@ -235,7 +240,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         random fluxes' last in both: the other slots are where they are without them)."""
         fwd, inv, _, _, inv_in, inv_out = self._batches[random]
         return dict(kernel, fields=tuple(fwd.start(n) for n in ("rho", "v", "j", "e", "T")),
-                    slots=tuple(inv.start(n) for n in ("Irho", "Dv", "Dj", "Ie", "G", "V", "divG")),
+                    slots=tuple(inv.start(n) for n in ("Irho", "Ev", "Dj", "Ie", "G", "V", "divG")),
                     random=(fwd.start("Sig"), fwd.start("Q"), inv.start("divSig"),
                             inv.start("divQ")),
                     padded=_fused.padded(inv_out, inv_in))
@@ -457,9 +462,14 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
                 out += M[a] * vhat[a]
             return out
 
+        def strain_into(name, vhat):                  # (I_a[v_b] + I_b[v_a])/2, a <= b
+            out = slot(name)
+            for n, (a, b) in enumerate(symmetric_pairs(d)[0]):
+                np.multiply(0.5, M[a] * vhat[b] + M[b] * vhat[a], out=out[n])
+
         grad_into("Irho", hat("rho"))
         vhat = hat("v")
-        np.multiply(M[:, None], vhat[None], out=slot("Dv"))          # Dv[a, b] = I_a[v_b]
+        strain_into("Ev", vhat)
         np.multiply(M[:, None], hat("j")[None], out=slot("Dj"))
         if "Ie" in inv:
             grad_into("Ie", hat("e"))
@@ -480,8 +490,8 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             np.multiply(self._laplacian[sl], hat("T"), out=slot("divG"))
         for i in range(len(self._shapes)):
             grad_into(f"Is{i}", hat(f"s{i}"))
-            if f"Dsv{i}" in inv:
-                np.multiply(M[:, None], hat(f"sv{i}")[None], out=slot(f"Dsv{i}"))
+            if f"Esv{i}" in inv:
+                strain_into(f"Esv{i}", hat(f"sv{i}"))
             if f"divsv{i}" in inv:
                 div_into(f"divsv{i}", hat(f"sv{i}"))
         for m in range(len(self._terms)):
@@ -508,8 +518,9 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         f = lambda name: self._fwd.view(self._fwd_in, name, sl)  # noqa: E731
         got = lambda name: self._inv.view(self._inv_out, name, sl)  # noqa: E731
         rho, v, j = f("rho"), f("v"), f("j")
-        Dv = got("Dv")
-        theta = np.trace(Dv)                                           # θ = I_n[v_n]
+        full = symmetric_index(d)
+        E = got("Ev")[full]                           # E[a, b] = (I_a[v_b] + I_b[v_a])/2
+        theta = np.trace(E)                                            # θ = I_n[v_n]
         divj = np.trace(got("Dj")) if energy and self._proportional else None  # I·j = I_n[j_n]
         mom = out[1:d + 1]
         # Eq. 10 and the convective pairs of Eqs. 11, 12
@@ -548,7 +559,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         # (η v_b) I_a[σ_ab] + σ_ab I_a[η v_b] + (ζ v_b) I_b[θ] + θ I_b[ζ v_b] of Eq. 12
         if self._viscous:
             eta0, zeta0 = tr.viscosity, tr.bulk_viscosity
-            sigma = Dv + np.swapaxes(Dv, 0, 1)
+            sigma = 2.0 * E
             for a in range(d):
                 sigma[a, a] -= (2.0 / 3.0) * theta
             force = got("V") * s(shape("eta") if eta0 else shape("zeta"))
@@ -561,15 +572,15 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             mom += force
         if self._viscous and energy:
             de += dot(v, force)
-            if eta0:                                                    # σ_ab I_a[η v_b]
+            if eta0:                       # σ_ab I_a[η v_b], σ symmetric: σ:E of η v
                 i = shape("eta")
-                de += eta0 * double_dot(sigma, Dv if i is None else got(f"Dsv{i}"))
+                de += eta0 * double_dot(sigma, E if i is None else got(f"Esv{i}")[full])
             if zeta0:                                                   # θ I_b[ζ v_b]
                 i = shape("zeta")
                 if i is None:
                     div_zeta_v = theta
                 elif i == shape("eta"):
-                    div_zeta_v = np.trace(got(f"Dsv{i}"))
+                    div_zeta_v = np.trace(got(f"Esv{i}")[full])
                 else:
                     div_zeta_v = got(f"divsv{i}")
                 de += zeta0 * theta * div_zeta_v
@@ -586,7 +597,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
             mom += force
             if energy:                      # Σ from the batch: Σ_ab = Sig[index[a, b]]
                 stress = f("Sig")[symmetric_index(d)]
-                de += dot(v, force) + double_dot(stress, Dv)
+                de += dot(v, force) + double_dot(stress, E)       # Σ:I[v] = Σ:E
         if "divQ" in self._inv:
             de += got("divQ")
 

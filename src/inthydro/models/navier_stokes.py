@@ -11,7 +11,10 @@ else — its derivatives are the exact spectral ``i k`` (0 at the Nyquist entry 
 built here from the grid's wavenumbers, not by the interpolant.
 
 Fluxes are formed on the grid and differentiated in spectral space, so the discrete totals of
-ρ, j and e are conserved exactly (the ``k = 0`` mode of a divergence is zero).
+ρ, j and e are conserved exactly (the ``k = 0`` mode of a divergence is zero).  Π is formed from
+the strain rate ``E_ab = (∂_a v_b + ∂_b v_a)/2`` alone, and a constant κ's ``∇·(κ∇T)`` is
+``−κ k² T̂`` in spectral space (its ``k = 0`` mode is zero as well): neither needs the whole of
+∇v or ∇T on the grid.
 """
 from __future__ import annotations
 
@@ -43,11 +46,14 @@ class NavierStokesModel(FluidModel):
     Nyquist entry of an even axis (docs/theory.md §5).
 
     FFT count per evaluation, d dimensions, viscous and conducting: forward ``2d + 1`` (j, v, T)
-    plus ``d(d+1)/2 + d`` (the symmetric momentum flux, the energy flux), inverse ``d² + d``
-    (∇v, ∇T) plus ``d + 2`` (the tendency) — 10 + 10 in 2D, 16 + 17 in 3D.  Zero viscosity drops
-    v̂ and ∇v (``-d`` forward, ``-d²`` inverse); zero conductivity drops T̂ and ∇T.
-    Isothermal: no energy flux, no T̂, ∇T: forward ``2d + d(d+1)/2`` (j, v, the momentum flux),
-    inverse ``d² + d + 1`` — 7 + 7 in 2D, 12 + 13 in 3D.
+    plus ``d(d+1)/2 + d`` (the symmetric momentum flux, the energy flux), inverse ``d(d+1)/2``
+    (the strain rate ``E_ab = (∂_a v_b + ∂_b v_a)/2``: Π needs no more of ∇v) plus ``d + 2``
+    (the tendency) — 10 + 7 in 2D, 16 + 11 in 3D.  A constant κ takes the heat term
+    ``κ∇²T = −κ k² T̂`` in spectral space; a κ(ρ, T) transforms ∇T back (``+d`` inverse) and
+    puts ``−κ∇T`` in the energy flux.  Zero viscosity drops v̂ and E (``-d`` forward,
+    ``-d(d+1)/2`` inverse); zero conductivity drops T̂.  Isothermal: no energy flux, no T̂:
+    forward ``2d + d(d+1)/2`` (j, v, the momentum flux), inverse ``d(d+1)/2 + d + 1`` — 7 + 6
+    in 2D, 12 + 10 in 3D.
     """
 
     def __init__(self, grid, eos, transport, transforms=None, backend=None, dealias=False,
@@ -71,6 +77,9 @@ class NavierStokesModel(FluidModel):
         d = grid.ndim
         self._viscous = transport.viscous
         self._heat = self._state.energy and transport.conducting
+        #: the heat term in spectral space, ``−κ k² T̂`` (a constant κ), kept beside the mass
+        #: tendency; else ``−κ∇T`` joins the energy flux
+        self._spectral_heat = self._heat and transport.kappa_law.constant
         self._pairs = [(a, b) for a in range(d) for b in range(a, d)]   # symmetric flux entries
         first, fluxes, deriv = self.batches(d, transport, self._state.energy)
         self._first, self._fluxes, self._deriv = first, fluxes, deriv
@@ -85,9 +94,11 @@ class NavierStokesModel(FluidModel):
             self._index[a, b] = self._index[b, a] = n
         self._slabs = slabs(grid.local_shape)
         self._spectral_slabs = slabs(grid.local_spectral_shape)
-        #: −i k·ĵ (Eq. 7), kept apart until the tendency is assembled: the batch of ∇v and ∇T
-        #: may share the tendency's workspace (2D, viscous, not conducting: d² = d + 2 fields)
-        self._mass = np.empty(grid.local_spectral_shape, dtype=complex)
+        #: −i k·ĵ (Eq. 7) and, with a constant κ, −κ k² T̂ (Eq. 9), kept apart until the
+        #: tendency is assembled: the batch of E (and ∇T) may share the tendency's workspace
+        #: (2D, isothermal and viscous: d(d+1)/2 = d + 1 fields)
+        self._mass = np.empty((1 + self._spectral_heat,) + grid.local_spectral_shape,
+                              dtype=complex)
         self._kernel = self._fused_kernel(fused)
 
     def _fused_kernel(self, fused):
@@ -117,15 +128,16 @@ class NavierStokesModel(FluidModel):
                          "xin": _fused.flat(self._bufs["fluxes"][0]),
                          "xout": _fused.flat(self._bufs["fluxes"][1]),
                          "tendency": _fused.flat(self._bufs["tendency"][0]),
-                         "mass": self._mass.reshape(-1)},
-                "deriv": (self._deriv.start("Dv"), self._deriv.start("DT")),
+                         "mass": _fused.flat(self._mass)},
+                "strain": self._deriv.start("E"),
                 "energy": self._fluxes.start("energy"), "index": index,
                 # the inverses' 1/N, folded into the products (no scaling pass of their own)
                 "scale": 1.0 / self.grid.size,
                 "padded": _fused.padded(self._bufs["deriv"][0], self._bufs["deriv"][1]),
                 "eos": (self.eos.cv if self.energy else 0.0,
                         0.0 if self.energy else self.state.temperature, *terms),
-                "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
+                "transport": (tr.viscosity, tr.bulk_viscosity),
+                "kappa": tr.conductivity,
                 "none": (np.empty((1, 0)), np.empty((1, 0))),     # no random fluxes
                 # :func:`.fused.fill`'s slots: j, and v, T where the batch has them
                 "fill_slots": (-1, first.start("j"), -1, first.start("v"), first.start("T"),
@@ -137,16 +149,18 @@ class NavierStokesModel(FluidModel):
     def batches(d, transport, energy=True):
         """The fields transformed per evaluation, without allocating them: ``(first, fluxes,
         derivatives)`` (:class:`~inthydro.models.layout.Slots`): j (and v, T as the transport
-        needs them) forward, the fluxes forward, ∇v and ∇T inverse; ``energy = False`` (the
-        isothermal model): no T, no energy flux."""
+        needs them) forward, the fluxes forward, the strain rate ``E`` by its independent
+        components (:func:`~.layout.symmetric_pairs`) and, for a κ(ρ, T), ∇T inverse;
+        ``energy = False`` (the isothermal model): no T, no energy flux."""
         first, fluxes, deriv = Slots(), Slots(), Slots()
         first.add("j", d)
         if transport.viscous:
             first.add("v", d)
-            deriv.add("Dv", d, d)
+            deriv.add("E", d * (d + 1) // 2)
         if energy and transport.conducting:
             first.add("T")
-            deriv.add("DT", d)
+            if not transport.kappa_law.constant:
+                deriv.add("DT", d)
         fluxes.add("mom", d * (d + 1) // 2)
         if energy:
             fluxes.add("energy", d)
@@ -216,7 +230,8 @@ class NavierStokesModel(FluidModel):
         din, dout = self._bufs["deriv"]
         if kernel is not None:
             kernel["spectral"](self.ndim, kernel["k"], flat["fout"], flat["dout"], flat["mass"],
-                               *kernel["first"], *kernel["deriv"], kernel["scale"])
+                               *kernel["first"], kernel["strain"], kernel["kappa"],
+                               kernel["scale"])
         else:
             for sl in self._spectral_slabs:
                 self._differentiate(sl)
@@ -226,8 +241,9 @@ class NavierStokesModel(FluidModel):
         if kernel is not None:
             deriv, pad = kernel["padded"]
             kernel["flux"](self.ndim, y_flat, deriv, flat["xin"],
-                           self.grid.shape[-1], pad, *kernel["deriv"], kernel["energy"],
-                           *kernel["eos"], *kernel["transport"], stress, sindex, heat)
+                           self.grid.shape[-1], pad, kernel["strain"], kernel["index"],
+                           kernel["energy"], *kernel["eos"], *kernel["transport"], stress,
+                           sindex, heat)
         else:
             if (random is not None and random[0] is not None
                     and random[0].ndim == self.grid.ndim + 1):
@@ -282,18 +298,26 @@ class NavierStokesModel(FluidModel):
             np.divide(y[1:d + 1, sl], y[0, sl], out=first.view(fin, "v", sl))
 
     def _differentiate(self, sl):
+        """Slab of the spectra: ``-i k·ĵ`` (Eq. 7), ``E_ab = (i k_a v̂_b + i k_b v̂_a)/2``, and
+        ``−κ k² T̂`` (constant κ) or ``i k T̂``."""
         first, fout = self._first, self._bufs["first"][1]
         deriv, dout = self._deriv, self._bufs["deriv"][1]
         ik = self._ik[:, sl]
-        np.negative(dot(ik, first.view(fout, "j", sl)), out=self._mass[sl])     # Eq. 7
+        np.negative(dot(ik, first.view(fout, "j", sl)), out=self._mass[0, sl])     # Eq. 7
         if self._viscous:
-            np.multiply(ik[:, None], first.view(fout, "v", sl)[None], out=deriv.view(dout, "Dv", sl))
-        if self._heat:
+            vhat, E = first.view(fout, "v", sl), deriv.view(dout, "E", sl)
+            for n, (a, b) in enumerate(self._pairs):
+                np.multiply(0.5, ik[a] * vhat[b] + ik[b] * vhat[a], out=E[n])
+        if self._spectral_heat:                                   # κ∇²T of Eq. 9
+            np.multiply(self.transport.conductivity * dot(ik, ik), first.view(fout, "T", sl),
+                        out=self._mass[1, sl])
+        elif self._heat:
             np.multiply(ik, first.view(fout, "T", sl), out=deriv.view(dout, "DT", sl))
 
     def _flux(self, y, sl, random=None):
-        """Slab of the fluxes ``j v + P 1 − Π`` and ``(e + P) v − Π·v − κ∇T`` (Eqs. 8, 9),
-        with ``Π + Σ`` and ``−κ∇T + Q`` given random fluxes ``(Σ, Q)``."""
+        """Slab of the fluxes ``j v + P 1 − Π`` and ``(e + P) v − Π·v − κ∇T`` (Eqs. 8, 9; the
+        ``−κ∇T`` only for a κ(ρ, T), a constant κ's is spectral); given random fluxes
+        ``(Σ, Q)``, ``Π + Σ`` in place of Π and ``−Q`` beside ``−κ∇T`` (``∂_t e`` gains ``∇·Q``)."""
         d, tr, has_energy = self.ndim, self.transport, self.energy
         rho, j = y[0, sl], y[1:d + 1, sl]
         # recovered again: in 2D the fluxes' batch is the first batch's workspace, overwritten here
@@ -306,15 +330,15 @@ class NavierStokesModel(FluidModel):
             energy = fluxes.view(xin, "energy", sl)
             np.multiply(y[d + 1, sl] + P, v, out=energy)
         if self._viscous:
-            Dv = deriv.view(din, "Dv", sl)                            # Dv[a, b] = ∂_a v_b
-            theta = np.trace(Dv)
+            E = deriv.view(din, "E", sl)[symmetric_index(d)]         # E[a, b], in full
+            theta = np.trace(E)
             eta, zeta = tr.eta(rho, T), tr.zeta(rho, T)
-            Pi = eta * (Dv + np.swapaxes(Dv, 0, 1))
+            Pi = (2.0 * eta) * E
             for a in range(d):
                 Pi[a, a] += (zeta - (2.0 / 3.0) * eta) * theta
             if has_energy:
                 energy -= tensor_dot_vector(Pi, v)
-        if self._heat:
+        if self._heat and not self._spectral_heat:
             energy -= tr.kappa(rho, T) * deriv.view(din, "DT", sl)
         stress = None
         if random is not None:
@@ -336,12 +360,13 @@ class NavierStokesModel(FluidModel):
                 mom[n] -= stress[a, b]
 
     def _divergence(self, sl):
-        """Slab of the tendency's spectrum: ``-i k_a F̂_ab`` and ``-i k·F̂_e``."""
+        """Slab of the tendency's spectrum: ``-i k_a F̂_ab`` and ``-i k·F̂_e`` (plus ``−κ k² T̂``
+        with a constant κ)."""
         d, ik = self.ndim, self._ik[:, sl]
         xout = self._bufs["fluxes"][1]
         mhat = self._fluxes.view(xout, "mom", sl)
         tend = self._bufs["tendency"][0][:, sl]
-        tend[0] = self._mass[sl]
+        tend[0] = self._mass[0, sl]
         for b in range(d):
             out = tend[1 + b]
             np.multiply(ik[0], mhat[self._index[0, b]], out=out)
@@ -350,3 +375,5 @@ class NavierStokesModel(FluidModel):
             np.negative(out, out=out)
         if self.energy:
             np.negative(dot(ik, self._fluxes.view(xout, "energy", sl)), out=tend[d + 1])
+            if self._spectral_heat:
+                tend[d + 1] += self._mass[1, sl]
