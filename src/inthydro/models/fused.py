@@ -489,11 +489,13 @@ if AVAILABLE:
                             for a in range(d):
                                 for b in range(d):
                                     inv0 = inv[o_Ev + index[a, b], p0 + s:p1 + s]
-                                    for pt in range(nb):
-                                        sigma = 2.0 * inv0[pt]
-                                        if a == b:
-                                            sigma -= (2.0 / 3.0) * theta[pt]
-                                        work[pt] += sigma * inv0[pt]
+                                    if a == b:     # no branch inside a loop over points
+                                        for pt in range(nb):
+                                            sigma = 2.0 * inv0[pt] - (2.0 / 3.0) * theta[pt]
+                                            work[pt] += sigma * inv0[pt]
+                                    else:
+                                        for pt in range(nb):
+                                            work[pt] += (2.0 * inv0[pt]) * inv0[pt]
                             out0 = out[d + 1, p0:p1]
                             for pt in range(nb):
                                 out0[pt] += eta * work[pt]
@@ -623,15 +625,23 @@ if AVAILABLE:
                     v0 = v[a]
                     for pt in range(nb):
                         jv[pt] += y0[pt] * v0[pt]
-                y0 = y[d + 1, p0:p1]
-                y1 = y[0, p0:p1]
-                for pt in range(nb):
-                    T[pt] = (y0[pt] - 0.5 * jv[pt]) / (y1[pt] * cv) if cv > 0.0 else T0
+                # no branch inside a loop over points: LLVM vectorizes only branch-free ones
+                if cv > 0.0:
+                    y0 = y[d + 1, p0:p1]
+                    y1 = y[0, p0:p1]
+                    for pt in range(nb):
+                        T[pt] = (y0[pt] - 0.5 * jv[pt]) / (y1[pt] * cv)
+                else:
+                    T[:] = T0
                 for t in range(c.shape[0]):
                     y0 = y[0, p0:p1]
-                    for pt in range(nb):
-                        g = c[t] * y0[pt] + offset[t]
-                        P[pt] += g * T[pt] if h_is_T[t] else g
+                    ct, ot = c[t], offset[t]
+                    if h_is_T[t]:
+                        for pt in range(nb):
+                            P[pt] += (ct * y0[pt] + ot) * T[pt]
+                    else:
+                        for pt in range(nb):
+                            P[pt] += ct * y0[pt] + ot
                 if viscous:
                     for a in range(d):
                         deriv0 = deriv[o_S + index[a, a], p0 + s:p1 + s]
@@ -652,43 +662,53 @@ if AVAILABLE:
                     for b in range(a, d):
                         y0 = y[1 + a, p0:p1]
                         v0 = v[b]
-                        Pi0 = Pi[a, b]
-                        stress0 = stress[sindex[a, b], p0:p1]
                         fluxes0 = fluxes[q, p0:p1]
                         for pt in range(nb):
-                            f = y0[pt] * v0[pt]
-                            if a == b:
-                                f += P[pt]
-                            if viscous:
-                                f -= Pi0[pt]
-                            if random:
-                                f -= stress0[pt]
-                            fluxes0[pt] = f
+                            fluxes0[pt] = y0[pt] * v0[pt]
+                        if a == b:
+                            for pt in range(nb):
+                                fluxes0[pt] += P[pt]
+                        if viscous:
+                            Pi0 = Pi[a, b]
+                            for pt in range(nb):
+                                fluxes0[pt] -= Pi0[pt]
+                        if random:
+                            stress0 = stress[sindex[a, b], p0:p1]
+                            for pt in range(nb):
+                                fluxes0[pt] -= stress0[pt]
                         q += 1
                 if energy:
+                    w = jv                                   # free since T: Π·v and Σ·v
                     for a in range(d):
                         y0 = y[d + 1, p0:p1]
                         v0 = v[a]
-                        Pi0 = Pi[a, 0]
-                        v1 = v[0]
-                        stress0 = stress[sindex[a, 0], p0:p1]
-                        heat0 = heat[a, p0:p1]
                         fluxes0 = fluxes[o_E + a, p0:p1]
                         for pt in range(nb):
-                            fe = (y0[pt] + P[pt]) * v0[pt]
-                            if viscous:
-                                piv = Pi0[pt] * v1[pt]
-                                for b in range(1, d):
-                                    piv += Pi[a, b, pt] * v[b, pt]
-                                fe -= piv
-                            if random:
-                                sv = stress0[pt] * v1[pt]
-                                for b in range(1, d):
-                                    sv += stress[sindex[a, b], p0 + pt] * v[b, pt]
-                                fe -= sv
-                            if random_heat:
-                                fe -= heat0[pt]
-                            fluxes0[pt] = fe
+                            fluxes0[pt] = (y0[pt] + P[pt]) * v0[pt]
+                        if viscous:
+                            Pi0, v1 = Pi[a, 0], v[0]
+                            for pt in range(nb):
+                                w[pt] = Pi0[pt] * v1[pt]
+                            for b in range(1, d):
+                                Pi0, v1 = Pi[a, b], v[b]
+                                for pt in range(nb):
+                                    w[pt] += Pi0[pt] * v1[pt]
+                            for pt in range(nb):
+                                fluxes0[pt] -= w[pt]
+                        if random:
+                            stress0, v1 = stress[sindex[a, 0], p0:p1], v[0]
+                            for pt in range(nb):
+                                w[pt] = stress0[pt] * v1[pt]
+                            for b in range(1, d):
+                                stress0, v1 = stress[sindex[a, b], p0:p1], v[b]
+                                for pt in range(nb):
+                                    w[pt] += stress0[pt] * v1[pt]
+                            for pt in range(nb):
+                                fluxes0[pt] -= w[pt]
+                        if random_heat:
+                            heat0 = heat[a, p0:p1]
+                            for pt in range(nb):
+                                fluxes0[pt] -= heat0[pt]
 
     @Kernel
     def ns_divergence(d, k, xhat, index, mass, tend, o_E, scale):
