@@ -64,46 +64,57 @@ def _rows(record, first_word_of_header, nth=0):
 
 def test_what_docs_scaling_says_of_its_record():
     """docs/scaling.md's reading of the measured points (section 3) holds for the record it
-    quotes: at 256² and 64³ two ranks take 0.45–0.7 of one rank's time and the model is within
-    25 % of them; at 128³ the model gives 0.45–0.65 of the measured 2-rank time."""
+    quotes: at 256² two ranks take 0.69–0.71 of one rank's time and the model is 21–22 % below
+    them; at 64³ and 128³ two ranks take 0.85–1.26 of one rank's time and the model gives
+    0.43–0.64 of the measured 2-rank time."""
     rows = _rows("benchmarks/records/scaling.txt", "case")
     assert len(rows) == 6
+    small, large = [], []
     for model, grid, one, two, modelled, *_ in rows:
         one, two, modelled = float(one), float(two), float(modelled)
-        if grid == "128x128x128":
-            assert 0.45 <= modelled / two <= 0.65, (model, grid)
-        else:
-            assert 0.45 <= two / one <= 0.7, (model, grid)
-            assert abs(modelled / two - 1) <= 0.25, (model, grid)
+        (small if grid == "256x256" else large).append((two / one, modelled / two))
+    span = lambda values: (round(min(values), 2), round(max(values), 2))  # noqa: E731
+    assert len(small) == 2 and len(large) == 4
+    assert span([s for s, _ in small]) == (0.69, 0.71)
+    assert span([1 - m for _, m in small]) == (0.21, 0.22)
+    assert span([s for s, _ in large]) == (0.85, 1.26)
+    assert span([m for _, m in large]) == (0.43, 0.64)
 
 
 def test_what_readme_says_of_its_records():
-    """README's Speed section, read against the records it quotes: a step takes 1.48 to 2.09
-    times its floor; the pass floor's bound is 1.21 to 1.43 (beyond 1.3 for the integral model
-    at 256² and 64³, within 0.1 of it elsewhere), and a step adds 2.2 to 3.7 times the passes'
-    time to its floor; at 128³ the floor takes 1.2–1.4 s; every 256³ run fits in 12 GB; a
-    fluctuating step costs 1.22 to 1.62 deterministic ones, at most 1.5 in four of the six
-    cases; Dedalus is 45.8 to 74.1 times slower at equal error, 10 or more at every error."""
+    """README's Speed section, read against the records it quotes: 148 and 108 transforms a 3D
+    step; a step takes 1.50 to 1.99 times its floor; the pass floor's bound is 1.19 to 1.28,
+    0.02 to 0.11 below 1.3, and a step adds 2.5 to 4.0 times the passes' time to its floor; at
+    128³ the floor takes 0.9 s (reference) and 1.3 s (integral), floor times bound 1.1 and 1.6 s;
+    one 256² forward transform 0.299 and 0.222 ms; every 256³ run fits in 12 GB; a fluctuating
+    step costs 1.36 to 1.68 deterministic ones, at most 1.5 in two of the six cases; Dedalus is
+    45.6 to 70.0 times slower at equal error, 10 or more at every error."""
     rows = _rows("benchmarks/records/step.txt", "grid")
     assert len(rows) == 6
+    by = {(row[0], row[1]): row for row in rows}
+    assert {row[4] for row in rows if row[0].count("x") == 2} == {"148", "108"}
+    assert by["64x64x64", "integral"][4] == "148" and by["64x64x64", "navier-stokes"][4] == "108"
     ratios = [float(row[9]) for row in rows]                       # step/floor (median)
-    assert (min(ratios), max(ratios)) == (1.48, 2.09)
+    assert (min(ratios), max(ratios)) == (1.50, 1.99)
     bounds = [float(row[12]) for row in rows]                      # (floor + passes)/floor
-    assert (min(bounds), max(bounds)) == (1.21, 1.43)
+    assert (min(bounds), max(bounds)) == (1.19, 1.28)
     assert all(b < r for b, r in zip(bounds, ratios))
-    beyond = {(row[0], row[1]) for row in rows if float(row[12]) > 1.3}
-    assert beyond == {("256x256", "integral"), ("64x64x64", "integral")}
-    assert all(1.3 - float(row[12]) < 0.1 for row in rows)
+    below = [round(1.3 - b, 2) for b in bounds]
+    assert (min(below), max(below)) == (0.02, 0.11)
     added = [(float(row[8]) - float(row[7])) / float(row[11]) for row in rows]  # over passes
-    assert (round(min(added), 1), round(max(added), 1)) == (2.2, 3.7)
+    assert (round(min(added), 1), round(max(added), 1)) == (2.5, 4.0)
     for row in rows:
         assert row[-1] == ("fits" if row[0].count("x") == 2 else "-"), row
-    floors = {round(float(row[7]) / 1000, 1) for row in rows if row[0] == "128x128x128"}
-    assert floors == {1.2, 1.4}                                     # s
+    large = {name: by["128x128x128", name] for name in ("navier-stokes", "integral")}
+    assert {n: round(float(r[7]) / 1000, 1) for n, r in large.items()} == {
+        "navier-stokes": 0.9, "integral": 1.3}                      # floors, s
+    assert {n: round(float(r[7]) * float(r[12]) / 1000, 1) for n, r in large.items()} == {
+        "navier-stokes": 1.1, "integral": 1.6}                      # floor × bound, s
+    assert (by["256x256", "integral"][5], by["256x256", "navier-stokes"][5]) == ("0.299", "0.222")
     fluctuating = _rows("benchmarks/records/step.txt", "grid", nth=1)
     assert len(fluctuating) == 6
     costs = [float(row[5]) for row in fluctuating]
-    assert (min(costs), max(costs)) == (1.22, 1.62)
-    assert sum(cost <= 1.5 for cost in costs) == 4
+    assert (min(costs), max(costs)) == (1.36, 1.68)
+    assert sum(cost <= 1.5 for cost in costs) == 2
     dedalus = [float(r[3]) for r in _rows("benchmarks/records/vs_dedalus.txt", "error")]
-    assert len(dedalus) == 6 and (min(dedalus), max(dedalus)) == (45.8, 74.1)
+    assert len(dedalus) == 6 and (min(dedalus), max(dedalus)) == (45.6, 70.0)
