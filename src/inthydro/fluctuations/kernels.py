@@ -70,19 +70,14 @@ if AVAILABLE:
             p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
             nb = p1 - p0
             T = np.empty(nb)
+            jv = np.zeros(nb)
             if cv > 0.0:
-                jv = np.zeros(nb)
                 for a in range(d):
                     y0 = y[1 + a, p0:p1]
                     y1 = y[0, p0:p1]
                     for pt in range(nb):
                         jv[pt] += y0[pt] * (y0[pt] / y1[pt])
-                y0 = y[d + 1, p0:p1]
-                y1 = y[0, p0:p1]
-                for pt in range(nb):
-                    T[pt] = (y0[pt] - 0.5 * jv[pt]) / (y1[pt] * cv)
-            else:
-                T[:] = T0
+            _fused.ideal_gas_T(T, y, jv, d, p0, p1, cv, T0)
             if viscous:
                 shear = np.empty(nb)
                 mixed = np.empty(nb)

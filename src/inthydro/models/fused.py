@@ -172,6 +172,33 @@ if AVAILABLE:
         for pt in range(out.shape[0]):
             out[pt] = (complex(0.0, m[pt]) * x[pt]) * scale
 
+    @njit(cache=True, inline="always")
+    def _strain(out, o, m, hat, i_v, d, p0, p1, scale):
+        """``out[o + q] = (i m_a v̂_b + i m_b v̂_a)/2 · scale`` for the q-th pair a <= b
+        (:func:`~.layout.symmetric_pairs`), points ``p0 … p1 − 1``: the strain rate of the
+        velocity spectra ``hat[i_v …]``."""
+        q = 0
+        for a in range(d):
+            for b in range(a, d):
+                out0 = out[o + q, p0:p1]
+                ma, mb = m[a, p0:p1], m[b, p0:p1]
+                va, vb = hat[i_v + a, p0:p1], hat[i_v + b, p0:p1]
+                for pt in range(p1 - p0):
+                    out0[pt] = (0.5 * (complex(0.0, ma[pt]) * vb[pt]
+                                       + complex(0.0, mb[pt]) * va[pt])) * scale
+                q += 1
+
+    @njit(cache=True, inline="always")
+    def ideal_gas_T(T, y, jv, d, p0, p1, cv, T0):
+        """``T = (e − ½ j·v)/(ρ c_v)`` of the state ``y`` at points ``p0 … p1 − 1``, given
+        ``jv = j·v`` there, or ``T0`` when ``cv <= 0`` (an isothermal fluid)."""
+        if cv > 0.0:
+            e, rho = y[d + 1, p0:p1], y[0, p0:p1]
+            for pt in range(p1 - p0):
+                T[pt] = (e[pt] - 0.5 * jv[pt]) / (rho[pt] * cv)
+        else:
+            T[:] = T0
+
     @njit(cache=True)
     def _chunks(blocks):
         """How many chunks ``blocks`` blocks are cut in (:data:`CHUNKS` at most), each
@@ -315,16 +342,7 @@ if AVAILABLE:
                     hat0 = hat[i_v + a, p0:p1]
                     for pt in range(nb):
                         theta[pt] += complex(0.0, m0[pt]) * hat0[pt]
-                q = 0
-                for a in range(d):
-                    for b in range(a, d):
-                        out0 = out[o_Ev + q, p0:p1]
-                        ma, mb = m[a, p0:p1], m[b, p0:p1]
-                        va, vb = hat[i_v + a, p0:p1], hat[i_v + b, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] = (0.5 * (complex(0.0, ma[pt]) * vb[pt]
-                                               + complex(0.0, mb[pt]) * va[pt])) * scale
-                        q += 1
+                _strain(out, o_Ev, m, hat, i_v, d, p0, p1, scale)
                 if o_V >= 0:
                     for b in range(d):
                         out0 = out[o_V + b, p0:p1]
@@ -569,16 +587,7 @@ if AVAILABLE:
                     for pt in range(nb):
                         heat0[pt] *= kappa
                 if o_E >= 0:
-                    q = 0
-                    for a in range(d):
-                        for b in range(a, d):
-                            E0 = deriv[o_E + q, p0:p1]
-                            ka, kb = k[a, p0:p1], k[b, p0:p1]
-                            va, vb = first[i_v + a, p0:p1], first[i_v + b, p0:p1]
-                            for pt in range(nb):
-                                E0[pt] = (0.5 * (complex(0.0, ka[pt]) * vb[pt]
-                                                 + complex(0.0, kb[pt]) * va[pt])) * scale
-                            q += 1
+                    _strain(deriv, o_E, k, first, i_v, d, p0, p1, scale)
 
     @Kernel
     def ns_flux(d, y, deriv, fluxes, row, pad, o_S, index, o_E, cv, T0, c, offset, h_is_T,
@@ -625,14 +634,8 @@ if AVAILABLE:
                     v0 = v[a]
                     for pt in range(nb):
                         jv[pt] += y0[pt] * v0[pt]
+                ideal_gas_T(T, y, jv, d, p0, p1, cv, T0)
                 # no branch inside a loop over points: LLVM vectorizes only branch-free ones
-                if cv > 0.0:
-                    y0 = y[d + 1, p0:p1]
-                    y1 = y[0, p0:p1]
-                    for pt in range(nb):
-                        T[pt] = (y0[pt] - 0.5 * jv[pt]) / (y1[pt] * cv)
-                else:
-                    T[:] = T0
                 for t in range(c.shape[0]):
                     y0 = y[0, p0:p1]
                     ct, ot = c[t], offset[t]
