@@ -86,7 +86,8 @@ def test_what_readme_says_of_its_records():
     step; a step takes 1.50 to 1.99 times its floor; the pass floor's bound is 1.19 to 1.28,
     0.02 to 0.11 below 1.3, and a step adds 2.5 to 4.0 times the passes' time to its floor; at
     128³ the floor takes 0.9 s (reference) and 1.3 s (integral), floor times bound 1.1 and 1.6 s;
-    one 256² forward transform 0.299 and 0.222 ms; every 256³ run fits in 12 GB; a fluctuating
+    one 256² forward transform 0.299 and 0.222 ms; every 256³ run fits in 12 GB (10.2–10.7 GB); a
+    fluctuating
     step costs 1.36 to 1.68 deterministic ones, at most 1.5 in two of the six cases; Dedalus is
     45.6 to 70.0 times slower at equal error, 10 or more at every error."""
     rows = _rows("benchmarks/records/step.txt", "grid")
@@ -105,6 +106,8 @@ def test_what_readme_says_of_its_records():
     assert (round(min(added), 1), round(max(added), 1)) == (2.5, 4.0)
     for row in rows:
         assert row[-1] == ("fits" if row[0].count("x") == 2 else "-"), row
+    sizes = [float(row[-2]) for row in rows if row[0].count("x") == 2]    # 256³ GB
+    assert (min(sizes), max(sizes)) == (10.2, 10.7)       # README's Python API paragraph
     large = {name: by["128x128x128", name] for name in ("navier-stokes", "integral")}
     assert {n: round(float(r[7]) / 1000, 1) for n, r in large.items()} == {
         "navier-stokes": 0.9, "integral": 1.3}                      # floors, s

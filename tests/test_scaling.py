@@ -33,7 +33,7 @@ def test_process_grids_and_where_each_decomposition_stops():
 
 
 def test_a_step_by_hand():
-    """1024³ on 512 ranks, slab, the integral model's batches (9, 32): 164 transforms of
+    """1024³ on 512 ranks, slab, batches (9, 32) (an earlier integral model's): 164 transforms of
     2.5 N log2 N flops over 512 ranks; each field's 8N/512 bytes sent 511/512 to the other ranks,
     at beta; 64 kB chunks of 32 kB messages: 2 fields an all-to-all, 4 (5 + 16) a step."""
     m = scaling.Machine("test", fft_rate=1e9, alpha=2e-6, beta=1e8)

@@ -99,7 +99,11 @@ class NavierStokesModel(FluidModel):
         #: (2D, isothermal and viscous: d(d+1)/2 = d + 1 fields)
         self._mass = np.empty((1 + self._spectral_heat,) + grid.local_spectral_shape,
                               dtype=complex)
+
         self._kernel = self._fused_kernel(fused)
+        #: ``κ Σ_a (i k_a)² = −κ k²``, the numpy path's heat multiplier, made on its first use
+        #: (the fused kernels form it point by point)
+        self._heat_multiplier = None
 
     def _fused_kernel(self, fused):
         """The arguments of the fused kernels (:mod:`.fused`), or None (the numpy path).
@@ -309,7 +313,10 @@ class NavierStokesModel(FluidModel):
             for n, (a, b) in enumerate(self._pairs):
                 np.multiply(0.5, ik[a] * vhat[b] + ik[b] * vhat[a], out=E[n])
         if self._spectral_heat:                                   # κ∇²T of Eq. 9
-            np.multiply(self.transport.conductivity * dot(ik, ik), first.view(fout, "T", sl),
+            if self._heat_multiplier is None:
+                self._heat_multiplier = (self.transport.conductivity
+                                         * np.sum(self._ik * self._ik, axis=0).real)
+            np.multiply(self._heat_multiplier[sl], first.view(fout, "T", sl),
                         out=self._mass[1, sl])
         elif self._heat:
             np.multiply(ik, first.view(fout, "T", sl), out=deriv.view(dout, "DT", sl))
