@@ -159,8 +159,7 @@ class IntegralModel(FluidModel):
 
     Isothermal (no e, no T, no heat, no I·(g v)): forward ``2d + 1`` (ρ, v, j), inverse
     ``d² + d(d+1)/2 + 2d`` (I[ρ], E, I[j], the viscous force) — 5 + 11 in 2D, 7 + 21 in 3D —
-    for the
-    ideal gas and the linear law (``g = c ρ + const``); a ``g`` not ∝ ρ (the folded van der
+    for the ideal gas and the linear law (``g = c ρ + const``); a ``g`` not ∝ ρ (the folded van der
     Waals terms or Tait's, one term) ``+1`` forward and ``+d`` inverse; each distinct shape of
     a density-dependent η or ζ ``+1`` forward and ``+d`` inverse (its temperature factor is a
     constant at T0, and s v enters only the energy equation), η and ζ of different shapes

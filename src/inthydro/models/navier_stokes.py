@@ -99,7 +99,6 @@ class NavierStokesModel(FluidModel):
         #: (2D, isothermal and viscous: d(d+1)/2 = d + 1 fields)
         self._mass = np.empty((1 + self._spectral_heat,) + grid.local_spectral_shape,
                               dtype=complex)
-
         self._kernel = self._fused_kernel(fused)
         #: ``κ Σ_a (i k_a)² = −κ k²``, the numpy path's heat multiplier, made on its first use
         #: (the fused kernels form it point by point)
