@@ -173,6 +173,20 @@ if AVAILABLE:
             out[pt] = (complex(0.0, m[pt]) * x[pt]) * scale
 
     @njit(cache=True, inline="always")
+    def _i_dot(out0, m, x, o, rows, p0, p1):
+        """``out0 = Σ_a (i m_a) x[o + rows[a]]`` at points ``p0 … p1 − 1`` (``rows`` of
+        length d; ``out0`` the slice of those points): a divergence in spectral space, its
+        terms added in the order of a."""
+        nb = p1 - p0
+        m0, x0 = m[0, p0:p1], x[o + rows[0], p0:p1]
+        for pt in range(nb):
+            out0[pt] = complex(0.0, m0[pt]) * x0[pt]
+        for a in range(1, rows.shape[0]):
+            m0, x0 = m[a, p0:p1], x[o + rows[a], p0:p1]
+            for pt in range(nb):
+                out0[pt] += complex(0.0, m0[pt]) * x0[pt]
+
+    @njit(cache=True, inline="always")
     def _strain(out, o, m, hat, i_v, d, p0, p1, scale):
         """``out[o + q] = (i m_a v̂_b + i m_b v̂_a)/2 · scale`` for the q-th pair a <= b
         (:func:`~.layout.symmetric_pairs`), points ``p0 … p1 − 1``: the strain rate of the
@@ -320,6 +334,7 @@ if AVAILABLE:
         ``index[a, b]``) and ``I·Q`` (an offset < 0: not formed), each times ``scale`` (the
         inverse's 1/N)."""
         c_theta = eta / 3.0 + zeta
+        axes = np.arange(d)                  # the rows a of a vector's components (_i_dot)
         n = hat.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
         chunks = _chunks(blocks)
@@ -361,32 +376,12 @@ if AVAILABLE:
                 if o_divSig >= 0:                    # I·Σ (docs/theory.md §13)
                     for b in range(d):
                         out0 = out[o_divSig + b, p0:p1]
-                        m0 = m[0, p0:p1]
-                        hat0 = hat[i_Sig + index[0, b], p0:p1]
-                        for pt in range(nb):
-                            out0[pt] = complex(0.0, m0[pt]) * hat0[pt]
-                        for a in range(1, d):
-                            out0 = out[o_divSig + b, p0:p1]
-                            m0 = m[a, p0:p1]
-                            hat0 = hat[i_Sig + index[a, b], p0:p1]
-                            for pt in range(nb):
-                                out0[pt] += complex(0.0, m0[pt]) * hat0[pt]
-                        out0 = out[o_divSig + b, p0:p1]
+                        _i_dot(out0, m, hat, i_Sig, index[:, b], p0, p1)
                         for pt in range(nb):
                             out0[pt] *= scale
                 if o_divQ >= 0:                      # I·Q
                     out0 = out[o_divQ, p0:p1]
-                    m0 = m[0, p0:p1]
-                    hat0 = hat[i_Q, p0:p1]
-                    for pt in range(nb):
-                        out0[pt] = complex(0.0, m0[pt]) * hat0[pt]
-                    for a in range(1, d):
-                        out0 = out[o_divQ, p0:p1]
-                        m0 = m[a, p0:p1]
-                        hat0 = hat[i_Q + a, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] += complex(0.0, m0[pt]) * hat0[pt]
-                    out0 = out[o_divQ, p0:p1]
+                    _i_dot(out0, m, hat, i_Q, axes, p0, p1)
                     for pt in range(nb):
                         out0[pt] *= scale
 
@@ -554,6 +549,7 @@ if AVAILABLE:
         ``E_ab = (i k_a v̂_b + i k_b v̂_a)/2`` by its independent components times ``scale``
         (the inverse's 1/N; ``o_E < 0``: not formed)."""
         heat = mass.shape[0] > 1
+        axes = np.arange(d)                  # the rows a of a vector's components (_i_dot)
         n = first.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
         chunks = _chunks(blocks)
@@ -562,17 +558,7 @@ if AVAILABLE:
                 p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
                 nb = p1 - p0
                 mass0 = mass[0, p0:p1]
-                k0 = k[0, p0:p1]
-                first0 = first[i_j, p0:p1]
-                for pt in range(nb):
-                    mass0[pt] = complex(0.0, k0[pt]) * first0[pt]
-                for a in range(1, d):
-                    mass0 = mass[0, p0:p1]
-                    k0 = k[a, p0:p1]
-                    first0 = first[i_j + a, p0:p1]
-                    for pt in range(nb):
-                        mass0[pt] += complex(0.0, k0[pt]) * first0[pt]
-                mass0 = mass[0, p0:p1]
+                _i_dot(mass0, k, first, i_j, axes, p0, p1)
                 for pt in range(nb):
                     mass0[pt] = -mass0[pt]
                 if heat:                                   # κ∇²T of Eq. 9
@@ -719,6 +705,7 @@ if AVAILABLE:
         mass tendency ``mass[0]`` and the spectral heat term ``mass[1]`` (where ``mass`` has
         that row), each times ``scale`` (the inverse's 1/N)."""
         heat = mass.shape[0] > 1
+        axes = np.arange(d)                  # the rows a of a vector's components (_i_dot)
         n = xhat.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
         chunks = _chunks(blocks)
@@ -732,32 +719,12 @@ if AVAILABLE:
                     tend0[pt] = mass0[pt] * scale
                 for b in range(d):
                     tend0 = tend[1 + b, p0:p1]
-                    k0 = k[0, p0:p1]
-                    xhat0 = xhat[index[0, b], p0:p1]
-                    for pt in range(nb):
-                        tend0[pt] = complex(0.0, k0[pt]) * xhat0[pt]
-                    for a in range(1, d):
-                        tend0 = tend[1 + b, p0:p1]
-                        k0 = k[a, p0:p1]
-                        xhat0 = xhat[index[a, b], p0:p1]
-                        for pt in range(nb):
-                            tend0[pt] += complex(0.0, k0[pt]) * xhat0[pt]
-                    tend0 = tend[1 + b, p0:p1]
+                    _i_dot(tend0, k, xhat, 0, index[:, b], p0, p1)
                     for pt in range(nb):
                         tend0[pt] = -tend0[pt] * scale
                 if o_E >= 0:
                     tend0 = tend[d + 1, p0:p1]
-                    k0 = k[0, p0:p1]
-                    xhat0 = xhat[o_E, p0:p1]
-                    for pt in range(nb):
-                        tend0[pt] = complex(0.0, k0[pt]) * xhat0[pt]
-                    for a in range(1, d):
-                        tend0 = tend[d + 1, p0:p1]
-                        k0 = k[a, p0:p1]
-                        xhat0 = xhat[o_E + a, p0:p1]
-                        for pt in range(nb):
-                            tend0[pt] += complex(0.0, k0[pt]) * xhat0[pt]
-                    tend0 = tend[d + 1, p0:p1]
+                    _i_dot(tend0, k, xhat, o_E, axes, p0, p1)
                     if heat:
                         mass0 = mass[1, p0:p1]
                         for pt in range(nb):
