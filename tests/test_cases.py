@@ -141,6 +141,61 @@ def test_existing_output_is_never_overwritten_without_overwrite(tmp_path):
         assert ds.attrs["status"] == "completed"
 
 
+@pytest.mark.parametrize("sets", [
+    ["fluctuations.seed=18446744073709551616"],          # past a 64-bit attribute
+    ["fluctuations.seed=1e44"], ["fluctuations.seed=-1"], ["initial.mode=1180591620717411303424"],
+    ["output.diagnostics_every=9223372036854775808"], ["time.dtt=0.1"], ["kernel.r0=-0.5"],
+    ["time.integrator=euler"], ["initial.type=taylor_green", "initial.amplitude=5.0"],
+    ["fluctuations.boltzmann=-1"],
+])
+def test_a_refused_run_leaves_an_existing_file_as_it_was_even_with_overwrite(sets, tmp_path):
+    """Every check, the conversion of the case into the file's attributes included, comes before
+    the output is opened, and ``--overwrite`` replaces the file only with a first frame."""
+    out = tmp_path / "good.nc"
+    case = str(CASES / "equilibrium_fluctuations_2d.toml")
+    base = ["run", case, "--out", str(out), "--set", "time.t_end=1", "--quiet"]
+    assert main(base) == 0
+    good = out.read_bytes()
+    argv = [sys.executable, "-m", "inthydro.cli"] + base + ["--overwrite"] + \
+        [a for s in sets for a in ("--set", s)]
+    run = subprocess.run(argv, capture_output=True, text=True)
+    assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
+    assert run.stderr.count("\n") == 1, run.stderr
+    assert out.read_bytes() == good
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["good.nc"]
+
+
+def test_a_writer_that_fails_before_its_first_frame_replaces_nothing(tmp_path):
+    """The file is made under a partial name and renamed by its first frame: a failure before
+    it (here, in the first frame's own fields) leaves the old file and no partial one."""
+    from inthydro.io import FrameWriter
+
+    case, text = load(CASES / "sound_wave_1d.toml", ["grid.shape=[8]"])
+    run = build(case)
+    out = tmp_path / "kept.nc"
+    out.write_bytes(b"precious")
+    with pytest.raises(RuntimeError, match="boom"):
+        with FrameWriter(out, run.model, case, text, overwrite=True) as writer:
+            assert out.read_bytes() == b"precious"
+            raise RuntimeError("boom")
+    assert out.read_bytes() == b"precious" and sorted(tmp_path.iterdir()) == [out]
+    with FrameWriter(out, run.model, case, text, overwrite=True) as writer:
+        writer.write(0.0, run.state, 0)
+    assert sorted(tmp_path.iterdir()) == [out]
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["status"] == "completed" and ds.time.size == 1
+
+
+def test_a_case_value_netcdf_cannot_store_is_refused_naming_its_key():
+    from inthydro.io.netcdf import case_attributes
+
+    case, _ = load(CASES / "sound_wave_1d.toml")
+    assert case_attributes(case)["fluctuations_seed"] == case["fluctuations"]["seed"]
+    case["fluctuations"]["seed"] = 2**64
+    with pytest.raises(ValueError, match=r"^fluctuations.seed=18446744073709551616: cannot be recorded"):
+        case_attributes(case)
+
+
 def test_failed_run_keeps_its_frames_and_writes_the_last_good_state(tmp_path):
     """dt far past the acoustic limit: exit 1, one line naming time, step and place; the file
     holds every finished frame plus the last good state, and says why it stopped."""

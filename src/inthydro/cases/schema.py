@@ -34,9 +34,16 @@ def _float(key, value):
     return float(value)
 
 
+#: the largest integer a key may take: a run records every key as a 64-bit netCDF attribute
+INT_MAX = 2**63 - 1
+
+
 def _int(key, value):
     if isinstance(value, bool) or not isinstance(value, int):
         raise ValueError(f"{key}={value!r}: must be an integer")
+    if not -INT_MAX <= value <= INT_MAX:
+        raise ValueError(f"{key}={value!r}: must be an integer of magnitude <= 2^63 - 1 (a run "
+                         "records it as a 64-bit attribute)")
     return value
 
 

@@ -16,7 +16,9 @@ Layout (what ``xarray.open_dataset`` shows):
   A restart that appends to the file records its own case there: the attributes describe the
   last run that wrote to the file, ``history`` every command that did.
 
-Every frame is flushed to disk as it completes: a run killed between frames leaves a readable
+A new file is made under a partial name beside its path (``.NAME.PID.partial``) and takes its
+name with its first frame, so a run refused or failed before it leaves an existing file (an
+``--overwrite``) as it was.  Every frame is flushed to disk as it completes: a run killed between frames leaves a readable
 file holding every finished frame, and :func:`read_restart` continues from its last one.
 
 A distributed run (:mod:`inthydro.parallel`) writes the same one file: every field is gathered
@@ -77,20 +79,25 @@ class FrameWriter:
 
     def __init__(self, path, model, case, case_text="", overwrite=False, history=None):
         self.model, self.layout = model, model.grid.layout
-        self._ds = None
-        self.path = self.layout.on_root(self._create, path, model, case, case_text, overwrite,
+        self._ds, self._partial, self._overwrite = None, None, overwrite
+        attributes = case_attributes(case, case_text)    # refused before anything is opened
+        self.path = self.layout.on_root(self._create, path, model, case, attributes, overwrite,
                                         history)
         self.frames = 0
         self._pending = []
         self.last_sample_step = -1
 
-    def _create(self, path, model, case, case_text, overwrite, history):
-        """Create the file and its variables (rank 0); its path."""
+    def _create(self, path, model, case, attributes, overwrite, history):
+        """Create the file and its variables (rank 0) under a partial name beside ``path``, which
+        the first frame renames to ``path``: a run that fails before it replaces nothing.  Its
+        final path."""
         path = writable_path("out", path, overwrite)
+        folder, name = os.path.split(path)
+        self._partial = os.path.join(folder, f".{name}.{os.getpid()}.partial")
         grid = model.grid
         system = case["output"]["units"]
         d = grid.ndim
-        ds = self._ds = netCDF4.Dataset(path, "w", format="NETCDF4")
+        ds = self._ds = netCDF4.Dataset(self._partial, "w", format="NETCDF4")
         ds.setncattr("Conventions", CONVENTIONS)
         ds.setncattr("history", f"{_now()}: {history or command_line()}")
         ds.setncattr("source", SOURCE)
@@ -130,7 +137,7 @@ class FrameWriter:
             else:
                 long_name, kind = DIAGNOSTICS[name]
             var.setncatts({"long_name": long_name, "units": units(kind, d, system)})
-        _record_case(ds, case, case_text)
+        ds.setncatts(attributes)
         ds.setncattr("status", "running")
         ds.sync()
         return path
@@ -141,7 +148,7 @@ class FrameWriter:
         restart's) as the file's case."""
         self = cls.__new__(cls)
         self.path, self.model = os.fspath(path), model
-        self.layout, self._ds, self._pending = model.grid.layout, None, []
+        self.layout, self._ds, self._pending, self._partial = model.grid.layout, None, [], None
         self.frames, self.last_sample_step = self.layout.on_root(self._reopen, case, case_text,
                                                                  history)
         return self
@@ -153,7 +160,7 @@ class FrameWriter:
         except OSError as exc:
             raise ValueError(f"restart={self.path!r}: cannot open to append ({exc.strerror or exc}); "
                              "give --out NEW.nc to continue into a new file") from None
-        _record_case(ds, case, case_text)
+        ds.setncatts(case_attributes(case, case_text))
         n = len(ds.dimensions["diagnostics_time"])
         ds.setncattr("history", f"{ds.getncattr('history')}\n{_now()}: {history or command_line()}")
         ds.setncattr("status", "running")
@@ -190,6 +197,12 @@ class FrameWriter:
         self._write_samples()
         ds.sync()
         self.frames += 1
+        if self._partial is not None:     # the first frame: the file takes its name
+            if not self._overwrite and os.path.exists(self.path):
+                raise ValueError(f"out={self.path!r}: file exists (made while this run started; "
+                                 "pass --overwrite to replace it)")
+            os.replace(self._partial, self.path)
+            self._partial = None
 
     def _write_samples(self):
         ds = self._ds
@@ -209,6 +222,9 @@ class FrameWriter:
             self._pending = []
             self._ds.setncattr("status", status)
             self._ds.close()
+        if self._partial is not None:     # no frame was written: nothing to keep or replace
+            os.remove(self._partial)
+            self._partial = None
 
     def __enter__(self):
         return self
@@ -267,16 +283,21 @@ def read_restart(path, block=None, state=True):
         return info
 
 
-def _record_case(ds, case, case_text):
-    """The CF title, every resolved parameter as ``section_key``, the case as TOML, the case
-    file's text and the version that wrote them."""
-    ds.setncattr("title", case["output"]["title"] or
-                 f"inthydro {case['model']['equations']} run: {case['initial']['type']}")
+def case_attributes(case, case_text=""):
+    """The global attributes that record ``case``: the CF title, every resolved parameter as
+    ``section_key``, the case as TOML, the case file's text and the version that wrote them —
+    each converted as netCDF will store it, so that a value it cannot store is refused
+    (``ValueError`` naming the key) before any file is opened."""
+    attributes = {"title": case["output"]["title"] or
+                  f"inthydro {case['model']['equations']} run: {case['initial']['type']}"}
     for key, value in flatten(case).items():
-        ds.setncattr(key, value)
-    ds.setncattr("case", dumps(case))
-    ds.setncattr("case_file", case_text)
-    ds.setncattr("inthydro_version", __version__)
+        stored = np.asarray(value)
+        if stored.dtype.kind not in "iufU" or stored.ndim > 1:
+            section, name = key.split("_", 1)     # no section's name has an underscore
+            raise ValueError(f"{section}.{name}={value!r}: cannot be recorded as a netCDF attribute")
+        attributes[key] = value
+    attributes.update(case=dumps(case), case_file=case_text, inthydro_version=__version__)
+    return attributes
 
 
 def _now():
