@@ -92,6 +92,45 @@ def test_morris_symbol_closed_forms():
     assert np.all(np.abs(rel) < 3 * ks**4)
 
 
+def test_morris_term_is_its_pair_integral():
+    """Morris's acceleration in the limit is ``(2μ/ρ) ∫ Z(r') F(r − r') [v(r) − v(r')] dr'``
+    with ``F = f'/r`` (≤ 0), ``Z = σ/ρ`` (docs/theory.md §14): the model's term (its rhs with
+    ``viscosity='morris'`` less the one without) equals that integral done as a direct sum over
+    every offset of a 32² periodic grid, and ``Convolutions.laplacian`` is
+    ``Δ_F[X] = 2 ∫ F(r − r') [X(r) − X(r')] dr'``, the multiplier −Λ, not +Λ.  A gaussian of
+    r0 = 3Δx, whose lattice sum is the continuum integral to its aliasing, ``e^{−(π r0/Δx)²/4} ≈
+    2e-10``: both agree to 1e-9 of their largest value (measured: 2e-12)."""
+    N, L, mu = 32, 2 * np.pi, 0.07
+    grid = Grid((N, N), (L, L))
+    dx, r0 = L / N, 3 * L / N
+    model = SPHModel(Interpolant(grid, kernel("gaussian", r0)), LinearEOS(1.0, 2.0),
+                     Transport(mu), 1.0, viscosity="morris")
+    inviscid = SPHModel(Interpolant(grid, kernel("gaussian", r0)), LinearEOS(1.0, 2.0),
+                        Transport(), 1.0)
+    X, Y = grid.mesh(sparse=False)
+    sigma = 1.0 + 0.1 * np.cos(X) * np.cos(Y)
+    rho = 1.0 + 0.1 * np.sin(Y)                          # continuity density: ρ ≠ σ, Z ≠ 1
+    v = np.stack([np.sin(X) * np.cos(Y) + 0.5 * np.cos(Y), 0.3 * np.sin(2 * X)])
+    y = np.concatenate([sigma[None], sigma * v, rho[None]])
+    Z = sigma / rho
+    n = np.arange(N)
+    wrapped = (n + N // 2) % N - N // 2                  # offsets to the nearest image
+    direct_a, direct_lap = np.zeros_like(v), np.zeros_like(Z)
+    for p in range(N):
+        for q in range(N):
+            s2 = (wrapped[p] ** 2 + wrapped[q] ** 2) * dx**2
+            F = -2 / r0**2 * np.exp(-s2 / r0**2) / (np.pi * r0**2)        # f'(s)/s
+            Zs, vs = (np.roll(A, (p, q), axis=(-2, -1)) for A in (Z, v))     # at r − s
+            direct_a += dx**2 * F * Zs * (v - vs)
+            direct_lap += 2 * dx**2 * F * (Z - Zs)
+    direct_a *= 2 * mu / rho
+    T = model.interp.transforms
+    got_lap = T.inverse(model.conv.laplacian * T.forward(Z))
+    np.testing.assert_allclose(got_lap, direct_lap, rtol=0, atol=1e-9 * np.abs(direct_lap).max())
+    got_a = (model.rhs(y)[1:3] - inviscid.rhs(y)[1:3]) / sigma
+    np.testing.assert_allclose(got_a, direct_a, rtol=0, atol=1e-9 * np.abs(direct_a).max())
+
+
 def _flow(grid, amplitude=0.1):
     X, Y = grid.mesh()
     rho = 1.0 + 0.05 * np.cos(X) * np.cos(2 * Y)

@@ -6,9 +6,10 @@ schemes need (docs/theory.md §14), on the same grid, kernel and transforms as a
     ``f̂(|k|)``: ``f * A``, the SPH interpolant ``Σ_j m_j A_j/ρ_j W_ij`` in the limit; the
     summation density ``ρ = f * σ``.
 ``laplacian``
-    ``−Λ(k)``, ``Λ(k) = 2 ∫_0^k q f̂(q) dq``: the convolution with ``2 F(r) = 2 f'(r)/r`` less its
-    own integral, ``2 ∫ F(r − r') [A(r') − A(r)] dr'`` — the weight of Morris et al.'s (1997)
-    laminar viscosity in the limit η → 0.  ``Λ → k²`` as r0 → 0; for small k
+    ``−Λ(k)``, ``Λ(k) = 2 ∫_0^k q f̂(q) dq``: ``Δ_F[A] = 2 ∫ F(r − r') [A(r) − A(r')] dr'``
+    with ``F(r) = f'(r)/r`` (≤ 0 where f decreases), A times the integral of ``2F`` less the
+    convolution with ``2F``, ``2 [F̂(0) − F̂(k)] = −Λ(k)`` — the weight of Morris et al.'s (1997)
+    laminar viscosity in the limit η → 0.  ``Λ → k²`` as r0 → 0 (``Δ_F → ∇²``); for small k
     ``Λ = k² (1 − c2 (k r0)²/2 + …)``.  Real and even: a symmetric operator.
 ``gradient``
     ``i k`` (0 at the Nyquist entry of an even axis): the exact spectral derivative, for the
