@@ -10,7 +10,8 @@ from inthydro import Grid, Interpolant, kernel
 from inthydro.convolutions import Convolutions, morris_symbol
 from inthydro.fluid import LinearEOS, Tait, Transport
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.models.sph import SPHModel, mode_matrix, monaghan_viscosity
+from inthydro.models.sph import (MONAGHAN_EPSILON, SPHModel, mode_matrix, monaghan_regularization,
+                                 monaghan_viscosity)
 from inthydro.stepping import classic_rk4
 
 RHO0 = 1.1
@@ -172,10 +173,60 @@ def test_summation_density_is_the_smoothed_mass_density():
     np.testing.assert_array_equal(model.fields(y)["sigma"], sigma)
 
 
-def test_monaghan_is_homogeneous_and_its_odd_part_has_the_closed_form_viscosity():
+def test_monaghan_regularization_closed_forms():
+    """The regularization ``s² + ε h²`` (ε = 0.01) of Monaghan's ``μ_ij`` lowers the fourth
+    moment of its weight by ``R = 1 − (ε h²/d) ∫ s W/(s² + ε h²) d^d s``; for the gaussian at
+    r0 = h, with ``t = s²/h²``, ``R = 1 − ε ∫ t^{d/2} e^{−t}/(t + ε) dt / Γ(d/2 + 1)``:
+    ``1 − ε + ε² e^ε E1(ε) = 0.990408`` in 2D, 0.993445 in 3D."""
+    from scipy import integrate, special
+    eps, h = MONAGHAN_EPSILON, 1 / 24
+    assert eps == 0.01
+    two = 1 - eps + eps**2 * np.exp(eps) * special.exp1(eps)
+    three = 1 - eps * integrate.quad(lambda t: t**1.5 * np.exp(-t) / (t + eps), 0, np.inf,
+                                     epsabs=0, epsrel=1e-12)[0] / special.gamma(2.5)
+    assert monaghan_regularization(kernel("gaussian", h), h, 2) == pytest.approx(two, rel=1e-11)
+    assert monaghan_regularization(kernel("gaussian", h), h, 3) == pytest.approx(three, rel=1e-11)
+    assert round(two, 6) == 0.990408 and round(three, 6) == 0.993445
+
+
+def _monaghan_continuum_rate(k, h, alpha, c, compression):
+    """The decay rate of ``v = sin(k x)`` (along y: shear; along x: compression) under the
+    switch-free Monaghan operator in the continuum, 2D gaussian ``f = e^{−s²/h²}/(π h²)``, the
+    regularization kept, at any k: ``α h c ∫ (1 − cos(k s_x)) s_b² |f'(s)|/(s (s² + ε h²)) d²s``,
+    whose angular integral is ``π(1 − 2J1(z)/z)`` (shear, b = y) or
+    ``π(1 − 2J0(z) + 2J1(z)/z)`` (compression, b = x), ``z = k s`` — their power series
+    ``π Σ_{m≥1} (−1)^{m+1} (z/2)^{2m} (1 or 2m + 1)/(m! (m+1)!)`` below z = 1, free of the
+    cancellation of the closed forms there."""
+    from scipy import integrate, special
+
+    def angular(z):
+        if z < 1:
+            m = np.arange(1, 13)
+            terms = (-1.0) ** (m + 1) * (z / 2) ** (2 * m) / (special.factorial(m)
+                                                              * special.factorial(m + 1))
+            return np.pi * np.sum(terms * (2 * m + 1 if compression else 1))
+        if compression:
+            return np.pi * (1 - 2 * special.j0(z) + 2 * special.j1(z) / z)
+        return np.pi * (1 - 2 * special.j1(z) / z)
+
+    def radial(s):       # s ds × s² × |f'(s)|/(s (s² + ε h²)), |f'| = 2 s f/h²
+        f = np.exp(-(s / h) ** 2) / (np.pi * h**2)
+        return s**3 * (2 / h**2) * f / (s**2 + MONAGHAN_EPSILON * h**2) * angular(k * s)
+
+    return alpha * h * c * integrate.quad(radial, 0, 12 * h, limit=400, epsabs=0,
+                                          epsrel=1e-12)[0]
+
+
+def test_monaghan_is_homogeneous_and_its_odd_part_has_the_regularized_viscosity():
     """Monaghan's force is positively homogeneous of degree 1 in v (the switch), and
-    ``a(v) − a(−v)`` (the switch-free operator) damps a long shear wave at
-    ``ν k²``, ``ν = α h c/(2(d+2))``, and a long sound-free compression wave at ``3ν k²``."""
+    ``a(v) − a(−v)`` (the switch-free operator) damps a shear wave and a sound-free compression
+    wave (k h = 0.26) at the rates of its continuum integral with the regularization kept
+    (:func:`_monaghan_continuum_rate`, at this k), which tend to ``R ν k²`` and ``3 R ν k²``,
+    ``ν = α h c/(2(d+2))``, ``R = 0.990408`` (the regularized moment), as k h → 0.  What remains
+    is the lattice sum's quadrature of that integral at Δx = h/4 — its integrand
+    ``s_b²/(s² + ε h²)`` is not smooth at s = 0 —: measured 4.5e-4 (shear) and 2.5e-4
+    (compression) here, 1.1e-2 and 4.3e-3 at Δx = h/2 and 8e-6 at h/8; the tolerance 1e-3.  The
+    unregularized prediction (R = 1) sits 1.0 % above these rates: outside it."""
     L, N, h, alpha, c = 1.0, 96, 1 / 24, 1.0, 1.0
     grid = Grid((N, N), (L, L))
     model = SPHModel(Interpolant(grid, kernel("gaussian", h)), LinearEOS(1.0, c), Transport(), 1.0,
@@ -185,7 +236,13 @@ def test_monaghan_is_homogeneous_and_its_odd_part_has_the_closed_form_viscosity(
     k = 2 * np.pi / L
     ones = np.ones(grid.shape)
     nu = monaghan_viscosity(alpha, h, c, 2)
+    R = monaghan_regularization(kernel("gaussian", h), h, 2)
     for component, factor in ((1, 1.0), (0, 3.0)):
+        compression = component == 0
+        # the continuum rate's small-k limit is R ν k² (shear), 3 R ν k² (compression)
+        small = 1e-3 * k
+        assert (_monaghan_continuum_rate(small, h, alpha, c, compression)
+                == pytest.approx(factor * R * nu * small**2, rel=1e-6))
         v = np.zeros((2,) + grid.shape)
         v[component] = 1e-3 * np.sin(k * X) * ones
         f = pairs.force(ones, v, ones, c * ones)
@@ -193,8 +250,10 @@ def test_monaghan_is_homogeneous_and_its_odd_part_has_the_closed_form_viscosity(
                                    rtol=0, atol=1e-12 * np.abs(f).max())
         odd = f - pairs.force(ones, -v, ones, c * ones)
         rate = -2 * np.mean(odd[component] * np.sin(k * X)) / 1e-3
-        # O((k h)²) from the kernel's width, and the lattice sum at Δx = h/4
-        assert rate == pytest.approx(factor * nu * k**2, rel=0.02)
+        want = _monaghan_continuum_rate(k, h, alpha, c, compression)
+        assert rate == pytest.approx(want, rel=1e-3)
+        unregularized = want / R
+        assert abs(rate / unregularized - 1) > 5e-3
 
 
 def _advance(model, y, dt, steps):

@@ -375,6 +375,31 @@ def transverse_rate(laplacian, rho0, viscosity):
 
 
 def monaghan_viscosity(alpha, h, c, ndim):
-    """The small-k kinematic viscosity of Monaghan's viscosity without its switch,
-    ``ν = α h c / (2(d + 2))``, with the force ``ν (∇²v + 2∇∇·v)`` (docs/theory.md §14)."""
+    """The small-k kinematic viscosity of Monaghan's viscosity without its switch and without
+    its regularization ``ε h²``, ``ν_AV = α h c / (2(d + 2))``, with the force
+    ``ν (∇²v + 2∇∇·v)`` (docs/theory.md §14).  :class:`MonaghanPairs` keeps the regularization:
+    its small-k viscosity is ``ν_AV`` times :func:`monaghan_regularization`."""
     return alpha * h * c / (2.0 * (ndim + 2))
+
+
+def monaghan_regularization(kernel, h, ndim):
+    """The factor ``R`` by which the regularization ``s² → s² + ε h²`` of Monaghan's ``μ_ij``
+    (:data:`MONAGHAN_EPSILON`) lowers the fourth moment of its weight, so its small-k viscosity
+    (docs/theory.md §14): with ``W = −f'`` (Eq. 3) and ``∫ s W d^d s = d``,
+
+    ``R = ∫ s³ W/(s² + ε h²) d^d s / ∫ s W d^d s = 1 − (ε h²/d) ∫ s W/(s² + ε h²) d^d s``,
+
+    the second form by quadrature of the radial integral (no cancellation).  ``1 − ε + ε² e^ε
+    E1(ε)`` for the gaussian at ``r0 = h`` in 2D (0.99041)."""
+    from scipy import integrate
+    if kernel.name == "spectral":
+        raise ValueError("kernel 'spectral' (a delta function) has no pair weights")
+    d = int(ndim)
+    area = 2.0 * math.pi ** (d / 2) / math.gamma(d / 2)               # S_d
+    a = MONAGHAN_EPSILON * h * h
+    top = kernel.truncation(d, 1e-17) * kernel.r0
+    inner = min(math.sqrt(a), top)          # the integrand's scale near 0, a breakpoint for quad
+    value = sum(integrate.quad(lambda s: s ** d * float(kernel.W(s, d)) / (s * s + a),
+                               lo, hi, limit=200, epsabs=0.0, epsrel=1e-12)[0]
+                for lo, hi in ((0.0, inner), (inner, top)))
+    return 1.0 - a * area * value / d
