@@ -4,8 +4,9 @@ prediction ``C_Δt = A C_Δt A† + Δt Σ_j P_j Q P_j†`` (inthydro.fluctuatio
 - the steppers themselves: one step of ``euler_maruyama`` / ``rk3_stochastic`` on a linear
   equation with fixed noise samples is ``A x + √Δt Σ_j P_j G z_j`` to round-off;
 - closed forms: SSP-RK3's stability polynomial, the noise polynomials read off the stages by
-  hand, the scalar Ornstein–Uhlenbeck variance of Euler–Maruyama ``2 C/(2 − λΔt)``, its first-
-  order bias from the continuous Lyapunov equation, scipy's discrete Lyapunov solver;
+  hand, the scalar Ornstein–Uhlenbeck variance of Euler–Maruyama ``2 C/(2 + λΔt)`` (λ < 0,
+  L's eigenvalue), its first-order bias from the continuous Lyapunov equation, scipy's discrete
+  Lyapunov solver;
 - the real nonlinear integral model run with both steppers at two step sizes each: the measured
   static structure factors per |k| shell equal the prediction within the family-wise 3σ bound
   and are many σ away from the continuum values where the predicted bias is large.
@@ -111,8 +112,9 @@ def test_step_maps_are_the_schemes_polynomials():
 
 def test_the_lyapunov_solver_is_scipys_and_euler_maruyama_has_the_ou_variance():
     """The batched solve equals ``scipy.linalg.solve_discrete_lyapunov`` mode by mode; for the
-    scalar OU ``dx = −λ x dt + √(2λC) dW`` Euler–Maruyama's stationary variance is
-    ``(1 − λΔt)² V + 2λC Δt = V``, ``V = 2C/(2 − λΔt)``."""
+    scalar OU ``dx = λ x dt + √(−2λC) dW``, λ < 0 the eigenvalue of L as docs/theory.md §13 has
+    it, Euler–Maruyama's stationary variance solves ``(1 + λΔt)² V − 2λC Δt = V``:
+    ``V = 2C/(2 + λΔt)``."""
     rng = np.random.default_rng(6)
     A, _ = step_maps(_random_stable_drifts(rng, 7, 4), "rk3-stochastic", 0.2)
     assert spectral_radius(A).max() < 1
@@ -121,11 +123,11 @@ def test_the_lyapunov_solver_is_scipys_and_euler_maruyama_has_the_ou_variance():
     X = solve_discrete_lyapunov(A, Q)
     for a, q, x in zip(A, Q, X):
         np.testing.assert_allclose(x, scipy.linalg.solve_discrete_lyapunov(a, q), rtol=1e-12)
-    lam, C = np.array([0.5, 3.0, 17.0]), 2.5
+    lam, C = -np.array([0.5, 3.0, 17.0]), 2.5
     for dt in (0.01, 0.1):
-        A, (PA,) = step_maps(-lam[:, None, None], "euler-maruyama", dt)
-        V = solve_discrete_lyapunov(A, dt * PA * (2 * lam * C)[:, None, None] * PA)[:, 0, 0]
-        np.testing.assert_allclose(V, 2 * C / (2 - lam * dt), rtol=1e-13)
+        A, (PA,) = step_maps(lam[:, None, None], "euler-maruyama", dt)
+        V = solve_discrete_lyapunov(A, dt * PA * (-2 * lam * C)[:, None, None] * PA)[:, 0, 0]
+        np.testing.assert_allclose(V, 2 * C / (2 + lam * dt), rtol=1e-13)
 
 
 def test_the_bias_vanishes_as_dt_to_zero_at_first_order_for_em_and_third_for_rk3():

@@ -10,7 +10,7 @@ from inthydro import Grid, Interpolant, kernel
 from inthydro.cli import main
 from inthydro.fluctuations.modes import LinearFluctuations
 from inthydro.fluctuations.pairs import (PairFluxes, pair_count, pair_noise_covariance,
-                                         stationary_covariance)
+                                         stationary_covariance, structure_ratios)
 from inthydro.fluctuations.stream import generator
 from inthydro.fluid import IdealGas, PowerLaw, Transport
 from inthydro.models.integral import IntegralModel
@@ -207,3 +207,19 @@ def test_the_pairs_per_cell_of_the_docs():
               (("wendland-c4", 2), ("gaussian", 2), ("exponential", 1), ("exponential", 2))]
     assert counts == [4, 162, 676, 2704]
     assert kernel("exponential", 1.0).truncation(2, 1e-9) == pytest.approx(20.7, abs=0.05)
+
+
+def test_the_first_shell_factors_of_the_docs():
+    """docs/theory.md §13's table (``pair_structure_table``) is too cold in its first shell
+    (|k| = 1 ± ½ on 32²) by the factors ``S_eq/S`` the text prints: 2.6 to 67 in vv, 2.8 to 76
+    in ρρ, 2.7 to 72 in TT over its six (kernel, r0/Δx), the least at Wendland C4 at 2Δx, the
+    most at the gaussian at 4Δx."""
+    cases = [("exponential", 2), ("exponential", 4), ("gaussian", 2), ("gaussian", 4),
+             ("wendland-c4", 2), ("wendland-c4", 4)]
+    factors = {case: {key: 1 / values[0] for key, values in
+                      structure_ratios(*case, shells=(1,)).items()} for case in cases}
+    for key, (low, high) in {"v": ("2.6", "67"), "rho": ("2.8", "76"), "T": ("2.7", "72")}.items():
+        column = [factors[case][key] for case in cases]
+        assert f"{min(column):.1f}" == low and f"{max(column):.0f}" == high, (key, column)
+        assert min(column) == factors[("wendland-c4", 2)][key]
+        assert max(column) == factors[("gaussian", 4)][key]
