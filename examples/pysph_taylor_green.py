@@ -44,9 +44,9 @@ PySPH equation (group)                                 the term of the limit
 The equation of state runs on the periodic ghosts too (``real=False``): PySPH copies the ghosts'
 ρ and p from their particles when it updates the domain, before the stage's pressure is computed,
 so with ``real=True`` the ghosts carry the pressure of the previous stage — an error of order dt
-in every pair across the box's edge, which set a floor of 3.8e-4 at Δp = h/2 here (1.4e-4 without
-it).  The particles' masses, fixed, move with them: ``σ = m n`` obeys exact continuity, the
-limit's ``∂t σ = −∇·j``.  ``MorrisViscosity`` is Morris's formula with a constant μ, written here
+in every pair across the box's edge (docs/particles.md, section 5).  The particles' masses,
+fixed, move with them: ``σ = m n`` obeys exact continuity, the limit's ``∂t σ = −∇·j``.
+``MorrisViscosity`` is Morris's formula with a constant μ, written here
 because PySPH's ``LaminarViscosity`` is another pair form (``4ν/(ρ_i + ρ_j)`` for
 ``(μ_i + μ_j)/(ρ_i ρ_j)``), whose limit is not §14's; it takes Morris's regularization η = 0, as
 the limit does (a lattice of particles has no pair closer than Δp; the self pair, with
