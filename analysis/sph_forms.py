@@ -14,13 +14,13 @@ only in their equations), the rms velocity difference ``(⟨|v − v_ref|²⟩)^
   ``sym-cont-morris`` only.
 
 The forms: ``sym-cont-morris`` (symmetric pressure, continuity density, Morris viscosity: the
-issue's scheme), ``sop-cont-morris`` (sum-over-product pressure), ``sym-sum-morris`` (summation
-density), ``sym-cont-monaghan`` (Monaghan's artificial viscosity alone, α = 8ν/(h c0) = 0.128
-so that its unregularized small-k viscosity α h c0/8 is ν at h = 1/16 — 0.990 ν with the
-regularization kept, docs/theory.md §14; Taylor–Green only), and the paper's
-form.  Morris's limit r0 → 0 is ``ν∇²v``, navier-stokes with ζ = −η/3: against navier-stokes
-(ζ = 0) it levels off at that difference, ``error_limit`` (the form with the spectral kernel
-against navier-stokes); ``error_own`` is each against its own r0 → 0 limit.
+scheme examples/pysph_taylor_green.py runs in PySPH), ``sop-cont-morris`` (sum-over-product
+pressure), ``sym-sum-morris`` (summation density), ``sym-cont-monaghan`` (Monaghan's artificial
+viscosity alone, α = 8ν/(h c0) = 0.128 so that its unregularized small-k viscosity α h c0/8 is
+ν at h = 1/16 — 0.990 ν with the regularization kept, docs/theory.md §14; Taylor–Green only),
+and the paper's form.  Morris's limit r0 → 0 is ``ν∇²v``, navier-stokes with ζ = −η/3:
+against navier-stokes (ζ = 0) it levels off at that difference, ``error_limit`` (the form with
+the spectral kernel against navier-stokes); ``error_own`` is each against its own r0 → 0 limit.
 """
 import sys
 import warnings

@@ -1,5 +1,5 @@
 """2D Taylor–Green in PySPH against its scheme's continuum limit (docs/theory.md §14) and against
-navier-stokes: the error decomposition of docs/particles.md, section 5 (issue 13, items 3 and 4).
+navier-stokes: the error decomposition of docs/particles.md, section 5.
 
 The flow is ``cases/taylor_green_wcsph_2d.toml`` (L = 1, U = 1, Re = 100, c0 = 10, the linear
 equation of state ``p = c0² (ρ − ρ0)``, isothermal) with PySPH's ``Gaussian`` kernel at a fixed

@@ -49,3 +49,28 @@ def test_citations_name_what_the_repository_holds():
         if path.parent.name == "docs" or path.name == "README.md":
             cited |= {int(n) for n in re.findall(r"§(\d+)", text) if path.name != "theory.md"}
     assert cited and cited <= sections, sorted(cited - sections)
+
+
+def test_no_file_cites_a_work_tracker_number():
+    """A reader of the repository cannot see the work tracker the project was built with: no
+    file of the tree cites one of its numbered items (an issue, a stop, a ticket, a pull
+    request, a bare ``#N``) or names a scheme or a test after an issue; each says what it
+    means instead."""
+    import re
+    repo = docrunner.REPO
+    numbered = re.compile(r"\b(?:issue|stop|ticket)s?\s*(?:#|no\.?)?\s*\d+|\bthe\s+issue's|"
+                          r"\bissue\s*#|(?<![\w&#/])#\d+\b", re.I)
+    pull = re.compile(r"\bPRs?\s*#?\s*\d+")
+    files = [p for top in ("src", "tests", "docs", "examples", "analysis", "benchmarks", "cases",
+                           ".ci") if (repo / top).is_dir()
+             for p in (repo / top).rglob("*") if p.is_file()
+             and (p.suffix in (".py", ".md", ".toml", ".txt", ".in", ".json") or p.name == "run")]
+    files += [repo / name for name in ("README.md", "pyproject.toml") if (repo / name).exists()]
+    assert len(files) > 100
+    cited = []
+    for path in files:
+        text = path.read_text(errors="replace")
+        for match in (*numbered.finditer(text), *pull.finditer(text)):
+            line = text.count("\n", 0, match.start()) + 1
+            cited.append(f"{path.relative_to(repo)}:{line}: {match.group(0)!r}")
+    assert not cited, "\n".join(cited)

@@ -1,7 +1,7 @@
-"""Particle snapshots (issue 10, item 2): each format's fixture, made by the particle code (or
-its writer transcribed) as tests/data/make_*.py and lammps_sph.in say, reads into the data model
-with the values it was made from; every format round-trips our writer; every bad input is a
-one-line error naming the problem."""
+"""Particle snapshots (inthydro.particles.formats): each format's fixture, made by the particle
+code (or its writer transcribed) as tests/data/make_*.py and lammps_sph.in say, reads into the
+data model with the values it was made from; every format round-trips our writer; every bad
+input is a one-line error naming the problem."""
 import shutil
 from pathlib import Path
 

@@ -33,7 +33,7 @@ def _particles(tmp_path, fmt, ext, *extra):
                                              ("csv", ".csv", True), ("npz", ".npz", True),
                                              ("sphinxsys", ".vtp", False)])
 def test_a_case_own_particles_compare_with_zero_error(tmp_path, tg_file, capsys, fmt, ext, exact):
-    """The issue's test: ``compare`` of ``particles`` of the same case at t = 0 is zero
+    """The round trip: ``compare`` of ``particles`` of the same case at t = 0 is zero
     (≤ 1e-12) in every float64 format; SPHinXsys's .vtp holds float32, its own precision."""
     own = [] if fmt == "pysph" else ["--convention", "inthydro"]   # LAMMPS, SPHinXsys: no gaussian
     start = _particles(tmp_path, fmt, ext, "--layout", "perturbed", "--jitter", "0.5", *own)

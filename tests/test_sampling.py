@@ -36,8 +36,8 @@ def band_limited(X, L, t=0.0):
 
 @pytest.mark.parametrize("shape, npoints", [((64, 48), 100_000), ((24, 20, 16), 10_000)])
 def test_finufft_and_the_direct_sum_agree_to_1e10_on_random_points(shape, npoints, rng):
-    """The issue's test: 10⁵ random points in 2D, 10⁴ in 3D, random (not band-limited) fields,
-    even and odd axes, points inside and outside the box."""
+    """10⁵ random points in 2D, 10⁴ in 3D, random (not band-limited) fields, even and odd axes,
+    points inside and outside the box."""
     d = len(shape)
     values = rng.standard_normal((2,) + shape)
     coef = fourier_series(values)

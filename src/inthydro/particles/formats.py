@@ -1,4 +1,4 @@
-"""Particle snapshots read and written as the particle codes write them (issue 10, item 2):
+"""Particle snapshots read and written as the particle codes write them:
 :func:`read_snapshot` makes one ``xarray.Dataset`` on a ``particle`` dimension (the data model:
 :mod:`inthydro.particles.snapshot`) from any format of :data:`FORMATS`; :func:`write_snapshot`
 writes one in any of them.
