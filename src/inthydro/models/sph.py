@@ -20,8 +20,8 @@ model is barotropic and isothermal: ``p = P(ρ_SPH, T0)``.  Right-hand sides:
   ``sum-over-product`` (``(p_i + p_j)/(ρ_i ρ_j)``): ``a = −(p/ρ) I[σ/ρ] − (1/ρ) I[σ p/ρ]``;
 * viscosity ``morris``: ``a += (μ/ρ) (Δ_F[Z v] − v Δ_F[Z])``, ``Z = σ/ρ``,
   ``Δ_F[X] = 2 ∫ F(r − r') [X(r) − X(r')] dr'`` with ``F = f'/r``, the multiplier ``−Λ(k)``
-  (:mod:`inthydro.convolutions`); ``monaghan``: Monaghan's artificial viscosity, its pair sum over the grid's
-  offsets inside the kernel (:class:`MonaghanPairs`), the switch kept.
+  (:mod:`inthydro.convolutions`); ``monaghan``: Monaghan's artificial viscosity, its pair sum
+  over the grid's offsets inside the kernel (:class:`MonaghanPairs`), the switch kept.
 
 Mass ``∫σ`` and momentum ``∫j`` are conserved to round-off by every form (each term is a pair of
 an antisymmetric or a symmetric operator, docs/theory.md §14); ρ_SPH's total is not a conserved
