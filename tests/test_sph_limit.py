@@ -10,7 +10,8 @@ from inthydro import Grid, Interpolant, kernel
 from inthydro.convolutions import Convolutions, morris_symbol
 from inthydro.fluid import LinearEOS, Tait, Transport
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.models.sph import SPHModel, mode_matrix, monaghan_viscosity
+from inthydro.models.sph import (MONAGHAN_EPSILON, SPHModel, mode_matrix, monaghan_regularization,
+                                 monaghan_viscosity)
 from inthydro.stepping import classic_rk4
 
 RHO0 = 1.1
@@ -92,6 +93,45 @@ def test_morris_symbol_closed_forms():
     assert np.all(np.abs(rel) < 3 * ks**4)
 
 
+def test_morris_term_is_its_pair_integral():
+    """Morris's acceleration in the limit is ``(2μ/ρ) ∫ Z(r') F(r − r') [v(r) − v(r')] dr'``
+    with ``F = f'/r`` (≤ 0), ``Z = σ/ρ`` (docs/theory.md §14): the model's term (its rhs with
+    ``viscosity='morris'`` less the one without) equals that integral done as a direct sum over
+    every offset of a 32² periodic grid, and ``Convolutions.laplacian`` is
+    ``Δ_F[X] = 2 ∫ F(r − r') [X(r) − X(r')] dr'``, the multiplier −Λ, not +Λ.  A gaussian of
+    r0 = 3Δx, whose lattice sum is the continuum integral to its aliasing, ``e^{−(π r0/Δx)²/4} ≈
+    2e-10``: both agree to 1e-9 of their largest value (measured: 2e-12)."""
+    N, L, mu = 32, 2 * np.pi, 0.07
+    grid = Grid((N, N), (L, L))
+    dx, r0 = L / N, 3 * L / N
+    model = SPHModel(Interpolant(grid, kernel("gaussian", r0)), LinearEOS(1.0, 2.0),
+                     Transport(mu), 1.0, viscosity="morris")
+    inviscid = SPHModel(Interpolant(grid, kernel("gaussian", r0)), LinearEOS(1.0, 2.0),
+                        Transport(), 1.0)
+    X, Y = grid.mesh(sparse=False)
+    sigma = 1.0 + 0.1 * np.cos(X) * np.cos(Y)
+    rho = 1.0 + 0.1 * np.sin(Y)                          # continuity density: ρ ≠ σ, Z ≠ 1
+    v = np.stack([np.sin(X) * np.cos(Y) + 0.5 * np.cos(Y), 0.3 * np.sin(2 * X)])
+    y = np.concatenate([sigma[None], sigma * v, rho[None]])
+    Z = sigma / rho
+    n = np.arange(N)
+    wrapped = (n + N // 2) % N - N // 2                  # offsets to the nearest image
+    direct_a, direct_lap = np.zeros_like(v), np.zeros_like(Z)
+    for p in range(N):
+        for q in range(N):
+            s2 = (wrapped[p] ** 2 + wrapped[q] ** 2) * dx**2
+            F = -2 / r0**2 * np.exp(-s2 / r0**2) / (np.pi * r0**2)        # f'(s)/s
+            Zs, vs = (np.roll(A, (p, q), axis=(-2, -1)) for A in (Z, v))     # at r − s
+            direct_a += dx**2 * F * Zs * (v - vs)
+            direct_lap += 2 * dx**2 * F * (Z - Zs)
+    direct_a *= 2 * mu / rho
+    T = model.interp.transforms
+    got_lap = T.inverse(model.conv.laplacian * T.forward(Z))
+    np.testing.assert_allclose(got_lap, direct_lap, rtol=0, atol=1e-9 * np.abs(direct_lap).max())
+    got_a = (model.rhs(y)[1:3] - inviscid.rhs(y)[1:3]) / sigma
+    np.testing.assert_allclose(got_a, direct_a, rtol=0, atol=1e-9 * np.abs(direct_a).max())
+
+
 def _flow(grid, amplitude=0.1):
     X, Y = grid.mesh()
     rho = 1.0 + 0.05 * np.cos(X) * np.cos(2 * Y)
@@ -133,10 +173,60 @@ def test_summation_density_is_the_smoothed_mass_density():
     np.testing.assert_array_equal(model.fields(y)["sigma"], sigma)
 
 
-def test_monaghan_is_homogeneous_and_its_odd_part_has_the_closed_form_viscosity():
+def test_monaghan_regularization_closed_forms():
+    """The regularization ``s² + ε h²`` (ε = 0.01) of Monaghan's ``μ_ij`` lowers the fourth
+    moment of its weight by ``R = 1 − (ε h²/d) ∫ s W/(s² + ε h²) d^d s``; for the gaussian at
+    r0 = h, with ``t = s²/h²``, ``R = 1 − ε ∫ t^{d/2} e^{−t}/(t + ε) dt / Γ(d/2 + 1)``:
+    ``1 − ε + ε² e^ε E1(ε) = 0.990408`` in 2D, 0.993445 in 3D."""
+    from scipy import integrate, special
+    eps, h = MONAGHAN_EPSILON, 1 / 24
+    assert eps == 0.01
+    two = 1 - eps + eps**2 * np.exp(eps) * special.exp1(eps)
+    three = 1 - eps * integrate.quad(lambda t: t**1.5 * np.exp(-t) / (t + eps), 0, np.inf,
+                                     epsabs=0, epsrel=1e-12)[0] / special.gamma(2.5)
+    assert monaghan_regularization(kernel("gaussian", h), h, 2) == pytest.approx(two, rel=1e-11)
+    assert monaghan_regularization(kernel("gaussian", h), h, 3) == pytest.approx(three, rel=1e-11)
+    assert round(two, 6) == 0.990408 and round(three, 6) == 0.993445
+
+
+def _monaghan_continuum_rate(k, h, alpha, c, compression):
+    """The decay rate of ``v = sin(k x)`` (along y: shear; along x: compression) under the
+    switch-free Monaghan operator in the continuum, 2D gaussian ``f = e^{−s²/h²}/(π h²)``, the
+    regularization kept, at any k: ``α h c ∫ (1 − cos(k s_x)) s_b² |f'(s)|/(s (s² + ε h²)) d²s``,
+    whose angular integral is ``π(1 − 2J1(z)/z)`` (shear, b = y) or
+    ``π(1 − 2J0(z) + 2J1(z)/z)`` (compression, b = x), ``z = k s`` — their power series
+    ``π Σ_{m≥1} (−1)^{m+1} (z/2)^{2m} (1 or 2m + 1)/(m! (m+1)!)`` below z = 1, free of the
+    cancellation of the closed forms there."""
+    from scipy import integrate, special
+
+    def angular(z):
+        if z < 1:
+            m = np.arange(1, 13)
+            terms = (-1.0) ** (m + 1) * (z / 2) ** (2 * m) / (special.factorial(m)
+                                                              * special.factorial(m + 1))
+            return np.pi * np.sum(terms * (2 * m + 1 if compression else 1))
+        if compression:
+            return np.pi * (1 - 2 * special.j0(z) + 2 * special.j1(z) / z)
+        return np.pi * (1 - 2 * special.j1(z) / z)
+
+    def radial(s):       # s ds × s² × |f'(s)|/(s (s² + ε h²)), |f'| = 2 s f/h²
+        f = np.exp(-(s / h) ** 2) / (np.pi * h**2)
+        return s**3 * (2 / h**2) * f / (s**2 + MONAGHAN_EPSILON * h**2) * angular(k * s)
+
+    return alpha * h * c * integrate.quad(radial, 0, 12 * h, limit=400, epsabs=0,
+                                          epsrel=1e-12)[0]
+
+
+def test_monaghan_is_homogeneous_and_its_odd_part_has_the_regularized_viscosity():
     """Monaghan's force is positively homogeneous of degree 1 in v (the switch), and
-    ``a(v) − a(−v)`` (the switch-free operator) damps a long shear wave at
-    ``ν k²``, ``ν = α h c/(2(d+2))``, and a long sound-free compression wave at ``3ν k²``."""
+    ``a(v) − a(−v)`` (the switch-free operator) damps a shear wave and a sound-free compression
+    wave (k h = 0.26) at the rates of its continuum integral with the regularization kept
+    (:func:`_monaghan_continuum_rate`, at this k), which tend to ``R ν k²`` and ``3 R ν k²``,
+    ``ν = α h c/(2(d+2))``, ``R = 0.990408`` (the regularized moment), as k h → 0.  What remains
+    is the lattice sum's quadrature of that integral at Δx = h/4 — its integrand
+    ``s_b²/(s² + ε h²)`` is not smooth at s = 0 —: measured 4.5e-4 (shear) and 2.5e-4
+    (compression) here, 1.1e-2 and 4.3e-3 at Δx = h/2 and 8e-6 at h/8; the tolerance 1e-3.  The
+    unregularized prediction (R = 1) sits 1.0 % above these rates: outside it."""
     L, N, h, alpha, c = 1.0, 96, 1 / 24, 1.0, 1.0
     grid = Grid((N, N), (L, L))
     model = SPHModel(Interpolant(grid, kernel("gaussian", h)), LinearEOS(1.0, c), Transport(), 1.0,
@@ -146,7 +236,13 @@ def test_monaghan_is_homogeneous_and_its_odd_part_has_the_closed_form_viscosity(
     k = 2 * np.pi / L
     ones = np.ones(grid.shape)
     nu = monaghan_viscosity(alpha, h, c, 2)
+    R = monaghan_regularization(kernel("gaussian", h), h, 2)
     for component, factor in ((1, 1.0), (0, 3.0)):
+        compression = component == 0
+        # the continuum rate's small-k limit is R ν k² (shear), 3 R ν k² (compression)
+        small = 1e-3 * k
+        assert (_monaghan_continuum_rate(small, h, alpha, c, compression)
+                == pytest.approx(factor * R * nu * small**2, rel=1e-6))
         v = np.zeros((2,) + grid.shape)
         v[component] = 1e-3 * np.sin(k * X) * ones
         f = pairs.force(ones, v, ones, c * ones)
@@ -154,8 +250,10 @@ def test_monaghan_is_homogeneous_and_its_odd_part_has_the_closed_form_viscosity(
                                    rtol=0, atol=1e-12 * np.abs(f).max())
         odd = f - pairs.force(ones, -v, ones, c * ones)
         rate = -2 * np.mean(odd[component] * np.sin(k * X)) / 1e-3
-        # O((k h)²) from the kernel's width, and the lattice sum at Δx = h/4
-        assert rate == pytest.approx(factor * nu * k**2, rel=0.02)
+        want = _monaghan_continuum_rate(k, h, alpha, c, compression)
+        assert rate == pytest.approx(want, rel=1e-3)
+        unregularized = want / R
+        assert abs(rate / unregularized - 1) > 5e-3
 
 
 def _advance(model, y, dt, steps):
