@@ -1,6 +1,7 @@
 """Distributed runs (``mpirun -n 2``, mpi4py-fft) against the serial code: the same files to
-1e-12 in 2D and 3D, both quadratures and both models, slab and an axis-1 decomposition, restarts
-from one rank count onto the other, rank 0 alone printing, and what is not distributed refused.
+1e-13 of the flow's scale in 2D and 3D, both quadratures and both models, slab and an axis-1
+decomposition, restarts from one rank count onto the other, rank 0 alone printing, and what is
+not distributed refused.
 
 Every distributed run goes through ``mpirun`` in a subprocess; the serial runs are in-process.
 Skipped when mpirun or mpi4py-fft is missing, except under ``CI=true``, where that fails."""
@@ -77,27 +78,36 @@ def _serial(case, overrides, out, restart=None):
 
 def _assert_same_file(a_path, b_path, frames=slice(None)):
     """Two runs' files: the same variables, dimensions and steps, every field and diagnostic
-    to 1e-12 of its scale (momenta, zero to round-off here, of the mass's)."""
+    to 1e-13 of its scale — measured at most 4.3e-16 (fields) and 3.6e-16 (diagnostics).  The
+    scale of a velocity component is the flow's, the largest |v_a| over all components (vz of
+    the 3D Taylor–Green vortex is 1e-3 of the others: 4e-15 of its own size, 6e-17 of the
+    flow's), of a total momentum the mass times that (the totals are zero to round-off), of
+    the rest (ρ, T, p, e and the other diagnostics, none near zero) its own largest value."""
     with netCDF4.Dataset(a_path) as a, netCDF4.Dataset(b_path) as b:
         assert list(a.variables) == list(b.variables)
         assert {k: len(v) for k, v in a.dimensions.items()} == \
             {k: len(v) for k, v in b.dimensions.items()} or frames != slice(None)
         for name in ("time", "step"):
             np.testing.assert_array_equal(a[name][frames], b[name][frames])
+        velocity = [name for name in a.variables if name in ("vx", "vy", "vz")]
+        assert len(velocity) == sum(axis in a.variables for axis in ("x", "y", "z")) > 1
+        flow = max(float(np.max(np.abs(a[name][frames]))) for name in velocity)
+        assert flow > 0.1                  # not near zero itself: 0.36–0.39 in these runs
         for name in a.variables:
             var = a[name]
             if var.dimensions[:1] != ("time",) or name in ("time", "step"):
                 continue
             x, y = np.asarray(var[frames]), np.asarray(b[name][frames])
             assert x.shape == y.shape, name
-            assert np.max(np.abs(x - y)) <= 1e-12 * np.max(np.abs(x)), name
+            scale = flow if name in velocity else np.max(np.abs(x))
+            assert np.max(np.abs(x - y)) <= 1e-13 * scale, name
         if frames == slice(None):
             mass = float(np.max(np.abs(a["mass"][:])))
             for name in a.variables:
                 if a[name].dimensions == ("diagnostics_time",):
                     x, y = np.asarray(a[name][:]), np.asarray(b[name][:])
-                    scale = mass if name.startswith("momentum_") else np.max(np.abs(x))
-                    assert np.max(np.abs(x - y)) <= 1e-12 * scale, name
+                    scale = mass * flow if name.startswith("momentum_") else np.max(np.abs(x))
+                    assert np.max(np.abs(x - y)) <= 1e-13 * scale, name
 
 
 def test_a_serial_run_never_imports_mpi(tmp_path):
@@ -123,7 +133,9 @@ def test_a_serial_run_never_imports_mpi(tmp_path):
 @needs_mpi
 def test_the_mpi4py_fft_backend_named_in_a_serial_run():
     """``model.backend = "mpi4py-fft"`` on one process (a PFFT of its own): the tendency of the
-    serial backends to 1e-12, both quadratures, 3D."""
+    serial backends to 1e-13 of its largest component (measured 8.7e-15 and 1.1e-14: the
+    tendency of the near-steady vortex is a small difference of larger terms), both
+    quadratures, 3D."""
     code = ("import numpy as np; from inthydro.cases import build, load\n"
             "for q in ('continuum', 'lattice'):\n"
             f"    sets = ['grid.shape=[6, 8, 5]', 'kernel.r0=1.2', 'kernel.quadrature=' + repr(q)]\n"
@@ -136,7 +148,7 @@ def test_the_mpi4py_fft_backend_named_in_a_serial_run():
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-2000:]
     errors = [float(x) for x in done.stdout.split()]
-    assert len(errors) == 2 and max(errors) <= 1e-12, errors
+    assert len(errors) == 2 and max(errors) <= 1e-13, errors
 
 
 def test_decompositions_are_named_or_refused():
@@ -249,8 +261,9 @@ def test_batched_transforms_are_numpys_with_one_exchange_per_transpose(transform
 @pytest.mark.parametrize("dec", ["slab", "1x2", "2x1", "pencil"])
 @pytest.mark.parametrize("model", ["integral", "navier-stokes"])
 def test_distributed_tendency_and_exchanges_per_step(transforms, dec, model):
-    """Each model's tendency on the decomposition is the serial one to 1e-12 (pencil: 4 ranks,
-    2x2), and an RK4 step costs one all-to-all per transpose for each of its batched transforms
+    """Each model's tendency on the decomposition is the serial one to 1e-13 of its largest
+    component (measured 1.1e-14 integral, 2.0e-14 reference; pencil: 4 ranks, 2x2), and an RK4
+    step costs one all-to-all per transpose for each of its batched transforms
     — the integral model's rhs makes 2 (a forward and an inverse batch), the reference's 4 —
     where field by field it took one per field transformed (the serial fft_count, 4 times)."""
     shape = dict(RUNS_MODELS)[model]
@@ -258,7 +271,7 @@ def test_distributed_tendency_and_exchanges_per_step(transforms, dec, model):
         f"grid.shape={shape}", f"model.equations='{model}'", "kernel.r0=0.6"])[0])
     serial = run.model.rhs(run.state)
     rhs = transforms[f"{dec}_{model}_rhs"]
-    assert np.max(np.abs(rhs - serial)) <= 1e-12 * np.max(np.abs(serial))
+    assert np.max(np.abs(rhs - serial)) <= 1e-13 * np.max(np.abs(serial))
     info = transforms[f"{dec}_{model}"]
     count = run.model.fft_count()
     assert info["field_transforms"] == 4 * (count["forward"] + count["inverse"])
