@@ -1,7 +1,8 @@
 """The exponential integrators (inthydro.exponential, docs/theory.md §15): φ functions against
 closed forms and the augmented-matrix exponential, the linear part against each model's own rhs
 linearized, linear modes exact at steps far beyond RK4's limit, the measured order on a
-nonlinear run, conservation to round-off, the CFL step from advection alone."""
+nonlinear run and at stiff steps where RK4 is unstable, conservation to round-off, the CFL step
+from advection alone."""
 import math
 
 import numpy as np
@@ -15,7 +16,7 @@ from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.models.linear import evolve_with, longitudinal_matrix
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.simulation import Simulation
+from inthydro.simulation import RunFailure, Simulation
 from inthydro.stepping import stepper_named
 
 TRANSPORT = Transport(0.05, 0.02, 0.07)
@@ -178,6 +179,77 @@ def test_fourth_order_on_a_nonlinear_taylor_green_run(integrator, taylor_green_r
     errors = [np.abs(_run(model, integrator, y0, 0.5, 0.5 / n) - reference).max() for n in steps]
     slope = -np.polyfit(np.log(steps), np.log(errors), 1)[0]
     assert slope == pytest.approx(4.0, abs=0.15), errors
+
+
+#: the stiff order test's run: to t = 0.4 in 4 … 32 steps, 33 down to 4 times RK4's CFL step
+STIFF_T, STIFF_STEPS = 0.4, np.array([4, 8, 16, 32])
+#: the order fitted there, as measured (±0.15 asserted; docs/theory.md §15)
+STIFF_ORDER = {"etdrk4": 3.68, "if-rk4": 3.65}
+
+
+@pytest.fixture(scope="module")
+def stiff_run():
+    """The Navier–Stokes reference at 32², η = κ = 0.5, γ = 5/3, on a smooth random flow
+    (Fourier amplitudes ∝ e^{−(k/3)²}, |v| ≤ 0.3, ρ and T within 10 % of 1); RK4's CFL step
+    there (cfl = 1: the viscous rate's), and RK4 to STIFF_T at a quarter of it as the reference
+    (its error, from a run at half its step, 3.5e-13: 2e-4 of the smallest error measured)."""
+    n = 32
+    grid = Grid((n, n), (2 * np.pi, 2 * np.pi))
+    model = NavierStokesModel(grid, IdealGas(1.0, 5 / 3), Transport(0.5, 0.0, 0.5))
+    rng = np.random.default_rng(7)
+    k = np.sqrt(sum(a * a for a in np.meshgrid(*[np.fft.fftfreq(n, 1 / n)] * 2, indexing="ij")))
+
+    def smooth():
+        c = rng.standard_normal(k.shape) + 1j * rng.standard_normal(k.shape)
+        c *= np.exp(-(k / 3) ** 2)
+        c[0, 0] = 0.0
+        f = np.fft.ifft2(c).real
+        return f / np.abs(f).max()
+
+    y0 = model.project(model.conserved(1.0 + 0.1 * smooth(), 0.3 * np.stack([smooth(), smooth()]),
+                                       1.0 + 0.1 * smooth()))
+    rk4_step = Simulation(model, "rk4", cfl=1.0).dt_limit(y0)
+    reference = _run(model, "rk4", y0, STIFF_T, STIFF_T / math.ceil(STIFF_T / (0.25 * rk4_step)))
+    return model, y0, rk4_step, reference
+
+
+@pytest.mark.parametrize("integrator", list(TABLEAUS))
+def test_the_order_in_the_stiff_regime_where_rk4_is_unstable(integrator, stiff_run):
+    """Steps of 4 to 33 times RK4's CFL step on a flow whose harmonics reach the stiff modes:
+    RK4 at the shortest of them leaves the physical states; ETDRK4 and IF-RK4 converge, with
+    more than a fifth of their error at the longest step (measured 37 % and 71 %) in the modes
+    where RK4's amplification |R(hλ)| exceeds 1, and a fitted order of 3.68 (ETDRK4) and 3.65
+    (IF-RK4), ±0.15, the order per halving rising as h falls.
+
+    The band: both are fourth order once h|λ| is small on every mode that carries error (the
+    Taylor–Green test above). Where it is not, ETDRK4 (Cox & Matthews) meets the stiff order
+    conditions of Hochbruck & Ostermann (SIAM J. Numer. Anal. 43, 1069, 2005; Acta Numer. 19,
+    209, 2010, Ex. 2.19) only in weakened form: for parabolic problems, order 2 in the worst
+    case. Lawson's IF-RK4 meets none of them and keeps its order only for regular data, such as
+    smooth periodic ones (Hochbruck, Leibold & Ostermann, Numer. Math. 145, 553, 2020). With
+    smooth periodic data the loss is partial and goes as the stiff modes' share of the error
+    does. So the band lies below 4, which would mean that no error sits in stiff modes (no
+    stiff regime), and above 3: steppers of order 2 or 3 put in their place (ETDRK2,
+    Lawson–Heun, Cox & Matthews' ETDRK3) fail it; ±0.15 as in the Taylor–Green test."""
+    model, y0, rk4_step, reference = stiff_run
+    h = STIFF_T / STIFF_STEPS
+    assert h.min() >= 4 * rk4_step and h.max() <= 33 * rk4_step
+    with np.errstate(all="ignore"), pytest.raises(RunFailure, match="non-physical state"):
+        _run(model, "rk4", y0, STIFF_T, h.min())
+    errors = [_run(model, integrator, y0, STIFF_T, dt) - reference for dt in h]
+    # the modes where RK4 at the longest step is unstable: |R(z)| > 1 for an eigenvalue z of hL
+    op = MeanStateLinearization.of_state(model, y0).generator()
+    z = h.max() * np.concatenate([np.linalg.eigvals(np.moveaxis(op.block, (0, 1), (-2, -1))),
+                                  op.scalar[..., None]], axis=-1)
+    unstable = np.abs(1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24).max(axis=-1) > 1
+    energy = np.sum(np.abs(model.transforms.forward(errors[0])) ** 2, axis=0)
+    energy[:, 1:-1] *= 2                               # the half spectrum's conjugate modes
+    assert energy[unstable].sum() > 0.2 * energy.sum()
+    sizes = np.array([np.abs(e).max() for e in errors])
+    slope = -np.polyfit(np.log(STIFF_STEPS), np.log(sizes), 1)[0]
+    assert slope == pytest.approx(STIFF_ORDER[integrator], abs=0.15), sizes
+    local = np.log2(sizes[:-1] / sizes[1:])
+    assert local[-1] > local[0], local
 
 
 @pytest.mark.parametrize("name", ["gaussian", "navier-stokes"])
