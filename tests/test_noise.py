@@ -39,7 +39,7 @@ def _wavevectors(name, grid):
     return np.stack([k * fhat for k in ks])
 
 
-def _drift_matrix(m):
+def _drift_matrix(m, eta=ETA, zeta=ZETA, kappa=KAPPA):
     """``L(k)`` of the linearized fluctuating equations in ``(ρ, v_a, T)`` for one mode
     (ideal gas, ``k → m``): the closed form that the balance is checked against."""
     d = len(m)
@@ -47,10 +47,10 @@ def _drift_matrix(m):
     L = np.zeros((n, n), complex)
     L[0, 1:d + 1] = -1j * RHO0 * m
     L[1:d + 1, 0] = -1j * m * R * T0 / RHO0
-    L[1:d + 1, 1:d + 1] = -(ETA * (m @ m) * np.eye(d) + (ETA / 3 + ZETA) * np.outer(m, m)) / RHO0
+    L[1:d + 1, 1:d + 1] = -(eta * (m @ m) * np.eye(d) + (eta / 3 + zeta) * np.outer(m, m)) / RHO0
     L[1:d + 1, d + 1] = -1j * m * R
     L[d + 1, 1:d + 1] = -1j * T0 * R * m / CV
-    L[d + 1, d + 1] = -KAPPA * (m @ m) / (RHO0 * CV)
+    L[d + 1, d + 1] = -kappa * (m @ m) / (RHO0 * CV)
     return L
 
 
@@ -276,32 +276,56 @@ def test_fluctuations_keys_are_checked(tmp_path, capsys):
     assert "time.integrator='rk3-stochastic': a stochastic integrator needs" in capsys.readouterr().err
 
 
+def _linear_deficit(m, t, transport):
+    """``Σ_a [e^{Lt} C e^{L†t}]_{v_a v_a} / Σ_a C_{v_a v_a}``: the fraction of the equilibrium
+    ``⟨|v̂|²⟩`` that a mode started at rest still lacks at time ``t`` under the closed-form
+    linear drift ``L(m)`` (:func:`_drift_matrix`, with ``transport``'s η, ζ, κ), C the
+    equilibrium covariance (per unit k_B)."""
+    from scipy.linalg import expm
+
+    L = _drift_matrix(m, transport.viscosity, transport.bulk_viscosity, transport.conductivity)
+    d = len(m)
+    C = np.diag([RHO0 / (R * T0)] + [T0 / RHO0] * d + [T0**2 / (RHO0 * CV)])
+    E = expm(L * t)
+    D = (E @ C @ E.conj().T).real
+    return np.trace(D[1:d + 1, 1:d + 1]) / np.trace(C[1:d + 1, 1:d + 1])
+
+
 def test_equilibrium_velocity_structure_factor_is_flat_at_kT_over_rho():
-    """A 32² integral model (Gaussian kernel) started from a sample of the equilibrium
-    distribution and run with RK3 at a small Δt for 4 time units: ``S_vv(k) = ΔV ⟨|v̂|²⟩/N`` at
-    the last frame equals ``k_B T0/ρ0`` within 3σ on the low-|k| and high-|k| shells, σ = S/√n
-    for n independent modes (|v̂|² of a complex normal mode is exponential: its spread is its
-    mean)."""
+    """A 32² integral model (Gaussian kernel, r0 = 0.25) started at rest — uniform ρ0, T0, no
+    fluctuation — and run with RK3 for 4 time units: ``S_vv(k) = ΔV ⟨|v̂|²⟩/N`` at the last
+    frame equals ``k_B T0/ρ0`` within 3σ on the low-|k| (< 8) and high-|k| (≥ 8, where
+    f̂ ≤ 0.37) shells, σ = S/√n for n independent modes (|v̂|² of a complex normal mode is
+    exponential: its spread is its mean).  Only the modes that the closed-form linear drift says
+    have relaxed count: those that still lack less than 1 % of their equilibrium ⟨|v̂|²⟩ at
+    t = 4 (≤ 0.2σ of either shell); there every bit of the velocity variance was put in by the
+    noise and taken out by the dissipation in the run, so a noise variance off by ×1.56 or
+    ×0.64 moves the expected S by 4.8σ or more (when the test was written, ×0.64 read z = −4.1
+    to −5.2 in the low shell and −6.0, −6.2 in the high one for seeds 11–14, ×1.56 z ≥ +6.4)."""
     grid = Grid((32, 32))
-    heavy = Transport(0.5, 0.5, 0.5)
-    model = _model("gaussian", grid, transport=heavy)
-    kB, dV = 1e-6, grid.cell_volume
+    heavy = Transport(1.0, 1.0, 1.0)
+    model = IntegralModel(Interpolant(grid, kernel("gaussian", 0.25)), IdealGas(R, GAMMA), heavy)
+    kB, dV, t_end = 1e-6, grid.cell_volume, 4.0
     rng = generator(11)
-    rho = RHO0 + np.sqrt(RHO0 * kB * T0 / (R * T0 * dV)) * rng.standard_normal(grid.shape)
-    v = np.sqrt(kB * T0 / (RHO0 * dV)) * rng.standard_normal((2,) + grid.shape)
-    T = T0 + np.sqrt(kB * T0**2 / (RHO0 * CV * dV)) * rng.standard_normal(grid.shape)
-    state = model.project(model.conserved(rho, v, T))
     equation = StochasticEquation(model.rhs, RandomFluxes(model, kB), rng)
-    out, _ = Simulation(model, "rk3-stochastic", dt=0.02, noise=equation).advance(state, 0.0, 4.0)
+    out, _ = Simulation(model, "rk3-stochastic", dt=0.02, noise=equation).advance(
+        _uniform(model), 0.0, t_end)
     _, v, _ = model.primitives(out)
     vhat = _spectra(v - v.mean(axis=(1, 2), keepdims=True))
     S = dV * np.abs(vhat) ** 2 / grid.size                        # (2, 32, 17)
     kx, ky = np.meshgrid(np.arange(17), np.fft.fftfreq(32, 1 / 32))
     independent = (kx > 0) & (kx < 16) & (np.abs(ky) < 16)       # one of each ±k pair, no Nyquist
     kmag = np.hypot(kx, ky)
+    fhat = kernel("gaussian", 0.25).fhat(kmag, 2)
+    relaxed = np.zeros_like(independent)
+    for i, j in zip(*np.nonzero(independent)):
+        m = np.array([kx[i, j], ky[i, j]]) * fhat[i, j]
+        relaxed[i, j] = _linear_deficit(m, t_end, heavy) < 0.01
     expected = kB * T0 / RHO0
-    for shell in (independent & (kmag < 8), independent & (kmag >= 8)):
-        samples = S[:, shell].ravel()
+    for shell, least in ((kmag < 8, 80), (kmag >= 8, 150)):
+        modes = independent & relaxed & shell
+        samples = S[:, modes].ravel()
+        assert modes.sum() >= least, modes.sum()
         sigma = expected / np.sqrt(samples.size)
         assert abs(samples.mean() - expected) < 3 * sigma, (samples.mean() / expected, samples.size)
 
