@@ -261,7 +261,7 @@ def test_structure_factors_static_flat_and_the_smoothed_lines(results):
         relaxed = ds.relaxed.values.astype(bool)
         used = np.broadcast_to(relaxed[:, None, :], ds.static_z.shape)
         assert int(used.sum()) == 276
-        assert printed(float(np.abs(ds.static_z.values[used]).max()), "2.94")
+        assert printed(float(np.abs(ds.static_z.values[used]).max()), "3.02")
         assert printed(float(ds.static_ratio.values[used].mean()), "0.9989")
         gauss = ds.relaxed.sel(model="gaussian").values.astype(bool)
         assert int((~gauss).sum()) == 15 and printed(float(ds.k.values[gauss].max()), "6.09")
@@ -321,3 +321,41 @@ def test_sph_forms_orders_constants_and_the_monaghan_limit(results):
         assert printed(float(kh.error_own.sel(form="sym-cont-morris").isel(r0=2)), "6.02e-6")
         assert printed(ns(kh, "sym-cont-morris", 2), "1.15e-5")
         assert printed(float(kh.error_limit.sel(form="sym-cont-morris")), "9.75e-6")
+
+
+RECORDS = ANALYSIS / "records"
+
+
+def test_structure_errors_record_and_what_results_md_says_of_it():
+    """The committed record of analysis/structure_errors.py (200 seeds of the shipped case): the
+    numbers docs/results.md prints of it, and two of its seeds re-derived bit for bit (the script
+    as it is, on this code)."""
+    sys.path.insert(0, str(ANALYSIS))
+    try:
+        import structure_errors
+    finally:
+        sys.path.remove(str(ANALYSIS))
+    with xr.open_dataset(RECORDS / "structure_errors.nc") as ds:
+        ds = ds.load()
+    for seed in (100, 257):
+        values, _ = structure_errors.seed_values(seed)
+        row = ds.sel(seed=seed)
+        for v, name in zip(values, ("S", "stderr", "tau", "window", "flag")):
+            np.testing.assert_allclose(v, row[name].values, rtol=1e-12, atol=0, err_msg=name)
+    r, z2, flagged = ds.run_over_tau.values, ds.z.values ** 2, ds.flag.values > 0
+    assert ds.seed.size == 200 and int(ds.attrs["frames"]) == 1001
+    assert printed(float(ds.tau_exact.min()), "2.1") and printed(float(ds.tau_exact.max()), "17.9")
+    assert printed(float(r.min()), "56") and printed(float(r.max()), "471")
+    ratio = ds.tau_ratio_median.values
+    for sel, count, zvar, err, share, tau_lo, tau_hi in (
+            (r >= 250, 11, "1.17", "0.04", "1.5", "0.86", "0.93"),
+            (r < 170, 11, "2.10", "0.15", "60", "0.60", "0.79")):
+        m = np.broadcast_to(sel, z2.shape)
+        assert int(sel.sum()) == count
+        assert printed(float(z2[m].mean()), zvar)
+        assert printed(float(z2[m].std() / math.sqrt(z2[m].size)), err)
+        assert printed(100 * float(flagged[m].mean()), share)
+        assert printed(float(ratio[sel].min()), tau_lo) and printed(float(ratio[sel].max()), tau_hi)
+    slow = np.broadcast_to(r < 170, z2.shape)
+    assert printed(float(z2[slow & ~flagged].mean()), "3.39")
+    assert sorted({round(float(k), 2) for k in ds.k.values[(r < 170).any(axis=0)]}) == [1.21, 6.03, 7.07]

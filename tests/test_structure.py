@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from inthydro.fluctuations.structure import dynamic_structure, mean_and_error, static_structure
+from inthydro.fluctuations.structure import (FLAG_U, dynamic_structure, error_uncertainty, flags,
+                                            integrated_time, mean_and_error, static_structure)
 
 
 def frames_dataset(fields, length, dt=0.1, units=None):
@@ -170,6 +171,62 @@ def test_correlated_frames_get_the_error_of_their_correlation_time(rng):
     assert abs(np.mean(z ** 2) - 1) < 3 * spread, (np.mean(z ** 2), spread)
     assert np.mean(naive ** 2) > 2 * tau_true * 0.7                 # the naive error: far too small
     assert abs(taus.mean() - tau_true) < 3 * taus.std() / math.sqrt(taus.size) + 0.1 * tau_true
+
+
+def ar1(rng, phi, n, m):
+    """m stationary AR(1) series of n samples, x' = φ x + √(1 − φ²) ξ: τ = (1 + φ)/(2(1 − φ))."""
+    x = np.empty((n, m))
+    x[0] = rng.normal(size=m)
+    noise = rng.normal(0.0, math.sqrt(1 - phi * phi), (n, m))
+    for t in range(1, n):
+        x[t] = phi * x[t - 1] + noise[t]
+    return x
+
+
+def test_tau_of_ar1_series_its_spread_and_the_z_scores():
+    """200 AR(1) series (φ = 0.8, τ = 4.5) of 4000 samples: the mean τ over Sokal's window is τ
+    within 3 of its sampling error plus the window's known bias (the mean's subtraction takes
+    ≈ 2Wτ/n); τ's scatter is the √(2(2W + 1)/n) of :func:`error_uncertainty` (×2) within 3 of the
+    scatter's sampling error; the z-scores of the means have variance 1 within 3 of its
+    sampling error; and none is flagged (u ≈ 0.15 < 0.25), while the same process over 150
+    samples is (u ≈ 0.55), and so is a random walk of 400."""
+    phi, n, m = 0.8, 4000, 200
+    tau_true = (1 + phi) / (2 * (1 - phi))
+    x = ar1(np.random.default_rng(20), phi, n, m)
+    tau, closed, W = integrated_time(x, window=True)
+    assert closed.all()
+    bias = 2 * W.mean() * tau_true / n
+    assert abs(tau.mean() - tau_true + bias) < 3 * tau.std() / math.sqrt(m), (tau.mean(), bias)
+    spread = tau.std() / tau_true
+    predicted = 2 * float(error_uncertainty(W.mean(), n))
+    assert abs(spread / predicted - 1) < 3 / math.sqrt(2 * m), (spread, predicted)
+    mean, err, _, _ = mean_and_error(x)
+    z = mean / err
+    assert abs(np.mean(z ** 2) - 1) < 3 * math.sqrt(np.var(z ** 2) / m), np.mean(z ** 2)
+    assert not flags(W, closed, n).any()
+    _, c_short, W_short = integrated_time(x[:150, :20], window=True)
+    assert (error_uncertainty(W_short, 150) > FLAG_U).all()
+    assert (flags(W_short, c_short, 150) == 1).all()
+    drift = np.cumsum(np.random.default_rng(3).normal(size=(400, 1)), axis=0)   # a random walk
+    assert flags(*integrated_time(drift, window=True)[1:][::-1], 400)[0] >= 1
+
+
+def test_a_short_run_is_flagged_and_warns(rng):
+    """A run of AR(1) frames (a = 0.95, τ = 19.5 frames) 300 frames long: every shell's S_ρρ is
+    flagged 1 and static_structure warns naming the flag; 3000 white-noise frames: none is."""
+    shape, length, a, n = (6, 6), (1.0, 1.0), 0.95, 300
+    x = np.empty((n,) + shape)
+    x[0] = rng.normal(size=shape)
+    noise = rng.normal(0.0, math.sqrt(1 - a * a), (n,) + shape)
+    for t in range(1, n):
+        x[t] = a * x[t - 1] + noise[t]
+    with pytest.warns(UserWarning, match=r"errors are uncertain by more than 25 % \(flag 1\)"):
+        S = static_structure(frames_dataset({"rho": x}, length), per_mode=False)
+    assert (S.S_rho_rho_flag.values == 1).all()
+    assert np.allclose(error_uncertainty(S.S_rho_rho_window.values, n) > FLAG_U, True)
+    white = static_structure(frames_dataset({"rho": rng.normal(size=(3000,) + shape)}, length),
+                             per_mode=False)
+    assert (white.S_rho_rho_flag.values == 0).all() and "S_rho_rho_window" in white
 
 
 def test_mean_and_error_of_uncorrelated_samples_is_s_over_root_n(rng):

@@ -21,9 +21,18 @@ Errors.  Successive frames are correlated (a frame spacing shorter than a mode's
 the frame-to-frame scatter alone underestimates the error of the mean.  For each shell and
 each quantity the per-frame shell average is a time series ``x_t``; its integrated autocorrelation
 time ``τ = ½ + Σ_{t=1}^{W} ρ(t)`` (in frames) is summed over Sokal's automatic window, the
-smallest ``W ≥ 5 τ(W)``, and the standard error is ``√(2τ C(0) / (n − 2τ))`` with ``C(0)`` the
+smallest ``W ≥ 10 τ(W)``, and the standard error is ``√(2τ C(0) / (n − 2τ))`` with ``C(0)`` the
 variance about the mean of ``n`` frames (exact for uncorrelated frames, ``τ = ½``, where it is
-``s/√n``); ``neff = n/(2τ)`` is the effective number of independent frames.  The per-wavevector
+``s/√n``); ``neff = n/(2τ)`` is the effective number of independent frames.  The window is 10 τ,
+not Sokal's 5: a fluid's ``|Â|²`` decorrelates in two stages (the sound's oscillation, then the
+heat or shear mode's decay), its exponential time is several times τ, and a window of 5 τ cuts
+off part of τ's tail (on the shipped equilibrium case, more of it than 10 τ does).  The error is itself an
+estimate: τ's relative variance is ``2(2W + 1)/n`` (Madras & Sokal 1988), so the error's relative
+uncertainty is ``u = √((2W + 1)/(2n))``; a shell quantity whose ``u`` exceeds ``FLAG_U`` = 0.25
+(``n`` below about 160 τ) is flagged (``*_flag`` = 1, 2 where the window never closed) and the
+function warns.  The flag reads the run's own estimate, so it cannot catch a τ that the run
+underestimates by chance (the worse the more so for slow modes): docs/results.md measures how
+often on the shipped case.  The per-wavevector
 errors use the frame-to-frame variance of each mode and the ``τ`` of its shell (an isotropic
 fluid's modes decay at rates that depend on ``|k|`` only; an imaginary part takes the ``τ`` of
 its real part).  A window that never closes (a run
@@ -62,8 +71,10 @@ from ..particles.sampling import GridFrames
 
 #: the fields a structure factor uses by default, in this order, where the run has them
 DEFAULT_FIELDS = ("rho", "vx", "vy", "vz", "T")
-#: Sokal's window constant: the smallest W with W >= C tau(W)
-SOKAL_C = 5.0
+#: Sokal's window constant: the smallest W with W >= C tau(W) (module docstring: why 10)
+SOKAL_C = 10.0
+#: a shell quantity is flagged where its error's relative uncertainty sqrt((2W + 1)/(2n)) is above this
+FLAG_U = 0.25
 #: at least this many frames after the transient
 MIN_FRAMES = 4
 #: frame spacings equal to within this fraction of the spacing count as uniform
@@ -71,10 +82,11 @@ UNIFORM_RTOL = 1e-6
 
 
 # ---- statistics ---------------------------------------------------------------------------
-def integrated_time(x, c=SOKAL_C):
+def integrated_time(x, c=SOKAL_C, window=False):
     """Integrated autocorrelation time (in samples) of each column of ``x`` (``(n, m)``, real),
     ``τ = ½ + Σ_{t=1}^{W} ρ(t)`` over Sokal's window (smallest ``W ≥ c τ(W)``); returns ``(τ,
-    closed)``, ``closed`` False where no window up to ``n − 1`` satisfies the condition."""
+    closed)``, ``closed`` False where no window up to ``n − 1`` satisfies the condition.  With
+    ``window=True``, ``(τ, closed, W)``."""
     x = np.asarray(x, dtype=float)
     n = x.shape[0]
     d = x - x.mean(axis=0)
@@ -88,20 +100,40 @@ def integrated_time(x, c=SOKAL_C):
     first = np.where(closed, ok.argmax(axis=0), n - 2)
     t = tau[first, np.arange(x.shape[1])]
     t = np.where(c0 > 0, t, 0.5)
+    if window:
+        return np.maximum(t, 1.0 / n), closed, np.where(c0 > 0, first + 1, 0)
     return np.maximum(t, 1.0 / n), closed
 
 
-def mean_and_error(x, tau=None):
+def error_uncertainty(window, n):
+    """The relative uncertainty ``√((2W + 1)/(2n))`` of a standard error whose τ was summed over
+    a window of ``W`` lags of ``n`` samples (τ's relative variance ``2(2W + 1)/n``, Madras &
+    Sokal 1988)."""
+    return np.sqrt((2.0 * np.asarray(window, dtype=float) + 1.0) / (2.0 * n))
+
+
+def flags(window, closed, n):
+    """0 where the error can be trusted, 1 where its relative uncertainty
+    (:func:`error_uncertainty`) exceeds :data:`FLAG_U`, 2 where the window never closed."""
+    out = np.where(error_uncertainty(window, n) > FLAG_U, 1, 0)
+    return np.where(closed, out, 2).astype(np.int8)
+
+
+def mean_and_error(x, tau=None, window=False):
     """``(mean, standard error, τ, closed)`` of the columns of ``x`` (``(n, m)``): the error of a
-    correlated series, ``√(2τ C(0)/(n − 2τ))`` (see the module's docstring)."""
+    correlated series, ``√(2τ C(0)/(n − 2τ))`` (see the module's docstring); with ``window``
+    (and ``tau`` None) also Sokal's window ``W``, last."""
     x = np.asarray(x, dtype=float)
     n = x.shape[0]
     closed = np.ones(x.shape[1], dtype=bool)
+    W = None
     if tau is None:
-        tau, closed = integrated_time(x)
+        tau, closed, W = integrated_time(x, window=True)
     c0 = x.var(axis=0)
     denom = n - 2.0 * tau
     err = np.sqrt(np.where(denom > 0, 2.0 * tau * c0 / np.where(denom > 0, denom, 1.0), np.nan))
+    if window:
+        return x.mean(axis=0), err, tau, closed, W
     return x.mean(axis=0), err, tau, closed
 
 
@@ -255,8 +287,10 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     ``discard``: the transient, a time: frames before ``t_first + discard`` are left out.
 
     On the shells (dimension ``k``): each quantity with ``_stderr`` (standard error, from the
-    frames' scatter and their integrated autocorrelation time), ``_tau`` (that time, in frames)
-    and ``_neff`` (the effective number of independent frames); ``modes``, ``k_lower``,
+    frames' scatter and their integrated autocorrelation time), ``_tau`` (that time, in frames),
+    ``_neff`` (the effective number of independent frames), ``_window`` (Sokal's window W) and
+    ``_flag`` (0 trusted, 1 the error uncertain by more than :data:`FLAG_U`, 2 the window never
+    closed; module docstring); ``modes``, ``k_lower``,
     ``k_upper``.  Per wavevector (``per_mode``; dimensions ``k_z, k_y, k_x`` of the run's axes,
     centred on k = 0): ``*_mode`` and ``*_mode_stderr``, ``nyquist`` and ``shell``.  Units from
     the file's: ``[A][B][length]^d``."""
@@ -285,13 +319,21 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
             total += values.sum(axis=0)
             square += (values ** 2).sum(axis=0)
     flat = series.reshape(n, -1)
-    mean, err, tau, closed = mean_and_error(flat)
+    mean, err, tau, closed, window = mean_and_error(flat, window=True)
     shape = (len(pairs), wv.shells.size)
-    mean, err, tau, closed = (v.reshape(shape) for v in (mean, err, tau, closed))
+    mean, err, tau, closed, window = (v.reshape(shape) for v in (mean, err, tau, closed, window))
+    flag = flags(window, closed, n)
     if not closed.all():
         warnings.warn(f"static_structure: {n} frames are too few for the correlation time of "
                       f"{int((~closed).sum())} shell value(s) (Sokal's window never closed): "
                       "their errors are underestimated; use a longer run", stacklevel=2)
+    if (flag == 1).any():
+        short = sorted({float(wv.kshell[j]) for j in np.nonzero(flag == 1)[1]})
+        warnings.warn(f"static_structure: {int((flag == 1).sum())} shell value(s) (|k| = "
+                      + ", ".join(f"{k:.3g}" for k in short) + f") have fewer than "
+                      f"{1 / (2 * FLAG_U ** 2):.0f} (2W + 1) frames for their window W: their "
+                      f"errors are uncertain by more than {100 * FLAG_U:.0f} % (flag 1); use a "
+                      "longer run", stacklevel=2)
     d = frames.ndim
     lunits = _length_units(frames)
     kunits = product_units((lunits, -1))
@@ -334,6 +376,11 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
             out[f"{name}_neff"] = ("k", n / (2 * tau[q]), {"long_name": "effective number of "
                                                                         "independent frames",
                                                            "units": "1"})
+            out[f"{name}_window"] = ("k", window[q], {"long_name": f"Sokal's window of {name}_tau "
+                                                                  "in frames", "units": "1"})
+            out[f"{name}_flag"] = ("k", flag[q], {
+                "long_name": f"0: trusted; 1: the error's relative uncertainty sqrt((2W + 1)/(2n))"
+                             f" exceeds {FLAG_U:g}; 2: the window never closed", "units": "1"})
         if per_mode:
             m = total[p] / n
             c0 = np.maximum(square[p] / n - m ** 2, 0.0)

@@ -1,0 +1,133 @@
+"""Coverage of the static structure factor's standard errors on the shipped case
+equilibrium_fluctuations_2d (12², t = 500, 1001 frames 0.5 apart) over many seeds: per shell and
+field, the exact integrated autocorrelation time of the shell's S_AA series (linear theory), the
+estimated one, the z-scores' variance, and how often the flag fires (docs/theory.md §12).
+
+Each seed is the case as shipped (the exact Ornstein–Uhlenbeck update from an equilibrium start,
+so every frame is a sample of the stationary process), recorded in memory.  The exact τ: for a
+circular Gaussian mode ``cov(|Â(t)|², |Â(0)|²) = |F_AA(k, t)|²`` with ``F(k, t) = e^{L t} C``
+(fluctuations.dynamic), so the shell's series has ``ρ(t) = Σ_k |F_AA(k, t)|² / Σ_k |F_AA(k, 0)|²``
+over its modes, and ``τ = ½ + Σ_{t ≥ 1} ρ(t)`` in frames.  The z-score of a shell value is
+``(S − S_eq)/stderr`` with S_eq the thermodynamic value (§12).
+
+Too slow for the analysis tests at its default 200 seeds (~2 min): its record is kept in
+analysis/records/structure_errors.nc (``--out analysis/records``) and tests/test_analysis.py
+asserts docs/results.md's numbers from it and re-derives two of its seeds.
+"""
+import argparse
+import sys
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+import xarray as xr
+
+matplotlib.use("Agg")
+
+from inthydro.cases import build, load  # noqa: E402
+from inthydro.fluctuations import dynamic as dy  # noqa: E402
+from inthydro.fluctuations.modes import LinearFluctuations  # noqa: E402
+from inthydro.fluctuations.structure import FLAG_U, Wavevectors, static_structure  # noqa: E402
+from inthydro.particles.sampling import GridFrames  # noqa: E402
+
+CASE = Path(__file__).resolve().parent.parent / "cases" / "equilibrium_fluctuations_2d.toml"
+FIELDS = ["rho", "vx", "vy", "T"]
+FIRST_SEED = 100
+LAGS = 40000                       # frames: ρ(t) < 1e-30 beyond, for the slowest shell
+
+
+def seed_values(seed):
+    """S_AA, stderr, tau, window, flag of every shell and field for one seed: (5, field, k)."""
+    run = build(load(CASE, [f"fluctuations.seed={seed}"])[0])
+    S = static_structure(dy.record(run, FIELDS), per_mode=False)
+    return np.array([[S[f"S_{f}_{f}{x}"].values for f in FIELDS]
+                     for x in ("", "_stderr", "_tau", "_window", "_flag")], dtype=float), S
+
+
+def exact(run, frames):
+    """S_eq per field, and the exact τ (frames) and run length in slowest decay times per shell."""
+    model = run.model
+    modes = LinearFluctuations(model, run.case["fluctuations"]["boltzmann"], 1.0, 1.0)
+    C = modes.covariance
+    wv = Wavevectors(GridFrames(frames))
+    fhat = model.interp.kernel.fhat
+    dt = float(run.case["output"]["every"])
+    lags = np.arange(LAGS) * dt
+    tau = np.zeros((len(FIELDS), wv.shells.size))
+    slowest = np.zeros(wv.shells.size)
+    for j, shell in enumerate(wv.shells):
+        acov, rate = np.zeros((len(FIELDS), LAGS)), np.inf
+        for ix in np.argwhere(wv.shell == shell):
+            k = np.array([wv.k[a][tuple(ix)] for a in range(2)])
+            lam, V = np.linalg.eig(modes.drift(k * fhat(np.array([np.hypot(*k)]), 2)[0]))
+            rate = min(rate, float((-lam.real).min()))
+            F = np.einsum("ij,tj,jk->tik", V, np.exp(np.outer(lags, lam)), np.linalg.inv(V)) @ C
+            acov += np.abs(np.diagonal(F, axis1=1, axis2=2).T) ** 2
+        tau[:, j] = 0.5 + acov[:, 1:].sum(axis=1) / acov[:, 0]
+        slowest[j] = rate
+    return np.diag(C).copy(), tau, slowest
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="analysis/structure_errors.py", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True, type=Path, help="folder for structure_errors.nc and .png")
+    ap.add_argument("--seeds", type=int, default=200, help="how many seeds (from 100)")
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    seeds = np.arange(FIRST_SEED, FIRST_SEED + args.seeds)
+    rows, first = [], None
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # the flag's warning, once per seed
+        for seed in seeds:
+            values, S = seed_values(int(seed))
+            rows.append(values)
+            first = S if first is None else first
+    values = np.array(rows)                                    # (seed, 5, field, k)
+    run = build(load(CASE)[0])
+    S_eq, tau_exact, slowest = exact(run, dy.record(build(load(CASE, ["time.t_end=2.0"])[0]), FIELDS))
+    n = int(first.attrs["frames"])
+    z = (values[:, 0] - S_eq[None, :, None]) / values[:, 1]
+    flag = values[:, 4].astype(np.int8)
+    ds = xr.Dataset(
+        {"S": (("seed", "field", "k"), values[:, 0]), "stderr": (("seed", "field", "k"), values[:, 1]),
+         "tau": (("seed", "field", "k"), values[:, 2]), "window": (("seed", "field", "k"), values[:, 3]),
+         "flag": (("seed", "field", "k"), flag), "z": (("seed", "field", "k"), z),
+         "S_eq": ("field", S_eq), "tau_exact": (("field", "k"), tau_exact,
+                                                 {"long_name": "exact integrated time, frames"}),
+         "run_over_tau": (("field", "k"), n / tau_exact),
+         "slowest_rate": ("k", slowest),
+         "z_var": (("field", "k"), (z ** 2).mean(axis=0), {"long_name": "mean z^2 over seeds"}),
+         "z_var_stderr": (("field", "k"), (z ** 2).std(axis=0) / np.sqrt(len(seeds))),
+         "flagged": (("field", "k"), (flag > 0).mean(axis=0), {"long_name": "fraction flagged"}),
+         "tau_ratio_median": (("field", "k"), np.median(values[:, 2], axis=0) / tau_exact)},
+        coords={"seed": seeds, "field": FIELDS, "k": first.k.values})
+    ds.attrs.update(title="Coverage of the static structure factor's errors on the shipped case",
+                    case=CASE.name, frames=n, flag_u=FLAG_U)
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for i, f in enumerate(FIELDS):
+        ax[0].errorbar(ds.run_over_tau.values[i], ds.z_var.values[i], ds.z_var_stderr.values[i],
+                       fmt="osD^"[i], label=f)
+        ax[1].plot(ds.run_over_tau.values[i], ds.tau_ratio_median.values[i], "osD^"[i], label=f)
+    for a, what in zip(ax, ("mean z² over seeds", "median τ estimated / exact")):
+        a.axhline(1.0, color="k", lw=0.8)
+        a.set_xscale("log")
+        a.set_xlabel("frames / exact τ of the shell")
+        a.set_ylabel(what)
+    ax[0].legend()
+    fig.tight_layout()
+    nc, png = args.out / "structure_errors.nc", args.out / "structure_errors.png"
+    ds.to_netcdf(nc)
+    fig.savefig(png, dpi=110)
+    print(f"wrote {nc} and {png}")
+    np.set_printoptions(precision=2, suppress=True, linewidth=140)
+    print("k", ds.k.values)
+    print("frames/exact tau\n", ds.run_over_tau.values)
+    print("mean z^2\n", ds.z_var.values)
+    print("flagged\n", ds.flagged.values)
+    return ds
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
