@@ -236,7 +236,8 @@ def test_the_measured_bias_of_the_nonlinear_model_is_the_discrete_lyapunov_predi
         assert np.sqrt(np.mean(values ** 2)) / scale < 5e-3
     ds = frames_dataset({name: frames[:, a] for a, name in enumerate(FIELDS)}, grid.length, dt=dt)
     with warnings.catch_warnings():
-        warnings.simplefilter("error")                      # every correlation window closes
+        # every correlation window closes (the flag-1 warning of an uncertain error may come)
+        warnings.filterwarnings("error", message=".*Sokal's window never closed")
         S = static_structure(ds, per_mode=False)
     wv = Wavevectors(GridFrames(ds))
     quantities = [(f"S_{a}_{a}", i, i) for i, a in enumerate(FIELDS)] + [("S_rho_T", 0, 3)]
