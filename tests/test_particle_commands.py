@@ -129,6 +129,23 @@ def test_bad_snapshots_exit_2_with_one_line(tmp_path, tg_file, capsys):
     assert not (tmp_path / "p.csv").exists() and not (tmp_path / "e.nc").exists()
 
 
+def test_compare_checks_every_option_before_it_writes(tmp_path, tg_file, capsys):
+    """A field the figure cannot draw, or a figure's field without a figure, is refused before
+    the errors' file is written (which would block the corrected rerun)."""
+    start = _particles(tmp_path, "csv", ".csv")
+    out, fig = tmp_path / "c.nc", tmp_path / "c.png"
+    base = ["compare", str(tg_file), str(start), "--time", "0", "--out", str(out)]
+    capsys.readouterr()
+    assert main(base + ["--field", "nosuch", "--plot", str(fig)]) == 2
+    assert "field='nosuch': not compared; one of" in _error(capsys)
+    assert main(base + ["--field", "vx"]) == 2
+    assert _error(capsys) == ("inthydro: error: field='vx': the field of the figure, which needs "
+                              "--plot")
+    assert not out.exists() and not fig.exists()
+    assert main(base + ["--field", "vx", "--plot", str(fig), "--quiet"]) == 0
+    assert out.exists() and fig.exists()
+
+
 def test_nothing_read_or_written_is_lost(tmp_path, tg_file, capsys):
     """An output that is an input, or the other output, is refused even with --overwrite; an
     output's extension must be its format's."""

@@ -402,6 +402,24 @@ def test_the_command_refuses_bad_input_in_one_line(tmp_path, run_file, capsys, e
     assert message in err and err.count("\n") == 1, err
 
 
+@pytest.mark.parametrize("extra, message", [
+    (["--expected", "bogus=1", "--plot", "S.png"], "expected='bogus': not a field"),
+    (["--expected", "rho=1e-4", "--fields", "vx", "--plot", "S.png"], "expected='rho': not a field"),
+    (["--expected", "rho=1e-4"], "expected='rho=1e-4': lines on the figure, which needs --plot"),
+    (["--expected", "rho=1e-4", "--dynamic", "--segment", "16", "--plot", "S.png"],
+     "expected=rho: lines of S_AA are drawn on a static figure only"),
+])
+def test_the_command_checks_every_option_before_it_writes(tmp_path, run_file, capsys, extra,
+                                                          message):
+    """A refused option leaves no output behind (which would block the corrected rerun)."""
+    from inthydro.cli import main
+    extra = [str(tmp_path / a) if a == "S.png" else a for a in extra]
+    assert main(["structure", str(run_file), "--out", str(tmp_path / "S.nc"), *extra]) == 2
+    errors = [line for line in capsys.readouterr().err.splitlines() if "warning" not in line]
+    assert len(errors) == 1 and message in errors[0], errors
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc"]
+
+
 def test_the_command_refuses_non_uniform_frames_for_dynamic(tmp_path, run_file, capsys):
     from inthydro.cli import main
     with xr.open_dataset(run_file) as ds:

@@ -38,7 +38,7 @@ def _run_status(path):
 
 
 def _cmd_structure(args):
-    from .plot import plot_structure
+    from .plot import check_expected, plot_structure
     from .structure import dynamic_structure, static_structure
 
     require_extension("out", args.out, (".nc",), "the structure factors (netCDF)")
@@ -47,6 +47,8 @@ def _cmd_structure(args):
     if args.plot:
         figure_path("plot", args.plot, args.overwrite)
     expected = _expected(args.expected)
+    if expected and not args.plot:
+        raise ValueError(f"expected={args.expected!r}: lines on the figure, which needs --plot")
     fields = [f.strip() for f in args.fields.split(",") if f.strip()] if args.fields else None
     if args.dynamic:
         if fields is not None and len(fields) != 1:
@@ -63,6 +65,7 @@ def _cmd_structure(args):
         warnings.warn(f"file={str(args.file)!r}: the run's status is {status!r}; its last "
                       "frames may not be a fluid in equilibrium", UserWarning, stacklevel=2)
     S.attrs["source_file"] = str(args.file)
+    expected = check_expected(S, expected)      # every option checked before anything is written
     S.to_netcdf(args.out)
     if args.plot:
         plot_structure(S, args.plot, expected, overwrite=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import figure_path
+from .._checks import did_you_mean, figure_path
 
 
 def _pyplot():
@@ -19,20 +19,32 @@ def _units(var):
     return "" if u in ("", "1") else f" [{u}]"
 
 
+def check_expected(S, expected):
+    """``expected`` (``{field: value}``) as :func:`plot_structure` draws it on ``S``: a copy, or
+    ``ValueError`` naming a field ``S`` does not have (or any, for a dynamic ``S``, whose figure
+    has no line of S_AA).  What ``inthydro structure`` checks before it writes anything."""
+    expected = dict(expected or {})
+    if expected and S.attrs.get("kind") == "dynamic":
+        raise ValueError(f"expected={', '.join(expected)}: lines of S_AA are drawn on a static "
+                         "figure only, not with --dynamic")
+    fields = S.attrs["fields"].split()
+    for name in expected:
+        if name not in fields:
+            raise ValueError(f"expected={name!r}: not a field of the structure factors (fields: "
+                             f"{', '.join(fields)}){did_you_mean(name, fields)}")
+    return expected
+
+
 def plot_structure(S, out, expected=None, overwrite=False):
     """Draw the Dataset ``S`` of :func:`~inthydro.fluctuations.structure.static_structure` or
     :func:`~inthydro.fluctuations.structure.dynamic_structure` into the image ``out``.
     ``expected``: ``{field: value}``, a horizontal line on ``S_field_field`` (static)."""
     out = figure_path("plot", out, overwrite)
-    expected = dict(expected or {})
+    expected = check_expected(S, expected)
     plt = _pyplot()
     if S.attrs.get("kind") == "dynamic":
         return _dynamic(S, out, plt)
     fields = S.attrs["fields"].split()
-    for name in expected:
-        if name not in fields:
-            raise ValueError(f"expected={name!r}: not a field of the structure factors (fields: "
-                             f"{', '.join(fields)})")
     panels = len(fields) + (len(fields) > 1)
     cols = min(panels, 3)
     rows = -(-panels // cols)

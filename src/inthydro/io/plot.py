@@ -143,6 +143,20 @@ def _series(ds, names, out):
     plt.close(fig)
 
 
+def comparison_field(errors, field=None):
+    """The field :func:`plot_comparison` draws of ``errors`` (``compare``'s Dataset): ``field``,
+    by default the speed, else the first compared field; ``ValueError`` for a field not compared
+    or a 1D comparison (no map).  What ``inthydro compare`` checks before it writes anything."""
+    if "y" not in errors:
+        raise ValueError("plot: a 1D comparison has no map; read the errors' file instead")
+    field = field or ("speed" if "speed_error" in errors else str(errors["field"].values[0]))
+    if f"{field}_error" not in errors:
+        known = [n[:-len("_error")] for n in errors.data_vars if n.endswith("_error")]
+        raise ValueError(f"field={field!r}: not compared; one of {', '.join(known)}"
+                         f"{did_you_mean(field, known)}")
+    return field
+
+
 def plot_comparison(errors, run, out, field=None, overwrite=False):
     """The figure of ``inthydro compare``: the particles coloured by their error in ``field``
     (default the speed, else the first compared field), under the contours of the reference field
@@ -150,14 +164,8 @@ def plot_comparison(errors, run, out, field=None, overwrite=False):
     from ..particles.sampling import GridFrames
 
     out = figure_path("out", out, overwrite)
-    field = field or ("speed" if "speed_error" in errors else str(errors["field"].values[0]))
-    if f"{field}_error" not in errors:
-        known = [n[:-len("_error")] for n in errors.data_vars if n.endswith("_error")]
-        raise ValueError(f"field={field!r}: not compared; one of {', '.join(known)}"
-                         f"{did_you_mean(field, known)}")
+    field = comparison_field(errors, field)
     frames = GridFrames(run)
-    if frames.ndim == 1:
-        raise ValueError("plot: a 1D comparison has no map; read the errors' file instead")
     names = [f"v{ax}" for ax in frames.axes] if field == "speed" else [field]
     ref = frames.fields_at(names, errors.attrs["time"], _interpolation(errors))
     ref = np.sqrt(np.sum(ref * ref, axis=0)) if field == "speed" else ref[0]

@@ -71,7 +71,7 @@ def _cmd_sample(args):
 
 
 def _cmd_compare(args):
-    from ..io.plot import plot_comparison
+    from ..io.plot import comparison_field, plot_comparison
     from .compare import compare
     from .._checks import figure_path
 
@@ -80,8 +80,12 @@ def _cmd_compare(args):
              [("file", args.file), ("snapshot", args.points)])
     if args.plot:
         figure_path("plot", args.plot, args.overwrite)
+    elif args.field is not None:
+        raise ValueError(f"field={args.field!r}: the field of the figure, which needs --plot")
     errors = compare(args.file, _read_points(args), _time(args), weight=args.weight,
                      interpolate=args.interpolate)
+    if args.plot:           # every option checked before anything is written
+        comparison_field(errors, args.field)
     errors.to_netcdf(args.out)
     if args.plot:
         plot_comparison(errors, args.file, args.plot, args.field, overwrite=True)

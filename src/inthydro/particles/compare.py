@@ -60,7 +60,13 @@ def compare(run, snapshot, time=None, *, weight="volume", interpolate=None):
     """Errors of ``snapshot`` (a particle Dataset) against ``run`` (a run's file or Dataset):
     a Dataset with ``l1, l2, linf, rel_l1, rel_l2, rel_linf`` on the ``field`` dimension, the SPH
     metrics ``speed_l1, speed_linf, p_l1`` where the fields exist, and per particle the positions,
-    the reference values ``<f>_ref`` and the errors ``<f>_error``."""
+    the reference values ``<f>_ref`` and the errors ``<f>_error``.
+
+    Its attributes: ``time`` (the snapshot's), ``frames`` (the indices of the run's frames the
+    reference was read from: one where a frame is at ``time``, two or four where ``interpolate``
+    reads between them), ``method`` (how the fields were evaluated at the particles),
+    ``interpolation`` (``none``, ``linear`` or ``cubic``), ``weight`` (of the norms),
+    ``particles`` (their count) and ``not_compared`` (the run's fields the snapshot lacks)."""
     ref = sample(run, snapshot, time, interpolate=interpolate)
     fields = [f for f in FIELDS if f in ref and f in snapshot]
     if not fields:
