@@ -1,14 +1,16 @@
 """The CF netCDF output: conventions, metadata on every variable, compression, diagnostics."""
 import math
+import tomllib
 
 import netCDF4
 import numpy as np
 import pytest
 import xarray as xr
 
-from inthydro.cases import build, resolve
+from inthydro.cases import build, parse_set, resolve
 from inthydro.cli import main
 from inthydro.diagnostics import diagnostics
+from inthydro.io import FrameWriter
 from inthydro.io.netcdf import units
 
 from test_cases import CASES
@@ -106,3 +108,55 @@ def test_diagnostics_of_taylor_green_in_closed_form(equations, factor):
     assert got["min_T"] == pytest.approx((p0 - rho0 * U**2 / 2) / rho0, rel=1e-14)
     assert got["mass"] == pytest.approx(rho0 * 4 * math.pi**2, rel=1e-14)
     assert abs(got["momentum_x"]) < 1e-14 and 0 < got["max_mach"] < 1
+
+
+#: the units every field of every model is in, SI (independent of the writer's table)
+SI_FIELDS = {"rho": "kg m-3", "sigma": "kg m-3", "vx": "m s-1", "vy": "m s-1", "vz": "m s-1",
+             "T": "K", "p": "Pa", "e": "J m-3"}
+
+
+@pytest.mark.parametrize("system", ["SI", "nondimensional"])
+@pytest.mark.parametrize("sets", [
+    ["model.equations=integral"], ["model.equations=integral", "model.energy=false"],
+    ["model.equations=navier-stokes"], ["model.equations=navier-stokes", "model.energy=false"],
+    ["model.form=sph", "model.energy=false", "fluid.eos=linear", "model.density=continuity"],
+    ["model.form=sph", "model.energy=false", "fluid.eos=linear", "model.density=summation",
+     "model.viscosity=morris"],
+])
+@pytest.mark.parametrize("shape", ["[8]", "[8, 6]", "[6, 4, 4]"])
+def test_every_field_of_every_model_has_its_own_long_name_and_units(tmp_path, sets, system, shape):
+    """No field is labelled as another (the SPH form's sigma had read "velocity, i component"):
+    each variable's long_name names it, its units are its quantity's."""
+    case = resolve({"grid": {"shape": tomllib.loads(f"v = {shape}")["v"]}, "kernel": {"r0": 0.5},
+                    "initial": {"type": "uniform"}, "time": {"t_end": 0.1}, "output": {"units": system}},
+                   [parse_set(s) for s in sets])
+    run = build(case)
+    out = tmp_path / "f.nc"
+    with FrameWriter(out, run.model, case) as writer:
+        writer.write(0.0, run.state, 0)
+    names = run.model.field_names()
+    assert ("sigma" in names) == ("model.form=sph" in sets)
+    with netCDF4.Dataset(out) as ds:
+        for name in names:
+            var = ds[name]
+            assert var.units == (SI_FIELDS[name] if system == "SI" else "1"), name
+            words = var.long_name
+            if name.startswith("v"):
+                assert words == f"velocity, {name[1]} component", name
+            else:
+                assert "velocity" not in words, name
+            assert {"rho": "mass density", "sigma": "particle mass density", "T": "temperature",
+                    "p": "pressure", "e": "energy density"}.get(name, "velocity") in words, name
+        assert len({ds[n].long_name for n in names}) == len(names)
+
+
+def test_a_field_without_a_long_name_is_refused_before_a_file_is_made(tmp_path, monkeypatch):
+    from inthydro.io import netcdf
+
+    case = resolve({"grid": {"shape": [8]}, "kernel": {"r0": 0.5}, "initial": {"type": "uniform"},
+                    "time": {"t_end": 0.1}})
+    run = build(case)
+    monkeypatch.delitem(netcdf.FIELDS, "p")
+    with pytest.raises(KeyError, match="field 'p': no long_name and units"):
+        FrameWriter(tmp_path / "f.nc", run.model, case)
+    assert list(tmp_path.iterdir()) == []

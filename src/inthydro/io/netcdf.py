@@ -50,8 +50,22 @@ STUDY_SOURCE = "inthydro converge"
 #: the variable on ``time`` holding a fluctuating run's random-stream state (docs/theory.md §13)
 RANDOM_STATE = "random_state"
 
-FIELDS = {"rho": ("mass density", "density"), "T": ("temperature", "temperature"),
-          "p": ("pressure", "pressure"), "e": ("total energy density (kinetic + internal)", "energy density")}
+#: every field any model writes (``model.field_names()``): its CF ``long_name`` and the kind of
+#: its units (:func:`units`); a field missing here is refused when its file is made
+FIELDS = {"rho": ("mass density", "density"),
+          **{f"v{ax}": (f"velocity, {ax} component", "velocity") for ax in "xyz"},
+          "T": ("temperature", "temperature"), "p": ("pressure", "pressure"),
+          "e": ("total energy density (kinetic + internal)", "energy density"),
+          "sigma": ("particle mass density (sum of m delta over the particles; rho is the SPH "
+                    "density)", "density")}
+
+
+def field_attributes(name, ndim, system):
+    """``{"long_name", "units"}`` of the field ``name`` (:data:`FIELDS`) in unit ``system``."""
+    if name not in FIELDS:
+        raise KeyError(f"field {name!r}: no long_name and units in inthydro.io.netcdf.FIELDS")
+    long_name, kind = FIELDS[name]
+    return {"long_name": long_name, "units": units(kind, ndim, system)}
 
 
 def units(kind, ndim, system):
@@ -80,24 +94,38 @@ class FrameWriter:
     def __init__(self, path, model, case, case_text="", overwrite=False, history=None):
         self.model, self.layout = model, model.grid.layout
         self._ds, self._partial, self._overwrite = None, None, overwrite
-        attributes = case_attributes(case, case_text)    # refused before anything is opened
-        self.path = self.layout.on_root(self._create, path, model, case, attributes, overwrite,
-                                        history)
+        # what the file records, refused before anything is opened
+        system = case["output"]["units"]
+        fields = {name: field_attributes(name, model.grid.ndim, system)
+                  for name in model.field_names()}
+        attributes = case_attributes(case, case_text)
+        self.path = self.layout.on_root(self._create, path, model, case, fields, attributes,
+                                        overwrite, history)
         self.frames = 0
         self._pending = []
         self.last_sample_step = -1
 
-    def _create(self, path, model, case, attributes, overwrite, history):
+    def _create(self, path, model, case, fields, attributes, overwrite, history):
         """Create the file and its variables (rank 0) under a partial name beside ``path``, which
         the first frame renames to ``path``: a run that fails before it replaces nothing.  Its
         final path."""
         path = writable_path("out", path, overwrite)
         folder, name = os.path.split(path)
         self._partial = os.path.join(folder, f".{name}.{os.getpid()}.partial")
+        self._ds = netCDF4.Dataset(self._partial, "w", format="NETCDF4")
+        try:
+            self._define(self._ds, model, case, fields, attributes, history)
+        except BaseException:
+            self.close("failed")
+            raise
+        return path
+
+    @staticmethod
+    def _define(ds, model, case, fields, attributes, history):
+        """The dimensions, variables and attributes of a new file."""
         grid = model.grid
         system = case["output"]["units"]
         d = grid.ndim
-        ds = self._ds = netCDF4.Dataset(self._partial, "w", format="NETCDF4")
         ds.setncattr("Conventions", CONVENTIONS)
         ds.setncattr("history", f"{_now()}: {history or command_line()}")
         ds.setncattr("source", SOURCE)
@@ -114,12 +142,10 @@ class FrameWriter:
                            "units": units("length", d, system), "axis": ax.upper()})
             var[:] = c
         dims, chunks = ("time",) + grid.axes[::-1], (1,) + grid.shape[::-1]
-        for name in model.field_names():
+        for name, field in fields.items():
             var = ds.createVariable(name, "f8", dims, zlib=True, complevel=4, shuffle=True,
                                     chunksizes=chunks)
-            long_name, kind = FIELDS[name] if name in FIELDS else (
-                f"velocity, {name[1]} component", "velocity")
-            var.setncatts({"long_name": long_name, "units": units(kind, d, system)})
+            var.setncatts(field)
         if case.get("fluctuations", {}).get("enabled"):
             var = ds.createVariable(RANDOM_STATE, str, ("time",))
             var.setncatts({"long_name": "state of the random stream after this frame's step "
@@ -140,7 +166,6 @@ class FrameWriter:
         ds.setncatts(attributes)
         ds.setncattr("status", "running")
         ds.sync()
-        return path
 
     @classmethod
     def append(cls, path, model, case, case_text="", history=None):
