@@ -1,6 +1,7 @@
 """Sampling a run at arbitrary points: the Fourier series of each frame evaluated exactly, by
 finufft and by the direct sum; frames picked or interpolated by time; bad points refused."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -74,6 +75,24 @@ def test_points_outside_the_box_are_wrapped_periodically(rng):
     p = rng.uniform(0, 2, (50, 2))
     shifted = p + np.array([[2.0 * 5, -3.0 * 7]])
     assert np.allclose(sample(ds, p)["a"], sample(ds, shifted)["a"], atol=1e-12, rtol=0)
+
+
+def test_points_too_far_out_to_wrap_with_precision_are_refused_by_name(rng):
+    """10^4 box lengths out a coordinate keeps 12 of its 16 digits, and the sample agrees with
+    the point's image in the box to that precision; beyond, the point is refused, named."""
+    L = [2.0, 3.0]
+    X = np.meshgrid(np.arange(8) * 2.0 / 8, np.arange(9) * 3.0 / 9, indexing="ij")
+    ds = run_like({"a": band_limited(X, L)[0][None]}, L, [0.0])
+    p = rng.uniform(0, 2, (20, 2))
+    far = p + np.array([[2.0 * 9999, 0.0]])
+    assert np.allclose(sample(ds, p)["a"], sample(ds, far)["a"], atol=1e-10, rtol=0)
+    for x, periods in ((1e300, "5e+299"), (2.0 * 10001 + 0.5, "1e+04")):
+        bad = p.copy()
+        bad[3, 0] = x
+        message = (f"points: point 3 (x = {x:.6g}) lies {periods} box lengths from the box's "
+                   "origin; wrapping it in would lose more than 4 of its 16 digits")
+        with pytest.raises(ValueError, match="^" + re.escape(message)):
+            sample(ds, bad)
 
 
 def decaying_wave(x, t, nu=0.02, k=2 * np.pi):

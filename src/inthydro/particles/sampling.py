@@ -155,10 +155,25 @@ def fourier_series(values):
     return coef
 
 
+#: the farthest a point may lie from the box, in box lengths: wrapping a coordinate ``q`` periods
+#: out into the box keeps it to ``ε q L`` (ε the float64 epsilon), so beyond 10^4 periods more
+#: than four of its sixteen digits would be lost
+WRAP_PERIODS = 1e4
+
+
 def phases(points, frames):
-    """Points as angles ``2π (x - origin) / L`` wrapped into ``[-π, π)``, ``(d, npoints)``."""
+    """Points as angles ``2π (x - origin) / L`` wrapped into ``[-π, π)``, ``(d, npoints)``;
+    ``ValueError`` naming the first point more than :data:`WRAP_PERIODS` box lengths out."""
     theta = np.empty((frames.ndim, points.shape[0]))
     for a in range(frames.ndim):
+        periods = (points[:, a] - frames.origin[a]) / frames.length[a]
+        far = np.abs(periods) > WRAP_PERIODS
+        if far.any():
+            i = int(np.argmax(far))
+            raise ValueError(f"points: point {i} ({frames.axes[a]} = {points[i, a]:.6g}) lies "
+                             f"{abs(periods[i]):.3g} box lengths from the box's origin; wrapping it in "
+                             f"would lose more than {math.log10(WRAP_PERIODS):.0f} of its 16 "
+                             f"digits (positions within {WRAP_PERIODS:.0e} box lengths are read)")
         raw = 2.0 * np.pi * (points[:, a] - frames.origin[a]) / frames.length[a]
         theta[a] = np.mod(raw + np.pi, 2.0 * np.pi) - np.pi
     return theta
