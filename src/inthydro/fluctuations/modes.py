@@ -134,6 +134,29 @@ class LinearFluctuations:
         return J @ L @ np.linalg.inv(J)
 
 
+def evolved_count(modes):
+    """How many modes of the full spectrum (±k both counted) ``modes`` evolves: the half
+    spectrum's entries on the last axis' 0 (and, for an even length, N/2) count once, the others
+    twice."""
+    n = modes.model.grid.shape[-1]
+    weight = np.full(modes.evolved.shape[-1], 2)
+    weight[0] = 1
+    if n % 2 == 0:
+        weight[-1] = 1
+    return int(np.sum(modes.evolved * weight))
+
+
+def cell_rms(modes, grid=None):
+    """The rms of ``δρ/ρ0`` in one cell in the equilibrium of ``modes`` (a
+    :class:`LinearFluctuations`): its covariance is flat, ``S_ρρ = ρ0 k_B T0/c_T²`` on every evolved
+    mode and nothing on the others (k = 0, Nyquist), so ``var(δρ_cell) = (n_evolved/N)
+    S_ρρ/ΔV``, the sum over the modes of ``⟨|δρ̂|²⟩/N² = S/(N ΔV)``.  It is the variance of the
+    equilibrium start (:mod:`.equilibrium`: white cell noise of variance ``S_ρρ/ΔV``, its mean
+    and its Nyquist modes removed) and of the stationary linear process."""
+    grid = modes.model.grid if grid is None else grid
+    var = evolved_count(modes) / grid.size * modes.covariance[0, 0] / grid.cell_volume
+    return float(np.sqrt(var)) / modes.rho0
+
 # ---- the Δt bias of the stochastic steppers (docs/theory.md §13) ----------------------------
 #: The stages of each stochastic stepper, :data:`inthydro.stepping.STOCHASTIC_STAGES` — the data
 #: the steppers themselves are built from (``tests/test_bias.py`` also holds the two to each other
