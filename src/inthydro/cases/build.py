@@ -175,6 +175,7 @@ def build(case):
                          "time.integrator='ornstein-uhlenbeck' updates the linearized equations "
                          "with the noise that balances their dissipation (form = 'interpolant') "
                          "only")
+    state_before = state
     if noise is not None and case["fluctuations"]["start"] == "equilibrium":
         state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng)
         bad = model.bad_state(state)
@@ -183,10 +184,53 @@ def build(case):
                              f"start is non-physical, {bad[0]} at "
                              f"{model.grid.describe_point(bad[1])}: the fluctuations of a cell of "
                              f"volume {grid.cell_volume:.4g} are too large for this k_B")
+    if noise is not None:
+        _check_linear(case, model, state_before)
     with _section("time"):
         simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
     check_steps(case, simulation.dt_limit(state))
     return Run(case, grid, model, simulation, state, times, memory)
+
+
+#: The equilibrium cell rms of δρ/ρ0 above which ``rk3-stochastic`` biases the integral model's
+#: all-k static structure factors by more than 1 % (S_TT first; analysis/nonlinear_excess.py on
+#: the shipped equilibrium_fluctuations_2d, its record analysis/records/nonlinear_excess.nc,
+#: docs/results.md): a stochastic stepper that is not the exact linear update warns above it
+NONLINEAR_LEVEL = 0.016
+
+
+def expected_cell_rms(model, y, boltzmann):
+    """The equilibrium rms of δρ/ρ0 in one cell for ``k_B = boltzmann`` about the mean state of
+    ``y`` (:func:`inthydro.fluctuations.modes.cell_rms`); None where that state has no
+    equilibrium density fluctuations ((∂P/∂ρ)_T ≤ 0)."""
+    from ..fluctuations.exact import mean_state
+    from ..fluctuations.modes import LinearFluctuations, cell_rms
+    rho0, _, T0 = mean_state(model, y)
+    try:
+        return cell_rms(LinearFluctuations(model, boltzmann, rho0, T0))
+    except ValueError:
+        return None
+
+
+def _check_linear(case, model, y):
+    """Warn when a nonlinear stochastic stepper runs the integral model with the interpolant's
+    noise at cell fluctuations above :data:`NONLINEAR_LEVEL`.  Measured for that model and noise
+    only: the reference (navier-stokes) showed no such dynamic excess, and the exact update
+    (ornstein-uhlenbeck) is linear whatever k_B."""
+    xc, integrator = case["fluctuations"], case["time"]["integrator"]
+    if integrator == "ornstein-uhlenbeck" or case["model"]["equations"] != "integral" \
+            or xc["form"] != "interpolant":
+        return
+    kB = xc["boltzmann"]
+    rms = expected_cell_rms(model, y, kB)
+    if rms is None or rms <= NONLINEAR_LEVEL:
+        return
+    warnings.warn(f"fluctuations.boltzmann={kB!r}: the equilibrium cell rms of drho/rho is "
+                  f"{100 * rms:.3g} %, above the {100 * NONLINEAR_LEVEL:.3g} % where "
+                  f"time.integrator={integrator!r} biases the integral model's static structure "
+                  f"factors by more than 1 % (docs/results.md); to stay linear, lower "
+                  f"fluctuations.boltzmann below {kB * (NONLINEAR_LEVEL / rms) ** 2:.2g} or use "
+                  "time.integrator='ornstein-uhlenbeck'", CaseWarning, stacklevel=2)
 
 
 def _check_distributed(case, layout):
