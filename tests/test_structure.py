@@ -13,7 +13,8 @@ import pytest
 import xarray as xr
 
 from inthydro.fluctuations.structure import (FLAG_U, dynamic_structure, error_uncertainty, flags,
-                                            integrated_time, mean_and_error, static_structure)
+                                            independent_modes_error, integrated_time,
+                                            mean_and_error, static_structure)
 
 
 def frames_dataset(fields, length, dt=0.1, units=None):
@@ -212,21 +213,58 @@ def test_tau_of_ar1_series_its_spread_and_the_z_scores():
 
 
 def test_a_short_run_is_flagged_and_warns(rng):
-    """A run of AR(1) frames (a = 0.95, τ = 19.5 frames) 300 frames long: every shell's S_ρρ is
-    flagged 1 and static_structure warns naming the flag; 3000 white-noise frames: none is."""
-    shape, length, a, n = (6, 6), (1.0, 1.0), 0.95, 300
-    x = np.empty((n,) + shape)
-    x[0] = rng.normal(size=shape)
-    noise = rng.normal(0.0, math.sqrt(1 - a * a), (n,) + shape)
-    for t in range(1, n):
-        x[t] = a * x[t - 1] + noise[t]
+    """1D runs of AR(1) frames (a = 0.95, τ = 19.5 frames; each shell one distinct mode ±k, so
+    u = √((2W + 1)/(2n))): 1200 frames (62 τ, u ≈ 0.4) flag every shell's S_ρρ 1 and warn
+    naming the flag; 400 frames of a random walk (no window with 2W + 1 ≤ n/2 reaches 10 τ) flag 2
+    and warn that the window never closed; 3000 white-noise frames flag none."""
+    shape, length, a = (8,), (1.0,), 0.95
+
+    def frames(n):
+        x = np.empty((n,) + shape)
+        x[0] = rng.normal(size=shape)
+        noise = rng.normal(0.0, math.sqrt(1 - a * a), (n,) + shape)
+        for t in range(1, n):
+            x[t] = a * x[t - 1] + noise[t]
+        return frames_dataset({"rho": x}, length)
+
+    n = 1200
     with pytest.warns(UserWarning, match=r"errors are uncertain by more than 25 % \(flag 1\)"):
-        S = static_structure(frames_dataset({"rho": x}, length), per_mode=False)
-    assert (S.S_rho_rho_flag.values == 1).all()
+        S = static_structure(frames(n), per_mode=False)
+    assert (S.S_rho_rho_flag.values == 1).all() and (S.independent_modes.values == 1).all()
     assert np.allclose(error_uncertainty(S.S_rho_rho_window.values, n) > FLAG_U, True)
+    with pytest.warns(UserWarning, match=r"Sokal's window never closed"):
+        walk = np.cumsum(rng.normal(size=(400,) + shape), axis=0)
+        short = static_structure(frames_dataset({"rho": walk}, length), per_mode=False)
+    assert (short.S_rho_rho_flag.values == 2).all()
     white = static_structure(frames_dataset({"rho": rng.normal(size=(3000,) + shape)}, length),
                              per_mode=False)
     assert (white.S_rho_rho_flag.values == 0).all() and "S_rho_rho_window" in white
+
+
+def test_tau_from_the_modes_own_autocovariances_is_sqrt_m_less_noisy():
+    """Shells of m = 8 independent AR(1) modes (φ = 0.8, τ = 4.5), 2000 samples, 300 seeds:
+    the τ of the shell average from the modes' own autocovariances
+    (:func:`independent_modes_error`) scatters √m less than Sokal's τ of the average itself
+    (their ratio within 3 of its sampling error, 1/√(2·300) each), its mean is the exact τ
+    within 3 of its sampling error (the mean-subtraction bias corrected), and the z-scores of the shell means have variance 1 within 3 of
+    that variance's sampling error, m_eff = 8."""
+    phi, n, m, seeds = 0.8, 2000, 8, 300
+    tau_true = (1 + phi) / (2 * (1 - phi))
+    x = ar1(np.random.default_rng(21), phi, n, m * seeds)
+    groups = np.repeat(np.arange(seeds), m)
+    err, tau, closed, W, m_eff = independent_modes_error(x, groups, np.full(m * seeds, 1.0 / m),
+                                                         seeds)
+    assert closed.all() and np.allclose(m_eff, m)
+    shell = x.reshape(n, seeds, m).mean(axis=2)
+    tau_direct, closed_direct = integrated_time(shell)
+    assert closed_direct.all()
+    ratio = tau_direct.std() / tau.std()
+    assert abs(ratio / math.sqrt(m) - 1) < 3 * math.sqrt(2 / (2 * seeds)), ratio
+    assert abs(tau.mean() - tau_true) < 3 * tau.std() / math.sqrt(seeds), tau.mean()
+    z = shell.mean(axis=0) / err
+    z2 = z ** 2
+    assert abs(z2.mean() - 1) < 3 * z2.std() / math.sqrt(seeds), z2.mean()
+    assert not flags(W, closed, n, m_eff).any()
 
 
 def test_mean_and_error_of_uncorrelated_samples_is_s_over_root_n(rng):

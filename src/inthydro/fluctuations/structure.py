@@ -18,27 +18,34 @@ unless ``include_nyquist``: the models never evolve them (docs/theory.md §5), s
 0, not fluctuations.
 
 Errors.  Successive frames are correlated (a frame spacing shorter than a mode's decay time), so
-the frame-to-frame scatter alone underestimates the error of the mean.  For each shell and
-each quantity the per-frame shell average is a time series ``x_t``; its integrated autocorrelation
-time ``τ = ½ + Σ_{t=1}^{W} ρ(t)`` (in frames) is summed over Sokal's automatic window, the
-smallest ``W ≥ 10 τ(W)``, and the standard error is ``√(2τ C(0) / (n − 2τ))`` with ``C(0)`` the
-variance about the mean of ``n`` frames (exact for uncorrelated frames, ``τ = ½``, where it is
-``s/√n``); ``neff = n/(2τ)`` is the effective number of independent frames.  The window is 10 τ,
-not Sokal's 5: a fluid's ``|Â|²`` decorrelates in two stages (the sound's oscillation, then the
-heat or shear mode's decay), its exponential time is several times τ, and a window of 5 τ cuts
-off part of τ's tail (on the shipped equilibrium case, more of it than 10 τ does).  The error is itself an
-estimate: τ's relative variance is ``2(2W + 1)/n`` (Madras & Sokal 1988), so the error's relative
-uncertainty is ``u = √((2W + 1)/(2n))``; a shell quantity whose ``u`` exceeds ``FLAG_U`` = 0.25
-(``n`` below about 160 τ) is flagged (``*_flag`` = 1, 2 where the window never closed) and the
-function warns.  The flag reads the run's own estimate, so it cannot catch a τ that the run
-underestimates by chance (the worse the more so for slow modes): docs/results.md measures how
-often on the shipped case.  The per-wavevector
-errors use the frame-to-frame variance of each mode and the ``τ`` of its shell (an isotropic
-fluid's modes decay at rates that depend on ``|k|`` only; an imaginary part takes the ``τ`` of
-its real part).  A window that never closes (a run
-shorter than ~10 correlation times) warns.  The shell average accounts for the modes' mutual
-dependence by construction (``Â(−k) = Â(k)*`` enters each frame's average), which a count of
-modes would not.
+the frame-to-frame scatter alone underestimates the error of the mean.  A shell value is the
+time mean of ``x_t = Σ_i w_i u_i(t)``, ``u_i`` the per-frame value of one of the shell's distinct
+modes: ``k`` and ``−k`` give the same series (``|Â(−k)|² = |Â(k)|²``, and so for the real part of
+every product), so each pair is one mode of weight ``2/modes`` (``1/modes`` for a mode that is its
+own conjugate).  Distinct modes of homogeneous fluctuations are uncorrelated (independent for a
+Gaussian, linear, equilibrium fluid), so ``x``'s autocovariance is ``A(t) = Σ_i w_i² C_ii(t)``;
+it is estimated from the modes' own autocovariances, ``Ĉ_ii(t) = Σ_s δu_i(s) δu_i(s+t)/(n − t)``
+about each mode's mean (by FFT), not from ``x``'s, whose ``i ≠ j`` cross terms have expectation
+0 and only add noise: τ's estimate averages ``m_eff = (Σ w²)²/Σ w⁴`` independent series
+(``independent_modes``: the number of distinct modes for equal weights).  On ``ρ(t) =
+A(t)/A(0)`` Sokal's automatic window is the smallest ``W`` with ``W ≥ 10 τ(W)``, ``τ(W) = ½ +
+Σ_{t=1}^{W} ρ(t)``, among ``2W + 1 ≤ n/2``.  Each lag's estimate is low by ``σ²/n``, the variance
+of the subtracted mean, so the long-run variance is ``σ² = [A(0) + 2 Σ_{t=1}^{W} A(t)] / (1 −
+(2W + 1)/n)``; the standard error is ``√(σ²/n)``, and ``τ = σ²/(2 C(0))`` in frames with ``C(0) =
+A(0) + σ²/n`` (``_tau``; ``_neff = n/(2τ)`` is the effective number of independent frames; the
+error is ``√(2τ C(0)/n)``, ``s/√n`` for uncorrelated frames).  The window is 10 τ, not Sokal's 5:
+a fluid's ``|Â|²`` decorrelates in two stages (the sound's oscillation, then the heat or shear
+mode's decay), its exponential time is several times τ, and a window of 5 τ cuts off part of
+τ's tail.  The error is itself an estimate: τ's relative variance is ``2(2W + 1)/(n m_eff)``
+(Madras & Sokal 1988, for each of ``m_eff`` series), so the error's relative uncertainty is ``u =
+√((2W + 1)/(2 n m_eff))``; a shell quantity whose ``u`` exceeds ``FLAG_U`` = 0.25 is flagged
+(``*_flag`` = 1; 2 where no window closed, whose error is then underestimated) and the function
+warns.  ``u`` makes the z-scores ``(S − S_true)/stderr`` heavy-tailed, Student-like with ``ν ≈
+1/(2u²)`` degrees of freedom and variance ``ν/(ν − 2)``: docs/results.md measures the coverage on
+the shipped case.  The per-wavevector errors use the frame-to-frame variance of each mode and the
+``τ`` of its shell (an isotropic fluid's modes decay at rates that depend on ``|k|`` only; an
+imaginary part takes the ``τ`` of its real part).  Where the modes are not independent (strongly
+nonlinear or inhomogeneous runs) the shell's error leaves out their covariance.
 
 Dynamic (one field ``A``), per shell or per chosen mode, from a uniformly spaced time series::
 
@@ -105,30 +112,80 @@ def integrated_time(x, c=SOKAL_C, window=False):
     return np.maximum(t, 1.0 / n), closed
 
 
-def error_uncertainty(window, n):
-    """The relative uncertainty ``√((2W + 1)/(2n))`` of a standard error whose τ was summed over
-    a window of ``W`` lags of ``n`` samples (τ's relative variance ``2(2W + 1)/n``, Madras &
-    Sokal 1988)."""
-    return np.sqrt((2.0 * np.asarray(window, dtype=float) + 1.0) / (2.0 * n))
+def error_uncertainty(window, n, m_eff=1.0):
+    """The relative uncertainty ``√((2W + 1)/(2 n m_eff))`` of a standard error whose τ was
+    summed over a window of ``W`` lags of ``n`` samples (τ's relative variance ``2(2W + 1)/n``,
+    Madras & Sokal 1988), averaged over ``m_eff`` independent series."""
+    return np.sqrt((2.0 * np.asarray(window, dtype=float) + 1.0)
+                   / (2.0 * n * np.asarray(m_eff, dtype=float)))
 
 
-def flags(window, closed, n):
+def flags(window, closed, n, m_eff=1.0):
     """0 where the error can be trusted, 1 where its relative uncertainty
     (:func:`error_uncertainty`) exceeds :data:`FLAG_U`, 2 where the window never closed."""
-    out = np.where(error_uncertainty(window, n) > FLAG_U, 1, 0)
+    out = np.where(error_uncertainty(window, n, m_eff) > FLAG_U, 1, 0)
     return np.where(closed, out, 2).astype(np.int8)
+
+
+def independent_modes_error(u, group, weight, groups, c=SOKAL_C):
+    """Standard error of ``x_g(t) = Σ_{i ∈ g} w_i u_i(t)``, a weighted average of independent
+    series (the columns of ``u``, ``(n, m)``; ``group`` ``(m,)`` in ``0..groups-1``, ``weight`` the
+    ``w_i``), from their own autocovariances only (module docstring, *Errors*).
+
+    Per group ``A(t) = Σ_i w_i² Ĉ_ii(t)``, ``Ĉ_ii(t) = Σ_s δu_i(s) δu_i(s+t)/(n − t)`` about each
+    column's mean (by FFT, zero-padded); Sokal's window on ``ρ(t) = A(t)/A(0)``: the smallest ``W``
+    with ``2W + 1 ≤ n/2`` and ``W ≥ c τ(W)``, ``τ(W) = ½ + Σ_{t=1}^{W} ρ(t)`` (not closed where
+    none; then ``W`` = the largest searched).  The long-run variance ``σ² = [A(0) + 2 Σ_{t=1}^{W}
+    A(t)] / (1 − (2W + 1)/n)`` (each lag's estimate is low by ``σ²/n``, the variance of the mean
+    subtracted), the error ``√(σ²/n)``, ``C(0) = A(0) + σ²/n`` and ``τ = σ²/(2 C(0))``.  Returns
+    ``(error, τ, closed, W, m_eff)`` per group, ``m_eff = (Σ w²)²/Σ w⁴`` the number of independent
+    series that τ's estimate averages."""
+    u = np.asarray(u, dtype=float)
+    n = u.shape[0]
+    group = np.asarray(group)
+    weight = np.asarray(weight, dtype=float)
+    d = u - u.mean(axis=0)
+    spec = np.fft.rfft(d, n=2 * n, axis=0)
+    raw = np.fft.irfft(spec.real ** 2 + spec.imag ** 2, n=2 * n, axis=0)[:n]
+    one_hot = np.zeros((u.shape[1], groups))
+    one_hot[np.arange(u.shape[1]), group] = weight ** 2
+    A = (raw @ one_hot) / (n - np.arange(n))[:, None]                   # (n, groups)
+    w2 = np.bincount(group, weights=weight ** 2, minlength=groups)
+    w4 = np.bincount(group, weights=weight ** 4, minlength=groups)
+    m_eff = w2 ** 2 / np.where(w4 > 0, w4, 1.0)
+    a0 = A[0]
+    live = a0 > 0
+    top = max(1, (n // 2 - 1) // 2)                                   # 2W + 1 <= n/2
+    rho = A[1:top + 1] / np.where(live, a0, 1.0)
+    tau_w = 0.5 + np.cumsum(rho, axis=0)                              # tau_w[W - 1] = tau(W)
+    ok = np.arange(1, top + 1)[:, None] >= c * tau_w
+    closed = ok.any(axis=0) | ~live
+    W = np.where(ok.any(axis=0), ok.argmax(axis=0) + 1, top)
+    W = np.where(live, W, 0)
+    partial = a0 + 2 * a0 * (np.take_along_axis(tau_w, np.maximum(W - 1, 0)[None], axis=0)[0] - 0.5)
+    partial = np.where(W > 0, partial, a0)
+    sigma2 = np.maximum(partial, 0.0) / (1.0 - (2.0 * W + 1.0) / n)
+    err = np.sqrt(sigma2 / n)
+    c0 = a0 + sigma2 / n
+    tau = np.where(live, sigma2 / (2 * np.where(live, c0, 1.0)), 0.5)
+    return err, np.maximum(tau, 1.0 / n), closed, W, m_eff
 
 
 def mean_and_error(x, tau=None, window=False):
     """``(mean, standard error, τ, closed)`` of the columns of ``x`` (``(n, m)``): the error of a
-    correlated series, ``√(2τ C(0)/(n − 2τ))`` (see the module's docstring); with ``window``
-    (and ``tau`` None) also Sokal's window ``W``, last."""
+    correlated series, by :func:`independent_modes_error` (one column each), or with a given
+    ``tau`` ``√(2τ C(0)/(n − 2τ))`` (see the module's docstring); with ``window`` (and ``tau``
+    None) also Sokal's window ``W``, last."""
     x = np.asarray(x, dtype=float)
     n = x.shape[0]
+    if tau is None:
+        m = x.shape[1]
+        err, tau, closed, W, _ = independent_modes_error(x, np.arange(m), np.ones(m), m)
+        if window:
+            return x.mean(axis=0), err, tau, closed, W
+        return x.mean(axis=0), err, tau, closed
     closed = np.ones(x.shape[1], dtype=bool)
     W = None
-    if tau is None:
-        tau, closed, W = integrated_time(x, window=True)
     c0 = x.var(axis=0)
     denom = n - 2.0 * tau
     err = np.sqrt(np.where(denom > 0, 2.0 * tau * c0 / np.where(denom > 0, denom, 1.0), np.nan))
@@ -206,6 +263,21 @@ class Wavevectors:
         self.isotropic_kmax = min(np.pi * n / L for n, L in zip(self.shape, self.length))
         self._average = None
 
+    def distinct(self):
+        """The shells' distinct series: one mode of each pair ``±k`` (``|Â(−k)|² = |Â(k)|²``, and
+        every real part of ``Â(−k) B̂(−k)*`` equals that at ``k``): ``(rows, column, weight)``,
+        the flat indices of those modes, their shell's column and their weight in the shell's
+        average (2/modes, or 1/modes for a mode that is its own conjugate)."""
+        s = self.shell.ravel()
+        index = np.indices(self.shape).reshape(len(self.shape), -1)
+        conj = np.ravel_multi_index(tuple((-i) % n for i, n in zip(index, self.shape)), self.shape)
+        flat = np.arange(s.size)
+        keep = (s > 0) & (flat <= conj)
+        rows = flat[keep]
+        column = np.searchsorted(self.shells, s[rows])
+        weight = np.where(conj[rows] == rows, 1.0, 2.0) / self.counts[column]
+        return rows, column, weight
+
     def shell_mean(self, values):
         """Average of ``values`` (``(..., *shape)``, real) over each shell's modes:
         ``(..., nshells)``."""
@@ -275,6 +347,31 @@ def _spectra(frames, names, index):
 
 
 # ---- static -------------------------------------------------------------------------------
+#: the per-mode series kept for the errors' τ: at most this many values (256 MiB of float64)
+SERIES_VALUES = 1 << 25
+
+
+def _series_modes(wv, length):
+    """The distinct modes whose series (``length`` values each) estimate the shells' τ
+    (:meth:`Wavevectors.distinct`): all of them, or where they would hold more than
+    :data:`SERIES_VALUES` values an evenly spread subset of each shell, reweighted so that each
+    shell's ``Σ w²`` is kept."""
+    rows, column, weight = wv.distinct()
+    cap = max(1, SERIES_VALUES // (length * wv.shells.size))
+    if rows.size * length <= SERIES_VALUES:
+        return rows, column, weight
+    keep = []
+    for j in range(wv.shells.size):
+        members = np.flatnonzero(column == j)
+        keep.append(members[np.unique(np.linspace(0, members.size - 1, min(cap, members.size))
+                                      .round().astype(int))])
+    keep = np.concatenate(keep)
+    full = np.bincount(column, weights=weight ** 2, minlength=wv.shells.size)
+    part = np.bincount(column[keep], weights=weight[keep] ** 2, minlength=wv.shells.size)
+    scale = np.sqrt(full / np.where(part > 0, part, 1.0))
+    return rows[keep], column[keep], weight[keep] * scale[column[keep]]
+
+
 def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False, per_mode=True):
     """The static structure factors ``S_AB(k)`` of a run's frames (module docstring;
     docs/theory.md §12), as an xarray Dataset.
@@ -309,20 +406,26 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     total = np.zeros((len(parts),) + frames.shape)
     square = np.zeros_like(total)
     where = {name: i for i, name in enumerate(names)}
+    rows, column, weight = _series_modes(wv, n * len(pairs))
+    modes = np.empty((n, len(pairs), rows.size))
     for start, spec in _spectra(frames, names, index):
         values = np.empty((spec.shape[0], len(parts)) + frames.shape)
         for p, (a, b, part) in enumerate(parts):
             prod = spec[:, where[a]] * np.conj(spec[:, where[b]]) * norm
             values[:, p] = prod.real if part == "real" else prod.imag
         series[start:start + spec.shape[0]] = wv.shell_mean(values[:, :len(pairs)])
+        modes[start:start + spec.shape[0]] = values[:, :len(pairs)].reshape(
+            spec.shape[0], len(pairs), -1)[:, :, rows]
         if per_mode:
             total += values.sum(axis=0)
             square += (values ** 2).sum(axis=0)
-    flat = series.reshape(n, -1)
-    mean, err, tau, closed, window = mean_and_error(flat, window=True)
     shape = (len(pairs), wv.shells.size)
-    mean, err, tau, closed, window = (v.reshape(shape) for v in (mean, err, tau, closed, window))
-    flag = flags(window, closed, n)
+    mean = series.mean(axis=0)
+    group = (np.arange(len(pairs))[:, None] * wv.shells.size + column[None, :]).ravel()
+    err, tau, closed, window, m_eff = independent_modes_error(
+        modes.reshape(n, -1), group, np.tile(weight, len(pairs)), math.prod(shape))
+    err, tau, closed, window, m_eff = (v.reshape(shape) for v in (err, tau, closed, window, m_eff))
+    flag = flags(window, closed, n, m_eff)
     if not closed.all():
         warnings.warn(f"static_structure: {n} frames are too few for the correlation time of "
                       f"{int((~closed).sum())} shell value(s) (Sokal's window never closed): "
@@ -344,6 +447,9 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     out["k_upper"] = ("k", (wv.shells + 0.5) * wv.dk, {"long_name": "shell's upper bound of |k|",
                                                         "units": kunits})
     out["modes"] = ("k", wv.counts, {"long_name": "grid wavevectors in the shell", "units": "1"})
+    out["independent_modes"] = ("k", m_eff[0], {
+        "long_name": "independent series the errors' tau averages, (sum w^2)^2 / sum w^4 over "
+                     "the shell's distinct modes (one per pair +-k)", "units": "1"})
     mode_dims = tuple(f"k_{ax}" for ax in reversed(frames.axes))
     order = tuple(reversed(range(d)))
 
