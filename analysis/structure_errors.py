@@ -1,14 +1,20 @@
 """Coverage of the static structure factor's standard errors on the shipped case
 equilibrium_fluctuations_2d (12², t = 500, 1001 frames 0.5 apart) over many seeds: per shell and
 field, the exact integrated autocorrelation time of the shell's S_AA series (linear theory), the
-estimated one, the z-scores' variance, and how often the flag fires (docs/theory.md §12).
+estimated one, the z-scores' variance against the Student-like ν/(ν − 2) that the error's own
+uncertainty predicts, and how often the flag fires (docs/theory.md §12).
 
 Each seed is the case as shipped (the exact Ornstein–Uhlenbeck update from an equilibrium start,
 so every frame is a sample of the stationary process), recorded in memory.  The exact τ: for a
 circular Gaussian mode ``cov(|Â(t)|², |Â(0)|²) = |F_AA(k, t)|²`` with ``F(k, t) = e^{L t} C``
 (fluctuations.dynamic), so the shell's series has ``ρ(t) = Σ_k |F_AA(k, t)|² / Σ_k |F_AA(k, 0)|²``
 over its modes, and ``τ = ½ + Σ_{t ≥ 1} ρ(t)`` in frames.  The z-score of a shell value is
-``(S − S_eq)/stderr`` with S_eq the thermodynamic value (§12).
+``(S − S_eq)/stderr`` with S_eq the thermodynamic value (§12).  Each seed's error's relative
+uncertainty is ``u = √((2W + 1)/(2 n m_eff))`` (m_eff: the shell's ``independent_modes``), so
+``z`` is Student-like with ``ν = 1/(2u²)`` and ``E z² ≈ ν/(ν − 2)``, averaged over the seeds
+(``z_var_expected``).  ``z_uncorrected``: the same seeds' z-scores had each lag's
+mean-subtraction bias not been corrected (the error ``σ_raw²/(n − 2τ_raw)`` of the same window,
+``σ_raw² = σ²(1 − (2W + 1)/n)``, ``τ_raw = σ_raw²/(2A(0))``, exact from the recorded values).
 
 Too slow for the analysis tests at its default 200 seeds (~2 min): its record is kept in
 analysis/records/structure_errors.nc (``--out analysis/records``) and tests/test_analysis.py
@@ -89,6 +95,15 @@ def main(argv=None):
     n = int(first.attrs["frames"])
     z = (values[:, 0] - S_eq[None, :, None]) / values[:, 1]
     flag = values[:, 4].astype(np.int8)
+    m_eff = first.independent_modes.values
+    err, tau, W = values[:, 1], values[:, 2], values[:, 3]
+    u2 = (2 * W + 1) / (2 * n * m_eff)
+    nu = 1 / (2 * u2)
+    student = np.where(nu > 2, nu / np.where(nu > 2, nu - 2, 1.0), np.inf)
+    sigma2 = n * err ** 2                                      # the uncorrected error, same W
+    a0 = sigma2 / (2 * tau) - err ** 2
+    raw = sigma2 * (1 - (2 * W + 1) / n)
+    z_raw = (values[:, 0] - S_eq[None, :, None]) / np.sqrt(raw / (n - raw / a0))
     ds = xr.Dataset(
         {"S": (("seed", "field", "k"), values[:, 0]), "stderr": (("seed", "field", "k"), values[:, 1]),
          "tau": (("seed", "field", "k"), values[:, 2]), "window": (("seed", "field", "k"), values[:, 3]),
@@ -100,6 +115,13 @@ def main(argv=None):
          "z_var": (("field", "k"), (z ** 2).mean(axis=0), {"long_name": "mean z^2 over seeds"}),
          "z_var_stderr": (("field", "k"), (z ** 2).std(axis=0) / np.sqrt(len(seeds))),
          "flagged": (("field", "k"), (flag > 0).mean(axis=0), {"long_name": "fraction flagged"}),
+         "u": (("seed", "field", "k"), np.sqrt(u2), {"long_name": "the error's relative "
+                                                      "uncertainty sqrt((2W+1)/(2 n m_eff))"}),
+         "independent_modes": ("k", m_eff),
+         "z_var_expected": (("field", "k"), student.mean(axis=0),
+                            {"long_name": "mean over seeds of nu/(nu - 2), nu = 1/(2u^2)"}),
+         "z_uncorrected": (("seed", "field", "k"), z_raw,
+                           {"long_name": "z without the mean-subtraction bias correction"}),
          "tau_ratio_median": (("field", "k"), np.median(values[:, 2], axis=0) / tau_exact)},
         coords={"seed": seeds, "field": FIELDS, "k": first.k.values})
     ds.attrs.update(title="Coverage of the static structure factor's errors on the shipped case",
@@ -125,6 +147,8 @@ def main(argv=None):
     print("k", ds.k.values)
     print("frames/exact tau\n", ds.run_over_tau.values)
     print("mean z^2\n", ds.z_var.values)
+    print("expected nu/(nu-2)\n", ds.z_var_expected.values)
+    print("mean z^2 without the bias correction\n", (ds.z_uncorrected ** 2).mean("seed").values)
     print("flagged\n", ds.flagged.values)
     return ds
 

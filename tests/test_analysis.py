@@ -347,15 +347,40 @@ def test_structure_errors_record_and_what_results_md_says_of_it():
     assert printed(float(ds.tau_exact.min()), "2.1") and printed(float(ds.tau_exact.max()), "17.9")
     assert printed(float(r.min()), "56") and printed(float(r.max()), "471")
     ratio = ds.tau_ratio_median.values
-    for sel, count, zvar, err, share, tau_lo, tau_hi in (
-            (r >= 250, 11, "1.17", "0.04", "1.5", "0.86", "0.93"),
-            (r < 170, 11, "2.10", "0.15", "60", "0.60", "0.79")):
+    mean_ratio = ds.tau.mean("seed").values / ds.tau_exact.values
+    u2 = ds.u.values ** 2
+    student = (1 / (2 * u2)) / (1 / (2 * u2) - 2)
+    zu2 = ds.z_uncorrected.values ** 2
+    assert [int(m) for m in ds.independent_modes.values] == [4, 6, 8, 16, 14, 10, 2]
+    for sel, count, zvar, err, expected, uncorr, share, tau_lo, tau_hi in (
+            (r >= 250, 11, "1.06", "0.03", "1.01", "1.11", "0", "0.95", "1.00"),
+            (r < 170, 11, "1.35", "0.05", "1.15", "1.56", "11", "0.81", "0.93")):
         m = np.broadcast_to(sel, z2.shape)
         assert int(sel.sum()) == count
         assert printed(float(z2[m].mean()), zvar)
         assert printed(float(z2[m].std() / math.sqrt(z2[m].size)), err)
+        assert printed(float(student[m].mean()), expected)
+        assert printed(float(zu2[m].mean()), uncorr)
         assert printed(100 * float(flagged[m].mean()), share)
         assert printed(float(ratio[sel].min()), tau_lo) and printed(float(ratio[sel].max()), tau_hi)
+    well = np.broadcast_to(r >= 250, z2.shape)
+    above = z2[well] - student[well]
+    assert printed(float(above.mean() / (above.std() / math.sqrt(above.size))), "1.4")
+    assert printed(float(zu2[well].std() / math.sqrt(zu2[well].size)), "0.03")
     slow = np.broadcast_to(r < 170, z2.shape)
-    assert printed(float(z2[slow & ~flagged].mean()), "3.39")
+    excess = z2[slow] - student[slow]
+    assert printed(float(excess.mean()), "0.20") and printed(float(excess.std() / math.sqrt(excess.size)), "0.05")
+    assert printed(float(zu2[slow].std() / math.sqrt(zu2[slow].size)), "0.06")
+    assert printed(float(mean_ratio[r < 170].min()), "0.94") and printed(float(mean_ratio[r < 170].max()), "1.03")
+    assert printed(float(z2[slow & ~flagged].mean()), "1.44")
+    for j, kk, zvar, err, expected, lo, hi in ((6, "7.07", "1.58", "0.11", "1.31", "56", "74"),
+                                              (0, "1.21", "1.32", "0.07", "1.09", "85", "143")):
+        assert printed(float(ds.k.values[j]), kk)
+        assert printed(float(z2[:, :, j].mean()), zvar)
+        assert printed(float(z2[:, :, j].std() / math.sqrt(z2[:, :, j].size)), err)
+        assert printed(float(student[:, :, j].mean()), expected)
+        assert printed(float(r[:, j].min()), lo) and printed(float(r[:, j].max()), hi)
+    corr = [np.corrcoef(ds.S.values[:, i, j], ds.stderr.values[:, i, j])[0, 1]
+            for i in range(ds.field.size) for j in range(ds.k.size)]
+    assert printed(min(corr), "0.42") and printed(max(corr), "0.62")
     assert sorted({round(float(k), 2) for k in ds.k.values[(r < 170).any(axis=0)]}) == [1.21, 6.03, 7.07]
