@@ -129,6 +129,32 @@ def test_bad_snapshots_exit_2_with_one_line(tmp_path, tg_file, capsys):
     assert not (tmp_path / "p.csv").exists() and not (tmp_path / "e.nc").exists()
 
 
+def test_a_cell_that_is_not_a_number_is_named_by_file_line_and_column(tmp_path, tg_file, capsys):
+    """A typo or a hole in a CSV of points or of particles: one line naming the file, the line
+    and the column, not the column's dtype, and not a silently dropped column."""
+    cases = {
+        "x,y,vx\n0.1,0.2,0.3\n0.1,abc,0.3\n": "line 3, column 'y': 'abc' is not a number",
+        "x,y,vx\n0.1,0.2,0.3\n0.1,,0.3\n": "line 3, column 'y': an empty cell",
+        "# time = 0\nx,y,vx\n0.1,0.2,0.3\n0.2,0.3,0.1\n0.1,0.2,\n":
+            "line 5, column 'vx': an empty cell",
+        "x,y,rho\n0.1,0.2,one\n": "line 2, column 'rho': 'one' is not a number",
+    }
+    for text, message in cases.items():
+        points = tmp_path / "bad.csv"
+        points.write_text(text)
+        for command in ("sample", "compare"):
+            out = tmp_path / ("v.csv" if command == "sample" else "e.nc")
+            weight = ["--weight", "count"] if command == "compare" else []
+            assert main([command, str(tg_file), str(points), "--time", "0", "--out", str(out),
+                         *weight]) == 2, (command, text)
+            assert _error(capsys) == f"inthydro: error: {points}: {message}", (command, text)
+            assert not out.exists()
+    labels = tmp_path / "labels.csv"            # a column of text is a column of text
+    labels.write_text("x,y,kind\n0.1,0.2,fluid\n0.3,0.4,wall\n")
+    assert main(["sample", str(tg_file), str(labels), "--time", "0", "--out",
+                 str(tmp_path / "l.csv")]) == 0
+
+
 def test_nothing_read_or_written_is_lost(tmp_path, tg_file, capsys):
     """An output that is an input, or the other output, is refused even with --overwrite; an
     output's extension must be its format's."""

@@ -4,7 +4,9 @@ names through ``columns={"ours": "theirs"}``).
 
 CSV: leading comment lines ``# key = value`` carry ``time``, ``step``, ``timestep`` (our
 writer writes them); a column whose every entry is an integer is read as integers, else as
-floats (``nan``, ``inf`` included), else as text.  ``.npz``: 1-D arrays are columns, 0-d
+floats (``nan``, ``inf`` included), else as text when no entry is a number and none of the
+column's names is a quantity of ours (``type``, a label); an empty or non-numeric cell in a
+column of numbers is an error naming the file, the line and the column.  ``.npz``: 1-D arrays are columns, 0-d
 ``time``, ``step``, ``timestep`` are the attributes.
 """
 from __future__ import annotations
@@ -14,17 +16,32 @@ import zipfile
 
 import numpy as np
 
-from .snapshot import Raw, columns_of, fail
+from .snapshot import QUANTITIES, Raw, columns_of, fail
 
 SCALARS = ("time", "step", "timestep")
 
 
-def _column(cells):
+def _is_number(cell):
+    try:
+        np.float64(cell)
+    except (ValueError, OverflowError):
+        return False
+    return True
+
+
+def _column(cells, name, path, first_line):
+    """The cells of column ``name`` (the first on line ``first_line`` of ``path``) as integers,
+    else floats, else text; a cell that is not a number, in a column of numbers, is an error."""
     for dtype in (np.int64, np.float64):
         try:
             return np.array(cells, dtype=dtype)
         except (ValueError, OverflowError):
             continue
+    numbers = [_is_number(c) for c in cells]
+    if any(numbers) or name in QUANTITIES:
+        k = numbers.index(False)
+        what = "an empty cell" if not cells[k] else f"{cells[k]!r} is not a number"
+        fail(path, f"line {first_line + k}, column {name!r}: {what}")
     return np.array(cells, dtype=str)
 
 
@@ -55,7 +72,8 @@ def read_csv(path, **_):
             fail(path, f"line {body + k + 2}: {len(row)} values for the {len(header)} columns of "
                        "the header (columns of unequal length; truncated?)")
     cells = list(zip(*rows[1:])) if len(rows) > 1 else [()] * len(header)
-    columns = {h: _column([c.strip() for c in col]) for h, col in zip(header, cells)}
+    columns = {h: _column([c.strip() for c in col], h, path, body + 2)
+               for h, col in zip(header, cells)}
     return Raw(columns, {}, attrs)
 
 
