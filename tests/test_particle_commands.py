@@ -175,6 +175,9 @@ def test_nothing_read_or_written_is_lost(tmp_path, tg_file, capsys):
          str(tmp_path / "p.csv")): "format 'pysph' needs one of the extensions .hdf5, .h5",
         ("particles", TG, *SMALL, "--spacing", "0.05", "--format", "csv", "--h", "-1", "--out",
          str(tmp_path / "p.csv")): "h=-1.0: must be a number > 0",
+        ("particles", TG, *SMALL, "--spacing", "0.05", "--format", "csv", "--layout", "perturbed",
+         "--jitter", "0.1", "--seed", "-1", "--out", str(tmp_path / "p.csv")):
+            "seed=-1: must be an integer >= 0",
         ("particles", TG, *SMALL, "--spacing", "0.05", "--format", "pysp", "--out",
          str(tmp_path / "p.csv")): "format='pysp': must be one of pysph, pysph-npz, lammps",
     }

@@ -91,6 +91,8 @@ def particle_state(run, spacing, layout="lattice", jitter=0.0, seed=0, smoothing
         raise ValueError(f"jitter={jitter!r}: needs layout='perturbed'")
     if layout == "perturbed" and not jitter:
         raise ValueError("layout='perturbed': needs a jitter > 0 (a fraction of the spacing)")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed={seed!r}: must be an integer >= 0")
     grid = run.grid
     check_size(grid, spacing)
     pos = lattice(grid, spacing)
