@@ -1,9 +1,15 @@
+import argparse
 import math
+import os
 import subprocess
 import sys
 
+import pytest
+
 import inthydro
-from inthydro.cli import main
+from inthydro.cli import build_parser, main
+
+from test_cases import CASES
 
 
 def test_kernels_table_lists_every_kernel_in_every_dimension(capsys):
@@ -48,3 +54,39 @@ def test_kernels_kmax_is_bounded_and_the_search_does_not_depend_on_it(capsys):
                 assert far.zero == near.zero and far.tolerance == near.tolerance, (name, d)
             if name in ("gaussian", "exponential") or name.startswith("wendland"):
                 assert far == (None, None, None), (name, d)
+
+
+def _output_options(parser):
+    """``{command: [option, ...]}``: the options of each subcommand that name a file it writes."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return {name: [o for a in p._actions for o in a.option_strings if o in ("--out", "--plot")]
+            for name, p in sub.choices.items()}
+
+
+def test_every_output_in_a_directory_where_no_file_can_be_created_is_refused(tmp_path, monkeypatch,
+                                                                            capsys):
+    """/proc passes ``os.access(W_OK)`` for root, yet no file can be created in it: every command's
+    every output there is refused as not writable, naming its key, before anything is read or
+    run (no raw ``[Errno 2]``, no disk-space message blaming output.every), and the probe of a
+    writable directory leaves nothing behind."""
+    if not os.path.isdir("/proc"):
+        pytest.skip("needs Linux's /proc")
+    monkeypatch.chdir(tmp_path)
+    tg = str(CASES / "taylor_green_2d.toml")
+    inputs = {"run": [tg], "converge": [tg, "--r0", "0.2"], "plot": ["missing.nc"],
+              "sample": ["missing.nc", "missing.csv"], "compare": ["missing.nc", "missing.csv"],
+              "structure": ["missing.nc"],
+              "particles": [tg, "--spacing", "0.5", "--format", "csv"]}
+    extension = {"--plot": ".png", "plot": ".png", "sample": ".csv", "particles": ".csv"}
+    outputs = {c: o for c, o in _output_options(build_parser()).items() if o}
+    assert set(outputs) == set(inputs)          # a new command with an output is tested here
+    for command, options in outputs.items():
+        for option in options:
+            ext = extension.get(option, extension.get(command, ".nc"))
+            others = ["--out", "ok.nc"] if option != "--out" else []
+            argv = [command, *inputs[command], *others, option, f"/proc/x{ext}"]
+            assert main(argv) == 2, argv
+            err = capsys.readouterr().err      # (os.access already says so to a user not root)
+            assert err.startswith(f"inthydro: error: {option[2:]}='/proc/x{ext}': directory "
+                                  "'/proc' is not writable") and err.count("\n") == 1, (argv, err)
+            assert os.listdir(tmp_path) == [], argv

@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import difflib
+import errno
 import math
 import os
+import tempfile
 
 import numpy as np
 
@@ -20,7 +22,10 @@ def writable_path(name, path, overwrite=False):
     """``path``, a file about to be written, once it is known that it can be: its directory
     exists and is writable, it is not a directory, and it does not exist unless ``overwrite`` —
     nothing already written is replaced without being asked.  Else ``ValueError`` naming
-    ``name`` and the path."""
+    ``name`` and the path.
+
+    Writable means a file can be created there: ``os.access`` alone says yes to root for
+    ``/proc`` or a read-only mount, so a probe file is created and removed."""
     path = os.fspath(path)
     folder = os.path.dirname(path) or "."
     if os.path.isdir(path):
@@ -29,6 +34,14 @@ def writable_path(name, path, overwrite=False):
         raise ValueError(f"{name}={path!r}: directory {folder!r} does not exist")
     if not os.access(folder, os.W_OK):
         raise ValueError(f"{name}={path!r}: directory {folder!r} is not writable")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".inthydro-probe-", dir=folder)
+    except OSError as exc:      # /proc says ENOENT: nothing a reader can act on
+        why = "" if exc.errno == errno.ENOENT else f": {exc.strerror or exc}"
+        raise ValueError(f"{name}={path!r}: directory {folder!r} is not writable (a file cannot "
+                         f"be created there{why})") from None
+    os.close(fd)
+    os.unlink(probe)
     if os.path.exists(path) and not overwrite:
         raise ValueError(f"{name}={path!r}: file exists (pass --overwrite to replace it)")
     return path
