@@ -188,6 +188,21 @@ def test_round_trip_exact(fmt, ext, extras, ndim, rng, tmp_path):
         assert list(back.attrs["box_hi"][:ndim]) == [2.0] * ndim
 
 
+def test_csv_writes_the_shortest_digits_that_read_back(tmp_path):
+    """``time = 0.1``, not ``0.10000000000000001``: each float as its shortest repr, which reads
+    back to the same float (0.30000000000000004 stays itself: it is not 0.3)."""
+    ds = xr.Dataset({"x": ("particle", [0.1, 1 / 3]), "y": ("particle", [0.30000000000000004, 2.0]),
+                     "h": ("particle", [0.1, 0.1])}, attrs={"time": np.float64(0.1), "step": 3})
+    write_snapshot(ds, tmp_path / "s.csv")
+    lines = (tmp_path / "s.csv").read_text().splitlines()
+    assert lines == ["# time = 0.1", "# step = 3", "x,y,h", "0.1,0.30000000000000004,0.1",
+                     "0.3333333333333333,2.0,0.1"]
+    back = read_snapshot(tmp_path / "s.csv")
+    assert back.attrs["time"] == 0.1
+    for name in ("x", "y", "h"):
+        np.testing.assert_array_equal(back[name], ds[name])
+
+
 def test_a_dump_without_a_box_says_its_box_is_the_extent(rng, tmp_path):
     """A snapshot that records no box (PySPH's do not) gets the particles' extent, which is
     not a period: a warning says so; a 1D snapshot has no LAMMPS dump."""

@@ -78,12 +78,14 @@ def read_csv(path, **_):
 
 
 def _cell(value):
-    return "%.17g" % value if isinstance(value, (float, np.floating)) else str(value)
+    """A float as the shortest text that reads back to it (``0.1``, not ``%.17g``'s
+    ``0.10000000000000001``); anything else as ``str``."""
+    return repr(float(value)) if isinstance(value, (float, np.floating)) else str(value)
 
 
 def write_csv(ds, path):
     """``ds`` as CSV: ``# time = ...`` (``step``, ``timestep``) comments, the header, a row per
-    particle; floats ``%.17g``, every value exactly."""
+    particle; floats as their shortest repr, every value exactly."""
     columns = columns_of(ds)
     text = [f"# {k} = {_cell(ds.attrs[k])}" for k in SCALARS if k in ds.attrs]
     text.append(",".join(columns))
