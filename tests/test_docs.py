@@ -74,3 +74,35 @@ def test_no_file_cites_a_work_tracker_number():
             line = text.count("\n", 0, match.start()) + 1
             cited.append(f"{path.relative_to(repo)}:{line}: {match.group(0)!r}")
     assert not cited, "\n".join(cited)
+
+
+def test_every_command_the_documents_name_is_one_the_cli_has():
+    """``inthydro X`` in a console block's command or an inline code span, and each one-word
+    code span X after the word "command(s)" in its sentence (every command other than `run`
+    (`converge`, ...)), in README.md, docs/*.md, cases/README.md and analysis/README.md, is a
+    subcommand of ``inthydro``: not one a reader would type and be told does not exist."""
+    import argparse
+    import re
+
+    from inthydro.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    commands = set(sub.choices)
+    fence = re.compile(r"^(`{3,})(\w*)[^\n]*\n(.*?)^\1[ \t]*$", re.S | re.M)
+    named = re.compile(r"(?:^|[\s;&|(])inthydro[ \t]+([a-z][\w-]*)")
+    listed = re.compile(r"\bcommands?\b((?:[^.:;`]|`[^`]*`)*)")
+    unknown, seen = [], set()
+    for document in DOCUMENTS:
+        text = document.read_text()
+        found = [c for m in fence.finditer(text) if m.group(2) == "console"
+                 for line in m.group(3).splitlines() if line.startswith("$ ")
+                 for c in named.findall(line[2:])]
+        prose = fence.sub("", text)
+        found += [c for span in re.findall(r"`([^`\n]+)`", prose) for c in named.findall(span)]
+        found += [c for m in listed.finditer(prose)
+                  for c in re.findall(r"`([a-z][a-z-]*)`", m.group(1))]
+        seen |= set(found)
+        name = document.relative_to(docrunner.REPO).as_posix()
+        unknown += [f"{name}: inthydro {c}" for c in dict.fromkeys(found) if c not in commands]
+    assert not unknown, f"not commands of inthydro ({', '.join(sorted(commands))}): {unknown}"
+    assert {"run", "sample", "structure"} <= seen         # the search finds what is there
