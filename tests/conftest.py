@@ -7,6 +7,10 @@ import pytest
 # FFTW plans are measured once per shape and their wisdom cached; keep the test run's wisdom apart
 # from the user's, and plan quickly: the tests check results, not speed.
 os.environ.setdefault("INTHYDRO_FFTW_EFFORT", "FFTW_ESTIMATE")
+# Tests read a run's file while a subprocess writes it, as ncview would; HDF5 refuses that with
+# its file locking on, and reads the setting once, at its first call: so before any test.
+# (inthydro.cli.main sets the same for itself.)
+os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
 
 
 @pytest.fixture(autouse=True)
