@@ -67,19 +67,31 @@ def test_restart_refuses_a_changed_case(tmp_path, capsys):
     assert "restart=" in capsys.readouterr().err
 
 
+#: the end of a run stopped mid-way: its log (not a terminal) writes a line each twentieth of
+#: it, t = 2, 4, ..., each just after that time's frame; its 2000 steps take some seconds
+LONG = 40
+
+
+def _after_frame_lines(proc, lines):
+    """Read ``proc``'s log until its ``lines``-th "frame written" line: just after a frame, the
+    next one some steps away."""
+    frames = 0
+    for line in proc.stderr:
+        frames += line.startswith("frame written")
+        if frames == lines:
+            return
+    raise AssertionError(f"the run ended after {frames} frame lines (exit {proc.wait()})")
+
+
 def test_a_run_killed_with_sigkill_keeps_its_frames_and_restarts(tmp_path):
     """Kill mid-run (a long t_end), read the file as it was left, restart from it to a nearer
     t_end, and compare with an uninterrupted run to the same end."""
     killed, whole = tmp_path / "killed.nc", tmp_path / "whole.nc"
     cmd = [sys.executable, "-m", "inthydro.cli", "run", CASE, "--out", str(killed), *SMALL,
-           "--set", "time.t_end=1000", "--set", "time.dt=0.02"]
+           "--set", f"time.t_end={LONG}", "--set", "time.dt=0.02"]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    frames = 0
-    for line in proc.stderr:   # not a terminal: one log line per frame
-        frames += line.startswith("frame written")
-        if frames == 3:
-            break
+    _after_frame_lines(proc, 3)
     with xr.open_dataset(killed) as live:   # readable while the run goes on (no HDF5 lock)
         assert live.sizes["time"] >= 4 and live.attrs["status"] == "running"
     proc.send_signal(signal.SIGKILL)
@@ -144,14 +156,10 @@ def test_sigterm_ends_a_run_like_ctrl_c(tmp_path):
     kept, exit status 143 (128 + SIGTERM)."""
     out = tmp_path / "term.nc"
     cmd = [sys.executable, "-m", "inthydro.cli", "run", CASE, "--out", str(out), *SMALL,
-           "--set", "time.t_end=1000", "--set", "time.dt=0.02"]
+           "--set", f"time.t_end={LONG}", "--set", "time.dt=0.02"]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    frames = 0
-    for line in proc.stderr:
-        frames += line.startswith("frame written")
-        if frames == 2:
-            break
+    _after_frame_lines(proc, 2)
     proc.send_signal(signal.SIGTERM)
     rest = proc.stderr.read()
     proc.wait()

@@ -1,11 +1,16 @@
-"""Progress of a run: a bar on a terminal, plain periodic log lines otherwise, nothing if quiet.
+"""Progress of a run: a bar on a terminal, a bounded number of log lines otherwise, nothing if
+quiet.
 
 Each report shows the simulated time against ``t_end``, the last step size, steps per second of
 wall time, the estimated time left (from the simulated-time rate so far) and the largest
-relative drift of the conserved totals since the start.
+relative drift of the conserved totals since the start.  The rate is measured from the end of
+the first step, which is not a step like the others: the first run after an install compiles
+the fused kernels in it (about a minute).  Until the rate is known the report says so
+(``compiling kernels (once)``) instead of a rate and an ETA.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -17,42 +22,88 @@ def _clock(seconds):
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
 
 
+#: what a report says while the rate is unknown (before the first step has completed)
+WARMING = "compiling kernels (once)"
+
+
 class Progress:
     """Reports on ``stream`` (default stderr).
 
-    ``tty`` (default: ``stream.isatty()``) draws one bar redrawn at most ``refresh`` times a
-    second; otherwise a line is written every ``interval`` seconds and at each frame.
-    ``quiet`` silences everything."""
+    ``tty`` (default: ``stream.isatty()``) draws one bar, from the start of the run, redrawn at
+    most ``refresh`` times a second.  Otherwise (a log file, a pipe) a run of any length writes
+    at most ``lines + 1`` lines: the first report whose rate is known and one each time the
+    simulated time passes another ``1/lines`` of the run (a frame's ``frame written:`` when a
+    frame ends that step), and the last report at :meth:`close` if it was not written — no
+    state twice.  ``warming``: what a report says while the rate is unknown.  ``quiet``
+    silences everything."""
 
-    def __init__(self, stream=None, quiet=False, tty=None, interval=10.0, refresh=5.0,
-                 clock=time.monotonic):
+    def __init__(self, stream=None, quiet=False, tty=None, lines=20, refresh=5.0,
+                 clock=time.monotonic, warming=WARMING):
         self.stream = stream if stream is not None else sys.stderr
         self.quiet = quiet
         self.tty = self.stream.isatty() if tty is None else tty
         self.t_start = self.t_end = 0.0
-        self.interval, self.refresh = interval, refresh
+        self.lines, self.refresh = lines, refresh
         self.clock = clock
-        self.wall0 = clock()
-        self.steps0 = None
+        self.warming = warming
+        self._ref = None            # (t, step, wall) at the end of the first step reported
         self._last = -float("inf")
         self._drawn = False
+        self._mark = -1             # the last 1/lines of the run a log line was written for
+        self._written = None        # (t, step) of the last log line
+        self._pending = None        # ((t, step), text): a log line held until the next report
+        self._latest = None         # (key, frame, t, step, dt, drift, now): the last report
 
     def start(self, t, step, t_end):
-        """The run (or its restarted part) goes from time ``t``, after ``step`` steps, to ``t_end``."""
+        """The run (or its restarted part) goes from time ``t``, after ``step`` steps, to
+        ``t_end``; on a terminal the bar is drawn at once (the first step may take a minute)."""
         self.t_start, self.t_end = t, t_end
-        self.steps0, self.wall0 = step, self.clock()
+        self._ref = None
+        if self.tty and not self.quiet:
+            self._draw(t, f"t = {t:.6g}/{t_end:.6g}  step {step}  {self.warming}")
 
-    def line(self, t, step, dt, drift):
+    def _done(self, t):
+        if not self.t_end > self.t_start:
+            return 1.0
+        return min(1.0, max(0.0, (t - self.t_start) / (self.t_end - self.t_start)))
+
+    def _rate(self, t, step, now):
+        """``(steps per second, seconds left)`` since the first step reported, or None while
+        unknown; the first report sets the reference."""
+        if self._ref is None:
+            self._ref = (t, step, now)
+            return None
+        t0, step0, wall0 = self._ref
+        wall = now - wall0
+        if not (step > step0 and wall > 0):
+            return None
+        eta = wall * max(0.0, self.t_end - t) / (t - t0) if t > t0 else float("nan")
+        return (step - step0) / wall, eta
+
+    def line(self, t, step, dt, drift, now=None):
         """The report's text (without bar)."""
-        wall = self.clock() - self.wall0
-        if self.steps0 is None:
-            self.steps0 = step
-        rate = (step - self.steps0) / wall if wall > 0 else 0.0
-        done = (t - self.t_start) / (self.t_end - self.t_start) if self.t_end > self.t_start else 1.0
-        eta = wall * (1.0 - done) / done if done > 0 else float("nan")
-        eta_s = _clock(eta) if eta == eta else "--:--"
-        return (f"t = {t:.6g}/{self.t_end:.6g}  dt = {dt:.3g}  step {step}  {rate:.1f} steps/s  "
-                f"ETA {eta_s}  drift {drift:.1e}")
+        now = self.clock() if now is None else now
+        rate = self._rate(t, step, now)
+        if rate is None:
+            speed = self.warming
+        else:
+            eta = _clock(rate[1]) if math.isfinite(rate[1]) else "--:--"
+            speed = f"{rate[0]:.1f} steps/s  ETA {eta}"
+        return (f"t = {t:.6g}/{self.t_end:.6g}  dt = {dt:.3g}  step {step}  {speed}  "
+                f"drift {drift:.1e}")
+
+    def _draw(self, t, text):
+        done = self._done(t)
+        bar = "#" * int(30 * done) + "-" * (30 - int(30 * done))
+        # ESC[K clears what a longer line drawn before left at the end
+        self.stream.write(f"\r[{bar}] {100 * done:5.1f}%  {text}\x1b[K")
+        self.stream.flush()
+        self._drawn = True
+
+    def _write(self, key, text):
+        self.stream.write(text + "\n")
+        self.stream.flush()
+        self._written, self._pending = key, None
 
     def update(self, t, step, dt, drift, frame=False):
         """Report the state after a step (``frame``: a frame was just written)."""
@@ -61,21 +112,42 @@ class Progress:
         now = self.clock()
         if self.tty:
             if frame or now - self._last >= 1.0 / self.refresh:
-                done = min(1.0, max(0.0, (t - self.t_start) / (self.t_end - self.t_start))) \
-                    if self.t_end > self.t_start else 1.0
-                bar = "#" * int(30 * done) + "-" * (30 - int(30 * done))
-                # ESC[K clears what a longer line drawn before left at the end
-                self.stream.write(f"\r[{bar}] {100 * done:5.1f}%  {self.line(t, step, dt, drift)}"
-                                  "\x1b[K")
-                self.stream.flush()
-                self._drawn = True
+                self._draw(t, self.line(t, step, dt, drift, now))
                 self._last = now
-        elif frame or now - self._last >= self.interval:
-            self.stream.write(("frame written: " if frame else "") + self.line(t, step, dt, drift) + "\n")
-            self.stream.flush()
-            self._last = now
+            elif self._ref is None:
+                self._ref = (t, step, now)      # the first report: the rate's reference
+            return
+        key = (t, step)
+        self._latest = (key, frame, t, step, dt, drift, now)
+        if self._pending is not None:
+            if self._pending[0] == key and frame:   # the step's frame follows: say so, once
+                self._write(key, "frame written: " + self.line(t, step, dt, drift, now))
+                return
+            self._write(*self._pending)
+        if self._ref is None:
+            self._ref = (t, step, now)          # the first report: the rate's reference
+        mark = math.floor(self.lines * self._done(t))
+        if key == self._written or mark <= self._mark:
+            return
+        if self._ref[1] < step or mark >= self.lines:   # the rate known, or the end
+            self._mark = mark
+            if frame:
+                self._write(key, "frame written: " + self.line(t, step, dt, drift, now))
+            else:                               # a frame may follow at the same step
+                self._pending = (key, self.line(t, step, dt, drift, now))
 
     def close(self):
-        if self._drawn and not self.quiet:
-            self.stream.write("\n")
-            self.stream.flush()
+        """End the report: the bar's line, or the last log line if it was not written."""
+        if self.quiet:
+            return
+        if self.tty:
+            if self._drawn:
+                self.stream.write("\n")
+                self.stream.flush()
+                self._drawn = False
+            return
+        if self._pending is not None:
+            self._write(*self._pending)
+        if self._latest is not None and self._latest[0] != self._written:
+            key, frame, t, step, dt, drift, now = self._latest
+            self._write(key, ("frame written: " if frame else "") + self.line(t, step, dt, drift, now))
