@@ -36,8 +36,8 @@ def test_terminal_gets_one_redrawn_bar_with_rate_eta_and_drift():
 
 
 def _run(stream, steps=400, compile_s=60.0, step_s=0.05, stop=None, **kw):
-    """What run_case reports of a run of ``steps`` steps, a frame after each (the issue's
-    400-frame run): each step, then its frame at the same (t, step); the first step takes
+    """What run_case reports of a run of ``steps`` steps, a frame after each (400 frames, as a
+    user's first run): each step, then its frame at the same (t, step); the first step takes
     ``compile_s`` (numba compiling the kernels), the others ``step_s``."""
     clock = Clock()
     p = Progress(stream=stream, clock=clock, **kw)
