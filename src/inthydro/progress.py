@@ -150,4 +150,5 @@ class Progress:
             self._write(*self._pending)
         if self._latest is not None and self._latest[0] != self._written:
             key, frame, t, step, dt, drift, now = self._latest
-            self._write(key, ("frame written: " if frame else "") + self.line(t, step, dt, drift, now))
+            prefix = "frame written: " if frame else ""
+            self._write(key, prefix + self.line(t, step, dt, drift, now))

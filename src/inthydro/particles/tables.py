@@ -4,10 +4,10 @@ names through ``columns={"ours": "theirs"}``).
 
 CSV: leading comment lines ``# key = value`` carry ``time``, ``step``, ``timestep`` (our
 writer writes them); a column whose every entry is an integer is read as integers, else as
-floats (``nan``, ``inf`` included), else as text when no entry is a number and none of the
-column's names is a quantity of ours (``type``, a label); an empty or non-numeric cell in a
-column of numbers is an error naming the file, the line and the column.  ``.npz``: 1-D arrays are columns, 0-d
-``time``, ``step``, ``timestep`` are the attributes.
+floats (``nan``, ``inf`` included), else as text when no entry is a number and the column's
+name is none of our quantities (a ``type``, a label); an empty or non-numeric cell in a column
+of numbers is an error naming the file, the line and the column.  ``.npz``: 1-D arrays are
+columns, 0-d ``time``, ``step``, ``timestep`` are the attributes.
 """
 from __future__ import annotations
 
