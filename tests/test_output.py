@@ -160,3 +160,37 @@ def test_a_field_without_a_long_name_is_refused_before_a_file_is_made(tmp_path, 
     with pytest.raises(KeyError, match="field 'p': no long_name and units"):
         FrameWriter(tmp_path / "f.nc", run.model, case)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_interrupt_during_a_frame_waits_for_the_whole_frame(tmp_path, monkeypatch):
+    """Ctrl-C (or SIGTERM) arriving while a frame is written is raised once the frame, its
+    fields and its diagnostics are all on disk: the file never holds a frame's time and step
+    without the rest of it."""
+    import os
+    import signal
+
+    from inthydro.io import netcdf
+
+    case = resolve({"grid": {"shape": [8]}, "kernel": {"r0": 0.5}, "initial": {"type": "uniform"},
+                    "time": {"t_end": 0.1}})
+    run = build(case)
+    out = tmp_path / "f.nc"
+    original = netcdf.FrameWriter._write_samples
+
+    def interrupted(self):          # the signal comes after the fields, before the diagnostics
+        os.kill(os.getpid(), signal.SIGINT)
+        original(self)
+
+    with pytest.raises(KeyboardInterrupt):
+        with FrameWriter(out, run.model, case) as writer:
+            writer.sample(0.0, 0, diagnostics(run.model, run.state))
+            writer.write(0.0, run.state, 0)
+            monkeypatch.setattr(netcdf.FrameWriter, "_write_samples", interrupted)
+            writer.sample(0.1, 7, diagnostics(run.model, run.state))
+            writer.write(0.1, run.state, 7)
+            raise AssertionError("the interrupt was not raised after the frame")
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with netCDF4.Dataset(out) as ds:
+        assert ds.status == "interrupted" and list(ds["step"][:]) == [0, 7]
+        assert list(ds["diagnostics_step"][:]) == [0, 7]
+        assert np.array_equal(ds["rho"][1], run.model.fields(run.state)["rho"].T)

@@ -27,9 +27,12 @@ frame, on any number of ranks.
 """
 from __future__ import annotations
 
+import contextlib
 import datetime
 import os
+import signal
 import sys
+import threading
 import tomllib
 
 import netCDF4
@@ -210,17 +213,18 @@ class FrameWriter:
             self._pending = []
             self.frames += 1
             return
-        ds["time"][n] = t
-        ds["step"][n] = step
-        if RANDOM_STATE in ds.variables:
-            if random_state is None:
-                raise ValueError(f"{RANDOM_STATE}: a fluctuating run's frame needs the state of "
-                                 "its random stream")
-            ds[RANDOM_STATE][n] = random_state
-        for name, field in fields.items():
-            ds[name][n] = field.T          # (x, y, z) in memory, (z, y, x) in the file
-        self._write_samples()
-        ds.sync()
+        if RANDOM_STATE in ds.variables and random_state is None:
+            raise ValueError(f"{RANDOM_STATE}: a fluctuating run's frame needs the state of its "
+                             "random stream")
+        with held_signals():             # a Ctrl-C or SIGTERM waits for the whole frame
+            ds["time"][n] = t
+            ds["step"][n] = step
+            if RANDOM_STATE in ds.variables:
+                ds[RANDOM_STATE][n] = random_state
+            for name, field in fields.items():
+                ds[name][n] = field.T          # (x, y, z) in memory, (z, y, x) in the file
+            self._write_samples()
+            ds.sync()
         self.frames += 1
         if self._partial is not None:     # the first frame: the file takes its name
             if not self._overwrite and os.path.exists(self.path):
@@ -306,6 +310,31 @@ def read_restart(path, block=None, state=True):
         if RANDOM_STATE in ds.variables:
             info["random_state"] = str(ds[RANDOM_STATE][n - 1])
         return info
+
+
+@contextlib.contextmanager
+def held_signals(signals=(signal.SIGINT, signal.SIGTERM)):
+    """``signals`` held while the block runs and handled, as they would have been, once it ends:
+    a frame interrupted half-way would hold its time and step without all of its fields and
+    diagnostics.  Only the main thread can set handlers; elsewhere nothing is held."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = {s: signal.signal(s, lambda signum, frame: caught.append((signum, frame)))
+                for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if caught:
+            signum, frame = caught[0]
+            handler = previous[signum]
+            if callable(handler):
+                handler(signum, frame)
+            elif handler != signal.SIG_IGN:      # the default action, or one set outside Python
+                signal.raise_signal(signum)
 
 
 def case_attributes(case, case_text=""):
