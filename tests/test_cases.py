@@ -147,6 +147,7 @@ def test_existing_output_is_never_overwritten_without_overwrite(tmp_path):
     ["output.diagnostics_every=9223372036854775808"], ["time.dtt=0.1"], ["kernel.r0=-0.5"],
     ["time.integrator=euler"], ["initial.type=taylor_green", "initial.amplitude=5.0"],
     ["fluctuations.boltzmann=-1"],
+    ["fluctuations.boltzmann=1e300"],       # its error alone: no overflow warnings before it
 ])
 def test_a_refused_run_leaves_an_existing_file_as_it_was_even_with_overwrite(sets, tmp_path):
     """Every check, the conversion of the case into the file's attributes included, comes before

@@ -176,8 +176,11 @@ def build(case):
                          "with the noise that balances their dissipation (form = 'interpolant') "
                          "only")
     if noise is not None and case["fluctuations"]["start"] == "equilibrium":
-        state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng)
-        bad = model.bad_state(state)
+        # a k_B too large overflows the sample: bad_state names what it made, without numpy's
+        # warnings before the error
+        with np.errstate(over="ignore", invalid="ignore"):
+            state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng)
+            bad = model.bad_state(state)
         if bad is not None:
             raise ValueError(f"fluctuations.boltzmann={noise.fluxes.boltzmann!r}: the equilibrium "
                              f"start is non-physical, {bad[0]} at "
