@@ -100,6 +100,24 @@ def test_dt_override_replaces_the_files_cfl_and_both_in_one_place_is_an_error():
         build(both)
 
 
+def test_an_empty_times_override_clears_the_files_listed_times():
+    """``--set output.times=[]``: no listed times, as if the file gave none, so that its
+    ``every`` (or every's default, t_end) applies; in a file, ``times = []`` is refused."""
+    raw = {"grid": {"shape": [8]}, "kernel": {"r0": 0.5}, "initial": {"type": "uniform"},
+           "time": {"t_end": 1.0, "dt": 0.5}, "output": {"times": [0.25, 0.5]}}
+    cleared = resolve(raw, [parse_set("output.times=[]")])
+    assert "times" not in cleared["output"] and "every" not in cleared["output"]
+    assert list(build(cleared).times) == [0.0, 1.0]                   # every = t_end
+    for sets in (["output.times=[]", "output.every=0.25"], ["output.every=0.25", "output.times=[]"]):
+        out = resolve(raw, [parse_set(s) for s in sets])["output"]
+        assert "times" not in out and out["every"] == 0.25, sets
+    both = dict(raw, output={"every": 0.25, "times": [0.5]})          # not a valid file, but
+    assert resolve(both, [("output", "times", [])])["output"]["every"] == 0.25   # its every kept
+    with pytest.raises(ValueError, match=r"^output.times=\[\]: must be increasing times >= 0 "
+                                         r"\(omit the key for none"):
+        resolve(dict(raw, output={"times": []}))
+
+
 def test_resolved_case_round_trips_through_toml():
     case, _ = load(CASES / "kelvin_helmholtz_2d.toml")
     assert tomllib.loads(dumps(case)) == case

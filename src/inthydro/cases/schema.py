@@ -243,17 +243,26 @@ DERIVED = {f"{c}_{x}_exponent": f"{x}_exponent" for c in COEFFICIENTS for x in (
 EXCLUSIVE = {("time", "dt"): "cfl", ("time", "cfl"): "dt", ("kernel", "r0"): "h", ("kernel", "h"): "r0",
              ("output", "every"): "times", ("output", "times"): "every"}
 
+#: keys an override of ``[]`` removes, as if the file did not give them: ``--set output.times=[]``
+#: clears a case's listed times, so that its ``output.every`` (or every's default) applies
+CLEARABLE = {("output", "times")}
+
 
 def resolve(raw, overrides=()):
     """Apply ``overrides`` (``(section, key, value)``), check every key, fill the defaults.
 
-    An override of ``time.dt`` replaces a ``time.cfl`` of the file (and the other way round)."""
+    An override of ``time.dt`` replaces a ``time.cfl`` of the file (and the other way round); an
+    override of ``[]`` removes a :data:`CLEARABLE` key (and leaves its exclusive partner)."""
     raw = {s: dict(v) if isinstance(v, dict) else v for s, v in raw.items()}
     overridden = set()
     for section, key, value in overrides:
         raw.setdefault(section, {})
         if not isinstance(raw[section], dict):
             raise ValueError(f"{section}={raw[section]!r}: must be a [section]")
+        if value == [] and (section, key) in CLEARABLE:
+            raw[section].pop(key, None)
+            overridden.add((section, key))
+            continue
         other = EXCLUSIVE.get((section, key))
         if other is not None and (section, other) not in overridden:
             raw[section].pop(other, None)
