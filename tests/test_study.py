@@ -24,6 +24,24 @@ def test_fit_order_recovers_a_power_law_and_its_uncertainty():
     assert math.isnan(study.fit_order(x, [1.0, np.nan, 0.0, np.nan])[0])
 
 
+def test_the_printed_orders_never_show_nan():
+    """A fit with a standard error shows it; one of two points (no error) shows the order alone
+    and says why; a field with no order (fewer than two errors > 0) is named, not shown."""
+    from inthydro.study.fit import add_orders, summary
+    r0 = np.array([0.4, 0.2, 0.1])
+    err = np.array([[[16.0, 4.0, 1.0]], [[16.0, 4.0, 0.0]], [[0.0, 0.0, 1.0]]])  # (field, n, r0)
+    ds = xr.Dataset({f"error_l2_{f}": (("n", "r0"), err[i])
+                     for i, f in enumerate(("rho", "vx", "T"))}, coords={"n": [32], "r0": r0})
+    for name in list(ds.data_vars):
+        add_orders(ds, name, "r0", r0, "r0")
+    assert summary(ds) == ["order in r0 (32): rho 2.000±0.000, vx 2.000 (vx: 2 points, no "
+                           "standard error; no order for T: fewer than 2 errors > 0)"]
+    assert summary(ds[["error_l2_vx", "order_r0_l2_vx", "order_r0_l2_vx_stderr"]]) == [
+        "order in r0 (32): vx 2.000 (2 points: no standard error)"]
+    assert summary(ds[["order_r0_l2_T", "order_r0_l2_T_stderr"]]) == [
+        "order in r0 (32): none (fewer than 2 errors > 0)"]
+
+
 def test_spectral_resampling_is_exact_for_band_limited_fields():
     x64, x24 = (np.arange(n) * 2 * math.pi / n for n in (64, 24))
     f = lambda x: np.sin(3 * x) + 0.5 * np.cos(7 * x)   # noqa: E731
@@ -196,11 +214,17 @@ def test_converge_command_writes_study_and_plot(tmp_path, capsys):
                  "continuum,lattice", "--reference", "analytic", "--set", "time.t_end=0.5",
                  "--out", str(out), "--plot", str(fig)]) == 0
     said = capsys.readouterr()
-    assert "order in r0 (gaussian/continuum/64): rho " in said.out
+    # two r0: a line through two points, whose slope has no standard error; no 'nan' shown
+    lines = [line for line in said.out.splitlines() if line.startswith("order in r0")]
+    assert len(lines) == 2 and "nan" not in said.out and "±" not in said.out, said.out
+    assert lines[0].startswith("order in r0 (gaussian/continuum/64): rho ")
+    assert lines[0].endswith(" (2 points: no standard error)")
     assert fig.stat().st_size > 0
     with xr.open_dataset(out) as ds:
         assert list(ds.quadrature.values) == ["continuum", "lattice"]
         assert [v for v in ds.data_vars if "order" in v]
+        stderr = ds["order_r0_l2_rho_stderr"]
+        assert np.isnan(stderr).all() and "two points" in stderr.attrs["comment"]
     with pytest.raises(SystemExit) as bad:   # argparse: usage and one error line
         main(["converge", SOUND, "--r0", "0.4,x", "--out", str(out)])
     assert bad.value.code == 2

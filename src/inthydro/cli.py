@@ -12,8 +12,6 @@ import signal
 import sys
 import warnings
 
-import numpy as np
-
 from . import __version__
 from .parallel import launched_rank, launched_ranks
 from .smoothing import kernel, kernel_names
@@ -101,22 +99,15 @@ def _list(kind, name):
 
 def _cmd_converge(args):
     from .study import converge
+    from .study.fit import summary
 
     log = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     ds = converge(args.case, args.r0, args.n, args.kernel, args.quadrature, args.reference,
                   args.set, args.out, plot=args.plot, resume=args.resume,
                   overwrite=args.overwrite, log=log)
     if not args.quiet:
-        for axis in ("r0", "n"):
-            names = [n for n in ds.data_vars if n.startswith(f"order_{axis}_l2_") and not n.endswith("_stderr")]
-            if not names:
-                continue
-            for index in np.ndindex(ds[names[0]].shape):
-                sel = {dim: ds[dim].values[i] for dim, i in zip(ds[names[0]].dims, index)}
-                label = "/".join(f"{v}" for v in sel.values())
-                fits = ", ".join(f"{n.rsplit('_', 1)[-1]} {float(ds[n].values[index]):.3f}±"
-                                 f"{float(ds[n + '_stderr'].values[index]):.3f}" for n in names)
-                print(f"order in {axis} ({label}): {fits}")
+        for line in summary(ds):
+            print(line)
         print(f"inthydro: study written to {args.out}" + (f", plot to {args.plot}" if args.plot else ""))
     return 0
 

@@ -11,7 +11,8 @@ References (:mod:`.references`)
 Errors are absolute: ``L2 = sqrt(mean((a - b)²))`` and ``L∞ = max |a - b|`` of each field
 (``rho, vx…, T, p, e``) at ``t_end``.  Orders (:mod:`.fit`) are least-squares slopes of
 ``log(error)`` against ``log(r0)`` (``order_r0_*``, for each n) and against ``-log(n)``
-(``order_n_*``, for each r0), each with its standard error (``*_stderr``).
+(``order_n_*``, for each r0), each with its standard error (``*_stderr``: NaN for a fit of two
+points, which leaves no residual; :func:`~.fit.summary` prints such an order without ±).
 
 The modules, one job each: :mod:`.sweep` (the study), :mod:`.runs` (the process pool and the
 cache of finished runs), :mod:`.references`, :mod:`.fit`, :mod:`.plot`.
