@@ -199,6 +199,20 @@ def test_a_sweep_that_would_be_silently_wrong_is_refused(tmp_path, kwargs, messa
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_fluctuating_case_has_no_order_and_is_refused(tmp_path, capsys):
+    """A fluctuating run's final state is one random sample: its error against a reference does
+    not fall with r0 or n, and a slope fitted to it means nothing.  Refused before any run."""
+    argv = ["converge", str(CASES / "equilibrium_fluctuations_2d.toml"), "--r0", "0.42,0.3",
+            "--set", "time.t_end=1", "--out", str(tmp_path / "s.nc")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("inthydro: error: fluctuations.enabled=true: ") and err.count("\n") == 1
+    assert "fluctuations.enabled=false" in err
+    assert list(tmp_path.iterdir()) == []
+    assert main(argv + ["--set", "fluctuations.enabled=false", "--set", "time.integrator=rk4",
+                        "--quiet"]) == 0                                    # deterministic
+
+
 def test_the_cases_own_grid_kernel_and_quadrature_are_the_defaults(tmp_path):
     """Without --n, --kernel, --quadrature the study uses the case's (a non-square grid too)."""
     ds = study.converge(str(CASES / "shear_wave_2d.toml"), [1.2, 1.0], reference="analytic",

@@ -2,7 +2,8 @@
 against the reference at ``t_end`` and the fitted orders, as one xarray Dataset.
 
 Everything is checked before the first run: the keys the sweep sets (refused in ``overrides``),
-repeated values, the reference, every case, the output file and figure.  A study whose output
+a fluctuating case (one random sample has no order), repeated values, the reference, every case,
+the output file and figure.  A study whose output
 exists is continued only when asked (``resume``: the finished runs cached in ``STUDY.nc.runs/``
 are re-used and the study and the figure it drew written again) or started afresh
 (``overwrite``: the cache is cleared); nothing else replaces a file.  Runs go to as many workers
@@ -123,6 +124,11 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
         (("kernel", "name"), "--kernel", kernels), (("kernel", "quadrature"), "--quadrature", quadratures),
         (("grid", "shape"), "--n", ns)) if given})
     _swept_keys(overrides, swept)
+    if base["fluctuations"]["enabled"]:
+        raise ValueError("fluctuations.enabled=true: a study fits orders to each run's error at "
+                         "t_end, and a fluctuating run's is that of one random sample, which does "
+                         "not fall with r0 or n (an order needs averages over many runs); set "
+                         "fluctuations.enabled=false")
     check_reference(reference, base)
     cache = _check_outputs(out, plot, resume, overwrite)
     d = len(base["grid"]["shape"])
