@@ -213,6 +213,38 @@ def test_a_fluctuating_case_has_no_order_and_is_refused(tmp_path, capsys):
                         "--quiet"]) == 0                                    # deterministic
 
 
+def test_a_study_of_an_sph_form_reads_each_run_by_its_own_model(tmp_path):
+    """``model.form = "sph"``: the navier-stokes reference is the same fluid without the form (it
+    has none), and each run's fields are its own model's — with summation density ρ_SPH is
+    f * σ, not the state's σ — against the reference's, or against the finest run's read by
+    the finest run's model."""
+    from inthydro.cases import build, load
+    wcsph = str(CASES / "taylor_green_wcsph_2d.toml")
+    common = ["grid.shape=[16, 16]", "time.t_end=0.02", "time.dt=0.002", "output.times=[]"]
+    form = ["model.form=sph", "model.viscosity=morris", "model.density=summation"]
+    by_ns = study.converge(wcsph, [0.12, 0.08], kernels=["gaussian"], overrides=form + common,
+                           out=tmp_path / "ns.nc", workers=1)
+    by_finest = study.converge(wcsph, [0.12, 0.08], kernels=["gaussian"], reference="finest",
+                               overrides=form + common, out=tmp_path / "finest.nc", workers=1)
+
+    def final(sets):
+        run = build(load(wcsph, sets)[0])
+        return run.model.fields(study.run_final_state(run.case)[0])
+
+    sph = {r0: final(form + common + ['kernel.convention=inthydro', "kernel.name=gaussian",
+                                      f"kernel.r0={r0}"]) for r0 in (0.12, 0.08)}
+    ns = final(common + ["model.equations=navier-stokes"])
+    l2 = lambda a, b: float(np.sqrt(np.mean((a - b) ** 2)))      # noqa: E731
+    for f in ("rho", "vx", "p"):
+        for r0 in (0.12, 0.08):
+            assert by_ns[f"error_l2_{f}"].sel(r0=r0).item() == pytest.approx(
+                l2(sph[r0][f], ns[f]), rel=1e-9), (f, r0)
+        assert by_finest[f"error_l2_{f}"].sel(r0=0.12).item() == pytest.approx(
+            l2(sph[0.12][f], sph[0.08][f]), rel=1e-9), f
+    assert by_finest["error_l2_sigma"].sel(r0=0.12).item() > 0    # the form's own field too
+    assert "error_l2_sigma" not in by_ns                        # navier-stokes has no σ
+
+
 def test_the_cases_own_grid_kernel_and_quadrature_are_the_defaults(tmp_path):
     """Without --n, --kernel, --quadrature the study uses the case's (a non-square grid too)."""
     ds = study.converge(str(CASES / "shear_wave_2d.toml"), [1.2, 1.0], reference="analytic",

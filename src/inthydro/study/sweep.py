@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -148,6 +149,8 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
     def variant(equations, *changes):
         c = {s: dict(v) for s, v in base.items()}
         c["model"]["equations"] = equations
+        if equations == "navier-stokes":   # the reference has no SPH form: the same fluid without
+            c["model"]["form"] = "paper"   # it (isothermal, as the form is: model.energy=false)
         for (section, key), value in (item for change in changes for item in change.items()):
             c[section][key] = value
         return resolve(c)
@@ -184,23 +187,41 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
     finals = dict(zip(integral, results[:len(cases)]))
     ref_finals = dict(zip(ref_cases, results[len(cases):]))
 
-    names = list(models[ns[0]].fields(results[0][0]))
+    own = {}
+
+    def fields(run, y):
+        """The fields of a state ``y`` of the integral ``run`` (its key), read as that run's
+        model reads them: the paper's form as navier-stokes does, an SPH form's state
+        ``(σ, j[, ρ_SPH])`` by its own model (ρ_SPH = f * σ with summation density)."""
+        if base["model"]["form"] == "paper":
+            return models[run[3]].fields(y)
+        if run not in own:
+            with warnings.catch_warnings():     # the build's warnings were shown before the runs
+                warnings.simplefilter("ignore")
+                own[run] = build(cases[integral.index(run)]).model
+        return own[run].fields(y)
+
     shape = (len(kernels), len(quadratures), len(r0s), len(ns))
-    data = {f"error_{norm}_{f}": np.full(shape, np.nan) for norm in ("l2", "linf") for f in names}
+    data, names = {}, None
     seconds = np.full(shape, np.nan)
     for (kn, q, r0, n), (y, secs) in finals.items():
         i = (kernels.index(kn), quadratures.index(q), r0s.index(r0), ns.index(n))
         seconds[i] = secs
-        if reference == "navier-stokes":
-            ref = ref_finals[n][0]
-        elif reference == "analytic":
-            ref = analytic_state(variant("navier-stokes", grid_case[n]), models[n])
-        else:
+        if reference == "finest":
             finest = (kn, q, min(r0s), max(ns))
             if (kn, q, r0, n) == finest:
                 continue
-            ref = resample(finals[finest][0], shapes[n])
-        a, b = models[n].fields(y), models[n].fields(ref)
+            # the finest run's state on this grid, read by that run's model on this grid
+            b = fields((kn, q, min(r0s), n), resample(finals[finest][0], shapes[n]))
+        elif reference == "navier-stokes":
+            b = models[n].fields(ref_finals[n][0])
+        else:
+            b = models[n].fields(analytic_state(variant("navier-stokes", grid_case[n]), models[n]))
+        a = fields((kn, q, r0, n), y)
+        if names is None:     # the run's fields that the reference has too (an SPH form's σ)
+            names = [f for f in a if f in b]
+            data = {f"error_{norm}_{f}": np.full(shape, np.nan)
+                    for norm in ("l2", "linf") for f in names}
         for f in names:
             diff = a[f] - b[f]
             data[f"error_l2_{f}"][i] = math.sqrt(float(np.mean(diff * diff)))
