@@ -67,6 +67,68 @@ def test_restart_refuses_a_changed_case(tmp_path, capsys):
     assert "restart=" in capsys.readouterr().err
 
 
+def test_a_restart_continues_the_files_run_without_repeating_its_set_options(tmp_path):
+    """A restart need not repeat the first run's --set of a key it may not change: the case file
+    says what it said then, so the difference is that --set, and the file's value continues —
+    time.dt over the case file's time.cfl (its exclusive partner), the grid, the kernel, the
+    fluid.  The output's cadence may change, and comes from the case as on any run."""
+    first = [*SMALL, "--set", "time.dt=0.03", "--set", "fluid.viscosity=0.05"]
+    whole, part = tmp_path / "whole.nc", tmp_path / "part.nc"
+    for out, t_end in ((whole, "1.0"), (part, "0.4")):
+        assert main(["run", CASE, "--quiet", "--out", str(out), "--set", f"time.t_end={t_end}",
+                     *first]) == 0
+    assert main(["run", CASE, "--quiet", "--restart", str(part), "--set", "time.t_end=1.0",
+                 "--set", "output.every=0.1", "--set", "output.diagnostics_every=4"]) == 0
+    _assert_same_run(whole, part)
+    with netCDF4.Dataset(part) as ds:
+        case = __import__("tomllib").loads(ds.case)      # the case that ran, recorded
+    assert case["time"]["dt"] == 0.03 and "cfl" not in case["time"]
+    assert case["grid"]["shape"] == [24, 24] and case["fluid"]["viscosity"] == 0.05
+
+
+def test_a_restart_continues_a_cfl_the_case_file_does_not_give(tmp_path):
+    """A case file with neither dt nor cfl runs at cfl 0.5: a run made with --set time.cfl=0.3
+    continues at 0.3, not at the 0.5 its case file alone would take."""
+    case = tmp_path / "tg.toml"
+    case.write_text(open(CASE).read().replace("cfl = 0.5\n", ""))
+    first = [*SMALL, "--set", "time.cfl=0.3"]
+    whole, part = tmp_path / "whole.nc", tmp_path / "part.nc"
+    for out, t_end in ((whole, "0.8"), (part, "0.4")):
+        assert main(["run", str(case), "--quiet", "--out", str(out), "--set", f"time.t_end={t_end}",
+                     *first]) == 0
+    assert main(["run", str(case), "--quiet", *SMALL, "--restart", str(part),
+                 "--set", "time.t_end=0.8"]) == 0
+    _assert_same_run(whole, part)
+
+
+def test_a_restart_refuses_what_its_set_or_an_edit_of_the_case_file_changes(tmp_path, capsys):
+    """What this restart --sets, and what the case file says otherwise than when the restart
+    file was written, must agree with the file: an error naming the key, and what the file ran
+    with when that is the exclusive partner (time.cfl given, the file ran with time.dt)."""
+    case = tmp_path / "tg.toml"
+    case.write_text(open(CASE).read())
+    part = tmp_path / "part.nc"
+    assert main(["run", str(case), "--quiet", "--out", str(part), *SMALL, "--set", "time.t_end=0.2",
+                 "--set", "time.dt=0.03"]) == 0
+    before = part.read_bytes()
+    restart = ["run", str(case), "--quiet", "--restart", str(part), "--set", "time.t_end=0.4"]
+    how = "a restart may change only time.t_end, model.backend and output.every"
+    assert main(restart + ["--set", "time.cfl=0.5"]) == 2
+    assert capsys.readouterr().err == ("inthydro: error: time.cfl=0.5: the restart file's run has "
+                                       f"time.dt=0.03 instead ({how}, times, diagnostics_every, "
+                                       "title)\n")
+    assert main(restart + ["--set", "time.dt=0.02"]) == 2
+    err = capsys.readouterr().err
+    assert "time.dt=0.02: differs from the restart file's 0.03 (a restart" in err
+    case.write_text(open(CASE).read().replace("viscosity = 0.02", "viscosity = 0.05"))
+    assert main(restart) == 2
+    assert capsys.readouterr().err == ("inthydro: error: fluid.viscosity=0.05: differs from the "
+                                       "restart file's 0.02 (the case file says otherwise than "
+                                       f"when the restart file was written; {how}, times, "
+                                       "diagnostics_every, title)\n")
+    assert part.read_bytes() == before
+
+
 def test_a_run_killed_with_sigkill_keeps_its_frames_and_restarts(tmp_path):
     """Kill mid-run (a long t_end), read the file as it was left, restart from it to a nearer
     t_end, and compare with an uninterrupted run to the same end."""

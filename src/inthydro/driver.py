@@ -6,12 +6,15 @@ Under ``mpirun`` every rank runs this same code on its block of the grid
 from __future__ import annotations
 
 import os
+import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from ._checks import writable_path
-from .cases import SCHEMA, build, load
+from .cases import SCHEMA, build, load, parse_set
+from .cases.build import CFL
+from .cases.schema import EXCLUSIVE
 from .cases.resources import check_disk
 from .diagnostics import diagnostics
 from .fluctuations.stream import restore, state_text
@@ -20,37 +23,111 @@ from .simulation import RunFailure
 
 #: what a restart may change: the end time, the output's cadence and title, the FFT backend (the
 #: same transforms, to round-off); everything else must match the file, the output's units too
-#: (its variables carry them)
+#: (its variables carry them), and continues from it where the restart does not say otherwise
+#: (:func:`check_restart_case`)
 RESTART_MAY_CHANGE = {("time", "t_end"), ("model", "backend")} | {
     ("output", key) for key in ("every", "times", "diagnostics_every", "title")}
 
 
-def check_restart_case(old, new):
-    """Raise ValueError naming the first key in which ``new`` departs from the file's ``old``.
-    A key the file does not record (written before the key existed) stands for its default."""
-    for section in new:
-        for key, value in new[section].items():
-            if (section, key) in RESTART_MAY_CHANGE:
+_MAY_CHANGE = ("a restart may change only time.t_end, model.backend and output.every, times, "
+               "diagnostics_every, title")
+
+#: what a key holds when a case does not give it
+_ABSENT = object()
+
+
+def _groups():
+    """Every ``(section, keys)`` a restart compares, in the schema's order: a key alone, or with
+    its exclusive partner (time.dt and cfl, kernel.r0 and h), which stand or fall together."""
+    seen = set()
+    for section, keys in SCHEMA.items():
+        for key in keys:
+            if (section, key) in RESTART_MAY_CHANGE or (section, key) in seen:
                 continue
-            default = SCHEMA.get(section, {}).get(key, (None,))[0]
-            if isinstance(default, (bool, int, float, str)):
-                before = old.get(section, {}).get(key, default)
-            else:
-                before = old.get(section, {}).get(key, "(absent)")
-            if before != value:
-                raise ValueError(f"{section}.{key}={value!r}: differs from the restart file's "
-                                 f"{before!r} (a restart may change only time.t_end, model.backend and "
-                                 "output.every, times, diagnostics_every, title)")
+            partner = EXCLUSIVE.get((section, key))
+            group = (key,) if partner is None else (key, partner)
+            seen.update((section, k) for k in group)
+            yield section, group
 
 
-def _restart_from(restart, case, out):
-    """The restart file's state and where the continued run goes: ``(info, out, append)``;
-    refused before any work when the file cannot be continued as asked."""
+def _used(case, section, key):
+    """The value a run of the resolved ``case`` uses for a key: ``time.cfl`` as the build fills
+    it in when the case gives neither dt nor cfl; a key a restart file does not record (written
+    before the key existed) stands for its default, an optional key for its absence."""
+    entries = case.get(section, {})
+    if key in entries:
+        return entries[key]
+    if (section, key) == ("time", "cfl") and "dt" not in entries:
+        return CFL
+    default = SCHEMA.get(section, {}).get(key, (None,))[0]
+    return default if isinstance(default, (bool, int, float, str)) else _ABSENT
+
+
+def _raw(raw, section, key):
+    entries = raw.get(section, {}) if isinstance(raw, dict) else {}
+    return entries.get(key, _ABSENT) if isinstance(entries, dict) else _ABSENT
+
+
+def check_restart_case(old, new, given=(), file_text=None, recorded_text=None):
+    """The case a restart runs: ``new`` (its case file and ``--set``) with what the restart file's
+    ``old`` case ran with where ``new`` differs only by the first run's ``--set``.
+
+    A key (with its exclusive partner) that a restart may not change and whose value differs
+    from ``old`` is taken from ``old`` when this restart does not set it (``given``: the
+    ``(section, key)`` of each ``--set``) and the case file (``file_text``) says of it what it
+    said when the restart file was written (``recorded_text``, the file's ``case_file``): that
+    difference is an override the first run was given, which a restart need not repeat.
+    Otherwise ValueError names the first such key."""
+    new = {section: dict(entries) for section, entries in new.items()}
+    file_raw = recorded_raw = None
+    if file_text is not None and recorded_text:
+        try:
+            file_raw, recorded_raw = tomllib.loads(file_text), tomllib.loads(recorded_text)
+        except tomllib.TOMLDecodeError:
+            file_raw = recorded_raw = None
+    given = set(given)
+    for section, group in _groups():
+        now = {key: _used(new, section, key) for key in group}
+        before = {key: _used(old, section, key) for key in group}
+        # a key the case leaves to its partner (kernel.r0 derived from h, time.dt under a cfl)
+        differ = [key for key in group if now[key] != before[key] and not (
+            now[key] is _ABSENT and any(now[k] is not _ABSENT for k in group if k != key))]
+        if not differ:
+            continue
+        set_now = any((section, key) in given for key in group)
+        as_recorded = recorded_raw is not None and all(
+            _raw(file_raw, section, key) == _raw(recorded_raw, section, key) for key in group)
+        if as_recorded and not set_now:        # the first run's --set: continue with it
+            for key in group:
+                if before[key] is _ABSENT:
+                    new[section].pop(key, None)
+                else:
+                    new[section][key] = before[key]
+            continue
+        why = _MAY_CHANGE if set_now or recorded_raw is None else (
+            "the case file says otherwise than when the restart file was written; " + _MAY_CHANGE)
+        key = next((k for k in differ if now[k] is not _ABSENT), differ[0])
+        if now[key] is _ABSENT:
+            raise ValueError(f"{section}.{key}: the restart file's run has {section}.{key}="
+                             f"{before[key]!r}, this case none ({why})")
+        if before[key] is not _ABSENT:
+            raise ValueError(f"{section}.{key}={now[key]!r}: differs from the restart file's "
+                             f"{before[key]!r} ({why})")
+        other = next((k for k in group if k != key and before[k] is not _ABSENT), None)
+        has = "none" if other is None else f"{section}.{other}={before[other]!r} instead"
+        raise ValueError(f"{section}.{key}={now[key]!r}: the restart file's run has {has} ({why})")
+    return new
+
+
+def _restart_from(restart, case, out, given, text):
+    """The case the restart runs (:func:`check_restart_case`), the restart file's state and
+    where the continued run goes: ``(case, info, out, append)``; refused before any work when
+    the file cannot be continued as asked."""
     if case["model"]["form"] == "sph":
         raise ValueError(f"restart={os.fspath(restart)!r}: model.form='sph' cannot restart yet "
                          "(its state σ, j, ρ_SPH is not what a run's file holds)")
     info = read_restart(restart, state=False)     # the state after the build: each rank's block
-    check_restart_case(info["case"], case)
+    case = check_restart_case(info["case"], case, given, text, info["case_file"])
     t_end = case["time"]["t_end"]
     if not t_end > info["time"]:
         raise ValueError(f"time.t_end={t_end!r}: not after the restart file's last frame at "
@@ -59,7 +136,7 @@ def _restart_from(restart, case, out):
     if append and not os.access(restart, os.W_OK):
         raise ValueError(f"restart={os.fspath(restart)!r}: not writable, and a restart appends to "
                          "it; give --out NEW.nc to continue into a new file")
-    return info, Path(restart) if append else Path(out), append
+    return case, info, Path(restart) if append else Path(out), append
 
 
 def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progress=None,
@@ -75,9 +152,11 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
 
     On a non-physical state the last good state is written as a final frame, the file's
     ``status`` attribute says why, and :class:`~inthydro.simulation.RunFailure` is raised."""
+    overrides = [parse_set(o) if isinstance(o, str) else o for o in overrides]
     case, text = load(path, overrides)
     if restart is not None:
-        info, out, append = _restart_from(restart, case, out)
+        given = {(section, key) for section, key, _ in overrides}
+        case, info, out, append = _restart_from(restart, case, out, given, text)
     else:
         info, append = None, False
         out = Path(out) if out is not None else Path(Path(path).stem + ".nc")

@@ -166,7 +166,7 @@ def build(case):
                                   isothermal=state.temperature)
     state = _initial_state(model, ic)
     if "dt" not in tc:
-        tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
+        tc.setdefault("cfl", CFL)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")
     noise = _fluctuations(case["fluctuations"], model)
     if noise is not None and tc["integrator"] == "ornstein-uhlenbeck" \
@@ -190,6 +190,10 @@ def build(case):
         simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
     check_steps(case, simulation.dt_limit(state))
     return Run(case, grid, model, simulation, state, times, memory)
+
+
+#: the time.cfl of a case that gives neither time.dt nor time.cfl
+CFL = 0.5
 
 
 def _check_distributed(case, layout):

@@ -240,7 +240,8 @@ class FrameWriter:
 
 
 def read_restart(path, block=None, state=True):
-    """What a restart needs from a run's file: ``{"time", "step", "frames", "case", "state"}``
+    """What a restart needs from a run's file: ``{"time", "step", "frames", "case", "case_file",
+    "state"}`` (``case_file``: the text of the case file the run was made from, "" if none)
     with ``state = (rho, rho v, e)`` of the last frame (``(rho, rho v)`` for an isothermal run,
     whose file has no e), stacked like a model state, and for a fluctuating run
     ``random_state``, the frame's state of the random stream (JSON text).
@@ -272,7 +273,7 @@ def read_restart(path, block=None, state=True):
             return np.transpose(np.asarray(var[(n - 1, *where)], dtype=np.float64), order)
 
         info = {"time": float(ds["time"][n - 1]), "step": int(ds["step"][n - 1]), "frames": n,
-                "case": case}
+                "case": case, "case_file": str(getattr(ds, "case_file", ""))}
         if state:
             rho = last("rho")
             v = np.stack([last(f"v{ax}") for ax in axes])
