@@ -108,7 +108,8 @@ def test_an_empty_times_override_clears_the_files_listed_times():
     cleared = resolve(raw, [parse_set("output.times=[]")])
     assert "times" not in cleared["output"] and "every" not in cleared["output"]
     assert list(build(cleared).times) == [0.0, 1.0]                   # every = t_end
-    for sets in (["output.times=[]", "output.every=0.25"], ["output.every=0.25", "output.times=[]"]):
+    for sets in (["output.times=[]", "output.every=0.25"],
+                 ["output.every=0.25", "output.times=[]"]):
         out = resolve(raw, [parse_set(s) for s in sets])["output"]
         assert "times" not in out and out["every"] == 0.25, sets
     both = dict(raw, output={"every": 0.25, "times": [0.5]})          # not a valid file, but
