@@ -129,6 +129,22 @@ def test_a_restart_refuses_what_its_set_or_an_edit_of_the_case_file_changes(tmp_
     assert part.read_bytes() == before
 
 
+def test_a_restart_records_the_files_case_for_every_key_it_may_not_change(tmp_path):
+    """A run in PySPH's convention (kernel.h) restarted with our r0 for the same kernel, the
+    convention and name left to the case file's: the run continues, and records the file's
+    kernel as it was (h with the r0 it gives), not our r0 under PySPH's convention."""
+    part = tmp_path / "part.nc"
+    pysph = ["--set", "kernel.convention=pysph", "--set", "kernel.name=CubicSpline",
+             "--set", "kernel.h=0.1"]
+    assert _run("--out", str(part), "--set", "time.t_end=0.2", *pysph) == 0
+    with netCDF4.Dataset(part) as ds:
+        first = __import__("tomllib").loads(ds.case)["kernel"]
+    assert _run("--restart", str(part), "--set", "time.t_end=0.3") == 0    # SMALL's r0 = 0.2
+    with netCDF4.Dataset(part) as ds:
+        assert __import__("tomllib").loads(ds.case)["kernel"] == first
+        assert (ds.kernel_h, ds.kernel_r0) == (0.1, 0.2)
+
+
 def test_a_run_killed_with_sigkill_keeps_its_frames_and_restarts(tmp_path):
     """Kill mid-run (a long t_end), read the file as it was left, restart from it to a nearer
     t_end, and compare with an uninterrupted run to the same end."""

@@ -77,32 +77,32 @@ def check_restart_case(old, new, given=(), file_text=None, recorded_text=None):
     ``(section, key)`` of each ``--set``) and the case file (``file_text``) says of it what it
     said when the restart file was written (``recorded_text``, the file's ``case_file``): that
     difference is an override the first run was given, which a restart need not repeat.
-    Otherwise ValueError names the first such key."""
-    new = {section: dict(entries) for section, entries in new.items()}
+    Otherwise ValueError names the first such key.  So every key but those a restart may change
+    is the file's: the returned case is ``old`` with ``new``'s values of those."""
     file_raw = recorded_raw = None
     if file_text is not None and recorded_text:
         try:
             file_raw, recorded_raw = tomllib.loads(file_text), tomllib.loads(recorded_text)
         except tomllib.TOMLDecodeError:
             file_raw = recorded_raw = None
-    given = set(given)
+    given, run = set(given), {section: dict(entries) for section, entries in new.items()}
     for section, group in _groups():
         now = {key: _used(new, section, key) for key in group}
         before = {key: _used(old, section, key) for key in group}
         # a key the case leaves to its partner (kernel.r0 derived from h, time.dt under a cfl)
         differ = [key for key in group if now[key] != before[key] and not (
             now[key] is _ABSENT and any(now[k] is not _ABSENT for k in group if k != key))]
+        for key in group:                      # the file's, as it records them
+            if before[key] is _ABSENT:
+                run[section].pop(key, None)
+            else:
+                run[section][key] = before[key]
         if not differ:
             continue
         set_now = any((section, key) in given for key in group)
         as_recorded = recorded_raw is not None and all(
             _raw(file_raw, section, key) == _raw(recorded_raw, section, key) for key in group)
         if as_recorded and not set_now:        # the first run's --set: continue with it
-            for key in group:
-                if before[key] is _ABSENT:
-                    new[section].pop(key, None)
-                else:
-                    new[section][key] = before[key]
             continue
         why = _MAY_CHANGE if set_now or recorded_raw is None else (
             "the case file says otherwise than when the restart file was written; " + _MAY_CHANGE)
@@ -116,7 +116,7 @@ def check_restart_case(old, new, given=(), file_text=None, recorded_text=None):
         other = next((k for k in group if k != key and before[k] is not _ABSENT), None)
         has = "none" if other is None else f"{section}.{other}={before[other]!r} instead"
         raise ValueError(f"{section}.{key}={now[key]!r}: the restart file's run has {has} ({why})")
-    return new
+    return run
 
 
 def _restart_from(restart, case, out, given, text):
