@@ -308,7 +308,12 @@ def test_a_cli_run_with_etdrk4_restarts_and_agrees_with_an_uninterrupted_one(tmp
     assert run("--out", str(part), "--set", "time.t_end=0.4", *etd) == 0
     assert run("--restart", str(part), "--set", "time.t_end=0.8", *etd) == 0
     _assert_same_run(whole, part)
-    assert run("--restart", str(part), "--set", "time.t_end=1.2") == 2   # the integrator is kept
+    # the integrator is kept: continued without repeating its --set, refused when changed
+    assert run("--restart", str(part), "--set", "time.t_end=1.2", "--set", "time.integrator=rk4") == 2
+    assert run("--restart", str(part), "--set", "time.t_end=1.2") == 0
+    import netCDF4
+    with netCDF4.Dataset(part) as ds:
+        assert ds.time_integrator == "etdrk4" and ds.time_t_end == 1.2
 
 
 def test_an_exponential_integrator_refuses_fluctuations():
