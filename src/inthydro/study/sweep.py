@@ -3,11 +3,12 @@ against the reference at ``t_end`` and the fitted orders, as one xarray Dataset.
 
 Everything is checked before the first run: the keys the sweep sets (refused in ``overrides``),
 a fluctuating case (one random sample has no order), repeated values, the reference, every case,
-the output file and figure.  A study whose output
-exists is continued only when asked (``resume``: the finished runs cached in ``STUDY.nc.runs/``
-are re-used and the study and the figure it drew written again) or started afresh
-(``overwrite``: the cache is cleared); nothing else replaces a file.  Runs go to as many workers
-as there are cores, fewer when their memory would not fit.
+the output file and figure.  A study whose output exists is continued only when asked
+(``resume``: the finished runs cached in ``STUDY.nc.runs/`` are re-used and the study and the
+figure it drew written again) or started afresh (``overwrite``: the cache is cleared); nothing
+else replaces a file.  Runs go to as many workers as there are cores, fewer when their memory
+would not fit.  A case of an SPH form (``model.form = "sph"``) is read by its own model; its
+navier-stokes reference is the same fluid without the form.
 """
 from __future__ import annotations
 
