@@ -24,6 +24,24 @@ def test_fit_order_recovers_a_power_law_and_its_uncertainty():
     assert math.isnan(study.fit_order(x, [1.0, np.nan, 0.0, np.nan])[0])
 
 
+def test_the_printed_orders_never_show_nan():
+    """A fit with a standard error shows it; one of two points (no error) shows the order alone
+    and says why; a field with no order (fewer than two errors > 0) is named, not shown."""
+    from inthydro.study.fit import add_orders, summary
+    r0 = np.array([0.4, 0.2, 0.1])
+    err = np.array([[[16.0, 4.0, 1.0]], [[16.0, 4.0, 0.0]], [[0.0, 0.0, 1.0]]])  # (field, n, r0)
+    ds = xr.Dataset({f"error_l2_{f}": (("n", "r0"), err[i])
+                     for i, f in enumerate(("rho", "vx", "T"))}, coords={"n": [32], "r0": r0})
+    for name in list(ds.data_vars):
+        add_orders(ds, name, "r0", r0, "r0")
+    assert summary(ds) == ["order in r0 (32): rho 2.000±0.000, vx 2.000 (vx: 2 points, no "
+                           "standard error; no order for T: fewer than 2 errors > 0)"]
+    assert summary(ds[["error_l2_vx", "order_r0_l2_vx", "order_r0_l2_vx_stderr"]]) == [
+        "order in r0 (32): vx 2.000 (2 points: no standard error)"]
+    assert summary(ds[["order_r0_l2_T", "order_r0_l2_T_stderr"]]) == [
+        "order in r0 (32): none (fewer than 2 errors > 0)"]
+
+
 def test_spectral_resampling_is_exact_for_band_limited_fields():
     x64, x24 = (np.arange(n) * 2 * math.pi / n for n in (64, 24))
     f = lambda x: np.sin(3 * x) + 0.5 * np.cos(7 * x)   # noqa: E731
@@ -181,6 +199,52 @@ def test_a_sweep_that_would_be_silently_wrong_is_refused(tmp_path, kwargs, messa
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_fluctuating_case_has_no_order_and_is_refused(tmp_path, capsys):
+    """A fluctuating run's final state is one random sample: its error against a reference does
+    not fall with r0 or n, and a slope fitted to it means nothing.  Refused before any run."""
+    argv = ["converge", str(CASES / "equilibrium_fluctuations_2d.toml"), "--r0", "0.42,0.3",
+            "--set", "time.t_end=1", "--out", str(tmp_path / "s.nc")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("inthydro: error: fluctuations.enabled=true: ") and err.count("\n") == 1
+    assert "fluctuations.enabled=false" in err
+    assert list(tmp_path.iterdir()) == []
+    assert main(argv + ["--set", "fluctuations.enabled=false", "--set", "time.integrator=rk4",
+                        "--quiet"]) == 0                                    # deterministic
+
+
+def test_a_study_of_an_sph_form_reads_each_run_by_its_own_model(tmp_path):
+    """``model.form = "sph"``: the navier-stokes reference is the same fluid without the form (it
+    has none), and each run's fields are its own model's — with summation density ρ_SPH is
+    f * σ, not the state's σ — against the reference's, or against the finest run's read by
+    the finest run's model."""
+    from inthydro.cases import build, load
+    wcsph = str(CASES / "taylor_green_wcsph_2d.toml")
+    common = ["grid.shape=[16, 16]", "time.t_end=0.02", "time.dt=0.002", "output.times=[]"]
+    form = ["model.form=sph", "model.viscosity=morris", "model.density=summation"]
+    by_ns = study.converge(wcsph, [0.12, 0.08], kernels=["gaussian"], overrides=form + common,
+                           out=tmp_path / "ns.nc", workers=1)
+    by_finest = study.converge(wcsph, [0.12, 0.08], kernels=["gaussian"], reference="finest",
+                               overrides=form + common, out=tmp_path / "finest.nc", workers=1)
+
+    def final(sets):
+        run = build(load(wcsph, sets)[0])
+        return run.model.fields(study.run_final_state(run.case)[0])
+
+    sph = {r0: final(form + common + ['kernel.convention=inthydro', "kernel.name=gaussian",
+                                      f"kernel.r0={r0}"]) for r0 in (0.12, 0.08)}
+    ns = final(common + ["model.equations=navier-stokes"])
+    l2 = lambda a, b: float(np.sqrt(np.mean((a - b) ** 2)))      # noqa: E731
+    for f in ("rho", "vx", "p"):
+        for r0 in (0.12, 0.08):
+            assert by_ns[f"error_l2_{f}"].sel(r0=r0).item() == pytest.approx(
+                l2(sph[r0][f], ns[f]), rel=1e-9), (f, r0)
+        assert by_finest[f"error_l2_{f}"].sel(r0=0.12).item() == pytest.approx(
+            l2(sph[0.12][f], sph[0.08][f]), rel=1e-9), f
+    assert by_finest["error_l2_sigma"].sel(r0=0.12).item() > 0    # the form's own field too
+    assert "error_l2_sigma" not in by_ns                        # navier-stokes has no σ
+
+
 def test_the_cases_own_grid_kernel_and_quadrature_are_the_defaults(tmp_path):
     """Without --n, --kernel, --quadrature the study uses the case's (a non-square grid too)."""
     ds = study.converge(str(CASES / "shear_wave_2d.toml"), [1.2, 1.0], reference="analytic",
@@ -196,11 +260,17 @@ def test_converge_command_writes_study_and_plot(tmp_path, capsys):
                  "continuum,lattice", "--reference", "analytic", "--set", "time.t_end=0.5",
                  "--out", str(out), "--plot", str(fig)]) == 0
     said = capsys.readouterr()
-    assert "order in r0 (gaussian/continuum/64): rho " in said.out
+    # two r0: a line through two points, whose slope has no standard error; no 'nan' shown
+    lines = [line for line in said.out.splitlines() if line.startswith("order in r0")]
+    assert len(lines) == 2 and "nan" not in said.out and "±" not in said.out, said.out
+    assert lines[0].startswith("order in r0 (gaussian/continuum/64): rho ")
+    assert lines[0].endswith(" (2 points: no standard error)")
     assert fig.stat().st_size > 0
     with xr.open_dataset(out) as ds:
         assert list(ds.quadrature.values) == ["continuum", "lattice"]
         assert [v for v in ds.data_vars if "order" in v]
+        stderr = ds["order_r0_l2_rho_stderr"]
+        assert np.isnan(stderr).all() and "two points" in stderr.attrs["comment"]
     with pytest.raises(SystemExit) as bad:   # argparse: usage and one error line
         main(["converge", SOUND, "--r0", "0.4,x", "--out", str(out)])
     assert bad.value.code == 2

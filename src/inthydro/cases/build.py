@@ -166,7 +166,7 @@ def build(case):
                                   isothermal=state.temperature)
     state = _initial_state(model, ic)
     if "dt" not in tc:
-        tc.setdefault("cfl", 0.5)   # recorded in the case: every resolved parameter is written
+        tc.setdefault("cfl", CFL)   # recorded in the case: every resolved parameter is written
     dt, cfl = tc.get("dt"), tc.get("cfl")
     noise = _fluctuations(case["fluctuations"], model)
     if noise is not None and tc["integrator"] == "ornstein-uhlenbeck" \
@@ -177,8 +177,11 @@ def build(case):
                          "only")
     state_before = state
     if noise is not None and case["fluctuations"]["start"] == "equilibrium":
-        state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng)
-        bad = model.bad_state(state)
+        # a k_B too large overflows the sample: bad_state names what it made, without numpy's
+        # warnings before the error
+        with np.errstate(over="ignore", invalid="ignore"):
+            state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng)
+            bad = model.bad_state(state)
         if bad is not None:
             raise ValueError(f"fluctuations.boltzmann={noise.fluxes.boltzmann!r}: the equilibrium "
                              f"start is non-physical, {bad[0]} at "
@@ -231,6 +234,10 @@ def _check_linear(case, model, y):
                   f"factors by more than 1 % (docs/results.md); to stay linear, lower "
                   f"fluctuations.boltzmann below {kB * (NONLINEAR_LEVEL / rms) ** 2:.2g} or use "
                   "time.integrator='ornstein-uhlenbeck'", CaseWarning, stacklevel=2)
+
+
+#: the time.cfl of a case that gives neither time.dt nor time.cfl
+CFL = 0.5
 
 
 def _check_distributed(case, layout):

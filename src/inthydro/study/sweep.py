@@ -2,16 +2,19 @@
 against the reference at ``t_end`` and the fitted orders, as one xarray Dataset.
 
 Everything is checked before the first run: the keys the sweep sets (refused in ``overrides``),
-repeated values, the reference, every case, the output file and figure.  A study whose output
-exists is continued only when asked (``resume``: the finished runs cached in ``STUDY.nc.runs/``
-are re-used and the study and the figure it drew written again) or started afresh
-(``overwrite``: the cache is cleared); nothing else replaces a file.  Runs go to as many workers
-as there are cores, fewer when their memory would not fit.
+a fluctuating case (one random sample has no order), repeated values, the reference, every case,
+the output file and figure.  A study whose output exists is continued only when asked
+(``resume``: the finished runs cached in ``STUDY.nc.runs/`` are re-used and the study and the
+figure it drew written again) or started afresh (``overwrite``: the cache is cleared); nothing
+else replaces a file.  Runs go to as many workers as there are cores, fewer when their memory
+would not fit.  A case of an SPH form (``model.form = "sph"``) is read by its own model; its
+navier-stokes reference is the same fluid without the form.
 """
 from __future__ import annotations
 
 import math
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -123,6 +126,11 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
         (("kernel", "name"), "--kernel", kernels), (("kernel", "quadrature"), "--quadrature", quadratures),
         (("grid", "shape"), "--n", ns)) if given})
     _swept_keys(overrides, swept)
+    if base["fluctuations"]["enabled"]:
+        raise ValueError("fluctuations.enabled=true: a study fits orders to each run's error at "
+                         "t_end, and a fluctuating run's is that of one random sample, which does "
+                         "not fall with r0 or n (an order needs averages over many runs); set "
+                         "fluctuations.enabled=false")
     check_reference(reference, base)
     cache = _check_outputs(out, plot, resume, overwrite)
     d = len(base["grid"]["shape"])
@@ -142,6 +150,8 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
     def variant(equations, *changes):
         c = {s: dict(v) for s, v in base.items()}
         c["model"]["equations"] = equations
+        if equations == "navier-stokes":   # the reference has no SPH form: the same fluid without
+            c["model"]["form"] = "paper"   # it (isothermal, as the form is: model.energy=false)
         for (section, key), value in (item for change in changes for item in change.items()):
             c[section][key] = value
         return resolve(c)
@@ -178,23 +188,41 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
     finals = dict(zip(integral, results[:len(cases)]))
     ref_finals = dict(zip(ref_cases, results[len(cases):]))
 
-    names = list(models[ns[0]].fields(results[0][0]))
+    own = {}
+
+    def fields(run, y):
+        """The fields of a state ``y`` of the integral ``run`` (its key), read as that run's
+        model reads them: the paper's form as navier-stokes does, an SPH form's state
+        ``(σ, j[, ρ_SPH])`` by its own model (ρ_SPH = f * σ with summation density)."""
+        if base["model"]["form"] == "paper":
+            return models[run[3]].fields(y)
+        if run not in own:
+            with warnings.catch_warnings():     # the build's warnings were shown before the runs
+                warnings.simplefilter("ignore")
+                own[run] = build(cases[integral.index(run)]).model
+        return own[run].fields(y)
+
     shape = (len(kernels), len(quadratures), len(r0s), len(ns))
-    data = {f"error_{norm}_{f}": np.full(shape, np.nan) for norm in ("l2", "linf") for f in names}
+    data, names = {}, None
     seconds = np.full(shape, np.nan)
     for (kn, q, r0, n), (y, secs) in finals.items():
         i = (kernels.index(kn), quadratures.index(q), r0s.index(r0), ns.index(n))
         seconds[i] = secs
-        if reference == "navier-stokes":
-            ref = ref_finals[n][0]
-        elif reference == "analytic":
-            ref = analytic_state(variant("navier-stokes", grid_case[n]), models[n])
-        else:
+        if reference == "finest":
             finest = (kn, q, min(r0s), max(ns))
             if (kn, q, r0, n) == finest:
                 continue
-            ref = resample(finals[finest][0], shapes[n])
-        a, b = models[n].fields(y), models[n].fields(ref)
+            # the finest run's state on this grid, read by that run's model on this grid
+            b = fields((kn, q, min(r0s), n), resample(finals[finest][0], shapes[n]))
+        elif reference == "navier-stokes":
+            b = models[n].fields(ref_finals[n][0])
+        else:
+            b = models[n].fields(analytic_state(variant("navier-stokes", grid_case[n]), models[n]))
+        a = fields((kn, q, r0, n), y)
+        if names is None:     # the run's fields that the reference has too (an SPH form's σ)
+            names = [f for f in a if f in b]
+            data = {f"error_{norm}_{f}": np.full(shape, np.nan)
+                    for norm in ("l2", "linf") for f in names}
         for f in names:
             diff = a[f] - b[f]
             data[f"error_l2_{f}"][i] = math.sqrt(float(np.mean(diff * diff)))
