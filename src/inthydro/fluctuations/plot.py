@@ -24,7 +24,9 @@ def check_expected(S, expected):
     ``ValueError`` naming a field ``S`` does not have (or any, for a dynamic ``S``, whose figure
     has no line of S_AA).  What ``inthydro structure`` checks before it writes anything."""
     expected = dict(expected or {})
-    if expected and S.attrs.get("kind") == "dynamic":
+    if not expected:
+        return expected
+    if S.attrs.get("kind") == "dynamic":
         raise ValueError(f"expected={', '.join(expected)}: lines of S_AA are drawn on a static "
                          "figure only, not with --dynamic")
     fields = S.attrs["fields"].split()
