@@ -14,7 +14,7 @@ import inthydro
 from common import parse, save
 from inthydro.fluid import Transport, VanDerWaals
 from inthydro.models.integral import IntegralModel
-from inthydro.stepping import classic_rk4
+from inthydro.integrators import classic_rk4
 
 
 def main(argv=None):

@@ -32,7 +32,7 @@ import xarray as xr
 from common import parse, save
 from inthydro.cases import load
 from inthydro.cases.build import build
-from inthydro.stepping import classic_rk4
+from inthydro.integrators import classic_rk4
 
 CASES = Path(__file__).resolve().parent.parent / "cases"
 

@@ -52,7 +52,7 @@ from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.fluctuations.noise import RandomFluxes
-from inthydro.stepping import StochasticEquation, classic_rk4, rk3_stochastic, ssp_rk3
+from inthydro.integrators import StochasticEquation, classic_rk4, rk3_stochastic, ssp_rk3
 from timing import Spread, interleaved, per_round, summed, warnings_for
 
 

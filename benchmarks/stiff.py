@@ -39,7 +39,7 @@ import numpy as np
 from inthydro.cases import build, load
 from inthydro.exponential import SplitEquation
 from inthydro.simulation import Simulation
-from inthydro.stepping import stepper_named
+from inthydro.integrators.registry import scheme
 
 CASE = "cases/taylor_green_2d.toml"
 LOW_RE = ["fluid.viscosity=0.1", "fluid.conductivity=0.15"]
@@ -67,10 +67,10 @@ def march(model, integrator, y0, t_end, n):
     dt = t_end / n
     t0 = time.perf_counter()
     if integrator in EXPONENTIAL:
-        step = stepper_named(integrator)(SplitEquation(model), dt)
+        step = scheme(integrator)(SplitEquation(model), dt)
         step.prepare(y0)
     else:
-        step = stepper_named(integrator)(model.rhs, dt)
+        step = scheme(integrator)(model.rhs, dt)
     t1 = time.perf_counter()
     y = y0
     for _ in range(n):

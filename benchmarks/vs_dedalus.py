@@ -79,7 +79,7 @@ os.environ.setdefault("INTHYDRO_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from inthydro.cases import build, load  # noqa: E402
-from inthydro.stepping import EXPONENTIAL_STEPPERS  # noqa: E402
+from inthydro.integrators.registry import names  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timing import Spread  # noqa: E402
@@ -163,7 +163,7 @@ def inthydro_steps(N, cfl, integrator="rk4"):
     of the initial state allows — for an exponential integrator ``cfl`` times its step at
     CFL 1 (from the rates of its nonlinear part; a case's ``time.cfl`` stops at 1, the
     explicit steppers' bound)."""
-    exponential = integrator in EXPONENTIAL_STEPPERS
+    exponential = integrator in names("exponential")
     run = build(case_of(N, cfl=1.0 if exponential else cfl, integrator=integrator))
     dt = run.simulation.dt_limit(run.state) * (cfl if exponential else 1.0)
     return math.ceil(T_END / dt - 1e-9)

@@ -5,7 +5,7 @@ import numpy as np
 def assert_conserved(model, y, dt, steps, stepper=None):
     """March ``steps`` RK4 steps (or ``stepper``) and assert that the box totals of ρ, j, e
     drift by <= 1e-12 relative to the sum of |component|; returns the final state."""
-    from inthydro.stepping import classic_rk4
+    from inthydro.integrators import classic_rk4
 
     totals0 = model.totals(y)
     step = (stepper or classic_rk4)(model.rhs, dt)
@@ -20,7 +20,7 @@ def assert_conserved(model, y, dt, steps, stepper=None):
 def run_mode_1d(model, k, amplitudes, dt, steps):
     """Start a 1D model at rest plus ``(δρ, δv, δT) cos(kx)`` about ρ0 = T0 = 1, march ``steps``
     RK4 steps of ``dt``, and return the complex amplitudes of δρ, δv, δT (e^{ikx} convention)."""
-    from inthydro.stepping import classic_rk4
+    from inthydro.integrators import classic_rk4
 
     (X,) = model.grid.mesh()
     wave = np.cos(k * X)

@@ -29,7 +29,9 @@ from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.particles.sampling import GridFrames
 from inthydro.simulation import Simulation
-from inthydro.stepping import RK3_BETAS, STOCHASTIC_STEPPERS, StochasticEquation
+from inthydro.integrators import StochasticEquation
+from inthydro.integrators.registry import scheme as integrator
+from inthydro.tableaus import RK3_BETAS
 
 from test_structure import family_bound, frames_dataset
 
@@ -83,7 +85,7 @@ def test_one_step_of_the_stepper_is_the_predicted_linear_map(scheme):
     A, P = step_maps(L, scheme, dt)
     samples = [rng.standard_normal((count, 3)) for _ in P]
     equation = _LinearEquation(L, G, samples)
-    out = STOCHASTIC_STEPPERS[scheme](equation, dt)(y)
+    out = integrator(scheme)(equation, dt)(y)
     assert equation.samples == []                       # the step drew exactly len(P) samples
     expected = np.einsum("...ij,...j->...i", A, y) + math.sqrt(dt) * sum(
         np.einsum("...ij,...jk,...k->...i", p, G, z) for p, z in zip(P, samples))

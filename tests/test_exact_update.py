@@ -39,7 +39,7 @@ from inthydro.fluid import IdealGas, Transport, VanDerWaals
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.simulation import Simulation
-from inthydro.stepping import StochasticEquation
+from inthydro.integrators import StochasticEquation
 
 RHO0, T0 = 1.2, 0.9
 #: k_B small enough that the fluctuations are small: δρ/ρ0 = √(S_ρρ/ΔV)/ρ0 ≈ 5e-3 on a 32²

@@ -13,11 +13,11 @@ from inthydro import Grid, Interpolant, kernel
 from inthydro.exponential import (TABLEAUS, MeanStateLinearization, SplitEquation, ladder,
                                   phi_functions)
 from inthydro.fluid import IdealGas, Transport
+from inthydro.integrators.registry import scheme
 from inthydro.models.integral import IntegralModel
 from inthydro.models.linear import evolve_with, longitudinal_matrix
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.simulation import RunFailure, Simulation
-from inthydro.stepping import stepper_named
 
 TRANSPORT = Transport(0.05, 0.02, 0.07)
 GAS = IdealGas(1.0, 1.4)
@@ -258,7 +258,7 @@ def test_conservation_to_round_off_with_a_mean_flow(name):
     model = _model(name, grid)
     y = _taylor_green(model, v0=(0.3, -0.1))
     totals0 = model.totals(y)
-    step = stepper_named("etdrk4")(SplitEquation(model), 0.2)
+    step = scheme("etdrk4")(SplitEquation(model), 0.2)
     for _ in range(20):
         y = step(y)
     scale = np.abs(y).reshape(y.shape[0], -1).sum(axis=1) * grid.cell_volume
@@ -361,7 +361,7 @@ def test_a_step_transforms_as_its_docstring_says_and_never_reuses_a_returned_sta
     model = _model(name, grid)
     y0 = _taylor_green(model)
     equation = SplitEquation(model)
-    step, other = (stepper_named("etdrk4")(equation, h) for h in (0.05, 0.02))
+    step, other = (scheme("etdrk4")(equation, h) for h in (0.05, 0.02))
     step.prepare(y0)
     F, n = model.transforms, model.state.size
     own = model.fft_count()
@@ -372,7 +372,7 @@ def test_a_step_transforms_as_its_docstring_says_and_never_reuses_a_returned_sta
     y2 = other(y1)
     y3 = step(y2)
     assert y1 is not y2 and y3 is not y2 and np.array_equal(y1, kept)
-    alone = stepper_named("etdrk4")(SplitEquation(model), 0.05)
+    alone = scheme("etdrk4")(SplitEquation(model), 0.05)
     alone.prepare(y0)                        # the same linearization (y2's mean is y0's ± ulps)
     np.testing.assert_array_equal(alone(y2), y3)
 
@@ -391,7 +391,7 @@ def test_the_coefficients_held_are_within_the_memory_estimate_and_the_cache_keep
     sim = Simulation(model, "etdrk4", dt=0.03)
     y, _ = sim.advance(y0, 0.0, 0.1)        # steps 0.03, 0.03, then 0.02 twice (rest split)
     y, _ = sim.advance(y, 0.1, 0.27)        # 0.03 ×4, then 0.025 twice: a third size
-    assert Simulation.EXPONENTIAL_STEP_SIZES == 2
+    assert scheme("etdrk4").kept_steps == 2
     assert sorted(sim._steps) == pytest.approx([0.025, 0.03], rel=1e-12)   # 0.02 went
     step = sim._steps[0.03]
     equation = sim._equation

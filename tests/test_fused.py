@@ -12,7 +12,7 @@ from inthydro.fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDe
 from inthydro.models import fused
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.stepping import classic_rk4
+from inthydro.integrators import classic_rk4
 
 import os
 

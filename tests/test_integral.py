@@ -8,7 +8,7 @@ import inthydro
 from inthydro.fluid import IdealGas, PowerLaw, Transport, VanDerWaals
 from inthydro.models import linear
 from inthydro.models.integral import IntegralModel
-from inthydro.stepping import classic_rk4
+from inthydro.integrators import classic_rk4
 
 from helpers import LINEAR_PARAMS, assert_conserved, linear_fluid, run_mode_1d
 from reference_integral import DirectIntegralModel

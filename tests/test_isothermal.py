@@ -11,7 +11,7 @@ from inthydro.fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDe
 from inthydro.models import linear
 from inthydro.models.integral import BatchLayout, IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.stepping import classic_rk4
+from inthydro.integrators import classic_rk4
 
 from helpers import assert_conserved, smooth_state
 from reference_integral import DirectIntegralModel

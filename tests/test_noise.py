@@ -13,7 +13,8 @@ from inthydro.fluid import IdealGas, PowerLaw, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.simulation import Simulation
-from inthydro.stepping import RK3_BETAS, StochasticEquation
+from inthydro.integrators import StochasticEquation
+from inthydro.tableaus import RK3_BETAS
 
 RHO0, T0, R, GAMMA = 1.2, 0.9, 1.0, 1.4
 ETA, ZETA, KAPPA, KB = 0.05, 0.02, 0.07, 1e-3

@@ -15,7 +15,8 @@ from inthydro.fluid import IdealGas, Tait, Transport, VanDerWaals
 from inthydro.models.layout import symmetric_pairs
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.stepping import STOCHASTIC_STAGES, StochasticEquation, stochastic_stages
+from inthydro.integrators import StochasticEquation, stochastic_stages
+from inthydro.tableaus import STOCHASTIC_STAGES
 
 KB = 1e-2
 TRANSPORT = {"all": Transport(0.05, 0.02, 0.08), "viscous": Transport(0.05, 0.02, 0.0),

@@ -15,7 +15,7 @@ from inthydro.fluctuations.stream import generator
 from inthydro.fluid import IdealGas, PowerLaw, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.simulation import Simulation
-from inthydro.stepping import StochasticEquation
+from inthydro.integrators import StochasticEquation
 
 RHO0, T0, R, GAMMA, KB = 1.2, 0.9, 1.0, 1.4, 1e-3
 CV = R / (GAMMA - 1.0)

@@ -11,7 +11,7 @@ from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.simulation import RunFailure, Simulation, output_times
-from inthydro.stepping import cfl_timestep, next_step
+from inthydro.integrators import cfl_timestep, next_step
 
 
 def test_output_times_are_multiples_of_every_and_end_on_t_end():

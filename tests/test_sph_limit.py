@@ -12,7 +12,7 @@ from inthydro.fluid import LinearEOS, Tait, Transport
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.models.sph import (MONAGHAN_EPSILON, SPHModel, mode_matrix, monaghan_regularization,
                                  monaghan_viscosity)
-from inthydro.stepping import classic_rk4
+from inthydro.integrators import classic_rk4
 
 RHO0 = 1.1
 FORMS = [(p, v, d) for p in ("symmetric", "sum-over-product") for v in ("none", "morris")

@@ -9,7 +9,7 @@ wavevector ``m(k)``: ``k f̂`` for the integral model, ``k`` for the reference) 
 ``−i m·v0`` by the mean flow, taken to the conserved amplitudes; ``N(y) = rhs(y) − L y`` the
 rest, explicit.  The steppers are exponential Runge–Kutta methods given as data
 (:data:`TABLEAUS`), each ``(equation, dt) -> step`` for a :class:`SplitEquation` like the
-Runge–Kutta steppers of :mod:`inthydro.stepping`; their coefficients are the functions
+Runge–Kutta steppers of :mod:`inthydro.integrators`; their coefficients are the functions
 ``φ_k(c Δt L)`` per wavevector (:func:`phi_functions`).
 """
 from __future__ import annotations
@@ -20,6 +20,7 @@ import numpy as np
 
 from .fluctuations.exact import mean_state
 from .fluctuations.modes import LinearFluctuations
+from .integrators.base import add_scheme, cfl_timestep
 from .models import fused as _fused
 
 #: the norm below which the scaled matrix's Taylor series is summed (16 terms: a remainder
@@ -724,6 +725,29 @@ TABLEAUS = {
 }
 
 
+#: step sizes whose coefficients a simulation keeps (the latest used): the run's step and the
+#: landing step of the current output interval (each holds ``r² + 1`` complex numbers per mode
+#: for each of its functions: :func:`memory_per_mode`)
+KEPT_STEPS = 2
+
+
+def _split(model, noise):
+    """The equation an exponential scheme steps: the :class:`SplitEquation` of ``model``."""
+    return SplitEquation(model)
+
+
+def _cfl_step(equation, model, y, cfl):
+    """The CFL step of the rates of ``N`` alone (:meth:`SplitEquation.rates`), rounded down to
+    the :func:`ladder` so that a run's steps repeat and their coefficients are made once."""
+    return ladder(cfl_timestep(equation.rates(y), cfl))
+
+
+def _exponential_scheme(name):
+    return add_scheme(name, kind="exponential", tableau=TABLEAUS[name], build=_split,
+                      cfl_step=_cfl_step, kept_steps=KEPT_STEPS)
+
+
+@_exponential_scheme("etdrk4")
 def etdrk4(equation, dt):
     """ETDRK4 of Cox & Matthews (J. Comput. Phys. 176, 430, 2002): fourth order, exact for the
     linear part ``L``, four evaluations of the rhs per step; its φ functions by
@@ -732,6 +756,7 @@ def etdrk4(equation, dt):
     return exponential_stages(TABLEAUS["etdrk4"])(equation, dt)
 
 
+@_exponential_scheme("if-rk4")
 def integrating_factor_rk4(equation, dt):
     """The integrating-factor RK4 of Lawson (SIAM J. Numer. Anal. 4, 372, 1967): classical RK4
     for ``e^{−tL} y``, fourth order, exact for ``L``, its coefficients ``e^{L h/2}`` and

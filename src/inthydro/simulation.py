@@ -2,14 +2,14 @@
 on requested times, and a check of every new state.
 
 The physics stays in the model (``rhs``, ``rates``, ``bad_state``); the steppers stay in
-:mod:`inthydro.stepping`; this module only joins them.
+:mod:`inthydro.integrators`, whose registry says what each needs; this module only joins them.
 """
 from __future__ import annotations
 
 import math
 
-from .stepping import (EXPONENTIAL_STEPPERS, STOCHASTIC_STEPPERS, cfl_timestep, next_step,
-                       stepper_named)
+from .integrators.base import next_step
+from .integrators.registry import names, scheme
 
 
 class RunFailure(RuntimeError):
@@ -31,7 +31,7 @@ class Simulation:
 
     A deterministic integrator (``rk4``, ``ssp-rk3``) takes no ``noise``; a stochastic one
     (``euler-maruyama``, ``rk3-stochastic``, ``ornstein-uhlenbeck``) needs it: a
-    :class:`~inthydro.stepping.StochasticEquation` whose drift is ``model.rhs``.  Each refuses
+    :class:`~inthydro.integrators.stochastic.StochasticEquation` whose drift is ``model.rhs``.  Each refuses
     the other kind of run: a deterministic scheme would drop the noise, and a stochastic one
     without noise is a deterministic scheme under another name (Euler–Maruyama's forward Euler
     is unstable for sound).
@@ -41,28 +41,24 @@ class Simulation:
     state exact, so its ``cfl`` step comes from the rates of the rest alone
     (:meth:`~inthydro.exponential.SplitEquation.rates`: advection less the mean flow, departures
     of c, ν, χ from the mean state's), rounded down to the ladder
-    :func:`~inthydro.exponential.ladder` so that a run's steps repeat."""
+    :func:`~inthydro.exponential.ladder` so that a run's steps repeat.
+
+    What to step, how to limit the step and how many made steps to keep, the integrator's
+    registered :class:`~inthydro.integrators.base.Scheme` says (:attr:`scheme`)."""
 
     def __init__(self, model, integrator="rk4", dt=None, cfl=None, noise=None):
-        self._make_step = stepper_named(integrator)
+        self.scheme = found = scheme(integrator)
         if (dt is None) == (cfl is None):
             raise ValueError(f"dt={dt!r}, cfl={cfl!r}: give exactly one of dt and cfl")
-        stochastic = integrator in STOCHASTIC_STEPPERS
-        if stochastic and noise is None:
+        if found.stochastic and noise is None:
             raise ValueError(f"integrator={integrator!r}: a stochastic integrator needs "
                              "fluctuations (fluctuations.enabled = true)")
-        if noise is not None and not stochastic:
+        if noise is not None and not found.stochastic:
             raise ValueError(f"integrator={integrator!r}: a deterministic integrator cannot "
                              "integrate fluctuations; use one of "
-                             f"{', '.join(STOCHASTIC_STEPPERS)}")
+                             f"{', '.join(names('stochastic'))}")
         self.noise = noise
-        self.exponential = integrator in EXPONENTIAL_STEPPERS
-        if self.exponential:
-            from .exponential import SplitEquation
-
-            self._equation = SplitEquation(model)
-        else:
-            self._equation = noise if stochastic else model.rhs
+        self._equation = found.build(model, noise)
         self.model = model
         self.integrator = integrator
         self.dt = dt
@@ -73,20 +69,13 @@ class Simulation:
         """The step size allowed at state ``y``."""
         if self.dt is not None:
             return self.dt
-        if self.exponential:
-            from .exponential import ladder
-
-            return ladder(cfl_timestep(self._equation.rates(y), self.cfl))
-        return cfl_timestep(self.model.rates(y), self.cfl)
-
-    #: step sizes whose exponential coefficients are kept (the latest used): the run's step and
-    #: the landing step of the current output interval (each holds ``r² + 1`` complex numbers per
-    #: mode for each of its functions: :func:`~inthydro.exponential.memory_per_mode`)
-    EXPONENTIAL_STEP_SIZES = 2
+        return self.scheme.cfl_step(self._equation, self.model, y, self.cfl)
 
     def _stepper(self, h):
+        # a scheme with costly steps (kept_steps: the exponential ones) keeps the latest used
+        kept = self.scheme.kept_steps
         step = self._steps.get(h)
-        if step is None and self.exponential:
+        if step is None and kept is not None:
             # a landing step within round-off of a made one reuses its coefficients (making them
             # costs more than a step); the difference, below 1e-12 h, is round-off of the step
             for made in self._steps:
@@ -94,15 +83,15 @@ class Simulation:
                     h, step = made, self._steps[made]
                     break
         if step is not None:
-            if self.exponential:       # the latest used last: the least recently used goes first
+            if kept is not None:       # the latest used last: the least recently used goes first
                 self._steps[h] = self._steps.pop(h)
             return step
-        if self.exponential:
-            while len(self._steps) >= self.EXPONENTIAL_STEP_SIZES:
+        if kept is not None:
+            while len(self._steps) >= kept:
                 self._steps.pop(next(iter(self._steps)))
         elif len(self._steps) > 8:  # adaptive steps rarely repeat: keep only a few
             self._steps.clear()
-        step = self._steps[h] = self._make_step(self._equation, h)
+        step = self._steps[h] = self.scheme.make(self._equation, h)
         return step
 
     def advance(self, y, t, target, step=0, on_step=None):

@@ -17,6 +17,8 @@ from ..fluctuations.pairs import PairFluxes, pair_count
 from ..fluctuations.stream import generator
 from ..fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
 from ..grid import Grid
+from ..integrators.registry import scheme
+from ..integrators.stochastic import StochasticEquation
 from ..interpolant import Interpolant
 from ..models.integral import BatchLayout, IntegralModel
 from ..models.navier_stokes import NavierStokesModel
@@ -25,7 +27,6 @@ from ..models.state import StateLayout
 from ..parallel import make_layout
 from ..simulation import Simulation, listed_times, output_times
 from ..smoothing import conventions, kernel
-from ..stepping import EXPONENTIAL_STEPPERS, StochasticEquation
 from .initial import INITIAL, background
 from .resources import check_frames, check_memory, check_steps
 
@@ -143,9 +144,10 @@ def build(case):
                           "restart to a later t_end", CaseWarning, stacklevel=2)
     else:
         times = output_times(tc["t_end"], oc["every"])
-    if tc["integrator"] in EXPONENTIAL_STEPPERS:   # coefficients and stages, in fields' worth
+    stepper = scheme(tc["integrator"])
+    if stepper.kind == "exponential":   # coefficients and stages, in fields' worth
         fields += exponential_fields(grid.shape, state.energy, tc["integrator"],
-                                     Simulation.EXPONENTIAL_STEP_SIZES)
+                                     stepper.kept_steps)
     memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"),
                           layout=layout)
 
@@ -243,7 +245,7 @@ def _check_distributed(case, layout):
     if case["model"]["form"] == "sph":
         raise ValueError(f"model.form='sph': not supported on {where} (run it on one)")
     integrator = case["time"]["integrator"]
-    if integrator in EXPONENTIAL_STEPPERS:
+    if scheme(integrator).kind == "exponential":
         raise ValueError(f"time.integrator={integrator!r}: not supported on {where} yet (its "
                          "per-mode operators are one process's; run it on one)")
 
@@ -286,7 +288,7 @@ def _noise_fields(d, eos, transport, energy, integral, dealias):
 
 
 def _fluctuations(xc, model):
-    """The :class:`~inthydro.stepping.StochasticEquation` of ``[fluctuations]`` (None when not
+    """The :class:`~inthydro.integrators.stochastic.StochasticEquation` of ``[fluctuations]`` (None when not
     enabled): the model's rhs, its random fluxes with ``k_B = boltzmann`` — through the
     interpolant, or the paper's pair noise of Eqs. 42–44 when ``form = "pair"`` (lattice
     quadrature only) — and a numpy Generator on the PCG64 bit generator seeded with ``seed``

@@ -16,7 +16,7 @@ from ..interpolant import QUADRATURES, WEIGHTS
 from ..models.sph import DENSITY as SPH_DENSITY
 from ..models.sph import PRESSURE as SPH_PRESSURE
 from ..models.sph import VISCOSITY as SPH_VISCOSITY
-from ..stepping import INTEGRATORS
+from ..integrators.registry import names as integrator_names
 from .build import COEFFICIENTS, EOS
 
 REQUIRED = object()
@@ -197,7 +197,7 @@ SCHEMA = {
                 "pressure": (OPTIONAL, _positive), "mode": (1, _counting),
                 "velocity": (1.0, _float), "thickness": (0.1, _positive), "width": (0.5, _positive)},
     "time": {"t_end": (REQUIRED, _positive), "dt": (OPTIONAL, _positive),
-             "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", _choice(*INTEGRATORS))},
+             "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", _choice(*integrator_names()))},
     "fluctuations": {"enabled": (False, _bool), "boltzmann": (OPTIONAL, _positive),
                      "seed": (0, _seed), "start": ("initial", _choice("initial", "equilibrium")),
                      "form": ("interpolant", _choice("interpolant", "pair"))},

@@ -24,6 +24,7 @@ import warnings
 import numpy as np
 from scipy.linalg import expm
 
+from ..integrators.base import add_scheme
 from .modes import LinearFluctuations
 from .noise import RandomFluxes
 
@@ -47,12 +48,14 @@ def mean_state(model, y):
     return rho0, v0, T0
 
 
+@add_scheme("ornstein-uhlenbeck", kind="stochastic")
 def ornstein_uhlenbeck(equation, dt):
     """The exact per-mode exponential update of the equations linearized about the mean state
-    of the first state it steps (module doc): one sample of unit noise per cell and conserved
-    field per step, drawn from ``equation.rng``.
+    of the first state it steps (module doc; Gillespie, Phys. Rev. E 54, 2084, 1996): static and
+    dynamic statistics exact for any Δt; one sample of unit noise per cell and conserved field
+    per step, drawn from ``equation.rng``.
 
-    ``equation`` is a :class:`~inthydro.stepping.StochasticEquation`; its drift (the model's
+    ``equation`` is a :class:`~inthydro.integrators.stochastic.StochasticEquation`; its drift (the model's
     nonlinear rhs) is *not* used — the model (``equation.fluxes.model``) and ``k_B``
     (``equation.fluxes.boltzmann``) define the linear dynamics.  The mean state must be at rest
     (the linearization has no advection by a mean flow).  The mean of every field is kept

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import finite_number
-from ..stepping import STOCHASTIC_STAGES
+from ..tableaus import STOCHASTIC_STAGES
 
 
 class LinearFluctuations:
@@ -158,7 +158,7 @@ def cell_rms(modes, grid=None):
     return float(np.sqrt(var)) / modes.rho0
 
 # ---- the Δt bias of the stochastic steppers (docs/theory.md §13) ----------------------------
-#: The stages of each stochastic stepper, :data:`inthydro.stepping.STOCHASTIC_STAGES` — the data
+#: The stages of each stochastic stepper, :data:`inthydro.tableaus.STOCHASTIC_STAGES` — the data
 #: the steppers themselves are built from (``tests/test_bias.py`` also holds the two to each other
 #: on a linear equation): stage i is ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}) + √Δt g
 #: (w_i · z))`` from ``y_0 = y``.

@@ -8,7 +8,7 @@ A random stress ``Σ`` (symmetric) and a random heat current ``Q``, white in spa
 
 with T, η(ρ, T), ζ(ρ, T), κ(ρ, T) at the current state, cell by cell (the paper, below Eq. 44).
 This module draws the unit noise and forms ``Σ`` and ``Q`` *per unit* ``1/√Δt`` (the stepper,
-which knows Δt, applies that factor: :mod:`inthydro.stepping`); the model turns them into
+which knows Δt, applies that factor: :mod:`inthydro.integrators`); the model turns them into
 tendencies with its own derivative (``random_flux_tendency``): the integral model through its
 interpolant, so that the noise carries ``i k f̂(k)`` like its dissipative terms and balances
 them at every k; the reference through the spectral ``i k``.
@@ -38,7 +38,7 @@ import numpy as np
 from .._checks import finite_number
 from ..models import fused as _fused
 from ..models.layout import symmetric_pairs
-from ..stepping import weighted_noise
+from ..tableaus import weighted_noise
 from . import kernels
 from .stream import UnitNormals
 

@@ -1,0 +1,73 @@
+"""Explicit Runge–Kutta steppers of a deterministic right-hand side, kept apart from the physics.
+
+Each stepper is a small function of ``(rhs, dt)`` returning ``step(y) -> y_next`` for an
+autonomous right-hand side ``rhs(y)`` (JAX-CFD's shape); ``y`` is any array (or object supporting
+``+`` and scalar ``*``).  The physics supplies ``rhs``; the stepper never looks inside it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..models.fused import axpy
+from ..tableaus import RK4, SSP_RK3
+from .base import add_scheme, takes_out
+
+
+@add_scheme("rk4", kind="deterministic", tableau=RK4)
+def classic_rk4(rhs, dt):
+    """The classical fourth-order Runge–Kutta method (Kutta 1901; Hairer, Nørsett & Wanner,
+    *Solving ODEs I*, Table 1.2): four evaluations of ``rhs`` per step.
+
+    For an ndarray ``y`` the step keeps three state-sized buffers (the stage, the sum
+    ``k1 + 2 k2 + 2 k3 + k4`` and the stage's ``k``) from one call to the next, and an ``rhs``
+    that takes ``out=`` writes each ``k`` into its buffer: no allocation per step but the new
+    state it returns (or none: ``step(y, out=buffer)``, ``buffer`` not ``y``); each ``y + c k``
+    is one pass (:func:`~inthydro.models.fused.axpy`).  Any other ``y``
+    (an object with ``+`` and scalar ``*``) steps as the formula reads."""
+    half = 0.5 * dt
+    writes = takes_out(rhs)
+    buffers = {}
+
+    def evaluate(x, k):
+        if writes:
+            return rhs(x, out=k)
+        np.copyto(k, rhs(x))
+        return k
+
+    def step(y, out=None):
+        if not isinstance(y, np.ndarray):
+            k1 = rhs(y)
+            k2 = rhs(y + half * k1)
+            k3 = rhs(y + half * k2)
+            k4 = rhs(y + dt * k3)
+            return y + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        key = (y.shape, y.dtype)
+        if key not in buffers:
+            buffers.clear()
+            buffers[key] = tuple(np.empty(y.shape, y.dtype) for _ in range(3))
+        x, total, k = buffers[key]
+        evaluate(y, total)                                      # k1
+        axpy(x, y, half, total)
+        for c in (half, dt):                                    # k2 and k3
+            evaluate(x, k)
+            axpy(x, y, c, k)
+            axpy(total, total, 2.0, k)
+        total += evaluate(x, k)                                 # k4
+        if out is None:
+            out = np.empty(y.shape, y.dtype)
+        return axpy(out, y, dt / 6.0, total)
+
+    return step
+
+
+@add_scheme("ssp-rk3", kind="deterministic", tableau=SSP_RK3)
+def ssp_rk3(rhs, dt):
+    """Third-order strong-stability-preserving Runge–Kutta, Shu & Osher (J. Comput. Phys. 77,
+    439, 1988), Eq. 2.18; Gottlieb, Shu & Tadmor (SIAM Rev. 43, 89, 2001): three evaluations."""
+
+    def step(y):
+        y1 = y + dt * rhs(y)
+        y2 = 0.75 * y + 0.25 * (y1 + dt * rhs(y1))
+        return (1.0 / 3.0) * y + (2.0 / 3.0) * (y2 + dt * rhs(y2))
+
+    return step
