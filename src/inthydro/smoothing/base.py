@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import special
 
-from .._checks import did_you_mean, finite_number
+from .._checks import finite_number
 
 DIMENSIONS = (1, 2, 3)
 
@@ -259,18 +259,3 @@ def register_kernel(cls):
 
 def kernel_names() -> list[str]:
     return list(_KERNELS)
-
-
-def kernel(name, r0, **options):
-    """The kernel called ``name`` with width ``r0``.
-
-    ``name`` may instead be a callable ``φ(q)``, a user-supplied radial profile of ``q = r/r0``,
-    normalized numerically (see :class:`~inthydro.smoothing.profile.ProfileKernel`).
-    """
-    if callable(name):
-        from .profile import ProfileKernel
-        return ProfileKernel(name, r0, **options)
-    if name not in _KERNELS:
-        raise ValueError(f"name={name!r}: unknown kernel{did_you_mean(name, _KERNELS)}; "
-                         f"known: {', '.join(_KERNELS)}")
-    return _KERNELS[name](r0, **options)

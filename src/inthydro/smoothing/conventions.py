@@ -44,7 +44,8 @@ import numpy as np
 from scipy import special
 
 from .._checks import did_you_mean, finite_number
-from .base import DIMENSIONS, kernel, kernel_names
+from .base import DIMENSIONS, kernel_names
+from .lookup import kernel
 
 
 @dataclass(frozen=True)
