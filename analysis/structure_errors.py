@@ -28,7 +28,7 @@ from inthydro.cases import build, load  # noqa: E402
 from inthydro.fluctuations import dynamic as dy  # noqa: E402
 from inthydro.fluctuations.modes import LinearFluctuations  # noqa: E402
 from inthydro.fluctuations.structure import FLAG_U, Wavevectors, static_structure  # noqa: E402
-from inthydro.particles.sampling import GridFrames  # noqa: E402
+from inthydro.io.frames import GridFrames  # noqa: E402
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "equilibrium_fluctuations_2d.toml"
 FIELDS = ["rho", "vx", "vy", "T"]

@@ -27,7 +27,7 @@ from inthydro.fluctuations.stream import generator
 from inthydro.fluctuations.structure import Wavevectors, static_structure
 from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
-from inthydro.particles.sampling import GridFrames
+from inthydro.io.frames import GridFrames
 from inthydro.simulation import Simulation
 from inthydro.integrators import StochasticEquation
 from inthydro.integrators.registry import scheme as integrator

@@ -17,17 +17,11 @@ compare), ``fluctuations`` (random fluxes, exact update, structure factors and t
 predictions); the command line is
 ``inthydro run | plot | converge | kernels | sample | compare | particles | structure``.
 """
-from importlib.metadata import PackageNotFoundError, version as _version
-
+from ._version import __version__
 from .grid import Grid
 from .smoothing import Kernel, kernel, kernel_names as kernels
 from .interpolant import Interpolant
 from .fft import backends, make_transforms
-
-try:
-    __version__ = _version("inthydro")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
 
 __all__ = ["Grid", "Kernel", "kernel", "kernels", "Interpolant", "backends", "make_transforms",
            "sample", "__version__"]

@@ -67,7 +67,7 @@ import numpy as np
 import xarray as xr
 
 from .._checks import finite_number
-from ..particles.sampling import GridFrames
+from ..io.frames import GridFrames
 
 #: the fields a structure factor uses by default, in this order, where the run has them
 DEFAULT_FIELDS = ("rho", "vx", "vy", "vz", "T")

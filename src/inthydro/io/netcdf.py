@@ -35,7 +35,7 @@ import tomllib
 import netCDF4
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from .._checks import writable_path
 from ..cases.schema import dumps, flatten
 from ..diagnostics import DIAGNOSTICS, names as diagnostic_names

@@ -161,7 +161,7 @@ def plot_comparison(errors, run, out, field=None, overwrite=False):
     """The figure of ``inthydro compare``: the particles coloured by their error in ``field``
     (default the speed, else the first compared field), under the contours of the reference field
     at the snapshot's time (2D; in 3D the mid-plane ``z`` slice and the particles within a grid spacing of it)."""
-    from ..particles.sampling import GridFrames
+    from .frames import GridFrames
 
     out = figure_path("out", out, overwrite)
     field = comparison_field(errors, field)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from .._checks import cache_dir
 from ..cases import build, dumps
 from ..fft import available_cores
