@@ -67,10 +67,10 @@ def imports(name, path, is_package, known):
 
 
 def read_layers(text):
-    """``{module: layer}`` from the ``layers`` block of docs/architecture.md: one line per layer,
+    """``{module: layer}`` from the block under "The layers" of docs/architecture.md: one line per layer,
     ``N title: module module …`` (names relative to ``inthydro``; ``inthydro`` is the facade)."""
-    block = re.search(r"```layers\n(.*?)```", text, re.S)
-    assert block, "docs/architecture.md has no ```layers block"
+    block = re.search(r"## The layers\n+```text\n(.*?)```", text, re.S)
+    assert block, "docs/architecture.md has no text block under '## The layers'"
     layers = {}
     for line in block.group(1).splitlines():
         number, _, rest = line.partition(" ")
