@@ -24,9 +24,11 @@ def check_expected(S, expected):
     ``ValueError`` naming a field ``S`` does not have (or any, for a dynamic ``S``, whose figure
     has no line of S_AA).  What ``inthydro structure`` checks before it writes anything."""
     expected = dict(expected or {})
-    if expected and S.attrs.get("kind") == "dynamic":
-        raise ValueError(f"expected={', '.join(expected)}: lines of S_AA are drawn on a static "
-                         "figure only, not with --dynamic")
+    if S.attrs.get("kind") == "dynamic":
+        if expected:
+            raise ValueError(f"expected={', '.join(expected)}: lines of S_AA are drawn on a "
+                             "static figure only, not with --dynamic")
+        return expected                         # a dynamic S names one field, not `fields`
     fields = S.attrs["fields"].split()
     for name in expected:
         if name not in fields:
