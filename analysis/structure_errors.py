@@ -14,7 +14,9 @@ uncertainty is ``u = √((2W + 1)/(2 n m_eff))`` (m_eff: the shell's ``independe
 ``z`` is Student-like with ``ν = 1/(2u²)`` and ``E z² ≈ ν/(ν − 2)``, averaged over the seeds
 (``z_var_expected``).  ``z_uncorrected``: the same seeds' z-scores had each lag's
 mean-subtraction bias not been corrected (the error ``σ_raw²/(n − 2τ_raw)`` of the same window,
-``σ_raw² = σ²(1 − (2W + 1)/n)``, ``τ_raw = σ_raw²/(2A(0))``, exact from the recorded values).
+``σ_raw² = σ²(1 − (2W + 1)/n)``, ``τ_raw = σ_raw²/(2A(0))``, exact from the recorded values).  ``stderr_exact``: the exact error of the n-frame mean (linear
+theory), ``z_exact`` the z-scores with it; ``z_log = ln(S/S_eq)/(stderr/S)``, the error judged as
+relative.  ``--t-end`` reruns the study on longer runs (record ``structure_errors_t<t_end>.nc``).
 
 Too slow for the analysis tests at its default 200 seeds (~2 min): its record is kept in
 analysis/records/structure_errors.nc (``--out analysis/records``) and tests/test_analysis.py
@@ -42,16 +44,19 @@ FIRST_SEED = 100
 LAGS = 40000                       # frames: ρ(t) < 1e-30 beyond, for the slowest shell
 
 
-def seed_values(seed):
-    """S_AA, stderr, tau, window, flag of every shell and field for one seed: (5, field, k)."""
-    run = build(load(CASE, [f"fluctuations.seed={seed}"])[0])
+def seed_values(seed, sets=()):
+    """S_AA, stderr, tau, window, flag of every shell and field for one seed: (5, field, k);
+    ``sets``: further ``key=value`` settings of the case (``time.t_end``)."""
+    run = build(load(CASE, [f"fluctuations.seed={seed}", *sets])[0])
     S = static_structure(dy.record(run, FIELDS), per_mode=False)
     return np.array([[S[f"S_{f}_{f}{x}"].values for f in FIELDS]
                      for x in ("", "_stderr", "_tau", "_window", "_flag")], dtype=float), S
 
 
-def exact(run, frames):
-    """S_eq per field, and the exact τ (frames) and run length in slowest decay times per shell."""
+def exact(run, frames, n=None):
+    """S_eq per field, and the exact τ (frames) and run length in slowest decay times per shell;
+    with ``n`` (frames) also the exact standard error of an ``n``-frame mean of the shell's
+    series, ``√((A(0)/n)[1 + 2 Σ_{t=1}^{n-1} (1 − t/n) ρ(t)])``, ``A(0) = S_eq²/m_eff``."""
     model = run.model
     modes = LinearFluctuations(model, run.case["fluctuations"]["boltzmann"], 1.0, 1.0)
     C = modes.covariance
@@ -60,7 +65,9 @@ def exact(run, frames):
     dt = float(run.case["output"]["every"])
     lags = np.arange(LAGS) * dt
     tau = np.zeros((len(FIELDS), wv.shells.size))
+    stderr = np.zeros((len(FIELDS), wv.shells.size))
     slowest = np.zeros(wv.shells.size)
+    _, column, weight = wv.distinct()
     for j, shell in enumerate(wv.shells):
         acov, rate = np.zeros((len(FIELDS), LAGS)), np.inf
         for ix in np.argwhere(wv.shell == shell):
@@ -71,28 +78,41 @@ def exact(run, frames):
             acov += np.abs(np.diagonal(F, axis1=1, axis2=2).T) ** 2
         tau[:, j] = 0.5 + acov[:, 1:].sum(axis=1) / acov[:, 0]
         slowest[j] = rate
-    return np.diag(C).copy(), tau, slowest
+        if n is not None:
+            w = weight[column == j]
+            a0 = np.diag(C) ** 2 * (w ** 2).sum()          # S_eq^2 / m_eff for equal weights
+            t = np.arange(1, n)
+            rho = acov[:, 1:n] / acov[:, :1]
+            stderr[:, j] = np.sqrt(a0 / n * (1 + 2 * (rho * (1 - t / n)).sum(axis=1)))
+    if n is None:
+        return np.diag(C).copy(), tau, slowest
+    return np.diag(C).copy(), tau, slowest, stderr
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="analysis/structure_errors.py", description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, type=Path, help="folder for structure_errors.nc and .png")
     ap.add_argument("--seeds", type=int, default=200, help="how many seeds (from 100)")
+    ap.add_argument("--t-end", type=float, default=None,
+                    help="the run's length (default: the case's, 500); the record is named "
+                         "structure_errors_t<t_end>.nc when given")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     seeds = np.arange(FIRST_SEED, FIRST_SEED + args.seeds)
+    sets = [] if args.t_end is None else [f"time.t_end={args.t_end!r}"]
     rows, first = [], None
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")          # the flag's warning, once per seed
         for seed in seeds:
-            values, S = seed_values(int(seed))
+            values, S = seed_values(int(seed), sets)
             rows.append(values)
             first = S if first is None else first
     values = np.array(rows)                                    # (seed, 5, field, k)
     run = build(load(CASE)[0])
-    S_eq, tau_exact, slowest = exact(run, dy.record(build(load(CASE, ["time.t_end=2.0"])[0]), FIELDS))
     n = int(first.attrs["frames"])
+    S_eq, tau_exact, slowest, stderr_exact = exact(
+        run, dy.record(build(load(CASE, ["time.t_end=2.0"])[0]), FIELDS), n)
     z = (values[:, 0] - S_eq[None, :, None]) / values[:, 1]
     flag = values[:, 4].astype(np.int8)
     m_eff = first.independent_modes.values
@@ -122,10 +142,18 @@ def main(argv=None):
                             {"long_name": "mean over seeds of nu/(nu - 2), nu = 1/(2u^2)"}),
          "z_uncorrected": (("seed", "field", "k"), z_raw,
                            {"long_name": "z without the mean-subtraction bias correction"}),
-         "tau_ratio_median": (("field", "k"), np.median(values[:, 2], axis=0) / tau_exact)},
+         "tau_ratio_median": (("field", "k"), np.median(values[:, 2], axis=0) / tau_exact),
+         "stderr_exact": (("field", "k"), stderr_exact,
+                          {"long_name": "exact standard error of the n-frame mean (linear theory)"}),
+         "z_exact": (("seed", "field", "k"), (values[:, 0] - S_eq[None, :, None]) / stderr_exact,
+                     {"long_name": "(S - S_eq)/stderr_exact"}),
+         "z_log": (("seed", "field", "k"), np.log(values[:, 0] / S_eq[None, :, None])
+                   / (values[:, 1] / values[:, 0]),
+                   {"long_name": "ln(S/S_eq)/u_S, u_S = stderr/S: the error judged as relative"})},
         coords={"seed": seeds, "field": FIELDS, "k": first.k.values})
     ds.attrs.update(title="Coverage of the static structure factor's errors on the shipped case",
-                    case=CASE.name, frames=n, flag_u=FLAG_U)
+                    case=CASE.name, frames=n, flag_u=FLAG_U,
+                    t_end=float(run.case["time"]["t_end"] if args.t_end is None else args.t_end))
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     for i, f in enumerate(FIELDS):
@@ -139,7 +167,8 @@ def main(argv=None):
         a.set_ylabel(what)
     ax[0].legend()
     fig.tight_layout()
-    nc, png = args.out / "structure_errors.nc", args.out / "structure_errors.png"
+    stem = "structure_errors" + ("" if args.t_end is None else f"_t{args.t_end:g}")
+    nc, png = args.out / f"{stem}.nc", args.out / f"{stem}.png"
     ds.to_netcdf(nc)
     fig.savefig(png, dpi=110)
     print(f"wrote {nc} and {png}")
@@ -150,6 +179,8 @@ def main(argv=None):
     print("expected nu/(nu-2)\n", ds.z_var_expected.values)
     print("mean z^2 without the bias correction\n", (ds.z_uncorrected ** 2).mean("seed").values)
     print("flagged\n", ds.flagged.values)
+    print("mean z^2 with the exact error\n", (ds.z_exact ** 2).mean("seed").values)
+    print("mean z_log^2\n", (ds.z_log ** 2).mean("seed").values)
     return ds
 
 

@@ -386,3 +386,27 @@ def test_structure_errors_record_and_what_results_md_says_of_it():
             for i in range(ds.field.size) for j in range(ds.k.size)]
     assert printed(min(corr), "0.42") and printed(max(corr), "0.62")
     assert sorted({round(float(k), 2) for k in ds.k.values[(r < 170).any(axis=0)]}) == [1.21, 6.03, 7.07]
+    # the errors judged as relative, with the exact error, and the error's own scatter
+    ratio2 = (ds.stderr_exact.values[None] / ds.stderr.values) ** 2
+    rel = ds.stderr.values / ds.stderr_exact.values[None]
+    zl2, zx2, zz = ds.z_log.values ** 2, ds.z_exact.values ** 2, np.abs(ds.z.values)
+    for sel, zlog, zex, q2, corr_q, scatter, low, cover1, cover2 in (
+            (well, ("1.05", "0.03"), ("1.01", "0.03"), "1.03", "0.07", "2.18", "0.7", ("68.0", "1.0"), ("94.4", "0.5")),
+            (slow, ("1.31", "0.05"), ("1.09", "0.04"), "1.27", "-0.02", "2.91", "0.9", ("65.5", "1.0"), ("92.1", "0.6"))):
+        size = math.sqrt(sel.sum())
+        assert printed(float(zl2[sel].mean()), zlog[0]) and printed(float(zl2[sel].std() / size), zlog[1])
+        assert printed(float(zx2[sel].mean()), zex[0]) and printed(float(zx2[sel].std() / size), zex[1])
+        assert printed(float(ratio2[sel].mean()), q2)
+        assert printed(float(np.corrcoef(zx2[sel], ratio2[sel])[0, 1]), corr_q)
+        assert printed(float(rel[sel].var() / u2[sel].mean()), scatter)
+        assert printed(100 * (1 - float(rel[sel].mean())), low)
+        for c, (pct, err) in ((1, cover1), (2, cover2)):
+            p = float((zz[sel] < c).mean())
+            assert printed(100 * p, pct) and printed(100 * math.sqrt(p * (1 - p) / sel.sum()), err)
+    assert printed(100 * math.erf(1 / math.sqrt(2)), "68.3") and printed(100 * math.erf(math.sqrt(2)), "95.4")
+    assert printed(math.sqrt(2.18), "1.5") and printed(math.sqrt(2.91), "1.7")
+    assert printed(math.sqrt(float(z2[slow].mean())), "1.16")
+    assert printed(100 * (1 - 1 / math.sqrt(float(z2[slow].mean()))), "14")
+    share = (ds.flag.values > 0).mean(axis=0)
+    assert printed(float(share[:, 6].min()), "0.25") and printed(float(share[:, 6].max()), "0.40")
+    assert float(share[:, :6].max()) <= 0.01
