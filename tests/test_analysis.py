@@ -410,3 +410,20 @@ def test_structure_errors_record_and_what_results_md_says_of_it():
     share = (ds.flag.values > 0).mean(axis=0)
     assert printed(float(share[:, 6].min()), "0.25") and printed(float(share[:, 6].max()), "0.40")
     assert float(share[:, :6].max()) <= 0.01
+    with xr.open_dataset(RECORDS / "structure_errors_t2000.nc") as long:
+        long = long.load()
+    assert long.seed.size == 50 and int(long.attrs["frames"]) == 4001 and float(long.attrs["t_end"]) == 2000
+    slow_k = np.isin(np.round(long.k.values, 2), [1.21, 6.03, 7.07])
+    rl = long.run_over_tau.values[:, slow_k]
+    assert printed(float(rl.min()), "224") and printed(float(rl.max()), "682")
+    on = np.broadcast_to(slow_k, long.z.shape)
+    q_long = ((long.stderr_exact.values[None] / long.stderr.values) ** 2)[on]
+    assert printed(float(q_long.mean()), "1.085") and printed(float(q_long.std() / math.sqrt(q_long.size)), "0.013")
+    assert not (long.flag.values[on] > 0).any()
+    zl = long.z.values[on] ** 2
+    assert printed(float(zl.mean()), "1.24") and printed(float(zl.std() / math.sqrt(zl.size)), "0.09")
+    excess, excess_long, excess_well = ratio2[slow].mean() - 1, q_long.mean() - 1, ratio2[well].mean() - 1
+    assert printed(float(excess / excess_long), "3.1") and printed(float(excess_well), "0.033")
+    t_same = 2000 * excess_long / excess_well
+    assert printed(t_same / 100, "51") and printed((2 * t_same + 1) / 1e4, "1")
+    assert printed(float((2 * t_same + 1) / ds.tau_exact.values.max()) / 10, "57")
