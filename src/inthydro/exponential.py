@@ -3,9 +3,9 @@
 
 Split a model's equations as ``dy/dt = L y + N(y)``: ``L`` the equations linearized about the
 mean state ``(ρ0, v0, T0)`` of the run — per wavevector the transverse rate, the longitudinal
-3×3 block of the linear modes (2×2 isothermal; docs/theory.md §6, built by
-:class:`~inthydro.fluctuations.modes.LinearFluctuations` with the model's own effective
-wavevector ``m(k)``: ``k f̂`` for the integral model, ``k`` for the reference) and the advection
+3×3 block of the linear modes (2×2 isothermal; the linearized Eqs. 10–12 with 13, 16, 18,
+docs/theory.md §6, from the model's :class:`~inthydro.models.linear.Linearization` with its own
+effective wavevector ``m(k)``: ``k f̂`` for the integral model, ``k`` for the reference) and the advection
 ``−i m·v0`` by the mean flow, taken to the conserved amplitudes; ``N(y) = rhs(y) − L y`` the
 rest, explicit.  The steppers are exponential Runge–Kutta methods given as data
 (:data:`TABLEAUS`), each ``(equation, dt) -> step`` for a :class:`SplitEquation` like the
@@ -18,10 +18,9 @@ import math
 
 import numpy as np
 
-from .fluctuations.exact import mean_state
-from .fluctuations.modes import LinearFluctuations
 from .integrators.base import add_scheme, cfl_timestep
 from .models import fused as _fused
+from .models.linear import Linearization, mean_state
 
 #: the norm below which the scaled matrix's Taylor series is summed (16 terms: a remainder
 #: below 0.5¹⁶/16! ≈ 7e-19)
@@ -263,7 +262,7 @@ class MeanStateLinearization:
     there, so the totals move only by what ``N`` moves them: round-off."""
 
     def __init__(self, model, rho0, v0, T0):
-        modes = LinearFluctuations(model, 1.0, rho0, T0)   # k_B: its covariance is not used here
+        modes = Linearization(model, rho0, T0)
         d, n = model.ndim, modes.size
         self.model, self.size, self.ndim = model, n, d
         self.rho0, self.T0 = rho0, T0
@@ -272,23 +271,15 @@ class MeanStateLinearization:
         self.evolved = modes.evolved
         self.spectral_shape = self.evolved.shape
         length = np.sqrt(np.sum(m * m, axis=0))
-        along = np.zeros_like(m)
-        along[0] = length
-        drift = modes.drift(along)                        # L_x with m along the first axis
-        idx = [0, 1] + ([d + 1] if modes.energy else [])
         #: the number of longitudinal amplitudes, 3 (2 isothermal)
-        self.block_size = r = len(idx)
-        self.longitudinal = drift[..., idx, :][..., :, idx]
-        self.transverse = -modes.eta * length ** 2 / rho0
+        self.block_size = r = 3 if modes.energy else 2
+        self.longitudinal = modes.longitudinal(length)     # M of (δρ, δv_∥[, δT]) at |m|
+        self.transverse = modes.transverse(length)
         self.advection = -1j * np.tensordot(v0, m, axes=1)
         unit = np.where(self.evolved, m / np.where(self.evolved, length, 1.0), 0.0)
         unit[0] = np.where(self.evolved, unit[0], 1.0)
         frame = _frame(unit)                              # (d, d, ...): rows m̂, e_1, e_2
-        J = modes.jacobian.copy()
-        J[1:d + 1, 0] = v0
-        if modes.energy:
-            J[d + 1, 0] += 0.5 * float(v0 @ v0)
-            J[d + 1, 1:d + 1] = rho0 * v0
+        J = modes.jacobian_at(v0)
         self.jacobian, self._inverse = J, np.linalg.inv(J)
         # x = R z: the primitive amplitudes from the mode amplitudes (R = Q̃ᵀ, orthogonal)
         R = np.zeros(self.spectral_shape + (n, n))
@@ -311,7 +302,7 @@ class MeanStateLinearization:
 
     @classmethod
     def of_state(cls, model, y):
-        """The linearization about the mean state of ``y`` (:func:`~.fluctuations.exact.mean_state`)."""
+        """The linearization about the mean state of ``y`` (:func:`~.models.linear.mean_state`)."""
         return cls(model, *mean_state(model, y))
 
     @property

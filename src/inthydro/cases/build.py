@@ -208,7 +208,7 @@ def expected_cell_rms(model, y, boltzmann):
     """The equilibrium rms of δρ/ρ0 in one cell for ``k_B = boltzmann`` about the mean state of
     ``y`` (:func:`inthydro.fluctuations.modes.cell_rms`); None where that state has no
     equilibrium density fluctuations ((∂P/∂ρ)_T ≤ 0)."""
-    from ..fluctuations.exact import mean_state
+    from ..models.linear import mean_state
     from ..fluctuations.modes import LinearFluctuations, cell_rms
     rho0, _, T0 = mean_state(model, y)
     try:

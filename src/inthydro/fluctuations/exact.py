@@ -3,8 +3,11 @@ mode (docs/theory.md §13).
 
 Linearized about a uniform state at rest, each evolved mode's conserved amplitudes
 ``ŷ = (δρ̂, δĵ, δê)`` obey ``dŷ = L_c ŷ dt + noise`` with the drift ``L_c = J L J⁻¹`` and the
-stationary covariance ``(N/ΔV) C_c``, ``C_c = J C Jᵀ``, of
-:class:`~inthydro.fluctuations.modes.LinearFluctuations`.  Over a step h the exact solution is
+stationary covariance ``(N/ΔV) C_c``, ``C_c = J C Jᵀ``: ``L`` and ``J`` the model's
+:class:`~inthydro.models.linear.Linearization` (the linearized Eqs. 10–12 with 13, 16, 18;
+docs/theory.md §6) about the mean state of the first state stepped
+(:func:`~inthydro.models.linear.mean_state`), ``C`` the covariance that
+:class:`~inthydro.fluctuations.modes.LinearFluctuations` adds for ``k_B``.  Over a step h the exact solution is
 (Gillespie, Phys. Rev. E 54, 2084, 1996, for the scalar case; Risken, *The Fokker–Planck
 Equation*, §3.7, for the matrix one)
 
@@ -25,6 +28,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..integrators.base import add_scheme
+from ..models.linear import mean_state
 from .modes import LinearFluctuations
 from .noise import RandomFluxes
 
@@ -32,20 +36,6 @@ from .noise import RandomFluxes
 #: the largest relative departure from the uniform mean (|δρ/ρ0|, |δT/T0|, |v|/c) at which the
 #: exact update runs without a warning that it drops every nonlinear term
 FAR_FROM_UNIFORM = 0.1
-
-
-def mean_state(model, y):
-    """``(ρ0, v0, T0)`` of the box averages of a state ``y``: the state a linearization is about."""
-    d = model.ndim
-    mean = y.reshape(y.shape[0], -1).mean(axis=1)
-    rho0, j0 = float(mean[0]), mean[1:d + 1]
-    v0 = j0 / rho0
-    if model.energy:
-        u0 = float(mean[d + 1]) - 0.5 * rho0 * float(v0 @ v0)
-        T0 = float(model.eos.temperature(rho0, u0))
-    else:
-        T0 = model.state.temperature
-    return rho0, v0, T0
 
 
 @add_scheme("ornstein-uhlenbeck", kind="stochastic")
