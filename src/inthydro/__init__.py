@@ -11,7 +11,7 @@ Public API::
 
 and, by module: ``fluid`` (separable equations of state, transport laws), ``models.integral``
 (Eqs. 10-12), ``models.navier_stokes`` (the reference, Eqs. 7-9), ``models.linear`` (exact
-linear modes), ``simulation`` (marching), ``cases`` (case files), ``io`` (netCDF, plots),
+linear modes: the one per-mode linearization), ``simulation`` (marching), ``cases`` (case files), ``io`` (netCDF, plots),
 ``study`` (convergence sweeps), ``particles`` (snapshots of particle codes: read, write, start,
 compare), ``fluctuations`` (random fluxes, exact update, structure factors and their
 predictions); the command line is

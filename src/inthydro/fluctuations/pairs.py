@@ -284,7 +284,8 @@ def structure_ratios(name, r0_over_dx, shape=(32, 32), shells=(1, 4, 8, 12)):
     ker = kernel(name, r0_over_dx * grid.spacing[0])
     model = IntegralModel(Interpolant(grid, ker, quadrature="lattice"), IdealGas(1.0, 1.4),
                           Transport(TABLE_FLUID["eta"], TABLE_FLUID["zeta"], TABLE_FLUID["kappa"]))
-    modes = LinearFluctuations(model, 1.0, 1.0, 1.0)
+    # S/S_eq is k_B-free (the pair noise and C both scale with k_B): k_B = 1, as the fluid's ρ0, T0
+    modes = LinearFluctuations(model, boltzmann=1.0, rho0=1.0, T0=1.0)
     with warnings.catch_warnings():     # modes all but frozen (k f̂ ≈ 0): S ≫ 1e4, shown so
         warnings.simplefilter("ignore", RuntimeWarning)
         S = stationary_covariance(modes, pair_noise_covariance(modes)).real
