@@ -1,8 +1,9 @@
-"""The per-mode linearization of the fluctuating equations (inthydro.fluctuations.modes) against
-each model's own right-hand side and random fluxes: the drift read off ``rhs`` by central
+"""The per-mode linearization (inthydro.models.linear, with the covariances of
+inthydro.fluctuations.modes) against each model's own right-hand side and random fluxes: the drift read off ``rhs`` by central
 differences, the noise covariance from unit noise at one cell, at every k of a 12×10 grid, for
 the integral model (continuum and lattice quadratures, ideal gas and van der Waals, isothermal)
-and the reference."""
+and the reference; and that it is one linearization, under the covariances, the exponential
+integrators and the closed forms alike."""
 import numpy as np
 import pytest
 
@@ -96,3 +97,52 @@ def test_the_equilibrium_covariance_is_thermodynamics():
     with pytest.raises(ValueError, match=r"^\(dP/drho\)_T=-.*must be > 0"):
         LinearFluctuations(_model("gaussian", "continuum", VanDerWaals(1.0, 1.4, a=3.0), None,
                                   Grid((8, 8))), KB, 1.0, 0.5)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_one_linearization_under_the_covariances_the_exponential_integrators_and_the_closed_forms(case):
+    """The drift is written once (models.linear.mode_drift): LinearFluctuations is the model's
+    Linearization plus k_B (same drift, Jacobian and modes, bit for bit; only C scales with k_B);
+    the exponential integrators' longitudinal block and transverse rate are the Linearization's
+    (no k_B there at all); the closed forms of docs/theory.md §6 are its drift of one mode along
+    m̂; its drift along m̂ has that block and the shear rate on the perpendicular velocity."""
+    from inthydro.exponential import MeanStateLinearization
+    from inthydro.models import linear
+    grid = Grid((6, 5), (2 * np.pi, 5.0))
+    model = _model(*CASES[case], grid)
+    lin = linear.Linearization(model, RHO0, T0)
+    assert not hasattr(lin, "boltzmann") and not hasattr(lin, "covariance")
+    modes = LinearFluctuations(model, KB, RHO0, T0)
+    assert isinstance(modes, linear.Linearization)
+    np.testing.assert_array_equal(modes.drift(), lin.drift())
+    np.testing.assert_array_equal(modes.jacobian, lin.jacobian)
+    np.testing.assert_array_equal(modes.evolved, lin.evolved)
+    np.testing.assert_array_equal(LinearFluctuations(model, 2 * KB, RHO0, T0).covariance,
+                                  2 * modes.covariance)
+    np.testing.assert_array_equal(lin.jacobian_at(np.zeros(model.ndim)), lin.jacobian)
+    exp = MeanStateLinearization(model, RHO0, np.zeros(model.ndim), T0)
+    length = np.sqrt(np.sum(lin.wavevectors ** 2, axis=0))
+    np.testing.assert_array_equal(exp.longitudinal, lin.longitudinal(length))
+    np.testing.assert_array_equal(exp.transverse, lin.transverse(length))
+    k = 1.7
+    along = np.zeros(model.ndim)
+    along[0] = k
+    L = lin.drift(along)
+    r = 3 if model.energy else 2
+    idx = [0, 1] + ([model.ndim + 1] if model.energy else [])
+    np.testing.assert_array_equal(L[np.ix_(idx, idx)], lin.longitudinal(k))
+    assert L[2, 2] == lin.transverse(k) == linear.transverse_rate(k, RHO0, TRANSPORT.viscosity)
+    eos = model.eos
+    if model.energy:
+        closed = linear.eos_longitudinal_matrix(k, eos, RHO0, T0, TRANSPORT.viscosity,
+                                                TRANSPORT.bulk_viscosity, TRANSPORT.conductivity)
+        if type(eos) is IdealGas:       # (VanDerWaals is one too, with a, b)
+            np.testing.assert_array_equal(
+                closed, linear.longitudinal_matrix(k, RHO0, T0, eos.gas_constant, eos.gamma,
+                                                   TRANSPORT.viscosity, TRANSPORT.bulk_viscosity,
+                                                   TRANSPORT.conductivity))
+    else:
+        closed = linear.isothermal_matrix(k, RHO0, float(eos.dP_drho(RHO0, T0)),
+                                          TRANSPORT.viscosity, TRANSPORT.bulk_viscosity)
+    assert closed.shape == (r, r)
+    np.testing.assert_array_equal(closed, lin.longitudinal(k))
