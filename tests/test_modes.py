@@ -1,7 +1,7 @@
 """The per-mode linearization (inthydro.models.linear, with the covariances of
-inthydro.fluctuations.modes) against each model's own right-hand side and random fluxes: the drift read off ``rhs`` by central
-differences, the noise covariance from unit noise at one cell, at every k of a 12×10 grid, for
-the integral model (continuum and lattice quadratures, ideal gas and van der Waals, isothermal)
+inthydro.fluctuations.modes) against each model's own right-hand side and random fluxes: the
+drift read off ``rhs`` by central differences, the noise covariance from unit noise at one
+cell, at every k of a 12×10 grid, for the integral model (continuum and lattice quadratures, ideal gas and van der Waals, isothermal)
 and the reference; and that it is one linearization, under the covariances, the exponential
 integrators and the closed forms alike."""
 import numpy as np
@@ -100,7 +100,7 @@ def test_the_equilibrium_covariance_is_thermodynamics():
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_one_linearization_under_the_covariances_the_exponential_integrators_and_the_closed_forms(case):
+def test_one_linearization_under_covariances_exponential_integrators_and_closed_forms(case):
     """The drift is written once (models.linear.mode_drift): LinearFluctuations is the model's
     Linearization plus k_B (same drift, Jacobian and modes, bit for bit; only C scales with k_B);
     the exponential integrators' longitudinal block and transverse rate are the Linearization's

@@ -7,9 +7,9 @@ stationary covariance ``(N/ΔV) C_c``, ``C_c = J C Jᵀ``: ``L`` and ``J`` the m
 :class:`~inthydro.models.linear.Linearization` (the linearized Eqs. 10–12 with 13, 16, 18;
 docs/theory.md §6) about the mean state of the first state stepped
 (:func:`~inthydro.models.linear.mean_state`), ``C`` the covariance that
-:class:`~inthydro.fluctuations.modes.LinearFluctuations` adds for ``k_B``.  Over a step h the exact solution is
-(Gillespie, Phys. Rev. E 54, 2084, 1996, for the scalar case; Risken, *The Fokker–Planck
-Equation*, §3.7, for the matrix one)
+:class:`~inthydro.fluctuations.modes.LinearFluctuations` adds for ``k_B``.  Over a step h the
+exact solution is (Gillespie, Phys. Rev. E 54, 2084, 1996, for the scalar case; Risken,
+*The Fokker–Planck Equation*, §3.7, for the matrix one)
 
     ŷ(t + h) = E ŷ(t) + R ξ̂ / √ΔV,   E = exp(L_c h),   R R† = C_c − E C_c E†,
 
