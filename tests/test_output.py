@@ -119,9 +119,9 @@ SI_FIELDS = {"rho": "kg m-3", "sigma": "kg m-3", "vx": "m s-1", "vy": "m s-1", "
 @pytest.mark.parametrize("sets", [
     ["model.equations=integral"], ["model.equations=integral", "model.energy=false"],
     ["model.equations=navier-stokes"], ["model.equations=navier-stokes", "model.energy=false"],
-    ["model.form=sph", "model.energy=false", "fluid.eos=linear", "model.density=continuity"],
-    ["model.form=sph", "model.energy=false", "fluid.eos=linear", "model.density=summation",
-     "model.viscosity=morris"],
+    ["model.equations=sph", "model.energy=false", "fluid.eos=linear", "sph.density=continuity"],
+    ["model.equations=sph", "model.energy=false", "fluid.eos=linear", "sph.density=summation",
+     "sph.viscosity=morris"],
 ])
 @pytest.mark.parametrize("shape", ["[8]", "[8, 6]", "[6, 4, 4]"])
 def test_every_field_of_every_model_has_its_own_long_name_and_units(tmp_path, sets, system, shape):
@@ -135,7 +135,7 @@ def test_every_field_of_every_model_has_its_own_long_name_and_units(tmp_path, se
     with FrameWriter(out, run.model, case) as writer:
         writer.write(0.0, run.state, 0)
     names = run.model.field_names()
-    assert ("sigma" in names) == ("model.form=sph" in sets)
+    assert ("sigma" in names) == ("model.equations=sph" in sets)
     with netCDF4.Dataset(out) as ds:
         for name in names:
             var = ds[name]

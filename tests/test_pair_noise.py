@@ -170,31 +170,31 @@ integrator = "rk3-stochastic"
 [fluctuations]
 enabled = true
 boltzmann = 1e-3
-form = "pair"
+noise = "pair"
 """
 
 
-def test_the_form_key_runs_pairs_on_the_lattice_and_refuses_them_elsewhere(tmp_path, capsys):
+def test_the_noise_key_runs_pairs_on_the_lattice_and_refuses_them_elsewhere(tmp_path, capsys):
     path = tmp_path / "pair.toml"
     path.write_text(CASE)
     out = tmp_path / "pair.nc"
     assert main(["run", str(path), "--quiet", "--out", str(out)]) == 0
     with xr.open_dataset(out) as ds:
-        assert ds.attrs["fluctuations_form"] == "pair"
+        assert ds.attrs["fluctuations_noise"] == "pair"
         assert np.abs(ds.vx.values[-1]).max() > 0
     capsys.readouterr()
     for override in ("kernel.quadrature=continuum", "model.equations=navier-stokes"):
         assert main(["run", str(path), "--quiet", "--out", str(tmp_path / "x.nc"), "--set", override]) == 2
         err = capsys.readouterr().err
-        assert "fluctuations.form='pair': the paper's pair noise (Eqs. 42-44) needs" in err
+        assert "fluctuations.noise='pair': the paper's pair noise (Eqs. 42-44) needs" in err
         assert len(err.strip().splitlines()) == 1
-    assert main(["run", str(path), "--quiet", "--set", "fluctuations.form=pairs"]) == 2
-    assert "fluctuations.form='pairs'" in capsys.readouterr().err
+    assert main(["run", str(path), "--quiet", "--set", "fluctuations.noise=pairs"]) == 2
+    assert "fluctuations.noise='pairs'" in capsys.readouterr().err
     # the exact update's statistics are those of the balanced noise, not the pairs': refused
     assert main(["run", str(path), "--quiet", "--out", str(tmp_path / "x.nc"),
                  "--set", "time.integrator=ornstein-uhlenbeck"]) == 2
     err = capsys.readouterr().err
-    assert "fluctuations.form='pair': time.integrator='ornstein-uhlenbeck' updates" in err
+    assert "fluctuations.noise='pair': time.integrator='ornstein-uhlenbeck' updates" in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "x.nc").exists()
 
 

@@ -291,3 +291,46 @@ def test_every_and_times_are_one_or_the_other(tmp_path, capsys):
     assert main(["run", CASE, "--quiet", "--out", str(tmp_path / "c.nc"),
                  "--set", "output.times=[0.5, 0.5]"]) == 2
     assert "output.times=[0.5, 0.5]: must be increasing times >= 0" in capsys.readouterr().err
+
+
+def test_a_file_written_before_the_keys_moved_restarts_in_todays_keys(tmp_path, capsys):
+    """A file recorded before the SPH scheme's keys moved to [sph] (``model_form``,
+    ``model_viscosity``, ..., ``fluctuations_form``) restarts as the run it records: its case is
+    read in today's keys (``fluctuations.form`` is ``fluctuations.noise``), the continued run
+    agrees with an uninterrupted one, and the file then records today's keys only."""
+    import tomllib
+
+    from inthydro.cases import dumps
+
+    whole, part = tmp_path / "whole.nc", tmp_path / "part.nc"
+    assert _run("--out", str(whole), "--set", "time.t_end=0.8") == 0
+    assert _run("--out", str(part), "--set", "time.t_end=0.4") == 0
+
+    def make_old(noise):
+        with netCDF4.Dataset(part, "a") as ds:
+            case = tomllib.loads(ds.case)
+            case["model"].update(form="paper", pressure="symmetric", viscosity="none",
+                                 density="continuity", viscosity_alpha=1.0)
+            case["fluctuations"]["form"] = noise
+            del case["fluctuations"]["noise"]
+            ds.case = dumps(case)
+            ds.delncattr("fluctuations_noise")
+            for key in ("form", "pressure", "viscosity", "density", "viscosity_alpha"):
+                ds.setncattr(f"model_{key}", case["model"][key])
+            ds.fluctuations_form = noise
+
+    make_old("pair")            # read as fluctuations.noise = "pair", and continued so
+    before = part.read_bytes()
+    assert _run("--restart", str(part), "--set", "time.t_end=0.8",
+                "--set", "fluctuations.noise=interpolant") == 2
+    assert ("fluctuations.noise='interpolant': differs from the restart file's 'pair'"
+            in capsys.readouterr().err)
+    assert part.read_bytes() == before
+    assert _run("--restart", str(part), "--set", "time.t_end=0.8") == 0
+    _assert_same_run(whole, part)
+    with netCDF4.Dataset(part) as ds:
+        attrs = set(ds.ncattrs())
+        assert ds.fluctuations_noise == "pair" and not {"model_form", "model_viscosity",
+                                                         "fluctuations_form"} & attrs
+        case = tomllib.loads(ds.case)
+        assert "form" not in case["model"] and "sph" not in case

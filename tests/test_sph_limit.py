@@ -303,8 +303,9 @@ convention = "pysph"
 name = "Gaussian"
 h = 0.0625
 [model]
+equations = "sph"
 energy = false
-form = "sph"
+[sph]
 viscosity = "morris"
 [fluid]
 eos = "linear"
@@ -330,11 +331,13 @@ def test_a_case_runs_the_sph_form_and_writes_rho_and_sigma(tmp_path, capsys):
         assert {"rho", "sigma", "vx", "vy", "p"} <= set(ds.data_vars)
         np.testing.assert_array_equal(ds.rho[0], ds.sigma[0])     # σ = ρ_SPH = ρ at t = 0
         assert float(np.abs(ds.rho[-1] - ds.sigma[-1]).max()) > 0  # continuity density drifts
-        assert ds.attrs["model_form"] == "sph"
-    bad = {"model.viscosity=bogus": "model.viscosity='bogus': must be one of none, morris, monaghan",
-           "model.energy=true": "model.form='sph': needs model.energy=false",
-           "kernel.quadrature=lattice": "kernel.quadrature='lattice': model.form='sph' needs",
-           "model.viscosity_alpha=-1": "model.viscosity_alpha=-1"}
+        assert ds.attrs["model_equations"] == "sph" and ds.attrs["sph_viscosity"] == "morris"
+    bad = {"sph.viscosity=bogus": "sph.viscosity='bogus': must be one of none, morris, monaghan",
+           "model.energy=true": "model.equations='sph': needs model.energy=false",
+           "kernel.quadrature=lattice": "kernel.quadrature='lattice': model.equations='sph' needs",
+           "sph.viscosity_alpha=-1": "sph.viscosity_alpha=-1",
+           "model.equations=integral": "[sph]: read only by model.equations = \"sph\", not "
+                                       "'integral'; drop the section"}
     for override, message in bad.items():
         capsys.readouterr()
         assert main(["run", str(case), "--out", str(tmp_path / "x.nc"), "--set", override]) == 2
@@ -342,9 +345,52 @@ def test_a_case_runs_the_sph_form_and_writes_rho_and_sigma(tmp_path, capsys):
         assert len(err) == 1 and message in err[0], err
     capsys.readouterr()
     assert main(["run", str(case), "--out", str(tmp_path / "y.nc"), "--quiet",
-                 "--set", "model.viscosity=none"]) == 0
-    assert ("inthydro: warning: fluid.viscosity=0.01: model.form='sph' with model.viscosity="
+                 "--set", "sph.viscosity=none"]) == 0
+    assert ("inthydro: warning: fluid.viscosity=0.01: model.equations='sph' with sph.viscosity="
             "'none' does not use it") in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("override, message", [
+    ("model.form=sph", "model.form='sph': moved: use model.equations = \"sph\" (its options in [sph])"),
+    ("model.form=paper", "model.form='paper': removed: model.equations chooses the model"),
+    ("model.pressure=symmetric", "model.pressure='symmetric': moved to sph.pressure (with "
+                                 "model.equations = \"sph\")"),
+    ("model.viscosity=morris", "model.viscosity='morris': moved to sph.viscosity"),
+    ("model.density=summation", "model.density='summation': moved to sph.density"),
+    ("model.viscosity_alpha=2", "model.viscosity_alpha=2: moved to sph.viscosity_alpha"),
+    ("fluctuations.form=pair", "fluctuations.form='pair': moved to fluctuations.noise"),
+])
+def test_an_old_key_is_refused_naming_its_new_place(tmp_path, capsys, override, message):
+    """The SPH scheme's keys moved from [model] to [sph], ``model.form = "sph"`` became
+    ``model.equations = "sph"``, ``fluctuations.form`` is ``fluctuations.noise``: an old key is
+    refused in one line that names where it went (exit 2), never read as an alias."""
+    from inthydro.cli import main
+
+    case = tmp_path / "tg.toml"
+    case.write_text(CASE)
+    assert main(["run", str(case), "--out", str(tmp_path / "x.nc"), "--set", override]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
+
+
+def test_old_records_read_in_todays_keys():
+    """A case a file recorded before the keys moved (``model_form``, ``fluctuations_form``) is
+    read by a restart in today's keys (:func:`inthydro.cases.schema.upgrade`)."""
+    from inthydro.cases.schema import upgrade
+
+    old = {"model": {"equations": "integral", "form": "sph", "pressure": "symmetric",
+                     "viscosity": "morris", "density": "continuity", "viscosity_alpha": 1.0},
+           "fluctuations": {"enabled": False, "form": "interpolant"}}
+    assert upgrade(old) == {"model": {"equations": "sph"},
+                            "sph": {"pressure": "symmetric", "viscosity": "morris",
+                                    "density": "continuity", "viscosity_alpha": 1.0},
+                            "fluctuations": {"enabled": False, "noise": "interpolant"}}
+    paper = {"model": {"equations": "navier-stokes", "form": "paper", "viscosity": "none"},
+             "fluctuations": {"form": "pair"}}
+    assert upgrade(paper) == {"model": {"equations": "navier-stokes"},
+                              "fluctuations": {"noise": "pair"}}
+    assert upgrade(upgrade(old)) == upgrade(old)
+    assert "form" in old["model"]                       # a copy: the record is left as it was
 
 
 def test_continuity_density_started_at_f_sigma_is_summation_density():
@@ -398,7 +444,7 @@ def test_particles_of_the_summation_limit_carry_sigma_as_their_mass():
     from inthydro.particles.initial import particle_state
 
     raw = tomllib.loads(CASE)
-    raw["model"]["density"] = "summation"
+    raw["sph"]["density"] = "summation"
     raw["initial"]["amplitude"] = 1.0
     run = build(resolve(raw))
     state = particle_state(run, 1 / 16)

@@ -214,14 +214,14 @@ def test_a_fluctuating_case_has_no_order_and_is_refused(tmp_path, capsys):
 
 
 def test_a_study_of_an_sph_form_reads_each_run_by_its_own_model(tmp_path):
-    """``model.form = "sph"``: the navier-stokes reference is the same fluid without the form (it
+    """``model.equations = "sph"``: the navier-stokes reference is the same fluid without the form (it
     has none), and each run's fields are its own model's — with summation density ρ_SPH is
     f * σ, not the state's σ — against the reference's, or against the finest run's read by
     the finest run's model."""
     from inthydro.cases import build, load
     wcsph = str(CASES / "taylor_green_wcsph_2d.toml")
     common = ["grid.shape=[16, 16]", "time.t_end=0.02", "time.dt=0.002", "output.times=[]"]
-    form = ["model.form=sph", "model.viscosity=morris", "model.density=summation"]
+    form = ["model.equations=sph", "sph.viscosity=morris", "sph.density=summation"]
     by_ns = study.converge(wcsph, [0.12, 0.08], kernels=["gaussian"], overrides=form + common,
                            out=tmp_path / "ns.nc", workers=1)
     by_finest = study.converge(wcsph, [0.12, 0.08], kernels=["gaussian"], reference="finest",

@@ -14,7 +14,7 @@ import numpy as np
 from ._checks import writable_path
 from .cases import SCHEMA, build, load, parse_set
 from .cases.build import CFL
-from .cases.schema import EXCLUSIVE
+from .cases.schema import EXCLUSIVE, MODEL_SECTIONS, upgrade
 from .cases.resources import check_disk
 from .diagnostics import diagnostics
 from .fluctuations.stream import restore, state_text
@@ -80,13 +80,16 @@ def check_restart_case(old, new, given=(), file_text=None, recorded_text=None):
     Otherwise ValueError names the first such key.  So every key but those a restart may change
     is the file's: the returned case is ``old`` with ``new``'s values of those."""
     file_raw = recorded_raw = None
+    old = upgrade(old)    # a file written before the keys moved records them where they were
     if file_text is not None and recorded_text:
         try:
-            file_raw, recorded_raw = tomllib.loads(file_text), tomllib.loads(recorded_text)
+            file_raw, recorded_raw = tomllib.loads(file_text), upgrade(tomllib.loads(recorded_text))
         except tomllib.TOMLDecodeError:
             file_raw = recorded_raw = None
     given, run = set(given), {section: dict(entries) for section, entries in new.items()}
     for section, group in _groups():
+        if section in MODEL_SECTIONS and section not in old and section not in new:
+            continue                           # a model's section neither run reads
         now = {key: _used(new, section, key) for key in group}
         before = {key: _used(old, section, key) for key in group}
         # a key the case leaves to its partner (kernel.r0 derived from h, time.dt under a cfl)
@@ -94,9 +97,9 @@ def check_restart_case(old, new, given=(), file_text=None, recorded_text=None):
             now[key] is _ABSENT and any(now[k] is not _ABSENT for k in group if k != key))]
         for key in group:                      # the file's, as it records them
             if before[key] is _ABSENT:
-                run[section].pop(key, None)
+                run.setdefault(section, {}).pop(key, None)
             else:
-                run[section][key] = before[key]
+                run.setdefault(section, {})[key] = before[key]
         if not differ:
             continue
         set_now = any((section, key) in given for key in group)
@@ -116,6 +119,9 @@ def check_restart_case(old, new, given=(), file_text=None, recorded_text=None):
         other = next((k for k in group if k != key and before[k] is not _ABSENT), None)
         has = "none" if other is None else f"{section}.{other}={before[other]!r} instead"
         raise ValueError(f"{section}.{key}={now[key]!r}: the restart file's run has {has} ({why})")
+    for section in MODEL_SECTIONS:    # a model's section goes with the model: the file's
+        if section not in old:
+            run.pop(section, None)
     return run
 
 
@@ -123,11 +129,15 @@ def _restart_from(restart, case, out, given, text):
     """The case the restart runs (:func:`check_restart_case`), the restart file's state and
     where the continued run goes: ``(case, info, out, append)``; refused before any work when
     the file cannot be continued as asked."""
-    if case["model"]["form"] == "sph":
-        raise ValueError(f"restart={os.fspath(restart)!r}: model.form='sph' cannot restart yet "
-                         "(its state σ, j, ρ_SPH is not what a run's file holds)")
+    def refuse_sph(case):
+        if case["model"]["equations"] == "sph":
+            raise ValueError(f"restart={os.fspath(restart)!r}: model.equations='sph' cannot "
+                             "restart yet (its state σ, j, ρ_SPH is not what a run's file holds)")
+
+    refuse_sph(case)
     info = read_restart(restart, state=False)     # the state after the build: each rank's block
     case = check_restart_case(info["case"], case, given, text, info["case_file"])
+    refuse_sph(case)                              # the file's run, continued with its --set
     t_end = case["time"]["t_end"]
     if not t_end > info["time"]:
         raise ValueError(f"time.t_end={t_end!r}: not after the restart file's last frame at "

@@ -439,7 +439,7 @@ class SplitEquation:
         from .models.navier_stokes import NavierStokesModel
         if not isinstance(model, (IntegralModel, NavierStokesModel)):
             raise ValueError(f"integrator: the exponential integrators linearize the integral "
-                             f"model or the reference, not {type(model).__name__} (model.form = "
+                             f"model or the reference, not {type(model).__name__} (model.equations = "
                              "'sph' has other linear modes, docs/theory.md §14)")
         self.model = model
         self.transforms = model.transforms

@@ -111,7 +111,7 @@ def build(case):
         warnings.warn(f"fluid.conductivity={fc['conductivity']!r}: model.energy=false has no "
                       "heat current; the conductivity is not used", CaseWarning, stacklevel=2)
     eos_m, transport_m = state.fluid(eos, transport)
-    integral = mc["equations"] == "integral"
+    integral = mc["equations"] != "navier-stokes"   # the paper's equations or an SPH scheme's
     sph = _check_sph(case, state)
     if integral:
         name = _our_kernel(kc, grid.ndim)
@@ -119,9 +119,9 @@ def build(case):
             ker = _kernel(kc, name, grid)
         fields = BatchLayout(grid.ndim, eos_m, transport_m, state.energy).fields(mc["dealias"])
         if sph:
-            fields = SPHModel.batch_fields(grid.ndim, mc)
+            fields = SPHModel.batch_fields(grid.ndim, case["sph"])
         xc = case["fluctuations"]
-        if xc["enabled"] and xc["form"] == "pair":   # two samples and their sum, every pair
+        if xc["enabled"] and xc["noise"] == "pair":   # two samples and their sum, every pair
             fields += 3 * pair_count(grid, ker) * (grid.ndim * (grid.ndim + 3) // 2)
     else:
         fields = NavierStokesModel.batch_fields(grid.ndim, transport_m, state.energy)
@@ -148,7 +148,7 @@ def build(case):
     if stepper.kind == "exponential":   # coefficients and stages, in fields' worth
         fields += exponential_fields(grid.shape, state.energy, tc["integrator"],
                                      stepper.kept_steps)
-    memory = check_memory(case, fields, state.size + (sph and mc["density"] == "continuity"),
+    memory = check_memory(case, fields, state.size + (sph and case["sph"]["density"] == "continuity"),
                           layout=layout)
 
     transforms = make_transforms(grid.shape, mc["backend"] or None, layout=grid.layout)
@@ -157,9 +157,10 @@ def build(case):
             interp = Interpolant(grid, ker, kc["quadrature"], kc["weight"], transforms=transforms,
                                  dealias=mc["dealias"])
         if sph:
-            with _section("model"):
-                model = SPHModel(interp, eos, transport, state.temperature, mc["pressure"],
-                                 mc["viscosity"], mc["density"], mc["viscosity_alpha"],
+            sc = case["sph"]
+            with _section("sph"):
+                model = SPHModel(interp, eos, transport, state.temperature, sc["pressure"],
+                                 sc["viscosity"], sc["density"], sc["viscosity_alpha"],
                                  kc.get("h", kc["r0"]))
         else:
             model = IntegralModel(interp, eos, transport, isothermal=state.temperature)
@@ -172,10 +173,10 @@ def build(case):
     dt, cfl = tc.get("dt"), tc.get("cfl")
     noise = _fluctuations(case["fluctuations"], model)
     if noise is not None and tc["integrator"] == "ornstein-uhlenbeck" \
-            and case["fluctuations"]["form"] != "interpolant":
-        raise ValueError(f"fluctuations.form={case['fluctuations']['form']!r}: "
+            and case["fluctuations"]["noise"] != "interpolant":
+        raise ValueError(f"fluctuations.noise={case['fluctuations']['noise']!r}: "
                          "time.integrator='ornstein-uhlenbeck' updates the linearized equations "
-                         "with the noise that balances their dissipation (form = 'interpolant') "
+                         "with the noise that balances their dissipation (noise = 'interpolant') "
                          "only")
     state_before = state
     if noise is not None and case["fluctuations"]["start"] == "equilibrium":
@@ -224,7 +225,7 @@ def _check_linear(case, model, y):
     (ornstein-uhlenbeck) is linear whatever k_B."""
     xc, integrator = case["fluctuations"], case["time"]["integrator"]
     if integrator == "ornstein-uhlenbeck" or case["model"]["equations"] != "integral" \
-            or xc["form"] != "interpolant":
+            or xc["noise"] != "interpolant":
         return
     kB = xc["boltzmann"]
     rms = expected_cell_rms(model, y, kB)
@@ -249,8 +250,8 @@ def _check_distributed(case, layout):
     where = f"a run on {layout.size} ranks"
     if case["fluctuations"]["enabled"]:
         raise ValueError(f"fluctuations.enabled=true: not supported on {where} (run it on one)")
-    if case["model"]["form"] == "sph":
-        raise ValueError(f"model.form='sph': not supported on {where} (run it on one)")
+    if case["model"]["equations"] == "sph":
+        raise ValueError(f"model.equations='sph': not supported on {where} (run it on one)")
     integrator = case["time"]["integrator"]
     if scheme(integrator).kind == "exponential":
         raise ValueError(f"time.integrator={integrator!r}: not supported on {where} yet (its "
@@ -258,28 +259,26 @@ def _check_distributed(case, layout):
 
 
 def _check_sph(case, state):
-    """Whether the case asks for the SPH forms (``model.form = "sph"``, docs/theory.md §14),
-    refused where they do not apply and warned of fluid keys they do not use."""
-    mc, fc = case["model"], case["fluid"]
-    if mc["form"] != "sph":
+    """Whether the case asks for the SPH forms (``model.equations = "sph"``, its scheme in
+    ``[sph]``, docs/theory.md §14), refused where they do not apply and warned of fluid keys
+    they do not use."""
+    if case["model"]["equations"] != "sph":
         return False
-    if mc["equations"] != "integral":
-        raise ValueError(f"model.form='sph': needs model.equations='integral', not "
-                         f"{mc['equations']!r}")
+    sc, fc = case["sph"], case["fluid"]
     if state.energy:
-        raise ValueError("model.form='sph': needs model.energy=false (the SPH forms are "
+        raise ValueError("model.equations='sph': needs model.energy=false (the SPH forms are "
                          "barotropic and isothermal)")
     if case["kernel"]["quadrature"] != "continuum":
-        raise ValueError(f"kernel.quadrature={case['kernel']['quadrature']!r}: model.form='sph' "
-                         "needs the continuum quadrature")
+        raise ValueError(f"kernel.quadrature={case['kernel']['quadrature']!r}: "
+                         "model.equations='sph' needs the continuum quadrature")
     if case["fluctuations"]["enabled"]:
-        raise ValueError("fluctuations.enabled=true: model.form='sph' has no random fluxes")
+        raise ValueError("fluctuations.enabled=true: model.equations='sph' has no random fluxes")
     unused = [k for k in ("bulk_viscosity",) if fc[k]]
-    if mc["viscosity"] != "morris" and fc["viscosity"]:
+    if sc["viscosity"] != "morris" and fc["viscosity"]:
         unused.insert(0, "viscosity")
     for key in unused:
-        warnings.warn(f"fluid.{key}={fc[key]!r}: model.form='sph' with model.viscosity="
-                      f"{mc['viscosity']!r} does not use it", CaseWarning, stacklevel=3)
+        warnings.warn(f"fluid.{key}={fc[key]!r}: model.equations='sph' with sph.viscosity="
+                      f"{sc['viscosity']!r} does not use it", CaseWarning, stacklevel=3)
     return True
 
 
@@ -297,7 +296,7 @@ def _noise_fields(d, eos, transport, energy, integral, dealias):
 def _fluctuations(xc, model):
     """The :class:`~inthydro.integrators.stochastic.StochasticEquation` of ``[fluctuations]`` (None when not
     enabled): the model's rhs, its random fluxes with ``k_B = boltzmann`` — through the
-    interpolant, or the paper's pair noise of Eqs. 42–44 when ``form = "pair"`` (lattice
+    interpolant, or the paper's pair noise of Eqs. 42–44 when ``noise = "pair"`` (lattice
     quadrature only) — and a numpy Generator on the PCG64 bit generator seeded with ``seed``
     (docs/theory.md §13)."""
     if not xc["enabled"]:
@@ -305,9 +304,9 @@ def _fluctuations(xc, model):
     if "boltzmann" not in xc:
         raise ValueError("fluctuations.boltzmann: missing (required when fluctuations.enabled "
                          "= true)")
-    form = xc["form"]
+    form = xc["noise"]
     if form == "pair" and getattr(getattr(model, "interp", None), "quadrature", None) != "lattice":
-        raise ValueError("fluctuations.form='pair': the paper's pair noise (Eqs. 42-44) needs "
+        raise ValueError("fluctuations.noise='pair': the paper's pair noise (Eqs. 42-44) needs "
                          "model.equations = 'integral' and kernel.quadrature = 'lattice'")
     fluxes = (PairFluxes if form == "pair" else RandomFluxes)(model, xc["boltzmann"])
     rng = generator(xc["seed"])
@@ -332,7 +331,7 @@ def _kernel(kc, name, grid):
     (Eq. 45)."""
     if "r0" not in kc:
         raise ValueError("r0: missing (give kernel.r0 or kernel.h; required for "
-                         "model.equations='integral')")
+                         "model.equations='integral' and 'sph')")
     r0, half = kc["r0"], 0.5 * min(grid.length)
     if r0 >= half:
         raise ValueError(f"r0={r0!r}: the kernel is wider than half the box ({half:.6g}): it "

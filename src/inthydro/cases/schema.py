@@ -167,6 +167,14 @@ def _initial_type(key, value):
 
 TWO_PI = 2.0 * math.pi
 
+#: the models ``model.equations`` chooses: the paper's integral equations, the navier-stokes
+#: reference, and the continuum limit of an SPH scheme at fixed h (docs/theory.md §14)
+EQUATIONS = ("integral", "navier-stokes", "sph")
+
+#: sections one model reads, by the ``model.equations`` that reads them: resolved (every key
+#: filled) for that model only, and refused, when given, with any other
+MODEL_SECTIONS = {"sph": "sph"}
+
 #: section -> key -> (default, converter); every converter names the key and the value it rejects
 SCHEMA = {
     "grid": {"shape": (REQUIRED, _shape), "length": ([TWO_PI], _lengths)},
@@ -174,13 +182,12 @@ SCHEMA = {
                "r0": (OPTIONAL, _positive), "h": (OPTIONAL, _positive),
                "quadrature": ("continuum", _choice(*QUADRATURES)),
                "weight": ("volume", _choice(*WEIGHTS))},
-    "model": {"equations": ("integral", _choice("integral", "navier-stokes")),
-              "dealias": (False, _bool), "energy": (True, _bool), "backend": ("", _backend),
-              "form": ("paper", _choice("paper", "sph")),
-              "pressure": ("symmetric", _choice(*SPH_PRESSURE)),
-              "viscosity": ("none", _choice(*SPH_VISCOSITY)),
-              "density": ("continuity", _choice(*SPH_DENSITY)),
-              "viscosity_alpha": (1.0, _positive)},
+    "model": {"equations": ("integral", _choice(*EQUATIONS)),
+              "dealias": (False, _bool), "energy": (True, _bool), "backend": ("", _backend)},
+    "sph": {"pressure": ("symmetric", _choice(*SPH_PRESSURE)),
+            "viscosity": ("none", _choice(*SPH_VISCOSITY)),
+            "density": ("continuity", _choice(*SPH_DENSITY)),
+            "viscosity_alpha": (1.0, _positive)},
     "fluid": {"eos": ("ideal", _choice(*EOS)), "gas_constant": (1.0, _positive),
               "gamma": (5.0 / 3.0, _float), "a": (0.0, _float), "b": (0.0, _float),
               "rest_density": (1.0, _positive), "sound_speed": (1.0, _positive),
@@ -200,11 +207,50 @@ SCHEMA = {
              "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", _choice(*integrator_names()))},
     "fluctuations": {"enabled": (False, _bool), "boltzmann": (OPTIONAL, _positive),
                      "seed": (0, _seed), "start": ("initial", _choice("initial", "equilibrium")),
-                     "form": ("interpolant", _choice("interpolant", "pair"))},
+                     "noise": ("interpolant", _choice("interpolant", "pair"))},
     "output": {"every": (OPTIONAL, _positive), "times": (OPTIONAL, _times),
                "diagnostics_every": (10, _counting),
                "title": ("", _str), "units": ("nondimensional", _choice("nondimensional", "SI"))},
 }
+
+
+#: keys that moved (case files before the SPH scheme's options had their own section): an old key
+#: is refused naming its new place, never read as an alias
+MOVED = {("model", "pressure"): "sph.pressure", ("model", "viscosity"): "sph.viscosity",
+         ("model", "density"): "sph.density", ("model", "viscosity_alpha"): "sph.viscosity_alpha",
+         ("fluctuations", "form"): "fluctuations.noise"}
+
+
+def _moved(section, key, value):
+    """The one-line refusal of a key that moved (:data:`MOVED`, and ``model.form``)."""
+    name = f"{section}.{key}={value!r}"
+    if (section, key) == ("model", "form"):
+        if value == "sph":
+            return f'{name}: moved: use model.equations = "sph" (its options in [sph])'
+        return (f"{name}: removed: model.equations chooses the model (\"integral\", the paper's "
+                "form and the default, \"navier-stokes\" or \"sph\"); drop the key")
+    extra = " (with model.equations = \"sph\")" if section == "model" else ""
+    return f"{name}: moved to {MOVED[section, key]}{extra}"
+
+
+def upgrade(case):
+    """A case as a run's file recorded it before the keys moved (:data:`MOVED`), in today's
+    keys: ``model.form = "sph"`` is ``model.equations = "sph"`` with the scheme's keys in
+    ``[sph]``, the paper's form drops them (they were not read), ``fluctuations.form`` is
+    ``fluctuations.noise``.  A case in today's keys is returned as it is (a copy)."""
+    case = {s: dict(v) if isinstance(v, dict) else v for s, v in case.items()}
+    model = case.get("model")
+    if isinstance(model, dict) and ("form" in model or any(
+            section == "model" and key in model for section, key in MOVED)):
+        moved = {key: model.pop(key) for section, key in MOVED
+                 if section == "model" and key in model}
+        if model.pop("form", "paper") == "sph":
+            model["equations"] = "sph"
+            case["sph"] = {**moved, **case.get("sph", {})}
+    noise = case.get("fluctuations")
+    if isinstance(noise, dict) and "form" in noise:
+        noise.setdefault("noise", noise.pop("form"))
+    return case
 
 
 def parse_set(item):
@@ -275,10 +321,18 @@ def resolve(raw, overrides=()):
         if not isinstance(entries, dict):
             raise ValueError(f"{section}={entries!r}: must be a [section]")
         for key in entries:
+            if (section, key) in MOVED or (section, key) == ("model", "form"):
+                raise ValueError(_moved(section, key, entries[key]))
             if key not in SCHEMA[section]:
                 raise ValueError(f"{section}.{key}: unknown key{did_you_mean(key, SCHEMA[section])}")
     for section, keys in SCHEMA.items():
         given = raw.get(section, {})
+        if section in MODEL_SECTIONS and resolved["model"]["equations"] != MODEL_SECTIONS[section]:
+            if section in raw:
+                raise ValueError(f"[{section}]: read only by model.equations = "
+                                 f"\"{MODEL_SECTIONS[section]}\", not "
+                                 f"{resolved['model']['equations']!r}; drop the section")
+            continue
         out = resolved[section] = {}
         for key, (default, convert) in keys.items():
             if key in given:

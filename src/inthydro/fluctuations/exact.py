@@ -63,7 +63,7 @@ def ornstein_uhlenbeck(equation, dt):
     fluxes = equation.fluxes
     if not isinstance(fluxes, RandomFluxes):
         raise ValueError(f"integrator='ornstein-uhlenbeck': updates the linearized equations "
-                         f"with the noise that balances their dissipation (fluctuations.form = "
+                         f"with the noise that balances their dissipation (fluctuations.noise = "
                          f"'interpolant'), not {type(fluxes).__name__}")
     model = fluxes.model
     grid, transforms = model.grid, model.transforms

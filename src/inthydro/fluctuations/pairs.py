@@ -69,7 +69,7 @@ def pair_count(grid, kernel):
 def _check_lattice(model):
     interp = getattr(model, "interp", None)
     if interp is None or interp.quadrature != "lattice":
-        raise ValueError("form='pair': the paper's pair noise (Eqs. 42-44) needs the integral "
+        raise ValueError("noise='pair': the paper's pair noise (Eqs. 42-44) needs the integral "
                          "model with kernel.quadrature = 'lattice'")
     return interp
 

@@ -188,7 +188,12 @@ class FrameWriter:
         except OSError as exc:
             raise ValueError(f"restart={self.path!r}: cannot open to append ({exc.strerror or exc}); "
                              "give --out NEW.nc to continue into a new file") from None
-        ds.setncatts(case_attributes(case, case_text))
+        attributes = case_attributes(case, case_text)
+        if "case" in ds.ncattrs():   # a key the file's run recorded and this one has not (moved)
+            for key in flatten(tomllib.loads(ds.getncattr("case"))):
+                if key not in attributes and key in ds.ncattrs():
+                    ds.delncattr(key)
+        ds.setncatts(attributes)
         n = len(ds.dimensions["diagnostics_time"])
         ds.setncattr("history", f"{ds.getncattr('history')}\n{_now()}: {history or command_line()}")
         ds.setncattr("status", "running")

@@ -204,7 +204,7 @@ class SPHModel(FluidModel):
     @staticmethod
     def batch_fields(d, forms):
         """Grid fields one evaluation holds in its transforms (for the memory estimate), for
-        ``forms`` a ``[model]`` section: forward σ, j, v, the pressure fields, [ρ], [Z, Z v];
+        ``forms`` an ``[sph]`` section: forward σ, j, v, the pressure fields, [ρ], [Z, Z v];
         inverse ∇·j, ∂v, I[σ], I of each pressure field, [I·j, ∇ρ], [Δ_F Z, Δ_F(Z v)]; the
         tendency; Monaghan's pair fields."""
         n_p = 1 if forms["pressure"] == "symmetric" else 2

@@ -144,7 +144,7 @@ def _smoothing_length(case, args):
     from ..smoothing.conventions import entry, smoothing_length
 
     kc, d = case["kernel"], len(case["grid"]["shape"])
-    if case["model"]["equations"] != "integral" or "r0" not in kc:
+    if case["model"]["equations"] == "navier-stokes" or "r0" not in kc:
         warnings.warn("model.equations='navier-stokes' has no kernel: no h written (give --h)",
                       stacklevel=2)
         return None

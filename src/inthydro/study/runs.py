@@ -115,6 +115,6 @@ def _finished(cases, todo, workers):
 def describe(case):
     """One line naming a run of a study."""
     k, m = case["kernel"], case["model"]
-    if m["equations"] != "integral":
+    if m["equations"] == "navier-stokes":
         return f"{m['equations']}, n={case['grid']['shape']}"
     return f"{k['name']}, {k['quadrature']}, r0={k['r0']:g}, n={case['grid']['shape']}"

@@ -7,8 +7,8 @@ the output file and figure.  A study whose output exists is continued only when 
 (``resume``: the finished runs cached in ``STUDY.nc.runs/`` are re-used and the study and the
 figure it drew written again) or started afresh (``overwrite``: the cache is cleared); nothing
 else replaces a file.  Runs go to as many workers as there are cores, fewer when their memory
-would not fit.  A case of an SPH form (``model.form = "sph"``) is read by its own model; its
-navier-stokes reference is the same fluid without the form.
+would not fit.  A case of an SPH form (``model.equations = "sph"``) is swept and read by its own
+model; its navier-stokes reference is the same fluid without the form.
 """
 from __future__ import annotations
 
@@ -151,15 +151,16 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
         c = {s: dict(v) for s, v in base.items()}
         c["model"]["equations"] = equations
         if equations == "navier-stokes":   # the reference has no SPH form: the same fluid without
-            c["model"]["form"] = "paper"   # it (isothermal, as the form is: model.energy=false)
+            c.pop("sph", None)             # it (isothermal, as the form is: model.energy=false)
         for (section, key), value in (item for change in changes for item in change.items()):
             c[section][key] = value
         return resolve(c)
 
     grid_case = {n: {("grid", "shape"): shapes[n]} for n in ns}
     integral = [(kn, q, r0, n) for kn in kernels for q in quadratures for r0 in r0s for n in ns]
-    cases = [variant("integral", grid_case[n], {("kernel", "name"): kn, ("kernel", "quadrature"): q,
-                                                ("kernel", "r0"): r0})
+    own = "sph" if base["model"]["equations"] == "sph" else "integral"   # the swept model
+    cases = [variant(own, grid_case[n], {("kernel", "name"): kn, ("kernel", "quadrature"): q,
+                                         ("kernel", "r0"): r0})
              for kn, q, r0, n in integral]
     ref_cases = {n: variant("navier-stokes", grid_case[n]) for n in ns} \
         if reference == "navier-stokes" else {}
@@ -194,7 +195,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
         """The fields of a state ``y`` of the integral ``run`` (its key), read as that run's
         model reads them: the paper's form as navier-stokes does, an SPH form's state
         ``(σ, j[, ρ_SPH])`` by its own model (ρ_SPH = f * σ with summation density)."""
-        if base["model"]["form"] == "paper":
+        if base["model"]["equations"] != "sph":
             return models[run[3]].fields(y)
         if run not in own:
             with warnings.catch_warnings():     # the build's warnings were shown before the runs
