@@ -77,8 +77,8 @@ def form_sets(form):
     if FORMS[form] is None:
         return []
     p, v, d = FORMS[form]
-    return ["model.form=sph", f"model.pressure={p}", f"model.viscosity={v}",
-            f"model.density={d}", f"model.viscosity_alpha={MONAGHAN_ALPHA}"]
+    return ["model.equations=sph", f"sph.pressure={p}", f"sph.viscosity={v}",
+            f"sph.density={d}", f"sph.viscosity_alpha={MONAGHAN_ALPHA}"]
 
 
 def study(flow):

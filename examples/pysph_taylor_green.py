@@ -10,8 +10,8 @@ equation of state ``p = c0² (ρ − ρ0)``, isothermal) with PySPH's ``Gaussian
 2. PySPH runs the equation set below from it, to t_end at a fixed dt, and dumps its last
    snapshot (PySPH's own ``.hdf5`` output);
 3. ``inthydro compare`` measures that snapshot against (a) the inthydro run of the scheme's limit
-   (``[model] form = "sph"``, ``pressure = "symmetric"``, ``viscosity = "morris"``,
-   ``density = "continuity"``) and (b) navier-stokes, both on a 32² grid with frames at t_end;
+   (``model.equations = "sph"``, ``sph.pressure = "symmetric"``, ``sph.viscosity = "morris"``,
+   ``sph.density = "continuity"``) and (b) navier-stokes, both on a 32² grid with frames at t_end;
    and the limit sampled at the same particles is compared with navier-stokes in the same norm.
 
 The error is the rms velocity error at the particles, volume-weighted
@@ -86,8 +86,8 @@ C0, RHO0, MU, U = 10.0, 1.0, 0.01, 1.0
 GRID = 32
 CASE_SETS = ['kernel.name="Gaussian"', f"kernel.h={H!r}", f"time.t_end={T_END!r}",
              f"output.times=[{T_END!r}]"]
-LIMIT_SETS = ['model.form="sph"', 'model.pressure="symmetric"', 'model.viscosity="morris"',
-              'model.density="continuity"']
+LIMIT_SETS = ['model.equations="sph"', 'sph.pressure="symmetric"', 'sph.viscosity="morris"',
+              'sph.density="continuity"']
 NS_SETS = ['model.equations="navier-stokes"']
 
 

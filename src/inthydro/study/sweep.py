@@ -40,12 +40,18 @@ def _distinct(name, values):
     return values
 
 
+#: the values of a swept key that an override may still choose: the model the sweep runs, the
+#: paper's integral equations or an SPH scheme's limit, against its reference
+FREE = {("model", "equations"): ("integral", "sph")}
+
+
 def _swept_keys(overrides, swept):
-    """Refuse an override of a key the sweep sets itself (it would be silently replaced)."""
+    """Refuse an override of a key the sweep sets itself (it would be silently replaced), but
+    for the values of :data:`FREE`."""
     for item in overrides:
-        section, key, _ = parse_set(item) if isinstance(item, str) else item
+        section, key, value = parse_set(item) if isinstance(item, str) else item
         option = swept.get((section, key))
-        if option is not None:
+        if option is not None and value not in FREE.get((section, key), ()):
             raise ValueError(f"--set {section}.{key}: set by the study itself ({option}); "
                              "not an override here")
 
@@ -120,7 +126,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
     import xarray as xr
 
     base, _ = load(case_path, overrides)
-    swept = {("model", "equations"): f"integral runs against reference={reference!r}",
+    swept = {("model", "equations"): f"integral or sph runs against reference={reference!r}",
              ("kernel", "r0"): "--r0", ("kernel", "h"): "--r0"}
     swept.update({key: option for key, option, given in (
         (("kernel", "name"), "--kernel", kernels), (("kernel", "quadrature"), "--quadrature", quadratures),
