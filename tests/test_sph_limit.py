@@ -454,3 +454,16 @@ def test_particles_of_the_summation_limit_carry_sigma_as_their_mass():
     np.testing.assert_allclose(state.m.values / (1 / 16) ** 2, want, rtol=1e-12)
     fhat = np.exp(-(4 * np.pi / 16) ** 2 / 4)                  # the gaussian's, r0 = h = 1/16
     np.testing.assert_allclose(state.rho.values, 1.0 + fhat * (want - 1.0), rtol=1e-12)
+
+
+def test_the_sph_form_is_refused_on_several_ranks():
+    """Not distributed yet: refused naming its key, before any array is allocated."""
+    import tomllib
+    from types import SimpleNamespace
+
+    from inthydro.cases import resolve
+    from inthydro.cases.build import _check_distributed
+
+    case = resolve(tomllib.loads(CASE))
+    with pytest.raises(ValueError, match=r"^model.equations='sph': not supported on a run on 2 "):
+        _check_distributed(case, SimpleNamespace(size=2))

@@ -298,7 +298,10 @@ def resolve(raw, overrides=()):
     """Apply ``overrides`` (``(section, key, value)``), check every key, fill the defaults.
 
     An override of ``time.dt`` replaces a ``time.cfl`` of the file (and the other way round); an
-    override of ``[]`` removes a :data:`CLEARABLE` key (and leaves its exclusive partner)."""
+    override of ``[]`` removes a :data:`CLEARABLE` key (and leaves its exclusive partner).  A
+    model's own section (:data:`MODEL_SECTIONS`: ``[sph]``) is resolved for that model only and
+    refused with another; a key that moved (:data:`MOVED`, ``model.form``) is refused naming
+    its new place."""
     raw = {s: dict(v) if isinstance(v, dict) else v for s, v in raw.items()}
     overridden = set()
     for section, key, value in overrides:
