@@ -7,8 +7,8 @@ the output file and figure.  A study whose output exists is continued only when 
 (``resume``: the finished runs cached in ``STUDY.nc.runs/`` are re-used and the study and the
 figure it drew written again) or started afresh (``overwrite``: the cache is cleared); nothing
 else replaces a file.  Runs go to as many workers as there are cores, fewer when their memory
-would not fit.  A case of an SPH form (``model.form = "sph"``) is read by its own model; its
-navier-stokes reference is the same fluid without the form.
+would not fit.  A case of an SPH form (``model.equations = "sph"``) is swept and read by its own
+model; its navier-stokes reference is the same fluid without the form.
 """
 from __future__ import annotations
 
@@ -40,12 +40,18 @@ def _distinct(name, values):
     return values
 
 
+#: the values of a swept key that an override may still choose: the model the sweep runs, the
+#: paper's integral equations or an SPH scheme's limit, against its reference
+FREE = {("model", "equations"): ("integral", "sph")}
+
+
 def _swept_keys(overrides, swept):
-    """Refuse an override of a key the sweep sets itself (it would be silently replaced)."""
+    """Refuse an override of a key the sweep sets itself (it would be silently replaced), but
+    for the values of :data:`FREE`."""
     for item in overrides:
-        section, key, _ = parse_set(item) if isinstance(item, str) else item
+        section, key, value = parse_set(item) if isinstance(item, str) else item
         option = swept.get((section, key))
-        if option is not None:
+        if option is not None and value not in FREE.get((section, key), ()):
             raise ValueError(f"--set {section}.{key}: set by the study itself ({option}); "
                              "not an override here")
 
@@ -120,7 +126,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
     import xarray as xr
 
     base, _ = load(case_path, overrides)
-    swept = {("model", "equations"): f"integral runs against reference={reference!r}",
+    swept = {("model", "equations"): f"integral or sph runs against reference={reference!r}",
              ("kernel", "r0"): "--r0", ("kernel", "h"): "--r0"}
     swept.update({key: option for key, option, given in (
         (("kernel", "name"), "--kernel", kernels), (("kernel", "quadrature"), "--quadrature", quadratures),
@@ -151,15 +157,16 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
         c = {s: dict(v) for s, v in base.items()}
         c["model"]["equations"] = equations
         if equations == "navier-stokes":   # the reference has no SPH form: the same fluid without
-            c["model"]["form"] = "paper"   # it (isothermal, as the form is: model.energy=false)
+            c.pop("sph", None)             # it (isothermal, as the form is: model.energy=false)
         for (section, key), value in (item for change in changes for item in change.items()):
             c[section][key] = value
         return resolve(c)
 
     grid_case = {n: {("grid", "shape"): shapes[n]} for n in ns}
     integral = [(kn, q, r0, n) for kn in kernels for q in quadratures for r0 in r0s for n in ns]
-    cases = [variant("integral", grid_case[n], {("kernel", "name"): kn, ("kernel", "quadrature"): q,
-                                                ("kernel", "r0"): r0})
+    own = "sph" if base["model"]["equations"] == "sph" else "integral"   # the swept model
+    cases = [variant(own, grid_case[n], {("kernel", "name"): kn, ("kernel", "quadrature"): q,
+                                         ("kernel", "r0"): r0})
              for kn, q, r0, n in integral]
     ref_cases = {n: variant("navier-stokes", grid_case[n]) for n in ns} \
         if reference == "navier-stokes" else {}
@@ -194,7 +201,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
         """The fields of a state ``y`` of the integral ``run`` (its key), read as that run's
         model reads them: the paper's form as navier-stokes does, an SPH form's state
         ``(σ, j[, ρ_SPH])`` by its own model (ρ_SPH = f * σ with summation density)."""
-        if base["model"]["form"] == "paper":
+        if base["model"]["equations"] != "sph":
             return models[run[3]].fields(y)
         if run not in own:
             with warnings.catch_warnings():     # the build's warnings were shown before the runs
