@@ -90,3 +90,33 @@ def test_every_output_in_a_directory_where_no_file_can_be_created_is_refused(tmp
             assert err.startswith(f"inthydro: error: {option[2:]}='/proc/x{ext}': directory "
                                   "'/proc' is not writable") and err.count("\n") == 1, (argv, err)
             assert os.listdir(tmp_path) == [], argv
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["particles", "case.toml", "--spacing", "0.1", "--seed", "1.5", "--out", "p.csv"],
+     "argument --seed: invalid int value: '1.5'"),
+    (["converge", "case.toml", "--r0", "0.4", "--n", "16,abc", "--out", "s.nc"],
+     "n='16,abc': expected a comma-separated list"),
+    (["run"], "the following arguments are required: case"),
+    (["nosuch"], "argument command: invalid choice: 'nosuch'"),
+])
+def test_an_argument_argparse_refuses_gets_one_line_too(argv, message, capsys):
+    """A type or choice argparse checks gets the one-line error of every other bad input, not
+    the usage block before it (exit 2 as before)."""
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("inthydro: error: ") and message in err, err
+
+
+def test_the_last_frame_line_gives_the_step_taken_not_the_limit(tmp_path):
+    """A run's log line at a frame shows the size of the step that landed on it."""
+    run = subprocess.run([sys.executable, "-m", "inthydro.cli", "run",
+                          str(CASES / "taylor_green_2d.toml"), "--set", "grid.shape=[16, 16]",
+                          "--set", "time.t_end=0.01", "--out", str(tmp_path / "tg.nc")],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    line = [x for x in run.stderr.splitlines() if x.startswith("frame written: t = 0.01/0.01")]
+    assert len(line) == 1 and "dt = 0.01 " in line[0], run.stderr
+    assert "1 step, written to" in run.stdout

@@ -134,3 +134,13 @@ def test_what_results_md_and_the_case_say_of_the_record():
     case = CASE.read_text()
     for phrase in ("1.6 %", "1.74 %", "k_B <= 8e-5", "-21 %"):
         assert phrase in case
+
+
+def test_a_refused_integrator_gets_its_error_alone(capsys):
+    """A deterministic integrator on a fluctuating case is refused without the warning of a
+    stochastic stepper's bias first: one line."""
+    assert main(["run", str(CASE), "--set", "time.integrator=rk4", "--set", "time.t_end=0.5",
+                 "--out", "never.nc"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("inthydro: error: "), err
+    assert not Path("never.nc").exists()

@@ -446,6 +446,7 @@ def test_the_command_refuses_bad_input_in_one_line(tmp_path, run_file, capsys, e
     (["--expected", "rho=1e-4"], "expected='rho=1e-4': lines on the figure, which needs --plot"),
     (["--expected", "rho=1e-4", "--dynamic", "--segment", "16", "--plot", "S.png"],
      "expected=rho: lines of S_AA are drawn on a static figure only"),
+    (["--expected", "rho=-1", "--plot", "S.png"], "expected='rho=-1': rho must be a finite number > 0"),
 ])
 def test_the_command_checks_every_option_before_it_writes(tmp_path, run_file, capsys, extra,
                                                           message):
@@ -453,7 +454,7 @@ def test_the_command_checks_every_option_before_it_writes(tmp_path, run_file, ca
     from inthydro.cli import main
     extra = [str(tmp_path / a) if a == "S.png" else a for a in extra]
     assert main(["structure", str(run_file), "--out", str(tmp_path / "S.nc"), *extra]) == 2
-    errors = [line for line in capsys.readouterr().err.splitlines() if "warning" not in line]
+    errors = capsys.readouterr().err.splitlines()     # nothing computed, so no warning either
     assert len(errors) == 1 and message in errors[0], errors
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.nc"]
 

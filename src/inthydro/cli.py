@@ -73,7 +73,7 @@ def _cmd_run(args):
               file=sys.stderr)
         return _interrupted_status(stop)
     if not args.quiet and root:
-        print(f"inthydro: {args.case}: {steps} steps, written to {out}")
+        print(f"inthydro: {args.case}: {steps} step{'' if steps == 1 else 's'}, written to {out}")
     return 0
 
 
@@ -133,14 +133,22 @@ def _interrupted_status(stop):
     return 128 + getattr(stop, "signum", signal.SIGINT)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser with the one-line error every other bad input gets (its default prints
+    the whole usage block first); ``--help`` shows the usage."""
+
+    def error(self, message):
+        self.exit(2, f"inthydro: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="inthydro",
         description="Integral hydrodynamics (Romero-Rochin & Rubi 1998) on periodic grids.")
     parser.add_argument("--version", action="version", version=f"inthydro {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     # --debug also after the command; SUPPRESS keeps an earlier --debug from being reset
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                         help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)

@@ -221,11 +221,14 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
         if not append:
             frame(t, y, step)
 
+        taken = {"h": run.simulation.dt_limit(y)}     # the last step's size, for the log
+
         def on_step(y, t, step, h):
             if noise is not None:
                 stream["state"] = state_text(noise.rng)
             if step % every == 0:
                 writer.sample(t, step, diagnostics(model, y))
+            taken["h"] = h
             if progress is not None:
                 progress.update(t, step, h, drift(y))
 
@@ -240,7 +243,7 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
             t = target
             frame(t, y, step)
             if progress is not None:
-                progress.update(t, step, run.simulation.dt_limit(y), drift(y), frame=True)
+                progress.update(t, step, taken["h"], drift(y), frame=True)
     if progress is not None:
         progress.close()
     return out, step

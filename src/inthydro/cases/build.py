@@ -190,10 +190,10 @@ def build(case):
                              f"start is non-physical, {bad[0]} at "
                              f"{model.grid.describe_point(bad[1])}: the fluctuations of a cell of "
                              f"volume {grid.cell_volume:.4g} are too large for this k_B")
-    if noise is not None:
-        _check_linear(case, model, state_before)
     with _section("time"):
         simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
+    if noise is not None:       # once the integrator is known to take the noise
+        _check_linear(case, model, state_before)
     check_steps(case, simulation.dt_limit(state))
     return Run(case, grid, model, simulation, state, times, memory)
 

@@ -17,8 +17,9 @@ def _expected(text):
             out[name.strip()] = float(value)
         except ValueError:
             raise ValueError(f"expected={text!r}: expected field=value pairs, comma-separated") from None
-        if not math.isfinite(out[name.strip()]):
-            raise ValueError(f"expected={text!r}: {name.strip()} is not a finite number")
+        if not (math.isfinite(out[name.strip()]) and out[name.strip()] > 0):
+            raise ValueError(f"expected={text!r}: {name.strip()} must be a finite number > 0 "
+                             "(a field's S_AA)")
     return out
 
 
@@ -50,6 +51,11 @@ def _cmd_structure(args):
     if expected and not args.plot:
         raise ValueError(f"expected={args.expected!r}: lines on the figure, which needs --plot")
     fields = [f.strip() for f in args.fields.split(",") if f.strip()] if args.fields else None
+    if expected:            # checked against the fields the structure factors will have
+        from ..io.frames import GridFrames
+        from .structure import DEFAULT_FIELDS
+        names = fields or [f for f in DEFAULT_FIELDS if f in GridFrames(args.file).names]
+        check_expected(expected, names, "dynamic" if args.dynamic else "static")
     if args.dynamic:
         if fields is not None and len(fields) != 1:
             raise ValueError(f"fields={args.fields!r}: --dynamic takes one field")
@@ -65,7 +71,6 @@ def _cmd_structure(args):
         warnings.warn(f"file={str(args.file)!r}: the run's status is {status!r}; its last "
                       "frames may not be a fluid in equilibrium", UserWarning, stacklevel=2)
     S.attrs["source_file"] = str(args.file)
-    expected = check_expected(S, expected)      # every option checked before anything is written
     S.to_netcdf(args.out)
     if args.plot:
         plot_structure(S, args.plot, expected, overwrite=True)

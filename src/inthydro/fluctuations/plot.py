@@ -19,17 +19,17 @@ def _units(var):
     return "" if u in ("", "1") else f" [{u}]"
 
 
-def check_expected(S, expected):
-    """``expected`` (``{field: value}``) as :func:`plot_structure` draws it on ``S``: a copy, or
-    ``ValueError`` naming a field ``S`` does not have (or any, for a dynamic ``S``, whose figure
-    has no line of S_AA).  What ``inthydro structure`` checks before it writes anything."""
+def check_expected(expected, fields, kind="static"):
+    """``expected`` (``{field: value}``) as :func:`plot_structure` draws it on structure factors
+    of ``fields`` and ``kind``: a copy, or ``ValueError`` naming a field they do not have (or
+    any, for a dynamic one, whose figure has no line of S_AA).  What ``inthydro structure``
+    checks before it computes anything."""
     expected = dict(expected or {})
     if not expected:
         return expected
-    if S.attrs.get("kind") == "dynamic":
+    if kind == "dynamic":
         raise ValueError(f"expected={', '.join(expected)}: lines of S_AA are drawn on a static "
                          "figure only, not with --dynamic")
-    fields = S.attrs["fields"].split()
     for name in expected:
         if name not in fields:
             raise ValueError(f"expected={name!r}: not a field of the structure factors (fields: "
@@ -42,7 +42,7 @@ def plot_structure(S, out, expected=None, overwrite=False):
     :func:`~inthydro.fluctuations.structure.dynamic_structure` into the image ``out``.
     ``expected``: ``{field: value}``, a horizontal line on ``S_field_field`` (static)."""
     out = figure_path("plot", out, overwrite)
-    expected = check_expected(S, expected)
+    expected = check_expected(expected, S.attrs.get("fields", "").split(), S.attrs.get("kind"))
     plt = _pyplot()
     if S.attrs.get("kind") == "dynamic":
         return _dynamic(S, out, plt)
