@@ -15,11 +15,7 @@ DOC = ROOT / "docs" / "architecture.md"
 
 #: imports that still go up the layers, ``(importer, imported): reason``; the list only shrinks:
 #: an entry that no longer occurs fails :func:`test_no_import_goes_up_the_layers`
-KNOWN_UPWARD = {
-    ("inthydro.io.plot", "inthydro.study"):
-        "inthydro plot dispatches a study's file to study.plot_study from inside the field "
-        "plotter; the dispatch belongs in cli (or each file kind's plot registered with io.plot)",
-}
+KNOWN_UPWARD = {}
 
 
 def modules(package=PACKAGE):

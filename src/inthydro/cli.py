@@ -79,10 +79,12 @@ def _cmd_run(args):
 
 def _cmd_plot(args):
     from .io.plot import plot_file
+    from .study.plot import draw_study_file
 
     if args.time is not None and not math.isfinite(args.time):
         raise ValueError(f"time={args.time!r}: must be a finite number")
-    what, t = plot_file(args.file, args.out, args.var, args.time, args.overwrite)
+    what, t = plot_file(args.file, args.out, args.var, args.time, args.overwrite,
+                        study=draw_study_file)
     print(f"inthydro: {what}" + ("" if t is None else f" at t = {t:.6g}") + f" drawn in {args.out}")
     return 0
 

@@ -32,10 +32,12 @@ def _pyplot():
     return plt
 
 
-def plot_file(path, out, var=None, time=None, overwrite=False):
+def plot_file(path, out, var=None, time=None, overwrite=False, study=None):
     """Draw ``var`` (default ``rho``) of the file ``path`` at the frame nearest ``time`` (default
     the last) into the image ``out``; returns ``(what, time)``: what was drawn and the frame's
-    time (None for time series and studies)."""
+    time (None for time series and studies).  A convergence study's file is drawn by ``study``,
+    ``(ds, var, path, out) -> what`` (:func:`inthydro.study.plot.draw_study_file`, which the
+    command passes: the study sits above this module)."""
     import xarray as xr
 
     out = figure_path("out", out, overwrite)
@@ -48,7 +50,10 @@ def plot_file(path, out, var=None, time=None, overwrite=False):
         if ds.attrs.get("source") == STUDY_SOURCE:
             if time is not None:
                 raise ValueError(f"time={time!r}: a study has no frames; draw a run's file")
-            return _study(ds, var, path, out)
+            if study is None:
+                raise ValueError(f"file={os.fspath(path)!r}: a convergence study; draw it with "
+                                 "inthydro plot or inthydro.study.plot.draw_study_file")
+            return study(ds, var, path, out), None
         if "time" not in ds.dims:
             raise ValueError(f"file={os.fspath(path)!r}: not a file written by inthydro run or "
                              "inthydro converge")
@@ -77,17 +82,6 @@ def plot_file(path, out, var=None, time=None, overwrite=False):
         frame = ds[var].isel(time=n).load()
         _field(ds, frame, var, axes, float(times[n]), out)
         return var, float(times[n])
-
-
-def _study(ds, var, path, out):
-    from ..study import plot_study
-
-    fields = [v[len("error_l2_"):] for v in ds.data_vars if v.startswith("error_l2_")]
-    if var is not None and var not in fields:
-        raise ValueError(f"var={var!r}: not a field of the study {os.fspath(path)!r}; one of "
-                         f"{', '.join(fields)}")
-    plot_study(ds, out, field=var)
-    return f"the study's errors of {var or 'every field'}", None
 
 
 def _field(ds, frame, var, axes, t, out):

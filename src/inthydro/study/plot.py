@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 
 def plot_study(ds, out, field=None):
@@ -43,3 +44,14 @@ def plot_study(ds, out, field=None):
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
+
+
+def draw_study_file(ds, var, path, out):
+    """``inthydro plot`` of a study's file ``path`` (its Dataset ``ds``): the errors of ``var``
+    (default every field) into ``out``; what was drawn."""
+    fields = [v[len("error_l2_"):] for v in ds.data_vars if v.startswith("error_l2_")]
+    if var is not None and var not in fields:
+        raise ValueError(f"var={var!r}: not a field of the study {os.fspath(path)!r}; one of "
+                         f"{', '.join(fields)}")
+    plot_study(ds, out, field=var)
+    return f"the study's errors of {var or 'every field'}"
