@@ -183,3 +183,46 @@ def test_imports_inside_functions_and_relative_ones_are_read(tmp_path):
     path, is_package = known["inthydro.sub.mod"]
     assert imports("inthydro.sub.mod", path, is_package, known) == [("inthydro.low", 2),
                                                                     ("inthydro.sub", 3)]
+
+
+def private_uses(path, known):
+    """Where the module at ``path`` touches a name private to another object or module:
+    ``[(line, text)]`` for an attribute ``x._name`` of anything but ``self``, ``cls`` or
+    ``super()``, and a ``from … import _name`` of one of the package's names that is not a
+    module (``_checks``, ``_version`` are modules, shared by design)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") \
+                and not node.attr.startswith("__"):
+            owner = node.value
+            if isinstance(owner, ast.Name) and owner.id in ("self", "cls"):
+                continue
+            if isinstance(owner, ast.Call) and isinstance(owner.func, ast.Name) \
+                    and owner.func.id == "super":
+                continue
+            found.append((node.lineno, ast.unparse(node)))
+        elif isinstance(node, ast.ImportFrom):
+            for alias in node.names:
+                if alias.name.startswith("_") and not alias.name.startswith("__") \
+                        and not any(m.endswith("." + alias.name) for m in known):
+                    found.append((node.lineno, f"from {'.' * node.level}{node.module or ''} "
+                                               f"import {alias.name}"))
+    return found
+
+
+def test_no_module_touches_another_objects_private_names():
+    """An object's ``_names`` are its own: another module reads what it offers in public (a
+    function, a property, a returned value), so that a private name can change in one place."""
+    known = modules()
+    found = [f"{path.relative_to(ROOT)}:{line}: {text}" for name, (path, _) in sorted(known.items())
+             for line, text in private_uses(path, known)]
+    assert not found, "private names used from outside:\n" + "\n".join(found)
+
+
+def test_the_private_check_sees_what_it_refuses(tmp_path):
+    source = tmp_path / "m.py"
+    source.write_text("from .base import _KERNELS\nfrom .. import _checks\n\n"
+                      "def f(a):\n    self = a\n    return a._hidden, self._own, super()._x\n")
+    assert private_uses(source, {"inthydro._checks"}) == [
+        (1, "from .base import _KERNELS"), (6, "a._hidden")]

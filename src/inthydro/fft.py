@@ -48,6 +48,12 @@ def register_backend(name: str, priority: int = 0):
     return deco
 
 
+def registered_backends() -> list[str]:
+    """Every registered backend's name, sorted, whether or not it can run here (what a case may
+    name: one that cannot run is refused when its transforms are made)."""
+    return sorted(_REGISTRY)
+
+
 def backends(distributed: bool = False) -> list[str]:
     """Names of the registered backends of one process's fields that can run here, best first;
     ``distributed``: those of a distributed layout's (``mpi4py-fft``) instead."""

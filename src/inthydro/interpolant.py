@@ -144,12 +144,12 @@ class Interpolant:
             if not inside.any():
                 continue
             r_in = np.where(inside, r, 1.0)
-            w = np.where(inside, self._pair_weight(r_in), 0.0)
+            w = np.where(inside, self.pair_weight(r_in), 0.0)
             for a in range(d):
                 K[a] -= w * comps[a] / r_in
         return K
 
-    def _pair_weight(self, r):
+    def pair_weight(self, r):
         """The quadrature weight of a pair at distance r: ``ΔV W`` or Eq. 29's ``S_d r^{d-1} ΔV^{1/d} W``."""
         g, d = self.grid, self.grid.ndim
         W = self.kernel.W(r, d)

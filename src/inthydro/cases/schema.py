@@ -137,8 +137,8 @@ def _cfl(key, value):
 
 
 def _backend(key, value):
-    from ..fft import _REGISTRY
-    return value if _str(key, value) == "" else _choice(*sorted(_REGISTRY))(key, value)
+    from ..fft import registered_backends
+    return value if _str(key, value) == "" else _choice(*registered_backends())(key, value)
 
 
 def _convention(key, value):

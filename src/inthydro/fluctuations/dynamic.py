@@ -78,8 +78,8 @@ def welch_expectation(correlation, dt, segment, window="hann"):
     exact for a stationary process, window leakage and aliasing at ``±π/Δt`` included (so that
     fitting it leaves neither as a bias).  Returns ``(omega, expected)``, ω increasing as in
     ``dynamic_structure``."""
-    from .structure import _window
-    w = _window(window, segment)
+    from .structure import window_function
+    w = window_function(window, segment)
     tau = np.arange(-(segment - 1), segment)
     G = np.asarray(correlation(tau * dt)) * np.correlate(w, w, mode="full")
     # e^{iω_m τΔt} with ω_m = 2π m/(segment Δt) is periodic in τ: fold the lags onto one period

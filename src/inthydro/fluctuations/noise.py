@@ -32,6 +32,7 @@ count).  Where the models' fused kernels apply (constant η, ζ, κ; the ideal g
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,17 +44,26 @@ from . import kernels
 from .stream import UnitNormals
 
 
-def unit_noise_layout(fluxes, model):
-    """Set on ``fluxes`` what its unit noise holds for ``model``: ``_pairs`` (the stress's
-    independent components), ``_viscous``, ``_heat``, ``_stress_size`` and ``components`` —
+class UnitNoiseLayout(NamedTuple):
+    """What the unit noise of a model holds: ``pairs`` (the stress's independent components),
+    whether it is ``viscous`` and conducts ``heat``, ``stress_size`` and ``components`` —
     ``d(d+1)/2`` unit normals for the stress (when viscous) and ``d`` for Q (when conducting),
-    per cell here and per pair of cells in :class:`~inthydro.fluctuations.pairs.PairFluxes`."""
+    per cell in :class:`RandomFluxes` and per pair of cells in
+    :class:`~inthydro.fluctuations.pairs.PairFluxes`."""
+    pairs: list
+    viscous: bool
+    heat: bool
+    stress_size: int
+    components: int
+
+
+def unit_noise_layout(model):
+    """The :class:`UnitNoiseLayout` of ``model``'s random fluxes."""
     d, tr = model.ndim, model.transport
-    fluxes._pairs, _ = symmetric_pairs(d)
-    fluxes._viscous = tr.viscous
-    fluxes._heat = model.energy and tr.conducting
-    fluxes._stress_size = len(fluxes._pairs) if fluxes._viscous else 0
-    fluxes.components = fluxes._stress_size + (d if fluxes._heat else 0)
+    pairs, _ = symmetric_pairs(d)
+    heat = model.energy and tr.conducting
+    stress_size = len(pairs) if tr.viscous else 0
+    return UnitNoiseLayout(pairs, tr.viscous, heat, stress_size, stress_size + (d if heat else 0))
 
 
 class RandomFluxes:
@@ -69,7 +79,8 @@ class RandomFluxes:
     def __init__(self, model, boltzmann, fused=None):
         self.model = model
         self.boltzmann = finite_number("boltzmann", boltzmann, above=0)
-        unit_noise_layout(self, model)
+        (self._pairs, self._viscous, self._heat, self._stress_size,
+         self.components) = unit_noise_layout(model)
         self._normals = UnitNormals(getattr(model.transforms, "threads", 1))
         if fused and not kernels.applies(model):
             raise kernels.refuse(model)

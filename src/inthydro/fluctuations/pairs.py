@@ -91,7 +91,7 @@ class PairOffsets:
         r = np.sqrt(np.sum(s * s, axis=1))
         inside = r < cutoff
         shifts, s, r = shifts[inside], s[inside], r[inside]
-        w = np.asarray(interpolant._pair_weight(r), dtype=float)
+        w = np.asarray(interpolant.pair_weight(r), dtype=float)
         keep = w != 0
         self.shift, self.unit, self.weight = shifts[keep], (s / r[:, None])[keep], w[keep]
         self.grid = g
@@ -122,7 +122,8 @@ class PairFluxes:
         self.interp = _check_lattice(model)
         self.model = model
         self.boltzmann = finite_number("boltzmann", boltzmann, above=0)
-        unit_noise_layout(self, model)
+        (self._pairs, self._viscous, self._heat, self._stress_size,
+         self.components) = unit_noise_layout(model)
         self.offsets = PairOffsets(self.interp)
         n = len(self.offsets)
         self._batches = [slice(i, min(i + BATCH, n)) for i in range(0, n, BATCH)]
@@ -220,7 +221,7 @@ def pair_tensor(interpolant):
         if not inside.any():
             continue
         r_in = np.where(inside, r, 1.0)
-        w2 = np.where(inside, interpolant._pair_weight(r_in), 0.0) ** 2
+        w2 = np.where(inside, interpolant.pair_weight(r_in), 0.0) ** 2
         for a in range(d):
             for b in range(d):
                 G[a, b] += w2 * comps[a] * comps[b] / (r_in * r_in)

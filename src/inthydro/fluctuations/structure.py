@@ -543,7 +543,7 @@ def _uniform_spacing(frames, index):
     return dt
 
 
-def _window(window, length):
+def window_function(window, length):
     from scipy.signal import get_window
     try:
         w = get_window(window, length)
@@ -577,7 +577,7 @@ def dynamic_structure(source, field="rho", k=None, window="hann", *, segment=Non
         raise ValueError(f"segment={segment!r}: must be an integer from {MIN_FRAMES} to the "
                          f"{n} frames after the transient")
     segment = int(segment)
-    w = _window(window, segment)
+    w = window_function(window, segment)
     hop = max(segment // 2, 1)
     starts = list(range(0, n - segment + 1, hop))
     wv = Wavevectors(frames, include_nyquist)

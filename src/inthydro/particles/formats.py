@@ -75,7 +75,7 @@ def guess_format(path) -> str:
     text starts with ``ITEM: TIMESTEP`` is a LAMMPS dump whatever its name)."""
     ext = os.path.splitext(str(path))[1].lower()
     if ext == ".npz":
-        return "pysph-npz" if pysph_files._npz_kind(path) == "pysph" else "npz"
+        return "pysph-npz" if pysph_files.npz_kind(path) == "pysph" else "npz"
     for name, fmt in FORMATS.items():
         if ext in fmt.extensions:
             return name

@@ -159,7 +159,7 @@ def write_hdf5(ds, path):
             solver.attrs[key] = value
 
 
-def _npz_kind(path):
+def npz_kind(path):
     """``"pysph"`` for a PySPH .npz (it has ``version`` and ``particles`` or ``arrays``), else
     ``"table"``; listing a .npz's members unpickles nothing."""
     try:

@@ -259,3 +259,8 @@ def register_kernel(cls):
 
 def kernel_names() -> list[str]:
     return list(_KERNELS)
+
+
+def kernel_class(name):
+    """The registered kernel class called ``name``, or None."""
+    return _KERNELS.get(name)

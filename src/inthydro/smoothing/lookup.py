@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from .._checks import did_you_mean
 from . import library  # noqa: F401  (registers the named kernels)
-from .base import _KERNELS
+from .base import kernel_class, kernel_names
 from .profile import ProfileKernel
 
 
@@ -17,7 +17,9 @@ def kernel(name, r0, **options):
     """
     if callable(name):
         return ProfileKernel(name, r0, **options)
-    if name not in _KERNELS:
-        raise ValueError(f"name={name!r}: unknown kernel{did_you_mean(name, _KERNELS)}; "
-                         f"known: {', '.join(_KERNELS)}")
-    return _KERNELS[name](r0, **options)
+    cls = kernel_class(name)
+    if cls is None:
+        known = kernel_names()
+        raise ValueError(f"name={name!r}: unknown kernel{did_you_mean(name, known)}; "
+                         f"known: {', '.join(known)}")
+    return cls(r0, **options)
