@@ -4,7 +4,7 @@ import pytest
 from inthydro.integrators.registry import scheme
 
 
-@pytest.mark.parametrize("name,order", [("rk4", 4), ("ssp-rk3", 3)])
+@pytest.mark.parametrize("name,order", [("rk4", 4), ("ssp-rk3", 3), ("ssp-rk43", 3)])
 def test_measured_order_on_a_rotating_oscillator(name, order):
     """y' = A y with A a damped rotation: exact solution expm(A t) y0."""
     A = np.array([[-0.3, 2.0], [-2.0, -0.3]])
@@ -67,8 +67,8 @@ def test_every_scheme_is_registered_with_its_kind_and_a_reference():
     from inthydro.integrators.base import KINDS
     from inthydro.integrators.registry import SCHEMES, names
 
-    assert names() == ("rk4", "ssp-rk3", "etdrk4", "if-rk4", "euler-maruyama", "rk3-stochastic",
-                       "ornstein-uhlenbeck")
+    assert names() == ("rk4", "ssp-rk3", "ssp-rk43", "etdrk4", "if-rk4", "euler-maruyama",
+                       "rk3-stochastic", "ornstein-uhlenbeck")
     assert names("exponential") == ("etdrk4", "if-rk4")
     for name, found in SCHEMES.items():
         assert found.name == name and found.equation == KINDS[found.kind]
@@ -77,3 +77,43 @@ def test_every_scheme_is_registered_with_its_kind_and_a_reference():
     with pytest.raises(ValueError, match="registered twice"):
         from inthydro.integrators.base import add_scheme
         add_scheme("rk4", kind="deterministic")(lambda rhs, dt: None)
+
+
+def test_a_method_from_its_tableau_alone():
+    """explicit_rk of RK4's tableau is the written-out classic_rk4 to round-off; SSP-RK(4,3)'s
+    tableau has the order conditions of order 3 and not 4 (Butcher), and its stability
+    polynomial reaches the bounds its docstring states; a tableau that is not explicit is
+    refused."""
+    from inthydro.integrators.explicit import explicit_rk
+    from inthydro.tableaus import RK4, SSP_RK43
+
+    A = np.array([[-0.3, 2.0], [-2.0, -0.3]])
+    rhs = lambda y: A @ y
+    y0, dt = np.array([1.0, 0.5]), 0.1
+    np.testing.assert_allclose(explicit_rk(RK4)(rhs, dt)(y0), scheme("rk4")(rhs, dt)(y0),
+                               rtol=1e-15, atol=1e-15)
+    a, b, c = (np.array(x) for x in SSP_RK43)
+    assert np.allclose(a.sum(axis=1), c)
+    conditions = [b.sum() - 1, b @ c - 1 / 2, b @ c**2 - 1 / 3, b @ a @ c - 1 / 6]
+    assert np.allclose(conditions, 0.0, atol=1e-15)
+    assert abs(b @ c**3 - 1 / 4) > 1e-3 or abs(b @ a @ a @ c - 1 / 24) > 1e-3   # not order 4
+    R = lambda z: abs(1 + z * (b @ np.linalg.solve(np.eye(4) - z * a, np.ones(4))))
+    assert R(2.156j) <= 1.0 < R(2.157j) and R(-5.149) <= 1.0 < R(-5.150)
+    with pytest.raises(ValueError, match="strictly lower triangular"):
+        explicit_rk(((((0.0, 1.0), (0.5, 0.0))), (0.5, 0.5), (0.0, 0.5)))
+
+
+def test_the_new_method_runs_a_case():
+    """A registered method is a case's time.integrator at once: SSP-RK(4,3) steps Taylor–Green,
+    and agrees with RK4 at the same dt to its order's error."""
+    from inthydro.cases import build, load
+    from pathlib import Path
+
+    case = Path(__file__).resolve().parent.parent / "cases" / "taylor_green_2d.toml"
+    ends = {}
+    for name in ("rk4", "ssp-rk43"):
+        run = build(load(case, ["grid.shape=[16, 16]", "time.dt=0.01", f"time.integrator={name}",
+                                "time.t_end=0.2"])[0])
+        ends[name], _ = run.simulation.advance(run.state, 0.0, 0.2, 0)
+    scale = np.abs(ends["rk4"]).max()
+    assert 0 < np.abs(ends["ssp-rk43"] - ends["rk4"]).max() < 1e-6 * scale

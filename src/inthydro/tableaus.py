@@ -21,6 +21,17 @@ RK4 = (((0.0, 0.0, 0.0, 0.0),
        (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0),
        (0.0, 0.5, 0.5, 1.0))
 
+#: SSP-RK(4,3), the four-stage third-order strong-stability-preserving method of Spiteri & Ruuth
+#: (SIAM J. Numer. Anal. 40, 469, 2002; Kraaijevanger 1991), SSP coefficient 2, as a Butcher
+#: tableau ``(A, b, c)``; it is stable along the imaginary axis to |λΔt| = 2.156 and along the
+#: negative real axis to 5.149 (its stability polynomial 1 + z + z²/2 + z³/6 + z⁴/48)
+SSP_RK43 = (((0.0, 0.0, 0.0, 0.0),
+             (0.5, 0.0, 0.0, 0.0),
+             (0.5, 0.5, 0.0, 0.0),
+             (1.0 / 6.0, 1.0 / 6.0, 1.0 / 6.0, 0.0)),
+            (1.0 / 6.0, 1.0 / 6.0, 1.0 / 6.0, 0.5),
+            (0.0, 0.5, 1.0, 0.5))
+
 #: SSP-RK3 (Shu & Osher, J. Comput. Phys. 77, 439, 1988, Eq. 2.18) in Shu–Osher form: stage i is
 #: ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}))`` from ``y_0 = y``, ``(a_i, c_i)`` per stage
 SSP_RK3 = ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))

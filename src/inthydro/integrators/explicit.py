@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..models.fused import axpy
-from ..tableaus import RK4, SSP_RK3
+from ..tableaus import RK4, SSP_RK3, SSP_RK43
 from .base import add_scheme, takes_out
 
 
@@ -71,3 +71,39 @@ def ssp_rk3(rhs, dt):
         return (1.0 / 3.0) * y + (2.0 / 3.0) * (y2 + dt * rhs(y2))
 
     return step
+
+
+def explicit_rk(tableau):
+    """The factory ``(rhs, dt) -> step`` of the explicit Runge–Kutta method of the Butcher
+    tableau ``(A, b, c)`` (``A`` strictly lower triangular; Butcher 1964, Hairer, Nørsett &
+    Wanner, *Solving ODEs I*, Sec. II.1): ``k_i = rhs(y + Δt Σ_j a_ij k_j)``,
+    ``y + Δt Σ_i b_i k_i``, the sums in the tableau's order and its zeros skipped.  A new method
+    is its tableau and one registration."""
+    A, b, _ = tableau
+    if any(a != 0.0 for i, row in enumerate(A) for a in row[i:]):
+        raise ValueError("tableau: an explicit method's A must be strictly lower triangular")
+
+    def make(rhs, dt):
+        def step(y):
+            ks = []
+            for row in A:
+                x = y
+                for a, k in zip(row, ks):
+                    if a != 0.0:
+                        x = x + (dt * a) * k
+                ks.append(rhs(x))
+            out = y
+            for w, k in zip(b, ks):
+                if w != 0.0:
+                    out = out + (dt * w) * k
+            return out
+
+        return step
+
+    return make
+
+
+ssp_rk43 = add_scheme("ssp-rk43", kind="deterministic", tableau=SSP_RK43)(explicit_rk(SSP_RK43))
+ssp_rk43.__doc__ = ("SSP-RK(4,3) of Spiteri & Ruuth (SIAM J. Numer. Anal. 40, 469, 2002): four "
+                    "evaluations, third order, SSP coefficient 2 — :func:`explicit_rk` of its "
+                    "tableau (:data:`inthydro.tableaus.SSP_RK43`).")
