@@ -267,3 +267,31 @@ def test_the_kernels_helpers_keep_them_cacheable(tmp_path):
                          env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     assert list(tmp_path.rglob("*.nbi")), "numba cached nothing"
+
+
+def test_importing_the_kernels_writes_nothing_into_the_environment():
+    """No global state set at import: os.environ is as it was, and the workqueue threading layer
+    (whose idle threads sleep) is chosen in numba's configuration, and runs the kernels."""
+    import subprocess
+    import sys
+
+    code = ("import os; before = dict(os.environ)\n"
+            "from inthydro.models import fused\n"
+            "from inthydro.grid import Grid\n"
+            "from inthydro.interpolant import Interpolant\n"
+            "from inthydro.models.integral import IntegralModel\n"
+            "from inthydro.fluid import IdealGas, Transport\n"
+            "from inthydro.smoothing import kernel\n"
+            "import numpy as np\n"
+            "grid = Grid((128, 64))\n"
+            "m = IntegralModel(Interpolant(grid, kernel('gaussian', 1.0)), IdealGas(1.0, 1.4),"
+            " Transport(0.1, 0.1, 0.1))\n"
+            "y = np.ones((m.state.size,) + grid.shape); y[-1] = 3.0; m.rhs(y)\n"
+            "changed = sorted(k for k in set(os.environ) | set(before)"
+            " if k.startswith(('NUMBA', 'INTHYDRO')) and os.environ.get(k) != before.get(k))\n"
+            "print(changed, fused.numba.threading_layer())\n")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA")}
+    env["INTHYDRO_THREADS"] = "2"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["[]", "workqueue"], run.stdout

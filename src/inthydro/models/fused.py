@@ -15,28 +15,25 @@ outputs sharing θ, σ and the pressure factors, and the spectral products are
 ``d² + d(d+1)/2 + 4d + 1`` outputs of 9 inputs; one numba pass writes them all.  On a single 10-input expression at 128³
 numexpr and numba ran level (44 ms and 41 ms, numpy 69 ms), so the gain is in the fusion.
 
-Threads: numba reads ``NUMBA_NUM_THREADS`` once, at import; when it is unset and
-``INTHYDRO_THREADS`` is set, this module sets it to that before importing numba, and every call
-runs on at most the threads of the model's transforms.  The ``workqueue`` threading layer is
-used unless ``NUMBA_THREADING_LAYER`` says otherwise: its idle threads sleep, and do not take
-the cores FFTW needs (see :func:`inthydro.fft._import_pyfftw`).
+Threads: every call runs on at most the threads of the model's transforms (:func:`threads`),
+within numba's own limit (``NUMBA_NUM_THREADS``, the cores by default).  The ``workqueue``
+threading layer is chosen in numba's configuration, before any kernel runs, unless
+``NUMBA_THREADING_LAYER`` says otherwise: its idle threads sleep, and do not take the cores
+FFTW needs (see :func:`inthydro.fft._import_pyfftw`).  Nothing is written into ``os.environ``.
 """
 from __future__ import annotations
 
 import os
 import types
 
-from ..fft import env_threads
-
-if env_threads():
-    os.environ.setdefault("NUMBA_NUM_THREADS", str(env_threads()))
-os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")
-
 try:
     import numba
     from numba import njit, prange
 except ImportError:  # pragma: no cover - numba is optional: the numpy path runs
     numba = None
+
+if numba is not None and "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "workqueue"      # read at the first parallel launch
 
 import numpy as np
 
