@@ -1,4 +1,4 @@
-"""Time RK4 steps of a distributed run: the strong-scaling points of docs/scaling.md.
+"""Time RK4 steps of a distributed run: the strong-scaling points of docs/performance.md (Scaling).
 
     mpirun -n P python benchmarks/mpi_step.py [--shape 128,128] [--model integral]
         [--backend NAME] [--steps 5] [--repeat 3]

@@ -1,4 +1,4 @@
-"""Strong scaling here and on paper: the measured points and the model of docs/scaling.md.
+"""Strong scaling here and on paper: the measured points and the model of docs/performance.md (Scaling).
 
     python benchmarks/scaling.py [--quick]
 
@@ -15,7 +15,7 @@ core), each rank running this file with ``--worker``, and prints
 4. the model (:mod:`inthydro.scaling`) with those parameters against the measured 2-rank steps;
 5. the batch chunk sizes' cost per field (why chunks stop at 64 kB messages, inthydro.fft);
 6. the predicted table for 8–4096 ranks at 512³–2048³ on :data:`inthydro.scaling.HDR_CLUSTER`
-   (the pointwise work per point taken from here), as docs/scaling.md quotes it.
+   (the pointwise work per point taken from here), as docs/performance.md quotes it.
 
 The load average is printed first: timings taken on a loaded machine are noisy.
 """

@@ -63,7 +63,7 @@ def _rows(record, first_word_of_header, nth=0):
 
 
 def test_what_docs_scaling_says_of_its_record():
-    """docs/scaling.md's reading of the measured points (section 3) holds for the record it
+    """docs/performance.md's reading of the measured points (Scaling, section 3) holds for the record it
     quotes: at 256² two ranks take 0.69–0.71 of one rank's time and the model is 21–22 % below
     them; at 64³ and 128³ two ranks take 0.85–1.26 of one rank's time and the model gives
     0.43–0.64 of the measured 2-rank time."""
@@ -82,7 +82,7 @@ def test_what_docs_scaling_says_of_its_record():
 
 
 def test_what_readme_says_of_its_records():
-    """README's Speed section, read against the records it quotes: 148 and 108 transforms a 3D
+    """docs/performance.md's Speed section, read against the records it quotes: 148 and 108 transforms a 3D
     step; a step takes 1.50 to 1.99 times its floor; the pass floor's bound is 1.19 to 1.28,
     0.02 to 0.11 below 1.3, and a step adds 2.5 to 4.0 times the passes' time to its floor; at
     128³ the floor takes 0.9 s (reference) and 1.3 s (integral), floor times bound 1.1 and 1.6 s;
@@ -107,7 +107,7 @@ def test_what_readme_says_of_its_records():
     for row in rows:
         assert row[-1] == ("fits" if row[0].count("x") == 2 else "-"), row
     sizes = [float(row[-2]) for row in rows if row[0].count("x") == 2]    # 256³ GB
-    assert (min(sizes), max(sizes)) == (10.2, 10.7)       # README's Python API paragraph
+    assert (min(sizes), max(sizes)) == (10.2, 10.7)       # docs/api.md's paragraph on the fused kernels
     large = {name: by["128x128x128", name] for name in ("navier-stokes", "integral")}
     assert {n: round(float(r[7]) / 1000, 1) for n, r in large.items()} == {
         "navier-stokes": 0.9, "integral": 1.3}                      # floors, s

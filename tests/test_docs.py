@@ -23,9 +23,10 @@ def test_document(document, tmp_path, record_property):
     summary = ", ".join(f"{n} {lang}" for lang, n in counts.items() if n) or "nothing"
     record_property("blocks_run", len(ran))
     print(f"{name}: ran {summary} ({', '.join(str(b.line) for b in ran)})")
-    # a document without fenced blocks (docs/results.md: its numbers are test_analysis.py's)
-    # has nothing to run; one whose blocks exist but none ran would be a runner's fault
-    if not ran and "```" in document.read_text():
+    # a document without fenced blocks (docs/results.md: its numbers are test_analysis.py's) or
+    # with only `text` ones (docs/parallel.md's MPI commands) has nothing to run; one whose
+    # runnable blocks exist but none ran would be a runner's fault
+    if not ran and any(block.lang != "text" for block in docrunner.parse(document)):
         warnings.warn(f"{name}: no block of this document runs", stacklevel=1)
 
 

@@ -1,4 +1,4 @@
-"""The scaling model of docs/scaling.md (inthydro.scaling) against its terms worked by hand, the
+"""The scaling model of docs/performance.md (Scaling) (inthydro.scaling) against its terms worked by hand, the
 batch sizes it is given against the models' own, and the decompositions' limits.  Nothing is
 timed."""
 import math
@@ -55,16 +55,16 @@ def test_a_step_by_hand():
 
 
 def _docs_batches():
-    """The batches docs/scaling.md's model takes as input (its ``batches = {…}`` line)."""
+    """The batches docs/performance.md's scaling model takes as input (its ``batches = {…}`` line)."""
     import ast
     import re
-    text = (CASES.parent / "docs" / "scaling.md").read_text()
+    text = (CASES.parent / "docs" / "performance.md").read_text()
     return ast.literal_eval(re.search(r"^>>> batches = (\{.*\})$", text, re.M)[1])
 
 
 @pytest.mark.parametrize("model,batches", sorted(_docs_batches().items()))
 def test_the_batches_docs_scaling_states_are_the_models(model, batches):
-    """The 3D Taylor–Green case's batched transforms per tendency (docs/scaling.md's input)."""
+    """The 3D Taylor–Green case's batched transforms per tendency (docs/performance.md's scaling input)."""
     run = build(load(CASES / "taylor_green_3d.toml", ["grid.shape=[8, 8, 8]",
                                                       f"model.equations='{model}'"])[0])
     m = run.model

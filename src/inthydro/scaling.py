@@ -1,5 +1,5 @@
 """A model of the time of one distributed RK4 step: FFT flops, transposes, latency, pointwise work
-(docs/scaling.md, which derives it; ``benchmarks/scaling.py`` measures its parameters here and
+(docs/performance.md, Scaling, which derives it; ``benchmarks/scaling.py`` measures its parameters here and
 checks it against the measured steps on 1 and 2 ranks).
 
 Per step, 4 evaluations of the model's tendency, each a few *batches* of single-field real

@@ -1,6 +1,6 @@
 """The case file: sections, keys, defaults, ``--set`` overrides, and the resolved parameters.
 
-A case is a TOML file (``cases/README.md`` documents every key).  :func:`load` reads it, applies
+A case is a TOML file (``docs/cases.md`` documents every key).  :func:`load` reads it, applies
 ``--set section.key=value`` overrides, checks that every section and key is known and of the right
 type, fills the defaults, and returns the *resolved* case: a plain ``{section: {key: value}}``
 dictionary with every key present, which is what a run records in its output.
