@@ -134,6 +134,7 @@ def _interrupted_status(stop):
 
 
 def build_parser():
+    """The ``inthydro`` argument parser, with every subcommand."""
     parser = argparse.ArgumentParser(
         prog="inthydro",
         description="Integral hydrodynamics (Romero-Rochin & Rubi 1998) on periodic grids.")
@@ -201,6 +202,7 @@ def _warn(message, category, filename, lineno, file=None, line=None):
 
 
 def main(argv=None):
+    """``inthydro`` on ``argv`` (default ``sys.argv[1:]``): run the command, return its exit status."""
     # HDF5 locks a file open for writing against every reader; without the lock, xarray or ncview
     # can open a run's file while the run goes on (each frame is flushed as it completes).  Read
     # once by HDF5 when it loads, so set before netCDF4 is first imported.

@@ -16,6 +16,7 @@ INITIAL = {}
 
 
 def initial_condition(name):
+    """Register the decorated function as the initial condition ``[initial] type = name``."""
     def deco(fn):
         INITIAL[name] = fn
         return fn

@@ -85,6 +85,7 @@ def units(kind, ndim, system):
 
 
 def command_line():
+    """The command line of this process as ``inthydro …``: a file's ``history`` entry."""
     return " ".join(["inthydro"] + sys.argv[1:])
 
 

@@ -47,8 +47,13 @@ def lattice_counts(grid, spacing):
 
 
 #: bytes per particle and column while the particles are made (positions, samples, the Dataset
-#: and the writer's copy), and columns per particle: id, positions, velocities, rho, p, T, m, h
-BYTES_MADE, COLUMNS = 32, lambda d: 2 * d + 6
+#: and the writer's copy)
+BYTES_MADE = 32
+
+
+def columns_per_particle(d):
+    """Columns per particle in ``d`` dimensions: id, positions, velocities, rho, p, T, m, h."""
+    return 2 * d + 6
 
 
 def check_size(grid, spacing, path=None):
@@ -56,7 +61,7 @@ def check_size(grid, spacing, path=None):
     not fit on the disk of ``path`` — before any particle is made."""
     from ..cases.resources import available_memory, size
     count = math.prod(lattice_counts(grid, spacing))
-    need = count * COLUMNS(grid.ndim) * BYTES_MADE
+    need = count * columns_per_particle(grid.ndim) * BYTES_MADE
     have = available_memory()
     if have is not None and need > have:
         raise ValueError(f"spacing={spacing!r}: {count:.3g} particles need about {size(need)} "
@@ -64,7 +69,7 @@ def check_size(grid, spacing, path=None):
     if path is not None:
         import shutil
         folder = os.path.dirname(os.path.abspath(os.fspath(path)))
-        disk, free = count * COLUMNS(grid.ndim) * 8, shutil.disk_usage(folder).free
+        disk, free = count * columns_per_particle(grid.ndim) * 8, shutil.disk_usage(folder).free
         if disk > free:
             raise ValueError(f"spacing={spacing!r}: {count:.3g} particles make a file of about "
                              f"{size(disk)}; {folder!r} has {size(free)} free")

@@ -165,6 +165,8 @@ def _positions(columns, frame, source):
 
 
 def read(path, *, step=None, time=None, **_):
+    """One frame of a LAMMPS ``dump custom`` file (chosen by ``step`` or ``time`` where it holds
+    several) as a :class:`~inthydro.particles.snapshot.Raw`."""
     try:
         with open(path) as f:
             lines = f.read().splitlines()

@@ -77,6 +77,8 @@ def _split_strided(name, data, stride, source):
 
 
 def read_hdf5(path, *, array=None, **_):
+    """The particle array ``array`` of a PySPH ``.hdf5`` output file as a
+    :class:`~inthydro.particles.snapshot.Raw`."""
     import h5py
     try:
         f = h5py.File(path, "r")
@@ -171,6 +173,8 @@ def _npz_kind(path):
 
 
 def read_npz(path, *, allow_pickle=False, array=None, **_):
+    """The particle array ``array`` of a PySPH ``.npz`` output file as a
+    :class:`~inthydro.particles.snapshot.Raw`; refused unless ``allow_pickle`` (it unpickles)."""
     if not allow_pickle:
         fail(path, "a PySPH .npz holds pickled Python objects, and unpickling a file runs code "
                    "from it: pass allow_pickle=True (--allow-pickle) if you trust the file, or "

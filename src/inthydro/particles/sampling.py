@@ -109,6 +109,8 @@ METHODS = {"direct": direct_sum, "finufft": nufft_sum}
 
 
 def method_for(npoints, nmodes, method="auto"):
+    """The evaluation method's name: ``method`` checked, or for ``auto`` the direct sum when
+    ``npoints * nmodes`` is small or finufft is missing, else finufft."""
     if method == "auto":
         small = npoints * nmodes <= DIRECT_WORK
         return "direct" if small or not _have_finufft() else "finufft"

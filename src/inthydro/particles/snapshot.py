@@ -191,4 +191,5 @@ def columns_of(ds: xr.Dataset, what="snapshot") -> dict:
 
 
 def ndim_of(columns: dict) -> int:
+    """The number of position columns (``x``, ``y``, ``z``) in ``columns``."""
     return sum(a in columns for a in POSITIONS)

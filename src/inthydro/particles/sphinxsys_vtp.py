@@ -114,6 +114,7 @@ def _split(name, values):
 
 
 def read(path, **_):
+    """A SPHinXsys ``.vtp`` (VTK PolyData) snapshot as a :class:`~inthydro.particles.snapshot.Raw`."""
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:

@@ -46,6 +46,8 @@ def _column(cells, name, path, first_line):
 
 
 def read_csv(path, **_):
+    """A CSV table of columns (a header row of names, ``#`` lines before it) as a
+    :class:`~inthydro.particles.snapshot.Raw`."""
     attrs = {}
     try:
         with open(path, newline="") as f:
@@ -96,6 +98,8 @@ def write_csv(ds, path):
 
 
 def read_npz(path, **_):
+    """An ``.npz`` of columns (one array each; 0-d scalars as attributes) as a
+    :class:`~inthydro.particles.snapshot.Raw`."""
     columns, attrs = {}, {}
     try:
         with np.load(path, allow_pickle=False) as data:

@@ -38,6 +38,7 @@ def sphere_measure(d: int) -> float:
 
 
 def check_ndim(ndim) -> int:
+    """``ndim`` as an int, or a ``ValueError`` unless it is 1, 2 or 3."""
     if ndim not in DIMENSIONS:
         raise ValueError(f"ndim={ndim!r}: must be 1, 2 or 3")
     return int(ndim)
@@ -258,4 +259,5 @@ def register_kernel(cls):
 
 
 def kernel_names() -> list[str]:
+    """The names of the registered kernels, in registration order."""
     return list(_KERNELS)

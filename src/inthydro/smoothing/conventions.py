@@ -226,6 +226,7 @@ CONVENTIONS = ("inthydro",) + tuple(_TABLES)
 
 
 def check_convention(convention) -> str:
+    """``convention``, or a ``ValueError`` naming the known ones (and the closest)."""
     if convention not in CONVENTIONS:
         raise ValueError(f"kernel.convention={convention!r}: must be one of {', '.join(CONVENTIONS)}"
                          f"{did_you_mean(convention, CONVENTIONS)}")

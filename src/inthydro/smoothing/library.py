@@ -223,18 +223,24 @@ class Wendland(PiecewisePolynomial):
 
 @register_kernel
 class WendlandC2(Wendland):
+    """Wendland's C2 function: ``ψ_{1,1}`` in 1D, ``ψ_{3,1}`` in 2D and 3D."""
+
     name = "wendland-c2"
     forms = {1: (3, [1.0, 3.0]), 3: (4, [1.0, 4.0])}
 
 
 @register_kernel
 class WendlandC4(Wendland):
+    """Wendland's C4 function: ``ψ_{1,2}`` in 1D, ``ψ_{3,2}`` in 2D and 3D."""
+
     name = "wendland-c4"
     forms = {1: (5, [1.0, 5.0, 8.0]), 3: (6, [1.0, 6.0, 35.0 / 3.0])}
 
 
 @register_kernel
 class WendlandC6(Wendland):
+    """Wendland's C6 function: ``ψ_{1,3}`` in 1D, ``ψ_{3,3}`` in 2D and 3D."""
+
     name = "wendland-c6"
     forms = {1: (7, [1.0, 7.0, 19.0, 21.0]), 3: (8, [1.0, 8.0, 25.0, 32.0])}
 
