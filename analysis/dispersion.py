@@ -1,7 +1,7 @@
 """Dispersion of the integral laws: k_eff = k f̂(k) per kernel, the sound speed and damping of
 the linear modes against k, and the modes a grid cannot see.
 
-Linearized about rest (docs/theory.md §6), every gradient acts as k_eff = k f̂(k): the sound modes
+Linearized about rest (docs/theory/laws.md#linear-modes), every gradient acts as k_eff = k f̂(k): the sound modes
 travel at Im λ / k and decay at -Re λ, with λ the eigenvalues of the longitudinal matrix M(k_eff)
 (ideal gas, γ = 5/3, ρ0 = T0 = R = 1, η = 0.01, κ = 0.015, in units of r0 and the sound speed
 c). Where f̂ = 0 a mode is frozen (k_eff = 0: it neither travels nor diffuses); where f̂ < 0 it

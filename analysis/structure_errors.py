@@ -2,14 +2,14 @@
 equilibrium_fluctuations_2d (12², t = 500, 1001 frames 0.5 apart) over many seeds: per shell and
 field, the exact integrated autocorrelation time of the shell's S_AA series (linear theory), the
 estimated one, the z-scores' variance against the Student-like ν/(ν − 2) that the error's own
-uncertainty predicts, and how often the flag fires (docs/theory.md §12).
+uncertainty predicts, and how often the flag fires (docs/theory/fluctuations.md#structure-factors).
 
 Each seed is the case as shipped (the exact Ornstein–Uhlenbeck update from an equilibrium start,
 so every frame is a sample of the stationary process), recorded in memory.  The exact τ: for a
 circular Gaussian mode ``cov(|Â(t)|², |Â(0)|²) = |F_AA(k, t)|²`` with ``F(k, t) = e^{L t} C``
 (fluctuations.dynamic), so the shell's series has ``ρ(t) = Σ_k |F_AA(k, t)|² / Σ_k |F_AA(k, 0)|²``
 over its modes, and ``τ = ½ + Σ_{t ≥ 1} ρ(t)`` in frames.  The z-score of a shell value is
-``(S − S_eq)/stderr`` with S_eq the thermodynamic value (§12).  Each seed's error's relative
+``(S − S_eq)/stderr`` with S_eq the thermodynamic value (docs/theory/fluctuations.md#structure-factors).  Each seed's error's relative
 uncertainty is ``u = √((2W + 1)/(2 n m_eff))`` (m_eff: the shell's ``independent_modes``), so
 ``z`` is Student-like with ``ν = 1/(2u²)`` and ``E z² ≈ ν/(ν − 2)``, averaged over the seeds
 (``z_var_expected``).  ``z_uncorrected``: the same seeds' z-scores had each lag's

@@ -1,6 +1,6 @@
 """Structure factors of the fluctuating equations in equilibrium: static S/S_eq flat in |k| for
 every kernel and the reference, and the density's S(k, ω) at three k with the smoothed and the
-unsmoothed predictions (docs/theory.md §12-§13).
+unsmoothed predictions (docs/theory/fluctuations.md).
 
 All runs are the case equilibrium_fluctuations_2d (ideal gas, γ = 5/3, η = 0.045, κ = 0.1,
 k_B = 1e-4, the exact Ornstein-Uhlenbeck update from an equilibrium start), recorded in memory.

@@ -1,5 +1,5 @@
 """Time to accuracy of the exponential integrators against explicit RK4 on stiff Taylor–Green runs
-(docs/theory.md §15).
+(docs/theory/stepping.md#stiff-stepping).
 
     python benchmarks/stiff.py [--quick] [--repeat 2]
 

@@ -15,7 +15,7 @@ builds from source (Cython, MPI, FFTW with its MPI library); on Debian::
     FFTW_INCLUDE_PATH=/usr/include FFTW_LIBRARY_PATH=/usr/lib/x86_64-linux-gnu \\
     pip install dedalus            # 3.0.5; run this script with that environment's python
 
-The equations are the same in both (docs/theory.md §9, Eqs. 7–9): an ideal gas ``P = ρRT``,
+The equations are the same in both (docs/theory/laws.md#reference, Eqs. 7–9): an ideal gas ``P = ρRT``,
 constant η, ζ, κ.  inthydro evolves the conserved ``(ρ, j, e)`` in flux form, pseudo-spectral,
 Nyquist modes removed, no dealiasing.  Dedalus evolves the primitive ``(ρ, u, T)`` on
 RealFourier bases (3/2 dealiasing), with the linear part about the rest state ``(ρ0, 0, T0)``
@@ -32,7 +32,7 @@ with ``∇·Π = η∇²u + (η/3 + ζ)∇(∇·u)`` and ``Π:∇u = η(½ E:E �
 
 inthydro's settings, on each grid N² of :data:`INTHYDRO`: RK4 at the CFL numbers there (the
 step of its acoustic, viscous and thermal rates at t = 0), and the exponential integrators of
-:data:`EXPONENTIAL` (``time.integrator = "etdrk4"``, docs/theory.md §15) at the CFL numbers there
+:data:`EXPONENTIAL` (``time.integrator = "etdrk4"``, docs/theory/stepping.md#stiff-stepping) at the CFL numbers there
 of their own CFL step (``cfl`` times the step at CFL 1 of the rates of the nonlinear part at
 t = 0: advection less the mean flow; sound and diffusion about the mean state are in the exact
 linear part; a CFL number above 1 is allowed, as no explicit limit binds) — each CFL step turned
@@ -95,7 +95,7 @@ REFERENCE = {False: ((64, 800), (48, 400)), True: ((48, 400), (32, 200))}
 INTHYDRO = {False: ((12, 16, 20, 24, 32, 40, 48), (0.9, 0.5, 0.25)),
             True: ((12, 16, 24, 32), (0.9, 0.5))}
 #: inthydro's exponential integrators on the same grids: ``{integrator: CFL numbers}`` of their
-#: own CFL step (advection less the mean flow; sound and diffusion are exact, docs/theory.md §15)
+#: own CFL step (advection less the mean flow; sound and diffusion are exact, docs/theory/stepping.md#stiff-stepping)
 EXPONENTIAL = {False: {"etdrk4": (0.9, 2.0, 4.0)}, True: {"etdrk4": (0.9, 2.0)}}
 #: the label of each integrator in the table
 SCHEMES = {"rk4": "RK4", "etdrk4": "ETDRK4", "if-rk4": "IF-RK4"}

@@ -1,4 +1,4 @@
-"""2D Taylor–Green in PySPH against its scheme's continuum limit (docs/theory.md §14) and against
+"""2D Taylor–Green in PySPH against its scheme's continuum limit (docs/theory/particles.md#sph-limits) and against
 navier-stokes: the error decomposition of docs/particles.md, section 5.
 
 The flow is ``cases/taylor_green_wcsph_2d.toml`` (L = 1, U = 1, Re = 100, c0 = 10, the linear
@@ -20,7 +20,7 @@ With the same points and weights, the triangle inequality says
 ``|e_NS − e_limit| ≤ d(limit, NS) ≤ e_NS + e_limit``.
 
 **The equation set, term by term** (PySPH 1.0b2; ``∇_i W_ij`` PySPH's ``DWIJ``, our ``∇f(r_ij)``;
-the limits of docs/theory.md §14):
+the limits of docs/theory/particles.md#sph-limits):
 
 =====================================================  ============================================
 PySPH equation (group)                                 the term of the limit
@@ -48,7 +48,7 @@ in every pair across the box's edge (docs/particles.md, section 5).  The particl
 fixed, move with them: ``σ = m n`` obeys exact continuity, the limit's ``∂t σ = −∇·j``.
 ``MorrisViscosity`` is Morris's formula with a constant μ, written here
 because PySPH's ``LaminarViscosity`` is another pair form (``4ν/(ρ_i + ρ_j)`` for
-``(μ_i + μ_j)/(ρ_i ρ_j)``), whose limit is not §14's; it takes Morris's regularization η = 0, as
+``(μ_i + μ_j)/(ρ_i ρ_j)``), whose limit is not that of docs/theory/particles.md#sph-limits; it takes Morris's regularization η = 0, as
 the limit does (a lattice of particles has no pair closer than Δp; the self pair, with
 ``r_ij = 0``, contributes nothing).  PySPH's ``Gaussian`` is ``exp(−q²)/(π h²)`` truncated at
 3h (``kernel.convention = "pysph"`` maps it to our gaussian with r0 = h, untruncated: the tail

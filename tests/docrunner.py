@@ -1,5 +1,5 @@
-"""Run the code blocks of the project's Markdown documents (README.md, docs/*.md, cases/README.md,
-analysis/README.md).
+"""Run the code blocks of the project's Markdown documents (README.md, docs/*.md, docs/theory/*.md,
+cases/README.md, analysis/README.md).
 
 The rule: every code block in those documents is run by a test, and a number printed in them is
 one a test asserts at the precision printed. This module is the format the documents follow;
@@ -110,7 +110,8 @@ class Block:
 
 def documents(repo=REPO):
     """The documents the rule covers."""
-    return [repo / "README.md", *sorted((repo / "docs").glob("*.md")), repo / "cases" / "README.md",
+    return [repo / "README.md", *sorted((repo / "docs").glob("*.md")),
+            *sorted((repo / "docs" / "theory").glob("*.md")), repo / "cases" / "README.md",
             repo / "analysis" / "README.md"]
 
 

@@ -33,7 +33,7 @@ def run_mode_1d(model, k, amplitudes, dt, steps):
     return np.array([2 * np.mean(f * np.exp(-1j * k * X)) for f in (r - 1.0, v[0], T - 1.0)])
 
 
-#: the fluid of the linear-mode tests, as docs/theory.md §6's parameters …
+#: the fluid of the linear-mode tests, as docs/theory/laws.md#linear-modes's parameters …
 LINEAR_PARAMS = dict(rho0=1.0, T0=1.0, gas_constant=1.0, gamma=5 / 3, viscosity=0.05,
                      bulk_viscosity=0.01, conductivity=0.07)
 

@@ -1,4 +1,4 @@
-"""Kernel conventions of the particle codes (docs/theory.md §2): for each code, kernel and
+"""Kernel conventions of the particle codes (docs/theory/interpolant.md#kernels): for each code, kernel and
 dimension, our kernel at r0 = c·h against the code's own published formula, the code's
 normalisation by independent quadrature (or its exact deviation), and the case keys
 kernel.convention and kernel.h."""
@@ -83,7 +83,7 @@ def test_the_deviations_are_the_codes_constants():
     for key, value in DEVIATIONS.items():
         assert found[key] == pytest.approx(value, rel=1e-14), key
     assert 1 - found["pysph", "Gaussian", 2] == pytest.approx(1.2341e-4, rel=1e-4)
-    # the deficits docs/theory.md §2 prints
+    # the deficits docs/theory/interpolant.md#kernels prints
     assert f"{1 - found['dualsphysics', 'Wendland', 2]:.1e}" == "7.6e-05"
     assert f"{1 - found['dualsphysics', 'Wendland', 3]:.1e}" == "4.1e-06"
 

@@ -1,4 +1,4 @@
-"""Every code block of README.md, docs/*.md, cases/README.md and analysis/README.md runs, in the format that
+"""Every code block of README.md, docs/*.md, docs/theory/*.md, cases/README.md and analysis/README.md runs, in the format that
 tests/docrunner.py states, and shows what it prints."""
 import warnings
 
@@ -31,25 +31,39 @@ def test_document(document, tmp_path, record_property):
 
 
 def test_citations_name_what_the_repository_holds():
-    """The code and docs cite docs/theory.md by section (§N), never the steering notes that the
-    repository does not hold, and every section they cite exists."""
+    """The code and docs cite the theory by its pages' named anchors (``docs/theory/laws.md#nyquist``,
+    in the docs a link ``theory/laws.md#nyquist`` or ``#nyquist`` on the same page), never by the
+    section numbers (§N) of the single page it was, nor the steering notes that the repository does
+    not hold; every page and anchor cited exists."""
     import re
     repo = docrunner.REPO
-    theory = (repo / "docs" / "theory.md").read_text()
-    sections = {int(n) for n in re.findall(r"^## (\d+)\. ", theory, flags=re.M)}
-    assert sections == set(range(1, max(sections) + 1))
-    files = [p for top in ("src", "tests", "analysis", "benchmarks", "cases", "docs")
-             for p in (repo / top).rglob("*") if p.suffix in (".py", ".md", ".toml")]
-    files += [repo / "README.md"]
-    cited = set()
+    pages = {p.name: p.read_text() for p in (repo / "docs" / "theory").glob("*.md")}
+    anchors = {name: set(re.findall(r'^<a id="([\w-]+)"></a>$', text, flags=re.M))
+               for name, text in pages.items()}
+    assert sum(map(len, anchors.values())) >= 15 and all(anchors.values()), anchors
+    files = [p for top in ("src", "tests", "analysis", "benchmarks", "cases", "docs", "examples")
+             for p in (repo / top).rglob("*") if p.suffix in (".py", ".md", ".toml")
+             and "__pycache__" not in p.parts]
+    files += [repo / "README.md", repo / "pyproject.toml"]
+    cited, wrong = set(), []
+    section = re.compile(r"(?<![\w.§])§([1-9]|1[0-5])(?![\d]|\.\d)")   # a number of the old page
     for path in files:
         text = path.read_text()
+        rel = path.relative_to(repo).as_posix()
         for name in ("EQUATIONS" + ".md", "DESIGN" + ".md"):
             assert name not in text, (path, name)
-        cited |= {int(n) for n in re.findall(r"theory\.md §(\d+)", text)}
-        if path.parent.name == "docs" or path.name == "README.md":
-            cited |= {int(n) for n in re.findall(r"§(\d+)", text) if path.name != "theory.md"}
-    assert cited and cited <= sections, sorted(cited - sections)
+        assert "theory.md " + "§" not in text, f"{rel}: cites docs/theory.md by section number"
+        if path.suffix == ".md":
+            wrong += [f"{rel}: {m[0]!r}" for m in section.finditer(text)]
+        for page, anchor in re.findall(r"theory/([\w-]+\.md)(?:#([\w-]+))?", text):
+            cited.add((rel, page, anchor))
+        if path.parent == repo / "docs" / "theory":
+            for page, anchor in re.findall(r"\]\(([\w-]+\.md)?#([\w-]+)\)", text):
+                cited.add((rel, page or path.name, anchor))
+    assert not wrong, f"theory cited by section number, not anchor: {wrong}"
+    missing = [f"{rel}: {page}#{anchor}" for rel, page, anchor in sorted(cited)
+               if page not in anchors or (anchor and anchor not in anchors[page])]
+    assert len(cited) > 100 and not missing, missing
 
 
 def test_no_file_cites_a_work_tracker_number():

@@ -1,4 +1,4 @@
-"""The dynamic structure factor (inthydro.fluctuations.dynamic, docs/theory.md §12): the exact
+"""The dynamic structure factor (inthydro.fluctuations.dynamic, docs/theory/fluctuations.md#structure-factors): the exact
 spectrum of the linear process against its own autocorrelation and the closed-form lines, the
 expected Welch estimate against the direct sum, and an Ornstein–Uhlenbeck run of the integral
 model (cases/equilibrium_fluctuations_2d.toml) whose density spectrum shows, at three k, the

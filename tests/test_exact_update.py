@@ -1,5 +1,5 @@
 """The exact Ornstein–Uhlenbeck update of the linearized fluctuating equations and the
-equilibrium start (docs/theory.md §13): static structure factors at every k of a 32² grid for
+equilibrium start (docs/theory/fluctuations.md#fluctuations): static structure factors at every k of a 32² grid for
 three kernels and two fluids and for the navier-stokes reference (with the exact update and with
 the nonlinear stochastic RK3), the frames as exact samples of the linear process in time,
 conservation, the frozen modes, the refusals, and the equilibrium start's statistics, seed and
@@ -261,7 +261,7 @@ def test_static_structure_factors_are_the_thermodynamic_values_at_every_k(name, 
     cT2 = FLUIDS[fluid].dP_drho(RHO0, T0)
     np.testing.assert_allclose(C, [RHO0 * KB * T0 / cT2, KB * T0 / RHO0, KB * T0 / RHO0,
                                    KB * T0 ** 2 / (RHO0 * FLUIDS[fluid].cv)], rtol=1e-14)
-    if fluid == "vdw":                                   # clearly non-ideal (docs/theory.md §13)
+    if fluid == "vdw":                                   # clearly non-ideal (docs/theory/fluctuations.md#fluctuations)
         assert C[0] / (RHO0 * KB * T0 / IDEAL.dP_drho(RHO0, T0)) == pytest.approx(1.8, abs=0.05)
     if name == "gaussian":                               # the nearly undamped corners
         assert 1e-8 < 40.0 / _far_apart(modes) < 1e-6

@@ -1,4 +1,4 @@
-"""The exponential integrators (inthydro.exponential, docs/theory.md §15): φ functions against
+"""The exponential integrators (inthydro.exponential, docs/theory/stepping.md#stiff-stepping): φ functions against
 closed forms and the augmented-matrix exponential, the linear part against each model's own rhs
 linearized, linear modes exact at steps far beyond RK4's limit, the measured order on a
 nonlinear run and at stiff steps where RK4 is unstable, conservation to round-off, the CFL step
@@ -120,7 +120,7 @@ def test_an_advected_shear_wave_is_exact_far_beyond_rk4s_limit(name):
 def test_a_sound_and_heat_mode_is_exact_far_beyond_rk4s_limit(name):
     """With energy, a longitudinal mode ``(δρ, δv_∥, δT) e^{ikx}`` in a mean flow U0, amplitude
     ±ε: the odd part of the two runs is the linear evolution ``e^{−i k_eff U0 t} exp(M t) a``
-    (docs/theory.md §6, :func:`inthydro.models.linear.longitudinal_matrix` at ``k_eff``), the
+    (docs/theory/laws.md#linear-modes, :func:`inthydro.models.linear.longitudinal_matrix` at ``k_eff``), the
     nonlinear terms' share ``O(ε³)`` (1e-18 at ε = 1e-6); ETDRK4 gets it to the round-off of
     the state in 4 steps, each more than 10 times RK4's stable step."""
     grid = Grid((32, 8), (2 * np.pi, 2.0))
@@ -183,7 +183,7 @@ def test_fourth_order_on_a_nonlinear_taylor_green_run(integrator, taylor_green_r
 
 #: the stiff order test's run: to t = 0.4 in 4 … 32 steps, 33 down to 4 times RK4's CFL step
 STIFF_T, STIFF_STEPS = 0.4, np.array([4, 8, 16, 32])
-#: the order fitted there, as measured (±0.15 asserted; docs/theory.md §15)
+#: the order fitted there, as measured (±0.15 asserted; docs/theory/stepping.md#stiff-stepping)
 STIFF_ORDER = {"etdrk4": 3.68, "if-rk4": 3.65}
 
 

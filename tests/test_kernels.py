@@ -139,7 +139,7 @@ def test_zeros_and_negative_lobes():
         zero, tol, lobe = lucy.fhat_zero(d)
         assert lucy.fhat(zero, d) == pytest.approx(0.0, abs=1e-12) and tol == 1e-12 and lobe[1] < 0
         assert lucy.fhat(zero - 0.05, d) > 0 > lucy.fhat(zero + 0.05, d)
-        assert f"{zero:.{2 if d == 2 else 3}f}" == {2: "15.79", 3: "9.558"}[d]   # docs/theory.md §2
+        assert f"{zero:.{2 if d == 2 else 3}f}" == {2: "15.79", 3: "9.558"}[d]   # docs/theory/interpolant.md#kernels
 
 
 def test_spectral_kernel_is_the_exact_gradient_limit():

@@ -1,4 +1,4 @@
-"""Random fluxes and stochastic integrators (docs/theory.md §13): the discrete
+"""Random fluxes and stochastic integrators (docs/theory/fluctuations.md#fluctuations): the discrete
 fluctuation–dissipation balance at every k, conservation to round-off, reproducibility by seed,
 exact restart, and the equilibrium velocity structure factor."""
 import numpy as np
@@ -33,7 +33,7 @@ def _model(name, grid, transport=None, isothermal=None):
 
 def _wavevectors(name, grid):
     """The model's effective wavevector ``m(k)``, from the closed forms: ``k`` (0 at the Nyquist
-    entry of an even axis) for the reference, ``k f̂(|k|)`` for the integral model (docs §6)."""
+    entry of an even axis) for the reference, ``k f̂(|k|)`` for the integral model (docs/theory/laws.md#linear-modes)."""
     ks = [np.broadcast_to(k, grid.spectral_shape)
           for k in grid.broadcast(grid.derivative_wavenumbers())]
     fhat = 1.0 if name == "navier-stokes" else kernel(name, 0.5).fhat(grid.kmag, grid.ndim)

@@ -1,4 +1,4 @@
-"""The fast path of a fluctuating step (docs/theory.md §13): the unit noise drawn in chunks on
+"""The fast path of a fluctuating step (docs/theory/fluctuations.md#fluctuations): the unit noise drawn in chunks on
 several threads by its documented rule, the same numbers on any number of threads; the fused
 random fluxes (inthydro.fluctuations.kernels) against the numpy reference; the random stress by
 its independent components in both models' rhs; and the buffered stochastic step against its

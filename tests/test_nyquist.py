@@ -1,4 +1,4 @@
-"""The Nyquist modes of an even grid (docs/theory.md §5): no odd derivative sees them, so the
+"""The Nyquist modes of an even grid (docs/theory/laws.md#nyquist): no odd derivative sees them, so the
 models remove them from the initial state and from every tendency."""
 import math
 

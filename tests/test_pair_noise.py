@@ -1,5 +1,4 @@
-"""The paper's pair noise, Eqs. 42–44, on the lattice (inthydro.fluctuations.pairs, docs/theory.md
-§13): conservation to round-off, the closed-form per-mode covariance against the implementation
+"""The paper's pair noise, Eqs. 42–44, on the lattice (inthydro.fluctuations.pairs, docs/theory/fluctuations.md#fluctuations): conservation to round-off, the closed-form per-mode covariance against the implementation
 at every k, the nearest-neighbour limit in closed form, a run's S_vv against the Lyapunov
 prediction, and the case key."""
 import numpy as np
@@ -146,7 +145,7 @@ def test_a_pair_noise_run_has_the_predicted_velocity_structure_factor():
         measured = power[shell].sum()
         predicted = len(frames) * trace[shell].sum()
         ratio = predicted / (len(frames) * equilibrium * shell.sum())
-        assert ratio == pytest.approx(0.506 if sign < 0 else 5.02, abs=0.005)   # docs/theory.md §13
+        assert ratio == pytest.approx(0.506 if sign < 0 else 5.02, abs=0.005)   # docs/theory/fluctuations.md#fluctuations
         sigma = np.sqrt(len(frames) * trace2[shell].sum())
         assert abs(measured - predicted) < 3 * sigma, (measured / predicted, shell.sum())
         assert sign * (measured - len(frames) * equilibrium * shell.sum()) > 10 * sigma
@@ -199,7 +198,7 @@ def test_the_noise_key_runs_pairs_on_the_lattice_and_refuses_them_elsewhere(tmp_
 
 
 def test_the_pairs_per_cell_of_the_docs():
-    """docs/theory.md §13's pair counts on 32² (L = 2π): Wendland C4 at 2Δx, gaussian at 2Δx,
+    """docs/theory/fluctuations.md#fluctuations's pair counts on 32² (L = 2π): Wendland C4 at 2Δx, gaussian at 2Δx,
     exponential at Δx and 2Δx (cut at 20.7 r0, where e^{−r/r0} = 1e-9)."""
     grid = Grid((32, 32))
     dx = grid.spacing[0]
@@ -210,7 +209,7 @@ def test_the_pairs_per_cell_of_the_docs():
 
 
 def test_the_first_shell_factors_of_the_docs():
-    """docs/theory.md §13's table (``pair_structure_table``) is too cold in its first shell
+    """docs/theory/fluctuations.md#fluctuations's table (``pair_structure_table``) is too cold in its first shell
     (|k| = 1 ± ½ on 32²) by the factors ``S_eq/S`` the text prints: 2.6 to 67 in vv, 2.8 to 76
     in ρρ, 2.7 to 72 in TT over its six (kernel, r0/Δx), the least at Wendland C4 at 2Δx, the
     most at the gaussian at 4Δx."""

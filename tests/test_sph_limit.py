@@ -1,4 +1,4 @@
-"""The continuum limits of SPH schemes (inthydro.models.sph, docs/theory.md §14): each form's
+"""The continuum limits of SPH schemes (inthydro.models.sph, docs/theory/particles.md#sph-limits): each form's
 linear-mode matrix against the model's own rhs linearized at every k of a 12×10 grid, mass and
 momentum conserved to round-off, the summation density equal to ``f * σ``, Morris's weight
 against its closed form, Monaghan's viscosity against its small-k limit, and every form
@@ -55,7 +55,7 @@ def test_mode_matrix_is_the_models_own_at_every_k(form):
     probe = np.ones(grid.spectral_shape, complex)
     nyquist = grid.remove_nyquist_modes(probe[None])[0] == 0
     for index in np.ndindex(grid.spectral_shape):
-        if nyquist[index]:          # removed from every tendency (docs/theory.md §5)
+        if nyquist[index]:          # removed from every tendency (docs/theory/laws.md#nyquist)
             np.testing.assert_allclose(measured[index], 0.0, atol=1e-9)
             continue
         M = mode_matrix(kd[(slice(None),) + index], m[(slice(None),) + index],
@@ -95,7 +95,7 @@ def test_morris_symbol_closed_forms():
 
 def test_morris_term_is_its_pair_integral():
     """Morris's acceleration in the limit is ``(2μ/ρ) ∫ Z(r') F(r − r') [v(r) − v(r')] dr'``
-    with ``F = f'/r`` (≤ 0), ``Z = σ/ρ`` (docs/theory.md §14): the model's term (its rhs with
+    with ``F = f'/r`` (≤ 0), ``Z = σ/ρ`` (docs/theory/particles.md#sph-limits): the model's term (its rhs with
     ``viscosity='morris'`` less the one without) equals that integral done as a direct sum over
     every offset of a 32² periodic grid, and ``Convolutions.laplacian`` is
     ``Δ_F[X] = 2 ∫ F(r − r') [X(r) − X(r')] dr'``, the multiplier −Λ, not +Λ.  A gaussian of
@@ -394,7 +394,7 @@ def test_old_records_read_in_todays_keys():
 
 
 def test_continuity_density_started_at_f_sigma_is_summation_density():
-    """``D(ρ − f*σ)/Dt = 0`` in the limit (docs/theory.md §14): started at ``ρ = f * σ`` the
+    """``D(ρ − f*σ)/Dt = 0`` in the limit (docs/theory/particles.md#sph-limits): started at ``ρ = f * σ`` the
     continuity density stays the summation density, to round-off; and for ``p = c² ρ`` the two
     pressure forms are one scheme."""
     grid = Grid((16, 16), (2 * np.pi, 2 * np.pi))

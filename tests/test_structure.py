@@ -1,4 +1,4 @@
-"""Structure factors (docs/theory.md §12) against synthetic frames whose statistics are known in
+"""Structure factors (docs/theory/fluctuations.md#structure-factors) against synthetic frames whose statistics are known in
 closed form: white noise (S = ΔV σ²), filtered white noise (S = M(k)² ΔV σ²), AR(1) sequences of
 frames (correlated in time), and Ornstein–Uhlenbeck modes (Lorentzian S(k, ω)).  Tolerances are
 3 of the reported standard errors, or the sampling error of the z-scores' variance.

@@ -1,5 +1,5 @@
 """The kernel's convolutions beside the interpolant: the multipliers the continuum limits of SPH
-schemes need (docs/theory.md §14), on the same grid, kernel and transforms as an
+schemes need (docs/theory/particles.md#sph-limits), on the same grid, kernel and transforms as an
 :class:`~inthydro.Interpolant`.
 
 ``smoothing``

@@ -1,10 +1,10 @@
 """Exponential integrators: the linear part about the mean state exact, the rest explicit
-(docs/theory.md §15).
+(docs/theory/stepping.md#stiff-stepping).
 
 Split a model's equations as ``dy/dt = L y + N(y)``: ``L`` the equations linearized about the
 mean state ``(ρ0, v0, T0)`` of the run — per wavevector the transverse rate, the longitudinal
 3×3 block of the linear modes (2×2 isothermal; the linearized Eqs. 10–12 with 13, 16, 18,
-docs/theory.md §6, from the model's :class:`~inthydro.models.linear.Linearization` with its own
+docs/theory/laws.md#linear-modes, from the model's :class:`~inthydro.models.linear.Linearization` with its own
 effective wavevector ``m(k)``: ``k f̂`` for the integral model, ``k`` for the reference) and the
 advection ``−i m·v0`` by the mean flow, taken to the conserved amplitudes; ``N(y) = rhs(y) − L y`` the
 rest, explicit.  The steppers are exponential Runge–Kutta methods given as data
@@ -246,7 +246,7 @@ class MeanStateLinearization:
 
     In primitive amplitudes ``x = (δρ, δv, δT)`` (``(δρ, δv)`` isothermal), with ``m̂ = m/|m|``,
     ``L_x = B M Bᵀ + λ_⊥ (1 − m̂ m̂ᵀ)_v − i (m·v0) 1``: ``M`` the longitudinal block of
-    docs/theory.md §6 for ``(δρ, δv_∥, δT)`` at ``k_eff = |m|``, ``B`` its embedding
+    docs/theory/laws.md#linear-modes for ``(δρ, δv_∥, δT)`` at ``k_eff = |m|``, ``B`` its embedding
     (``δv = m̂ δv_∥``), ``λ_⊥ = −η0 |m|²/ρ0`` the shear rate; linearized about a moving state the
     primitive equations are those at rest plus the advection ``v0·∇`` (Galilean invariance of
     the linear terms, in both models), so the mean flow is exact too.  On the conserved
@@ -431,7 +431,7 @@ class SplitEquation:
         if not isinstance(model, (IntegralModel, NavierStokesModel)):
             raise ValueError(f"integrator: the exponential integrators linearize the integral "
                              f"model or the reference, not {type(model).__name__} (model.equations = "
-                             "'sph' has other linear modes, docs/theory.md §14)")
+                             "'sph' has other linear modes, docs/theory/particles.md#sph-limits)")
         self.model = model
         self.transforms = model.transforms
         self._linear = None

@@ -1,7 +1,7 @@
 """Periodic Eulerian grid in 1, 2 or 3 dimensions.
 
 The box is ``[0, L_1) x ... x [0, L_d)`` with ``N_a`` points per axis at ``x_i = i L_a / N_a``
-(docs/theory.md §1).  The grid owns coordinates and the wavenumbers of the real FFT
+(docs/theory/interpolant.md#notation).  The grid owns coordinates and the wavenumbers of the real FFT
 (full frequencies on every axis but the last, non-negative ones on the last); it knows nothing of
 kernels.
 """
@@ -206,7 +206,7 @@ class Grid:
         whose trailing axes are the grid's; returns ``a``.  In physical space, axis by axis:
         ``a -= s · mean(s a)`` with ``s = (-1)^{i_a}`` — the same as zeroing those modes of the
         spectrum, without a transform.  The checkerboard sums to zero, so the sum of ``a`` over
-        the grid does not change (docs/theory.md §5).  On a distributed grid ``a`` is this
+        the grid does not change (docs/theory/laws.md#nyquist).  On a distributed grid ``a`` is this
         process's block and the mean along an axis the ranks split is summed over them."""
         lead = a.ndim - self.ndim
         for axis, sign in self._checkerboards:

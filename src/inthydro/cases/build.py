@@ -260,7 +260,7 @@ def _check_distributed(case, layout):
 
 def _check_sph(case, state):
     """Whether the case asks for the SPH forms (``model.equations = "sph"``, its scheme in
-    ``[sph]``, docs/theory.md §14), refused where they do not apply and warned of fluid keys
+    ``[sph]``, docs/theory/particles.md#sph-limits), refused where they do not apply and warned of fluid keys
     they do not use."""
     if case["model"]["equations"] != "sph":
         return False
@@ -298,7 +298,7 @@ def _fluctuations(xc, model):
     enabled): the model's rhs, its random fluxes with ``k_B = boltzmann`` — through the
     interpolant, or the paper's pair noise of Eqs. 42–44 when ``noise = "pair"`` (lattice
     quadrature only) — and a numpy Generator on the PCG64 bit generator seeded with ``seed``
-    (docs/theory.md §13)."""
+    (docs/theory/fluctuations.md#fluctuations)."""
     if not xc["enabled"]:
         return None
     if "boltzmann" not in xc:

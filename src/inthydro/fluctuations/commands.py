@@ -1,5 +1,5 @@
 """``inthydro structure``: the structure factors of a run's file (registered by
-:func:`inthydro.cli.build_parser`; docs/theory.md §12)."""
+:func:`inthydro.cli.build_parser`; docs/theory/fluctuations.md#structure-factors)."""
 from __future__ import annotations
 
 import math

@@ -1,5 +1,5 @@
 """The dynamic structure factor of the linearized fluctuating equations, exact and hydrodynamic,
-and the expected value of its Welch estimate (docs/theory.md §12).
+and the expected value of its Welch estimate (docs/theory/fluctuations.md#structure-factors).
 
 For the linear process ``dx = L x dt + noise`` of
 :class:`~inthydro.fluctuations.modes.LinearFluctuations` (primitive amplitudes, the normalisation
@@ -25,7 +25,7 @@ The Landau–Placzek (hydrodynamic) form is the same with ``a = D_T m²``, ``b =
 ``s = [Γ + (γ − 1) D_T] m / c_s``, ``D_T = κ/(ρ0 c_p)``, ``Γ = ½[(4η/3 + ζ)/ρ0 + (γ − 1) D_T]``
 (Hansen & McDonald, *Theory of Simple Liquids*, §8.5; Boon & Yip, *Molecular Hydrodynamics*,
 §5.7); the exact lines differ from it at relative order ``(Γ m / c_s)²``.  The viscous operator
-has the ⅔ trace in every d (docs/theory.md §13), so the longitudinal viscosity is ``4η/3 + ζ`` in
+has the ⅔ trace in every d (docs/theory/fluctuations.md#fluctuations), so the longitudinal viscosity is ``4η/3 + ζ`` in
 2D too.  :class:`RayleighBrillouin` holds either set of lines.
 """
 from __future__ import annotations

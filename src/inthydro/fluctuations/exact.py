@@ -1,11 +1,11 @@
 """The exact update of the linearized fluctuating equations: an Ornstein–Uhlenbeck process per
-mode (docs/theory.md §13).
+mode (docs/theory/fluctuations.md#fluctuations).
 
 Linearized about a uniform state at rest, each evolved mode's conserved amplitudes
 ``ŷ = (δρ̂, δĵ, δê)`` obey ``dŷ = L_c ŷ dt + noise`` with the drift ``L_c = J L J⁻¹`` and the
 stationary covariance ``(N/ΔV) C_c``, ``C_c = J C Jᵀ``: ``L`` and ``J`` the model's
 :class:`~inthydro.models.linear.Linearization` (the linearized Eqs. 10–12 with 13, 16, 18;
-docs/theory.md §6) about the mean state of the first state stepped
+docs/theory/laws.md#linear-modes) about the mean state of the first state stepped
 (:func:`~inthydro.models.linear.mean_state`), ``C`` the covariance that
 :class:`~inthydro.fluctuations.modes.LinearFluctuations` adds for ``k_B``.  Over a step h the
 exact solution is (Gillespie, Phys. Rev. E 54, 2084, 1996, for the scalar case; Risken,

@@ -6,7 +6,7 @@ isothermal ones of any equation of state.
 
 One pass over the grid forms, from the state and the stage's noise ``w_A z_A + w_B z_B``, the
 random stress by its independent components and the heat current per unit ``1/√Δt``
-(docs/theory.md §13, the formulas of :meth:`RandomFluxes.fluxes
+(docs/theory/fluctuations.md#fluctuations, the formulas of :meth:`RandomFluxes.fluxes
 <inthydro.fluctuations.noise.RandomFluxes.fluxes>`, in the same order of operations, so the two
 agree to round-off): no primitives, amplitudes, combined noise or ``(d, d, N)`` stress formed
 apart.  The numpy path stays the reference and the one for every other configuration.  Blocks

@@ -1,5 +1,5 @@
 """The paper's discrete pair noise, Eqs. 42–44, on the fixed lattice of the lattice quadrature
-(docs/theory.md §13, "The paper's pair noise on the lattice").
+(docs/theory/fluctuations.md#fluctuations, "The paper's pair noise on the lattice").
 
 Every unordered pair of cells ``{x, x + s}`` within the kernel's reach (``s`` a lattice
 displacement, periodic images counted as pairs of their own) carries its own random stress
@@ -29,7 +29,7 @@ factor normalisation, primitive amplitudes; :func:`pair_noise_covariance`)
 
 where the discrete fluctuation–dissipation balance would need ``2 k_B T0 [η |m|² 1 + (η/3 + ζ)
 m mᵀ]/ρ0²`` with ``m_a = Σ_s w ê_a sin k·s``: a sum of squares where a square of a sum is
-needed (docs/theory.md §13 says by how much it misses).
+needed (docs/theory/fluctuations.md#fluctuations says by how much it misses).
 """
 from __future__ import annotations
 
@@ -306,7 +306,7 @@ def structure_ratios(name, r0_over_dx, shape=(32, 32), shells=(1, 4, 8, 12)):
 def pair_structure_table(cases=(("exponential", 2), ("exponential", 4), ("gaussian", 2),
                                 ("gaussian", 4), ("wendland-c4", 2), ("wendland-c4", 4)),
                          shells=(1, 4, 8, 12)):
-    """The table of docs/theory.md §13: :func:`structure_ratios` on 32² for each
+    """The table of docs/theory/fluctuations.md#fluctuations: :func:`structure_ratios` on 32² for each
     ``(kernel, r0/Δx)`` of ``cases``, 3 significant digits, values above 1e4 shown as ``>1e4``
     (modes the lattice interpolant all but freezes: their drift is too small for 3 digits)."""
     dx = 2.0 * math.pi / 32

@@ -1,4 +1,4 @@
-"""Figures of structure factors (docs/theory.md §12): static ``S_AB(k)`` against k with error bars
+"""Figures of structure factors (docs/theory/fluctuations.md#structure-factors): static ``S_AB(k)`` against k with error bars
 and the expected values as horizontal lines; dynamic ``S(k, ω)`` curves, one per shell or mode."""
 from __future__ import annotations
 

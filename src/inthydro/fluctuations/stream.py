@@ -1,7 +1,7 @@
 """The random stream of a fluctuating run: a numpy Generator on the PCG64 bit generator, seeded
 by ``fluctuations.seed``, its state written as JSON text with every output frame
 (:mod:`inthydro.io.netcdf`) and restored by a restart, which then draws the same numbers as the
-uninterrupted run (docs/theory.md §13).
+uninterrupted run (docs/theory/fluctuations.md#fluctuations).
 
 The unit noise of the random fluxes (:class:`UnitNormals`) is not drawn from that Generator
 itself but in fixed chunks of :data:`CHUNK` numbers, each from a PCG64 stream of its own seeded

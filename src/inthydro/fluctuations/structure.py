@@ -1,4 +1,4 @@
-"""Static and dynamic structure factors of a run's frames (docs/theory.md §12).
+"""Static and dynamic structure factors of a run's frames (docs/theory/fluctuations.md#structure-factors).
 
 Static, per grid wavevector ``k`` and for every pair ``A, B`` of the fields::
 
@@ -14,7 +14,7 @@ and its coordinate ``k`` is the mean ``|k|`` of those modes (``k_lower``, ``k_up
 ``modes`` their number; empty shells are left out).  Shells beyond ``min_a π N_a/L_a`` are the
 box's corners: averages over fewer, anisotropic modes.  The Nyquist modes of an even axis
 (``m_a = −N_a/2``) are reported per wavevector, flagged by ``nyquist``, and left out of the shells
-unless ``include_nyquist``: the models never evolve them (docs/theory.md §5), so in a run they hold
+unless ``include_nyquist``: the models never evolve them (docs/theory/laws.md#nyquist), so in a run they hold
 0, not fluctuations.
 
 Errors.  Successive frames are correlated (a frame spacing shorter than a mode's decay time), so
@@ -374,7 +374,7 @@ def _series_modes(wv, length):
 
 def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False, per_mode=True):
     """The static structure factors ``S_AB(k)`` of a run's frames (module docstring;
-    docs/theory.md §12), as an xarray Dataset.
+    docs/theory/fluctuations.md#structure-factors), as an xarray Dataset.
 
     ``source``: a run's netCDF file or its Dataset (fields on ``(time, [z,] [y,] x)``).
     ``fields``: the fields (default: those of rho, vx, vy, vz, T the run has); every pair
@@ -504,7 +504,7 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
                      cells=int(math.prod(frames.shape)), dk=wv.dk, isotropic_kmax=wv.isotropic_kmax,
                      include_nyquist=int(bool(include_nyquist)), kind="static",
                      convention="S_AB(k) = dV <dA(k) dB(k)*> / N, A(k) = sum_x A(x) exp(-i k.x); "
-                                "shells (n - 1/2) dk <= |k| < (n + 1/2) dk; docs/theory.md §12")
+                                "shells (n - 1/2) dk <= |k| < (n + 1/2) dk; docs/theory/fluctuations.md#structure-factors")
     return out
 
 
@@ -523,7 +523,7 @@ def _modes(k, frames):
             low, high = -((n - 1) // 2), (n - 1) // 2
             if n % 2 == 0 and abs(v) == n // 2:
                 raise ValueError(f"k={item!r}: m_{ax}={v} is the Nyquist mode of N_{ax}={n}, "
-                                 "which no model evolves (docs/theory.md §5)")
+                                 "which no model evolves (docs/theory/laws.md#nyquist)")
             if not low <= v <= high:
                 raise ValueError(f"k={item!r}: m_{ax}={v} outside {low}..{high} for N_{ax}={n}")
         out.append(m)
@@ -556,7 +556,7 @@ def _window(window, length):
 def dynamic_structure(source, field="rho", k=None, window="hann", *, segment=None, discard=0.0,
                       include_nyquist=False):
     """The dynamic structure factor ``S_AA(k, ω)`` of one field (module docstring;
-    docs/theory.md §12), as an xarray Dataset on ``(k, omega)`` (shells) or ``(mode, omega)``.
+    docs/theory/fluctuations.md#structure-factors), as an xarray Dataset on ``(k, omega)`` (shells) or ``(mode, omega)``.
 
     ``k``: None for the |k| shells (as :func:`static_structure`), or a list of modes by their
     integer labels ``(m_x[, m_y[, m_z]])``, ``k_a = 2π m_a/L_a``.  ``window``: scipy's window name
@@ -655,5 +655,5 @@ def dynamic_structure(source, field="rho", k=None, window="hann", *, segment=Non
                      overlap_correlation=overlap, kind="dynamic",
                      include_nyquist=int(bool(include_nyquist)),
                      convention="S(k, w) = int exp(+i w t) F(k, t) dt, F(k, t) = dV <dA(k, t) "
-                                "dA(k, 0)*> / N; int S dw/2pi = S(k); docs/theory.md §12")
+                                "dA(k, 0)*> / N; int S dw/2pi = S(k); docs/theory/fluctuations.md#structure-factors")
     return out

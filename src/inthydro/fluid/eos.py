@@ -1,4 +1,4 @@
-"""Equations of state in separable form ``P(ρ, T) = Σ_m g_m(ρ) h_m(T)`` (docs/theory.md §3).
+"""Equations of state in separable form ``P(ρ, T) = Σ_m g_m(ρ) h_m(T)`` (docs/theory/laws.md#integral-laws).
 
 The separable form turns the pressure kernel of Eq. 13, ``P(r; r') = P(ρ(r), T(r'))``, into pair
 terms of the integral laws.  Every equation of state gives its :class:`PressureTerm` s, the
@@ -9,7 +9,7 @@ first point of a state outside the domain where the equation of state holds.
 Besides the gases (:class:`IdealGas`, :class:`VanDerWaals`) the barotropic laws of particle codes,
 ``P = P(ρ)``: :class:`Tait` and :class:`LinearEOS` (weakly compressible SPH), and
 :class:`Isothermal`, any equation of state held at a fixed temperature — what a model without an
-energy equation evolves (docs/theory.md §3).
+energy equation evolves (docs/theory/laws.md#integral-laws).
 """
 from __future__ import annotations
 
@@ -130,7 +130,7 @@ class IdealGas(EquationOfState):
 
 class VanDerWaals(IdealGas):
     """``P = ρRT/(1 - bρ) - aρ²`` (g₁ = Rρ/(1-bρ), h₁ = T; g₂ = -aρ², h₂ ≡ 1),
-    ``u = ρ c_v T - aρ²``, constant ``c_v = R/(γ-1)`` (docs/theory.md §3).
+    ``u = ρ c_v T - aρ²``, constant ``c_v = R/(γ-1)`` (docs/theory/laws.md#integral-laws).
 
     Adiabatic sound speed: ``c² = (∂P/∂ρ)_T + (T/ρ²c_v)(∂P/∂T)_ρ²``
     ``= RT/(1-bρ)² (1 + R/c_v) - 2aρ``: negative deep inside the spinodal, which
@@ -196,7 +196,7 @@ class Barotropic(EquationOfState):
     """Base of the equations of state with ``P = P(ρ)`` alone (``(∂P/∂T)_ρ = 0``, every term
     ``h ≡ 1``), given a constant heat capacity ``c_v`` for the energy equation.
 
-    The thermodynamically consistent internal energy density (docs/theory.md §3) is
+    The thermodynamically consistent internal energy density (docs/theory/laws.md#integral-laws) is
     ``u = ρ c_v T + ρ ε(ρ)`` with ``ε(ρ) = ∫_{ρ0}^{ρ} P(ρ')/ρ'² dρ'`` (:meth:`specific_energy`),
     so that ``(∂(u/ρ)/∂(1/ρ))_T = T (∂P/∂T)_ρ − P = −P``.  Since P does not depend on T,
     ``c_p = c_v`` and the adiabatic and isothermal sound speeds are the same, ``c² = dP/dρ``."""
@@ -230,7 +230,7 @@ class Barotropic(EquationOfState):
 
 class Tait(Barotropic):
     """The Tait (Cole) equation of state of weakly compressible SPH,
-    ``P = B [(ρ/ρ0)^γ − 1] + p_b`` with ``B = ρ0 c0²/γ`` (docs/theory.md §3): ``c0`` the sound
+    ``P = B [(ρ/ρ0)^γ − 1] + p_b`` with ``B = ρ0 c0²/γ`` (docs/theory/laws.md#integral-laws): ``c0`` the sound
     speed at the rest density ``ρ0``, ``γ`` the Tait exponent (7 for water), ``p_b`` the
     background pressure.  One term, ``g = B (ρ/ρ0)^γ + (p_b − B)``, ``h ≡ 1``; for ``γ = 1``
     it is ``c0² ρ + (p_b − ρ0 c0²)`` (:class:`LinearEOS`) and shares ρ's transform.
@@ -300,7 +300,7 @@ class LinearEOS(Tait):
 
 class Isothermal(EquationOfState):
     """An equation of state held at the fixed temperature ``T0``: ``P(ρ) = eos.P(ρ, T0)``, what a
-    model without an energy equation evolves (``[model] energy = false``, docs/theory.md §3).
+    model without an energy equation evolves (``[model] energy = false``, docs/theory/laws.md#integral-laws).
 
     Its sound speed is the isothermal one, ``c_T² = (∂P/∂ρ)_T`` at T0 (``R T0`` for the ideal
     gas, ``c²`` for a barotropic law).  The terms of ``eos`` fold into one barotropic term

@@ -1,5 +1,5 @@
 """Transport coefficients η, ζ, κ of the viscous-stress (Eq. 16) and heat-current (Eq. 18)
-kernels, each with its own law in ρ and T (docs/theory.md §3)::
+kernels, each with its own law in ρ and T (docs/theory/laws.md#integral-laws)::
 
     c(ρ, T) = c_ref (ρ/ρ_ref)^a (T/T_ref)^b
 

@@ -3,7 +3,7 @@ evolves in, and the rates that bound a stable time step.
 
 The state is one float64 array ``y``: ``(ρ, j, e)`` of shape ``(d+2, *grid.shape)`` — the mass
 density ``ρ``, the momentum density ``j = ρv`` (d components) and the total energy density
-``e = ρ|v|²/2 + u(ρ, T)``, the conserved densities of Eqs. 7–12 (docs/theory.md §1) — or, for an
+``e = ρ|v|²/2 + u(ρ, T)``, the conserved densities of Eqs. 7–12 (docs/theory/interpolant.md#notation) — or, for an
 isothermal model, ``(ρ, j)`` of shape ``(d+1, *grid.shape)``; :class:`~.state.StateLayout`
 (a model's :attr:`FluidModel.state`) is the one place that knows which.
 """
@@ -81,7 +81,7 @@ class FluidModel:
 
     def project(self, y):
         """``y`` on the modes the model evolves: without the Nyquist modes of the grid's even axes
-        (docs/theory.md §5) and, when dealiased, on the 2/3-rule modes.  A new array."""
+        (docs/theory/laws.md#nyquist) and, when dealiased, on the 2/3-rule modes.  A new array."""
         if self.dealias:
             F = self.transforms
             return F.inverse(F.forward(y) * self.grid.dealias_mask)
@@ -102,7 +102,7 @@ class FluidModel:
         ``thermal``   ``max(κ / (ρ c_v)) k_max²`` (not there when isothermal: no heat current),
 
         with ``k_max`` = :attr:`max_wavenumber` — for the integral model the effective
-        ``|k f̂(k)|`` of docs/theory.md §6, so that a wide kernel permits a longer step."""
+        ``|k f̂(k)|`` of docs/theory/laws.md#linear-modes, so that a wide kernel permits a longer step."""
         rho, v, T = self.primitives(y)
         k = self.max_wavenumber
         speed = np.sqrt(np.sum(v * v, axis=0)) + self.eos.sound_speed(rho, T)

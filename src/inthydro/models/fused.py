@@ -373,7 +373,7 @@ if AVAILABLE:
                     hat0 = hat[i_T, p0:p1]
                     for pt in range(nb):
                         out0[pt] = (lap0[pt] * hat0[pt]) * scale
-                if o_divSig >= 0:                    # I·Σ (docs/theory.md §13)
+                if o_divSig >= 0:                    # I·Σ (docs/theory/fluctuations.md#fluctuations)
                     for b in range(d):
                         out0 = out[o_divSig + b, p0:p1]
                         _i_dot(out0, m, hat, i_Sig, index[:, b], p0, p1)
@@ -522,7 +522,7 @@ if AVAILABLE:
                     inv0 = inv[o_divG, p0 + s:p1 + s]
                     for pt in range(nb):
                         out0[pt] += kappa * inv0[pt]
-                # random fluxes (docs/theory.md §13): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
+                # random fluxes (docs/theory/fluctuations.md#fluctuations): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
                 if o_divSig >= 0:
                     _force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work, energy)
                     if energy:
@@ -585,7 +585,7 @@ if AVAILABLE:
         before it writes).  Π from the strain rate in ``deriv`` at ``o_S`` (< 0: inviscid),
         ``E_ab`` in row ``o_S + index[a, b]``.  ``deriv``
         may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each.  Random
-        fluxes (docs/theory.md §13): ``stress`` joins Π, its component ``Σ_ab`` in row
+        fluxes (docs/theory/fluctuations.md#fluctuations): ``stress`` joins Π, its component ``Σ_ab`` in row
         ``sindex[a, b]`` (``(d², points)`` with ``sindex[a, b] = a d + b``, or the independent
         components with :func:`~.layout.symmetric_index`), ``heat`` ``(d, points)`` the heat
         current (an array of no points: none)."""
@@ -927,7 +927,7 @@ class NyquistRemover:
     one write pass (numba; numpy's version takes two passes and a transposed copy per axis):
     with the projections ``N_a`` on the Nyquist mode of each even axis, which commute,
     ``(1 − N_x)(1 − N_y)(1 − N_z) = 1 − ΣN_a + ΣN_aN_b − N_xN_yN_z``, every product formed
-    from the three planes of alternating means (docs/theory.md §5).  A 2D (1D) grid is a 3D
+    from the three planes of alternating means (docs/theory/laws.md#nyquist).  A 2D (1D) grid is a 3D
     one with a first axis (two axes) of length 1: odd, no Nyquist mode.  ``threads``: those
     of the model's transforms (:func:`parallel` picks the kernels' compilation)."""
 

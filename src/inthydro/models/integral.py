@@ -1,9 +1,9 @@
-"""The integral conservation laws, Eqs. 10–12, in the pair-identity form of docs/theory.md §3.
+"""The integral conservation laws, Eqs. 10–12, in the pair-identity form of docs/theory/laws.md#integral-laws.
 
 Every term ``∫ dr' W ê_a [X(r') Y(r) + X(r) Y(r')]`` is evaluated as ``-(Y I_a[X] + X I_a[Y])``
 with the interpolant ``I`` of Eq. 1; on the grid each such pair sums to zero exactly (``I`` is
 antisymmetric), so total mass, momentum and energy are conserved to round-off for any r0, any
-kernel and any smooth η(ρ, T), ζ(ρ, T), κ(ρ, T) (docs/theory.md §4).
+kernel and any smooth η(ρ, T), ζ(ρ, T), κ(ρ, T) (docs/theory/laws.md#exact-conservation).
 
 Transforms are shared: each field is transformed once per evaluation, every derivative is a
 product with ``i m_a`` in spectral space, derivatives of derivatives (``I_a[σ_ab]``, ``I_a[G_a]``)
@@ -30,7 +30,7 @@ class BatchLayout:
     ``eta``'s, ``zeta``'s or ``kappa``'s shape, None when constant), and ``split``: η and ζ both
     present with different shapes, so that their viscous forces are formed apart.
 
-    ``random = True`` adds the random fluxes of a fluctuating evaluation (docs/theory.md §13):
+    ``random = True`` adds the random fluxes of a fluctuating evaluation (docs/theory/fluctuations.md#fluctuations):
     the random stress's independent components and the heat current forward, their
     divergences ``I·Σ`` and ``I·Q`` inverse — ``d(d+1)/2 + d`` and ``d + 1`` fields (no heat
     current: ``d(d+1)/2`` and ``d``); the work ``Σ:I[v]`` reuses ``I[v]``.
@@ -140,7 +140,7 @@ class IntegralModel(FluidModel):
 
     Every tendency is projected on the modes the model evolves (:meth:`project`): the Nyquist
     modes of an even axis, which no derivative sees, are removed in physical space without a
-    transform (docs/theory.md §5); a dealiased model masks the tendency's spectrum instead.
+    transform (docs/theory/laws.md#nyquist); a dealiased model masks the tendency's spectrum instead.
 
     FFT count per evaluation (single-field transforms), d dimensions, ideal gas, constant η, ζ, κ
     all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``d² + d(d+1)/2 + 4d + 1``
@@ -164,7 +164,7 @@ class IntegralModel(FluidModel):
     a density-dependent η or ζ ``+1`` forward and ``+d`` inverse (its temperature factor is a
     constant at T0, and s v enters only the energy equation), η and ζ of different shapes
     ``+d`` inverse; dealiasing ``+(d+1)`` each way.  An evaluation with random fluxes
-(``rhs(y, random=…)``, docs/theory.md §13) adds ``d(d+1)/2`` forward (Σ) and ``d`` inverse (I·Σ)
+(``rhs(y, random=…)``, docs/theory/fluctuations.md#fluctuations) adds ``d(d+1)/2`` forward (Σ) and ``d`` inverse (I·Σ)
 when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 + 16 becomes
 12 + 19 in 2D.  :meth:`fft_count` returns the numbers for this instance.
 
@@ -194,7 +194,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         self._T = np.empty(self.grid.local_shape) if layout.T_apart else None
         M = interpolant.multiplier
         #: the effective wavevector ``m(k)`` of the model's derivative, ``I_a → i m_a(k)``
-        #: (``k f̂(k)`` for the continuum quadrature; docs/theory.md §6): ``(d, *spectral_shape)``
+        #: (``k f̂(k)`` for the continuum quadrature; docs/theory/laws.md#linear-modes): ``(d, *spectral_shape)``
         self.wavevectors = M.imag
         #: ``Σ_a (i m_a)² = -|m|²``, the interpolant applied twice (``I·I``)
         self._laplacian = np.sum(M * M, axis=0).real
@@ -364,8 +364,8 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current
         ``Q`` (``(d, *shape)`` or None) at velocity ``v``, through the interpolant like the
-        dissipative fluxes they balance (docs/theory.md §13): momentum ``Σ_a I_a[Σ_ab]``, energy
-        the pair ``v_b I_a[Σ_ab] + Σ_ab I_a[v_b]`` (the work of Σ, docs/theory.md §3) plus
+        dissipative fluxes they balance (docs/theory/fluctuations.md#fluctuations): momentum ``Σ_a I_a[Σ_ab]``, energy
+        the pair ``v_b I_a[Σ_ab] + Σ_ab I_a[v_b]`` (the work of Σ, docs/theory/laws.md#integral-laws) plus
         ``I·Q``.  Each pair sums to zero on the grid, so the totals of ρ, j, e do not change;
         no ρ term.  Projected on the model's modes, like :meth:`rhs`."""
         I, d = self.interp, self.ndim
@@ -500,7 +500,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
                 div_into(f"divgv{m}", hat(f"gv{m}"))
             if f"h{m}" in fwd:
                 grad_into(f"Ih{m}", hat(f"h{m}"))
-        if "Sig" in fwd:                                          # I·Σ and I·Q (§13)
+        if "Sig" in fwd:                                          # I·Σ and I·Q (docs/theory/fluctuations.md#fluctuations)
             sig, index = hat("Sig"), symmetric_pairs(d)[1]
             force = slot("divSig")
             for b in range(d):
@@ -590,7 +590,7 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
                 de += kappa0 * got("divG")
             else:
                 de += kappa0 * (f(f"s{i}") * got("divG") + dot(got("G"), got(f"Is{i}")))
-        # random fluxes (docs/theory.md §13): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
+        # random fluxes (docs/theory/fluctuations.md#fluctuations): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
         if "divSig" in self._inv:
             force = got("divSig")
             mom += force

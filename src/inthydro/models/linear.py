@@ -1,4 +1,4 @@
-"""The one per-mode linearization of the laws about a uniform state (docs/theory.md §6, §13).
+"""The one per-mode linearization of the laws about a uniform state (docs/theory/laws.md#linear-modes, docs/theory/fluctuations.md#fluctuations).
 
 Linearized about ``(ρ0, v = 0, T0)``, the integral laws (Eqs. 10–12 with the pressure of Eq. 13,
 the viscous stress of Eq. 16 and the heat current of Eq. 18) are exactly the linearized
@@ -40,7 +40,7 @@ def mode_drift(wavevectors, rho0, T0, dP_drho, dP_dT=0.0, cv=None, viscosity=0.0
     """``L(m)`` of the module doc for the effective wavevectors ``wavevectors`` ``(d, ...)``:
     ``(..., n, n)`` complex, ``n = d + 2`` (``d + 1`` without an energy equation, ``cv=None``:
     no δT row or column, and ``dP_dT``, ``conductivity`` unused).  The linearized Eqs. 10–12
-    (docs/theory.md §6; §13 for the viscous block in d dimensions): continuity ``−i ρ0 m·δv``;
+    (docs/theory/laws.md#linear-modes; docs/theory/fluctuations.md#fluctuations for the viscous block in d dimensions): continuity ``−i ρ0 m·δv``;
     momentum the gradient of the pressure of Eq. 13 and the divergence of the stress of Eq. 16,
     ``−[η |m|² δv + (η/3 + ζ) m (m·δv)]/ρ0``; energy, as the first law
     ``ρ c_v DT/Dt = −T (∂P/∂T)_ρ ∇·v + …``, the work and the heat current of Eq. 18."""
@@ -68,7 +68,7 @@ def longitudinal_matrix(k_eff, rho0, T0, gas_constant, gamma, viscosity=0.0, bul
                         conductivity=0.0):
     """``M`` with ``d/dt (δρ, δv, δT) = M (δρ, δv, δT)`` for one Fourier mode of an ideal gas
     (complex): :func:`mode_drift` of one mode along ``m̂`` with ``(∂P/∂ρ)_T = R T0``,
-    ``(∂P/∂T)_ρ = R ρ0``, ``c_v = R/(γ − 1)`` (docs/theory.md §6)."""
+    ``(∂P/∂T)_ρ = R ρ0``, ``c_v = R/(γ − 1)`` (docs/theory/laws.md#linear-modes)."""
     R = gas_constant
     return mode_drift(np.asarray(k_eff, dtype=float)[None], rho0, T0, R * T0, R * rho0,
                       R / (gamma - 1.0), viscosity, bulk_viscosity, conductivity)
@@ -139,7 +139,7 @@ class Linearization:
     size : their number ``n``
     energy : whether the model has an energy equation (a δT amplitude)
     wavevectors : the model's ``m(k)``, ``(d, *spectral_shape)``, zero on the Nyquist modes that
-        the model removes (docs/theory.md §5)
+        the model removes (docs/theory/laws.md#nyquist)
     evolved : bool ``(*spectral_shape)``, the modes the model evolves (``m ≠ 0``): the others —
         ``k = 0``, the Nyquist modes of even axes, the modes outside a dealiasing band and any
         zero of ``f̂`` — carry no drift (and no noise)
@@ -204,7 +204,7 @@ class Linearization:
 
     def longitudinal(self, k_eff):
         """The drift of ``(δρ, δv_∥, δT)`` (``(δρ, δv_∥)`` isothermal) along ``m̂`` at
-        ``k_eff = |m|`` ``(...)``: ``(..., r, r)``, ``r = 3`` (2 isothermal) — docs/theory.md §6's
+        ``k_eff = |m|`` ``(...)``: ``(..., r, r)``, ``r = 3`` (2 isothermal) — docs/theory/laws.md#linear-modes's
         ``M`` for this model's fluid."""
         return self._drift(np.asarray(k_eff, dtype=float)[None])
 

@@ -1,5 +1,5 @@
 """The reference: compressible Navier–Stokes–Fourier equations, Eqs. 7–9, in flux form, solved
-pseudo-spectrally (docs/theory.md §9).
+pseudo-spectrally (docs/theory/laws.md#reference).
 
     ∂ρ/∂t = −∇·j,   ∂j/∂t = −∇·(j v + P 1 − Π),   ∂e/∂t = −∇·[(e + P) v − Π·v − κ∇T]
 
@@ -43,7 +43,7 @@ class NavierStokesModel(FluidModel):
         (as for the integral model, :class:`~.state.StateLayout`)
 
     Every tendency is on the modes the model evolves (:meth:`project`): its spectrum has no
-    Nyquist entry of an even axis (docs/theory.md §5).
+    Nyquist entry of an even axis (docs/theory/laws.md#nyquist).
 
     FFT count per evaluation, d dimensions, viscous and conducting: forward ``2d + 1`` (j, v, T)
     plus ``d(d+1)/2 + d`` (the symmetric momentum flux, the energy flux), inverse ``d(d+1)/2``
@@ -198,7 +198,7 @@ class NavierStokesModel(FluidModel):
         ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``, or its independent
         components, ``(d(d+1)/2, *shape)`` in :func:`~.layout.symmetric_pairs` order, or None)
         and heat current (``(d, *shape)`` or None), adds them to the viscous stress and the heat
-        current in the fluxes (``∂_t j = … + ∇·Σ``, ``∂_t e = … + ∇·(Σ·v + Q)``, docs/theory.md §13): the same
+        current in the fluxes (``∂_t j = … + ∇·Σ``, ``∂_t e = … + ∇·(Σ·v + Q)``, docs/theory/fluctuations.md#fluctuations): the same
         as ``rhs(y) + random_flux_tendency(v, Σ, Q)``, without a transform more.
 
         Pointwise work runs slab by slab along the first axis (cache-sized): fields, then their
@@ -212,7 +212,7 @@ class NavierStokesModel(FluidModel):
             y = np.ascontiguousarray(y, dtype=np.float64)
             stress, heat = kernel["none"]
             sindex = kernel["index"]
-            if random is not None and random[0] is not None:     # they join the fluxes (§13)
+            if random is not None and random[0] is not None:     # they join the fluxes (docs/theory/fluctuations.md#fluctuations)
                 stress = np.ascontiguousarray(random[0], dtype=np.float64)
                 if stress.ndim == self.grid.ndim + 1:     # independent components
                     stress = _fused.flat(stress)
@@ -269,8 +269,7 @@ class NavierStokesModel(FluidModel):
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current
         ``Q`` (``(d, *shape)`` or None) at velocity ``v``: the fluctuating Landau–Lifshitz
-        terms ``∂_t j = ∇·Σ``, ``∂_t e = ∇·(Σ·v + Q)`` with spectral divergences (docs/theory.md
-        §13), so the totals of j and e do not change; no ρ term.  On the model's modes."""
+        terms ``∂_t j = ∇·Σ``, ``∂_t e = ∇·(Σ·v + Q)`` with spectral divergences (docs/theory/fluctuations.md#fluctuations), so the totals of j and e do not change; no ρ term.  On the model's modes."""
         F, d, ik = self.transforms, self.ndim, self._ik
         pairs, index = symmetric_pairs(d)
         fields = [stress[a, b] for a, b in pairs]

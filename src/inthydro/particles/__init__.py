@@ -1,4 +1,4 @@
-"""The particle connection (paper Sec. III; docs/theory.md §11): particle snapshots read and
+"""The particle connection (paper Sec. III; docs/theory/particles.md#particle-codes): particle snapshots read and
 written as the particle codes write them, the continuum fields sampled where the particles are,
 particle initial conditions from a case, and the comparison of a snapshot with a run.
 

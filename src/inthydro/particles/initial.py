@@ -1,6 +1,6 @@
 """Particle initial conditions from a case: positions on a lattice (optionally jittered), and
 every field sampled exactly from the case's initial state (:mod:`.sampling`), so that a particle
-run starts from the state the grid run starts from (docs/theory.md §11).
+run starts from the state the grid run starts from (docs/theory/particles.md#particle-codes).
 
 Particles sit at the cell centres of a lattice of spacing ``Δp``, ``x = (i + ½) Δp`` (as PySPH's
 examples place them), ``L/Δp`` of them per axis; each carries the volume ``ΔV = Δp^d`` and the mass
@@ -105,7 +105,7 @@ def particle_state(run, spacing, layout="lattice", jitter=0.0, seed=0, smoothing
         pos = pos + np.random.default_rng(seed).uniform(-0.5, 0.5, pos.shape) * (jitter * spacing)
     fields = run.model.fields(run.state)
     names = ["rho"] + [f"v{ax}" for ax in grid.axes] + ["p", "T"]
-    # the SPH limit (docs/theory.md §14): the particles' mass is σ ΔV, not ρ_SPH ΔV
+    # the SPH limit (docs/theory/particles.md#sph-limits): the particles' mass is σ ΔV, not ρ_SPH ΔV
     mass_density = "sigma" if "sigma" in fields else "rho"
     values = sample(grid_dataset(grid, {n: fields[n] for n in {*names, mass_density}}), pos)
     volume = spacing ** grid.ndim

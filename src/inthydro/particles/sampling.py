@@ -1,5 +1,5 @@
 """The fields of a run at arbitrary points: each frame's Fourier series evaluated where the
-particles are (docs/theory.md §11).
+particles are (docs/theory/particles.md#particle-codes).
 
 A field on the periodic grid is the trigonometric polynomial through its values,
 ``A(x) = Σ_m Â_m e^{i k_m·x}``, ``k_m = 2π m / L`` — the field the model evolves (its tendencies

@@ -1,7 +1,7 @@
 """The kernel library: exponential (the paper's Eqs. 30–32), Gaussian, the SPH spline,
 Wendland and Lucy kernels, and the spectral limit.
 
-Conventions (docs/theory.md §2): for the exponential and Gaussian kernels r0 is the decay length;
+Conventions (docs/theory/interpolant.md#kernels): for the exponential and Gaussian kernels r0 is the decay length;
 for compact kernels r0 is the support radius, ``f = 0`` for ``r >= r0``.
 """
 from __future__ import annotations
@@ -250,7 +250,7 @@ class Lucy(PiecewisePolynomial):
     """Lucy's kernel (Lucy 1977, AJ 82, 1013, Eq. 13): the profile ``(1 + 3q)(1 - q)³`` on
     ``q = r/r0 < 1`` in every dimension, r0 the support radius; ``f = 5/(4 r0)``, ``5/(π r0²)``,
     ``105/(16π r0³)`` times the profile in 1D, 2D, 3D.  The kernel of LAMMPS's SPH and SDPD
-    packages, where the pair coefficient ``h`` is r0 (docs/theory.md §2).
+    packages, where the pair coefficient ``h`` is r0 (docs/theory/interpolant.md#kernels).
 
     In 1D it is Wendland's ψ_{1,1}, our ``wendland-c2`` there; in 2D and 3D it is not positive
     definite (``wendland-c2`` uses ``(1 - q)⁴(1 + 4q)`` there)."""
