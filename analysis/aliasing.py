@@ -3,8 +3,8 @@ the 2/3 rule, on a random state filling the kept band and along every documented
 
 With the `spectral` kernel the integral laws in pair form and the navier-stokes reference in flux
 form are the same equations (the pair identity); on a grid they differ only by how their products
-alias (docs/theory/laws.md#reference).  The 2/3 rule removes that difference for quadratic products, but
-v = j/ρ, T(ρ, e), a van der Waals pressure and the energy fluxes are not quadratic: a residual
+alias (docs/theory/laws.md#reference).  The 2/3 rule removes that difference for quadratic products,
+but v = j/ρ, T(ρ, e), a van der Waals pressure and the energy fluxes are not quadratic: a residual
 remains wherever the state has energy near the cut-off.  Measured here as
 
     residual = ‖(R_pair − R_flux)/s‖ / ‖R_flux/s‖

@@ -1,12 +1,12 @@
 """Dispersion of the integral laws: k_eff = k f̂(k) per kernel, the sound speed and damping of
 the linear modes against k, and the modes a grid cannot see.
 
-Linearized about rest (docs/theory/laws.md#linear-modes), every gradient acts as k_eff = k f̂(k): the sound modes
-travel at Im λ / k and decay at -Re λ, with λ the eigenvalues of the longitudinal matrix M(k_eff)
-(ideal gas, γ = 5/3, ρ0 = T0 = R = 1, η = 0.01, κ = 0.015, in units of r0 and the sound speed
-c). Where f̂ = 0 a mode is frozen (k_eff = 0: it neither travels nor diffuses); where f̂ < 0 it
-travels backwards, while its damping, ∝ k_eff², stays positive. The exponential kernel's k_eff
-rises monotonically to 1/r0 in 2D (f̂ = (1 + k²r0²)^(-1/2)): every short wave travels at about
+Linearized about rest (docs/theory/laws.md#linear-modes), every gradient acts as k_eff = k f̂(k):
+the sound modes travel at Im λ / k and decay at -Re λ, with λ the eigenvalues of the longitudinal
+matrix M(k_eff) (ideal gas, γ = 5/3, ρ0 = T0 = R = 1, η = 0.01, κ = 0.015, in units of r0 and the
+sound speed c). Where f̂ = 0 a mode is frozen (k_eff = 0: it neither travels nor diffuses); where f̂
+< 0 it travels backwards, while its damping, ∝ k_eff², stays positive. The exponential kernel's
+k_eff rises monotonically to 1/r0 in 2D (f̂ = (1 + k²r0²)^(-1/2)): every short wave travels at about
 c/(k r0) and is barely damped.
 """
 import sys

@@ -1,17 +1,18 @@
 """r0 → 0 inside Eq. 45's window: Δx < r0 < l, with r0/Δx held fixed as the grid is refined.
 
-The r0 studies of r0_convergence.py keep the grid and shrink r0 below the spacing (r0/Δx from
-about 1 down to 0.1): the interpolant acts there as a spectral filter of the resolved modes
-(docs/theory/interpolant.md#r0-regimes), a test of the integral laws' continuum limit, not of the paper's
-discretization.  Here the kernel spans 2 or 4 cells (r0 = 2Δx, 4Δx) on N = 32, 64, 128 — r0 from
+The r0 studies of r0_convergence.py keep the grid and shrink r0 below the spacing (r0/Δx from about
+1 down to 0.1): the interpolant acts there as a spectral filter of the resolved modes
+(docs/theory/interpolant.md#r0-regimes), a test of the integral laws' continuum limit, not of the
+paper's discretization.  Here the kernel spans 2 or 4 cells (r0 = 2Δx, 4Δx) on N = 32, 64, 128 — r0
+from
 0.79 down to 0.098 on the 2π box of the Taylor–Green vortex, whose length scale is l = 1 — in
 both quadratures, for three kernels, each run against navier-stokes on the same grid with the
 same fixed dt (t = 1).
 
 The continuum quadrature converges as r0² whatever r0/Δx.  The lattice sum adds its quadrature
-error, a function of Δx/r0 alone (docs/theory/interpolant.md#lattice-quadrature): at fixed r0/Δx it does not shrink as the
-grid is refined, so the lattice scheme converges only while that error stays below the smoothing
-error — Eq. 45's "the lattice must be refined faster than the kernel narrows".
+error, a function of Δx/r0 alone (docs/theory/interpolant.md#lattice-quadrature): at fixed r0/Δx it
+does not shrink as the grid is refined, so the lattice scheme converges only while that error stays
+below the smoothing error — Eq. 45's "the lattice must be refined faster than the kernel narrows".
 """
 import sys
 from pathlib import Path

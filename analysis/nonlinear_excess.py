@@ -1,7 +1,8 @@
 """The nonlinear excess of the static structure factors under rk3-stochastic against the cell
-fluctuation level: the shipped case equilibrium_fluctuations_2d (12², gaussian r0 = 0.42, ideal
-gas γ = 5/3, η = 0.045, κ = 0.1, dt = 0.5, equilibrium start) run with the nonlinear stepper
-``time.integrator = "rk3-stochastic"`` at several k_B (docs/theory/fluctuations.md#fluctuations, docs/results.md).
+fluctuation level: the shipped case equilibrium_fluctuations_2d (12², gaussian r0 = 0.42, ideal gas
+γ = 5/3, η = 0.045, κ = 0.1, dt = 0.5, equilibrium start) run with the nonlinear stepper
+``time.integrator = "rk3-stochastic"`` at several k_B (docs/theory/fluctuations.md#fluctuations,
+docs/results.md).
 
 The expected equilibrium cell rms of δρ/ρ0 is the sum over the evolved modes of the
 equilibrium covariance (flat in k: the equilibrium start and the stationary linear process have

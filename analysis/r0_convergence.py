@@ -10,10 +10,10 @@ same fixed dt and stepper (so that the models differ only in the operator):
 The fitted order of the L2 error in r0 should be 2, and the error constant should scale with the
 kernel's c2 (Eq. 6): error / (c2 r0²) about the same for every kernel.
 
-Both studies keep the grid and shrink r0 below the spacing (``cells_per_r0`` = r0/Δx from 1.02
-to 0.13 and from 0.64 to 0.08): the interpolant is then a spectral filter of the resolved modes
-(docs/theory/interpolant.md#r0-regimes), which tests the continuum limit of the integral laws, not the paper's
-discretization; eq45_window.py stays inside Eq. 45's window.
+Both studies keep the grid and shrink r0 below the spacing (``cells_per_r0`` = r0/Δx from 1.02 to
+0.13 and from 0.64 to 0.08): the interpolant is then a spectral filter of the resolved modes
+(docs/theory/interpolant.md#r0-regimes), which tests the continuum limit of the integral laws, not
+the paper's discretization; eq45_window.py stays inside Eq. 45's window.
 """
 import sys
 from pathlib import Path

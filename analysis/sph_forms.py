@@ -1,5 +1,5 @@
-"""What each SPH form changes: its continuum limit (docs/theory/particles.md#sph-limits) against the paper's
-Eqs. 10–11 and against navier-stokes, and its order in r0.
+"""What each SPH form changes: its continuum limit (docs/theory/particles.md#sph-limits) against the
+paper's Eqs. 10–11 and against navier-stokes, and its order in r0.
 
 Two 2D flows, every model on the same grid with the same fixed dt and RK4 (so that they differ
 only in their equations), the rms velocity difference ``(⟨|v − v_ref|²⟩)^½`` at the end:
@@ -7,20 +7,20 @@ only in their equations), the rms velocity difference ``(⟨|v − v_ref|²⟩)^
   equation of state, isothermal) with PySPH's ``Gaussian`` at h = 1/16, 1/32, 1/64 (r0 = h),
   N = 32, t = 0.1, dt = 1e-3;
 - Kelvin–Helmholtz as ``kelvin_helmholtz_2d`` sets it, isothermal (T0 = 2.5, c = 1.58) and
-  2/3-dealiased, layers of thickness 0.05, gaussian r0 = 0.02, 0.01, 0.005, N = 48, t = 0.1,
-  dt = 1e-3.  Its fluid is an ideal gas held at T0, ``p = c² ρ``, for which the two pressure
-  forms are one (``p_i/ρ_i² + p_j/ρ_j² = c²(ρ_i + ρ_j)/(ρ_i ρ_j)``), and it starts at uniform
-  density, for which continuity density is summation density (docs/theory/particles.md#sph-limits): it runs
+  2/3-dealiased, layers of thickness 0.05, gaussian r0 = 0.02, 0.01, 0.005, N = 48, t = 0.1, dt =
+  1e-3.  Its fluid is an ideal gas held at T0, ``p = c² ρ``, for which the two pressure forms are
+  one (``p_i/ρ_i² + p_j/ρ_j² = c²(ρ_i + ρ_j)/(ρ_i ρ_j)``), and it starts at uniform density, for
+  which continuity density is summation density (docs/theory/particles.md#sph-limits): it runs
   ``sym-cont-morris`` only.
 
-The forms: ``sym-cont-morris`` (symmetric pressure, continuity density, Morris viscosity: the
-scheme examples/pysph_taylor_green.py runs in PySPH), ``sop-cont-morris`` (sum-over-product
-pressure), ``sym-sum-morris`` (summation density), ``sym-cont-monaghan`` (Monaghan's artificial
-viscosity alone, α = 8ν/(h c0) = 0.128 so that its unregularized small-k viscosity α h c0/8 is
-ν at h = 1/16 — 0.990 ν with the regularization kept, docs/theory/particles.md#sph-limits; Taylor–Green only),
-and the paper's form.  Morris's limit r0 → 0 is ``ν∇²v``, navier-stokes with ζ = −η/3:
-against navier-stokes (ζ = 0) it levels off at that difference, ``error_limit`` (the form with
-the spectral kernel against navier-stokes); ``error_own`` is each against its own r0 → 0 limit.
+The forms: ``sym-cont-morris`` (symmetric pressure, continuity density, Morris viscosity: the scheme
+examples/pysph_taylor_green.py runs in PySPH), ``sop-cont-morris`` (sum-over-product pressure),
+``sym-sum-morris`` (summation density), ``sym-cont-monaghan`` (Monaghan's artificial viscosity
+alone, α = 8ν/(h c0) = 0.128 so that its unregularized small-k viscosity α h c0/8 is ν at h = 1/16 —
+0.990 ν with the regularization kept, docs/theory/particles.md#sph-limits; Taylor–Green only), and
+the paper's form.  Morris's limit r0 → 0 is ``ν∇²v``, navier-stokes with ζ = −η/3: against
+navier-stokes (ζ = 0) it levels off at that difference, ``error_limit`` (the form with the spectral
+kernel against navier-stokes); ``error_own`` is each against its own r0 → 0 limit.
 """
 import sys
 import warnings

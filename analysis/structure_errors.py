@@ -4,19 +4,21 @@ field, the exact integrated autocorrelation time of the shell's S_AA series (lin
 estimated one, the z-scores' variance against the Student-like ν/(ν − 2) that the error's own
 uncertainty predicts, and how often the flag fires (docs/theory/fluctuations.md#structure-factors).
 
-Each seed is the case as shipped (the exact Ornstein–Uhlenbeck update from an equilibrium start,
-so every frame is a sample of the stationary process), recorded in memory.  The exact τ: for a
-circular Gaussian mode ``cov(|Â(t)|², |Â(0)|²) = |F_AA(k, t)|²`` with ``F(k, t) = e^{L t} C``
+Each seed is the case as shipped (the exact Ornstein–Uhlenbeck update from an equilibrium start, so
+every frame is a sample of the stationary process), recorded in memory.  The exact τ: for a circular
+Gaussian mode ``cov(|Â(t)|², |Â(0)|²) = |F_AA(k, t)|²`` with ``F(k, t) = e^{L t} C``
 (fluctuations.dynamic), so the shell's series has ``ρ(t) = Σ_k |F_AA(k, t)|² / Σ_k |F_AA(k, 0)|²``
 over its modes, and ``τ = ½ + Σ_{t ≥ 1} ρ(t)`` in frames.  The z-score of a shell value is
-``(S − S_eq)/stderr`` with S_eq the thermodynamic value (docs/theory/fluctuations.md#structure-factors).  Each seed's error's relative
-uncertainty is ``u = √((2W + 1)/(2 n m_eff))`` (m_eff: the shell's ``independent_modes``), so
-``z`` is Student-like with ``ν = 1/(2u²)`` and ``E z² ≈ ν/(ν − 2)``, averaged over the seeds
-(``z_var_expected``).  ``z_uncorrected``: the same seeds' z-scores had each lag's
-mean-subtraction bias not been corrected (the error ``σ_raw²/(n − 2τ_raw)`` of the same window,
-``σ_raw² = σ²(1 − (2W + 1)/n)``, ``τ_raw = σ_raw²/(2A(0))``, exact from the recorded values).  ``stderr_exact``: the exact error of the n-frame mean (linear
-theory), ``z_exact`` the z-scores with it; ``z_log = ln(S/S_eq)/(stderr/S)``, the error judged as
-relative.  ``--t-end`` reruns the study on longer runs (record ``structure_errors_t<t_end>.nc``).
+``(S − S_eq)/stderr`` with S_eq the thermodynamic value
+(docs/theory/fluctuations.md#structure-factors).  Each seed's error's relative uncertainty is
+``u = √((2W + 1)/(2 n m_eff))`` (m_eff: the shell's ``independent_modes``), so ``z`` is Student-like
+with ``ν = 1/(2u²)`` and ``E z² ≈ ν/(ν − 2)``, averaged over the seeds (``z_var_expected``).
+``z_uncorrected``: the same seeds' z-scores had each lag's mean-subtraction bias not been corrected
+(the error ``σ_raw²/(n − 2τ_raw)`` of the same window, ``σ_raw² = σ²(1 − (2W + 1)/n)``,
+``τ_raw = σ_raw²/(2A(0))``, exact from the recorded values).  ``stderr_exact``: the exact error of
+the n-frame mean (linear theory), ``z_exact`` the z-scores with it;
+``z_log = ln(S/S_eq)/(stderr/S)``, the error judged as relative.  ``--t-end`` reruns the study on
+longer runs (record ``structure_errors_t<t_end>.nc``).
 
 Too slow for the analysis tests at its default 200 seeds (~2 min): its record is kept in
 analysis/records/structure_errors.nc (``--out analysis/records``) and tests/test_analysis.py

@@ -29,13 +29,13 @@ transforms are made to the end of one RK4 step, over the points of the grid; ``2
 times 256³ (3D grids) and whether it fits in 12 GB.  Measured before the timings, on objects
 of its own.
 
-The second table times, on the same grids and models (first backend), one step of
-``rk3-stochastic`` (Donev et al. 2010: SSP-RK3's three stages, two noise samples per step,
-the random fluxes folded into each stage's rhs: docs/theory/fluctuations.md#fluctuations) against one deterministic
-``ssp-rk3`` step, interleaved, and gives fluctuating/deterministic per round (target ≤ 1.5):
-the cost of the noise — its normals (``2 (d(d+1)/2 + d)`` per cell per step), its amplitudes
-and the random fluxes' transforms (none more for the reference; ``d(d+1)/2 + d`` forward and
-``d + 1`` inverse per stage for the integral model).
+The second table times, on the same grids and models (first backend), one step of ``rk3-stochastic``
+(Donev et al. 2010: SSP-RK3's three stages, two noise samples per step, the random fluxes folded
+into each stage's rhs: docs/theory/fluctuations.md#fluctuations) against one deterministic
+``ssp-rk3`` step, interleaved, and gives fluctuating/deterministic per round (target ≤ 1.5): the
+cost of the noise — its normals (``2 (d(d+1)/2 + d)`` per cell per step), its amplitudes and the
+random fluxes' transforms (none more for the reference; ``d(d+1)/2 + d`` forward and ``d + 1``
+inverse per stage for the integral model).
 """
 import argparse
 import math

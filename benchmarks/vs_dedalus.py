@@ -15,10 +15,10 @@ builds from source (Cython, MPI, FFTW with its MPI library); on Debian::
     FFTW_INCLUDE_PATH=/usr/include FFTW_LIBRARY_PATH=/usr/lib/x86_64-linux-gnu \\
     pip install dedalus            # 3.0.5; run this script with that environment's python
 
-The equations are the same in both (docs/theory/laws.md#reference, Eqs. 7–9): an ideal gas ``P = ρRT``,
-constant η, ζ, κ.  inthydro evolves the conserved ``(ρ, j, e)`` in flux form, pseudo-spectral,
-Nyquist modes removed, no dealiasing.  Dedalus evolves the primitive ``(ρ, u, T)`` on
-RealFourier bases (3/2 dealiasing), with the linear part about the rest state ``(ρ0, 0, T0)``
+The equations are the same in both (docs/theory/laws.md#reference, Eqs. 7–9): an ideal gas
+``P = ρRT``, constant η, ζ, κ.  inthydro evolves the conserved ``(ρ, j, e)`` in flux form,
+pseudo-spectral, Nyquist modes removed, no dealiasing.  Dedalus evolves the primitive ``(ρ, u, T)``
+on RealFourier bases (3/2 dealiasing), with the linear part about the rest state ``(ρ0, 0, T0)``
 (acoustic and diffusive terms) on the implicit left-hand side and the rest explicit:
 
     ∂t ρ + ρ0 ∇·u                               = −∇·((ρ − ρ0) u)
@@ -94,8 +94,9 @@ REFERENCE = {False: ((64, 800), (48, 400)), True: ((48, 400), (32, 200))}
 #: inthydro: grids and CFL numbers of RK4 (steps from the CFL step at t = 0)
 INTHYDRO = {False: ((12, 16, 20, 24, 32, 40, 48), (0.9, 0.5, 0.25)),
             True: ((12, 16, 24, 32), (0.9, 0.5))}
-#: inthydro's exponential integrators on the same grids: ``{integrator: CFL numbers}`` of their
-#: own CFL step (advection less the mean flow; sound and diffusion are exact, docs/theory/stepping.md#stiff-stepping)
+# : inthydro's exponential integrators on the same grids: ``{integrator: CFL numbers}`` of their :
+# own CFL step (advection less the mean flow; sound and diffusion are exact,
+# docs/theory/stepping.md#stiff-stepping)
 EXPONENTIAL = {False: {"etdrk4": (0.9, 2.0, 4.0)}, True: {"etdrk4": (0.9, 2.0)}}
 #: the label of each integrator in the table
 SCHEMES = {"rk4": "RK4", "etdrk4": "ETDRK4", "if-rk4": "IF-RK4"}

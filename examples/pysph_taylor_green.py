@@ -1,5 +1,6 @@
-"""2D Taylor–Green in PySPH against its scheme's continuum limit (docs/theory/particles.md#sph-limits) and against
-navier-stokes: the error decomposition of docs/particles.md, section 5.
+"""2D Taylor–Green in PySPH against its scheme's continuum limit
+(docs/theory/particles.md#sph-limits) and against navier-stokes: the error decomposition of
+docs/particles.md, section 5.
 
 The flow is ``cases/taylor_green_wcsph_2d.toml`` (L = 1, U = 1, Re = 100, c0 = 10, the linear
 equation of state ``p = c0² (ρ − ρ0)``, isothermal) with PySPH's ``Gaussian`` kernel at a fixed
@@ -41,18 +42,18 @@ PySPH equation (group)                                 the term of the limit
                                                        x, v and ρ at the fixed dt
 =====================================================  ============================================
 
-The equation of state runs on the periodic ghosts too (``real=False``): PySPH copies the ghosts'
-ρ and p from their particles when it updates the domain, before the stage's pressure is computed,
-so with ``real=True`` the ghosts carry the pressure of the previous stage — an error of order dt
-in every pair across the box's edge (docs/particles.md, section 5).  The particles' masses,
-fixed, move with them: ``σ = m n`` obeys exact continuity, the limit's ``∂t σ = −∇·j``.
-``MorrisViscosity`` is Morris's formula with a constant μ, written here
-because PySPH's ``LaminarViscosity`` is another pair form (``4ν/(ρ_i + ρ_j)`` for
-``(μ_i + μ_j)/(ρ_i ρ_j)``), whose limit is not that of docs/theory/particles.md#sph-limits; it takes Morris's regularization η = 0, as
-the limit does (a lattice of particles has no pair closer than Δp; the self pair, with
-``r_ij = 0``, contributes nothing).  PySPH's ``Gaussian`` is ``exp(−q²)/(π h²)`` truncated at
-3h (``kernel.convention = "pysph"`` maps it to our gaussian with r0 = h, untruncated: the tail
-dropped holds ``e^{−9} = 1.2e-4`` of its mass).
+The equation of state runs on the periodic ghosts too (``real=False``): PySPH copies the ghosts' ρ
+and p from their particles when it updates the domain, before the stage's pressure is computed, so
+with ``real=True`` the ghosts carry the pressure of the previous stage — an error of order dt in
+every pair across the box's edge (docs/particles.md, section 5).  The particles' masses, fixed, move
+with them: ``σ = m n`` obeys exact continuity, the limit's ``∂t σ = −∇·j``. ``MorrisViscosity`` is
+Morris's formula with a constant μ, written here because PySPH's ``LaminarViscosity`` is another
+pair form (``4ν/(ρ_i + ρ_j)`` for ``(μ_i + μ_j)/(ρ_i ρ_j)``), whose limit is not that of
+docs/theory/particles.md#sph-limits; it takes Morris's regularization η = 0, as the limit does (a
+lattice of particles has no pair closer than Δp; the self pair, with ``r_ij = 0``, contributes
+nothing).  PySPH's ``Gaussian`` is ``exp(−q²)/(π h²)`` truncated at 3h
+(``kernel.convention = "pysph"`` maps it to our gaussian with r0 = h, untruncated: the tail dropped
+holds ``e^{−9} = 1.2e-4`` of its mass).
 
 Run it with the python that has PySPH, from the repository root::
 

@@ -1,5 +1,6 @@
-"""The Δt bias of the stochastic steppers (docs/theory/fluctuations.md#fluctuations): the per-mode discrete Lyapunov
-prediction ``C_Δt = A C_Δt A† + Δt Σ_j P_j Q P_j†`` (inthydro.fluctuations.modes) against
+"""The Δt bias of the stochastic steppers (docs/theory/fluctuations.md#fluctuations): the per-mode
+discrete Lyapunov prediction ``C_Δt = A C_Δt A† + Δt Σ_j P_j Q P_j†`` (inthydro.fluctuations.modes)
+against
 
 - the steppers themselves: one step of ``euler_maruyama`` / ``rk3_stochastic`` on a linear
   equation with fixed noise samples is ``A x + √Δt Σ_j P_j G z_j`` to round-off;
@@ -114,9 +115,9 @@ def test_step_maps_are_the_schemes_polynomials():
 
 def test_the_lyapunov_solver_is_scipys_and_euler_maruyama_has_the_ou_variance():
     """The batched solve equals ``scipy.linalg.solve_discrete_lyapunov`` mode by mode; for the
-    scalar OU ``dx = λ x dt + √(−2λC) dW``, λ < 0 the eigenvalue of L as docs/theory/fluctuations.md#fluctuations has
-    it, Euler–Maruyama's stationary variance solves ``(1 + λΔt)² V − 2λC Δt = V``:
-    ``V = 2C/(2 + λΔt)``."""
+    scalar OU ``dx = λ x dt + √(−2λC) dW``, λ < 0 the eigenvalue of L as
+    docs/theory/fluctuations.md#fluctuations has it, Euler–Maruyama's stationary variance solves
+    ``(1 + λΔt)² V − 2λC Δt = V``: ``V = 2C/(2 + λΔt)``."""
     rng = np.random.default_rng(6)
     A, _ = step_maps(_random_stable_drifts(rng, 7, 4), "rk3-stochastic", 0.2)
     assert spectral_radius(A).max() < 1

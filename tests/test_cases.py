@@ -259,8 +259,9 @@ def test_taylor_green_pressure_is_the_stated_field(eos, d):
 
 
 def test_sound_wave_is_the_right_running_eigenmode():
-    """Ideal gas: (δρ, δv, δT) is the eigenvector of docs/theory/laws.md#linear-modes's M (inviscid) with
-    λ = -i c k; van der Waals: the perturbation is isentropic, c_v δT/T = R δρ / (ρ (1 - bρ))."""
+    """Ideal gas: (δρ, δv, δT) is the eigenvector of docs/theory/laws.md#linear-modes's M (inviscid)
+    with λ = -i c k; van der Waals: the perturbation is isentropic, c_v δT/T = R δρ / (ρ (1 -
+    bρ))."""
     grid = Grid((32,), 2 * math.pi)
     p = dict(P_INITIAL, amplitude=1e-3, mode=2)   # the state is linear in A; 1e-3 keeps δρ exact
     p.pop("pressure")
@@ -339,10 +340,11 @@ def test_taylor_green_scales_with_the_box(length):
 
 
 def test_the_wcsph_taylor_green_case_is_the_sph_benchmark(tmp_path, capsys):
-    """cases/taylor_green_wcsph_2d.toml: PySPH's QuinticSpline at h = 0.02 is our quintic spline
-    of support r0 = 3h; isothermal (no e), frames at the listed times; the reference's peak speed
+    """cases/taylor_green_wcsph_2d.toml: PySPH's QuinticSpline at h = 0.02 is our quintic spline of
+    support r0 = 3h; isothermal (no e), frames at the listed times; the reference's peak speed
     decays as the incompressible vortex's exp(-8π² t/Re) to within Ma² = 0.01, and the integral
-    model's more slowly (k_eff = k f̂ < k weakens the viscous damping, docs/theory/laws.md#linear-modes)."""
+    model's more slowly (k_eff = k f̂ < k weakens the viscous damping,
+    docs/theory/laws.md#linear-modes)."""
     path = CASES / "taylor_green_wcsph_2d.toml"
     speeds = {}
     for model in ("integral", "navier-stokes"):

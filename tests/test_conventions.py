@@ -1,5 +1,5 @@
-"""Kernel conventions of the particle codes (docs/theory/interpolant.md#kernels): for each code, kernel and
-dimension, our kernel at r0 = c·h against the code's own published formula, the code's
+"""Kernel conventions of the particle codes (docs/theory/interpolant.md#kernels): for each code,
+kernel and dimension, our kernel at r0 = c·h against the code's own published formula, the code's
 normalisation by independent quadrature (or its exact deviation), and the case keys
 kernel.convention and kernel.h."""
 import math

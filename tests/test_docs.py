@@ -1,5 +1,5 @@
-"""Every code block of README.md, docs/*.md, docs/theory/*.md, cases/README.md and analysis/README.md runs, in the format that
-tests/docrunner.py states, and shows what it prints."""
+"""Every code block of README.md, docs/*.md, docs/theory/*.md, cases/README.md and
+analysis/README.md runs, in the format that tests/docrunner.py states, and shows what it prints."""
 import warnings
 
 import pytest
@@ -31,10 +31,10 @@ def test_document(document, tmp_path, record_property):
 
 
 def test_citations_name_what_the_repository_holds():
-    """The code and docs cite the theory by its pages' named anchors (``docs/theory/laws.md#nyquist``,
-    in the docs a link ``theory/laws.md#nyquist`` or ``#nyquist`` on the same page), never by the
-    section numbers (§N) of the single page it was, nor the steering notes that the repository does
-    not hold; every page and anchor cited exists."""
+    """The code and docs cite the theory by its pages' named anchors
+    (``docs/theory/laws.md#nyquist``, in the docs a link ``theory/laws.md#nyquist`` or ``#nyquist``
+    on the same page), never by the section numbers (§N) of the single page it was, nor the steering
+    notes that the repository does not hold; every page and anchor cited exists."""
     import re
     repo = docrunner.REPO
     pages = {p.name: p.read_text() for p in (repo / "docs" / "theory").glob("*.md")}

@@ -1,11 +1,11 @@
-"""The dynamic structure factor (inthydro.fluctuations.dynamic, docs/theory/fluctuations.md#structure-factors): the exact
-spectrum of the linear process against its own autocorrelation and the closed-form lines, the
-expected Welch estimate against the direct sum, and an Ornstein–Uhlenbeck run of the integral
-model (cases/equilibrium_fluctuations_2d.toml) whose density spectrum shows, at three k, the
-Brillouin peaks at ``c_s k f̂(k)`` of width ``Γ (k f̂)²``, the central peak of width
-``D_T (k f̂)²`` and the Landau–Placzek ratio γ − 1, each within the family-wise 3σ bound of
-tests/test_structure.py of its jackknife error, and each line far from where the unsmoothed
-(m = k) theory puts it."""
+"""The dynamic structure factor (inthydro.fluctuations.dynamic,
+docs/theory/fluctuations.md#structure-factors): the exact spectrum of the linear process against its
+own autocorrelation and the closed-form lines, the expected Welch estimate against the direct sum,
+and an Ornstein–Uhlenbeck run of the integral model (cases/equilibrium_fluctuations_2d.toml) whose
+density spectrum shows, at three k, the Brillouin peaks at ``c_s k f̂(k)`` of width ``Γ (k f̂)²``,
+the central peak of width ``D_T (k f̂)²`` and the Landau–Placzek ratio γ − 1, each within the
+family-wise 3σ bound of tests/test_structure.py of its jackknife error, and each line far from where
+the unsmoothed (m = k) theory puts it."""
 import math
 from pathlib import Path
 

@@ -1,6 +1,6 @@
-"""The exact Ornstein–Uhlenbeck update of the linearized fluctuating equations and the
-equilibrium start (docs/theory/fluctuations.md#fluctuations): static structure factors at every k of a 32² grid for
-three kernels and two fluids and for the navier-stokes reference (with the exact update and with
+"""The exact Ornstein–Uhlenbeck update of the linearized fluctuating equations and the equilibrium
+start (docs/theory/fluctuations.md#fluctuations): static structure factors at every k of a 32² grid
+for three kernels and two fluids and for the navier-stokes reference (with the exact update and with
 the nonlinear stochastic RK3), the frames as exact samples of the linear process in time,
 conservation, the frozen modes, the refusals, and the equilibrium start's statistics, seed and
 restart.

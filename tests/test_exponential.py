@@ -1,7 +1,7 @@
-"""The exponential integrators (inthydro.exponential, docs/theory/stepping.md#stiff-stepping): φ functions against
-closed forms and the augmented-matrix exponential, the linear part against each model's own rhs
-linearized, linear modes exact at steps far beyond RK4's limit, the measured order on a
-nonlinear run and at stiff steps where RK4 is unstable, conservation to round-off, the CFL step
+"""The exponential integrators (inthydro.exponential, docs/theory/stepping.md#stiff-stepping): φ
+functions against closed forms and the augmented-matrix exponential, the linear part against each
+model's own rhs linearized, linear modes exact at steps far beyond RK4's limit, the measured order
+on a nonlinear run and at stiff steps where RK4 is unstable, conservation to round-off, the CFL step
 from advection alone."""
 import math
 
@@ -118,11 +118,11 @@ def test_an_advected_shear_wave_is_exact_far_beyond_rk4s_limit(name):
 
 @pytest.mark.parametrize("name", ["gaussian", "navier-stokes"])
 def test_a_sound_and_heat_mode_is_exact_far_beyond_rk4s_limit(name):
-    """With energy, a longitudinal mode ``(δρ, δv_∥, δT) e^{ikx}`` in a mean flow U0, amplitude
-    ±ε: the odd part of the two runs is the linear evolution ``e^{−i k_eff U0 t} exp(M t) a``
-    (docs/theory/laws.md#linear-modes, :func:`inthydro.models.linear.longitudinal_matrix` at ``k_eff``), the
-    nonlinear terms' share ``O(ε³)`` (1e-18 at ε = 1e-6); ETDRK4 gets it to the round-off of
-    the state in 4 steps, each more than 10 times RK4's stable step."""
+    """With energy, a longitudinal mode ``(δρ, δv_∥, δT) e^{ikx}`` in a mean flow U0, amplitude ±ε:
+    the odd part of the two runs is the linear evolution ``e^{−i k_eff U0 t} exp(M t) a``
+    (docs/theory/laws.md#linear-modes, :func:`inthydro.models.linear.longitudinal_matrix` at
+    ``k_eff``), the nonlinear terms' share ``O(ε³)`` (1e-18 at ε = 1e-6); ETDRK4 gets it to the
+    round-off of the state in 4 steps, each more than 10 times RK4's stable step."""
     grid = Grid((32, 8), (2 * np.pi, 2.0))
     model = _model(name, grid)
     X = grid.mesh()[0] + 0 * grid.mesh()[1]

@@ -44,7 +44,8 @@ def _agree(got, want):
 
 
 def _random_fluxes(shape, rng):
-    """A symmetric random stress and a random heat current (docs/theory/fluctuations.md#fluctuations)."""
+    """A symmetric random stress and a random heat current
+    (docs/theory/fluctuations.md#fluctuations)."""
     d = len(shape)
     stress = 0.01 * rng.standard_normal((d, d) + shape)
     return stress + np.swapaxes(stress, 0, 1), 0.01 * rng.standard_normal((d,) + shape)

@@ -31,7 +31,8 @@ def test_conservation_to_round_off_over_1000_steps(quadrature):
 
 @pytest.mark.parametrize("name,r0", [("exponential", 0.3), ("gaussian", 0.33)])
 def test_small_amplitude_run_follows_the_exact_linear_modes(name, r0):
-    """Sound + heat (longitudinal) and shear modes of docs/theory/laws.md#linear-modes with k_eff = k f̂(k)."""
+    """Sound + heat (longitudinal) and shear modes of docs/theory/laws.md#linear-modes with k_eff =
+    k f̂(k)."""
     L = 2 * math.pi
     grid = inthydro.Grid((16, 16), L)
     ker = inthydro.kernel(name, r0)
@@ -172,8 +173,9 @@ def test_conservation_in_1d_and_3d(shape):
 
 
 def test_lattice_linear_modes_use_the_lattice_multiplier():
-    """docs/theory/laws.md#linear-modes holds for any odd multiplier: with the lattice quadrature k_eff is the DFT of
-    the sampled kernel, m(k), not k f̂(k) — from which it differs by 4 % with two cells per r0."""
+    """docs/theory/laws.md#linear-modes holds for any odd multiplier: with the lattice quadrature
+    k_eff is the DFT of the sampled kernel, m(k), not k f̂(k) — from which it differs by 4 % with
+    two cells per r0."""
     L = 2 * math.pi
     grid = inthydro.Grid((16,), L)
     ker = inthydro.kernel("wendland-c2", 2 * L / 16)        # support = 2 cells

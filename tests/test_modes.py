@@ -103,9 +103,10 @@ def test_the_equilibrium_covariance_is_thermodynamics():
 def test_one_linearization_under_covariances_exponential_integrators_and_closed_forms(case):
     """The drift is written once (models.linear.mode_drift): LinearFluctuations is the model's
     Linearization plus k_B (same drift, Jacobian and modes, bit for bit; only C scales with k_B);
-    the exponential integrators' longitudinal block and transverse rate are the Linearization's
-    (no k_B there at all); the closed forms of docs/theory/laws.md#linear-modes are its drift of one mode along
-    m̂; its drift along m̂ has that block and the shear rate on the perpendicular velocity."""
+    the exponential integrators' longitudinal block and transverse rate are the Linearization's (no
+    k_B there at all); the closed forms of docs/theory/laws.md#linear-modes are its drift of one
+    mode along m̂; its drift along m̂ has that block and the shear rate on the perpendicular
+    velocity."""
     from inthydro.exponential import MeanStateLinearization
     from inthydro.models import linear
     grid = Grid((6, 5), (2 * np.pi, 5.0))

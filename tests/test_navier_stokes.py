@@ -55,7 +55,8 @@ def test_fft_count_per_evaluation_is_the_documented_one(shape, forward, inverse)
 
 
 def test_small_amplitude_run_follows_the_exact_linear_modes():
-    """docs/theory/laws.md#linear-modes with k_eff = k: the reference is the linearized Navier-Stokes-Fourier."""
+    """docs/theory/laws.md#linear-modes with k_eff = k: the reference is the linearized
+    Navier-Stokes-Fourier."""
     grid = inthydro.Grid((16,), 2 * math.pi)
     params = LINEAR_PARAMS
     model = NavierStokesModel(grid, *linear_fluid())

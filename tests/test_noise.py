@@ -33,7 +33,8 @@ def _model(name, grid, transport=None, isothermal=None):
 
 def _wavevectors(name, grid):
     """The model's effective wavevector ``m(k)``, from the closed forms: ``k`` (0 at the Nyquist
-    entry of an even axis) for the reference, ``k f̂(|k|)`` for the integral model (docs/theory/laws.md#linear-modes)."""
+    entry of an even axis) for the reference, ``k f̂(|k|)`` for the integral model
+    (docs/theory/laws.md#linear-modes)."""
     ks = [np.broadcast_to(k, grid.spectral_shape)
           for k in grid.broadcast(grid.derivative_wavenumbers())]
     fhat = 1.0 if name == "navier-stokes" else kernel(name, 0.5).fhat(grid.kmag, grid.ndim)

@@ -1,8 +1,8 @@
-"""The fast path of a fluctuating step (docs/theory/fluctuations.md#fluctuations): the unit noise drawn in chunks on
-several threads by its documented rule, the same numbers on any number of threads; the fused
-random fluxes (inthydro.fluctuations.kernels) against the numpy reference; the random stress by
-its independent components in both models' rhs; and the buffered stochastic step against its
-tableau evaluated the plain way."""
+"""The fast path of a fluctuating step (docs/theory/fluctuations.md#fluctuations): the unit noise
+drawn in chunks on several threads by its documented rule, the same numbers on any number of
+threads; the fused random fluxes (inthydro.fluctuations.kernels) against the numpy reference; the
+random stress by its independent components in both models' rhs; and the buffered stochastic step
+against its tableau evaluated the plain way."""
 import math
 
 import numpy as np

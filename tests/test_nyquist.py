@@ -1,5 +1,5 @@
-"""The Nyquist modes of an even grid (docs/theory/laws.md#nyquist): no odd derivative sees them, so the
-models remove them from the initial state and from every tendency."""
+"""The Nyquist modes of an even grid (docs/theory/laws.md#nyquist): no odd derivative sees them, so
+the models remove them from the initial state and from every tendency."""
 import math
 
 import numpy as np

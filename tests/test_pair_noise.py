@@ -1,6 +1,7 @@
-"""The paper's pair noise, Eqs. 42–44, on the lattice (inthydro.fluctuations.pairs, docs/theory/fluctuations.md#fluctuations): conservation to round-off, the closed-form per-mode covariance against the implementation
-at every k, the nearest-neighbour limit in closed form, a run's S_vv against the Lyapunov
-prediction, and the case key."""
+"""The paper's pair noise, Eqs. 42–44, on the lattice (inthydro.fluctuations.pairs,
+docs/theory/fluctuations.md#fluctuations): conservation to round-off, the closed-form per-mode
+covariance against the implementation at every k, the nearest-neighbour limit in closed form, a
+run's S_vv against the Lyapunov prediction, and the case key."""
 import numpy as np
 import pytest
 import xarray as xr
@@ -198,8 +199,8 @@ def test_the_noise_key_runs_pairs_on_the_lattice_and_refuses_them_elsewhere(tmp_
 
 
 def test_the_pairs_per_cell_of_the_docs():
-    """docs/theory/fluctuations.md#fluctuations's pair counts on 32² (L = 2π): Wendland C4 at 2Δx, gaussian at 2Δx,
-    exponential at Δx and 2Δx (cut at 20.7 r0, where e^{−r/r0} = 1e-9)."""
+    """docs/theory/fluctuations.md#fluctuations's pair counts on 32² (L = 2π): Wendland C4 at 2Δx,
+    gaussian at 2Δx, exponential at Δx and 2Δx (cut at 20.7 r0, where e^{−r/r0} = 1e-9)."""
     grid = Grid((32, 32))
     dx = grid.spacing[0]
     counts = [pair_count(grid, kernel(name, q * dx)) for name, q in
@@ -209,10 +210,10 @@ def test_the_pairs_per_cell_of_the_docs():
 
 
 def test_the_first_shell_factors_of_the_docs():
-    """docs/theory/fluctuations.md#fluctuations's table (``pair_structure_table``) is too cold in its first shell
-    (|k| = 1 ± ½ on 32²) by the factors ``S_eq/S`` the text prints: 2.6 to 67 in vv, 2.8 to 76
-    in ρρ, 2.7 to 72 in TT over its six (kernel, r0/Δx), the least at Wendland C4 at 2Δx, the
-    most at the gaussian at 4Δx."""
+    """docs/theory/fluctuations.md#fluctuations's table (``pair_structure_table``) is too cold in
+    its first shell (|k| = 1 ± ½ on 32²) by the factors ``S_eq/S`` the text prints: 2.6 to 67 in vv,
+    2.8 to 76 in ρρ, 2.7 to 72 in TT over its six (kernel, r0/Δx), the least at Wendland C4 at 2Δx,
+    the most at the gaussian at 4Δx."""
     cases = [("exponential", 2), ("exponential", 4), ("gaussian", 2), ("gaussian", 4),
              ("wendland-c4", 2), ("wendland-c4", 4)]
     factors = {case: {key: 1 / values[0] for key, values in

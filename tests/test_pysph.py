@@ -1,9 +1,10 @@
 """A real particle code against its scheme's derived continuum limit (docs/particles.md, section 5,
-docs/theory/particles.md#sph-limits): PySPH's 2D Taylor–Green (examples/pysph_taylor_green.py, Gaussian kernel at
-h = 1/16, Δp = h, h/1.5, h/2, t = 0.1) approaches the inthydro run of ``model.equations = "sph"``
-(symmetric pressure, continuity density, Morris viscosity) as its spacing shrinks, at a measured order, while
-its error against navier-stokes levels off at the limit's own distance to navier-stokes; the
-three distances obey the triangle inequality; the table printed in docs/particles.md is this one.
+docs/theory/particles.md#sph-limits): PySPH's 2D Taylor–Green (examples/pysph_taylor_green.py,
+Gaussian kernel at h = 1/16, Δp = h, h/1.5, h/2, t = 0.1) approaches the inthydro run of
+``model.equations = "sph"`` (symmetric pressure, continuity density, Morris viscosity) as its
+spacing shrinks, at a measured order, while its error against navier-stokes levels off at the
+limit's own distance to navier-stokes; the three distances obey the triangle inequality; the table
+printed in docs/particles.md is this one.
 
 Needs PySPH (``pip install -e ".[particles]"`` and ``pip install --no-build-isolation
 pysph==1.0b2``): skipped without it, except in CI (``CI=true``), which installs it (.ci/run).

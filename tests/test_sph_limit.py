@@ -1,8 +1,8 @@
-"""The continuum limits of SPH schemes (inthydro.models.sph, docs/theory/particles.md#sph-limits): each form's
-linear-mode matrix against the model's own rhs linearized at every k of a 12×10 grid, mass and
-momentum conserved to round-off, the summation density equal to ``f * σ``, Morris's weight
-against its closed form, Monaghan's viscosity against its small-k limit, and every form
-approaching its r0 → 0 limit (navier-stokes for the inviscid forms) at O(r0²)."""
+"""The continuum limits of SPH schemes (inthydro.models.sph, docs/theory/particles.md#sph-limits):
+each form's linear-mode matrix against the model's own rhs linearized at every k of a 12×10 grid,
+mass and momentum conserved to round-off, the summation density equal to ``f * σ``, Morris's weight
+against its closed form, Monaghan's viscosity against its small-k limit, and every form approaching
+its r0 → 0 limit (navier-stokes for the inviscid forms) at O(r0²)."""
 import numpy as np
 import pytest
 
@@ -94,13 +94,13 @@ def test_morris_symbol_closed_forms():
 
 
 def test_morris_term_is_its_pair_integral():
-    """Morris's acceleration in the limit is ``(2μ/ρ) ∫ Z(r') F(r − r') [v(r) − v(r')] dr'``
-    with ``F = f'/r`` (≤ 0), ``Z = σ/ρ`` (docs/theory/particles.md#sph-limits): the model's term (its rhs with
-    ``viscosity='morris'`` less the one without) equals that integral done as a direct sum over
+    """Morris's acceleration in the limit is ``(2μ/ρ) ∫ Z(r') F(r − r') [v(r) − v(r')] dr'`` with
+    ``F = f'/r`` (≤ 0), ``Z = σ/ρ`` (docs/theory/particles.md#sph-limits): the model's term (its rhs
+    with ``viscosity='morris'`` less the one without) equals that integral done as a direct sum over
     every offset of a 32² periodic grid, and ``Convolutions.laplacian`` is
-    ``Δ_F[X] = 2 ∫ F(r − r') [X(r) − X(r')] dr'``, the multiplier −Λ, not +Λ.  A gaussian of
-    r0 = 3Δx, whose lattice sum is the continuum integral to its aliasing, ``e^{−(π r0/Δx)²/4} ≈
-    2e-10``: both agree to 1e-9 of their largest value (measured: 2e-12)."""
+    ``Δ_F[X] = 2 ∫ F(r − r') [X(r) − X(r')] dr'``, the multiplier −Λ, not +Λ.  A gaussian of r0 =
+    3Δx, whose lattice sum is the continuum integral to its aliasing, ``e^{−(π r0/Δx)²/4} ≈ 2e-10``:
+    both agree to 1e-9 of their largest value (measured: 2e-12)."""
     N, L, mu = 32, 2 * np.pi, 0.07
     grid = Grid((N, N), (L, L))
     dx, r0 = L / N, 3 * L / N
@@ -394,9 +394,9 @@ def test_old_records_read_in_todays_keys():
 
 
 def test_continuity_density_started_at_f_sigma_is_summation_density():
-    """``D(ρ − f*σ)/Dt = 0`` in the limit (docs/theory/particles.md#sph-limits): started at ``ρ = f * σ`` the
-    continuity density stays the summation density, to round-off; and for ``p = c² ρ`` the two
-    pressure forms are one scheme."""
+    """``D(ρ − f*σ)/Dt = 0`` in the limit (docs/theory/particles.md#sph-limits): started at
+    ``ρ = f * σ`` the continuity density stays the summation density, to round-off; and for
+    ``p = c² ρ`` the two pressure forms are one scheme."""
     grid = Grid((16, 16), (2 * np.pi, 2 * np.pi))
     interp = Interpolant(grid, kernel("wendland-c4", 1.5))
     eos = LinearEOS(1.0, 2.0, 0.3)

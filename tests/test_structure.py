@@ -1,7 +1,8 @@
-"""Structure factors (docs/theory/fluctuations.md#structure-factors) against synthetic frames whose statistics are known in
-closed form: white noise (S = ΔV σ²), filtered white noise (S = M(k)² ΔV σ²), AR(1) sequences of
-frames (correlated in time), and Ornstein–Uhlenbeck modes (Lorentzian S(k, ω)).  Tolerances are
-3 of the reported standard errors, or the sampling error of the z-scores' variance.
+"""Structure factors (docs/theory/fluctuations.md#structure-factors) against synthetic frames whose
+statistics are known in closed form: white noise (S = ΔV σ²), filtered white noise (S = M(k)² ΔV
+σ²), AR(1) sequences of frames (correlated in time), and Ornstein–Uhlenbeck modes (Lorentzian S(k,
+ω)).  Tolerances are 3 of the reported standard errors, or the sampling error of the z-scores'
+variance.
 
 "Every k within 3σ" is read family-wise: M values are held to the bound that all M normal
 z-scores pass as often as one passes 3σ (P = 0.9973), 3.8σ for 10 values, 4.2σ for 40; a

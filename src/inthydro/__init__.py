@@ -3,11 +3,11 @@ on periodic grids.
 
 Public API::
 
-    Grid(shape, length)                     periodic grid
-    kernel(name, r0)                        a radial kernel f, W, fhat, moments (Eqs. 1-6, 30-32)
-    kernels()                               the kernel names
-    Interpolant(grid, kernel, quadrature)   I[A] = grad(f * A): grad, div, div_tensor (Eq. 1)
-    sample(run, points, time=None)          a run's fields at arbitrary points (docs/theory/particles.md#particle-codes)
+    Grid(shape, length)                     periodic grid kernel(name, r0)                        a
+    radial kernel f, W, fhat, moments (Eqs. 1-6, 30-32) kernels()                               the
+    kernel names Interpolant(grid, kernel, quadrature)   I[A] = grad(f * A): grad, div, div_tensor
+    (Eq. 1) sample(run, points, time=None)          a run's fields at arbitrary points
+    (docs/theory/particles.md#particle-codes)
 
 and, by module: ``fluid`` (separable equations of state, transport laws), ``models.integral``
 (Eqs. 10-12), ``models.navier_stokes`` (the reference, Eqs. 7-9), ``models.linear`` (exact

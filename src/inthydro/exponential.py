@@ -1,14 +1,14 @@
 """Exponential integrators: the linear part about the mean state exact, the rest explicit
 (docs/theory/stepping.md#stiff-stepping).
 
-Split a model's equations as ``dy/dt = L y + N(y)``: ``L`` the equations linearized about the
-mean state ``(ρ0, v0, T0)`` of the run — per wavevector the transverse rate, the longitudinal
-3×3 block of the linear modes (2×2 isothermal; the linearized Eqs. 10–12 with 13, 16, 18,
-docs/theory/laws.md#linear-modes, from the model's :class:`~inthydro.models.linear.Linearization` with its own
-effective wavevector ``m(k)``: ``k f̂`` for the integral model, ``k`` for the reference) and the
-advection ``−i m·v0`` by the mean flow, taken to the conserved amplitudes; ``N(y) = rhs(y) − L y`` the
-rest, explicit.  The steppers are exponential Runge–Kutta methods given as data
-(:data:`TABLEAUS`), each ``(equation, dt) -> step`` for a :class:`SplitEquation` like the
+Split a model's equations as ``dy/dt = L y + N(y)``: ``L`` the equations linearized about the mean
+state ``(ρ0, v0, T0)`` of the run — per wavevector the transverse rate, the longitudinal 3×3 block
+of the linear modes (2×2 isothermal; the linearized Eqs. 10–12 with 13, 16, 18,
+docs/theory/laws.md#linear-modes, from the model's :class:`~inthydro.models.linear.Linearization`
+with its own effective wavevector ``m(k)``: ``k f̂`` for the integral model, ``k`` for the
+reference) and the advection ``−i m·v0`` by the mean flow, taken to the conserved amplitudes;
+``N(y) = rhs(y) − L y`` the rest, explicit.  The steppers are exponential Runge–Kutta methods given
+as data (:data:`TABLEAUS`), each ``(equation, dt) -> step`` for a :class:`SplitEquation` like the
 Runge–Kutta steppers of :mod:`inthydro.integrators`; their coefficients are the functions
 ``φ_k(c Δt L)`` per wavevector (:func:`phi_functions`).
 """

@@ -1,9 +1,9 @@
 """Periodic Eulerian grid in 1, 2 or 3 dimensions.
 
 The box is ``[0, L_1) x ... x [0, L_d)`` with ``N_a`` points per axis at ``x_i = i L_a / N_a``
-(docs/theory/interpolant.md#notation).  The grid owns coordinates and the wavenumbers of the real FFT
-(full frequencies on every axis but the last, non-negative ones on the last); it knows nothing of
-kernels.
+(docs/theory/interpolant.md#notation).  The grid owns coordinates and the wavenumbers of the real
+FFT (full frequencies on every axis but the last, non-negative ones on the last); it knows nothing
+of kernels.
 """
 from __future__ import annotations
 

@@ -13,7 +13,8 @@ Since ``ê W = -∇f`` (Eq. 3), ``I[A] = ∇(f * A)``: a Fourier multiplier ``D_
     Done as an FFT convolution: ``m_a`` is the DFT of the sampled (odd) kernel.
 
 An odd real multiplier makes ``D_a`` exactly antisymmetric on the grid,
-``Σ_x u D_a[w] = -Σ_x w D_a[u]``, which is what makes the solver conserve (docs/theory/laws.md#exact-conservation).
+``Σ_x u D_a[w] = -Σ_x w D_a[u]``, which is what makes the solver conserve
+(docs/theory/laws.md#exact-conservation).
 
 FFT counts (single-field transforms): ``grad`` 1 forward + d inverse; ``div`` d forward + 1
 inverse; ``div_tensor`` d² forward + d inverse.  The ``*_hat`` entry points work on spectra and

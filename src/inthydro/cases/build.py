@@ -260,8 +260,8 @@ def _check_distributed(case, layout):
 
 def _check_sph(case, state):
     """Whether the case asks for the SPH forms (``model.equations = "sph"``, its scheme in
-    ``[sph]``, docs/theory/particles.md#sph-limits), refused where they do not apply and warned of fluid keys
-    they do not use."""
+    ``[sph]``, docs/theory/particles.md#sph-limits), refused where they do not apply and warned of
+    fluid keys they do not use."""
     if case["model"]["equations"] != "sph":
         return False
     sc, fc = case["sph"], case["fluid"]

@@ -93,8 +93,9 @@ def sound_wave(grid, eos, p):
 
 @initial_condition("shear_wave")
 def shear_wave(grid, eos, p):
-    """A transverse velocity wave ``v_y = A c cos kx`` (``mode`` wavelengths along x), uniform
-    ρ0, T0: it decays viscously, ``exp(-η k_eff² t / ρ0)`` (docs/theory/laws.md#linear-modes).  Needs d >= 2."""
+    """A transverse velocity wave ``v_y = A c cos kx`` (``mode`` wavelengths along x), uniform ρ0,
+    T0: it decays viscously, ``exp(-η k_eff² t / ρ0)`` (docs/theory/laws.md#linear-modes).  Needs d
+    >= 2."""
     if grid.ndim < 2:
         raise ValueError(f"initial.type='shear_wave': needs a 2D or 3D grid, got shape {grid.shape}")
     rho0, T0, _ = background(eos, p)

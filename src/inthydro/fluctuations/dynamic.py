@@ -19,14 +19,14 @@ integral model): a real heat mode ``−a`` and a sound pair ``−b ± iω_B``, s
 
     F_ρρ(τ)/S_ρρ = A_c e^{−a|τ|} + A_B e^{−b|τ|} [cos ω_B τ + s sin ω_B|τ|],   A_c + A_B = 1,
 
-with ``s = (a A_c + b A_B)/(ω_B A_B)`` (``F'(0) = 0``: the density has no noise of its own).
-The Landau–Placzek (hydrodynamic) form is the same with ``a = D_T m²``, ``b = Γ m²``,
-``ω_B = c_s m``, the ratio of the central to the Brillouin intensity ``A_c/A_B = γ − 1`` and
+with ``s = (a A_c + b A_B)/(ω_B A_B)`` (``F'(0) = 0``: the density has no noise of its own). The
+Landau–Placzek (hydrodynamic) form is the same with ``a = D_T m²``, ``b = Γ m²``, ``ω_B = c_s m``,
+the ratio of the central to the Brillouin intensity ``A_c/A_B = γ − 1`` and
 ``s = [Γ + (γ − 1) D_T] m / c_s``, ``D_T = κ/(ρ0 c_p)``, ``Γ = ½[(4η/3 + ζ)/ρ0 + (γ − 1) D_T]``
-(Hansen & McDonald, *Theory of Simple Liquids*, §8.5; Boon & Yip, *Molecular Hydrodynamics*,
-§5.7); the exact lines differ from it at relative order ``(Γ m / c_s)²``.  The viscous operator
-has the ⅔ trace in every d (docs/theory/fluctuations.md#fluctuations), so the longitudinal viscosity is ``4η/3 + ζ`` in
-2D too.  :class:`RayleighBrillouin` holds either set of lines.
+(Hansen & McDonald, *Theory of Simple Liquids*, §8.5; Boon & Yip, *Molecular Hydrodynamics*, §5.7);
+the exact lines differ from it at relative order ``(Γ m / c_s)²``.  The viscous operator has the ⅔
+trace in every d (docs/theory/fluctuations.md#fluctuations), so the longitudinal viscosity is
+``4η/3 + ζ`` in 2D too.  :class:`RayleighBrillouin` holds either set of lines.
 """
 from __future__ import annotations
 

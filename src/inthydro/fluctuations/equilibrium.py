@@ -1,6 +1,6 @@
 """A start in local thermodynamic equilibrium: the fluctuations of ρ, v and T drawn from their
-equilibrium distribution (docs/theory/fluctuations.md#fluctuations), so that a fluctuating run need not wait for its
-slowest modes to fill up from a uniform state.
+equilibrium distribution (docs/theory/fluctuations.md#fluctuations), so that a fluctuating run need
+not wait for its slowest modes to fill up from a uniform state.
 
 Cell by cell, independently, about the local state ``(ρ, v, T)``:
 

@@ -1,13 +1,14 @@
-"""The fluctuating equations linearized about a uniform state, mode by mode (docs/theory/fluctuations.md#fluctuations).
+"""The fluctuating equations linearized about a uniform state, mode by mode
+(docs/theory/fluctuations.md#fluctuations).
 
-About ``(ρ0, v = 0, T0)`` a model's equations with their random fluxes (the linearized Eqs.
-10–12 with 13, 16, 18, and the random stress and heat current of the paper's Sec. II D) are, for
-each evolved wavevector k, the linear stochastic equation ``dx = L(k) x dt + noise`` for the
-primitive amplitudes ``x = (δρ, δv_a, δT)`` (``(δρ, δv_a)`` when isothermal).  The drift ``L``,
-the model's effective wavevectors ``m(k)`` and the Jacobian to the conserved amplitudes are the
-model's :class:`~inthydro.models.linear.Linearization` (docs/theory/laws.md#linear-modes), the one place they are
-written; :class:`LinearFluctuations` adds, for Boltzmann's constant ``k_B``, the equilibrium
-covariance
+About ``(ρ0, v = 0, T0)`` a model's equations with their random fluxes (the linearized Eqs. 10–12
+with 13, 16, 18, and the random stress and heat current of the paper's Sec. II D) are, for each
+evolved wavevector k, the linear stochastic equation ``dx = L(k) x dt + noise`` for the primitive
+amplitudes ``x = (δρ, δv_a, δT)`` (``(δρ, δv_a)`` when isothermal).  The drift ``L``, the model's
+effective wavevectors ``m(k)`` and the Jacobian to the conserved amplitudes are the model's
+:class:`~inthydro.models.linear.Linearization` (docs/theory/laws.md#linear-modes), the one place
+they are written; :class:`LinearFluctuations` adds, for Boltzmann's constant ``k_B``, the
+equilibrium covariance
 
     C = diag(ρ0 k_B T0 / (∂P/∂ρ)_T,  k_B T0/ρ0 (d times),  k_B T0² / (ρ0 c_v)),
 
@@ -85,11 +86,11 @@ def cell_rms(modes, grid=None):
     var = evolved_count(modes) / grid.size * modes.covariance[0, 0] / grid.cell_volume
     return float(np.sqrt(var)) / modes.rho0
 
-# ---- the Δt bias of the stochastic steppers (docs/theory/fluctuations.md#fluctuations) ----------------------------
-#: The stages of each stochastic stepper, :data:`inthydro.tableaus.STOCHASTIC_STAGES` — the data
-#: the steppers themselves are built from (``tests/test_bias.py`` also holds the two to each other
-#: on a linear equation): stage i is ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}) + √Δt g
-#: (w_i · z))`` from ``y_0 = y``.
+# ---- the Δt bias of the stochastic steppers (docs/theory/fluctuations.md#fluctuations)
+# ---------------------------- : The stages of each stochastic stepper,
+# :data:`inthydro.tableaus.STOCHASTIC_STAGES` — the data : the steppers themselves are built from
+# (``tests/test_bias.py`` also holds the two to each other : on a linear equation): stage i is
+# ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}) + √Δt g : (w_i · z))`` from ``y_0 = y``.
 
 
 def _stages(scheme):

@@ -1,5 +1,5 @@
-"""The Landau–Lifshitz random fluxes of fluctuating hydrodynamics (paper Sec. II D, Eqs. 20–25,
-with the one-point covariances of docs/theory/fluctuations.md#fluctuations) as cell noise on the grid.
+"""The Landau–Lifshitz random fluxes of fluctuating hydrodynamics (paper Sec. II D, Eqs. 20–25, with
+the one-point covariances of docs/theory/fluctuations.md#fluctuations) as cell noise on the grid.
 
 A random stress ``Σ`` (symmetric) and a random heat current ``Q``, white in space and time,
 

@@ -306,8 +306,8 @@ def structure_ratios(name, r0_over_dx, shape=(32, 32), shells=(1, 4, 8, 12)):
 def pair_structure_table(cases=(("exponential", 2), ("exponential", 4), ("gaussian", 2),
                                 ("gaussian", 4), ("wendland-c4", 2), ("wendland-c4", 4)),
                          shells=(1, 4, 8, 12)):
-    """The table of docs/theory/fluctuations.md#fluctuations: :func:`structure_ratios` on 32² for each
-    ``(kernel, r0/Δx)`` of ``cases``, 3 significant digits, values above 1e4 shown as ``>1e4``
+    """The table of docs/theory/fluctuations.md#fluctuations: :func:`structure_ratios` on 32² for
+    each ``(kernel, r0/Δx)`` of ``cases``, 3 significant digits, values above 1e4 shown as ``>1e4``
     (modes the lattice interpolant all but freezes: their drift is too small for 3 digits)."""
     dx = 2.0 * math.pi / 32
     head = (f"{'kernel':<12} {'r0/dx':>5} {'S/S_eq':<7}"

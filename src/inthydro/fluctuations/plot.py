@@ -1,5 +1,6 @@
-"""Figures of structure factors (docs/theory/fluctuations.md#structure-factors): static ``S_AB(k)`` against k with error bars
-and the expected values as horizontal lines; dynamic ``S(k, ω)`` curves, one per shell or mode."""
+"""Figures of structure factors (docs/theory/fluctuations.md#structure-factors): static ``S_AB(k)``
+against k with error bars and the expected values as horizontal lines; dynamic ``S(k, ω)`` curves,
+one per shell or mode."""
 from __future__ import annotations
 
 import numpy as np

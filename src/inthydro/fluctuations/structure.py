@@ -1,4 +1,5 @@
-"""Static and dynamic structure factors of a run's frames (docs/theory/fluctuations.md#structure-factors).
+"""Static and dynamic structure factors of a run's frames
+(docs/theory/fluctuations.md#structure-factors).
 
 Static, per grid wavevector ``k`` and for every pair ``A, B`` of the fields::
 
@@ -9,13 +10,13 @@ frame (which only removes ``k = 0``; that mode is excluded).  White noise of var
 cell has ``S = ΔV σ²`` at every ``k`` (FHDeX's normalisation), the continuum's ``∫⟨δA(r) δB(0)⟩ dr``.
 ``⟨·⟩`` is the average over the frames at ``t ≥ t_first + discard``.
 
-Shells: ``Δk = min_a 2π/L_a``; shell ``n ≥ 1`` holds the modes with ``(n − ½) Δk ≤ |k| < (n + ½) Δk``
-and its coordinate ``k`` is the mean ``|k|`` of those modes (``k_lower``, ``k_upper`` the bounds,
-``modes`` their number; empty shells are left out).  Shells beyond ``min_a π N_a/L_a`` are the
-box's corners: averages over fewer, anisotropic modes.  The Nyquist modes of an even axis
-(``m_a = −N_a/2``) are reported per wavevector, flagged by ``nyquist``, and left out of the shells
-unless ``include_nyquist``: the models never evolve them (docs/theory/laws.md#nyquist), so in a run they hold
-0, not fluctuations.
+Shells: ``Δk = min_a 2π/L_a``; shell ``n ≥ 1`` holds the modes with
+``(n − ½) Δk ≤ |k| < (n + ½) Δk`` and its coordinate ``k`` is the mean ``|k|`` of those modes
+(``k_lower``, ``k_upper`` the bounds, ``modes`` their number; empty shells are left out).  Shells
+beyond ``min_a π N_a/L_a`` are the box's corners: averages over fewer, anisotropic modes.  The
+Nyquist modes of an even axis (``m_a = −N_a/2``) are reported per wavevector, flagged by
+``nyquist``, and left out of the shells unless ``include_nyquist``: the models never evolve them
+(docs/theory/laws.md#nyquist), so in a run they hold 0, not fluctuations.
 
 Errors.  Successive frames are correlated (a frame spacing shorter than a mode's decay time), so
 the frame-to-frame scatter alone underestimates the error of the mean.  A shell value is the
@@ -556,7 +557,8 @@ def _window(window, length):
 def dynamic_structure(source, field="rho", k=None, window="hann", *, segment=None, discard=0.0,
                       include_nyquist=False):
     """The dynamic structure factor ``S_AA(k, ω)`` of one field (module docstring;
-    docs/theory/fluctuations.md#structure-factors), as an xarray Dataset on ``(k, omega)`` (shells) or ``(mode, omega)``.
+    docs/theory/fluctuations.md#structure-factors), as an xarray Dataset on ``(k, omega)`` (shells)
+    or ``(mode, omega)``.
 
     ``k``: None for the |k| shells (as :func:`static_structure`), or a list of modes by their
     integer labels ``(m_x[, m_y[, m_z]])``, ``k_a = 2π m_a/L_a``.  ``window``: scipy's window name

@@ -1,4 +1,5 @@
-"""Equations of state in separable form ``P(ρ, T) = Σ_m g_m(ρ) h_m(T)`` (docs/theory/laws.md#integral-laws).
+"""Equations of state in separable form ``P(ρ, T) = Σ_m g_m(ρ) h_m(T)``
+(docs/theory/laws.md#integral-laws).
 
 The separable form turns the pressure kernel of Eq. 13, ``P(r; r') = P(ρ(r), T(r'))``, into pair
 terms of the integral laws.  Every equation of state gives its :class:`PressureTerm` s, the
@@ -229,11 +230,11 @@ class Barotropic(EquationOfState):
 
 
 class Tait(Barotropic):
-    """The Tait (Cole) equation of state of weakly compressible SPH,
-    ``P = B [(ρ/ρ0)^γ − 1] + p_b`` with ``B = ρ0 c0²/γ`` (docs/theory/laws.md#integral-laws): ``c0`` the sound
-    speed at the rest density ``ρ0``, ``γ`` the Tait exponent (7 for water), ``p_b`` the
-    background pressure.  One term, ``g = B (ρ/ρ0)^γ + (p_b − B)``, ``h ≡ 1``; for ``γ = 1``
-    it is ``c0² ρ + (p_b − ρ0 c0²)`` (:class:`LinearEOS`) and shares ρ's transform.
+    """The Tait (Cole) equation of state of weakly compressible SPH, ``P = B [(ρ/ρ0)^γ − 1] + p_b``
+    with ``B = ρ0 c0²/γ`` (docs/theory/laws.md#integral-laws): ``c0`` the sound speed at the rest
+    density ``ρ0``, ``γ`` the Tait exponent (7 for water), ``p_b`` the background pressure.  One
+    term, ``g = B (ρ/ρ0)^γ + (p_b − B)``, ``h ≡ 1``; for ``γ = 1`` it is ``c0² ρ + (p_b − ρ0 c0²)``
+    (:class:`LinearEOS`) and shares ρ's transform.
 
     ``c² = dP/dρ = c0² (ρ/ρ0)^{γ−1}``, positive for every ρ > 0: :meth:`violation` has nothing
     to add to the caller's ρ > 0.  The pressure may be negative (below ρ0 when ``p_b`` is small);
@@ -300,7 +301,8 @@ class LinearEOS(Tait):
 
 class Isothermal(EquationOfState):
     """An equation of state held at the fixed temperature ``T0``: ``P(ρ) = eos.P(ρ, T0)``, what a
-    model without an energy equation evolves (``[model] energy = false``, docs/theory/laws.md#integral-laws).
+    model without an energy equation evolves (``[model] energy = false``,
+    docs/theory/laws.md#integral-laws).
 
     Its sound speed is the isothermal one, ``c_T² = (∂P/∂ρ)_T`` at T0 (``R T0`` for the ideal
     gas, ``c²`` for a barotropic law).  The terms of ``eos`` fold into one barotropic term

@@ -50,7 +50,8 @@ SOURCE = (f"inthydro {__version__}: integral hydrodynamics of Romero-Rochin & Ru
 #: the ``source`` attribute of a convergence study's file (``inthydro converge``)
 STUDY_SOURCE = "inthydro converge"
 
-#: the variable on ``time`` holding a fluctuating run's random-stream state (docs/theory/fluctuations.md#fluctuations)
+# : the variable on ``time`` holding a fluctuating run's random-stream state
+# (docs/theory/fluctuations.md#fluctuations)
 RANDOM_STATE = "random_state"
 
 #: every field any model writes (``model.field_names()``): its CF ``long_name`` and the kind of

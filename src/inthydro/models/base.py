@@ -3,9 +3,10 @@ evolves in, and the rates that bound a stable time step.
 
 The state is one float64 array ``y``: ``(ρ, j, e)`` of shape ``(d+2, *grid.shape)`` — the mass
 density ``ρ``, the momentum density ``j = ρv`` (d components) and the total energy density
-``e = ρ|v|²/2 + u(ρ, T)``, the conserved densities of Eqs. 7–12 (docs/theory/interpolant.md#notation) — or, for an
-isothermal model, ``(ρ, j)`` of shape ``(d+1, *grid.shape)``; :class:`~.state.StateLayout`
-(a model's :attr:`FluidModel.state`) is the one place that knows which.
+``e = ρ|v|²/2 + u(ρ, T)``, the conserved densities of Eqs. 7–12
+(docs/theory/interpolant.md#notation) — or, for an isothermal model, ``(ρ, j)`` of shape
+``(d+1, *grid.shape)``; :class:`~.state.StateLayout` (a model's :attr:`FluidModel.state`) is the one
+place that knows which.
 """
 from __future__ import annotations
 
@@ -101,8 +102,8 @@ class FluidModel:
         ``viscous``   ``max((4/3 η + ζ)/ρ) k_max²`` (also bounds the shear rate ``η k²/ρ``),
         ``thermal``   ``max(κ / (ρ c_v)) k_max²`` (not there when isothermal: no heat current),
 
-        with ``k_max`` = :attr:`max_wavenumber` — for the integral model the effective
-        ``|k f̂(k)|`` of docs/theory/laws.md#linear-modes, so that a wide kernel permits a longer step."""
+        with ``k_max`` = :attr:`max_wavenumber` — for the integral model the effective ``|k f̂(k)|``
+        of docs/theory/laws.md#linear-modes, so that a wide kernel permits a longer step."""
         rho, v, T = self.primitives(y)
         k = self.max_wavenumber
         speed = np.sqrt(np.sum(v * v, axis=0)) + self.eos.sound_speed(rho, T)

@@ -522,7 +522,8 @@ if AVAILABLE:
                     inv0 = inv[o_divG, p0 + s:p1 + s]
                     for pt in range(nb):
                         out0[pt] += kappa * inv0[pt]
-                # random fluxes (docs/theory/fluctuations.md#fluctuations): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
+                # random fluxes (docs/theory/fluctuations.md#fluctuations): I·Σ, and the work
+                # v·(I·Σ) + Σ:I[v] plus I·Q
                 if o_divSig >= 0:
                     _force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work, energy)
                     if energy:
@@ -578,17 +579,16 @@ if AVAILABLE:
     @Kernel
     def ns_flux(d, y, deriv, fluxes, row, pad, o_S, index, o_E, cv, T0, c, offset, h_is_T,
                 eta, zeta, stress, sindex, heat):
-        """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an
-        isothermal fluid at ``T0`` (``cv <= 0``): the symmetric ``j v + P 1 − Π`` and
-        ``(e + P) v − Π·v`` with constant η, ζ (a constant κ's heat term is spectral), into
-        ``fluxes`` (which may be the batch ``deriv`` is in: each block reads what it needs
-        before it writes).  Π from the strain rate in ``deriv`` at ``o_S`` (< 0: inviscid),
-        ``E_ab`` in row ``o_S + index[a, b]``.  ``deriv``
-        may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each.  Random
-        fluxes (docs/theory/fluctuations.md#fluctuations): ``stress`` joins Π, its component ``Σ_ab`` in row
-        ``sindex[a, b]`` (``(d², points)`` with ``sindex[a, b] = a d + b``, or the independent
-        components with :func:`~.layout.symmetric_index`), ``heat`` ``(d, points)`` the heat
-        current (an array of no points: none)."""
+        """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an isothermal
+        fluid at ``T0`` (``cv <= 0``): the symmetric ``j v + P 1 − Π`` and ``(e + P) v − Π·v`` with
+        constant η, ζ (a constant κ's heat term is spectral), into ``fluxes`` (which may be the
+        batch ``deriv`` is in: each block reads what it needs before it writes).  Π from the strain
+        rate in ``deriv`` at ``o_S`` (< 0: inviscid), ``E_ab`` in row ``o_S + index[a, b]``.
+        ``deriv`` may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each.  Random
+        fluxes (docs/theory/fluctuations.md#fluctuations): ``stress`` joins Π, its component
+        ``Σ_ab`` in row ``sindex[a, b]`` (``(d², points)`` with ``sindex[a, b] = a d + b``, or the
+        independent components with :func:`~.layout.symmetric_index`), ``heat`` ``(d, points)`` the
+        heat current (an array of no points: none)."""
         energy = o_E >= 0
         viscous = o_S >= 0
         random, random_heat = stress.shape[1] > 0, heat.shape[1] > 0
@@ -923,13 +923,13 @@ if AVAILABLE:
 
 
 class NyquistRemover:
-    """:meth:`Grid.remove_nyquist` of a ``(components, *grid.shape)`` array in one read pass and
-    one write pass (numba; numpy's version takes two passes and a transposed copy per axis):
-    with the projections ``N_a`` on the Nyquist mode of each even axis, which commute,
-    ``(1 − N_x)(1 − N_y)(1 − N_z) = 1 − ΣN_a + ΣN_aN_b − N_xN_yN_z``, every product formed
-    from the three planes of alternating means (docs/theory/laws.md#nyquist).  A 2D (1D) grid is a 3D
-    one with a first axis (two axes) of length 1: odd, no Nyquist mode.  ``threads``: those
-    of the model's transforms (:func:`parallel` picks the kernels' compilation)."""
+    """:meth:`Grid.remove_nyquist` of a ``(components, *grid.shape)`` array in one read pass and one
+    write pass (numba; numpy's version takes two passes and a transposed copy per axis): with the
+    projections ``N_a`` on the Nyquist mode of each even axis, which commute,
+    ``(1 − N_x)(1 − N_y)(1 − N_z) = 1 − ΣN_a + ΣN_aN_b − N_xN_yN_z``, every product formed from the
+    three planes of alternating means (docs/theory/laws.md#nyquist).  A 2D (1D) grid is a 3D one
+    with a first axis (two axes) of length 1: odd, no Nyquist mode.  ``threads``: those of the
+    model's transforms (:func:`parallel` picks the kernels' compilation)."""
 
     def __init__(self, grid, components, threads=1):
         self.parallel = parallel(threads, grid.size)

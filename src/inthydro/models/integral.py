@@ -1,4 +1,5 @@
-"""The integral conservation laws, Eqs. 10–12, in the pair-identity form of docs/theory/laws.md#integral-laws.
+"""The integral conservation laws, Eqs. 10–12, in the pair-identity form of
+docs/theory/laws.md#integral-laws.
 
 Every term ``∫ dr' W ê_a [X(r') Y(r) + X(r) Y(r')]`` is evaluated as ``-(Y I_a[X] + X I_a[Y])``
 with the interpolant ``I`` of Eq. 1; on the grid each such pair sums to zero exactly (``I`` is
@@ -30,10 +31,10 @@ class BatchLayout:
     ``eta``'s, ``zeta``'s or ``kappa``'s shape, None when constant), and ``split``: η and ζ both
     present with different shapes, so that their viscous forces are formed apart.
 
-    ``random = True`` adds the random fluxes of a fluctuating evaluation (docs/theory/fluctuations.md#fluctuations):
-    the random stress's independent components and the heat current forward, their
-    divergences ``I·Σ`` and ``I·Q`` inverse — ``d(d+1)/2 + d`` and ``d + 1`` fields (no heat
-    current: ``d(d+1)/2`` and ``d``); the work ``Σ:I[v]`` reuses ``I[v]``.
+    ``random = True`` adds the random fluxes of a fluctuating evaluation
+    (docs/theory/fluctuations.md#fluctuations): the random stress's independent components and the
+    heat current forward, their divergences ``I·Σ`` and ``I·Q`` inverse — ``d(d+1)/2 + d`` and
+    ``d + 1`` fields (no heat current: ``d(d+1)/2`` and ``d``); the work ``Σ:I[v]`` reuses ``I[v]``.
 
     ``energy = False`` is the isothermal model (``eos`` and ``transport`` already held at T0,
     :meth:`~.state.StateLayout.fluid`): no e, no T, no heat, no ``I·(g v)``.  With the energy
@@ -138,9 +139,9 @@ class IntegralModel(FluidModel):
         one: ``P(ρ, T0)`` (:class:`~inthydro.fluid.eos.Isothermal`), η and ζ at T0, no heat
         current (:class:`~.state.StateLayout`)
 
-    Every tendency is projected on the modes the model evolves (:meth:`project`): the Nyquist
-    modes of an even axis, which no derivative sees, are removed in physical space without a
-    transform (docs/theory/laws.md#nyquist); a dealiased model masks the tendency's spectrum instead.
+    Every tendency is projected on the modes the model evolves (:meth:`project`): the Nyquist modes
+    of an even axis, which no derivative sees, are removed in physical space without a transform
+    (docs/theory/laws.md#nyquist); a dealiased model masks the tendency's spectrum instead.
 
     FFT count per evaluation (single-field transforms), d dimensions, ideal gas, constant η, ζ, κ
     all nonzero: forward ``2d + 3`` (ρ, v, j, e, T), inverse ``d² + d(d+1)/2 + 4d + 1``
@@ -164,9 +165,9 @@ class IntegralModel(FluidModel):
     a density-dependent η or ζ ``+1`` forward and ``+d`` inverse (its temperature factor is a
     constant at T0, and s v enters only the energy equation), η and ζ of different shapes
     ``+d`` inverse; dealiasing ``+(d+1)`` each way.  An evaluation with random fluxes
-(``rhs(y, random=…)``, docs/theory/fluctuations.md#fluctuations) adds ``d(d+1)/2`` forward (Σ) and ``d`` inverse (I·Σ)
-when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 + 16 becomes
-12 + 19 in 2D.  :meth:`fft_count` returns the numbers for this instance.
+(``rhs(y, random=…)``, docs/theory/fluctuations.md#fluctuations) adds ``d(d+1)/2`` forward (Σ) and
+``d`` inverse (I·Σ) when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 +
+16 becomes 12 + 19 in 2D.  :meth:`fft_count` returns the numbers for this instance.
 
     The batches live in the transforms' workspaces, shared by every model on the same transforms
     and batch size: evaluations may follow one another but must not run concurrently.
@@ -193,8 +194,9 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
         #: T on the grid when it is needed but not transformed
         self._T = np.empty(self.grid.local_shape) if layout.T_apart else None
         M = interpolant.multiplier
-        #: the effective wavevector ``m(k)`` of the model's derivative, ``I_a → i m_a(k)``
-        #: (``k f̂(k)`` for the continuum quadrature; docs/theory/laws.md#linear-modes): ``(d, *spectral_shape)``
+        # : the effective wavevector ``m(k)`` of the model's derivative, ``I_a → i m_a(k)`` :
+        # (``k f̂(k)`` for the continuum quadrature; docs/theory/laws.md#linear-modes):
+        # ``(d, *spectral_shape)``
         self.wavevectors = M.imag
         #: ``Σ_a (i m_a)² = -|m|²``, the interpolant applied twice (``I·I``)
         self._laplacian = np.sum(M * M, axis=0).real
@@ -364,10 +366,11 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current
         ``Q`` (``(d, *shape)`` or None) at velocity ``v``, through the interpolant like the
-        dissipative fluxes they balance (docs/theory/fluctuations.md#fluctuations): momentum ``Σ_a I_a[Σ_ab]``, energy
-        the pair ``v_b I_a[Σ_ab] + Σ_ab I_a[v_b]`` (the work of Σ, docs/theory/laws.md#integral-laws) plus
-        ``I·Q``.  Each pair sums to zero on the grid, so the totals of ρ, j, e do not change;
-        no ρ term.  Projected on the model's modes, like :meth:`rhs`."""
+        dissipative fluxes they balance (docs/theory/fluctuations.md#fluctuations): momentum
+        ``Σ_a I_a[Σ_ab]``, energy the pair ``v_b I_a[Σ_ab] + Σ_ab I_a[v_b]`` (the work of Σ,
+        docs/theory/laws.md#integral-laws) plus ``I·Q``.  Each pair sums to zero on the grid, so the
+        totals of ρ, j, e do not change; no ρ term.  Projected on the model's modes, like
+        :meth:`rhs`."""
         I, d = self.interp, self.ndim
         pairs, index = symmetric_pairs(d)
         fields = [stress[a, b] for a, b in pairs]
@@ -590,7 +593,8 @@ when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 
                 de += kappa0 * got("divG")
             else:
                 de += kappa0 * (f(f"s{i}") * got("divG") + dot(got("G"), got(f"Is{i}")))
-        # random fluxes (docs/theory/fluctuations.md#fluctuations): I·Σ, and the work v·(I·Σ) + Σ:I[v] plus I·Q
+        # random fluxes (docs/theory/fluctuations.md#fluctuations): I·Σ, and the work v·(I·Σ) +
+        # Σ:I[v] plus I·Q
         if "divSig" in self._inv:
             force = got("divSig")
             mom += force

@@ -1,4 +1,5 @@
-"""The one per-mode linearization of the laws about a uniform state (docs/theory/laws.md#linear-modes, docs/theory/fluctuations.md#fluctuations).
+"""The one per-mode linearization of the laws about a uniform state
+(docs/theory/laws.md#linear-modes, docs/theory/fluctuations.md#fluctuations).
 
 Linearized about ``(ρ0, v = 0, T0)``, the integral laws (Eqs. 10–12 with the pressure of Eq. 13,
 the viscous stress of Eq. 16 and the heat current of Eq. 18) are exactly the linearized
@@ -38,12 +39,13 @@ from .._checks import finite_number
 def mode_drift(wavevectors, rho0, T0, dP_drho, dP_dT=0.0, cv=None, viscosity=0.0,
                bulk_viscosity=0.0, conductivity=0.0):
     """``L(m)`` of the module doc for the effective wavevectors ``wavevectors`` ``(d, ...)``:
-    ``(..., n, n)`` complex, ``n = d + 2`` (``d + 1`` without an energy equation, ``cv=None``:
-    no δT row or column, and ``dP_dT``, ``conductivity`` unused).  The linearized Eqs. 10–12
-    (docs/theory/laws.md#linear-modes; docs/theory/fluctuations.md#fluctuations for the viscous block in d dimensions): continuity ``−i ρ0 m·δv``;
-    momentum the gradient of the pressure of Eq. 13 and the divergence of the stress of Eq. 16,
-    ``−[η |m|² δv + (η/3 + ζ) m (m·δv)]/ρ0``; energy, as the first law
-    ``ρ c_v DT/Dt = −T (∂P/∂T)_ρ ∇·v + …``, the work and the heat current of Eq. 18."""
+    ``(..., n, n)`` complex, ``n = d + 2`` (``d + 1`` without an energy equation, ``cv=None``: no δT
+    row or column, and ``dP_dT``, ``conductivity`` unused).  The linearized Eqs. 10–12
+    (docs/theory/laws.md#linear-modes; docs/theory/fluctuations.md#fluctuations for the viscous
+    block in d dimensions): continuity ``−i ρ0 m·δv``; momentum the gradient of the pressure of
+    Eq. 13 and the divergence of the stress of Eq. 16, ``−[η |m|² δv + (η/3 + ζ) m (m·δv)]/ρ0``;
+    energy, as the first law ``ρ c_v DT/Dt = −T (∂P/∂T)_ρ ∇·v + …``, the work and the heat current
+    of Eq. 18."""
     wavevectors = np.asarray(wavevectors, dtype=float)
     d = wavevectors.shape[0]
     energy = cv is not None
@@ -204,8 +206,8 @@ class Linearization:
 
     def longitudinal(self, k_eff):
         """The drift of ``(δρ, δv_∥, δT)`` (``(δρ, δv_∥)`` isothermal) along ``m̂`` at
-        ``k_eff = |m|`` ``(...)``: ``(..., r, r)``, ``r = 3`` (2 isothermal) — docs/theory/laws.md#linear-modes's
-        ``M`` for this model's fluid."""
+        ``k_eff = |m|`` ``(...)``: ``(..., r, r)``, ``r = 3`` (2 isothermal) —
+        docs/theory/laws.md#linear-modes's ``M`` for this model's fluid."""
         return self._drift(np.asarray(k_eff, dtype=float)[None])
 
     def transverse(self, k_eff):

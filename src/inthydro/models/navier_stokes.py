@@ -196,10 +196,11 @@ class NavierStokesModel(FluidModel):
         ``out`` (of that shape, not ``y``) and returns it.
 
         ``random = (Σ, Q)``, a random stress (symmetric, ``(d, d, *shape)``, or its independent
-        components, ``(d(d+1)/2, *shape)`` in :func:`~.layout.symmetric_pairs` order, or None)
-        and heat current (``(d, *shape)`` or None), adds them to the viscous stress and the heat
-        current in the fluxes (``∂_t j = … + ∇·Σ``, ``∂_t e = … + ∇·(Σ·v + Q)``, docs/theory/fluctuations.md#fluctuations): the same
-        as ``rhs(y) + random_flux_tendency(v, Σ, Q)``, without a transform more.
+        components, ``(d(d+1)/2, *shape)`` in :func:`~.layout.symmetric_pairs` order, or None) and
+        heat current (``(d, *shape)`` or None), adds them to the viscous stress and the heat current
+        in the fluxes (``∂_t j = … + ∇·Σ``, ``∂_t e = … + ∇·(Σ·v + Q)``,
+        docs/theory/fluctuations.md#fluctuations): the same as
+        ``rhs(y) + random_flux_tendency(v, Σ, Q)``, without a transform more.
 
         Pointwise work runs slab by slab along the first axis (cache-sized): fields, then their
         derivatives, then the fluxes, then the tendency's divergence; with the fused kernels
@@ -268,8 +269,10 @@ class NavierStokesModel(FluidModel):
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current
-        ``Q`` (``(d, *shape)`` or None) at velocity ``v``: the fluctuating Landau–Lifshitz
-        terms ``∂_t j = ∇·Σ``, ``∂_t e = ∇·(Σ·v + Q)`` with spectral divergences (docs/theory/fluctuations.md#fluctuations), so the totals of j and e do not change; no ρ term.  On the model's modes."""
+        ``Q`` (``(d, *shape)`` or None) at velocity ``v``: the fluctuating Landau–Lifshitz terms
+        ``∂_t j = ∇·Σ``, ``∂_t e = ∇·(Σ·v + Q)`` with spectral divergences
+        (docs/theory/fluctuations.md#fluctuations), so the totals of j and e do not change; no ρ
+        term.  On the model's modes."""
         F, d, ik = self.transforms, self.ndim, self._ik
         pairs, index = symmetric_pairs(d)
         fields = [stress[a, b] for a, b in pairs]

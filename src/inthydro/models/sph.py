@@ -1,4 +1,5 @@
-"""The continuum limits of SPH schemes at fixed smoothing length (docs/theory/particles.md#sph-limits).
+"""The continuum limits of SPH schemes at fixed smoothing length
+(docs/theory/particles.md#sph-limits).
 
 A particle scheme with kernel ``W_SPH = f`` (our f, Eq. 3; ``∇_i W_ij = ∇f(r_i − r_j)``) has, as
 the particle spacing → 0 at fixed r0, a limit in which the particle fields are advected exactly
@@ -23,9 +24,9 @@ model is barotropic and isothermal: ``p = P(ρ_SPH, T0)``.  Right-hand sides:
   (:mod:`inthydro.convolutions`); ``monaghan``: Monaghan's artificial viscosity, its pair sum
   over the grid's offsets inside the kernel (:class:`MonaghanPairs`), the switch kept.
 
-Mass ``∫σ`` and momentum ``∫j`` are conserved to round-off by every form (each term is a pair of
-an antisymmetric or a symmetric operator, docs/theory/particles.md#sph-limits); ρ_SPH's total is not a conserved
-quantity.
+Mass ``∫σ`` and momentum ``∫j`` are conserved to round-off by every form (each term is a pair of an
+antisymmetric or a symmetric operator, docs/theory/particles.md#sph-limits); ρ_SPH's total is not a
+conserved quantity.
 """
 from __future__ import annotations
 
@@ -87,11 +88,12 @@ class MonaghanPairs:
 
     ``Σ_s ΔV σ(r) σ(r−s) α h c̄ min(0, v_ij·s) / (ρ̄ (s² + ε h²)) f'(|s|) s/|s|``,
 
-    ``v_ij = v(r) − v(r−s)``, ``c̄``, ``ρ̄`` the pair's means — ``Σ_j m_j`` read as
-    ``Σ_j ΔV σ_j`` (the lattice quadrature of the continuum integral, docs/theory/interpolant.md#lattice-quadrature and docs/theory/particles.md#sph-limits).
-    Each pair is formed once and given to both points with opposite signs: momentum is
-    conserved to round-off.  Offsets beyond ``kernel.truncation(d, rtol)`` (where W has fallen
-    below ``rtol`` of its scale; the support of a compact kernel) are dropped."""
+    ``v_ij = v(r) − v(r−s)``, ``c̄``, ``ρ̄`` the pair's means — ``Σ_j m_j`` read as ``Σ_j ΔV σ_j``
+    (the lattice quadrature of the continuum integral, docs/theory/interpolant.md#lattice-quadrature
+    and docs/theory/particles.md#sph-limits). Each pair is formed once and given to both points with
+    opposite signs: momentum is conserved to round-off.  Offsets beyond
+    ``kernel.truncation(d, rtol)`` (where W has fallen below ``rtol`` of its scale; the support of a
+    compact kernel) are dropped."""
 
     def __init__(self, grid, kernel, alpha, h, rtol=1e-8):
         if kernel.name == "spectral":
@@ -163,7 +165,8 @@ class MonaghanPairs:
 
 
 class SPHModel(FluidModel):
-    """The continuum limit of an SPH scheme (docs/theory/particles.md#sph-limits) on the interpolant's grid.
+    """The continuum limit of an SPH scheme (docs/theory/particles.md#sph-limits) on the
+    interpolant's grid.
 
     Parameters
     ----------
@@ -338,12 +341,11 @@ class SPHModel(FluidModel):
 
 def mode_matrix(k, k_eff, smoothing, laplacian, rho0, c2, p0, viscosity=0.0,
                 density="continuity"):
-    """``M`` with ``d/dt (δσ, δρ, δv) = M (δσ, δρ, δv)`` (continuity density) or
-    ``d/dt (δσ, δv)`` (summation density, ``δρ = f̂ δσ``) for one Fourier mode about the
-    uniform state ``σ = ρ = ρ0``, ``v = 0`` (docs/theory/particles.md#sph-limits): ``k`` the exact wavevector of
-    σ's continuity (d components, 0 at a Nyquist entry), ``k_eff = k f̂`` the interpolant's,
-    ``smoothing = f̂``, ``laplacian = −Λ``, ``c2 = dP/dρ`` and ``p0 = P`` at ρ0, ``viscosity``
-    Morris's μ (0 without):
+    """``M`` with ``d/dt (δσ, δρ, δv) = M (δσ, δρ, δv)`` (continuity density) or ``d/dt (δσ, δv)``
+    (summation density, ``δρ = f̂ δσ``) for one Fourier mode about the uniform state ``σ = ρ = ρ0``,
+    ``v = 0`` (docs/theory/particles.md#sph-limits): ``k`` the exact wavevector of σ's continuity (d
+    components, 0 at a Nyquist entry), ``k_eff = k f̂`` the interpolant's, ``smoothing = f̂``,
+    ``laplacian = −Λ``, ``c2 = dP/dρ`` and ``p0 = P`` at ρ0, ``viscosity`` Morris's μ (0 without):
 
     ``∂t δσ = −i ρ0 k·δv``,  ``∂t δρ = −i ρ0 k_eff·δv``,
     ``ρ0 ∂t δv = −i k_eff [A δσ + B δρ] − μ Λ δv``,  ``A = 2 p0/ρ0``, ``B = c² − 2 p0/ρ0``,
@@ -375,10 +377,10 @@ def transverse_rate(laplacian, rho0, viscosity):
 
 
 def monaghan_viscosity(alpha, h, c, ndim):
-    """The small-k kinematic viscosity of Monaghan's viscosity without its switch and without
-    its regularization ``ε h²``, ``ν_AV = α h c / (2(d + 2))``, with the force
-    ``ν (∇²v + 2∇∇·v)`` (docs/theory/particles.md#sph-limits).  :class:`MonaghanPairs` keeps the regularization:
-    its small-k viscosity is ``ν_AV`` times :func:`monaghan_regularization`."""
+    """The small-k kinematic viscosity of Monaghan's viscosity without its switch and without its
+    regularization ``ε h²``, ``ν_AV = α h c / (2(d + 2))``, with the force ``ν (∇²v + 2∇∇·v)``
+    (docs/theory/particles.md#sph-limits).  :class:`MonaghanPairs` keeps the regularization: its
+    small-k viscosity is ``ν_AV`` times :func:`monaghan_regularization`."""
     return alpha * h * c / (2.0 * (ndim + 2))
 
 

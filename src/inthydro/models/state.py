@@ -1,11 +1,11 @@
 """The layout of a model's state: the one place that knows which conserved densities it holds.
 
-With the energy equation (the default) the state is ``y = (ρ, j, e)``, shape
-``(d+2, *grid.shape)``: the mass density, the momentum density ``j = ρv`` (d components) and the
-total energy density ``e = ρ|v|²/2 + u(ρ, T)`` — the conserved densities of Eqs. 7–12
-(docs/theory/interpolant.md#notation).  An *isothermal* model (``[model] energy = false``) has no energy equation:
-``y = (ρ, j)``, shape ``(d+1, *grid.shape)``, T held at ``T0`` everywhere, the pressure
-``P(ρ, T0)`` (:class:`~inthydro.fluid.eos.Isothermal`), η and ζ at T0 and no heat current
+With the energy equation (the default) the state is ``y = (ρ, j, e)``, shape ``(d+2, *grid.shape)``:
+the mass density, the momentum density ``j = ρv`` (d components) and the total energy density
+``e = ρ|v|²/2 + u(ρ, T)`` — the conserved densities of Eqs. 7–12
+(docs/theory/interpolant.md#notation).  An *isothermal* model (``[model] energy = false``) has no
+energy equation: ``y = (ρ, j)``, shape ``(d+1, *grid.shape)``, T held at ``T0`` everywhere, the
+pressure ``P(ρ, T0)`` (:class:`~inthydro.fluid.eos.Isothermal`), η and ζ at T0 and no heat current
 (:meth:`~inthydro.fluid.Transport.isothermal`).
 """
 from __future__ import annotations

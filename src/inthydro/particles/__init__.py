@@ -1,6 +1,6 @@
-"""The particle connection (paper Sec. III; docs/theory/particles.md#particle-codes): particle snapshots read and
-written as the particle codes write them, the continuum fields sampled where the particles are,
-particle initial conditions from a case, and the comparison of a snapshot with a run.
+"""The particle connection (paper Sec. III; docs/theory/particles.md#particle-codes): particle
+snapshots read and written as the particle codes write them, the continuum fields sampled where the
+particles are, particle initial conditions from a case, and the comparison of a snapshot with a run.
 
     read_snapshot(path, format=None, ...)   a snapshot as an xarray Dataset on ``particle``
     write_snapshot(ds, path, format)        the same in pysph, pysph-npz, lammps, sphinxsys, csv, npz

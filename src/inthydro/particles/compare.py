@@ -1,6 +1,6 @@
 """A particle snapshot against the continuum solution at the particles' positions and time
-(docs/theory/particles.md#particle-codes): per-field L1, L2 and L∞ errors, and the Taylor–Green metrics SPH papers
-report (PySPH's ``examples/taylor_green.py``).
+(docs/theory/particles.md#particle-codes): per-field L1, L2 and L∞ errors, and the Taylor–Green
+metrics SPH papers report (PySPH's ``examples/taylor_green.py``).
 
 The norms are weighted by each particle's volume ``m/ρ`` (``volume``), its mass (``mass``) or
 equally (``count``); with weights ``w``:

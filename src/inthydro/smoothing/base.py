@@ -5,7 +5,8 @@ A kernel is a normalized radial function ``f(r; r0)`` in ``d`` dimensions (Eq. 4
 
     f(r) = φ_d(r / r0) / (N_d r0^d),     N_d = S_d ∫ φ_d(q) q^{d-1} dq,
 
-with ``S_d = 2, 2π, 4π`` the measure of the unit sphere.  From it (docs/theory/interpolant.md#kernels):
+with ``S_d = 2, 2π, 4π`` the measure of the unit sphere.  From it
+(docs/theory/interpolant.md#kernels):
 
 * ``W(r) = -∂f/∂r`` (Eq. 3), the weight function of the interpolant, Eq. 1;
 * the moments of Eq. 2, ``∫ |r|^n W d^d r = r0^{n-1} M_n``; integrating by parts,

@@ -1,6 +1,6 @@
 """The kernel conventions of the particle codes: each code's smoothing length ``h`` mapped to our
-``r0`` (docs/theory/interpolant.md#kernels: the decay length of the gaussian, the support radius of a compact
-kernel), kernel by kernel, with the code's own formula ``W_code(r, h, d)``.
+``r0`` (docs/theory/interpolant.md#kernels: the decay length of the gaussian, the support radius of
+a compact kernel), kernel by kernel, with the code's own formula ``W_code(r, h, d)``.
 
 Each formula is written out here from the code's source (file and commit below), not derived
 from our kernels, so that ``tests/test_conventions.py`` can hold one against the other.  Where a
@@ -289,8 +289,9 @@ def smoothing_length(convention, kernel_name, r0, ndim=None) -> float:
 
 
 def describe(conventions=None) -> str:
-    """The conventions as a text table (docs/theory/interpolant.md#kernels): each code kernel, ours, r0/h, the
-    dimensions, ``∫ W_code d^d r`` in each, and, below it, how each marked kernel differs."""
+    """The conventions as a text table (docs/theory/interpolant.md#kernels): each code kernel, ours,
+    r0/h, the dimensions, ``∫ W_code d^d r`` in each, and, below it, how each marked kernel
+    differs."""
     rows = [("convention", "code's kernel", "ours", "r0/h", "dims", "integral of W_code")]
     notes = []
     for conv in conventions or CONVENTIONS[1:]:

@@ -1,8 +1,8 @@
 """The kernel library: exponential (the paper's Eqs. 30–32), Gaussian, the SPH spline,
 Wendland and Lucy kernels, and the spectral limit.
 
-Conventions (docs/theory/interpolant.md#kernels): for the exponential and Gaussian kernels r0 is the decay length;
-for compact kernels r0 is the support radius, ``f = 0`` for ``r >= r0``.
+Conventions (docs/theory/interpolant.md#kernels): for the exponential and Gaussian kernels r0 is the
+decay length; for compact kernels r0 is the support radius, ``f = 0`` for ``r >= r0``.
 """
 from __future__ import annotations
 

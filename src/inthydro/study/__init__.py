@@ -3,7 +3,8 @@ fitted orders — an xarray Dataset with dimensions ``(kernel, quadrature, r0, n
 
 References (:mod:`.references`)
     ``navier-stokes``  the reference model (Eqs. 7–9) on the same grid: the limit r0 → 0 (Eq. 6);
-    ``analytic``       the exact linear Navier–Stokes–Fourier mode (docs/theory/laws.md#linear-modes with
+    ``analytic``       the exact linear Navier–Stokes–Fourier mode (docs/theory/laws.md#linear-modes
+    with
                        ``k_eff = k``) of a ``sound_wave`` or ``shear_wave`` case, ideal gas;
     ``finest``         the run with the smallest r0 and the largest n of the same kernel and
                        quadrature, resampled spectrally onto each grid (its own entry is NaN).

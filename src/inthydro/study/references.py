@@ -51,8 +51,8 @@ def resample(y, shape):
 
 
 def analytic_state(case, model):
-    """The exact linear Navier–Stokes–Fourier solution at ``t_end`` of a sound or shear wave
-    (ideal gas; docs/theory/laws.md#linear-modes with ``k_eff = k``, η, ζ, κ at the background state)."""
+    """The exact linear Navier–Stokes–Fourier solution at ``t_end`` of a sound or shear wave (ideal
+    gas; docs/theory/laws.md#linear-modes with ``k_eff = k``, η, ζ, κ at the background state)."""
     from ..models import linear
 
     check_reference("analytic", case)
