@@ -144,6 +144,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser():
+    """The ``inthydro`` argument parser, with every subcommand."""
     parser = _Parser(
         prog="inthydro",
         description="Integral hydrodynamics (Romero-Rochin & Rubi 1998) on periodic grids.")
@@ -211,6 +212,7 @@ def _warn(message, category, filename, lineno, file=None, line=None):
 
 
 def main(argv=None):
+    """``inthydro`` on ``argv`` (default ``sys.argv[1:]``): run the command, return its exit status."""
     # HDF5 locks a file open for writing against every reader; without the lock, xarray or ncview
     # can open a run's file while the run goes on (each frame is flushed as it completes).  Read
     # once by HDF5 when it loads, so set before netCDF4 is first imported.

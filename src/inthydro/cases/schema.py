@@ -1,6 +1,6 @@
 """The case file: sections, keys, defaults, ``--set`` overrides, and the resolved parameters.
 
-A case is a TOML file (``cases/README.md`` documents every key).  :func:`load` reads it, applies
+A case is a TOML file (``docs/cases.md`` documents every key).  :func:`load` reads it, applies
 ``--set section.key=value`` overrides, checks that every section and key is known and of the right
 type, fills the defaults, and returns the *resolved* case: a plain ``{section: {key: value}}``
 dictionary with every key present, which is what a run records in its output.
@@ -167,8 +167,9 @@ def _initial_type(key, value):
 
 TWO_PI = 2.0 * math.pi
 
-#: the models ``model.equations`` chooses: the paper's integral equations, the navier-stokes
-#: reference, and the continuum limit of an SPH scheme at fixed h (docs/theory.md §14)
+# : the models ``model.equations`` chooses: the paper's integral equations, the navier-stokes :
+# reference, and the continuum limit of an SPH scheme at fixed h
+# (docs/theory/particles.md#sph-limits)
 EQUATIONS = ("integral", "navier-stokes", "sph")
 
 #: sections one model reads, by the ``model.equations`` that reads them: resolved (every key

@@ -1,6 +1,6 @@
 """Particle initial conditions from a case: positions on a lattice (optionally jittered), and
 every field sampled exactly from the case's initial state (:mod:`.sampling`), so that a particle
-run starts from the state the grid run starts from (docs/theory.md §11).
+run starts from the state the grid run starts from (docs/theory/particles.md#particle-codes).
 
 Particles sit at the cell centres of a lattice of spacing ``Δp``, ``x = (i + ½) Δp`` (as PySPH's
 examples place them), ``L/Δp`` of them per axis; each carries the volume ``ΔV = Δp^d`` and the mass
@@ -47,8 +47,13 @@ def lattice_counts(grid, spacing):
 
 
 #: bytes per particle and column while the particles are made (positions, samples, the Dataset
-#: and the writer's copy), and columns per particle: id, positions, velocities, rho, p, T, m, h
-BYTES_MADE, COLUMNS = 32, lambda d: 2 * d + 6
+#: and the writer's copy)
+BYTES_MADE = 32
+
+
+def columns_per_particle(d):
+    """Columns per particle in ``d`` dimensions: id, positions, velocities, rho, p, T, m, h."""
+    return 2 * d + 6
 
 
 def check_size(grid, spacing, path=None):
@@ -56,7 +61,7 @@ def check_size(grid, spacing, path=None):
     not fit on the disk of ``path`` — before any particle is made."""
     from ..cases.resources import available_memory, size
     count = math.prod(lattice_counts(grid, spacing))
-    need = count * COLUMNS(grid.ndim) * BYTES_MADE
+    need = count * columns_per_particle(grid.ndim) * BYTES_MADE
     have = available_memory()
     if have is not None and need > have:
         raise ValueError(f"spacing={spacing!r}: {count:.3g} particles need about {size(need)} "
@@ -64,7 +69,7 @@ def check_size(grid, spacing, path=None):
     if path is not None:
         import shutil
         folder = os.path.dirname(os.path.abspath(os.fspath(path)))
-        disk, free = count * COLUMNS(grid.ndim) * 8, shutil.disk_usage(folder).free
+        disk, free = count * columns_per_particle(grid.ndim) * 8, shutil.disk_usage(folder).free
         if disk > free:
             raise ValueError(f"spacing={spacing!r}: {count:.3g} particles make a file of about "
                              f"{size(disk)}; {folder!r} has {size(free)} free")
@@ -100,7 +105,7 @@ def particle_state(run, spacing, layout="lattice", jitter=0.0, seed=0, smoothing
         pos = pos + np.random.default_rng(seed).uniform(-0.5, 0.5, pos.shape) * (jitter * spacing)
     fields = run.model.fields(run.state)
     names = ["rho"] + [f"v{ax}" for ax in grid.axes] + ["p", "T"]
-    # the SPH limit (docs/theory.md §14): the particles' mass is σ ΔV, not ρ_SPH ΔV
+    # the SPH limit (docs/theory/particles.md#sph-limits): the particles' mass is σ ΔV, not ρ_SPH ΔV
     mass_density = "sigma" if "sigma" in fields else "rho"
     values = sample(grid_dataset(grid, {n: fields[n] for n in {*names, mass_density}}), pos)
     volume = spacing ** grid.ndim

@@ -1,5 +1,5 @@
 """The fields of a run at arbitrary points: each frame's Fourier series evaluated where the
-particles are (docs/theory.md §11).
+particles are (docs/theory/particles.md#particle-codes).
 
 A field on the periodic grid is the trigonometric polynomial through its values,
 ``A(x) = Σ_m Â_m e^{i k_m·x}``, ``k_m = 2π m / L`` — the field the model evolves (its tendencies
@@ -109,6 +109,8 @@ METHODS = {"direct": direct_sum, "finufft": nufft_sum}
 
 
 def method_for(npoints, nmodes, method="auto"):
+    """The evaluation method's name: ``method`` checked, or for ``auto`` the direct sum when
+    ``npoints * nmodes`` is small or finufft is missing, else finufft."""
     if method == "auto":
         small = npoints * nmodes <= DIRECT_WORK
         return "direct" if small or not _have_finufft() else "finufft"

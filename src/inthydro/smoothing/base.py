@@ -5,7 +5,8 @@ A kernel is a normalized radial function ``f(r; r0)`` in ``d`` dimensions (Eq. 4
 
     f(r) = φ_d(r / r0) / (N_d r0^d),     N_d = S_d ∫ φ_d(q) q^{d-1} dq,
 
-with ``S_d = 2, 2π, 4π`` the measure of the unit sphere.  From it (docs/theory.md §2):
+with ``S_d = 2, 2π, 4π`` the measure of the unit sphere.  From it
+(docs/theory/interpolant.md#kernels):
 
 * ``W(r) = -∂f/∂r`` (Eq. 3), the weight function of the interpolant, Eq. 1;
 * the moments of Eq. 2, ``∫ |r|^n W d^d r = r0^{n-1} M_n``; integrating by parts,
@@ -38,6 +39,7 @@ def sphere_measure(d: int) -> float:
 
 
 def check_ndim(ndim) -> int:
+    """``ndim`` as an int, or a ``ValueError`` unless it is 1, 2 or 3."""
     if ndim not in DIMENSIONS:
         raise ValueError(f"ndim={ndim!r}: must be 1, 2 or 3")
     return int(ndim)
@@ -258,6 +260,7 @@ def register_kernel(cls):
 
 
 def kernel_names() -> list[str]:
+    """The names of the registered kernels, in registration order."""
     return list(_KERNELS)
 
 

@@ -1,8 +1,8 @@
 """The kernel library: exponential (the paper's Eqs. 30–32), Gaussian, the SPH spline,
 Wendland and Lucy kernels, and the spectral limit.
 
-Conventions (docs/theory.md §2): for the exponential and Gaussian kernels r0 is the decay length;
-for compact kernels r0 is the support radius, ``f = 0`` for ``r >= r0``.
+Conventions (docs/theory/interpolant.md#kernels): for the exponential and Gaussian kernels r0 is the
+decay length; for compact kernels r0 is the support radius, ``f = 0`` for ``r >= r0``.
 """
 from __future__ import annotations
 
@@ -223,18 +223,24 @@ class Wendland(PiecewisePolynomial):
 
 @register_kernel
 class WendlandC2(Wendland):
+    """Wendland's C2 function: ``ψ_{1,1}`` in 1D, ``ψ_{3,1}`` in 2D and 3D."""
+
     name = "wendland-c2"
     forms = {1: (3, [1.0, 3.0]), 3: (4, [1.0, 4.0])}
 
 
 @register_kernel
 class WendlandC4(Wendland):
+    """Wendland's C4 function: ``ψ_{1,2}`` in 1D, ``ψ_{3,2}`` in 2D and 3D."""
+
     name = "wendland-c4"
     forms = {1: (5, [1.0, 5.0, 8.0]), 3: (6, [1.0, 6.0, 35.0 / 3.0])}
 
 
 @register_kernel
 class WendlandC6(Wendland):
+    """Wendland's C6 function: ``ψ_{1,3}`` in 1D, ``ψ_{3,3}`` in 2D and 3D."""
+
     name = "wendland-c6"
     forms = {1: (7, [1.0, 7.0, 19.0, 21.0]), 3: (8, [1.0, 8.0, 25.0, 32.0])}
 
@@ -244,7 +250,7 @@ class Lucy(PiecewisePolynomial):
     """Lucy's kernel (Lucy 1977, AJ 82, 1013, Eq. 13): the profile ``(1 + 3q)(1 - q)³`` on
     ``q = r/r0 < 1`` in every dimension, r0 the support radius; ``f = 5/(4 r0)``, ``5/(π r0²)``,
     ``105/(16π r0³)`` times the profile in 1D, 2D, 3D.  The kernel of LAMMPS's SPH and SDPD
-    packages, where the pair coefficient ``h`` is r0 (docs/theory.md §2).
+    packages, where the pair coefficient ``h`` is r0 (docs/theory/interpolant.md#kernels).
 
     In 1D it is Wendland's ψ_{1,1}, our ``wendland-c2`` there; in 2D and 3D it is not positive
     definite (``wendland-c2`` uses ``(1 - q)⁴(1 + 4q)`` there)."""
