@@ -119,8 +119,9 @@ def cfl_timestep(rates, cfl):
     """``dt = cfl / max(rates)`` for the stiffest of the rates a model reports
     (:meth:`~inthydro.models.base.FluidModel.rates`: acoustic ``(|v| + c) k``, viscous ``ν k²``,
     thermal ``χ k²``, with the model's effective ``k``).  RK4 is stable along the imaginary axis
-    to ``|λ dt| = 2√2`` and along the negative real axis to 2.79, SSP-RK3 to √3 and 2.51, so any
-    ``cfl <= 1`` is inside both regions for each limit alone and for their sum at 45°."""
+    to ``|λ dt| = 2√2`` and along the negative real axis to 2.79, SSP-RK3 to √3 and 2.51,
+    SSP-RK(4,3) to 2.156 and 5.149, so any ``cfl <= 1`` is inside each region for each limit
+    alone and for their sum at 45°."""
     if any(math.isnan(rate) for rate in rates.values()):
         return math.nan          # a state without a sound speed has no stable step
     worst = max(rates.values())
