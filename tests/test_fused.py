@@ -296,3 +296,17 @@ def test_importing_the_kernels_writes_nothing_into_the_environment():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert run.returncode == 0, run.stderr
     assert run.stdout.split() == ["[]", "workqueue"], run.stdout
+
+
+@pytest.mark.skipif(not fused.AVAILABLE, reason="numba is not installed")
+def test_the_run_says_compiling_only_where_the_cache_is_empty(tmp_path, monkeypatch):
+    """``inthydro run`` says 'compiling kernels (once)' only while numba's cache lacks the
+    kernels (a first run after an install), else 'first step': a cached run compiles nothing."""
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(fused, "__file__", str(tmp_path / "fused.py"))
+    assert not fused.cached()
+    (tmp_path / "__pycache__").mkdir()
+    (tmp_path / "__pycache__" / "other.f-1.py311.nbi").write_text("")
+    assert not fused.cached()
+    (tmp_path / "__pycache__" / "fused.axpy-272.py311.nbi").write_text("")
+    assert fused.cached()

@@ -205,7 +205,8 @@ def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
     case = ["run", TG2, *_sets(["grid.shape=[8, 8]", "time.t_end=0.05", "kernel.r0=0.5",
                                 "kernel.quadrature='lattice'"])]
     done = _mpirun(["-m", "inthydro.cli", *case, "--out", "a.nc"], tmp_path)
-    assert done.stdout.count("steps, written to a.nc") == 1, done.stdout
+    assert done.stdout.count(" step, written to a.nc") + done.stdout.count(" steps, written to a.nc") \
+        == 1, done.stdout
     # one warning (the lattice's r0 check, r0 < dx), one progress line per frame: rank 0's
     assert done.stderr.count("inthydro: warning: kernel.r0=0.5") == 1, done.stderr
     assert done.stderr.count("frame written: t = 0.05/0.05") == 1, done.stderr

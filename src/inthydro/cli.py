@@ -57,7 +57,11 @@ def _cmd_run(args):
     from .simulation import RunFailure
 
     root = launched_rank() == 0             # only rank 0 of an mpirun job prints
-    progress = Progress(quiet=args.quiet or not root)
+    from .models import fused
+    from .progress import FIRST_STEP, WARMING
+
+    progress = Progress(quiet=args.quiet or not root,
+                        warming=FIRST_STEP if fused.cached() else WARMING)
     history = " ".join(["inthydro"] + list(args.argv))
     try:
         out, steps = run_case(args.case, args.set, args.out, args.overwrite, restart=args.restart,

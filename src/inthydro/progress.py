@@ -22,8 +22,10 @@ def _clock(seconds):
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
 
 
-#: what a report says while the rate is unknown (before the first step has completed)
+#: what a report says while the rate is unknown (before the first step has completed): the
+#: first run after an install compiles the kernels then, later runs only take their first step
 WARMING = "compiling kernels (once)"
+FIRST_STEP = "first step"
 
 
 class Progress:

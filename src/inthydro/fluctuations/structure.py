@@ -545,6 +545,7 @@ def _uniform_spacing(frames, index):
 
 
 def window_function(window, length):
+    """scipy's window ``window`` of ``length`` samples, or ``ValueError`` naming it."""
     from scipy.signal import get_window
     try:
         w = get_window(window, length)

@@ -51,6 +51,24 @@ CHUNKS = 256
 PARALLEL_POINTS = 8 * BLOCK
 
 
+def cached():
+    """Whether numba's disk cache already holds this module's kernels (its index files, beside
+    the source or under ``NUMBA_CACHE_DIR``), so that a run compiles none; True without numba
+    (nothing to compile)."""
+    if not AVAILABLE:
+        return True
+    here = os.path.dirname(os.path.abspath(__file__))
+    places = [os.path.join(here, "__pycache__")]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        places.append(os.environ["NUMBA_CACHE_DIR"])
+    stem = os.path.splitext(os.path.basename(__file__))[0] + "."
+    for place in places:
+        for _, _, files in os.walk(place):
+            if any(f.startswith(stem) and f.endswith(".nbi") for f in files):
+                return True
+    return False
+
+
 def threads(n):
     """Run the next kernels on at most ``n`` threads (numba's own limit at import caps it)."""
     if AVAILABLE:
