@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 
+import netCDF4
 import pytest
 
 import inthydro
@@ -120,3 +121,20 @@ def test_the_last_frame_line_gives_the_step_taken_not_the_limit(tmp_path):
     line = [x for x in run.stderr.splitlines() if x.startswith("frame written: t = 0.01/0.01")]
     assert len(line) == 1 and "dt = 0.01 " in line[0], run.stderr
     assert "1 step, written to" in run.stdout
+
+
+def test_a_key_set_twice_warns_and_a_run_file_not_nc_is_refused(tmp_path, capsys):
+    """Two --set of one key: the last is used, with a warning that says so (it had won without
+    a word); a run's --out that is not .nc (netCDF written into a.txt) is refused in one line."""
+    case = str(CASES / "taylor_green_2d.toml")
+    out = tmp_path / "a.nc"
+    assert main(["run", case, "--set", "grid.shape=[8, 8]", "--set", "time.t_end=0.1", "--set",
+                 "time.t_end=0.02", "--out", str(out), "--quiet"]) == 0
+    assert capsys.readouterr().err == ("inthydro: warning: time.t_end: given twice by --set "
+                                       "(0.1, then 0.02); the last, 0.02, is used\n")
+    with netCDF4.Dataset(out) as ds:
+        assert float(ds["time"][-1]) == 0.02
+    assert main(["run", case, "--set", "time.t_end=0.1", "--out", str(tmp_path / "a.txt")]) == 2
+    assert capsys.readouterr().err == (f"inthydro: error: out={str(tmp_path / 'a.txt')!r}: a "
+                                       "run's file (netCDF) needs one of the extensions .nc\n")
+    assert sorted(tmp_path.iterdir()) == [out]

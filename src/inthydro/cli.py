@@ -51,6 +51,21 @@ def _cmd_kernels(args):
     return 0
 
 
+def _once_each(sets):
+    """``sets``, with a warning for each key ``--set`` gives more than once (the last one is
+    used: a command line may add an override to a base one, but it should not do so unseen)."""
+    from .cases.schema import parse_set
+
+    seen = {}
+    for item in sets:
+        section, key, value = parse_set(item)
+        if (section, key) in seen and seen[section, key] != value:
+            warnings.warn(f"{section}.{key}: given twice by --set ({seen[section, key]!r}, then "
+                          f"{value!r}); the last, {value!r}, is used", UserWarning, stacklevel=2)
+        seen[section, key] = value
+    return sets
+
+
 def _cmd_run(args):
     from .driver import run_case
     from .progress import Progress
@@ -64,7 +79,8 @@ def _cmd_run(args):
                         warming=FIRST_STEP if fused.cached() else WARMING)
     history = " ".join(["inthydro"] + list(args.argv))
     try:
-        out, steps = run_case(args.case, args.set, args.out, args.overwrite, restart=args.restart,
+        out, steps = run_case(args.case, _once_each(args.set), args.out, args.overwrite,
+                              restart=args.restart,
                               progress=progress, history=history)
     except RunFailure as failure:
         progress.close()
@@ -109,7 +125,7 @@ def _cmd_converge(args):
 
     log = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     ds = converge(args.case, args.r0, args.n, args.kernel, args.quadrature, args.reference,
-                  args.set, args.out, plot=args.plot, resume=args.resume,
+                  _once_each(args.set), args.out, plot=args.plot, resume=args.resume,
                   overwrite=args.overwrite, log=log)
     if not args.quiet:
         for line in summary(ds):

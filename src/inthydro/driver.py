@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._checks import writable_path
+from ._checks import require_extension, writable_path
 from .cases import SCHEMA, build, load, parse_set
 from .cases.build import CFL
 from .cases.schema import EXCLUSIVE, MODEL_SECTIONS, upgrade
@@ -172,6 +172,7 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
         out = Path(out) if out is not None else Path(Path(path).stem + ".nc")
     if not append:
         writable_path("out", out, overwrite)
+        require_extension("out", out, (".nc",), "a run's file (netCDF)")
     run = build(case)
     model, every = run.model, case["output"]["diagnostics_every"]
     noise = run.simulation.noise
