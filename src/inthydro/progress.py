@@ -6,7 +6,8 @@ wall time, the estimated time left (from the simulated-time rate so far) and the
 relative drift of the conserved totals since the start.  The rate is measured from the end of
 the first step, which is not a step like the others: the first run after an install compiles
 the fused kernels in it (about a minute).  Until the rate is known the report says so
-(``compiling kernels (once)``) instead of a rate and an ETA.
+(``compiling kernels (once)``, or ``first step`` where numba's cache already holds them:
+``inthydro run`` asks :func:`inthydro.models.fused.cached`) instead of a rate and an ETA.
 """
 from __future__ import annotations
 

@@ -167,9 +167,9 @@ def _initial_type(key, value):
 
 TWO_PI = 2.0 * math.pi
 
-# : the models ``model.equations`` chooses: the paper's integral equations, the navier-stokes :
-# reference, and the continuum limit of an SPH scheme at fixed h
-# (docs/theory/particles.md#sph-limits)
+#: the models ``model.equations`` chooses: the paper's integral equations, the navier-stokes
+#: reference, and the continuum limit of an SPH scheme at fixed h
+#: (docs/theory/particles.md#sph-limits)
 EQUATIONS = ("integral", "navier-stokes", "sph")
 
 #: sections one model reads, by the ``model.equations`` that reads them: resolved (every key
