@@ -22,7 +22,7 @@ rk3-stochastic limit at this grid) at two k_B.
 
 About 3 minutes on one core: its record is kept in analysis/records/nonlinear_excess.nc
 (``--out analysis/records``); tests/test_analysis.py asserts docs/results.md's numbers from it
-and tests/test_cases.py the warning level it gives (``inthydro.cases.build.NONLINEAR_LEVEL``).
+and tests/test_cases.py the warning level it gives (``inthydro.models.integral.spec.NONLINEAR_LEVEL``).
 """
 import sys
 from pathlib import Path

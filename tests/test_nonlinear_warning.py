@@ -1,5 +1,5 @@
 """The warning of a nonlinear stochastic stepper above the measured cell fluctuation level
-(inthydro.cases.build.NONLINEAR_LEVEL, analysis/nonlinear_excess.py): it fires above the level
+(inthydro.models.integral.spec.NONLINEAR_LEVEL, analysis/nonlinear_excess.py): it fires above the level
 and not below it, not for the exact linear update nor the reference, and the level's cell rms is
 the sum over the evolved modes of the equilibrium covariance that the equilibrium start draws."""
 import warnings
@@ -10,7 +10,8 @@ import pytest
 import xarray as xr
 
 from inthydro.cases import build, load
-from inthydro.cases.build import NONLINEAR_LEVEL, CaseWarning, expected_cell_rms
+from inthydro.cases.build import CaseWarning, expected_cell_rms
+from inthydro.models.integral.spec import NONLINEAR_LEVEL
 from inthydro.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -15,6 +15,7 @@ from ._checks import require_extension, writable_path
 from .cases import SCHEMA, build, load, parse_set
 from .cases.build import CFL
 from .cases.schema import EXCLUSIVE, MODEL_SECTIONS, upgrade
+from .models.catalog import model_spec
 from .cases.resources import check_disk
 from .diagnostics import diagnostics
 from .fluctuations.stream import restore, state_text
@@ -129,15 +130,16 @@ def _restart_from(restart, case, out, given, text):
     """The case the restart runs (:func:`check_restart_case`), the restart file's state and
     where the continued run goes: ``(case, info, out, append)``; refused before any work when
     the file cannot be continued as asked."""
-    def refuse_sph(case):
-        if case["model"]["equations"] == "sph":
-            raise ValueError(f"restart={os.fspath(restart)!r}: model.equations='sph' cannot "
-                             "restart yet (its state σ, j, ρ_SPH is not what a run's file holds)")
+    def refuse_unrestartable(case):
+        name = case["model"]["equations"]
+        if not model_spec(name).restartable:
+            raise ValueError(f"restart={os.fspath(restart)!r}: model.equations={name!r} cannot "
+                             "restart yet (its state is not the fields a run's file holds)")
 
-    refuse_sph(case)
+    refuse_unrestartable(case)
     info = read_restart(restart, state=False)     # the state after the build: each rank's block
     case = check_restart_case(info["case"], case, given, text, info["case_file"])
-    refuse_sph(case)                              # the file's run, continued with its --set
+    refuse_unrestartable(case)                    # the file's run, continued with its --set
     t_end = case["time"]["t_end"]
     if not t_end > info["time"]:
         raise ValueError(f"time.t_end={t_end!r}: not after the restart file's last frame at "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,9 +20,7 @@ from ..grid import Grid
 from ..integrators.registry import scheme
 from ..integrators.stochastic import StochasticEquation
 from ..interpolant import Interpolant
-from ..models.integral import BatchLayout, IntegralModel
-from ..models.navier_stokes import NavierStokesModel
-from ..models.sph import SPHModel
+from ..models.catalog import ModelContext, model_spec
 from ..models.state import StateLayout
 from ..parallel import make_layout
 from ..simulation import Simulation, listed_times, output_times
@@ -111,23 +109,19 @@ def build(case):
         warnings.warn(f"fluid.conductivity={fc['conductivity']!r}: model.energy=false has no "
                       "heat current; the conductivity is not used", CaseWarning, stacklevel=2)
     eos_m, transport_m = state.fluid(eos, transport)
-    integral = mc["equations"] != "navier-stokes"   # the paper's equations or an SPH scheme's
-    sph = _check_sph(case, state)
-    if integral:
+    spec = model_spec(mc["equations"])
+    _check_model(case, spec, state)
+    ctx = ModelContext(case, grid, eos, transport, state, eos_m, transport_m)
+    if spec.uses_kernel:
         name = _our_kernel(kc, grid.ndim)
         with _section("kernel"):
-            ker = _kernel(kc, name, grid)
-        fields = BatchLayout(grid.ndim, eos_m, transport_m, state.energy).fields(mc["dealias"])
-        if sph:
-            fields = SPHModel.batch_fields(grid.ndim, case["sph"])
-        xc = case["fluctuations"]
-        if xc["enabled"] and xc["noise"] == "pair":   # two samples and their sum, every pair
-            fields += 3 * pair_count(grid, ker) * (grid.ndim * (grid.ndim + 3) // 2)
-    else:
-        fields = NavierStokesModel.batch_fields(grid.ndim, transport_m, state.energy)
-    if case["fluctuations"]["enabled"]:
-        fields += _noise_fields(grid.ndim, eos_m, transport_m, state.energy, integral,
-                                mc["dealias"])
+            ctx.kernel = _kernel(kc, name, grid)
+    fields = spec.work_fields(ctx)
+    xc = case["fluctuations"]
+    if xc["enabled"]:
+        fields += _noise_fields(grid.ndim) + spec.noise_fields(ctx)
+        if xc["noise"] == "pair":   # two samples and their sum, every pair
+            fields += 3 * pair_count(grid, ctx.kernel) * (grid.ndim * (grid.ndim + 3) // 2)
     oc = case["output"]
     if "every" in oc and "times" in oc:
         raise ValueError(f"output.every={oc['every']!r}, output.times={oc['times']!r}: give one "
@@ -148,25 +142,16 @@ def build(case):
     if stepper.kind == "exponential":   # coefficients and stages, in fields' worth
         fields += exponential_fields(grid.shape, state.energy, tc["integrator"],
                                      stepper.kept_steps)
-    memory = check_memory(case, fields, state.size + (sph and case["sph"]["density"] == "continuity"),
-                          layout=layout)
+    state_fields = state.size if spec.state_fields is None else spec.state_fields(ctx)
+    memory = check_memory(case, fields, state_fields, layout=layout)
 
-    transforms = make_transforms(grid.shape, mc["backend"] or None, layout=grid.layout)
-    if integral:
+    ctx.transforms = make_transforms(grid.shape, mc["backend"] or None, layout=grid.layout)
+    if spec.uses_kernel:
         with _section("kernel"):
-            interp = Interpolant(grid, ker, kc["quadrature"], kc["weight"], transforms=transforms,
-                                 dealias=mc["dealias"])
-        if sph:
-            sc = case["sph"]
-            with _section("sph"):
-                model = SPHModel(interp, eos, transport, state.temperature, sc["pressure"],
-                                 sc["viscosity"], sc["density"], sc["viscosity_alpha"],
-                                 kc.get("h", kc["r0"]))
-        else:
-            model = IntegralModel(interp, eos, transport, isothermal=state.temperature)
-    else:
-        model = NavierStokesModel(grid, eos, transport, transforms=transforms, dealias=mc["dealias"],
-                                  isothermal=state.temperature)
+            ctx.interpolant = Interpolant(grid, ctx.kernel, kc["quadrature"], kc["weight"],
+                                          transforms=ctx.transforms, dealias=mc["dealias"])
+    with _section(spec.own_section) if spec.own_section else nullcontext():
+        model = spec.build(ctx)
     state = _initial_state(model, ic)
     if "dt" not in tc:
         tc.setdefault("cfl", CFL)   # recorded in the case: every resolved parameter is written
@@ -193,16 +178,9 @@ def build(case):
     with _section("time"):
         simulation = Simulation(model, tc["integrator"], dt=dt, cfl=cfl, noise=noise)
     if noise is not None:       # once the integrator is known to take the noise
-        _check_linear(case, model, state_before)
+        _check_linear(case, spec, model, state_before)
     check_steps(case, simulation.dt_limit(state))
     return Run(case, grid, model, simulation, state, times, memory)
-
-
-#: The equilibrium cell rms of δρ/ρ0 above which ``rk3-stochastic`` biases the integral model's
-#: all-k static structure factors by more than 1 % (S_TT first; analysis/nonlinear_excess.py on
-#: the shipped equilibrium_fluctuations_2d, its record analysis/records/nonlinear_excess.nc,
-#: docs/results.md): a stochastic stepper that is not the exact linear update warns above it
-NONLINEAR_LEVEL = 0.016
 
 
 def expected_cell_rms(model, y, boltzmann):
@@ -218,24 +196,24 @@ def expected_cell_rms(model, y, boltzmann):
         return None
 
 
-def _check_linear(case, model, y):
-    """Warn when a nonlinear stochastic stepper runs the integral model with the interpolant's
-    noise at cell fluctuations above :data:`NONLINEAR_LEVEL`.  Measured for that model and noise
-    only: the reference (navier-stokes) showed no such dynamic excess, and the exact update
-    (ornstein-uhlenbeck) is linear whatever k_B."""
+def _check_linear(case, spec, model, y):
+    """Warn when a nonlinear stochastic stepper runs a model with the interpolant's noise at
+    cell fluctuations above the level its spec measured (``nonlinear_level``: the integral
+    model's; the reference showed no such dynamic excess, and the exact update
+    (ornstein-uhlenbeck) is linear whatever k_B)."""
     xc, integrator = case["fluctuations"], case["time"]["integrator"]
-    if integrator == "ornstein-uhlenbeck" or case["model"]["equations"] != "integral" \
-            or xc["noise"] != "interpolant":
+    level = spec.nonlinear_level
+    if integrator == "ornstein-uhlenbeck" or level is None or xc["noise"] != "interpolant":
         return
     kB = xc["boltzmann"]
     rms = expected_cell_rms(model, y, kB)
-    if rms is None or rms <= NONLINEAR_LEVEL:
+    if rms is None or rms <= level:
         return
     warnings.warn(f"fluctuations.boltzmann={kB!r}: the equilibrium cell rms of drho/rho is "
-                  f"{100 * rms:.3g} %, above the {100 * NONLINEAR_LEVEL:.3g} % where "
-                  f"time.integrator={integrator!r} biases the integral model's static structure "
+                  f"{100 * rms:.3g} %, above the {100 * level:.3g} % where "
+                  f"time.integrator={integrator!r} biases the {spec.name} model's static structure "
                   f"factors by more than 1 % (docs/results.md); to stay linear, lower "
-                  f"fluctuations.boltzmann below {kB * (NONLINEAR_LEVEL / rms) ** 2:.2g} or use "
+                  f"fluctuations.boltzmann below {kB * (level / rms) ** 2:.2g} or use "
                   "time.integrator='ornstein-uhlenbeck'", CaseWarning, stacklevel=2)
 
 
@@ -245,52 +223,43 @@ CFL = 0.5
 
 def _check_distributed(case, layout):
     """Refuse, on a run over several ranks, what is not distributed yet: the fluctuations
-    (their random stream is one process's), the SPH forms, the exponential integrators and 1D
-    grids."""
+    (their random stream is one process's), a model whose spec is not ``distributed`` (the SPH
+    forms), the exponential integrators and 1D grids."""
     where = f"a run on {layout.size} ranks"
     if case["fluctuations"]["enabled"]:
         raise ValueError(f"fluctuations.enabled=true: not supported on {where} (run it on one)")
-    if case["model"]["equations"] == "sph":
-        raise ValueError(f"model.equations='sph': not supported on {where} (run it on one)")
+    name = case["model"]["equations"]
+    if not model_spec(name).distributed:
+        raise ValueError(f"model.equations={name!r}: not supported on {where} (run it on one)")
     integrator = case["time"]["integrator"]
     if scheme(integrator).kind == "exponential":
         raise ValueError(f"time.integrator={integrator!r}: not supported on {where} yet (its "
                          "per-mode operators are one process's; run it on one)")
 
 
-def _check_sph(case, state):
-    """Whether the case asks for the SPH forms (``model.equations = "sph"``, its scheme in
-    ``[sph]``, docs/theory/particles.md#sph-limits), refused where they do not apply and warned of
-    fluid keys they do not use."""
-    if case["model"]["equations"] != "sph":
-        return False
-    sc, fc = case["sph"], case["fluid"]
-    if state.energy:
-        raise ValueError("model.equations='sph': needs model.energy=false (the SPH forms are "
-                         "barotropic and isothermal)")
-    if case["kernel"]["quadrature"] != "continuum":
-        raise ValueError(f"kernel.quadrature={case['kernel']['quadrature']!r}: "
-                         "model.equations='sph' needs the continuum quadrature")
-    if case["fluctuations"]["enabled"]:
-        raise ValueError("fluctuations.enabled=true: model.equations='sph' has no random fluxes")
-    unused = [k for k in ("bulk_viscosity",) if fc[k]]
-    if sc["viscosity"] != "morris" and fc["viscosity"]:
-        unused.insert(0, "viscosity")
-    for key in unused:
-        warnings.warn(f"fluid.{key}={fc[key]!r}: model.equations='sph' with sph.viscosity="
-                      f"{sc['viscosity']!r} does not use it", CaseWarning, stacklevel=3)
-    return True
+def _check_model(case, spec, state):
+    """The model's own checks (:attr:`~inthydro.models.registry.ModelSpec.check`: refusals, and
+    warnings of keys it does not read), then the random fluxes it takes."""
+    for message in (spec.check(case, state) if spec.check else None) or ():
+        warnings.warn(message, CaseWarning, stacklevel=3)
+    xc = case["fluctuations"]
+    if not xc["enabled"]:
+        return
+    if xc["noise"] == "pair" and ("pair" not in spec.noises
+                                  or case["kernel"]["quadrature"] != "lattice"):
+        raise ValueError("fluctuations.noise='pair': the paper's pair noise (Eqs. 42-44) needs "
+                         "model.equations = 'integral' and kernel.quadrature = 'lattice'")
+    if xc["noise"] not in spec.noises:
+        raise ValueError(f"fluctuations.noise={xc['noise']!r}: model.equations={spec.name!r} "
+                         f"takes noise = {', '.join(repr(n) for n in spec.noises)}")
 
 
-def _noise_fields(d, eos, transport, energy, integral, dealias):
-    """Grid fields a fluctuating run holds beyond a deterministic one: the batches of the
-    evaluations with random fluxes (integral model), two unit noise samples and their stage
-    combination (``d(d+1)/2 + d`` components each), the stress and the heat current."""
+def _noise_fields(d):
+    """Grid fields a fluctuating run holds beyond a deterministic one, whatever the model: two
+    unit noise samples and their stage combination (``d(d+1)/2 + d`` components each), the
+    stress and the heat current (the model's own batches: its spec's ``noise_fields``)."""
     components = d * (d + 1) // 2 + d
-    extra = 3 * components + d * d + d
-    if integral:
-        extra += BatchLayout(d, eos, transport, energy, random=True).fields(dealias)
-    return extra
+    return 3 * components + d * d + d
 
 
 def _fluctuations(xc, model):
@@ -305,9 +274,6 @@ def _fluctuations(xc, model):
         raise ValueError("fluctuations.boltzmann: missing (required when fluctuations.enabled "
                          "= true)")
     form = xc["noise"]
-    if form == "pair" and getattr(getattr(model, "interp", None), "quadrature", None) != "lattice":
-        raise ValueError("fluctuations.noise='pair': the paper's pair noise (Eqs. 42-44) needs "
-                         "model.equations = 'integral' and kernel.quadrature = 'lattice'")
     fluxes = (PairFluxes if form == "pair" else RandomFluxes)(model, xc["boltzmann"])
     rng = generator(xc["seed"])
     return StochasticEquation(model.rhs, fluxes, rng)

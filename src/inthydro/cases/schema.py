@@ -12,80 +12,17 @@ import tomllib
 from pathlib import Path
 
 from .._checks import did_you_mean
+from ..keys import (INT_MAX, OPTIONAL, REQUIRED, boolean, choice, counting, integer,  # noqa: F401
+                    is_number, list_of, positive, real, string)
 from ..interpolant import QUADRATURES, WEIGHTS
-from ..models.sph import DENSITY as SPH_DENSITY
-from ..models.sph import PRESSURE as SPH_PRESSURE
-from ..models.sph import VISCOSITY as SPH_VISCOSITY
+from ..models.catalog import MODELS, model_names, model_sections
 from ..integrators.registry import names as integrator_names
 from .build import COEFFICIENTS, EOS
 
-REQUIRED = object()
-#: absent unless given: TOML has no null
-OPTIONAL = object()
-
-
-def _number(value):
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _float(key, value):
-    if not _number(value) or not math.isfinite(value):
-        raise ValueError(f"{key}={value!r}: must be a finite number")
-    return float(value)
-
-
-#: the largest integer a key may take: a run records every key as a 64-bit netCDF attribute
-INT_MAX = 2**63 - 1
-
-
-def _int(key, value):
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{key}={value!r}: must be an integer")
-    if not -INT_MAX <= value <= INT_MAX:
-        raise ValueError(f"{key}={value!r}: must be an integer of magnitude <= 2^63 - 1 (a run "
-                         "records it as a 64-bit attribute)")
-    return value
-
-
-def _str(key, value):
-    if not isinstance(value, str):
-        raise ValueError(f"{key}={value!r}: must be a string")
-    return value
-
-
-def _bool(key, value):
-    if not isinstance(value, bool):
-        raise ValueError(f"{key}={value!r}: must be true or false")
-    return value
-
-
-def _list_of(convert, what):
-    """A converter for one value or a list of values, each read by ``convert``."""
-    def converter(key, value):
-        items = value if isinstance(value, list) else [value]
-        try:
-            return [convert(key, v) for v in items] if items else convert(key, value)
-        except ValueError:
-            raise ValueError(f"{key}={value!r}: must be {what}") from None
-    return converter
-
-
+_number, _float, _int, _str, _bool = is_number, real, integer, string, boolean
+_list_of, _positive, _counting, _choice = list_of, positive, counting, choice
 _ints = _list_of(_int, "an integer or a list of integers")
 _floats = _list_of(_float, "a finite number or a list of them")
-
-
-def _positive(key, value):
-    value = _float(key, value)
-    if not value > 0:
-        raise ValueError(f"{key}={value!r}: must be > 0")
-    return value
-
-
-def _counting(key, value):
-    value = _int(key, value)
-    if value < 1:
-        raise ValueError(f"{key}={value!r}: must be an integer >= 1")
-    return value
 
 
 def _seed(key, value):
@@ -107,15 +44,6 @@ def _lengths(key, value):
     if any(not L > 0 for L in lengths):
         raise ValueError(f"{key}={value!r}: every length must be > 0")
     return lengths
-
-
-def _choice(*options):
-    def convert(key, value):
-        if _str(key, value) not in options:
-            raise ValueError(f"{key}={value!r}: must be one of {', '.join(options)}"
-                             f"{did_you_mean(value, options)}")
-        return value
-    return convert
 
 
 def _times(key, value):
@@ -167,14 +95,14 @@ def _initial_type(key, value):
 
 TWO_PI = 2.0 * math.pi
 
-#: the models ``model.equations`` chooses: the paper's integral equations, the navier-stokes
-#: reference, and the continuum limit of an SPH scheme at fixed h
-#: (docs/theory/particles.md#sph-limits)
-EQUATIONS = ("integral", "navier-stokes", "sph")
+#: the models ``model.equations`` chooses, as they registered (:mod:`inthydro.models.catalog`):
+#: the paper's integral equations, the navier-stokes reference, and the continuum limit of an
+#: SPH scheme at fixed h (docs/theory/particles.md#sph-limits)
+EQUATIONS = model_names()
 
-#: sections one model reads, by the ``model.equations`` that reads them: resolved (every key
-#: filled) for that model only, and refused, when given, with any other
-MODEL_SECTIONS = {"sph": "sph"}
+#: sections one model reads, by the ``model.equations`` that reads them (each model's spec):
+#: resolved (every key filled) for that model only, and refused, when given, with any other
+MODEL_SECTIONS = model_sections()
 
 #: section -> key -> (default, converter); every converter names the key and the value it rejects
 SCHEMA = {
@@ -185,10 +113,7 @@ SCHEMA = {
                "weight": ("volume", _choice(*WEIGHTS))},
     "model": {"equations": ("integral", _choice(*EQUATIONS)),
               "dealias": (False, _bool), "energy": (True, _bool), "backend": ("", _backend)},
-    "sph": {"pressure": ("symmetric", _choice(*SPH_PRESSURE)),
-            "viscosity": ("none", _choice(*SPH_VISCOSITY)),
-            "density": ("continuity", _choice(*SPH_DENSITY)),
-            "viscosity_alpha": (1.0, _positive)},
+    **{section: MODELS[name].section for section, name in MODEL_SECTIONS.items()},
     "fluid": {"eos": ("ideal", _choice(*EOS)), "gas_constant": (1.0, _positive),
               "gamma": (5.0 / 3.0, _float), "a": (0.0, _float), "b": (0.0, _float),
               "rest_density": (1.0, _positive), "sound_speed": (1.0, _positive),

@@ -141,11 +141,13 @@ def _smoothing_length(case, args):
     """h of the case's kernel in the convention of ``--convention``, else of the output format's
     code, else of the case's own: an error when that code has no such kernel (give ``--h``); None,
     with a warning, for a run without a kernel (navier-stokes)."""
+    from ..models.catalog import model_spec
     from ..smoothing.conventions import entry, smoothing_length
 
     kc, d = case["kernel"], len(case["grid"]["shape"])
-    if case["model"]["equations"] == "navier-stokes" or "r0" not in kc:
-        warnings.warn("model.equations='navier-stokes' has no kernel: no h written (give --h)",
+    name = case["model"]["equations"]
+    if not model_spec(name).uses_kernel or "r0" not in kc:
+        warnings.warn(f"model.equations={name!r} has no kernel: no h written (give --h)",
                       stacklevel=2)
         return None
     ours = entry(kc["convention"], kc["name"], d).kernel

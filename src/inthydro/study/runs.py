@@ -14,6 +14,7 @@ import numpy as np
 from .._version import __version__
 from .._checks import cache_dir
 from ..cases import build, dumps
+from ..models.catalog import model_spec
 from ..fft import available_cores
 
 
@@ -115,6 +116,6 @@ def _finished(cases, todo, workers):
 def describe(case):
     """One line naming a run of a study."""
     k, m = case["kernel"], case["model"]
-    if m["equations"] == "navier-stokes":
+    if not model_spec(m["equations"]).uses_kernel:
         return f"{m['equations']}, n={case['grid']['shape']}"
     return f"{k['name']}, {k['quadrature']}, r0={k['r0']:g}, n={case['grid']['shape']}"

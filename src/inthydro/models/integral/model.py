@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import fused as _fused
-from ..fluid.eos import IdealGas
-from .base import FluidModel
-from .layout import (Slots, double_dot, dot, slabs, symmetric_index, symmetric_pairs,
+from .. import fused as _fused
+from ...fluid.eos import IdealGas
+from ..base import FluidModel
+from ..layout import (Slots, double_dot, dot, slabs, symmetric_index, symmetric_pairs,
                      vector_dot_tensor)
-from .state import StateLayout
+from ..state import StateLayout
 
 
 class BatchLayout:

@@ -35,10 +35,10 @@ import math
 
 import numpy as np
 
-from ..convolutions import Convolutions
-from .base import FluidModel
-from .layout import dot
-from .state import StateLayout
+from ...convolutions import Convolutions
+from ..base import FluidModel
+from ..layout import dot
+from ..state import StateLayout
 
 PRESSURE = ("symmetric", "sum-over-product")
 VISCOSITY = ("none", "morris", "monaghan")

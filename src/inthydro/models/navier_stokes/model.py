@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..fft import make_transforms
-from ..fluid.eos import IdealGas
-from . import fused as _fused
-from .base import FluidModel
-from .layout import Slots, dot, slabs, symmetric_index, symmetric_pairs, tensor_dot_vector
-from .state import StateLayout
+from ...fft import make_transforms
+from ...fluid.eos import IdealGas
+from .. import fused as _fused
+from ..base import FluidModel
+from ..layout import Slots, dot, slabs, symmetric_index, symmetric_pairs, tensor_dot_vector
+from ..state import StateLayout
 
 
 class NavierStokesModel(FluidModel):

@@ -1,0 +1,54 @@
+"""``model.equations = "sph"``: the continuum limit at fixed h of an SPH scheme
+(:class:`~.model.SPHModel`, docs/theory/particles.md#sph-limits), the scheme's options in the
+case's ``[sph]`` section."""
+from __future__ import annotations
+
+from ...keys import choice, positive
+from ..registry import ModelSpec, register_model
+from .model import DENSITY, PRESSURE, VISCOSITY, SPHModel
+
+#: the ``[sph]`` section: key -> (default, converter)
+SECTION = {"pressure": ("symmetric", choice(*PRESSURE)),
+           "viscosity": ("none", choice(*VISCOSITY)),
+           "density": ("continuity", choice(*DENSITY)),
+           "viscosity_alpha": (1.0, positive)}
+
+
+def _check(case, state):
+    """Refused where the forms do not apply (an energy equation, the lattice quadrature, random
+    fluxes); the warnings: the fluid keys they do not read."""
+    sc, fc = case["sph"], case["fluid"]
+    if state.energy:
+        raise ValueError("model.equations='sph': needs model.energy=false (the SPH forms are "
+                         "barotropic and isothermal)")
+    if case["kernel"]["quadrature"] != "continuum":
+        raise ValueError(f"kernel.quadrature={case['kernel']['quadrature']!r}: "
+                         "model.equations='sph' needs the continuum quadrature")
+    if case["fluctuations"]["enabled"]:
+        raise ValueError("fluctuations.enabled=true: model.equations='sph' has no random fluxes")
+    unused = [k for k in ("bulk_viscosity",) if fc[k]]
+    if sc["viscosity"] != "morris" and fc["viscosity"]:
+        unused.insert(0, "viscosity")
+    return [f"fluid.{key}={fc[key]!r}: model.equations='sph' with sph.viscosity="
+            f"{sc['viscosity']!r} does not use it" for key in unused]
+
+
+def _build(ctx):
+    sc, kc = ctx.case["sph"], ctx.case["kernel"]
+    return SPHModel(ctx.interpolant, ctx.eos, ctx.transport, ctx.state.temperature,
+                    sc["pressure"], sc["viscosity"], sc["density"], sc["viscosity_alpha"],
+                    kc.get("h", kc["r0"]))
+
+
+SPEC = register_model(ModelSpec(
+    name="sph",
+    summary="the continuum limit of an SPH scheme at fixed h",
+    build=_build,
+    work_fields=lambda ctx: SPHModel.batch_fields(ctx.ndim, ctx.case["sph"]),
+    fft_count=lambda model, random=False: None,
+    section=SECTION,
+    check=_check,
+    distributed=False,
+    restartable=False,
+    exponential=False,
+    state_fields=lambda ctx: ctx.state.size + (ctx.case["sph"]["density"] == "continuity")))
