@@ -336,6 +336,9 @@ def test_a_case_runs_the_sph_form_and_writes_rho_and_sigma(tmp_path, capsys):
            "model.energy=true": "model.equations='sph': needs model.energy=false",
            "kernel.quadrature=lattice": "kernel.quadrature='lattice': model.equations='sph' needs",
            "sph.viscosity_alpha=-1": "sph.viscosity_alpha=-1",
+           "time.integrator=etdrk4": "time.integrator='etdrk4': the exponential integrators "
+                                     "linearize the integral model or the reference, not "
+                                     "model.equations='sph'",
            "model.equations=integral": "[sph]: read only by model.equations = \"sph\", not "
                                        "'integral'; drop the section"}
     for override, message in bad.items():

@@ -139,6 +139,10 @@ def build(case):
     else:
         times = output_times(tc["t_end"], oc["every"])
     stepper = scheme(tc["integrator"])
+    if stepper.kind == "exponential" and not spec.exponential:
+        raise ValueError(f"time.integrator={tc['integrator']!r}: the exponential integrators "
+                         f"linearize the integral model or the reference, not model.equations="
+                         f"{spec.name!r}; use an explicit one (rk4, ssp-rk3, ssp-rk43)")
     if stepper.kind == "exponential":   # coefficients and stages, in fields' worth
         fields += exponential_fields(grid.shape, state.energy, tc["integrator"],
                                      stepper.kept_steps)
