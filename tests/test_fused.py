@@ -261,7 +261,7 @@ def test_the_kernels_helpers_keep_them_cacheable(tmp_path):
     code = ("import numpy as np\n"
             "from inthydro.models import fused\n"
             "y = np.ones((4, 40)); out = np.zeros((9, 40))\n"
-            "fused.fill.serial(2, y, out, 0, 1, 3, 4, 6, 1.5)\n"
+            "fused.fill.serial(2, y, out, fused.Fields(rho=0, v=4, j=1, e=3, T=6), 1.5)\n"
             "fused.axpy(y, y, 2.0, y)\n")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     run = subprocess.run([sys.executable, "-W", "error::numba.NumbaWarning", "-c", code],
@@ -301,12 +301,18 @@ def test_importing_the_kernels_writes_nothing_into_the_environment():
 @pytest.mark.skipif(not fused.AVAILABLE, reason="numba is not installed")
 def test_the_run_says_compiling_only_where_the_cache_is_empty(tmp_path, monkeypatch):
     """``inthydro run`` says 'compiling kernels (once)' only while numba's cache lacks the
-    kernels (a first run after an install), else 'first step': a cached run compiles nothing."""
+    kernels (a first run after an install) — those beside models/fused.py and each model's own —
+    else 'first step': a cached run compiles nothing."""
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.setattr(fused, "__file__", str(tmp_path / "fused.py"))
     assert not fused.cached()
     (tmp_path / "__pycache__").mkdir()
     (tmp_path / "__pycache__" / "other.f-1.py311.nbi").write_text("")
     assert not fused.cached()
-    (tmp_path / "__pycache__" / "fused.axpy-272.py311.nbi").write_text("")
+    (tmp_path / "__pycache__" / "fused.fill-272.py311.nbi").write_text("")
+    assert not fused.cached()              # the models' own kernels are not there yet
+    for package, probe in (("integral", "fused.integral_assemble"),
+                           ("navier_stokes", "fused.ns_flux")):
+        (tmp_path / package / "__pycache__").mkdir(parents=True)
+        (tmp_path / package / "__pycache__" / f"{probe}-400.py311.nbi").write_text("")
     assert fused.cached()

@@ -1,7 +1,12 @@
 """Fused pointwise kernels of the models' hot path (numba, ``parallel=True``), for the common
 configurations: constant η, ζ, κ and pressure terms ``g = c ρ + g_offset`` with ``h = T`` or
 ``h ≡ 1`` (the ideal gas, Tait, the linear law, each isothermal), with or without random
-fluxes.
+fluxes.  This module holds what they share — the two compilations of a kernel (:class:`Kernel`),
+the block and chunk helpers, the batch fill, ``axpy``, the Nyquist remover, the exponential
+integrators' per-mode products, and the named bundles of arguments (:class:`Fields`,
+:class:`Pressure`, :class:`Transport`) — and each model's own kernels sit beside it
+(``models/integral/fused.py``, ``models/navier_stokes/fused.py``), taking those bundles and
+their own by name, not by position.
 
 Each kernel is one pass over the grid (or the half spectrum) that does what the numpy path of
 :class:`~.integral.IntegralModel` and :class:`~.navier_stokes.NavierStokesModel` does in several,
@@ -25,6 +30,7 @@ from __future__ import annotations
 
 import os
 import types
+from collections import namedtuple
 
 try:
     import numba
@@ -51,22 +57,26 @@ CHUNKS = 256
 PARALLEL_POINTS = 8 * BLOCK
 
 
+#: one kernel of each module of fused kernels, by its cache files' prefix: the shared kernels
+#: here and those of the integral model and of the reference, beside each model
+CACHE_PROBES = {"": "fused.fill", "integral": "fused.integral_assemble",
+                "navier_stokes": "fused.ns_flux"}
+
+
 def cached():
-    """Whether numba's disk cache already holds this module's kernels (its index files, beside
-    the source or under ``NUMBA_CACHE_DIR``), so that a run compiles none; True without numba
-    (nothing to compile)."""
+    """Whether numba's disk cache already holds the fused kernels (an index file of one kernel of
+    each module, beside its source or under ``NUMBA_CACHE_DIR``), so that a run compiles none;
+    True without numba (nothing to compile)."""
     if not AVAILABLE:
         return True
     here = os.path.dirname(os.path.abspath(__file__))
-    places = [os.path.join(here, "__pycache__")]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        places.append(os.environ["NUMBA_CACHE_DIR"])
-    stem = os.path.splitext(os.path.basename(__file__))[0] + "."
-    for place in places:
-        for _, _, files in os.walk(place):
-            if any(f.startswith(stem) and f.endswith(".nbi") for f in files):
-                return True
-    return False
+    extra = [os.environ["NUMBA_CACHE_DIR"]] if os.environ.get("NUMBA_CACHE_DIR") else []
+    for package, probe in CACHE_PROBES.items():
+        places = [os.path.join(here, package, "__pycache__")] + extra
+        if not any(f.startswith(probe + "-") and f.endswith(".nbi")
+                   for place in places for _, _, files in os.walk(place) for f in files):
+            return False
+    return True
 
 
 def threads(n):
@@ -106,6 +116,16 @@ class Kernel:
     def on(self, threads, points):
         """The compilation for ``threads`` threads over ``points`` points (:func:`parallel`)."""
         return self.parallel if parallel(threads, points) else self.serial
+
+
+#: where a kernel finds the fields of a forward batch: the row offset of ρ, v, j, e, T (< 0:
+#: not in the batch), by name
+Fields = namedtuple("Fields", "rho v j e T")
+#: the pressure terms ``(c ρ + offset) h`` a kernel takes, ``h = T`` where ``h_is_T``
+#: (:func:`terms_of`): three arrays of one entry per term
+Pressure = namedtuple("Pressure", "c offset h_is_T")
+#: constant transport coefficients η, ζ, κ
+Transport = namedtuple("Transport", "eta zeta kappa")
 
 
 def flat(a, lead=1):
@@ -150,15 +170,15 @@ def axpy(out, y, c, x):
 
 
 def terms_of(eos):
-    """``(c, offset, h_is_T)`` arrays of the pressure terms ``g = c ρ + offset``, ``h ∈ {T, 1}``,
-    or None when a term is of another form (the numpy path then runs)."""
+    """The :class:`Pressure` of the terms ``g = c ρ + offset``, ``h ∈ {T, 1}``, or None when a
+    term is of another form (the numpy path then runs)."""
     terms = eos.pressure_terms
     if not all(t.g_per_density is not None and (t.h is None or t.h_is_temperature)
                for t in terms):
         return None
-    return (np.array([t.g_per_density for t in terms], dtype=float),
-            np.array([t.g_offset for t in terms], dtype=float),
-            np.array([t.h is not None for t in terms], dtype=np.bool_))
+    return Pressure(np.array([t.g_per_density for t in terms], dtype=float),
+                    np.array([t.g_offset for t in terms], dtype=float),
+                    np.array([t.h is not None for t in terms], dtype=np.bool_))
 
 
 def pressure_terms(model, fused, also=True, needs=""):
@@ -182,13 +202,13 @@ def pressure_terms(model, fused, also=True, needs=""):
 if AVAILABLE:
 
     @njit(cache=True, inline="always")
-    def _times_im(out, m, x, scale):
+    def times_im(out, m, x, scale):
         """``out = (i m) x scale`` on 1D slices of one length."""
         for pt in range(out.shape[0]):
             out[pt] = (complex(0.0, m[pt]) * x[pt]) * scale
 
     @njit(cache=True, inline="always")
-    def _i_dot(out0, m, x, o, rows, p0, p1):
+    def i_dot(out0, m, x, o, rows, p0, p1):
         """``out0 = Σ_a (i m_a) x[o + rows[a]]`` at points ``p0 … p1 − 1`` (``rows`` of
         length d; ``out0`` the slice of those points): a divergence in spectral space, its
         terms added in the order of a."""
@@ -202,7 +222,7 @@ if AVAILABLE:
                 out0[pt] += complex(0.0, m0[pt]) * x0[pt]
 
     @njit(cache=True, inline="always")
-    def _strain(out, o, m, hat, i_v, d, p0, p1, scale):
+    def strain(out, o, m, hat, i_v, d, p0, p1, scale):
         """``out[o + q] = (i m_a v̂_b + i m_b v̂_a)/2 · scale`` for the q-th pair a <= b
         (:func:`~.layout.symmetric_pairs`), points ``p0 … p1 − 1``: the strain rate of the
         velocity spectra ``hat[i_v …]``."""
@@ -229,32 +249,32 @@ if AVAILABLE:
             T[:] = T0
 
     @njit(cache=True)
-    def _chunks(blocks):
+    def chunk_count(blocks):
         """How many chunks ``blocks`` blocks are cut in (:data:`CHUNKS` at most), each
-        allocating its scratch once (:func:`_size`)."""
+        allocating its scratch once (:func:`scratch_size`)."""
         return min(blocks, CHUNKS)
 
     @njit(cache=True, inline="always")
-    def _chunk(chunk, blocks, chunks):
-        """The blocks of chunk ``chunk``: ``range(*_chunk(…))``."""
+    def chunk_blocks(chunk, blocks, chunks):
+        """The blocks of chunk ``chunk``: ``range(*chunk_blocks(…))``."""
         return chunk * blocks // chunks, (chunk + 1) * blocks // chunks
 
     @njit(cache=True)
-    def _size(chunk):
+    def scratch_size(chunk):
         """BLOCK, as a function of the chunk: numba may hoist an allocation whose size does not
         depend on the prange index out of the loop (its allocation hoisting); one whose size
         does stays each chunk's own."""
         return BLOCK + 0 * chunk
 
     @njit(cache=True, inline="always")
-    def _row_blocks(n, row):
+    def row_blocks(n, row):
         """``(per_row, blocks)`` of a batch of ``n`` points in rows of ``row``, each row cut in
-        ``per_row`` pieces of at most BLOCK points (:func:`_row_block`)."""
+        ``per_row`` pieces of at most BLOCK points (:func:`row_block`)."""
         per_row = (row + BLOCK - 1) // BLOCK
         return per_row, (n // row) * per_row
 
     @njit(cache=True, inline="always")
-    def _row_block(block, row, per_row, pad):
+    def row_block(block, row, per_row, pad):
         """Block ``block`` of a batch of rows of ``row`` points, each cut in ``per_row`` pieces
         of at most BLOCK points (consecutive in a padded batch): its points ``p0 … p1 − 1`` and
         the offset ``s`` of point p in a batch padded by ``pad`` a row (``[., p + s]``)."""
@@ -263,7 +283,7 @@ if AVAILABLE:
         return p0, min(p0 + BLOCK, (r + 1) * row), r * pad
 
     @njit(cache=True, inline="always")
-    def _force_and_work(out, inv, fwd, o, i_v, d, p0, p1, s, work, energy):
+    def force_and_work(out, inv, fwd, o, i_v, d, p0, p1, s, work, energy):
         """Add the force ``inv[o … o + d − 1]`` to the momentum tendencies ``out[1 … d]`` of
         points ``p0 … p1 − 1`` and, with ``energy``, put its work ``v·force`` in ``work``."""
         nb = p1 - p0
@@ -298,18 +318,19 @@ if AVAILABLE:
                 o[pt] = y0[pt] + c * x0[pt]
 
     @Kernel
-    def fill(d, y, fwd, i_rho, i_j, i_e, i_v, i_T, cv):
+    def fill(d, y, fwd, fields, cv):
         """The fields of a forward batch from the state ``y`` (``(ρ, j[, e])``), each into its
-        slot of ``fwd`` (an offset < 0: not wanted): copies of ρ, j, e; ``v = j/ρ``; and the
+        slot of ``fwd`` (``fields``, :class:`Fields`; an offset < 0: not wanted): copies of ρ, j, e; ``v = j/ρ``; and the
         ideal gas' ``T = (e − ½ j·v)/(ρ c_v)`` (:meth:`~.state.StateLayout.velocity_and_temperature`
         with :class:`~inthydro.fluid.IdealGas`, in its order of operations)."""
+        i_rho, i_j, i_e, i_v, i_T = fields.rho, fields.j, fields.e, fields.v, fields.T
         n = y.shape[1]
         blocks = (n + BLOCK - 1) // BLOCK
-        chunks = _chunks(blocks)
+        chunks = chunk_count(blocks)
         for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
-            jv = np.empty(_size(chunk))
-            v = np.empty(_size(chunk))
-            for block in range(*_chunk(chunk, blocks, chunks)):
+            jv = np.empty(scratch_size(chunk))
+            v = np.empty(scratch_size(chunk))
+            for block in range(*chunk_blocks(chunk, blocks, chunks)):
                 p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
                 nb = p1 - p0
                 rho = y[0, p0:p1]
@@ -337,416 +358,6 @@ if AVAILABLE:
                     T = fwd[i_T, p0:p1]
                     for pt in range(nb):
                         T[pt] = (e[pt] - 0.5 * jv[pt]) / (rho[pt] * cv)
-
-    @Kernel
-    def integral_spectral(d, m, lap, hat, out, i_rho, i_v, i_j, i_e, i_T,
-                          o_Irho, o_Ev, o_Dj, o_Ie, o_G, o_V, o_divG, eta, zeta,
-                          index, i_Sig, i_Q, o_divSig, o_divQ, scale):
-        """The products of :meth:`IntegralModel._differentiate` with ``I_a = i m_a``: I[ρ],
-        ``E_ab = (I_a[v_b] + I_b[v_a])/2`` at ``o_Ev`` (by independent components, a <= b),
-        I_a[j_b], I[e], I[T], the viscous force ``η I·I v_b + (η/3 + ζ) I_b θ``,
-        ``I·I[T]``, and the random fluxes' ``I·Σ`` (Σ by its independent components,
-        ``index[a, b]``) and ``I·Q`` (an offset < 0: not formed), each times ``scale`` (the
-        inverse's 1/N)."""
-        c_theta = eta / 3.0 + zeta
-        axes = np.arange(d)                  # the rows a of a vector's components (_i_dot)
-        n = hat.shape[1]
-        blocks = (n + BLOCK - 1) // BLOCK
-        chunks = _chunks(blocks)
-        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
-            theta = np.empty(_size(chunk), dtype=np.complex128)
-            for block in range(*_chunk(chunk, blocks, chunks)):
-                p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-                nb = p1 - p0
-                theta[:] = 0.0
-                for a in range(d):
-                    _times_im(out[o_Irho + a, p0:p1], m[a, p0:p1], hat[i_rho, p0:p1], scale)
-                    for b in range(d):
-                        _times_im(out[o_Dj + a * d + b, p0:p1], m[a, p0:p1],
-                                  hat[i_j + b, p0:p1], scale)
-                    if o_Ie >= 0:
-                        _times_im(out[o_Ie + a, p0:p1], m[a, p0:p1], hat[i_e, p0:p1], scale)
-                    if o_G >= 0:
-                        _times_im(out[o_G + a, p0:p1], m[a, p0:p1], hat[i_T, p0:p1], scale)
-                    m0 = m[a, p0:p1]
-                    hat0 = hat[i_v + a, p0:p1]
-                    for pt in range(nb):
-                        theta[pt] += complex(0.0, m0[pt]) * hat0[pt]
-                _strain(out, o_Ev, m, hat, i_v, d, p0, p1, scale)
-                if o_V >= 0:
-                    for b in range(d):
-                        out0 = out[o_V + b, p0:p1]
-                        m0 = m[b, p0:p1]
-                        lap0 = lap[p0:p1]
-                        hat0 = hat[i_v + b, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] = (((theta[pt] * c_theta) * complex(0.0, m0[pt])
-                                         + (eta * lap0[pt]) * hat0[pt]) * scale)
-                if o_divG >= 0:
-                    out0 = out[o_divG, p0:p1]
-                    lap0 = lap[p0:p1]
-                    hat0 = hat[i_T, p0:p1]
-                    for pt in range(nb):
-                        out0[pt] = (lap0[pt] * hat0[pt]) * scale
-                if o_divSig >= 0:                    # I·Σ (docs/theory/fluctuations.md#fluctuations)
-                    for b in range(d):
-                        out0 = out[o_divSig + b, p0:p1]
-                        _i_dot(out0, m, hat, i_Sig, index[:, b], p0, p1)
-                        for pt in range(nb):
-                            out0[pt] *= scale
-                if o_divQ >= 0:                      # I·Q
-                    out0 = out[o_divQ, p0:p1]
-                    _i_dot(out0, m, hat, i_Q, axes, p0, p1)
-                    for pt in range(nb):
-                        out0[pt] *= scale
-
-    @Kernel
-    def integral_assemble(d, fwd, inv, out, row, pad, i_rho, i_v, i_j, i_e, i_T,
-                          o_Irho, o_Ev, o_Dj, o_Ie, o_G, o_V, o_divG,
-                          c, offset, h_is_T, eta, zeta, kappa, index, i_Sig, o_divSig, o_divQ):
-        """The tendency of :meth:`IntegralModel._assemble` (Eqs. 10–12, 10–11 when ``i_e < 0``)
-        into ``out``: constant transport, pressure terms ``(c ρ + offset) h``, ``h = T`` or 1,
-        and the random fluxes' ``I·Σ``, its work ``v·(I·Σ) + Σ:I[v]`` and ``I·Q`` (an offset
-        < 0: none).  ``inv`` holds the strain rate ``E_ab`` at ``o_Ev + index[a, b]``; it may
-        be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each."""
-        energy = i_e >= 0
-        n = fwd.shape[1]
-        # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
-        per_row, blocks = _row_blocks(n, row)
-        chunks = _chunks(blocks)
-        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
-            theta = np.empty(_size(chunk))
-            divj = np.empty(_size(chunk))
-            work = np.empty(_size(chunk))
-            for block in range(*_chunk(chunk, blocks, chunks)):
-                p0, p1, s = _row_block(block, row, per_row, pad)   # inv[., p + s]: point p
-                nb = p1 - p0
-                theta[:] = 0.0
-                divj[:] = 0.0
-                work[:] = 0.0
-                for a in range(d):
-                    inv0 = inv[o_Ev + index[a, a], p0 + s:p1 + s]
-                    for pt in range(nb):
-                        theta[pt] += inv0[pt]
-                    inv0 = inv[o_Dj + a * d + a, p0 + s:p1 + s]
-                    for pt in range(nb):
-                        divj[pt] += inv0[pt]
-                # Eq. 10 and the convective pairs of Eqs. 11, 12
-                out0 = out[0, p0:p1]
-                fwd0 = fwd[i_rho, p0:p1]
-                for pt in range(nb):
-                    out0[pt] = fwd0[pt] * theta[pt]
-                for a in range(d):
-                    out0 = out[0, p0:p1]
-                    fwd0 = fwd[i_v + a, p0:p1]
-                    inv0 = inv[o_Irho + a, p0 + s:p1 + s]
-                    for pt in range(nb):
-                        out0[pt] += fwd0[pt] * inv0[pt]
-                out0 = out[0, p0:p1]
-                for pt in range(nb):
-                    out0[pt] = -out0[pt]
-                for b in range(d):
-                    out0 = out[1 + b, p0:p1]
-                    fwd0 = fwd[i_j + b, p0:p1]
-                    for pt in range(nb):
-                        out0[pt] = fwd0[pt] * -theta[pt]
-                    for a in range(d):
-                        out0 = out[1 + b, p0:p1]
-                        fwd0 = fwd[i_v + a, p0:p1]
-                        inv0 = inv[o_Dj + a * d + b, p0 + s:p1 + s]
-                        for pt in range(nb):
-                            out0[pt] -= fwd0[pt] * inv0[pt]
-                if energy:
-                    out0 = out[d + 1, p0:p1]
-                    fwd0 = fwd[i_e, p0:p1]
-                    for pt in range(nb):
-                        out0[pt] = fwd0[pt] * -theta[pt]
-                    for a in range(d):
-                        out0 = out[d + 1, p0:p1]
-                        fwd0 = fwd[i_v + a, p0:p1]
-                        inv0 = inv[o_Ie + a, p0 + s:p1 + s]
-                        for pt in range(nb):
-                            out0[pt] -= fwd0[pt] * inv0[pt]
-                # pressure pairs (Eq. 13), g = c ρ + offset: I[g] = c I[ρ],
-                # I·(g v) = c I·j + offset θ
-                for t in range(c.shape[0]):
-                    if not h_is_T[t]:
-                        for b in range(d):
-                            out0 = out[1 + b, p0:p1]
-                            inv0 = inv[o_Irho + b, p0 + s:p1 + s]
-                            for pt in range(nb):
-                                out0[pt] -= c[t] * inv0[pt]
-                        if energy:
-                            out0 = out[d + 1, p0:p1]
-                            for pt in range(nb):
-                                out0[pt] -= c[t] * divj[pt] + offset[t] * theta[pt]
-                        continue
-                    for b in range(d):
-                        fwd0 = fwd[i_rho, p0:p1]
-                        out0 = out[1 + b, p0:p1]
-                        inv0 = inv[o_G + b, p0 + s:p1 + s]
-                        fwd1 = fwd[i_T, p0:p1]
-                        inv1 = inv[o_Irho + b, p0 + s:p1 + s]
-                        for pt in range(nb):
-                            g = c[t] * fwd0[pt] + offset[t]
-                            out0[pt] -= g * inv0[pt] + fwd1[pt] * (c[t] * inv1[pt])
-                    if energy:
-                        work[:] = 0.0
-                        for b in range(d):
-                            fwd0 = fwd[i_v + b, p0:p1]
-                            inv0 = inv[o_G + b, p0 + s:p1 + s]
-                            for pt in range(nb):
-                                work[pt] += fwd0[pt] * inv0[pt]
-                        fwd0 = fwd[i_rho, p0:p1]
-                        out0 = out[d + 1, p0:p1]
-                        fwd1 = fwd[i_T, p0:p1]
-                        for pt in range(nb):
-                            g = c[t] * fwd0[pt] + offset[t]
-                            divgv = c[t] * divj[pt] + offset[t] * theta[pt]
-                            out0[pt] -= g * work[pt] + fwd1[pt] * divgv
-                # viscous pairs (Eq. 16) with constant η, ζ: the force, and its work
-                # v·force + η σ:I[v] + ζ θ²
-                if o_V >= 0:
-                    _force_and_work(out, inv, fwd, o_V, i_v, d, p0, p1, s, work, energy)
-                    if energy:
-                        out0 = out[d + 1, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] += work[pt]
-                        if eta != 0.0:         # σ:I[v] = σ:E, σ = 2E − (2/3) θ 1
-                            work[:] = 0.0
-                            for a in range(d):
-                                for b in range(d):
-                                    inv0 = inv[o_Ev + index[a, b], p0 + s:p1 + s]
-                                    if a == b:     # no branch inside a loop over points
-                                        for pt in range(nb):
-                                            sigma = 2.0 * inv0[pt] - (2.0 / 3.0) * theta[pt]
-                                            work[pt] += sigma * inv0[pt]
-                                    else:
-                                        for pt in range(nb):
-                                            work[pt] += (2.0 * inv0[pt]) * inv0[pt]
-                            out0 = out[d + 1, p0:p1]
-                            for pt in range(nb):
-                                out0[pt] += eta * work[pt]
-                        if zeta != 0.0:
-                            out0 = out[d + 1, p0:p1]
-                            for pt in range(nb):
-                                out0[pt] += zeta * theta[pt] * theta[pt]
-                # heat pair (Eq. 18) with constant κ: κ I·I[T]
-                if o_divG >= 0:
-                    out0 = out[d + 1, p0:p1]
-                    inv0 = inv[o_divG, p0 + s:p1 + s]
-                    for pt in range(nb):
-                        out0[pt] += kappa * inv0[pt]
-                # random fluxes (docs/theory/fluctuations.md#fluctuations): I·Σ, and the work
-                # v·(I·Σ) + Σ:I[v] plus I·Q
-                if o_divSig >= 0:
-                    _force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work, energy)
-                    if energy:
-                        divj[:] = 0.0                # free by now: Σ:I[v] = Σ:E
-                        for a in range(d):
-                            for b in range(d):
-                                fwd0 = fwd[i_Sig + index[a, b], p0:p1]
-                                inv0 = inv[o_Ev + index[a, b], p0 + s:p1 + s]
-                                for pt in range(nb):
-                                    divj[pt] += fwd0[pt] * inv0[pt]
-                        out0 = out[d + 1, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] += work[pt] + divj[pt]
-                if o_divQ >= 0:
-                    out0 = out[d + 1, p0:p1]
-                    inv0 = inv[o_divQ, p0 + s:p1 + s]
-                    for pt in range(nb):
-                        out0[pt] += inv0[pt]
-
-    @Kernel
-    def ns_spectral(d, k, first, deriv, mass, i_j, i_v, i_T, o_E, kappa, scale):
-        """:meth:`NavierStokesModel._differentiate` for a constant κ: ``mass[0] = -i k·ĵ``
-        (Eq. 7), ``mass[1] = −κ k² T̂`` (where ``mass`` has that row), and the strain rate
-        ``E_ab = (i k_a v̂_b + i k_b v̂_a)/2`` by its independent components times ``scale``
-        (the inverse's 1/N; ``o_E < 0``: not formed)."""
-        heat = mass.shape[0] > 1
-        axes = np.arange(d)                  # the rows a of a vector's components (_i_dot)
-        n = first.shape[1]
-        blocks = (n + BLOCK - 1) // BLOCK
-        chunks = _chunks(blocks)
-        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
-            for block in range(*_chunk(chunk, blocks, chunks)):
-                p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-                nb = p1 - p0
-                mass0 = mass[0, p0:p1]
-                _i_dot(mass0, k, first, i_j, axes, p0, p1)
-                for pt in range(nb):
-                    mass0[pt] = -mass0[pt]
-                if heat:                                   # κ∇²T of Eq. 9
-                    heat0 = mass[1, p0:p1]
-                    first0 = first[i_T, p0:p1]
-                    for pt in range(nb):
-                        heat0[pt] = 0.0
-                    for a in range(d):
-                        k0 = k[a, p0:p1]
-                        for pt in range(nb):
-                            heat0[pt] -= (k0[pt] * k0[pt]) * first0[pt]
-                    for pt in range(nb):
-                        heat0[pt] *= kappa
-                if o_E >= 0:
-                    _strain(deriv, o_E, k, first, i_v, d, p0, p1, scale)
-
-    @Kernel
-    def ns_flux(d, y, deriv, fluxes, row, pad, o_S, index, o_E, cv, T0, c, offset, h_is_T,
-                eta, zeta, stress, sindex, heat):
-        """:meth:`NavierStokesModel._flux` for the ideal gas (``T = u / (ρ c_v)``) or an isothermal
-        fluid at ``T0`` (``cv <= 0``): the symmetric ``j v + P 1 − Π`` and ``(e + P) v − Π·v`` with
-        constant η, ζ (a constant κ's heat term is spectral), into ``fluxes`` (which may be the
-        batch ``deriv`` is in: each block reads what it needs before it writes).  Π from the strain
-        rate in ``deriv`` at ``o_S`` (< 0: inviscid), ``E_ab`` in row ``o_S + index[a, b]``.
-        ``deriv`` may be padded (:func:`padded`): rows of ``row`` points, ``pad`` more each.  Random
-        fluxes (docs/theory/fluctuations.md#fluctuations): ``stress`` joins Π, its component
-        ``Σ_ab`` in row ``sindex[a, b]`` (``(d², points)`` with ``sindex[a, b] = a d + b``, or the
-        independent components with :func:`~.layout.symmetric_index`), ``heat`` ``(d, points)`` the
-        heat current (an array of no points: none)."""
-        energy = o_E >= 0
-        viscous = o_S >= 0
-        random, random_heat = stress.shape[1] > 0, heat.shape[1] > 0
-        n = y.shape[1]
-        # blocks: rows cut in pieces of at most BLOCK points (consecutive in a padded batch)
-        per_row, blocks = _row_blocks(n, row)
-        chunks = _chunks(blocks)
-        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
-            v = np.empty((d, _size(chunk)))
-            T = np.empty(_size(chunk))
-            P = np.empty(_size(chunk))
-            theta = np.empty(_size(chunk))
-            Pi = np.empty((d, d, _size(chunk)))
-            jv = np.empty(_size(chunk))
-            for block in range(*_chunk(chunk, blocks, chunks)):
-                p0, p1, s = _row_block(block, row, per_row, pad)   # deriv[., p + s]: point p
-                nb = p1 - p0
-                P[:] = 0.0
-                theta[:] = 0.0
-                jv[:] = 0.0
-                for a in range(d):
-                    v0 = v[a]
-                    y0 = y[1 + a, p0:p1]
-                    y1 = y[0, p0:p1]
-                    for pt in range(nb):
-                        v0[pt] = y0[pt] / y1[pt]
-                for a in range(d):
-                    y0 = y[1 + a, p0:p1]
-                    v0 = v[a]
-                    for pt in range(nb):
-                        jv[pt] += y0[pt] * v0[pt]
-                ideal_gas_T(T, y, jv, d, p0, p1, cv, T0)
-                # no branch inside a loop over points: LLVM vectorizes only branch-free ones
-                for t in range(c.shape[0]):
-                    y0 = y[0, p0:p1]
-                    ct, ot = c[t], offset[t]
-                    if h_is_T[t]:
-                        for pt in range(nb):
-                            P[pt] += (ct * y0[pt] + ot) * T[pt]
-                    else:
-                        for pt in range(nb):
-                            P[pt] += ct * y0[pt] + ot
-                if viscous:
-                    for a in range(d):
-                        deriv0 = deriv[o_S + index[a, a], p0 + s:p1 + s]
-                        for pt in range(nb):
-                            theta[pt] += deriv0[pt]
-                    for a in range(d):
-                        for b in range(d):
-                            Pi0 = Pi[a, b]
-                            deriv0 = deriv[o_S + index[a, b], p0 + s:p1 + s]
-                            for pt in range(nb):
-                                Pi0[pt] = (2.0 * eta) * deriv0[pt]
-                        Pi0 = Pi[a, a]
-                        for pt in range(nb):
-                            Pi0[pt] += (zeta - (2.0 / 3.0) * eta) * theta[pt]
-                # the fluxes may overwrite deriv's batch from here on
-                q = 0
-                for a in range(d):
-                    for b in range(a, d):
-                        y0 = y[1 + a, p0:p1]
-                        v0 = v[b]
-                        fluxes0 = fluxes[q, p0:p1]
-                        for pt in range(nb):
-                            fluxes0[pt] = y0[pt] * v0[pt]
-                        if a == b:
-                            for pt in range(nb):
-                                fluxes0[pt] += P[pt]
-                        if viscous:
-                            Pi0 = Pi[a, b]
-                            for pt in range(nb):
-                                fluxes0[pt] -= Pi0[pt]
-                        if random:
-                            stress0 = stress[sindex[a, b], p0:p1]
-                            for pt in range(nb):
-                                fluxes0[pt] -= stress0[pt]
-                        q += 1
-                if energy:
-                    w = jv                                   # free since T: Π·v and Σ·v
-                    for a in range(d):
-                        y0 = y[d + 1, p0:p1]
-                        v0 = v[a]
-                        fluxes0 = fluxes[o_E + a, p0:p1]
-                        for pt in range(nb):
-                            fluxes0[pt] = (y0[pt] + P[pt]) * v0[pt]
-                        if viscous:
-                            Pi0, v1 = Pi[a, 0], v[0]
-                            for pt in range(nb):
-                                w[pt] = Pi0[pt] * v1[pt]
-                            for b in range(1, d):
-                                Pi0, v1 = Pi[a, b], v[b]
-                                for pt in range(nb):
-                                    w[pt] += Pi0[pt] * v1[pt]
-                            for pt in range(nb):
-                                fluxes0[pt] -= w[pt]
-                        if random:
-                            stress0, v1 = stress[sindex[a, 0], p0:p1], v[0]
-                            for pt in range(nb):
-                                w[pt] = stress0[pt] * v1[pt]
-                            for b in range(1, d):
-                                stress0, v1 = stress[sindex[a, b], p0:p1], v[b]
-                                for pt in range(nb):
-                                    w[pt] += stress0[pt] * v1[pt]
-                            for pt in range(nb):
-                                fluxes0[pt] -= w[pt]
-                        if random_heat:
-                            heat0 = heat[a, p0:p1]
-                            for pt in range(nb):
-                                fluxes0[pt] -= heat0[pt]
-
-    @Kernel
-    def ns_divergence(d, k, xhat, index, mass, tend, o_E, scale):
-        """:meth:`NavierStokesModel._divergence`: ``-i k_a F̂_ab`` and ``-i k·F̂_e``, with the
-        mass tendency ``mass[0]`` and the spectral heat term ``mass[1]`` (where ``mass`` has
-        that row), each times ``scale`` (the inverse's 1/N)."""
-        heat = mass.shape[0] > 1
-        axes = np.arange(d)                  # the rows a of a vector's components (_i_dot)
-        n = xhat.shape[1]
-        blocks = (n + BLOCK - 1) // BLOCK
-        chunks = _chunks(blocks)
-        for chunk in prange(chunks):      # scratch allocated once a chunk of blocks
-            for block in range(*_chunk(chunk, blocks, chunks)):
-                p0, p1 = block * BLOCK, min(n, (block + 1) * BLOCK)
-                nb = p1 - p0
-                tend0 = tend[0, p0:p1]
-                mass0 = mass[0, p0:p1]
-                for pt in range(nb):
-                    tend0[pt] = mass0[pt] * scale
-                for b in range(d):
-                    tend0 = tend[1 + b, p0:p1]
-                    _i_dot(tend0, k, xhat, 0, index[:, b], p0, p1)
-                    for pt in range(nb):
-                        tend0[pt] = -tend0[pt] * scale
-                if o_E >= 0:
-                    tend0 = tend[d + 1, p0:p1]
-                    _i_dot(tend0, k, xhat, o_E, axes, p0, p1)
-                    if heat:
-                        mass0 = mass[1, p0:p1]
-                        for pt in range(nb):
-                            tend0[pt] = (mass0[pt] - tend0[pt]) * scale
-                    else:
-                        for pt in range(nb):
-                            tend0[pt] = -tend0[pt] * scale
 
     @Kernel
     def _planes(a, sx, sy, sz, ex, ey, ez, Ax, Ay, Az):

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import fused as _fused
+from . import fused as _kernels
 from ...fluid.eos import IdealGas
 from ..base import FluidModel
 from ..layout import (Slots, double_dot, dot, slabs, symmetric_index, symmetric_pairs,
@@ -216,12 +217,13 @@ class IntegralModel(FluidModel):
         threads, points = self.transforms.threads, self.grid.size
         kernel = {
             "parallel": _fused.parallel(threads, points),
-            "spectral": _fused.integral_spectral.on(threads, points),
-            "assemble": _fused.integral_assemble.on(threads, points),
+            "spectral": _kernels.integral_spectral.on(threads, points),
+            "assemble": _kernels.integral_assemble.on(threads, points),
             "fill": _fused.fill.on(threads, points),
             "m": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
             "lap": np.ascontiguousarray(self._laplacian).reshape(-1),
-            "terms": terms, "transport": (tr.viscosity, tr.bulk_viscosity, tr.conductivity),
+            "terms": terms,
+            "transport": _fused.Transport(tr.viscosity, tr.bulk_viscosity, tr.conductivity),
             "nyquist": _fused.NyquistRemover(self.grid, self.state.size, threads),
             # the inverse's 1/N, folded into the products (no scaling pass of its own)
             "scale": 1.0 / self.grid.size,
@@ -240,10 +242,11 @@ class IntegralModel(FluidModel):
         """``kernel`` with the slots of the deterministic or the fluctuating batches (the
         random fluxes' last in both: the other slots are where they are without them)."""
         fwd, inv, _, _, inv_in, inv_out = self._batches[random]
-        return dict(kernel, fields=tuple(fwd.start(n) for n in ("rho", "v", "j", "e", "T")),
-                    slots=tuple(inv.start(n) for n in ("Irho", "Ev", "Dj", "Ie", "G", "V", "divG")),
-                    random=(fwd.start("Sig"), fwd.start("Q"), inv.start("divSig"),
-                            inv.start("divQ")),
+        return dict(kernel, fields=_fused.Fields(*map(fwd.start, ("rho", "v", "j", "e", "T"))),
+                    slots=_kernels.Slots(*map(inv.start, ("Irho", "Ev", "Dj", "Ie", "G", "V",
+                                                          "divG"))),
+                    random=_kernels.RandomSlots(fwd.start("Sig"), fwd.start("Q"),
+                                                inv.start("divSig"), inv.start("divQ")),
                     padded=_fused.padded(inv_out, inv_in))
 
     def __repr__(self):
@@ -309,9 +312,8 @@ class IntegralModel(FluidModel):
         fill = kernel is not None and kernel["cv"] is not None
         if fill:
             y = np.ascontiguousarray(y, dtype=np.float64)
-            i_rho, i_v, i_j, i_e, i_T = kernel["fields"]
-            kernel["fill"](self.ndim, _fused.flat(y), _fused.flat(self._fwd_in), i_rho, i_j, i_e,
-                           i_v, i_T, kernel["cv"])
+            kernel["fill"](self.ndim, _fused.flat(y), _fused.flat(self._fwd_in), kernel["fields"],
+                           kernel["cv"])
         for sl in self._slabs:
             self._fill(y, sl, state=not fill)
         I.forward(self._fwd_in, out=self._fwd_out)
@@ -349,19 +351,16 @@ class IntegralModel(FluidModel):
 
     def _differentiate_fused(self, k):
         """:meth:`_differentiate` in one pass (:func:`.fused.integral_spectral`)."""
-        eta, zeta, _ = k["transport"]
-        i_Sig, i_Q, o_divSig, o_divQ = k["random"]
         k["spectral"](self.ndim, k["m"], k["lap"], _fused.flat(self._fwd_out),
-                      _fused.flat(self._inv_in), *k["fields"], *k["slots"], eta, zeta,
-                      k["index"], i_Sig, i_Q, o_divSig, o_divQ, k["scale"])
+                      _fused.flat(self._inv_in), k["fields"], k["slots"], k["transport"],
+                      k["random"], k["index"], k["scale"])
 
     def _assemble_fused(self, k, out):
         """:meth:`_assemble` in one pass (:func:`.fused.integral_assemble`)."""
         inv, pad = k["padded"]
-        i_Sig, _, o_divSig, o_divQ = k["random"]
         k["assemble"](self.ndim, _fused.flat(self._fwd_in), inv, _fused.flat(out),
-                      self.grid.shape[-1], pad, *k["fields"], *k["slots"], *k["terms"],
-                      *k["transport"], k["index"], i_Sig, o_divSig, o_divQ)
+                      self.grid.shape[-1], pad, k["fields"], k["slots"], k["terms"],
+                      k["transport"], k["index"], k["random"])
 
     def random_flux_tendency(self, v, stress, heat=None):
         """The tendency of a random stress ``Σ`` (symmetric, ``(d, d, *shape)``) and heat current

@@ -23,6 +23,7 @@ import numpy as np
 from ...fft import make_transforms
 from ...fluid.eos import IdealGas
 from .. import fused as _fused
+from . import fused as _kernels
 from ..base import FluidModel
 from ..layout import Slots, dot, slabs, symmetric_index, symmetric_pairs, tensor_dot_vector
 from ..state import StateLayout
@@ -119,11 +120,11 @@ class NavierStokesModel(FluidModel):
         threads, points = self.transforms.threads, self.grid.size
         return {"parallel": _fused.parallel(threads, points),
                 "fill": _fused.fill.on(threads, points),
-                "spectral": _fused.ns_spectral.on(threads, points),
-                "flux": _fused.ns_flux.on(threads, points),
-                "divergence": _fused.ns_divergence.on(threads, points),
+                "spectral": _kernels.ns_spectral.on(threads, points),
+                "flux": _kernels.ns_flux.on(threads, points),
+                "divergence": _kernels.ns_divergence.on(threads, points),
                 "k": np.ascontiguousarray(self.wavevectors).reshape(self.ndim, -1),
-                "first": (first.start("j"), first.start("v"), first.start("T")),
+                "first": _kernels.First(first.start("j"), first.start("v"), first.start("T")),
                 # the batches the kernels read and write, as (components, points), once
                 "flat": {"fin": _fused.flat(self._bufs["first"][0]),
                          "fout": _fused.flat(self._bufs["first"][1]),
@@ -137,14 +138,16 @@ class NavierStokesModel(FluidModel):
                 # the inverses' 1/N, folded into the products (no scaling pass of their own)
                 "scale": 1.0 / self.grid.size,
                 "padded": _fused.padded(self._bufs["deriv"][0], self._bufs["deriv"][1]),
-                "eos": (self.eos.cv if self.energy else 0.0,
-                        0.0 if self.energy else self.state.temperature, *terms),
-                "transport": (tr.viscosity, tr.bulk_viscosity),
+                "gas": _kernels.Gas(self.eos.cv if self.energy else 0.0,
+                                    0.0 if self.energy else self.state.temperature),
+                "pressure": terms,
+                "transport": _fused.Transport(tr.viscosity, tr.bulk_viscosity, tr.conductivity),
                 "kappa": tr.conductivity,
                 "none": (np.empty((1, 0)), np.empty((1, 0))),     # no random fluxes
                 # :func:`.fused.fill`'s slots: j, and v, T where the batch has them
-                "fill_slots": (-1, first.start("j"), -1, first.start("v"), first.start("T"),
-                               self.eos.cv if self.energy else 0.0),
+                "fill_slots": _fused.Fields(rho=-1, v=first.start("v"), j=first.start("j"), e=-1,
+                                            T=first.start("T")),
+                "cv": self.eos.cv if self.energy else 0.0,
                 # the rows of a full (d², points) random stress (the kernel's sindex)
                 "full": np.arange(self.ndim ** 2).reshape(self.ndim, self.ndim)}
 
@@ -226,7 +229,7 @@ class NavierStokesModel(FluidModel):
         fin, fout = self._bufs["first"]
         if kernel is not None:          # j, v, T in one pass (:func:`.fused.fill`)
             flat, y_flat = kernel["flat"], _fused.flat(y)
-            kernel["fill"](self.ndim, y_flat, flat["fin"], *kernel["fill_slots"])
+            kernel["fill"](self.ndim, y_flat, flat["fin"], kernel["fill_slots"], kernel["cv"])
         else:
             for sl in self._slabs:
                 self._fill(y, sl)
@@ -234,7 +237,7 @@ class NavierStokesModel(FluidModel):
         din, dout = self._bufs["deriv"]
         if kernel is not None:
             kernel["spectral"](self.ndim, kernel["k"], flat["fout"], flat["dout"], flat["mass"],
-                               *kernel["first"], kernel["strain"], kernel["kappa"],
+                               kernel["first"], kernel["strain"], kernel["kappa"],
                                kernel["scale"])
         else:
             for sl in self._spectral_slabs:
@@ -246,8 +249,8 @@ class NavierStokesModel(FluidModel):
             deriv, pad = kernel["padded"]
             kernel["flux"](self.ndim, y_flat, deriv, flat["xin"],
                            self.grid.shape[-1], pad, kernel["strain"], kernel["index"],
-                           kernel["energy"], *kernel["eos"], *kernel["transport"], stress,
-                           sindex, heat)
+                           kernel["energy"], kernel["gas"], kernel["pressure"],
+                           kernel["transport"], stress, sindex, heat)
         else:
             if (random is not None and random[0] is not None
                     and random[0].ndim == self.grid.ndim + 1):
