@@ -1,5 +1,5 @@
 """Coverage of the static structure factor's standard errors on the shipped case
-equilibrium_fluctuations_2d (12², t = 500, 1001 frames 0.5 apart) over many seeds: per shell and
+equilibrium_fluctuations_2d (12², t = 2000, 4001 frames 0.5 apart) over many seeds: per shell and
 field, the exact integrated autocorrelation time of the shell's S_AA series (linear theory), the
 estimated one, the z-scores' variance against the Student-like ν/(ν − 2) that the error's own
 uncertainty predicts, and how often the flag fires (docs/theory/fluctuations.md#structure-factors).
@@ -10,21 +10,21 @@ Gaussian mode ``cov(|Â(t)|², |Â(0)|²) = |F_AA(k, t)|²`` with ``F(k, t) = e^
 (fluctuations.dynamic), so the shell's series has ``ρ(t) = Σ_k |F_AA(k, t)|² / Σ_k |F_AA(k, 0)|²``
 over its modes, and ``τ = ½ + Σ_{t ≥ 1} ρ(t)`` in frames.  The z-score of a shell value is
 ``(S − S_eq)/stderr`` with S_eq the thermodynamic value
-(docs/theory/fluctuations.md#structure-factors).  Each seed's error's relative uncertainty is
-``u = √((2W + 1)/(2 n m_eff))`` (m_eff: the shell's ``independent_modes``), so ``z`` is Student-like
-with ``ν = 1/(2u²)`` and ``E z² ≈ ν/(ν − 2)``, averaged over the seeds (``z_var_expected``).
-``z_uncorrected``: the same seeds' z-scores had each lag's mean-subtraction bias not been corrected
-(the error ``σ_raw²/(n − 2τ_raw)`` of the same window, ``σ_raw² = σ²(1 − (2W + 1)/n)``,
-``τ_raw = σ_raw²/(2A(0))``, exact from the recorded values).  ``stderr_exact``: the exact error of
-the n-frame mean (linear theory), ``z_exact`` the z-scores with it;
-``z_log = ln(S/S_eq)/(stderr/S)``, the error judged as relative.  ``--t-end`` reruns the study on
-longer runs (record ``structure_errors_t<t_end>.nc``).
+(docs/theory/fluctuations.md#structure-factors).  Each seed's error's relative uncertainty ``u`` is
+static_structure's ``_u``, so ``z`` is Student-like with ``ν = 1/(2u²)`` and ``E z² ≈ ν/(ν − 2)``,
+averaged over the seeds (``z_var_expected``).  ``stderr_exact``: the exact error of the n-frame
+mean (linear theory), ``z_exact`` the z-scores with it (their variance is 1 but for the seeds'
+sampling); ``z_log = ln(S/S_eq)/(stderr/S)``, the error judged as relative.  ``--t-end`` reruns
+the study on runs of another length (record ``structure_errors_t<t_end>.nc``).
 
-Too slow for the analysis tests at its default 200 seeds (~2 min): its record is kept in
-analysis/records/structure_errors.nc (``--out analysis/records``) and tests/test_analysis.py
-asserts docs/results.md's numbers from it and re-derives two of its seeds.
+Too slow for the analysis tests at its default 800 seeds (about 12 minutes on 2 cores; ``--t-end
+500`` about 3): its record is kept in analysis/records/structure_errors.nc (``--out
+analysis/records``) and tests/test_analysis.py asserts docs/results.md's numbers from it and
+re-derives two of its seeds.
 """
 import argparse
+import multiprocessing
+import os
 import sys
 from pathlib import Path
 
@@ -47,12 +47,25 @@ LAGS = 40000                       # frames: ρ(t) < 1e-30 beyond, for the slowe
 
 
 def seed_values(seed, sets=()):
-    """S_AA, stderr, tau, window, flag of every shell and field for one seed: (5, field, k);
+    """S_AA, stderr, tau, window, flag, u of every shell and field for one seed: (6, field, k);
     ``sets``: further ``key=value`` settings of the case (``time.t_end``)."""
     run = build(load(CASE, [f"fluctuations.seed={seed}", *sets])[0])
     S = static_structure(dy.record(run, FIELDS), per_mode=False)
     return np.array([[S[f"S_{f}_{f}{x}"].values for f in FIELDS]
-                     for x in ("", "_stderr", "_tau", "_window", "_flag")], dtype=float), S
+                     for x in ("", "_stderr", "_tau", "_window", "_flag", "_u")], dtype=float), S
+
+
+def _one_thread():
+    """A worker's runs take one thread each (the cores are the workers')."""
+    os.environ["INTHYDRO_THREADS"] = "1"
+
+
+def _quiet_values(seed, sets):
+    """:func:`seed_values`' array, without the flag's warning (once per seed)."""
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return seed_values(seed, sets)[0]
 
 
 def exact(run, frames, n=None):
@@ -94,23 +107,27 @@ def exact(run, frames, n=None):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="analysis/structure_errors.py", description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, type=Path, help="folder for structure_errors.nc and .png")
-    ap.add_argument("--seeds", type=int, default=200, help="how many seeds (from 100)")
+    ap.add_argument("--seeds", type=int, default=800, help="how many seeds")
+    ap.add_argument("--first-seed", type=int, default=FIRST_SEED, help="the first (default 100)")
+    ap.add_argument("--processes", type=int, default=os.cpu_count(),
+                    help="runs at a time (default: the cores)")
     ap.add_argument("--t-end", type=float, default=None,
-                    help="the run's length (default: the case's, 500); the record is named "
+                    help="the run's length (default: the case's, 2000); the record is named "
                          "structure_errors_t<t_end>.nc when given")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    seeds = np.arange(FIRST_SEED, FIRST_SEED + args.seeds)
+    seeds = np.arange(args.first_seed, args.first_seed + args.seeds)
     sets = [] if args.t_end is None else [f"time.t_end={args.t_end!r}"]
-    rows, first = [], None
     import warnings
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")          # the flag's warning, once per seed
-        for seed in seeds:
-            values, S = seed_values(int(seed), sets)
-            rows.append(values)
-            first = S if first is None else first
-    values = np.array(rows)                                    # (seed, 5, field, k)
+        warnings.simplefilter("ignore")          # the flag's warning
+        first = seed_values(int(seeds[0]), sets)[1]
+    # each seed a run of its own, in processes started afresh (a fork of this one, which has
+    # run FFTW's and numba's threads, can deadlock), each on one thread
+    spawn = multiprocessing.get_context("spawn")
+    with spawn.Pool(args.processes, initializer=_one_thread) as pool:
+        rows = pool.starmap(_quiet_values, [(int(seed), sets) for seed in seeds])
+    values = np.array(rows)                                    # (seed, 6, field, k)
     run = build(load(CASE)[0])
     n = int(first.attrs["frames"])
     S_eq, tau_exact, slowest, stderr_exact = exact(
@@ -118,14 +135,9 @@ def main(argv=None):
     z = (values[:, 0] - S_eq[None, :, None]) / values[:, 1]
     flag = values[:, 4].astype(np.int8)
     m_eff = first.independent_modes.values
-    err, tau, W = values[:, 1], values[:, 2], values[:, 3]
-    u2 = (2 * W + 1) / (2 * n * m_eff)
+    u2 = values[:, 5] ** 2
     nu = 1 / (2 * u2)
     student = np.where(nu > 2, nu / np.where(nu > 2, nu - 2, 1.0), np.inf)
-    sigma2 = n * err ** 2                                      # the uncorrected error, same W
-    a0 = sigma2 / (2 * tau) - err ** 2
-    raw = sigma2 * (1 - (2 * W + 1) / n)
-    z_raw = (values[:, 0] - S_eq[None, :, None]) / np.sqrt(raw / (n - raw / a0))
     ds = xr.Dataset(
         {"S": (("seed", "field", "k"), values[:, 0]), "stderr": (("seed", "field", "k"), values[:, 1]),
          "tau": (("seed", "field", "k"), values[:, 2]), "window": (("seed", "field", "k"), values[:, 3]),
@@ -138,12 +150,10 @@ def main(argv=None):
          "z_var_stderr": (("field", "k"), (z ** 2).std(axis=0) / np.sqrt(len(seeds))),
          "flagged": (("field", "k"), (flag > 0).mean(axis=0), {"long_name": "fraction flagged"}),
          "u": (("seed", "field", "k"), np.sqrt(u2), {"long_name": "the error's relative "
-                                                      "uncertainty sqrt((2W+1)/(2 n m_eff))"}),
+                                                      "uncertainty (static_structure's _u)"}),
          "independent_modes": ("k", m_eff),
          "z_var_expected": (("field", "k"), student.mean(axis=0),
                             {"long_name": "mean over seeds of nu/(nu - 2), nu = 1/(2u^2)"}),
-         "z_uncorrected": (("seed", "field", "k"), z_raw,
-                           {"long_name": "z without the mean-subtraction bias correction"}),
          "tau_ratio_median": (("field", "k"), np.median(values[:, 2], axis=0) / tau_exact),
          "stderr_exact": (("field", "k"), stderr_exact,
                           {"long_name": "exact standard error of the n-frame mean (linear theory)"}),
@@ -179,7 +189,6 @@ def main(argv=None):
     print("frames/exact tau\n", ds.run_over_tau.values)
     print("mean z^2\n", ds.z_var.values)
     print("expected nu/(nu-2)\n", ds.z_var_expected.values)
-    print("mean z^2 without the bias correction\n", (ds.z_uncorrected ** 2).mean("seed").values)
     print("flagged\n", ds.flagged.values)
     print("mean z^2 with the exact error\n", (ds.z_exact ** 2).mean("seed").values)
     print("mean z_log^2\n", (ds.z_log ** 2).mean("seed").values)

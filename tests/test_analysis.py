@@ -328,10 +328,36 @@ def test_sph_forms_orders_constants_and_the_monaghan_limit(results):
 RECORDS = ANALYSIS / "records"
 
 
+def _coverage(ds, slow_k=(1.21, 6.03, 7.07)):
+    """Per group of shell values (all, the slow shells, the others): the z-scores' variance and
+    the exact-error z-scores' (with sampling errors over the seeds: a seed's 28 values are not
+    independent), their paired difference, the Student expectation 1 + 4u², the error's own
+    relative scatter over the seeds against its mean 4u² (per value, averaged), the coverage at 1 and 2 errors and the share flagged."""
+    z2, zx2 = ds.z.values ** 2, ds.z_exact.values ** 2
+    slow = np.broadcast_to(np.isin(np.round(ds.k.values, 2), slow_k), z2.shape[1:])
+    q = (ds.stderr.values / ds.stderr_exact.values[None]) ** 2
+    u4 = 4 * ds.u.values ** 2
+    out = {}
+    for name, sel in (("all", np.ones_like(slow)), ("slow", slow), ("other", ~slow)):
+        seeds = z2.shape[0]
+        per, perx = z2[:, sel].mean(axis=1), zx2[:, sel].mean(axis=1)
+        out[name] = dict(
+            z=(per.mean(), per.std() / math.sqrt(seeds)),
+            z_exact=(perx.mean(), perx.std() / math.sqrt(seeds)),
+            diff=((per - perx).mean(), (per - perx).std() / math.sqrt(seeds)),
+            expected=(1 + u4[:, sel]).mean(),
+            scatter=(q[:, sel].var(axis=0) / u4[:, sel].mean(axis=0)).mean(),
+            cover1=(np.abs(ds.z.values[:, sel]) < 1).mean(),
+            cover2=(np.abs(ds.z.values[:, sel]) < 2).mean(),
+            flagged=(ds.flag.values[:, sel] > 0).mean(),
+            run=(float(ds.run_over_tau.values[sel].min()), float(ds.run_over_tau.values[sel].max())))
+    return out
+
+
 def test_structure_errors_record_and_what_results_md_says_of_it():
-    """The committed record of analysis/structure_errors.py (200 seeds of the shipped case): the
-    numbers docs/results.md prints of it, and two of its seeds re-derived bit for bit (the script
-    as it is, on this code)."""
+    """The committed records of analysis/structure_errors.py (800 seeds of the shipped case at
+    t = 2000, and at t = 500): the numbers docs/results.md prints of them, and two of the
+    shipped record's seeds re-derived bit for bit (the script as it is, on this code)."""
     sys.path.insert(0, str(ANALYSIS))
     try:
         import structure_errors
@@ -339,91 +365,58 @@ def test_structure_errors_record_and_what_results_md_says_of_it():
         sys.path.remove(str(ANALYSIS))
     with xr.open_dataset(RECORDS / "structure_errors.nc") as ds:
         ds = ds.load()
-    for seed in (100, 257):
+    with xr.open_dataset(RECORDS / "structure_errors_t500.nc") as short:
+        short = short.load()
+    for seed in (100, 857):
         values, _ = structure_errors.seed_values(seed)
         row = ds.sel(seed=seed)
-        for v, name in zip(values, ("S", "stderr", "tau", "window", "flag")):
+        for v, name in zip(values, ("S", "stderr", "tau", "window", "flag", "u")):
             np.testing.assert_allclose(v, row[name].values, rtol=1e-12, atol=0, err_msg=name)
-    r, z2, flagged = ds.run_over_tau.values, ds.z.values ** 2, ds.flag.values > 0
-    assert ds.seed.size == 200 and int(ds.attrs["frames"]) == 1001
-    assert printed(float(ds.tau_exact.min()), "2.1") and printed(float(ds.tau_exact.max()), "17.9")
-    assert printed(float(r.min()), "56") and printed(float(r.max()), "471")
-    ratio = ds.tau_ratio_median.values
-    mean_ratio = ds.tau.mean("seed").values / ds.tau_exact.values
-    u2 = ds.u.values ** 2
-    student = (1 / (2 * u2)) / (1 / (2 * u2) - 2)
-    zu2 = ds.z_uncorrected.values ** 2
+    assert ds.seed.size == short.seed.size == 800
+    assert int(ds.attrs["frames"]) == 4001 and int(short.attrs["frames"]) == 1001
     assert [int(m) for m in ds.independent_modes.values] == [4, 6, 8, 16, 14, 10, 2]
-    for sel, count, zvar, err, expected, uncorr, share, tau_lo, tau_hi in (
-            (r >= 250, 11, "1.06", "0.03", "1.01", "1.11", "0", "0.95", "1.00"),
-            (r < 170, 11, "1.35", "0.05", "1.15", "1.56", "11", "0.81", "0.93")):
-        m = np.broadcast_to(sel, z2.shape)
-        assert int(sel.sum()) == count
-        assert printed(float(z2[m].mean()), zvar)
-        assert printed(float(z2[m].std() / math.sqrt(z2[m].size)), err)
-        assert printed(float(student[m].mean()), expected)
-        assert printed(float(zu2[m].mean()), uncorr)
-        assert printed(100 * float(flagged[m].mean()), share)
-        assert printed(float(ratio[sel].min()), tau_lo) and printed(float(ratio[sel].max()), tau_hi)
-    well = np.broadcast_to(r >= 250, z2.shape)
-    above = z2[well] - student[well]
-    assert printed(float(above.mean() / (above.std() / math.sqrt(above.size))), "1.4")
-    assert printed(float(zu2[well].std() / math.sqrt(zu2[well].size)), "0.03")
-    slow = np.broadcast_to(r < 170, z2.shape)
-    excess = z2[slow] - student[slow]
-    assert printed(float(excess.mean()), "0.20") and printed(float(excess.std() / math.sqrt(excess.size)), "0.05")
-    assert printed(float(zu2[slow].std() / math.sqrt(zu2[slow].size)), "0.06")
-    assert printed(float(mean_ratio[r < 170].min()), "0.94") and printed(float(mean_ratio[r < 170].max()), "1.03")
-    assert printed(float(z2[slow & ~flagged].mean()), "1.44")
-    for j, kk, zvar, err, expected, lo, hi in ((6, "7.07", "1.58", "0.11", "1.31", "56", "74"),
-                                              (0, "1.21", "1.32", "0.07", "1.09", "85", "143")):
-        assert printed(float(ds.k.values[j]), kk)
-        assert printed(float(z2[:, :, j].mean()), zvar)
-        assert printed(float(z2[:, :, j].std() / math.sqrt(z2[:, :, j].size)), err)
-        assert printed(float(student[:, :, j].mean()), expected)
-        assert printed(float(r[:, j].min()), lo) and printed(float(r[:, j].max()), hi)
-    corr = [np.corrcoef(ds.S.values[:, i, j], ds.stderr.values[:, i, j])[0, 1]
-            for i in range(ds.field.size) for j in range(ds.k.size)]
-    assert printed(min(corr), "0.42") and printed(max(corr), "0.62")
-    assert sorted({round(float(k), 2) for k in ds.k.values[(r < 170).any(axis=0)]}) == [1.21, 6.03, 7.07]
-    # the errors judged as relative, with the exact error, and the error's own scatter
-    ratio2 = (ds.stderr_exact.values[None] / ds.stderr.values) ** 2
-    rel = ds.stderr.values / ds.stderr_exact.values[None]
-    zl2, zx2, zz = ds.z_log.values ** 2, ds.z_exact.values ** 2, np.abs(ds.z.values)
-    for sel, zlog, zex, q2, corr_q, scatter, low, cover1, cover2 in (
-            (well, ("1.05", "0.03"), ("1.01", "0.03"), "1.03", "0.07", "2.18", "0.7", ("68.0", "1.0"), ("94.4", "0.5")),
-            (slow, ("1.31", "0.05"), ("1.09", "0.04"), "1.27", "-0.02", "2.91", "0.9", ("65.5", "1.0"), ("92.1", "0.6"))):
-        size = math.sqrt(sel.sum())
-        assert printed(float(zl2[sel].mean()), zlog[0]) and printed(float(zl2[sel].std() / size), zlog[1])
-        assert printed(float(zx2[sel].mean()), zex[0]) and printed(float(zx2[sel].std() / size), zex[1])
-        assert printed(float(ratio2[sel].mean()), q2)
-        assert printed(float(np.corrcoef(zx2[sel], ratio2[sel])[0, 1]), corr_q)
-        assert printed(float(rel[sel].var() / u2[sel].mean()), scatter)
-        assert printed(100 * (1 - float(rel[sel].mean())), low)
-        for c, (pct, err) in ((1, cover1), (2, cover2)):
-            p = float((zz[sel] < c).mean())
-            assert printed(100 * p, pct) and printed(100 * math.sqrt(p * (1 - p) / sel.sum()), err)
+    assert printed(float(ds.tau_exact.min()), "2.1") and printed(float(ds.tau_exact.max()), "17.9")
+    long, brief = _coverage(ds), _coverage(short)
+    a, slow, other = long["all"], long["slow"], long["other"]
+    assert printed(a["z"][0], "1.043") and printed(a["z"][1], "0.014")
+    assert printed(a["z_exact"][0], "1.024") and printed(a["z_exact"][1], "0.013")
+    assert printed(a["diff"][0], "0.020") and printed(a["diff"][1], "0.004")
+    assert printed(a["expected"] - 1, "0.010") and printed(a["scatter"], "1.21")
+    assert printed(100 * a["cover1"], "67.7") and printed(100 * a["cover2"], "95.0")
     assert printed(100 * math.erf(1 / math.sqrt(2)), "68.3") and printed(100 * math.erf(math.sqrt(2)), "95.4")
-    assert printed(math.sqrt(2.18), "1.5") and printed(math.sqrt(2.91), "1.7")
-    assert printed(math.sqrt(float(z2[slow].mean())), "1.16")
-    assert printed(100 * (1 - 1 / math.sqrt(float(z2[slow].mean()))), "14")
-    share = (ds.flag.values > 0).mean(axis=0)
-    assert printed(float(share[:, 6].min()), "0.25") and printed(float(share[:, 6].max()), "0.40")
-    assert float(share[:, :6].max()) <= 0.01
-    with xr.open_dataset(RECORDS / "structure_errors_t2000.nc") as long:
-        long = long.load()
-    assert long.seed.size == 50 and int(long.attrs["frames"]) == 4001 and float(long.attrs["t_end"]) == 2000
-    slow_k = np.isin(np.round(long.k.values, 2), [1.21, 6.03, 7.07])
-    rl = long.run_over_tau.values[:, slow_k]
-    assert printed(float(rl.min()), "224") and printed(float(rl.max()), "682")
-    on = np.broadcast_to(slow_k, long.z.shape)
-    q_long = ((long.stderr_exact.values[None] / long.stderr.values) ** 2)[on]
-    assert printed(float(q_long.mean()), "1.085") and printed(float(q_long.std() / math.sqrt(q_long.size)), "0.013")
-    assert not (long.flag.values[on] > 0).any()
-    zl = long.z.values[on] ** 2
-    assert printed(float(zl.mean()), "1.24") and printed(float(zl.std() / math.sqrt(zl.size)), "0.09")
-    excess, excess_long, excess_well = ratio2[slow].mean() - 1, q_long.mean() - 1, ratio2[well].mean() - 1
-    assert printed(float(excess / excess_long), "3.1") and printed(float(excess_well), "0.033")
-    t_same = 2000 * excess_long / excess_well
-    assert printed(t_same / 100, "51") and printed((2 * t_same + 1) / 1e4, "1")
-    assert printed(float((2 * t_same + 1) / ds.tau_exact.values.max()) / 10, "57")
+    assert printed(100 * a["flagged"], "0.04")
+    assert (ds.flag.values > 0).sum() == (ds.flag.values[:, :, 6] > 0).sum() > 0   # |k| = 7.07 only
+    assert printed(float(ds.k.values[6]), "7.07")
+    assert printed(slow["run"][0], "224") and printed(slow["run"][1], "682")
+    assert printed(float(ds.run_over_tau.max()), "1882")
+    assert printed(slow["z"][0], "1.048") and printed(slow["z"][1], "0.022")
+    assert printed((slow["z"][0] - 1) / slow["z"][1], "2.2")
+    assert printed(slow["z_exact"][0], "1.006") and printed(slow["z_exact"][1], "0.020")
+    assert printed(slow["diff"][0], "0.042") and printed(slow["diff"][1], "0.009")
+    assert printed(slow["expected"] - 1, "0.021") and printed(slow["scatter"], "1.32")
+    assert printed(other["z"][0], "1.040") and printed(other["z"][1], "0.017")
+    assert printed(other["z_exact"][0], "1.037") and printed(other["z_exact"][1], "0.017")
+    # what the exact errors leave: the temperature, a nonlinear function of the conserved state
+    zx2 = ds.z_exact.values ** 2
+    per_field = zx2.mean(axis=2)                                   # (seed, field)
+    fields = list(ds.field.values)
+    T, rho = fields.index("T"), fields.index("rho")
+    assert printed(float(per_field[:, T].mean()), "1.070")
+    assert printed(float(per_field[:, T].std() / math.sqrt(800)), "0.021")
+    assert printed(float(per_field[:, rho].mean()), "1.011")
+    assert printed(float(per_field[:, rho].std() / math.sqrt(800)), "0.020")
+    assert printed(float(per_field[:, fields.index("vx")].mean()), "1.016")
+    assert printed(float(per_field[:, fields.index("vy")].mean()), "0.997")
+    assert printed(float(ds.z_exact.values[:, T].mean()), "0.096")
+    assert printed(float(ds.z_exact.values[:, rho].mean()), "-0.003")
+    assert printed(float(ds.z_exact.values[:, fields.index("vx")].mean()), "0.07")
+    # the shorter run
+    bs, bo = brief["slow"], brief["other"]
+    assert printed(bs["run"][0], "56") and printed(float(short.run_over_tau.max()), "471")
+    assert printed(bs["z"][0], "1.116") and printed(bs["z"][1], "0.026")
+    assert printed(bs["z_exact"][0], "1.027") and printed(bs["z_exact"][1], "0.022")
+    assert printed(bs["diff"][0], "0.089") and printed(bs["diff"][1], "0.017")
+    assert printed(bs["expected"] - 1, "0.066") and printed(bs["scatter"], "1.83")
+    assert printed(100 * bs["flagged"], "72") and printed(100 * bo["flagged"], "0.01")
+    assert printed(bo["run"][0], "193") and printed(bo["run"][1], "471")
+    assert printed(bo["z"][0], "1.036") and printed(bo["z"][1], "0.016")

@@ -8,13 +8,14 @@ variance.
 z-scores pass as often as one passes 3σ (P = 0.9973), 3.8σ for 10 values, 4.2σ for 40; a
 fixed 3σ on each of 90 values would fail one in four honest runs and reward picking the seed."""
 import math
+import warnings
 
 import numpy as np
 import pytest
 import xarray as xr
 
-from inthydro.fluctuations.structure import (FLAG_U, dynamic_structure, error_uncertainty, flags,
-                                            independent_modes_error, integrated_time,
+from inthydro.fluctuations.structure import (FLAG_U, MIN_RUN_TAU, dynamic_structure, error_uncertainty, flags,
+                                            gaussian_modes_error, independent_modes_error, integrated_time,
                                             mean_and_error, static_structure)
 
 
@@ -214,11 +215,13 @@ def test_tau_of_ar1_series_its_spread_and_the_z_scores():
 
 
 def test_a_short_run_is_flagged_and_warns(rng):
-    """1D runs of AR(1) frames (a = 0.95, τ = 19.5 frames; each shell one distinct mode ±k, so
-    u = √((2W + 1)/(2n))): 1200 frames (62 τ, u ≈ 0.4) flag every shell's S_ρρ 1 and warn
-    naming the flag; 400 frames of a random walk (no window with 2W + 1 ≤ n/2 reaches 10 τ) flag 2
-    and warn that the window never closed; 3000 white-noise frames flag none."""
-    shape, length, a = (8,), (1.0,), 0.95
+    """1D runs of AR(1) frames (a = 0.95: each mode's ``|Â|²`` has τ = (1 + a²)/(2(1 − a²)) = 9.76
+    frames; each shell one distinct mode ±k), 32 cells: 1000 frames (102 τ, shorter than
+    :data:`MIN_RUN_TAU`) flag S_ρρ 1 on every shell whose estimated τ puts the run under 150 τ or
+    whose u exceeds 0.25 (most of them), 2 where the window did not close, and warn naming the
+    flag; 400 frames of a random walk (no window with 2W + 1 ≤ n/2 reaches 10 τ) flag 2 and warn
+    that the window never closed; 6000 frames (615 τ) and 3000 white-noise frames flag none."""
+    shape, length, a = (32,), (1.0,), 0.95
 
     def frames(n):
         x = np.empty((n,) + shape)
@@ -228,17 +231,25 @@ def test_a_short_run_is_flagged_and_warns(rng):
             x[t] = a * x[t - 1] + noise[t]
         return frames_dataset({"rho": x}, length)
 
-    n = 1200
-    with pytest.warns(UserWarning, match=r"errors are uncertain by more than 25 % \(flag 1\)"):
+    n = 1000
+    with pytest.warns(UserWarning, match=r"or their errors are uncertain by more than 25 % \(flag 1\)"):
         S = static_structure(frames(n), per_mode=False)
-    assert (S.S_rho_rho_flag.values == 1).all() and (S.independent_modes.values == 1).all()
-    assert np.allclose(error_uncertainty(S.S_rho_rho_window.values, n) > FLAG_U, True)
+    flag, u, tau = S.S_rho_rho_flag.values, S.S_rho_rho_u.values, S.S_rho_rho_tau.values
+    window_closed = flag != 2
+    assert (S.independent_modes.values == 1).all()
+    np.testing.assert_array_equal(flag[window_closed] == 1,
+                                  ((u > FLAG_U) | (n < MIN_RUN_TAU * tau))[window_closed])
+    assert (flag == 1).mean() > 0.5, flag
     with pytest.warns(UserWarning, match=r"Sokal's window never closed"):
         walk = np.cumsum(rng.normal(size=(400,) + shape), axis=0)
         short = static_structure(frames_dataset({"rho": walk}, length), per_mode=False)
     assert (short.S_rho_rho_flag.values == 2).all()
-    white = static_structure(frames_dataset({"rho": rng.normal(size=(3000,) + shape)}, length),
-                             per_mode=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        long = static_structure(frames(6000), per_mode=False)
+        white = static_structure(frames_dataset({"rho": rng.normal(size=(3000,) + shape)}, length),
+                                 per_mode=False)
+    assert (long.S_rho_rho_flag.values == 0).all()
     assert (white.S_rho_rho_flag.values == 0).all() and "S_rho_rho_window" in white
 
 
@@ -266,6 +277,88 @@ def test_tau_from_the_modes_own_autocovariances_is_sqrt_m_less_noisy():
     z2 = z ** 2
     assert abs(z2.mean() - 1) < 3 * z2.std() / math.sqrt(seeds), z2.mean()
     assert not flags(W, closed, n, m_eff).any()
+
+
+def complex_ou(rng, n, m, decay, omega, amplitude=None):
+    """``m`` stationary circular complex AR(1) series of ``n`` samples, ``z' = a z + √(1 − |a|²)
+    ξ`` with ``a = e^{−decay + iω}``, ``⟨|z|²⟩ = 1``: ``F(t) = a^t``, so the series ``|z|²`` has
+    autocovariance ``|a|^{2t}``.  With ``amplitude`` (``(2, 2)``, lower triangular) two fields
+    ``L z`` of the same modes, whose cross series ``Re(z_0 z_1*)`` tests the pair's terms."""
+    a = np.exp(-decay + 1j * omega)
+    q = math.sqrt(1 - abs(a) ** 2)
+    fields = 1 if amplitude is None else 2
+    z = np.empty((n, fields, m), dtype=complex)
+    z[0] = (rng.normal(size=(fields, m)) + 1j * rng.normal(size=(fields, m))) / math.sqrt(2)
+    noise = (rng.normal(size=(n, fields, m)) + 1j * rng.normal(size=(n, fields, m))) * q / math.sqrt(2)
+    for t in range(1, n):
+        z[t] = a * z[t - 1] + noise[t]
+    return z if amplitude is None else np.einsum("ij,tjm->tim", amplitude, z)
+
+
+def exact_error_of_mean(acov, n):
+    """√((1/n)[A(0) + 2 Σ_{t=1}^{n−1} (1 − t/n) A(t)]) for the autocovariance ``acov(t)``."""
+    t = np.arange(1, n)
+    return math.sqrt((acov(0) + 2 * ((1 - t / n) * acov(t)).sum()) / n)
+
+
+@pytest.mark.parametrize("m, decay, n, seeds", [(4, 0.03, 2001, 400), (8, 0.1, 1001, 300)])
+def test_gaussian_shell_errors_their_own_uncertainty_and_the_z_scores(m, decay, n, seeds):
+    """Shells of ``m`` independent circular complex AR(1) modes (``|a| = e^{−decay}``, a phase
+    of 0.5 per frame: a damped oscillation, as a sound mode's), n/τ = 120 and 200 frames long:
+    by Isserlis' theorem the shell mean of ``|z|²`` has autocovariance ``|a|^{2t}/m``, whence the
+    exact error of its mean.  Over the seeds (:func:`gaussian_modes_error`): the mean of
+    ``σ̂²/σ²`` is 1 within 3 of its sampling error plus 5 %; the relative variance of ``σ̂²`` is
+    the ``4u²`` the function derives for it within 35 % (each seed's u from its own estimate: a
+    plug-in, and a first-order expansion; measured 15 and 19 % below); it is at least 2.5 times
+    (measured 3.9 and 2.8) smaller than that of the
+    modes' own |z|² autocovariances (:func:`independent_modes_error`, whose relative variance
+    Madras–Sokal's formula puts at 4·(2W + 1)/(2 n m)); and the z-scores of the shell means have
+    variance 1 + 4u² (Student's ν/(ν − 2), ν = 1/(2u²)) within 3 of its sampling error."""
+    rng = np.random.default_rng(31)
+    r = math.exp(-2 * decay)
+    sigma = exact_error_of_mean(lambda t: r ** np.asarray(t, dtype=float) / m, n)
+    groups = np.repeat(np.arange(seeds), m)
+    z = np.concatenate([complex_ou(rng, n, m, decay, 0.5) for _ in range(seeds)], axis=2)
+    err, tau, closed, W, m_eff, u = gaussian_modes_error(z, [(0, 0)], groups, np.full(m * seeds, 1.0 / m),
+                                                         seeds)
+    err, u = err[0], u[0]
+    assert closed.all() and np.allclose(m_eff, m)
+    ratio = (err / sigma) ** 2
+    assert abs(ratio.mean() - 1) < 3 * ratio.std() / math.sqrt(seeds) + 0.05, ratio.mean()
+    predicted = (4 * u ** 2).mean()
+    assert abs(ratio.var() / predicted - 1) < 0.35, (ratio.var(), predicted)
+    other = independent_modes_error(np.abs(z[:, 0]) ** 2, groups,
+                                    np.full(m * seeds, 1.0 / m), seeds)[0]
+    assert ((other / sigma) ** 2).var() > 2.5 * ratio.var()
+    shell = (np.abs(z[:, 0]) ** 2).reshape(n, seeds, m).mean(axis=2).mean(axis=0)
+    z2 = ((shell - 1) / err) ** 2
+    assert abs(z2.mean() - (1 + predicted)) < 3 * z2.std() / math.sqrt(seeds), (z2.mean(), predicted)
+
+
+def test_gaussian_errors_of_a_cross_pair():
+    """Two correlated fields ``(z_0, z_1) = L(x, y)`` of the same AR(1) modes (L lower triangular,
+    correlation 0.6): the cross series ``Re(z_0 z_1*)`` has by Isserlis' theorem the
+    autocovariance ``½ Re[F_01 F_10* + F_00 F_11*](t) = ½(c_01² + c_00 c_11)|a|^{2t}`` (``c =
+    LLᵀ``), and its shell errors (pair (0, 1)) have mean ``σ̂²/σ²`` 1 within 3 of its sampling error
+    plus 5 %, and z-scores of variance ``1 + 4u²`` within 3 of its sampling error."""
+    rng = np.random.default_rng(32)
+    n, m, seeds, decay = 1001, 6, 300, 0.05
+    L = np.array([[1.0, 0.0], [0.6, 0.8]])
+    c = L @ L.T
+    r = math.exp(-2 * decay)
+    sigma = exact_error_of_mean(lambda t: 0.5 * (c[0, 1] ** 2 + c[0, 0] * c[1, 1])
+                                * r ** np.asarray(t, dtype=float) / m, n)
+    groups = np.repeat(np.arange(seeds), m)
+    z = np.concatenate([complex_ou(rng, n, m, decay, 0.5, L) for _ in range(seeds)], axis=2)
+    err, _, closed, _, _, u = gaussian_modes_error(z, [(0, 1)], groups, np.full(m * seeds, 1.0 / m), seeds)
+    err, u = err[0], u[0]
+    ratio = (err / sigma) ** 2
+    assert closed.all()
+    assert abs(ratio.mean() - 1) < 3 * ratio.std() / math.sqrt(seeds) + 0.05, ratio.mean()
+    shell = (z[:, 0] * np.conj(z[:, 1])).real.reshape(n, seeds, m).mean(axis=2).mean(axis=0)
+    z2 = ((shell - c[0, 1]) / err) ** 2
+    predicted = (4 * u ** 2).mean()
+    assert abs(z2.mean() - (1 + predicted)) < 3 * z2.std() / math.sqrt(seeds), (z2.mean(), predicted)
 
 
 def test_mean_and_error_of_uncorrelated_samples_is_s_over_root_n(rng):

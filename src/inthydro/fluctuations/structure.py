@@ -20,33 +20,47 @@ Nyquist modes of an even axis (``m_a = −N_a/2``) are reported per wavevector, 
 
 Errors.  Successive frames are correlated (a frame spacing shorter than a mode's decay time), so
 the frame-to-frame scatter alone underestimates the error of the mean.  A shell value is the
-time mean of ``x_t = Σ_i w_i u_i(t)``, ``u_i`` the per-frame value of one of the shell's distinct
-modes: ``k`` and ``−k`` give the same series (``|Â(−k)|² = |Â(k)|²``, and so for the real part of
-every product), so each pair is one mode of weight ``2/modes`` (``1/modes`` for a mode that is its
-own conjugate).  Distinct modes of homogeneous fluctuations are uncorrelated (independent for a
-Gaussian, linear, equilibrium fluid), so ``x``'s autocovariance is ``A(t) = Σ_i w_i² C_ii(t)``;
-it is estimated from the modes' own autocovariances, ``Ĉ_ii(t) = Σ_s δu_i(s) δu_i(s+t)/(n − t)``
-about each mode's mean (by FFT), not from ``x``'s, whose ``i ≠ j`` cross terms have expectation
-0 and only add noise: τ's estimate averages ``m_eff = (Σ w²)²/Σ w⁴`` independent series
-(``independent_modes``: the number of distinct modes for equal weights).  On ``ρ(t) =
-A(t)/A(0)`` Sokal's automatic window is the smallest ``W`` with ``W ≥ 10 τ(W)``, ``τ(W) = ½ +
-Σ_{t=1}^{W} ρ(t)``, among ``2W + 1 ≤ n/2``.  Each lag's estimate is low by ``σ²/n``, the variance
-of the subtracted mean, so the long-run variance is ``σ² = [A(0) + 2 Σ_{t=1}^{W} A(t)] / (1 −
-(2W + 1)/n)``; the standard error is ``√(σ²/n)``, and ``τ = σ²/(2 C(0))`` in frames with ``C(0) =
-A(0) + σ²/n`` (``_tau``; ``_neff = n/(2τ)`` is the effective number of independent frames; the
-error is ``√(2τ C(0)/n)``, ``s/√n`` for uncorrelated frames).  The window is 10 τ, not Sokal's 5:
-a fluid's ``|Â|²`` decorrelates in two stages (the sound's oscillation, then the heat or shear
-mode's decay), its exponential time is several times τ, and a window of 5 τ cuts off part of
-τ's tail.  The error is itself an estimate: τ's relative variance is ``2(2W + 1)/(n m_eff)``
-(Madras & Sokal 1988, for each of ``m_eff`` series), so the error's relative uncertainty is ``u =
-√((2W + 1)/(2 n m_eff))``; a shell quantity whose ``u`` exceeds ``FLAG_U`` = 0.25 is flagged
+time mean of ``x_t = Σ_i w_i u_i(t)``, ``u_i = Re[ẑ_ia ẑ_ib*]`` the per-frame product of one of
+the shell's distinct modes ``ẑ_i = Â(k_i)√(ΔV/N)``: ``k`` and ``−k`` give the same series, so
+each pair is one mode of weight ``2/modes`` (``1/modes`` for a mode that is its own conjugate).
+Homogeneous fluctuations make distinct modes uncorrelated and each ``ẑ`` circular (``⟨ẑ⟩ = 0``,
+``⟨ẑ ẑ⟩ = 0``: a translation shifts its phase); for Gaussian ones (linear fluctuations,
+equilibrium or not), Isserlis' theorem gives the series' autocovariance from the modes'
+second moments alone (:func:`gaussian_modes_error`)::
+
+    A(t) = Σ_i w_i² ½ Re[F_ab F_ba* + F_aa F_bb*](t),     F_ab(t) = ⟨ẑ_a(s + t) ẑ_b(s)*⟩,
+
+(``|F_aa(t)|²`` for ``a = b``), each ``F`` estimated by ``Σ_s ẑ_a(s + t) ẑ_b(s)*/(n − t)`` with no
+mean subtracted.  Its noise is second-order in the amplitudes, not fourth as that of the
+autocovariance of ``|Â|²`` itself, whose exponential, heavy-tailed values made the error's
+scatter 2 to 3 times Madras–Sokal's prediction (docs/results.md): here it is 3 to 4 times
+smaller (tests/test_structure.py).  Sokal's window is the smallest ``W`` with ``W ≥ 10 τ(W)``
+among ``2W + 1 ≤ n/2``; the long-run variance over it is ``σ²(W) = Σ_{|t| ≤ W} A(t) − ε B/(1 +
+ε)``, ``ε = (2W + 1)/n``: each lag's product of estimates is high by their covariance ``B/(n −
+t)``, ``B = Σ_t Σ_i w_i² ½ Re[F_ab F_ba* + |F_ab|²](t)`` (``σ²`` itself for ``a = b``); ``τ(W) =
+σ²(W)/(2A(0))`` in frames.  The standard error is ``√(σ²/n)``, ``τ = σ²/(2A(0))`` and ``_neff =
+n/(2τ)`` the effective number of independent frames.  The window is 10 τ, not Sokal's 5: a fluid's
+``|Â|²`` decorrelates in two stages (the sound's oscillation, then the heat or shear mode's
+decay), its exponential time is several times τ, and a window of 5 τ cuts off part of τ's tail.
+The error is itself an estimate, with relative uncertainty ``u`` (``_u``) derived the same way:
+``σ²`` is the frequency mean ``⟨q(S)⟩`` of ``q(S) = ½[Re S_ab² + S_aa S_bb]`` over each mode's
+spectral matrix ``S(ω)`` (``F``'s transform), and its first-order expansion in the periodogram,
+whose ordinates are independent with covariance ``S``, gives ``var σ̂² = (4/n) Σ_i w_i⁴ ⟨tr(M_i
+S_i M_i S_i)⟩ (1 + ε/2)``, ``M = ¼[[S_bb, S_ab*], [S_ab, S_aa]]`` (``(4/n)⟨S⁴⟩`` for ``a = b``;
+``ε/2`` the lag window's second-order term), ``S`` the window's estimate, its quartic mean's
+noise bias divided out as a χ²'s ``(1 + ε)(1 + 2ε)(1 + 3ε)``; ``u = √(var σ̂²)/(2σ̂²)``
+(in the tests 15 to 20 % below the error's measured scatter where ``ε ≤ 0.16``; 1.8 times
+below it on the shipped case's slow shells at 56 to 170 τ, docs/results.md).  A shell quantity
+whose run is shorter than ``MIN_RUN_TAU`` = 150 τ or whose ``u`` exceeds ``FLAG_U`` = 0.25 is flagged
 (``*_flag`` = 1; 2 where no window closed, whose error is then underestimated) and the function
-warns.  ``u`` makes the z-scores ``(S − S_true)/stderr`` heavy-tailed, Student-like with ``ν ≈
-1/(2u²)`` degrees of freedom and variance ``ν/(ν − 2)``: docs/results.md measures the coverage on
-the shipped case.  The per-wavevector errors use the frame-to-frame variance of each mode and the
-``τ`` of its shell (an isotropic fluid's modes decay at rates that depend on ``|k|`` only; an
-imaginary part takes the ``τ`` of its real part).  Where the modes are not independent (strongly
-nonlinear or inhomogeneous runs) the shell's error leaves out their covariance.
+warns.  ``u`` makes the z-scores ``(S − S_true)/stderr``
+heavy-tailed, Student-like with ``ν = 1/(2u²)`` degrees of freedom and variance ``ν/(ν − 2) ≈
+1 + 4u²``: docs/results.md measures the coverage on the shipped case.  The per-wavevector
+errors use the frame-to-frame variance of each mode and the ``τ`` of its shell (an isotropic
+fluid's modes decay at rates that depend on ``|k|`` only; an imaginary part takes the ``τ`` of its
+real part).  Where the fluctuations are not Gaussian (strongly nonlinear) or the modes not
+independent (inhomogeneous runs, a deterministic flow in the modes) the error leaves out their
+fourth cumulants and covariances.
 
 Dynamic (one field ``A``), per shell or per chosen mode, from a uniformly spaced time series::
 
@@ -81,8 +95,11 @@ from ..io.frames import GridFrames
 DEFAULT_FIELDS = ("rho", "vx", "vy", "vz", "T")
 #: Sokal's window constant: the smallest W with W >= C tau(W) (module docstring: why 10)
 SOKAL_C = 10.0
-#: a shell quantity is flagged where its error's relative uncertainty sqrt((2W + 1)/(2n)) is above this
+#: a shell quantity is flagged where its error's relative uncertainty (``_u``) is above this
 FLAG_U = 0.25
+#: a shell quantity is flagged where the run is shorter than this many of its estimated tau: below
+#: it the error's measured scatter exceeded its u by 1.8 (docs/results.md, structure_errors)
+MIN_RUN_TAU = 150.0
 #: at least this many frames after the transient
 MIN_FRAMES = 4
 #: frame spacings equal to within this fraction of the spacing count as uniform
@@ -116,7 +133,9 @@ def integrated_time(x, c=SOKAL_C, window=False):
 def error_uncertainty(window, n, m_eff=1.0):
     """The relative uncertainty ``√((2W + 1)/(2 n m_eff))`` of a standard error whose τ was
     summed over a window of ``W`` lags of ``n`` samples (τ's relative variance ``2(2W + 1)/n``,
-    Madras & Sokal 1988), averaged over ``m_eff`` independent series."""
+    Madras & Sokal 1988, for a Gaussian series), averaged over ``m_eff`` independent series: the
+    generic series' of :func:`mean_and_error` (the structure factors' own is
+    :func:`gaussian_modes_error`'s)."""
     return np.sqrt((2.0 * np.asarray(window, dtype=float) + 1.0)
                    / (2.0 * n * np.asarray(m_eff, dtype=float)))
 
@@ -170,6 +189,89 @@ def independent_modes_error(u, group, weight, groups, c=SOKAL_C):
     c0 = a0 + sigma2 / n
     tau = np.where(live, sigma2 / (2 * np.where(live, c0, 1.0)), 0.5)
     return err, np.maximum(tau, 1.0 / n), closed, W, m_eff
+
+
+def gaussian_modes_error(z, pairs, group, weight, groups, c=SOKAL_C):
+    """Standard errors of the shells' static structure factors from the modes' complex
+    amplitudes, for Gaussian circular fluctuations (module docstring, *Errors*): the
+    ``(error, τ, closed, W, m_eff, u)`` of each pair's ``x_g(t) = Σ_{i ∈ g} w_i Re[z_ia(t)
+    z_ib(t)*]`` per group ``g``.
+
+    ``z``: ``(n, fields, m)`` complex, the distinct modes' amplitudes (``⟨z⟩ = 0``); ``pairs``:
+    ``(a, b)`` field indices; ``group`` ``(m,)`` in ``0..groups-1``; ``weight`` the ``w_i``.
+    By Isserlis' theorem the series' autocovariance is ``A(t) = Σ_i w_i² ½ Re[F_ab F_ba* + F_aa
+    F_bb*](t)``, ``F_ab(t) = ⟨z_a(s + t) z_b(s)*⟩`` estimated by ``Σ_s z_a(s + t) z_b(s)*/(n − t)``
+    (by FFT) with no mean subtracted.  Sokal's window on ``A(t)/A(0)`` (smallest ``W ≥ c τ(W)``,
+    ``2W + 1 ≤ n/2``).  Each lag's product of estimates is high by ``B/(n − t)``, ``B = Σ_t Σ_i
+    w_i² ½ Re[F_ab F_ba* + |F_ab|²](t)`` (``= σ²`` for ``a = b``), so ``σ² = Σ_{|t| ≤ W} A(t) −
+    ε B̂/(1 + ε)``, ``ε = (2W + 1)/n``, the error ``√(σ²/n)`` and ``τ = σ²/(2 A(0))``.  ``u``, the
+    error's relative uncertainty: ``σ̂² ≈ ⟨q(Ŝ)⟩`` over frequency, ``q(S) = ½[Re S_ab² + S_aa
+    S_bb]`` of each mode's spectral matrix (``F``'s transform over the window), whose
+    linearisation in the periodogram gives ``var σ̂² = (4/n) Σ_i w_i⁴ ⟨tr(M_i S_i M_i S_i)⟩``,
+    ``M = ¼[[S_bb, S_ab*], [S_ab, S_aa]]``; ``u = √(var σ̂²)/(2σ̂²)`` (``(4/n)⟨S⁴⟩`` for ``a =
+    b``).  ``m_eff = (Σ w²)²/Σ w⁴`` per group."""
+    z = np.asarray(z, dtype=complex)
+    n = z.shape[0]
+    group = np.asarray(group)
+    weight = np.asarray(weight, dtype=float)
+    spec = np.fft.fft(z, n=2 * n, axis=0)
+    top = max(1, (n // 2 - 1) // 2)                                    # 2W + 1 <= n/2
+    scale = 1.0 / (n - np.arange(top + 1))
+    used = sorted({f for p in pairs for f in p})
+    F = {}
+    for a in used:
+        for b in used:
+            if (a, b) in F:
+                continue
+            F[a, b] = np.fft.ifft(spec[:, a] * np.conj(spec[:, b]), axis=0)[:top + 1] * scale[:, None]
+    w2 = np.bincount(group, weights=weight ** 2, minlength=groups)
+    w4 = np.bincount(group, weights=weight ** 4, minlength=groups)
+    m_eff = w2 ** 2 / np.where(w4 > 0, w4, 1.0)
+    shape = (len(pairs), groups)
+    err, tau, u = np.zeros(shape), np.full(shape, 0.5), np.zeros(shape)
+    closed, W = np.ones(shape, dtype=bool), np.zeros(shape, dtype=int)
+    one_hot = np.zeros((z.shape[2], groups))
+    one_hot[np.arange(z.shape[2]), group] = weight ** 2
+    for p, (a, b) in enumerate(pairs):
+        fab, fba, faa, fbb = F[a, b], F[b, a], F[a, a], F[b, b]
+        A = (0.5 * (fab * np.conj(fba) + faa * np.conj(fbb)).real) @ one_hot       # (n, groups)
+        B = (0.5 * (fab * np.conj(fba) + np.abs(fab) ** 2).real) @ one_hot
+        a0 = A[0]
+        live = a0 > 0
+        lags = np.arange(1, top + 1)[:, None]
+        eps = (2.0 * lags + 1.0) / n
+        raw = a0 + 2.0 * np.cumsum(A[1:top + 1], axis=0)               # [W - 1]: |t| <= W
+        bias = B[0] + 2.0 * np.cumsum(B[1:top + 1], axis=0)
+        sigma2_w = np.maximum(raw - eps * bias / (1.0 + eps), 0.0)
+        tau_w = sigma2_w / (2.0 * np.where(live, a0, 1.0))             # tau(W), corrected
+        ok = lags >= c * tau_w
+        closed[p] = ok.any(axis=0) | ~live
+        W[p] = np.where(live, np.where(ok.any(axis=0), ok.argmax(axis=0) + 1, top), 0)
+        for g in np.flatnonzero(live):
+            w = W[p, g]
+            sigma2 = sigma2_w[w - 1, g]
+            err[p, g] = math.sqrt(sigma2 / n)
+            tau[p, g] = sigma2 / (2.0 * a0[g]) if sigma2 > 0 else 0.5
+            members = np.flatnonzero(group == g)
+            size = 4 * w + 4                                       # exact for quartic means
+            S = {}
+            for key, f in (("ab", fab), ("aa", faa), ("bb", fbb)):
+                lagged = np.zeros((size, members.size), dtype=complex)
+                lagged[:w + 1] = f[:w + 1, members]
+                if w:
+                    lagged[-w:] = np.conj(f[1:w + 1, members])[::-1] if key != "ab" else \
+                        np.conj(fba[1:w + 1, members])[::-1]
+                S[key] = np.fft.fft(lagged, axis=0)               # S_xy(ω) on a grid of `size`
+            sab, saa, sbb = S["ab"], S["aa"].real, S["bb"].real
+            # tr(MSMS), M = ¼[[S_bb, S_ab*], [S_ab, S_aa]], S = [[S_aa, S_ab], [S_ab*, S_bb]]
+            m11, m12 = sbb * saa + np.conj(sab) * np.conj(sab), sbb * sab + np.conj(sab) * sbb
+            m21, m22 = sab * saa + saa * np.conj(sab), sab * sab + saa * sbb
+            trace = (m11 * m11 + m12 * m21 + m21 * m12 + m22 * m22).real / 16.0
+            e = (2.0 * w + 1.0) / n                         # Ŝ's relative variance
+            var = 4.0 / n * (trace.mean(axis=0) * weight[members] ** 4).sum() \
+                * (1 + e / 2) / ((1 + e) * (1 + 2 * e) * (1 + 3 * e))
+            u[p, g] = math.sqrt(max(var, 0.0)) / (2.0 * sigma2) if sigma2 > 0 else np.inf
+    return err, np.maximum(tau, 1.0 / n), closed, W, m_eff, u
 
 
 def mean_and_error(x, tau=None, window=False):
@@ -386,8 +488,8 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
 
     On the shells (dimension ``k``): each quantity with ``_stderr`` (standard error, from the
     frames' scatter and their integrated autocorrelation time), ``_tau`` (that time, in frames),
-    ``_neff`` (the effective number of independent frames), ``_window`` (Sokal's window W) and
-    ``_flag`` (0 trusted, 1 the error uncertain by more than :data:`FLAG_U`, 2 the window never
+    ``_neff`` (the effective number of independent frames), ``_window`` (Sokal's window W),
+    ``_u`` (the error's relative uncertainty) and ``_flag`` (0 trusted, 1 the error uncertain by more than :data:`FLAG_U`, 2 the window never
     closed; module docstring); ``modes``, ``k_lower``,
     ``k_upper``.  Per wavevector (``per_mode``; dimensions ``k_z, k_y, k_x`` of the run's axes,
     centred on k = 0): ``*_mode`` and ``*_mode_stderr``, ``nyquist`` and ``shell``.  Units from
@@ -407,26 +509,24 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     total = np.zeros((len(parts),) + frames.shape)
     square = np.zeros_like(total)
     where = {name: i for i, name in enumerate(names)}
-    rows, column, weight = _series_modes(wv, n * len(pairs))
-    modes = np.empty((n, len(pairs), rows.size))
+    rows, column, weight = _series_modes(wv, 2 * n * len(names))   # complex: 2 values
+    amplitudes = np.empty((n, len(names), rows.size), dtype=complex)
     for start, spec in _spectra(frames, names, index):
         values = np.empty((spec.shape[0], len(parts)) + frames.shape)
         for p, (a, b, part) in enumerate(parts):
             prod = spec[:, where[a]] * np.conj(spec[:, where[b]]) * norm
             values[:, p] = prod.real if part == "real" else prod.imag
         series[start:start + spec.shape[0]] = wv.shell_mean(values[:, :len(pairs)])
-        modes[start:start + spec.shape[0]] = values[:, :len(pairs)].reshape(
-            spec.shape[0], len(pairs), -1)[:, :, rows]
+        amplitudes[start:start + spec.shape[0]] = spec.reshape(
+            spec.shape[0], len(names), -1)[:, :, rows] * math.sqrt(norm)
         if per_mode:
             total += values.sum(axis=0)
             square += (values ** 2).sum(axis=0)
     shape = (len(pairs), wv.shells.size)
     mean = series.mean(axis=0)
-    group = (np.arange(len(pairs))[:, None] * wv.shells.size + column[None, :]).ravel()
-    err, tau, closed, window, m_eff = independent_modes_error(
-        modes.reshape(n, -1), group, np.tile(weight, len(pairs)), math.prod(shape))
-    err, tau, closed, window, m_eff = (v.reshape(shape) for v in (err, tau, closed, window, m_eff))
-    flag = flags(window, closed, n, m_eff)
+    err, tau, closed, window, m_eff, u = gaussian_modes_error(
+        amplitudes, [(where[a], where[b]) for a, b in pairs], column, weight, wv.shells.size)
+    flag = np.where(closed, np.where((u > FLAG_U) | (n < MIN_RUN_TAU * tau), 1, 0), 2).astype(np.int8)
     if not closed.all():
         warnings.warn(f"static_structure: {n} frames are too few for the correlation time of "
                       f"{int((~closed).sum())} shell value(s) (Sokal's window never closed): "
@@ -434,10 +534,9 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     if (flag == 1).any():
         short = sorted({float(wv.kshell[j]) for j in np.nonzero(flag == 1)[1]})
         warnings.warn(f"static_structure: {int((flag == 1).sum())} shell value(s) (|k| = "
-                      + ", ".join(f"{k:.3g}" for k in short) + f") have fewer than "
-                      f"{1 / (2 * FLAG_U ** 2):.0f} (2W + 1) frames for their window W: their "
-                      f"errors are uncertain by more than {100 * FLAG_U:.0f} % (flag 1); use a "
-                      "longer run", stacklevel=2)
+                      + ", ".join(f"{k:.3g}" for k in short) + f"): the run is shorter than "
+                      f"{MIN_RUN_TAU:g} of their correlation times, or their errors are uncertain "
+                      f"by more than {100 * FLAG_U:.0f} % (flag 1); use a longer run", stacklevel=2)
     d = frames.ndim
     lunits = _length_units(frames)
     kunits = product_units((lunits, -1))
@@ -448,7 +547,7 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     out["k_upper"] = ("k", (wv.shells + 0.5) * wv.dk, {"long_name": "shell's upper bound of |k|",
                                                         "units": kunits})
     out["modes"] = ("k", wv.counts, {"long_name": "grid wavevectors in the shell", "units": "1"})
-    out["independent_modes"] = ("k", m_eff[0], {
+    out["independent_modes"] = ("k", m_eff, {
         "long_name": "independent series the errors' tau averages, (sum w^2)^2 / sum w^4 over "
                      "the shell's distinct modes (one per pair +-k)", "units": "1"})
     mode_dims = tuple(f"k_{ax}" for ax in reversed(frames.axes))
@@ -485,9 +584,12 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
                                                            "units": "1"})
             out[f"{name}_window"] = ("k", window[q], {"long_name": f"Sokal's window of {name}_tau "
                                                                   "in frames", "units": "1"})
+            out[f"{name}_u"] = ("k", u[q], {"long_name": f"relative uncertainty of {name}_stderr",
+                                           "units": "1"})
             out[f"{name}_flag"] = ("k", flag[q], {
-                "long_name": f"0: trusted; 1: the error's relative uncertainty sqrt((2W + 1)/(2n))"
-                             f" exceeds {FLAG_U:g}; 2: the window never closed", "units": "1"})
+                "long_name": f"0: trusted; 1: the run is shorter than {MIN_RUN_TAU:g} {name}_tau "
+                             f"or {name}_u exceeds {FLAG_U:g}; 2: the window never closed",
+                "units": "1"})
         if per_mode:
             m = total[p] / n
             c0 = np.maximum(square[p] / n - m ** 2, 0.0)
