@@ -188,10 +188,8 @@ class RandomFluxes:
         into ``out`` (shape of ``y``, not ``y``) when given.  The fluxes go straight into the
         model's forward batch where it offers one (``model.random_batch()``), else into
         buffers this object keeps."""
-        batch = getattr(self.model, "random_batch", None)
-        if batch is not None:
-            target = batch()
-        else:
+        target = self.model.random_batch()
+        if target is None:
             if self._buffers is None:
                 self._buffers = self._empty()
             target = self._buffers

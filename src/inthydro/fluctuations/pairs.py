@@ -67,7 +67,7 @@ def pair_count(grid, kernel):
 
 
 def _check_lattice(model):
-    interp = getattr(model, "interp", None)
+    interp = model.interp
     if interp is None or interp.quadrature != "lattice":
         raise ValueError("noise='pair': the paper's pair noise (Eqs. 42-44) needs the integral "
                          "model with kernel.quadrature = 'lattice'")
@@ -117,6 +117,10 @@ class PairFluxes:
     ``z`` is ``(len(offsets), components, *grid.shape)``: for the pair ``{x, x+s}`` of each
     offset s, ``d(d+1)/2`` unit normals for the stress (when viscous; built as in
     :mod:`~inthydro.fluctuations.noise`) and ``d`` for the heat current (when conducting)."""
+
+    #: the pair fluxes do not fold into one evaluation of the model's rhs (RandomFluxes'
+    #: ``increment`` does): the steppers take the drift and the noise apart
+    increment = None
 
     def __init__(self, model, boltzmann):
         self.interp = _check_lattice(model)

@@ -39,7 +39,7 @@ class StochasticEquation:
         fold themselves into it (``fluxes.increment``, for ``drift`` the model's own rhs), else
         the two apart.  With ``weights``, ``z`` is a sequence of samples and the noise their
         combination ``Σ_i w_i z_i``; written into ``out`` (not ``y``) when given."""
-        fused = getattr(self.fluxes, "increment", None)
+        fused = self.fluxes.increment          # None where the fluxes cannot fold themselves in
         if fused is not None and self.drift == self.fluxes.model.rhs:
             return fused(y, z, dt, weights=weights, out=out)
         if weights is not None:

@@ -89,11 +89,22 @@ class FluidModel:
         return self.grid.remove_nyquist(np.array(y, dtype=np.float64))
 
     # ---- time-step limits ------------------------------------------------------------------
+    #: the fused kernels' arguments, where a model has them and they apply (None: the numpy path)
+    _kernel = None
+    #: the interpolant a model's gradients go through (None: a model without a kernel)
+    interp = None
+
     @property
     def fused(self):
         """Whether :meth:`rhs` runs the fused kernels (:mod:`.fused`), with or without random
         fluxes (the models that have them keep their arguments in ``_kernel``)."""
-        return getattr(self, "_kernel", None) is not None
+        return self._kernel is not None
+
+    def random_batch(self):
+        """Where a fluctuating evaluation's random fluxes ``(Σ, Q)`` can be written into the
+        model's own forward batch (saving their copy), or None: the model has no such batch
+        (the integral model has, :meth:`~.integral.IntegralModel.random_batch`)."""
+        return None
 
     def rates(self, y):
         """Upper bounds of the three rates that limit an explicit step, at state ``y``:
