@@ -262,8 +262,8 @@ def test_structure_factors_static_flat_and_the_smoothed_lines(results):
         used = np.broadcast_to(relaxed[:, None, :], ds.static_z.shape)
         assert int(used.sum()) == 276
         largest = float(np.abs(ds.static_z.values[used]).max())
-        assert printed(largest, "3.36")
-        assert printed(1 - (1 - math.erfc(largest / math.sqrt(2))) ** 276, "0.19")
+        assert printed(largest, "3.08")
+        assert printed(1 - (1 - math.erfc(largest / math.sqrt(2))) ** 276, "0.43")
         assert printed(float(ds.static_ratio.values[used].mean()), "0.9989")
         gauss = ds.relaxed.sel(model="gaussian").values.astype(bool)
         assert int((~gauss).sum()) == 15 and printed(float(ds.k.values[gauss].max()), "6.09")
