@@ -54,7 +54,7 @@ def static_run(name, seed):
 def slowest_rate(model, modes, S):
     """Per shell, the slowest decay rate of its grid modes, min −Re λ of L(m) over their |k|
     (m = k f̂(k) for the integral model, k for the reference)."""
-    fhat = (lambda k: 1.0) if not hasattr(model, "interp") else \
+    fhat = (lambda k: 1.0) if model.interp is None else \
         (lambda k: float(model.interp.kernel.fhat(np.array([k]), 2)[0]))
     n, length = model.grid.shape[0], model.grid.length[0]
     labels = np.arange(-(n // 2) + 1, n // 2)           # the Nyquist modes are in no shell

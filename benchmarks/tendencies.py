@@ -384,7 +384,7 @@ def _numpy_twin(run):
     eos, tr = CASE_EOS[fc["eos"]](fc), transport_of(fc)
     T0 = model.state.temperature
     # the model's own class (wherever a refactor puts it), as cases.build calls it
-    if hasattr(model, "interp"):        # the integral model: on the run's interpolant
+    if getattr(model, "interp", None) is not None:   # on the run's interpolant (any tree)
         twin = type(model)(model.interp, eos, tr, isothermal=T0, fused=False)
     else:                               # the reference: on the run's grid and transforms
         twin = type(model)(model.grid, eos, tr, transforms=model.transforms,

@@ -217,13 +217,11 @@ def gaussian_modes_error(z, pairs, group, weight, groups, c=SOKAL_C):
     spec = np.fft.fft(z, n=2 * n, axis=0)
     top = max(1, (n // 2 - 1) // 2)                                    # 2W + 1 <= n/2
     scale = 1.0 / (n - np.arange(top + 1))
-    used = sorted({f for p in pairs for f in p})
-    F = {}
-    for a in used:
-        for b in used:
-            if (a, b) in F:
-                continue
-            F[a, b] = np.fft.ifft(spec[:, a] * np.conj(spec[:, b]), axis=0)[:top + 1] * scale[:, None]
+
+    def correlation(a, b):                   # F_ab(t), t = 0 … top
+        return np.fft.ifft(spec[:, a] * np.conj(spec[:, b]), axis=0)[:top + 1] * scale[:, None]
+
+    auto = {a: correlation(a, a) for a in sorted({f for p in pairs for f in p})}
     w2 = np.bincount(group, weights=weight ** 2, minlength=groups)
     w4 = np.bincount(group, weights=weight ** 4, minlength=groups)
     m_eff = w2 ** 2 / np.where(w4 > 0, w4, 1.0)
@@ -233,7 +231,8 @@ def gaussian_modes_error(z, pairs, group, weight, groups, c=SOKAL_C):
     one_hot = np.zeros((z.shape[2], groups))
     one_hot[np.arange(z.shape[2]), group] = weight ** 2
     for p, (a, b) in enumerate(pairs):
-        fab, fba, faa, fbb = F[a, b], F[b, a], F[a, a], F[b, b]
+        faa, fbb = auto[a], auto[b]
+        fab, fba = (faa, faa) if a == b else (correlation(a, b), correlation(b, a))
         A = (0.5 * (fab * np.conj(fba) + faa * np.conj(fbb)).real) @ one_hot       # (n, groups)
         B = (0.5 * (fab * np.conj(fba) + np.abs(fab) ** 2).real) @ one_hot
         a0 = A[0]
@@ -450,7 +449,8 @@ def _spectra(frames, names, index):
 
 
 # ---- static -------------------------------------------------------------------------------
-#: the per-mode series kept for the errors' τ: at most this many values (256 MiB of float64)
+#: the per-mode series kept for the errors' τ: at most this many values (256 MiB of float64;
+#: the complex amplitudes and their padded transforms count 4 values each)
 SERIES_VALUES = 1 << 25
 
 
@@ -509,7 +509,8 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     total = np.zeros((len(parts),) + frames.shape)
     square = np.zeros_like(total)
     where = {name: i for i, name in enumerate(names)}
-    rows, column, weight = _series_modes(wv, 2 * n * len(names))   # complex: 2 values
+    # complex amplitudes (2 values each), and their zero-padded transforms twice as long
+    rows, column, weight = _series_modes(wv, 4 * n * len(names))
     amplitudes = np.empty((n, len(names), rows.size), dtype=complex)
     for start, spec in _spectra(frames, names, index):
         values = np.empty((spec.shape[0], len(parts)) + frames.shape)

@@ -39,7 +39,9 @@ class StochasticEquation:
         fold themselves into it (``fluxes.increment``, for ``drift`` the model's own rhs), else
         the two apart.  With ``weights``, ``z`` is a sequence of samples and the noise their
         combination ``Σ_i w_i z_i``; written into ``out`` (not ``y``) when given."""
-        fused = self.fluxes.increment          # None where the fluxes cannot fold themselves in
+        # None where the fluxes cannot fold themselves in, or where a subclass gives its own
+        # sample and noise and has no fluxes
+        fused = None if self.fluxes is None else self.fluxes.increment
         if fused is not None and self.drift == self.fluxes.model.rhs:
             return fused(y, z, dt, weights=weights, out=out)
         if weights is not None:
