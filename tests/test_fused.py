@@ -309,10 +309,9 @@ def test_the_run_says_compiling_only_where_the_cache_is_empty(tmp_path, monkeypa
     (tmp_path / "__pycache__").mkdir()
     (tmp_path / "__pycache__" / "other.f-1.py311.nbi").write_text("")
     assert not fused.cached()
-    (tmp_path / "__pycache__" / "fused.fill-272.py311.nbi").write_text("")
-    assert not fused.cached()              # the models' own kernels are not there yet
-    for package, probe in (("integral", "fused.integral_assemble"),
-                           ("navier_stokes", "fused.ns_flux")):
-        (tmp_path / package / "__pycache__").mkdir(parents=True)
-        (tmp_path / package / "__pycache__" / f"{probe}-400.py311.nbi").write_text("")
-    assert fused.cached()
+    (tmp_path / "__pycache__" / "fused.fill_serial-272.py311.nbi").write_text("")
+    assert not fused.cached()              # no model's own kernels yet
+    (tmp_path / "integral" / "__pycache__").mkdir(parents=True)
+    (tmp_path / "integral" / "__pycache__" / "fused.integral_assemble_serial-400.py311.nbi") \
+        .write_text("")
+    assert fused.cached()                  # the serial compilations count; one model's suffice

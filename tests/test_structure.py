@@ -361,6 +361,38 @@ def test_gaussian_errors_of_a_cross_pair():
     assert abs(z2.mean() - (1 + predicted)) < 3 * z2.std() / math.sqrt(seeds), (z2.mean(), predicted)
 
 
+
+def test_gaussian_errors_of_a_lagged_cross_pair():
+    """A cross pair out of equilibrium's time symmetry: ``z_1(t) = z_0(t − d) + noise`` (white,
+    variance 0.3), so ``|F_01(t)| ≠ |F_10(t)|``; Isserlis' ``A(t) = ½ Re[F_01 F_10* + F_00
+    F_11*](t)`` with ``F_00 = a^t``, ``F_01(t) = F_00(t + d)``, ``F_10(t) = F_00(t − d)``,
+    ``F_11 = F_00 + 0.3 δ_t``, whence the exact error of the shell mean of ``Re(z_0 z_1*)``:
+    the estimate's mean ``σ̂²/σ²`` is 1 within 3 of its sampling error plus 3 % (the lag
+    covariance B summed over both signs of the lag; over one sign, doubled, it read 1.15)."""
+    rng = np.random.default_rng(33)
+    n, m, seeds, decay, omega, d = 1001, 4, 300, 0.05, 0.5, 15
+    a = np.exp(-decay + 1j * omega)
+
+    def F00(t):
+        t = np.asarray(t)
+        return np.where(t >= 0, a ** np.abs(t), np.conj(a) ** np.abs(t))
+
+    lags = np.arange(-(n - 1), n)
+    F01, F10 = F00(lags + d), F00(lags - d)
+    F11 = F00(lags) + 0.3 * (lags == 0)
+    acov = 0.5 * (F01 * np.conj(F10) + F00(lags) * np.conj(F11)).real / m
+    sigma = math.sqrt(((1 - np.abs(lags) / n) * acov).sum() / n)
+    groups = np.repeat(np.arange(seeds), m)
+    z = np.empty((n, 2, m * seeds), dtype=complex)
+    for s in range(seeds):
+        x = complex_ou(rng, n + d, m, decay, omega)[:, 0]
+        noise = (rng.normal(size=(n, m)) + 1j * rng.normal(size=(n, m))) * math.sqrt(0.3 / 2)
+        z[:, 0, s * m:(s + 1) * m] = x[d:]
+        z[:, 1, s * m:(s + 1) * m] = x[:n] + noise
+    err = gaussian_modes_error(z, [(0, 1)], groups, np.full(m * seeds, 1.0 / m), seeds)[0][0]
+    ratio = (err / sigma) ** 2
+    assert abs(ratio.mean() - 1) < 3 * ratio.std() / math.sqrt(seeds) + 0.03, ratio.mean()
+
 def test_mean_and_error_of_uncorrelated_samples_is_s_over_root_n(rng):
     x = rng.normal(size=(500, 3))
     mean, err, tau, closed = mean_and_error(x, tau=np.full(3, 0.5))

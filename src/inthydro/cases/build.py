@@ -119,7 +119,7 @@ def build(case):
     fields = spec.work_fields(ctx)
     xc = case["fluctuations"]
     if xc["enabled"]:
-        fields += _noise_fields(grid.ndim) + spec.noise_fields(ctx)
+        fields += _noise_fields(grid.ndim) + (spec.noise_fields(ctx) if spec.noise_fields else 0)
         if xc["noise"] == "pair":   # two samples and their sum, every pair
             fields += 3 * pair_count(grid, ctx.kernel) * (grid.ndim * (grid.ndim + 3) // 2)
     oc = case["output"]

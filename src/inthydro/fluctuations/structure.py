@@ -191,7 +191,7 @@ def independent_modes_error(u, group, weight, groups, c=SOKAL_C):
     return err, np.maximum(tau, 1.0 / n), closed, W, m_eff
 
 
-def gaussian_modes_error(z, pairs, group, weight, groups, c=SOKAL_C):
+def gaussian_modes_error(z, pairs, group, weight, groups, c=SOKAL_C, real=None):
     """Standard errors of the shells' static structure factors from the modes' complex
     amplitudes, for Gaussian circular fluctuations (module docstring, *Errors*): the
     ``(error, τ, closed, W, m_eff, u)`` of each pair's ``x_g(t) = Σ_{i ∈ g} w_i Re[z_ia(t)
@@ -209,7 +209,9 @@ def gaussian_modes_error(z, pairs, group, weight, groups, c=SOKAL_C):
     S_bb]`` of each mode's spectral matrix (``F``'s transform over the window), whose
     linearisation in the periodogram gives ``var σ̂² = (4/n) Σ_i w_i⁴ ⟨tr(M_i S_i M_i S_i)⟩``,
     ``M = ¼[[S_bb, S_ab*], [S_ab, S_aa]]``; ``u = √(var σ̂²)/(2σ̂²)`` (``(4/n)⟨S⁴⟩`` for ``a =
-    b``).  ``m_eff = (Σ w²)²/Σ w⁴`` per group."""
+    b``).  ``m_eff = (Σ w²)²/Σ w⁴`` per group.  ``real`` ``(m,)``: the modes that are their own
+    conjugates (real amplitudes, not circular: their products' autocovariance is twice
+    Isserlis' circular one)."""
     z = np.asarray(z, dtype=complex)
     n = z.shape[0]
     group = np.asarray(group)
@@ -229,12 +231,15 @@ def gaussian_modes_error(z, pairs, group, weight, groups, c=SOKAL_C):
     err, tau, u = np.zeros(shape), np.full(shape, 0.5), np.zeros(shape)
     closed, W = np.ones(shape, dtype=bool), np.zeros(shape, dtype=int)
     one_hot = np.zeros((z.shape[2], groups))
-    one_hot[np.arange(z.shape[2]), group] = weight ** 2
+    one_hot[np.arange(z.shape[2]), group] = weight ** 2 * (1.0 if real is None
+                                                            else np.where(real, 2.0, 1.0))
     for p, (a, b) in enumerate(pairs):
         faa, fbb = auto[a], auto[b]
         fab, fba = (faa, faa) if a == b else (correlation(a, b), correlation(b, a))
         A = (0.5 * (fab * np.conj(fba) + faa * np.conj(fbb)).real) @ one_hot       # (n, groups)
-        B = (0.5 * (fab * np.conj(fba) + np.abs(fab) ** 2).real) @ one_hot
+        # Σ over lags of both signs of |F_ab|²: |F_ab(−t)| = |F_ba(t)|
+        B = (0.5 * (fab * np.conj(fba)).real
+             + 0.25 * (np.abs(fab) ** 2 + np.abs(fba) ** 2)) @ one_hot
         a0 = A[0]
         live = a0 > 0
         lags = np.arange(1, top + 1)[:, None]
@@ -526,7 +531,8 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     shape = (len(pairs), wv.shells.size)
     mean = series.mean(axis=0)
     err, tau, closed, window, m_eff, u = gaussian_modes_error(
-        amplitudes, [(where[a], where[b]) for a, b in pairs], column, weight, wv.shells.size)
+        amplitudes, [(where[a], where[b]) for a, b in pairs], column, weight, wv.shells.size,
+        real=np.isclose(weight * wv.counts[column], 1.0))       # weight 1/modes: k = −k
     flag = np.where(closed, np.where((u > FLAG_U) | (n < MIN_RUN_TAU * tau), 1, 0), 2).astype(np.int8)
     if not closed.all():
         warnings.warn(f"static_structure: {n} frames are too few for the correlation time of "

@@ -64,19 +64,22 @@ CACHE_PROBES = {"": "fused.fill", "integral": "fused.integral_assemble",
 
 
 def cached():
-    """Whether numba's disk cache already holds the fused kernels (an index file of one kernel of
-    each module, beside its source or under ``NUMBA_CACHE_DIR``), so that a run compiles none;
-    True without numba (nothing to compile)."""
+    """Whether numba's disk cache already holds the fused kernels (an index file of one kernel,
+    its parallel or serial compilation, of this module and of a model's, beside its source or
+    under ``NUMBA_CACHE_DIR``), so that a run compiles none; True without numba (nothing to
+    compile)."""
     if not AVAILABLE:
         return True
     here = os.path.dirname(os.path.abspath(__file__))
     extra = [os.environ["NUMBA_CACHE_DIR"]] if os.environ.get("NUMBA_CACHE_DIR") else []
+    found = set()
     for package, probe in CACHE_PROBES.items():
         places = [os.path.join(here, package, "__pycache__")] + extra
-        if not any(f.startswith(probe + "-") and f.endswith(".nbi")
-                   for place in places for _, _, files in os.walk(place) for f in files):
-            return False
-    return True
+        if any(f.startswith((probe + "-", probe + "_serial-")) and f.endswith(".nbi")
+               for place in places for _, _, files in os.walk(place) for f in files):
+            found.add(package)
+    # the shared kernels and one model's: a run of one model compiles nothing of its own
+    return "" in found and len(found) > 1
 
 
 def threads(n):
