@@ -455,7 +455,7 @@ def _spectra(frames, names, index):
 
 # ---- static -------------------------------------------------------------------------------
 #: the per-mode series kept for the errors' τ: at most this many values (256 MiB of float64;
-#: the complex amplitudes and their padded transforms count 4 values each)
+#: a complex amplitude, its padded transform and their temporaries count 8 values)
 SERIES_VALUES = 1 << 25
 
 
@@ -514,8 +514,9 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     total = np.zeros((len(parts),) + frames.shape)
     square = np.zeros_like(total)
     where = {name: i for i, name in enumerate(names)}
-    # complex amplitudes (2 values each), and their zero-padded transforms twice as long
-    rows, column, weight = _series_modes(wv, 4 * n * len(names))
+    # complex amplitudes (2 values each), their zero-padded transforms (4) and a pair's two
+    # correlation temporaries (measured: 2.2 times the cap when these counted 4)
+    rows, column, weight = _series_modes(wv, 8 * n * len(names))
     amplitudes = np.empty((n, len(names), rows.size), dtype=complex)
     for start, spec in _spectra(frames, names, index):
         values = np.empty((spec.shape[0], len(parts)) + frames.shape)
