@@ -12,21 +12,19 @@ import tomllib
 from pathlib import Path
 
 from .._checks import did_you_mean
-from ..keys import (INT_MAX, OPTIONAL, REQUIRED, boolean, choice, counting, integer,  # noqa: F401
-                    is_number, list_of, positive, real, string)
+from ..keys import (OPTIONAL, REQUIRED, boolean, choice, counting, integer, list_of, positive,
+                    real, string)
 from ..interpolant import QUADRATURES, WEIGHTS
 from ..models.catalog import MODELS, model_names, model_sections
 from ..integrators.registry import names as integrator_names
 from .build import COEFFICIENTS, EOS
 
-_number, _float, _int, _str, _bool = is_number, real, integer, string, boolean
-_list_of, _positive, _counting, _choice = list_of, positive, counting, choice
-_ints = _list_of(_int, "an integer or a list of integers")
-_floats = _list_of(_float, "a finite number or a list of them")
+_ints = list_of(integer, "an integer or a list of integers")
+_floats = list_of(real, "a finite number or a list of them")
 
 
 def _seed(key, value):
-    value = _int(key, value)
+    value = integer(key, value)
     if value < 0:
         raise ValueError(f"{key}={value!r}: must be an integer >= 0")
     return value
@@ -57,7 +55,7 @@ def _times(key, value):
 
 
 def _cfl(key, value):
-    value = _positive(key, value)
+    value = positive(key, value)
     if value > 1:
         raise ValueError(f"{key}={value!r}: must be <= 1 (both steppers are stable for the "
                          "largest rate alone and for their sum up to 1)")
@@ -66,12 +64,12 @@ def _cfl(key, value):
 
 def _backend(key, value):
     from ..fft import registered_backends
-    return value if _str(key, value) == "" else _choice(*registered_backends())(key, value)
+    return value if string(key, value) == "" else choice(*registered_backends())(key, value)
 
 
 def _convention(key, value):
     from ..smoothing.conventions import CONVENTIONS
-    return _choice(*CONVENTIONS)(key, value)
+    return choice(*CONVENTIONS)(key, value)
 
 
 def _check_kernel(kc, ndim):
@@ -90,7 +88,7 @@ def _check_kernel(kc, ndim):
 
 def _initial_type(key, value):
     from .initial import INITIAL
-    return _choice(*INITIAL)(key, value)
+    return choice(*INITIAL)(key, value)
 
 
 TWO_PI = 2.0 * math.pi
@@ -107,36 +105,36 @@ MODEL_SECTIONS = model_sections()
 #: section -> key -> (default, converter); every converter names the key and the value it rejects
 SCHEMA = {
     "grid": {"shape": (REQUIRED, _shape), "length": ([TWO_PI], _lengths)},
-    "kernel": {"name": ("exponential", _str), "convention": ("inthydro", _convention),
-               "r0": (OPTIONAL, _positive), "h": (OPTIONAL, _positive),
-               "quadrature": ("continuum", _choice(*QUADRATURES)),
-               "weight": ("volume", _choice(*WEIGHTS))},
-    "model": {"equations": ("integral", _choice(*EQUATIONS)),
-              "dealias": (False, _bool), "energy": (True, _bool), "backend": ("", _backend)},
+    "kernel": {"name": ("exponential", string), "convention": ("inthydro", _convention),
+               "r0": (OPTIONAL, positive), "h": (OPTIONAL, positive),
+               "quadrature": ("continuum", choice(*QUADRATURES)),
+               "weight": ("volume", choice(*WEIGHTS))},
+    "model": {"equations": ("integral", choice(*EQUATIONS)),
+              "dealias": (False, boolean), "energy": (True, boolean), "backend": ("", _backend)},
     **{section: MODELS[name].section for section, name in MODEL_SECTIONS.items()},
-    "fluid": {"eos": ("ideal", _choice(*EOS)), "gas_constant": (1.0, _positive),
-              "gamma": (5.0 / 3.0, _float), "a": (0.0, _float), "b": (0.0, _float),
-              "rest_density": (1.0, _positive), "sound_speed": (1.0, _positive),
-              "tait_exponent": (7.0, _positive), "background_pressure": (0.0, _float),
-              "heat_capacity": (1.0, _positive),
-              "viscosity": (0.0, _float), "bulk_viscosity": (0.0, _float),
-              "conductivity": (0.0, _float), "temperature_exponent": (0.0, _float),
-              "density_exponent": (0.0, _float), "reference_temperature": (1.0, _positive),
-              "reference_density": (1.0, _positive),
-              **{f"{c}_{x}_exponent": (OPTIONAL, _float) for c in COEFFICIENTS
+    "fluid": {"eos": ("ideal", choice(*EOS)), "gas_constant": (1.0, positive),
+              "gamma": (5.0 / 3.0, real), "a": (0.0, real), "b": (0.0, real),
+              "rest_density": (1.0, positive), "sound_speed": (1.0, positive),
+              "tait_exponent": (7.0, positive), "background_pressure": (0.0, real),
+              "heat_capacity": (1.0, positive),
+              "viscosity": (0.0, real), "bulk_viscosity": (0.0, real),
+              "conductivity": (0.0, real), "temperature_exponent": (0.0, real),
+              "density_exponent": (0.0, real), "reference_temperature": (1.0, positive),
+              "reference_density": (1.0, positive),
+              **{f"{c}_{x}_exponent": (OPTIONAL, real) for c in COEFFICIENTS
                  for x in ("temperature", "density")}},
-    "initial": {"type": (REQUIRED, _initial_type), "amplitude": (1e-3, _float),
-                "density": (1.0, _positive), "temperature": (1.0, _positive),
-                "pressure": (OPTIONAL, _positive), "mode": (1, _counting),
-                "velocity": (1.0, _float), "thickness": (0.1, _positive), "width": (0.5, _positive)},
-    "time": {"t_end": (REQUIRED, _positive), "dt": (OPTIONAL, _positive),
-             "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", _choice(*integrator_names()))},
-    "fluctuations": {"enabled": (False, _bool), "boltzmann": (OPTIONAL, _positive),
-                     "seed": (0, _seed), "start": ("initial", _choice("initial", "equilibrium")),
-                     "noise": ("interpolant", _choice("interpolant", "pair"))},
-    "output": {"every": (OPTIONAL, _positive), "times": (OPTIONAL, _times),
-               "diagnostics_every": (10, _counting),
-               "title": ("", _str), "units": ("nondimensional", _choice("nondimensional", "SI"))},
+    "initial": {"type": (REQUIRED, _initial_type), "amplitude": (1e-3, real),
+                "density": (1.0, positive), "temperature": (1.0, positive),
+                "pressure": (OPTIONAL, positive), "mode": (1, counting),
+                "velocity": (1.0, real), "thickness": (0.1, positive), "width": (0.5, positive)},
+    "time": {"t_end": (REQUIRED, positive), "dt": (OPTIONAL, positive),
+             "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", choice(*integrator_names()))},
+    "fluctuations": {"enabled": (False, boolean), "boltzmann": (OPTIONAL, positive),
+                     "seed": (0, _seed), "start": ("initial", choice("initial", "equilibrium")),
+                     "noise": ("interpolant", choice("interpolant", "pair"))},
+    "output": {"every": (OPTIONAL, positive), "times": (OPTIONAL, _times),
+               "diagnostics_every": (10, counting),
+               "title": ("", string), "units": ("nondimensional", choice("nondimensional", "SI"))},
 }
 
 

@@ -62,7 +62,6 @@ class ModelSpec:
     (None: not measured).  ``fft_count(model, random)``: its single-field transforms per
     evaluation, ``(forward, inverse)``."""
     name: str
-    summary: str
     build: Callable
     work_fields: Callable
     fft_count: Callable

@@ -18,7 +18,6 @@ def _layout(ctx, random=False):
 
 SPEC = register_model(ModelSpec(
     name="integral",
-    summary="the paper's integral laws, Eqs. 10-12",
     build=lambda ctx: IntegralModel(ctx.interpolant, ctx.eos, ctx.transport,
                                     isothermal=ctx.state.temperature),
     work_fields=lambda ctx: _layout(ctx).fields(ctx.dealias),

@@ -7,7 +7,6 @@ from .model import NavierStokesModel
 
 SPEC = register_model(ModelSpec(
     name="navier-stokes",
-    summary="the spectral Navier-Stokes-Fourier reference, Eqs. 7-9",
     build=lambda ctx: NavierStokesModel(ctx.grid, ctx.eos, ctx.transport,
                                         transforms=ctx.transforms, dealias=ctx.dealias,
                                         isothermal=ctx.state.temperature),

@@ -42,7 +42,6 @@ def _build(ctx):
 
 SPEC = register_model(ModelSpec(
     name="sph",
-    summary="the continuum limit of an SPH scheme at fixed h",
     build=_build,
     work_fields=lambda ctx: SPHModel.batch_fields(ctx.ndim, ctx.case["sph"]),
     fft_count=lambda model, random=False: None,
