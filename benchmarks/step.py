@@ -52,7 +52,7 @@ from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.fluctuations.noise import RandomFluxes
-from inthydro.integrators import StochasticEquation, classic_rk4, rk3_stochastic, ssp_rk3
+from inthydro.integrators import Equation, classic_rk4, rk3_stochastic, ssp_rk3
 from timing import Spread, interleaved, per_round, summed, warnings_for
 
 
@@ -236,7 +236,7 @@ def main():
           "fluct/det [q1-q3] (target <= 1.5)")
     for shape, name, model, y in fluctuating:
         grid_name = "x".join(map(str, shape))
-        equation = StochasticEquation(model.rhs, RandomFluxes(model, 1e-6),
+        equation = Equation(model.rhs, RandomFluxes(model, 1e-6),
                                       np.random.default_rng(0))
         calls = {"det": lambda s=ssp_rk3(model.rhs, 1e-4), y=y: s(y),
                  "fluct": lambda s=rk3_stochastic(equation, 1e-4), y=y: s(y)}

@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 from inthydro.cases import build, load
-from inthydro.exponential import SplitEquation
+from inthydro.exponential import split_equation
 from inthydro.simulation import Simulation
 from inthydro.integrators.registry import scheme
 
@@ -67,7 +67,7 @@ def march(model, integrator, y0, t_end, n):
     dt = t_end / n
     t0 = time.perf_counter()
     if integrator in EXPONENTIAL:
-        step = scheme(integrator)(SplitEquation(model), dt)
+        step = scheme(integrator)(split_equation(model), dt)
         step.prepare(y0)
     else:
         step = scheme(integrator)(model.rhs, dt)

@@ -36,9 +36,9 @@ The overrides span
 
 Each configuration is evaluated at a fixed state: the built initial state with a seeded smooth
 perturbation of ρ, v and T (and of ρ_SPH apart from σ), which keeps ρ and T positive.  What is
-evaluated is what the integrators call: the equation ``Scheme.build(model, noise)`` makes — the
+evaluated is what the integrators call: the equation ``Scheme.equation(model, noise)`` makes — the
 model's ``rhs`` (with ``out=`` where it takes one, as RK4 calls it), and for a fluctuating run the
-:class:`~inthydro.integrators.stochastic.StochasticEquation`: its drift, ``noise(y, z)`` (the
+:class:`~inthydro.integrators.equation.Equation` with its noise: its drift, ``noise(y, z)`` (the
 random fluxes' tendency per unit 1/√Δt) and ``increment(y, (z_A, z_B), Δt, weights)`` of
 rk3-stochastic's first stage, the random fluxes folded into one rhs evaluation as the stepper
 runs them; the unit noise is drawn by ``sample()`` from the run's generator reset to its state
@@ -374,7 +374,7 @@ def _numpy_twin(run):
     from inthydro.fluctuations.noise import RandomFluxes
     from inthydro.fluctuations.pairs import PairFluxes
     from inthydro.fluctuations.stream import generator
-    from inthydro.integrators.stochastic import StochasticEquation
+    from inthydro.integrators.equation import Equation
 
     model, noise = run.model, run.simulation.noise
     fluxes_fused = noise is not None and getattr(noise.fluxes, "fused", False)
@@ -395,7 +395,7 @@ def _numpy_twin(run):
         fluxes = (PairFluxes(twin, kB) if isinstance(noise.fluxes, PairFluxes)
                   else RandomFluxes(twin, kB, fused=False))
         rng = generator(run.case["fluctuations"]["seed"])
-        twin_noise = StochasticEquation(twin.rhs, fluxes, rng)
+        twin_noise = Equation(twin.rhs, fluxes, rng)
     return twin, twin_noise
 
 
@@ -478,9 +478,9 @@ def evaluate(spec):
     if noise is not None:
         label.append(("fluxes", "fused" if flux_fused else "numpy"))
     key = " ".join(f"{k}={v}" for k, v in label)
-    # the equation the integrator steps (Scheme.build), for the (twin) model
+    # the equation the integrator steps (Scheme.equation), for the (twin) model
     scheme = run.simulation.scheme
-    equation = scheme.build(model, noise)
+    equation = scheme.equation(model, noise)
     seed = zlib.crc32(f"{SEED}|{spec.d}|{dict(spec.label)['grid']}".encode())
     y = perturbed_state(model, run.state, seed)
     F = model.transforms

@@ -30,7 +30,7 @@ from inthydro.fluid import IdealGas, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.io.frames import GridFrames
 from inthydro.simulation import Simulation
-from inthydro.integrators import StochasticEquation
+from inthydro.integrators import Equation
 from inthydro.integrators.registry import scheme as integrator
 from inthydro.tableaus import RK3_BETAS
 
@@ -53,8 +53,8 @@ def _random_stable_drifts(rng, count, n):
     return -(G @ np.conj(np.swapaxes(G, -1, -2)) / n + 0.2 * np.eye(n)) + 1j * (H + np.swapaxes(H, -1, -2))
 
 
-class _LinearEquation(StochasticEquation):
-    """A :class:`~inthydro.stepping.StochasticEquation` for ``dy = L y dt + G dW`` per mode
+class _LinearEquation(Equation):
+    """A :class:`~inthydro.integrators.equation.Equation` for ``dy = L y dt + G dW`` per mode
     (``y`` ``(modes, n)``), handing out the given noise samples in order (its increment is the
     drift and the noise apart: no fluxes to fold)."""
 
@@ -222,7 +222,7 @@ def test_the_measured_bias_of_the_nonlinear_model_is_the_discrete_lyapunov_predi
     rng = generator(2024)
     x = np.sqrt(np.diag(C) / dV)[:, None, None] * rng.standard_normal((4,) + grid.shape)
     state = model.project(model.conserved(RHO0 + x[0], x[1:3], T0 + x[3]))
-    sim = Simulation(model, scheme, dt=dt, noise=StochasticEquation(model.rhs, RandomFluxes(model, KB), rng))
+    sim = Simulation(model, scheme, dt=dt, noise=Equation(model.rhs, RandomFluxes(model, KB), rng))
     state, done = sim.advance(state, 0.0, discard * dt)
     frames, sizes = [], []
 

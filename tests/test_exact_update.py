@@ -39,7 +39,7 @@ from inthydro.fluid import IdealGas, Transport, VanDerWaals
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.simulation import Simulation
-from inthydro.integrators import StochasticEquation
+from inthydro.integrators import Equation
 
 RHO0, T0 = 1.2, 0.9
 #: k_B small enough that the fluctuations are small: δρ/ρ0 = √(S_ρρ/ΔV)/ρ0 ≈ 5e-3 on a 32²
@@ -75,7 +75,7 @@ def _primitives(model, y):
 
 
 def _simulation(model, dt, seed):
-    equation = StochasticEquation(model.rhs, RandomFluxes(model, KB), generator(seed))
+    equation = Equation(model.rhs, RandomFluxes(model, KB), generator(seed))
     return Simulation(model, "ornstein-uhlenbeck", dt=dt, noise=equation)
 
 
@@ -291,7 +291,7 @@ def test_consecutive_frames_are_the_linear_process_sampled_exactly():
     model = _model("gaussian", VDW, grid)
     modes = LinearFluctuations(model, KB, RHO0, T0)
     far, h, pairs = _far_apart(modes), 1.0, 1000
-    equation = StochasticEquation(model.rhs, RandomFluxes(model, KB), generator(5))
+    equation = Equation(model.rhs, RandomFluxes(model, KB), generator(5))
     sim_far = Simulation(model, "ornstein-uhlenbeck", dt=far, noise=equation)
     sim_h = Simulation(model, "ornstein-uhlenbeck", dt=h, noise=equation)
     y = _uniform(model)

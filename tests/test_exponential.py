@@ -10,8 +10,8 @@ import pytest
 from scipy.linalg import expm
 
 from inthydro import Grid, Interpolant, kernel
-from inthydro.exponential import (TABLEAUS, MeanStateLinearization, SplitEquation, ladder,
-                                  phi_functions)
+from inthydro.exponential import (TABLEAUS, MeanStateLinearization, ladder, phi_functions,
+                                  split_equation)
 from inthydro.fluid import IdealGas, Transport
 from inthydro.integrators.registry import scheme
 from inthydro.models.integral import IntegralModel
@@ -258,7 +258,7 @@ def test_conservation_to_round_off_with_a_mean_flow(name):
     model = _model(name, grid)
     y = _taylor_green(model, v0=(0.3, -0.1))
     totals0 = model.totals(y)
-    step = scheme("etdrk4")(SplitEquation(model), 0.2)
+    step = scheme("etdrk4")(split_equation(model), 0.2)
     for _ in range(20):
         y = step(y)
     scale = np.abs(y).reshape(y.shape[0], -1).sum(axis=1) * grid.cell_volume
@@ -365,7 +365,7 @@ def test_a_step_transforms_as_its_docstring_says_and_never_reuses_a_returned_sta
     grid = Grid((16, 16), (2 * np.pi, 2 * np.pi))
     model = _model(name, grid)
     y0 = _taylor_green(model)
-    equation = SplitEquation(model)
+    equation = split_equation(model)
     step, other = (scheme("etdrk4")(equation, h) for h in (0.05, 0.02))
     step.prepare(y0)
     F, n = model.transforms, model.state.size
@@ -377,7 +377,7 @@ def test_a_step_transforms_as_its_docstring_says_and_never_reuses_a_returned_sta
     y2 = other(y1)
     y3 = step(y2)
     assert y1 is not y2 and y3 is not y2 and np.array_equal(y1, kept)
-    alone = scheme("etdrk4")(SplitEquation(model), 0.05)
+    alone = scheme("etdrk4")(split_equation(model), 0.05)
     alone.prepare(y0)                        # the same linearization (y2's mean is y0's ± ulps)
     np.testing.assert_array_equal(alone(y2), y3)
 
@@ -399,12 +399,13 @@ def test_the_coefficients_held_are_within_the_memory_estimate_and_the_cache_keep
     assert scheme("etdrk4").kept_steps == 2
     assert sorted(sim._steps) == pytest.approx([0.025, 0.03], rel=1e-12)   # 0.02 went
     step = sim._steps[0.03]
-    equation = sim._equation
-    buffers = equation.buffers(equation._linear, [], [])
-    held = (step.nbytes + equation._linear.nbytes
+    split = sim.equation.linear
+    lin = split.linearization(y)                  # the one made on the first step
+    buffers = split.buffers(lin, [], [])
+    held = (step.nbytes + lin.nbytes
             + sum(a.nbytes for v in buffers.values()
                   for a in (v.values() if isinstance(v, dict) else [v])))
     per_mode, per_point = memory_per_mode(3, True, "etdrk4", 1)
-    modes = np.prod(equation._linear.spectral_shape)
+    modes = np.prod(lin.spectral_shape)
     assert (per_mode * modes + per_point * grid.size) / 3 < held
     assert held <= per_mode * modes + per_point * grid.size

@@ -13,7 +13,7 @@ from inthydro.fluid import IdealGas, PowerLaw, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.simulation import Simulation
-from inthydro.integrators import StochasticEquation
+from inthydro.integrators import Equation
 from inthydro.tableaus import RK3_BETAS
 
 RHO0, T0, R, GAMMA = 1.2, 0.9, 1.0, 1.4
@@ -172,7 +172,7 @@ def test_fluctuating_nonlinear_run_conserves_mass_momentum_and_energy(name):
     rho = RHO0 * (1 + 0.1 * np.sin(x) * np.cos(y))
     v = np.stack([0.2 * np.sin(y) + 0 * x, 0.1 * np.cos(x) + 0 * y])
     state = model.project(model.conserved(rho, v, T0 * (1 + 0.05 * np.cos(x + y))))
-    equation = StochasticEquation(model.rhs, RandomFluxes(model, 1e-2), generator(3))
+    equation = Equation(model.rhs, RandomFluxes(model, 1e-2), generator(3))
     sim = Simulation(model, "rk3-stochastic", dt=2e-3, noise=equation)
     totals0 = model.totals(state)
     out, steps = sim.advance(state, 0.0, 0.08)
@@ -194,7 +194,7 @@ def test_rk3_noise_weights_give_one_sample_of_variance_and_cancel_the_second():
 def test_deterministic_and_stochastic_integrators_refuse_the_other_kind_of_run():
     grid = Grid((8, 8))
     model = _model("gaussian", grid)
-    equation = StochasticEquation(model.rhs, RandomFluxes(model, KB), generator(0))
+    equation = Equation(model.rhs, RandomFluxes(model, KB), generator(0))
     with pytest.raises(ValueError, match="^integrator='rk4': a deterministic integrator cannot"):
         Simulation(model, "rk4", dt=0.01, noise=equation)
     with pytest.raises(ValueError, match="^integrator='euler-maruyama': a stochastic integrator needs"):
@@ -309,7 +309,7 @@ def test_equilibrium_velocity_structure_factor_is_flat_at_kT_over_rho():
     model = IntegralModel(Interpolant(grid, kernel("gaussian", 0.25)), IdealGas(R, GAMMA), heavy)
     kB, dV, t_end = 1e-6, grid.cell_volume, 4.0
     rng = generator(11)
-    equation = StochasticEquation(model.rhs, RandomFluxes(model, kB), rng)
+    equation = Equation(model.rhs, RandomFluxes(model, kB), rng)
     out, _ = Simulation(model, "rk3-stochastic", dt=0.02, noise=equation).advance(
         _uniform(model), 0.0, t_end)
     _, v, _ = model.primitives(out)
@@ -374,12 +374,12 @@ def test_the_random_fluxes_folded_into_the_rhs_equal_the_two_apart(name, transpo
         expected = {k: deterministic[k] + more[k] for k in more}
         assert F.counts == expected == model.fft_count(random=True)
     # the stepper's increment is the folded evaluation, and the two apart for another drift
-    equation = StochasticEquation(model.rhs, fluxes, generator(0))
+    equation = Equation(model.rhs, fluxes, generator(0))
     dt = 1e-3
     np.testing.assert_allclose(equation.increment(state, z, dt),
                                dt * model.rhs(state) + np.sqrt(dt) * fluxes.tendency(state, z),
                                rtol=0, atol=1e-14 * np.abs(apart).max())
-    other = StochasticEquation(lambda s: 2.0 * model.rhs(s), fluxes, generator(0))
+    other = Equation(lambda s: 2.0 * model.rhs(s), fluxes, generator(0))
     np.testing.assert_allclose(other.increment(state, z, dt),
                                2 * dt * model.rhs(state) + np.sqrt(dt) * fluxes.tendency(state, z),
                                rtol=1e-13, atol=0)

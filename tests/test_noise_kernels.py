@@ -15,7 +15,7 @@ from inthydro.fluid import IdealGas, Tait, Transport, VanDerWaals
 from inthydro.models.layout import symmetric_pairs
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.integrators import StochasticEquation, stochastic_stages
+from inthydro.integrators import Equation, stochastic_stages
 from inthydro.tableaus import STOCHASTIC_STAGES
 
 KB = 1e-2
@@ -159,7 +159,7 @@ def test_the_buffered_stochastic_step_is_its_tableau(name, integrator, fused, tr
     y0 = _state(model, rng)
     dt = 1e-3
     fluxes = RandomFluxes(model, KB, fused=fused)
-    step = stochastic_stages(stages)(StochasticEquation(model.rhs, fluxes, stream.generator(4)),
+    step = stochastic_stages(stages)(Equation(model.rhs, fluxes, stream.generator(4)),
                                      dt)
     draws = stream.generator(4)
     keep = y0.copy()

@@ -15,7 +15,7 @@ from inthydro.fluctuations.stream import generator
 from inthydro.fluid import IdealGas, PowerLaw, Transport
 from inthydro.models.integral import IntegralModel
 from inthydro.simulation import Simulation
-from inthydro.integrators import StochasticEquation
+from inthydro.integrators import Equation
 
 RHO0, T0, R, GAMMA, KB = 1.2, 0.9, 1.0, 1.4, 1e-3
 CV = R / (GAMMA - 1.0)
@@ -102,7 +102,7 @@ def test_fluctuating_nonlinear_pair_run_conserves_mass_momentum_and_energy():
     rho = RHO0 * (1 + 0.1 * np.sin(x) * np.cos(y))
     v = np.stack([0.2 * np.sin(y) + 0 * x, 0.1 * np.cos(x) + 0 * y])
     state = model.project(model.conserved(rho, v, T0 * (1 + 0.05 * np.cos(x + y))))
-    equation = StochasticEquation(model.rhs, PairFluxes(model, 1e-2), generator(3))
+    equation = Equation(model.rhs, PairFluxes(model, 1e-2), generator(3))
     out, steps = Simulation(model, "rk3-stochastic", dt=2e-3, noise=equation).advance(state, 0.0, 0.04)
     assert steps == 20
     still, _ = Simulation(model, "ssp-rk3", dt=2e-3).advance(state, 0.0, 0.04)
@@ -129,7 +129,7 @@ def test_a_pair_noise_run_has_the_predicted_velocity_structure_factor():
     T = T0 + np.sqrt(kB * T0**2 / (RHO0 * CV * dV)) * rng.standard_normal(grid.shape)
     y = model.project(model.conserved(rho, v, T))
     sim = Simulation(model, "rk3-stochastic", dt=0.02,
-                     noise=StochasticEquation(model.rhs, PairFluxes(model, kB), rng))
+                     noise=Equation(model.rhs, PairFluxes(model, kB), rng))
     y, _ = sim.advance(y, 0.0, 4.0)
     frames = []
     for n in range(6):

@@ -1,6 +1,9 @@
 import numpy as np
 import pytest
 
+import inthydro
+from inthydro.fluid import IdealGas, Transport
+
 from inthydro.integrators.registry import scheme
 
 
@@ -60,8 +63,8 @@ def test_the_registered_tableaus_are_the_steppers():
 
 
 def test_every_scheme_is_registered_with_its_kind_and_a_reference():
-    """The registry lists each scheme once, by kind, with the equation interface of its kind,
-    and each factory's docstring names its literature (a year in it)."""
+    """The registry lists each scheme once, by kind, with the parts of the equation its kind
+    needs, and each factory's docstring names its literature (a year in it)."""
     import re
 
     from inthydro.integrators.base import KINDS
@@ -71,12 +74,51 @@ def test_every_scheme_is_registered_with_its_kind_and_a_reference():
                        "rk3-stochastic", "ornstein-uhlenbeck")
     assert names("exponential") == ("etdrk4", "if-rk4")
     for name, found in SCHEMES.items():
-        assert found.name == name and found.equation == KINDS[found.kind]
+        assert found.name == name and found.needs == KINDS[found.kind]
+        assert (found.linear is not None) == ("linear" in found.needs)
         assert re.search(r"\b(19|20)\d\d\b", found.make.__doc__), name
         assert (found.kept_steps is not None) == (found.kind == "exponential")
     with pytest.raises(ValueError, match="registered twice"):
         from inthydro.integrators.base import add_scheme
         add_scheme("rk4", kind="deterministic")(lambda rhs, dt: None)
+    with pytest.raises(ValueError, match="names the linear part"):
+        from inthydro.integrators.base import add_scheme
+        add_scheme("etd-new", kind="exponential")(lambda equation, dt: None)
+    assert "etd-new" not in SCHEMES
+
+
+def test_every_scheme_steps_one_equation_with_the_parts_it_needs():
+    """Simulation makes one :class:`Equation` from the model (and the run's noise) through the
+    scheme: the model's drift for every scheme, the noise only for the stochastic ones and the
+    mean-state linear part only for the exponential ones; a model whose linear modes are not
+    models.linear's (the SPH forms) is refused by the linear part at once."""
+    from inthydro.exponential import MeanStateSplit
+    from inthydro.fluctuations.noise import RandomFluxes
+    from inthydro.fluctuations.stream import generator
+    from inthydro.integrators import Equation
+    from inthydro.integrators.registry import SCHEMES
+    from inthydro.models.integral import IntegralModel
+    from inthydro.simulation import Simulation
+
+    grid = inthydro.Grid((8, 8), (2 * np.pi, 2 * np.pi))
+    model = IntegralModel(inthydro.Interpolant(grid, inthydro.kernel("gaussian", 0.5)),
+                          IdealGas(), Transport(0.01, conductivity=0.01))
+    y = model.conserved(np.ones(grid.shape), np.zeros((2,) + grid.shape), np.ones(grid.shape))
+    for name, found in SCHEMES.items():
+        noise = (Equation(model.rhs, RandomFluxes(model, 1e-6), generator(1))
+                 if found.stochastic else None)
+        equation = Simulation(model, name, dt=0.01, noise=noise).equation
+        assert isinstance(equation, Equation) and equation.drift == model.rhs, name
+        assert (equation.fluxes is not None) == found.stochastic, name
+        assert isinstance(equation.linear, MeanStateSplit) == (found.kind == "exponential"), name
+        np.testing.assert_array_equal(equation(y), model.rhs(y))
+    from inthydro.fluid import LinearEOS
+    from inthydro.models.sph import SPHModel
+
+    sph = SPHModel(model.interp, LinearEOS(), Transport(0.01), 1.0)
+    assert not sph.linear_modes
+    with pytest.raises(ValueError, match="linearize the integral model or the reference, not SPHModel"):
+        Simulation(sph, "etdrk4", dt=0.01)
 
 
 def test_a_method_from_its_tableau_alone():

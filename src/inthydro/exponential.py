@@ -8,8 +8,9 @@ docs/theory/laws.md#linear-modes, from the model's :class:`~inthydro.models.line
 with its own effective wavevector ``m(k)``: ``k f̂`` for the integral model, ``k`` for the
 reference) and the advection ``−i m·v0`` by the mean flow, taken to the conserved amplitudes;
 ``N(y) = rhs(y) − L y`` the rest, explicit.  The steppers are exponential Runge–Kutta methods given
-as data (:data:`TABLEAUS`), each ``(equation, dt) -> step`` for a :class:`SplitEquation` like the
-Runge–Kutta steppers of :mod:`inthydro.integrators`; their coefficients are the functions
+as data (:data:`TABLEAUS`), each ``(equation, dt) -> step`` like the Runge–Kutta steppers of
+:mod:`inthydro.integrators`, for the equation with its linear part split off
+(:class:`MeanStateSplit`, :func:`split_equation`); their coefficients are the functions
 ``φ_k(c Δt L)`` per wavevector (:func:`phi_functions`).
 """
 from __future__ import annotations
@@ -19,6 +20,7 @@ import math
 import numpy as np
 
 from .integrators.base import add_scheme, cfl_timestep
+from .integrators.equation import Equation
 from .models import fused as _fused
 from .models.linear import Linearization, mean_state
 
@@ -417,18 +419,20 @@ def _scalar_phis(z, order):
     return [p[0, 0] for p in _phi_stack(z[None, None].astype(complex), order)]
 
 
-class SplitEquation:
-    """``dy/dt = L y + N(y)`` for ``model``: ``rhs`` the model's, ``L`` its linearization about
-    the mean state of the states it is asked about (:class:`MeanStateLinearization`, made on
-    first use and again only when the mean state moves by more than round-off — the totals are
-    conserved, so in a run it is made once), ``N = rhs − L``.
+class MeanStateSplit:
+    """The linear part ``L`` of ``dy/dt = L y + N(y)`` that an exponential scheme splits off a
+    model's equation (:attr:`~inthydro.integrators.equation.Equation.linear`): the model's
+    linearization about the mean state of the states it is asked about
+    (:class:`MeanStateLinearization`, made on first use and again only when the mean state
+    moves by more than round-off — the totals are conserved, so in a run it is made once);
+    ``N = rhs − L`` is what the scheme steps explicitly.
 
-    :meth:`rates` are what is left to limit the step: the rates of ``N``."""
+    :meth:`rates` are what is left to limit the step: the rates of ``N``.  A model whose linear
+    modes are not those of :mod:`inthydro.models.linear` (``model.linear_modes`` false: the
+    SPH forms) is refused."""
 
     def __init__(self, model):
-        from .models.integral import IntegralModel
-        from .models.navier_stokes import NavierStokesModel
-        if not isinstance(model, (IntegralModel, NavierStokesModel)):
+        if not model.linear_modes:
             raise ValueError(f"integrator: the exponential integrators linearize the integral "
                              f"model or the reference, not {type(model).__name__} (model.equations = "
                              "'sph' has other linear modes, docs/theory/particles.md#sph-limits)")
@@ -436,9 +440,6 @@ class SplitEquation:
         self.transforms = model.transforms
         self._linear = None
         self._buffers = {}
-
-    def rhs(self, y):
-        return self.model.rhs(y)
 
     def buffers(self, lin, kept, evaluated):
         """The arrays the steps of every step size share (they never run at once): the stages
@@ -598,8 +599,9 @@ def exponential_stages(stages):
         a_ij = Σ w φ_k(f Δt L)   over the terms (k, f, w) of stage i's entry j,
 
     for ``stages[i-1] = (b_i, γ_i, {j: ((k, f, w), …)})`` (``φ_k(0 · Δt L) = 1/k!``); the last
-    stage is the step.  ``equation`` is a :class:`SplitEquation`; the operators are made on the
-    first state stepped (and again if its mean state moves).
+    stage is the step.  ``equation`` is an :class:`~inthydro.integrators.equation.Equation`
+    with its linear part split off (:class:`MeanStateSplit`, :func:`split_equation`); the
+    operators are made on the first state stepped (and again if its mean state moves).
 
     The stages live in the mode basis of :class:`MeanStateLinearization` (``z = P⁻¹ ŷ``), where
     every coefficient is a :class:`ModeOperator`; terms that share a function ``φ_k(f Δt L)``
@@ -609,17 +611,18 @@ def exponential_stages(stages):
     inverse (the stage; the last one is the step) and one forward (its rhs) — ``5n`` forward
     and ``4n`` inverse for four stages — plus the model's own in each of its four rhs
     evaluations.  The step's ``nbytes`` is what its operators hold; the stages' arrays are the
-    equation's (:meth:`SplitEquation.buffers`), shared by its step sizes.  The memory of both:
+    equation's (:meth:`MeanStateSplit.buffers`), shared by its step sizes.  The memory of both:
     :func:`memory_per_mode`."""
     plan = _stage_plan(stages)
     needed, kept, evaluated = _needs(stages)
 
     def factory(equation, dt):
-        io = _SpectralIO(equation.transforms, equation.model.state.size)
+        split = equation.linear
+        io = _SpectralIO(split.transforms, split.model.state.size)
         cache = {}
 
         def prepare(y):
-            lin = equation.linearization(y)
+            lin = split.linearization(y)
             if cache.get("linear") is lin:
                 return cache
             cache.clear()
@@ -629,7 +632,7 @@ def exponential_stages(stages):
                 for k, op in enumerate(made[f * dt]):
                     ops[k, f] = op
             ops["L"] = lin.generator()
-            cache.update(linear=lin, ops=ops, **equation.buffers(lin, kept, evaluated))
+            cache.update(linear=lin, ops=ops, **split.buffers(lin, kept, evaluated))
             step.nbytes = sum(op.nbytes for op in ops.values())
             return cache
 
@@ -637,7 +640,7 @@ def exponential_stages(stages):
             """``N(U_j)`` in the mode basis, from the field ``U_j`` and its modes."""
             lin, tmp = c["linear"], c["tmp"]
             out = c["N"][j]
-            lin.to_modes(io.forward(equation.rhs(field)), out, tmp)
+            lin.to_modes(io.forward(equation(field)), out, tmp)
             c["ops"]["L"].apply(c["z"].get(j, c["stage"]), out, tmp, mode="sub")
 
         def step(y):
@@ -722,19 +725,21 @@ TABLEAUS = {
 KEPT_STEPS = 2
 
 
-def _split(model, noise):
-    """The equation an exponential scheme steps: the :class:`SplitEquation` of ``model``."""
-    return SplitEquation(model)
+def split_equation(model):
+    """The :class:`~inthydro.integrators.equation.Equation` of ``model`` with its linear part
+    about the mean state split off (:class:`MeanStateSplit`): what an exponential scheme steps
+    (its :meth:`~inthydro.integrators.base.Scheme.equation`)."""
+    return Equation(model.rhs, linear=MeanStateSplit(model))
 
 
 def _cfl_step(equation, model, y, cfl):
-    """The CFL step of the rates of ``N`` alone (:meth:`SplitEquation.rates`), rounded down to
+    """The CFL step of the rates of ``N`` alone (:meth:`MeanStateSplit.rates`), rounded down to
     the :func:`ladder` so that a run's steps repeat and their coefficients are made once."""
-    return ladder(cfl_timestep(equation.rates(y), cfl))
+    return ladder(cfl_timestep(equation.linear.rates(y), cfl))
 
 
 def _exponential_scheme(name):
-    return add_scheme(name, kind="exponential", tableau=TABLEAUS[name], build=_split,
+    return add_scheme(name, kind="exponential", tableau=TABLEAUS[name], linear=MeanStateSplit,
                       cfl_step=_cfl_step, kept_steps=KEPT_STEPS)
 
 

@@ -29,22 +29,24 @@ class Simulation:
     """Advance ``model`` with ``integrator`` and either a fixed ``dt`` or
     ``dt = cfl / max(model.rates(y))`` recomputed every step.
 
-    A deterministic integrator (``rk4``, ``ssp-rk3``) takes no ``noise``; a stochastic one
-    (``euler-maruyama``, ``rk3-stochastic``, ``ornstein-uhlenbeck``) needs it: a
-    :class:`~inthydro.integrators.stochastic.StochasticEquation` whose drift is ``model.rhs``.  Each refuses
+    Every integrator steps one :class:`~inthydro.integrators.equation.Equation`, with the parts
+    its scheme needs (:meth:`~inthydro.integrators.base.Scheme.equation`).  A deterministic
+    integrator (``rk4``, ``ssp-rk3``, ``ssp-rk43``) takes no ``noise``; a stochastic one
+    (``euler-maruyama``, ``rk3-stochastic``, ``ornstein-uhlenbeck``) needs it: the run's
+    equation with its random fluxes, whose drift is ``model.rhs``.  Each refuses
     the other kind of run: a deterministic scheme would drop the noise, and a stochastic one
     without noise is a deterministic scheme under another name (Euler–Maruyama's forward Euler
     is unstable for sound).
 
-    An exponential integrator (``etdrk4``, ``if-rk4``) steps a
-    :class:`~inthydro.exponential.SplitEquation` of the model: the linear part about the mean
-    state exact, so its ``cfl`` step comes from the rates of the rest alone
-    (:meth:`~inthydro.exponential.SplitEquation.rates`: advection less the mean flow, departures
+    An exponential integrator (``etdrk4``, ``if-rk4``) steps the model's equation with its
+    linear part about the mean state split off (:class:`~inthydro.exponential.MeanStateSplit`)
+    and exact, so its ``cfl`` step comes from the rates of the rest alone
+    (:meth:`~inthydro.exponential.MeanStateSplit.rates`: advection less the mean flow, departures
     of c, ν, χ from the mean state's), rounded down to the ladder
     :func:`~inthydro.exponential.ladder` so that a run's steps repeat.
 
-    What to step, how to limit the step and how many made steps to keep, the integrator's
-    registered :class:`~inthydro.integrators.base.Scheme` says (:attr:`scheme`)."""
+    What to step (:attr:`equation`), how to limit the step and how many made steps to keep, the
+    integrator's registered :class:`~inthydro.integrators.base.Scheme` says (:attr:`scheme`)."""
 
     def __init__(self, model, integrator="rk4", dt=None, cfl=None, noise=None):
         self.scheme = found = scheme(integrator)
@@ -58,7 +60,7 @@ class Simulation:
                              "integrate fluctuations; use one of "
                              f"{', '.join(names('stochastic'))}")
         self.noise = noise
-        self._equation = found.build(model, noise)
+        self.equation = found.equation(model, noise)
         self.model = model
         self.integrator = integrator
         self.dt = dt
@@ -69,7 +71,7 @@ class Simulation:
         """The step size allowed at state ``y``."""
         if self.dt is not None:
             return self.dt
-        return self.scheme.cfl_step(self._equation, self.model, y, self.cfl)
+        return self.scheme.cfl_step(self.equation, self.model, y, self.cfl)
 
     def _stepper(self, h):
         # a scheme with costly steps (kept_steps: the exponential ones) keeps the latest used
@@ -91,7 +93,7 @@ class Simulation:
                 self._steps.pop(next(iter(self._steps)))
         elif len(self._steps) > 8:  # adaptive steps rarely repeat: keep only a few
             self._steps.clear()
-        step = self._steps[h] = self.scheme.make(self._equation, h)
+        step = self._steps[h] = self.scheme.make(self.equation, h)
         return step
 
     def advance(self, y, t, target, step=0, on_step=None):

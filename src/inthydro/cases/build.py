@@ -18,7 +18,7 @@ from ..fluctuations.stream import generator
 from ..fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
 from ..grid import Grid
 from ..integrators.registry import scheme
-from ..integrators.stochastic import StochasticEquation
+from ..integrators.equation import Equation
 from ..interpolant import Interpolant
 from ..models.catalog import ModelContext, model_spec
 from ..models.state import StateLayout
@@ -267,7 +267,7 @@ def _noise_fields(d):
 
 
 def _fluctuations(xc, model):
-    """The :class:`~inthydro.integrators.stochastic.StochasticEquation` of ``[fluctuations]`` (None when not
+    """The :class:`~inthydro.integrators.equation.Equation` of ``[fluctuations]`` (None when not
     enabled): the model's rhs, its random fluxes with ``k_B = boltzmann`` — through the
     interpolant, or the paper's pair noise of Eqs. 42–44 when ``noise = "pair"`` (lattice
     quadrature only) — and a numpy Generator on the PCG64 bit generator seeded with ``seed``
@@ -280,7 +280,7 @@ def _fluctuations(xc, model):
     form = xc["noise"]
     fluxes = (PairFluxes if form == "pair" else RandomFluxes)(model, xc["boltzmann"])
     rng = generator(xc["seed"])
-    return StochasticEquation(model.rhs, fluxes, rng)
+    return Equation(model.rhs, fluxes, rng)
 
 
 def _our_kernel(kc, ndim):

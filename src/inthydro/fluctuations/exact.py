@@ -45,7 +45,7 @@ def ornstein_uhlenbeck(equation, dt):
     dynamic statistics exact for any Δt; one sample of unit noise per cell and conserved field
     per step, drawn from ``equation.rng``.
 
-    ``equation`` is a :class:`~inthydro.integrators.stochastic.StochasticEquation`; its drift (the model's
+    ``equation`` is an :class:`~inthydro.integrators.equation.Equation` with its noise; its drift (the model's
     nonlinear rhs) is *not* used — the model (``equation.fluxes.model``) and ``k_B``
     (``equation.fluxes.boltzmann``) define the linear dynamics.  The mean state must be at rest
     (the linearization has no advection by a mean flow).  The mean of every field is kept

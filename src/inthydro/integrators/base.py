@@ -7,40 +7,33 @@ A scheme registers itself where it is defined, as Dedalus' ``@add_scheme`` does:
     def classic_rk4(rhs, dt): ...
 
 and :class:`Scheme` records, beside the factory ``(equation, dt) -> step``, the scheme's kind,
-its tableau where it has one, the equation interface it steps and how a
-:class:`~inthydro.simulation.Simulation` makes that equation from a model, limits its step
-and keeps its made steps — so that the simulation asks the scheme instead of branching on
-kinds.  The equation interfaces (JAX-CFD's shapes):
+its tableau where it has one, the parts of the one equation it steps
+(:class:`~inthydro.integrators.equation.Equation`, JAX-CFD's shape) and how a
+:class:`~inthydro.simulation.Simulation` limits its step and keeps its made steps — so that the
+simulation asks the scheme instead of branching on kinds.  The parts each kind needs
+(:data:`KINDS`):
 
-``rhs``
-    an autonomous right-hand side ``rhs(y[, out=])`` (a model's ``rhs``): deterministic schemes;
-``stochastic``
-    a :class:`~inthydro.integrators.stochastic.StochasticEquation` (drift, noise, random stream):
-    stochastic schemes, which need fluctuations;
-``split``
-    a :class:`~inthydro.exponential.SplitEquation` (the linear part about the mean state and
-    the rest): exponential schemes.
+deterministic
+    the drift alone: the equation is called as a right-hand side ``rhs(y[, out=])``;
+stochastic
+    the noise (random fluxes and their random stream): only a fluctuating run has them;
+exponential
+    the linear part about the mean state (``linear``: a factory ``model -> part``,
+    :class:`~inthydro.exponential.MeanStateSplit`), stepped exactly.
 
-This module imports nothing of the package (docs/architecture.md): every integrator stands on
-it, wherever it is defined.
+This module imports only the equation (docs/architecture.md): every integrator stands on it,
+wherever it is defined.
 """
 from __future__ import annotations
 
-import inspect
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-#: the kinds of scheme and the equation interface each steps (module doc)
-KINDS = {"deterministic": "rhs", "stochastic": "stochastic", "exponential": "split"}
+from .equation import Equation, takes_out  # noqa: F401  (takes_out: the steppers' import)
 
-
-def _model_rhs(model, noise):
-    return model.rhs
-
-
-def _the_noise(model, noise):
-    return noise
+#: the kinds of scheme and the parts of the equation each needs beside the drift (module doc)
+KINDS = {"deterministic": (), "stochastic": ("noise",), "exponential": ("linear",)}
 
 
 def _model_cfl(equation, model, y, cfl):
@@ -54,9 +47,8 @@ class Scheme:
     name : its ``time.integrator`` name
     make : the factory ``(equation, dt) -> step``, ``step(y) -> y_next``
     kind : ``deterministic``, ``stochastic`` or ``exponential`` (:data:`KINDS`)
-    equation : the interface ``make`` needs (``rhs``, ``stochastic``, ``split``)
     tableau : its coefficients as data, where it has them (None otherwise)
-    build : ``(model, noise) -> equation``: the equation a simulation steps
+    linear : None, or ``model -> part``: the linear part the scheme splits off (exponential)
     cfl_step : ``(equation, model, y, cfl) -> dt``: the step a CFL number allows at ``y``
     kept_steps : None, or how many made steps a simulation keeps (the latest used), reusing
         one within round-off of a new size: for schemes whose steps are costly to make
@@ -65,16 +57,27 @@ class Scheme:
     name: str
     make: Callable
     kind: str
-    equation: str
     tableau: Any = None
-    build: Callable = _model_rhs
+    linear: Callable | None = None
     cfl_step: Callable = _model_cfl
     kept_steps: int | None = None
 
     @property
+    def needs(self):
+        """The parts of the equation the scheme needs beside the drift (:data:`KINDS`)."""
+        return KINDS[self.kind]
+
+    @property
     def stochastic(self):
         """Whether the scheme integrates fluctuations (and needs them)."""
-        return self.kind == "stochastic"
+        return "noise" in self.needs
+
+    def equation(self, model, noise=None):
+        """The :class:`~inthydro.integrators.equation.Equation` this scheme steps for ``model``:
+        ``noise`` (the run's equation with its random fluxes) or the model's drift alone, with
+        the scheme's linear part split off where it has one."""
+        equation = Equation(model.rhs) if noise is None else noise
+        return equation if self.linear is None else equation.with_linear(self.linear(model))
 
     def __call__(self, equation, dt):
         return self.make(equation, dt)
@@ -84,35 +87,25 @@ class Scheme:
 SCHEMES: dict[str, Scheme] = {}
 
 
-def add_scheme(name, kind, tableau=None, build=None, cfl_step=None, kept_steps=None):
+def add_scheme(name, kind, tableau=None, linear=None, cfl_step=None, kept_steps=None):
     """A decorator that registers the factory it decorates as the scheme ``name`` of ``kind``
-    (:class:`Scheme`) and returns the factory unchanged.  ``build`` defaults to the model's
-    ``rhs`` for a deterministic scheme and to the simulation's noise for a stochastic one;
-    ``cfl_step`` to :func:`cfl_timestep` of the model's rates."""
+    (:class:`Scheme`) and returns the factory unchanged.  An exponential scheme names the linear
+    part it splits off (``linear``, ``model -> part``), the others none; ``cfl_step`` defaults
+    to :func:`cfl_timestep` of the model's rates."""
     if kind not in KINDS:
         raise ValueError(f"kind={kind!r}: must be one of {', '.join(KINDS)}")
-    if build is None:
-        if kind == "exponential":
-            raise ValueError(f"scheme {name!r}: an exponential scheme must say how its split "
-                             "equation is built (build=)")
-        build = _the_noise if kind == "stochastic" else _model_rhs
+    if (linear is not None) != ("linear" in KINDS[kind]):
+        raise ValueError(f"scheme {name!r}: an exponential scheme, and only one, names the "
+                         "linear part it splits off (linear=)")
 
     def register(make):
         if name in SCHEMES and SCHEMES[name].make is not make:
             raise ValueError(f"scheme {name!r} is registered twice")
-        SCHEMES[name] = Scheme(name, make, kind, KINDS[kind], tableau, build,
-                               cfl_step or _model_cfl, kept_steps)
+        SCHEMES[name] = Scheme(name, make, kind, tableau, linear, cfl_step or _model_cfl,
+                               kept_steps)
         return make
 
     return register
-
-
-def takes_out(function):
-    """Whether ``function`` accepts an ``out=`` keyword to write its result into."""
-    try:
-        return "out" in inspect.signature(function).parameters
-    except (TypeError, ValueError):
-        return False
 
 
 def cfl_timestep(rates, cfl):

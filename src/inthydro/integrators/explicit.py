@@ -1,8 +1,10 @@
 """Explicit Runge–Kutta steppers of a deterministic right-hand side, kept apart from the physics.
 
-Each stepper is a small function of ``(rhs, dt)`` returning ``step(y) -> y_next`` for an
-autonomous right-hand side ``rhs(y)`` (JAX-CFD's shape); ``y`` is any array (or object supporting
-``+`` and scalar ``*``).  The physics supplies ``rhs``; the stepper never looks inside it.
+Each stepper is a small function of ``(equation, dt)`` returning ``step(y) -> y_next`` (JAX-CFD's
+shape); it calls the equation as an autonomous right-hand side ``rhs(y)`` — an
+:class:`~inthydro.integrators.equation.Equation`'s drift, or any function of ``y`` — and ``y`` is
+any array (or object supporting ``+`` and scalar ``*``).  The physics supplies ``rhs``; the
+stepper never looks inside it.
 """
 from __future__ import annotations
 
@@ -74,11 +76,11 @@ def ssp_rk3(rhs, dt):
 
 
 def explicit_rk(tableau):
-    """The factory ``(rhs, dt) -> step`` of the explicit Runge–Kutta method of the Butcher
-    tableau ``(A, b, c)`` (``A`` strictly lower triangular; Butcher 1964, Hairer, Nørsett &
-    Wanner, *Solving ODEs I*, Sec. II.1): ``k_i = rhs(y + Δt Σ_j a_ij k_j)``,
-    ``y + Δt Σ_i b_i k_i``, the sums in the tableau's order and its zeros skipped.  A new method
-    is its tableau and one registration."""
+    """The factory ``(rhs, dt) -> step`` (``rhs`` the equation, called as a right-hand side) of
+    the explicit Runge–Kutta method of the Butcher tableau ``(A, b, c)`` (``A`` strictly lower
+    triangular; Butcher 1964, Hairer, Nørsett & Wanner, *Solving ODEs I*, Sec. II.1):
+    ``k_i = rhs(y + Δt Σ_j a_ij k_j)``, ``y + Δt Σ_i b_i k_i``, the sums in the tableau's order
+    and its zeros skipped.  A new method is its tableau and one registration."""
     A, b, _ = tableau
     if any(a != 0.0 for i, row in enumerate(A) for a in row[i:]):
         raise ValueError("tableau: an explicit method's A must be strictly lower triangular")

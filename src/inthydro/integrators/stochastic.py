@@ -1,56 +1,13 @@
-"""Stochastic Runge–Kutta steppers of ``dy = f(y) dt + g(y) dW``: the equation they step
-(:class:`StochasticEquation`) and the steppers built from the tableaus of
+"""Stochastic Runge–Kutta steppers of ``dy = f(y) dt + g(y) dW`` (an
+:class:`~inthydro.integrators.equation.Equation` with its noise), built from the tableaus of
 :data:`inthydro.tableaus.STOCHASTIC_STAGES` (:func:`stochastic_stages`).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ..tableaus import STOCHASTIC_STAGES, weighted_noise
+from ..tableaus import STOCHASTIC_STAGES
 from .base import add_scheme, takes_out
-
-
-class StochasticEquation:
-    """``dy = drift(y) dt + noise(y, z) √dt`` with unit white noise ``z``: what a stochastic
-    stepper integrates.  ``drift`` is a right-hand side (a model's ``rhs``), ``fluxes`` a
-    :class:`~inthydro.fluctuations.noise.RandomFluxes` (``sample(rng)``, ``tendency(y, z)``:
-    the noise's tendency per unit ``1/√Δt``), ``rng`` the numpy Generator the noise is drawn
-    from, step after step (its state is what a restart saves)."""
-
-    def __init__(self, drift, fluxes, rng):
-        self.drift = drift
-        self.fluxes = fluxes
-        self.rng = rng
-
-    def sample(self, out=None):
-        """A unit noise sample of the fluxes, drawn from :attr:`rng` (into ``out`` when
-        given)."""
-        if out is None:
-            return self.fluxes.sample(self.rng)
-        return self.fluxes.sample(self.rng, out=out)
-
-    def noise(self, y, z):
-        return self.fluxes.tendency(y, z)
-
-    def increment(self, y, z, dt, weights=None, out=None):
-        """``Δt f(y) + √Δt g(y) z``: in one evaluation of the model's rhs when the fluxes can
-        fold themselves into it (``fluxes.increment``, for ``drift`` the model's own rhs), else
-        the two apart.  With ``weights``, ``z`` is a sequence of samples and the noise their
-        combination ``Σ_i w_i z_i``; written into ``out`` (not ``y``) when given."""
-        # None where the fluxes cannot fold themselves in, or where a subclass gives its own
-        # sample and noise and has no fluxes
-        fused = None if self.fluxes is None else self.fluxes.increment
-        if fused is not None and self.drift == self.fluxes.model.rhs:
-            return fused(y, z, dt, weights=weights, out=out)
-        if weights is not None:
-            z = weighted_noise(z, weights)
-        result = dt * self.drift(y) + math.sqrt(dt) * self.noise(y, z)
-        if out is None:
-            return result
-        np.copyto(out, result)
-        return out
 
 
 def stochastic_stages(stages):
@@ -58,7 +15,7 @@ def stochastic_stages(stages):
     form: from ``y_0 = y``, stage i is ``y_i = a_i y + c_i (y_{i−1} + Δt f(y_{i−1}) + √Δt
     g(y_{i−1}) (w_i · z))`` for ``stages[i] = (a_i, c_i, w_i)``, with ``z = (z_A[, z_B])`` the
     step's independent unit noise samples (as many as ``w_i`` has entries), and each stage's
-    increment one evaluation (:meth:`StochasticEquation.increment`, which takes the samples and
+    increment one evaluation (:meth:`~inthydro.integrators.equation.Equation.increment`, which takes the samples and
     ``w_i`` and forms the noise itself).
 
     ``step(y, out=None)`` keeps its noise samples, two stage buffers and one scratch array

@@ -31,6 +31,10 @@ class FluidModel:
     #: the effective wavevector ``m(k)`` of the model's derivative, ``∂_a → i m_a(k)``:
     #: ``(d, *grid.spectral_shape)``, ``k f̂(k)`` for the integral model, ``k`` for the reference
     wavevectors: np.ndarray
+    #: whether the per-mode linearization of :mod:`inthydro.models.linear` (the linearized
+    #: Eqs. 10–12 with the model's ``wavevectors``) is the model's own: what the exponential
+    #: integrators, the linear fluctuations and the exact update stand on
+    linear_modes = True
 
     @property
     def ndim(self):

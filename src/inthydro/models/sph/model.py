@@ -179,6 +179,10 @@ class SPHModel(FluidModel):
     alpha : Monaghan's α; h : the smoothing length of Monaghan's ``μ_ij`` (the code's h)
     """
 
+    #: its linear modes are the SPH forms' own (docs/theory/particles.md#sph-limits), not the
+    #: linearized Eqs. 10–12 of :mod:`inthydro.models.linear`
+    linear_modes = False
+
     def __init__(self, interpolant, eos, transport, temperature, pressure="symmetric",
                  viscosity="none", density="continuity", alpha=1.0, h=None):
         self.pressure_form = _choice("pressure", pressure, PRESSURE)
