@@ -370,7 +370,8 @@ class Skip(Exception):
 def _numpy_twin(run):
     """The run's model and noise rebuilt with ``fused=False`` on the same interpolant and
     transforms (the numpy path), or None where neither is fused."""
-    from inthydro.cases.build import EOS as CASE_EOS, transport_of
+    from inthydro.cases.build import EOS as CASE_EOS
+    from inthydro.fluid.transport import transport_from_case
     from inthydro.fluctuations.noise import RandomFluxes
     from inthydro.fluctuations.pairs import PairFluxes
     from inthydro.fluctuations.stream import generator
@@ -381,7 +382,7 @@ def _numpy_twin(run):
     if not (model.fused or fluxes_fused):
         return None
     fc = run.case["fluid"]
-    eos, tr = CASE_EOS[fc["eos"]](fc), transport_of(fc)
+    eos, tr = CASE_EOS[fc["eos"]](fc), transport_from_case(fc)
     T0 = model.state.temperature
     # the model's own class (wherever a refactor puts it), as cases.build calls it
     if getattr(model, "interp", None) is not None:   # on the run's interpolant (any tree)

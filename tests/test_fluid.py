@@ -1,5 +1,6 @@
 """Equations of state (separable terms, sound speed, admitted states) and transport laws."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +9,8 @@ import inthydro
 from inthydro.fluid import IdealGas, Isothermal, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
 from inthydro.models import linear
 from inthydro.models.navier_stokes import NavierStokesModel
+
+CASE_FILE = Path(__file__).resolve().parent.parent / "cases" / "taylor_green_2d.toml"
 
 
 def test_separable_terms_rebuild_the_pressure():
@@ -97,6 +100,26 @@ def test_transport_laws_in_density_and_temperature():
     assert own.kappa(3.0, 7.0) == 0.2 and not own.constant and Transport(0.1).constant
     with pytest.raises(ValueError, match="^viscosity="):
         Transport(viscosity=-1.0)
+
+
+def test_a_case_builds_each_coefficient_with_its_registered_law():
+    """``transport_from_case``: each coefficient's law from the registry with its own parameters
+    (``<coefficient>_<key>``, else the shared key), the law named (``<coefficient>_law``) or
+    ``power``; a case's [fluid] keys are the registry's (schema) and an unknown law is refused."""
+    from inthydro.cases import load
+    from inthydro.fluid.transport import LAWS, transport_from_case
+
+    assert LAWS["power"] is PowerLaw
+    sets = ["fluid.viscosity=0.1", "fluid.conductivity=0.2", "fluid.temperature_exponent=0.7",
+            "fluid.conductivity_density_exponent=-0.5", "fluid.reference_density=2.0",
+            "fluid.viscosity_law='power'"]
+    case = load(CASE_FILE, sets)[0]
+    tr = transport_from_case(case["fluid"])
+    assert tr.eta(8.0, 6.0) == PowerLaw(0.1, 0.0, 0.7, 2.0)(8.0, 6.0)
+    assert tr.kappa(8.0, 6.0) == PowerLaw(0.2, -0.5, 0.7, 2.0)(8.0, 6.0)
+    assert tr.zeta_law.constant and tr.zeta(3.0, 1.0) == 0.0
+    with pytest.raises(ValueError, match=r"^fluid.conductivity_law='arrhenius': must be one of power$"):
+        load(CASE_FILE, ["fluid.conductivity_law='arrhenius'"])
 
 
 def test_linear_modes_reduce_to_classical_acoustics():

@@ -52,6 +52,8 @@ BATTERY = [
     (("[grid]", "grid = 3\n[grd]"), "grid=3: must be a [section]"),
     (("name = \"gaussian\"", "name = \"gaussian\"\nquadrature = \"exact\""), "kernel.quadrature='exact': must be one of continuum, lattice"),
     (("[fluid]", "[model]\ndealias = 1\n[fluid]"), "model.dealias=1: must be true or false"),
+    (("viscosity = 0.01", 'viscosity = 0.01\nviscosity_law = "powr"'),
+     "fluid.viscosity_law='powr': must be one of power"),
 ]
 
 

@@ -15,7 +15,8 @@ from ..fluctuations.equilibrium import equilibrium_sample
 from ..fluctuations.noise import RandomFluxes
 from ..fluctuations.pairs import PairFluxes, pair_count
 from ..fluctuations.stream import generator
-from ..fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDerWaals
+from ..fluid import IdealGas, LinearEOS, Tait, VanDerWaals
+from ..fluid.transport import transport_from_case
 from ..grid import Grid
 from ..integrators.registry import scheme
 from ..integrators.equation import Equation
@@ -47,19 +48,6 @@ def _section(name):
         yield
     except ValueError as exc:
         raise ValueError(f"{name}.{exc}") from None
-
-
-#: the coefficients of the transport laws, by their case keys
-COEFFICIENTS = ("viscosity", "bulk_viscosity", "conductivity")
-
-
-def transport_of(fc):
-    """η, ζ, κ of a resolved ``[fluid]`` section, each ``c (ρ/ρ_ref)^a (T/T_ref)^b`` with its
-    own exponents ``<coefficient>_density_exponent``, ``<coefficient>_temperature_exponent``."""
-    laws = {name: PowerLaw(fc[name], fc[f"{name}_density_exponent"],
-                           fc[f"{name}_temperature_exponent"], fc["reference_density"],
-                           fc["reference_temperature"], name=name) for name in COEFFICIENTS}
-    return Transport(**laws)
 
 
 @dataclass
@@ -100,7 +88,7 @@ def build(case):
     grid = Grid(tuple(shape), tuple(length), layout=layout)
     with _section("fluid"):
         eos = EOS[fc["eos"]](fc)
-        transport = transport_of(fc)
+        transport = transport_from_case(fc)
     if fc["b"] * ic["density"] >= 1.0:
         raise ValueError(f"fluid.b={fc['b']!r}: b * initial.density must be < 1 (van der Waals)")
     # isothermal: T held at the background temperature of [initial]

@@ -17,7 +17,8 @@ from ..keys import (OPTIONAL, REQUIRED, boolean, choice, counting, integer, list
 from ..interpolant import QUADRATURES, WEIGHTS
 from ..models.catalog import MODELS, model_names, model_sections
 from ..integrators.registry import names as integrator_names
-from .build import COEFFICIENTS, EOS
+from ..fluid.transport import case_keys as transport_keys
+from .build import EOS
 
 _ints = list_of(integer, "an integer or a list of integers")
 _floats = list_of(real, "a finite number or a list of them")
@@ -118,11 +119,9 @@ SCHEMA = {
               "tait_exponent": (7.0, positive), "background_pressure": (0.0, real),
               "heat_capacity": (1.0, positive),
               "viscosity": (0.0, real), "bulk_viscosity": (0.0, real),
-              "conductivity": (0.0, real), "temperature_exponent": (0.0, real),
-              "density_exponent": (0.0, real), "reference_temperature": (1.0, positive),
-              "reference_density": (1.0, positive),
-              **{f"{c}_{x}_exponent": (OPTIONAL, real) for c in COEFFICIENTS
-                 for x in ("temperature", "density")}},
+              "conductivity": (0.0, real), **transport_keys()[0],
+              "reference_temperature": (1.0, positive), "reference_density": (1.0, positive),
+              **transport_keys()[1]},
     "initial": {"type": (REQUIRED, _initial_type), "amplitude": (1e-3, real),
                 "density": (1.0, positive), "temperature": (1.0, positive),
                 "pressure": (OPTIONAL, positive), "mode": (1, counting),
@@ -206,8 +205,9 @@ def read(path):
         raise ValueError(f"case={str(path)!r}: not valid TOML ({exc})") from None
 
 
-#: keys whose default is another key's value: each coefficient's exponents default to the shared ones
-DERIVED = {f"{c}_{x}_exponent": f"{x}_exponent" for c in COEFFICIENTS for x in ("temperature", "density")}
+#: keys whose default is another key's value: each coefficient's law parameters (its exponents,
+#: ...) default to the shared ones
+DERIVED = transport_keys()[2]
 
 #: keys of which a case gives at most one; overriding one drops the other from the file
 EXCLUSIVE = {("time", "dt"): "cfl", ("time", "cfl"): "dt", ("kernel", "r0"): "h", ("kernel", "h"): "r0",
@@ -269,7 +269,8 @@ def resolve(raw, overrides=()):
             elif default is not OPTIONAL:
                 out[key] = list(default) if isinstance(default, list) else default
     for key, shared in DERIVED.items():
-        resolved["fluid"].setdefault(key, resolved["fluid"][shared])
+        if shared in resolved["fluid"]:
+            resolved["fluid"].setdefault(key, resolved["fluid"][shared])
     _check_kernel(resolved["kernel"], len(resolved["grid"]["shape"]))
     return resolved
 

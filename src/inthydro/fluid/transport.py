@@ -1,18 +1,47 @@
 """Transport coefficients η, ζ, κ of the viscous-stress (Eq. 16) and heat-current (Eq. 18)
-kernels, each with its own law in ρ and T (docs/theory/laws.md#integral-laws)::
+kernels, each with its own law in ρ and T (docs/theory/laws.md#integral-laws), e.g.::
 
     c(ρ, T) = c_ref (ρ/ρ_ref)^a (T/T_ref)^b
 
-A law is split into its value ``c_ref`` and its *shape* ``(ρ/ρ_ref)^a (T/T_ref)^b``: laws with
-the same shape are proportional, so a right-hand side transforms that shape once for all of them.
+A law is split into its value ``c_ref`` and its *shape* (here ``(ρ/ρ_ref)^a (T/T_ref)^b``): laws
+with the same shape are proportional, so a right-hand side transforms that shape once for all of
+them.  The models read a law only through ``value``, ``constant``, ``shape_key``,
+``shape(ρ, T)``, ``__call__`` and ``at_temperature`` (:class:`PowerLaw`'s).
+
+The shapes a case can name (``fluid.<coefficient>_law``) are registered here
+(:func:`register_law`, :data:`LAWS`), each with the ``[fluid]`` keys of its parameters
+(``params``: a shared key for every coefficient and ``<coefficient>_<key>`` for one), so that a
+new shape is one class in this module: the case schema (:func:`case_keys`) and the build
+(:func:`transport_from_case`) take it from the registry.
 """
 from __future__ import annotations
 
 from .._checks import finite_number
+from ..keys import OPTIONAL, real
+
+#: the coefficients of the transport laws, by their case keys (``fluid.viscosity``, ...)
+COEFFICIENTS = ("viscosity", "bulk_viscosity", "conductivity")
+
+#: the registered law shapes by their case name (:func:`register_law`), in registration order
+LAWS: dict[str, type] = {}
 
 
+def register_law(cls):
+    """Class decorator: make a law shape available to cases by its ``name``, with its ``params``
+    (``{key: (default, converter)}``, a default of None: required when the law is chosen)."""
+    if cls.name in LAWS:
+        raise ValueError(f"transport law {cls.name!r} is registered twice")
+    LAWS[cls.name] = cls
+    return cls
+
+
+@register_law
 class PowerLaw:
     """``c_ref (ρ/ρ_ref)^a (T/T_ref)^b``; ``a = b = 0`` is the constant ``c_ref``."""
+
+    name = "power"
+    #: its parameters' ``[fluid]`` keys (module doc): b and a, 0 (constant) unless given
+    params = {"temperature_exponent": (0.0, real), "density_exponent": (0.0, real)}
 
     def __init__(self, value=0.0, density_exponent=0.0, temperature_exponent=0.0,
                  reference_density=1.0, reference_temperature=1.0, name="value"):
@@ -62,6 +91,66 @@ class PowerLaw:
         factor = (T / self.reference_temperature) ** self.temperature_exponent
         return PowerLaw(self.value * factor, self.density_exponent, 0.0, self.reference_density,
                         self.reference_temperature)
+
+    @classmethod
+    def from_params(cls, value, params, reference_density, reference_temperature, name):
+        """The law of a case: ``params`` the values of :attr:`params` for this coefficient."""
+        return cls(value, params["density_exponent"], params["temperature_exponent"],
+                   reference_density, reference_temperature, name=name)
+
+
+def case_keys():
+    """The ``[fluid]`` keys of the transport laws: ``(shared, own, derived)``, each key mapped
+    to ``(default, converter)``.  ``shared``: every law's parameter keys, for all coefficients;
+    ``own``: per coefficient its ``<coefficient>_<key>`` overrides, then ``<coefficient>_law``
+    (absent: ``power``); ``derived`` maps an override to the shared key whose value it takes
+    when not given."""
+    shared, own, derived = {}, {}, {}
+    params = [(key, spec) for law in LAWS.values() for key, spec in law.params.items()]
+    for key, (default, convert) in params:
+        shared.setdefault(key, (OPTIONAL if default is None else default, convert))
+    for c in COEFFICIENTS:
+        for key, (_, convert) in params:
+            own[f"{c}_{key}"] = (OPTIONAL, convert)
+            derived[f"{c}_{key}"] = key
+    for c in COEFFICIENTS:
+        own[f"{c}_law"] = (OPTIONAL, _law_choice)
+    return shared, own, derived
+
+
+def _law_choice(key, value):
+    if not isinstance(value, str) or value not in LAWS:
+        raise ValueError(f"{key}={value!r}: must be one of {', '.join(LAWS)}")
+    return value
+
+
+def transport_from_case(fc):
+    """η, ζ, κ of a resolved ``[fluid]`` section: each coefficient's law
+    (``<coefficient>_law``, :data:`LAWS`) with its parameters (``<coefficient>_<key>``, else the
+    shared ``<key>``).  A parameter the law needs and the case does not give is refused, naming
+    the key, and so is a coefficient's own parameter of a law it does not use (one that differs
+    from the shared value: a setting that would be ignored)."""
+    laws = {}
+    for c in COEFFICIENTS:
+        chosen = fc.get(f"{c}_law", "power")
+        for other in LAWS.values():
+            if other.name == chosen:
+                continue
+            for key in other.params:
+                own = fc.get(f"{c}_{key}")       # the shared value where not given (schema)
+                if key not in LAWS[chosen].params and own is not None and own != fc.get(key):
+                    raise ValueError(f"fluid.{c}_{key}={own!r}: read only by {c}_law = "
+                                     f"{other.name!r}, not {chosen!r}")
+        params = {}
+        for key in LAWS[chosen].params:
+            value = fc.get(f"{c}_{key}", fc.get(key))
+            if value is None:
+                raise ValueError(f"fluid.{c}_{key}: missing ({c}_law = {chosen!r} needs it, or "
+                                 f"the shared fluid.{key})")
+            params[key] = value
+        laws[c] = LAWS[chosen].from_params(fc[c], params, fc["reference_density"],
+                                           fc["reference_temperature"], c)
+    return Transport(**laws)
 
 
 class Transport:
