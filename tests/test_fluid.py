@@ -118,8 +118,67 @@ def test_a_case_builds_each_coefficient_with_its_registered_law():
     assert tr.eta(8.0, 6.0) == PowerLaw(0.1, 0.0, 0.7, 2.0)(8.0, 6.0)
     assert tr.kappa(8.0, 6.0) == PowerLaw(0.2, -0.5, 0.7, 2.0)(8.0, 6.0)
     assert tr.zeta_law.constant and tr.zeta(3.0, 1.0) == 0.0
-    with pytest.raises(ValueError, match=r"^fluid.conductivity_law='arrhenius': must be one of power$"):
+    with pytest.raises(ValueError, match=r"^fluid.conductivity_law='arrhenius': must be one of power, sutherland$"):
         load(CASE_FILE, ["fluid.conductivity_law='arrhenius'"])
+
+
+def test_sutherland_gives_the_tabulated_viscosity_of_air():
+    """Sutherland's law with air's constants (η 1.716e-5 Pa s at 273.15 K, S = 110.4 K; White,
+    *Viscous Fluid Flow*, Table 1-2) against air's measured viscosity at 1 atm (Incropera &
+    DeWitt, *Fundamentals of Heat and Mass Transfer*, Table A.4: 159.6, 184.6, 230.1 ×1e-7 Pa s
+    at 250, 300, 400 K): within 0.3 % at 250 and 300 K and 0.7 % at 400 K (the law's own accuracy,
+    about 2 % over 200–1000 K, White); laws of one S and T_ref share a shape; held at a
+    temperature it is the constant it takes there."""
+    from inthydro.fluid.transport import Sutherland
+
+    air = Sutherland(1.716e-5, 110.4, 273.15)
+    assert air(1.0, 250.0) == pytest.approx(1.596e-5, rel=3e-3)
+    assert air(1.0, 300.0) == pytest.approx(1.846e-5, rel=3e-3)
+    assert air(1.0, 400.0) == pytest.approx(2.301e-5, rel=7e-3)
+    assert air(1.0, 400.0) < 2.301e-5 * (1 - 5e-3)          # the law's departure, not round-off
+    assert air(0.3, 273.15) == pytest.approx(1.716e-5, rel=1e-15)
+    T = np.array([200.0, 300.0, 500.0])
+    np.testing.assert_allclose(air(None, T), 1.716e-5 * (T / 273.15) ** 1.5 * 383.55 / (T + 110.4),
+                               rtol=1e-15)
+    assert Sutherland(0.02, 110.4, 273.15).shape_key == air.shape_key != Sutherland(1.0, 100.0, 273.15).shape_key
+    assert not air.constant and Sutherland(0.0, 110.4).constant
+    held = air.at_temperature(300.0)
+    assert held.constant and held(2.0, 1.0) == air(2.0, 300.0)
+    tr = Transport(air, 0.0, Sutherland(0.026, 110.4, 273.15))
+    assert tr.eta(1.0, 350.0) == air(1.0, 350.0) and not tr.constant
+
+
+def test_a_case_chooses_sutherland_per_coefficient_and_is_refused_without_its_S():
+    from inthydro.cases import load
+    from inthydro.fluid.transport import Sutherland, transport_from_case
+
+    sets = ["fluid.viscosity=0.1", "fluid.conductivity=0.2", "fluid.viscosity_law='sutherland'",
+            "fluid.sutherland_temperature=0.4", "fluid.reference_temperature=1.5",
+            "fluid.temperature_exponent=0.7"]
+    tr = transport_from_case(load(CASE_FILE, sets)[0]["fluid"])
+    assert isinstance(tr.eta_law, Sutherland) and isinstance(tr.kappa_law, PowerLaw)
+    assert tr.eta(3.0, 2.0) == Sutherland(0.1, 0.4, 1.5)(3.0, 2.0)
+    assert tr.kappa(3.0, 2.0) == PowerLaw(0.2, 0.0, 0.7, 1.0, 1.5)(3.0, 2.0)
+    from inthydro.cases import build
+    run = build(load(CASE_FILE, sets + ["grid.shape=[16, 16]"])[0])      # a case runs with it
+    assert run.model.transport.eta_law.shape_key == Sutherland(0.1, 0.4, 1.5).shape_key
+    y, _ = run.simulation.advance(run.state, 0.0, 0.01)
+    assert np.isfinite(y).all() and run.model.bad_state(y) is None
+    own = transport_from_case(load(CASE_FILE, sets + ["fluid.conductivity_law='sutherland'",
+                                                      "fluid.conductivity_sutherland_temperature=0.9"])[0]["fluid"])
+    assert own.kappa(3.0, 2.0) == Sutherland(0.2, 0.9, 1.5)(3.0, 2.0)
+    assert own.eta(3.0, 2.0) == tr.eta(3.0, 2.0)
+    with pytest.raises(ValueError, match=r"^fluid.viscosity_sutherland_temperature: missing "
+                                         r"\(viscosity_law = 'sutherland' needs it"):
+        transport_from_case(load(CASE_FILE, ["fluid.viscosity_law='sutherland'"])[0]["fluid"])
+    with pytest.raises(ValueError, match=r"^fluid.conductivity_sutherland_temperature=0.9: read "
+                                         r"only by conductivity_law = 'sutherland', not 'power'$"):
+        transport_from_case(load(CASE_FILE, ["fluid.conductivity_sutherland_temperature=0.9"])[0]["fluid"])
+    with pytest.raises(ValueError, match=r"^fluid.viscosity_temperature_exponent=0.5: read only by "
+                                         r"viscosity_law = 'power', not 'sutherland'$"):
+        transport_from_case(load(CASE_FILE, sets + ["fluid.viscosity_temperature_exponent=0.5"])[0]["fluid"])
+    with pytest.raises(ValueError, match=r"^fluid.sutherland_temperature=-1.0: must be > 0$"):
+        load(CASE_FILE, ["fluid.sutherland_temperature=-1"])
 
 
 def test_linear_modes_reduce_to_classical_acoustics():

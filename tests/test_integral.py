@@ -6,6 +6,7 @@ import pytest
 
 import inthydro
 from inthydro.fluid import IdealGas, PowerLaw, Transport, VanDerWaals
+from inthydro.fluid.transport import Sutherland
 from inthydro.models import linear
 from inthydro.models.integral import IntegralModel
 from inthydro.integrators import classic_rk4
@@ -82,6 +83,9 @@ TRANSPORT_CASES = {
     "zeta, kappa ∝ rho": Transport(0.05, PowerLaw(0.02, 1.0), PowerLaw(0.08, 1.0)),
     # η(ρ, T) and κ share a shape, ζ constant; no bulk viscosity at all
     "eta, kappa ∝ rho^2 T": Transport(PowerLaw(0.05, 2.0, 1.0), 0.0, PowerLaw(0.08, 2.0, 1.0)),
+    # Sutherland's law: η and κ of one S share its shape, ζ ∝ ρ another (η and ζ apart)
+    "sutherland eta, kappa": Transport(Sutherland(0.05, 0.4, 1.1), PowerLaw(0.02, 1.0),
+                                       Sutherland(0.08, 0.4, 1.1)),
 }
 
 
@@ -132,6 +136,8 @@ def test_shared_transforms_give_the_direct_right_hand_side(shape, quadrature, eo
     ((16, 12), "ideal", "zeta, kappa ∝ rho", False, 10, 21),
     # one shape shared by η and κ (+1, +d), η's s v (+d, +d(d+1)/2); no ζ
     ((16, 12), "ideal", "eta, kappa ∝ rho^2 T", False, 10, 21),
+    # two shapes (+2, +2d), η's s v (+d, +d(d+1)/2), ζ's own s v (+d, +1), η and ζ apart (+d)
+    ((16, 12), "ideal", "sutherland eta, kappa", False, 13, 26),
 ])
 def test_fft_count_per_evaluation_is_the_documented_one(shape, eos, transport, dealias, forward,
                                                         inverse, rng):

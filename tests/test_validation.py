@@ -53,7 +53,7 @@ BATTERY = [
     (("name = \"gaussian\"", "name = \"gaussian\"\nquadrature = \"exact\""), "kernel.quadrature='exact': must be one of continuum, lattice"),
     (("[fluid]", "[model]\ndealias = 1\n[fluid]"), "model.dealias=1: must be true or false"),
     (("viscosity = 0.01", 'viscosity = 0.01\nviscosity_law = "powr"'),
-     "fluid.viscosity_law='powr': must be one of power"),
+     "fluid.viscosity_law='powr': must be one of power, sutherland"),
 ]
 
 

@@ -17,7 +17,7 @@ new shape is one class in this module: the case schema (:func:`case_keys`) and t
 from __future__ import annotations
 
 from .._checks import finite_number
-from ..keys import OPTIONAL, real
+from ..keys import OPTIONAL, positive, real
 
 #: the coefficients of the transport laws, by their case keys (``fluid.viscosity``, ...)
 COEFFICIENTS = ("viscosity", "bulk_viscosity", "conductivity")
@@ -99,6 +99,64 @@ class PowerLaw:
                    reference_density, reference_temperature, name=name)
 
 
+@register_law
+class Sutherland:
+    """Sutherland's law, ``c_ref (T/T_ref)^{3/2} (T_ref + S)/(T + S)`` (Sutherland, Phil. Mag.
+    36, 507, 1893; Chapman & Cowling, *The Mathematical Theory of Non-uniform Gases*, §12.3):
+    the viscosity (and conductivity) of a dilute gas of weakly attracting molecules, S the
+    Sutherland temperature (110.4 K for air, with η_ref = 1.716e-5 Pa s at T_ref = 273.15 K;
+    White, *Viscous Fluid Flow*, Table 1-2); no dependence on ρ.  Laws with the same S and
+    T_ref are proportional (one shape)."""
+
+    name = "sutherland"
+    #: its parameter: S, required when a coefficient uses the law (``sutherland_temperature``,
+    #: or ``<coefficient>_sutherland_temperature`` for one)
+    params = {"sutherland_temperature": (None, positive)}
+
+    def __init__(self, value=0.0, sutherland_temperature=1.0, reference_temperature=1.0,
+                 name="value"):
+        self.value = finite_number(name, value, at_least=0)
+        self.sutherland_temperature = finite_number("sutherland_temperature",
+                                                    sutherland_temperature, above=0)
+        self.reference_temperature = finite_number("reference_temperature", reference_temperature,
+                                                   above=0)
+
+    def __repr__(self):
+        return (f"Sutherland({self.value}, sutherland_temperature={self.sutherland_temperature}, "
+                f"reference_temperature={self.reference_temperature})")
+
+    @property
+    def constant(self) -> bool:
+        """Identically zero: a Sutherland law of any S depends on T."""
+        return self.value == 0.0
+
+    @property
+    def shape_key(self):
+        """Equal for proportional laws (the same S and T_ref); None when zero."""
+        if self.constant:
+            return None
+        return ("sutherland", self.sutherland_temperature, self.reference_temperature)
+
+    def shape(self, rho, T):
+        """``(T/T_ref)^{3/2} (T_ref + S)/(T + S)`` (1.0 when zero)."""
+        if self.constant:
+            return 1.0
+        S, T_ref = self.sutherland_temperature, self.reference_temperature
+        return (T / T_ref) ** 1.5 * ((T_ref + S) / (T + S))
+
+    def __call__(self, rho, T):
+        return self.value * self.shape(rho, T)
+
+    def at_temperature(self, T):
+        """The law held at the fixed temperature ``T``: the constant ``c(T)``."""
+        return PowerLaw(self.value * self.shape(None, T), reference_temperature=T)
+
+    @classmethod
+    def from_params(cls, value, params, reference_density, reference_temperature, name):
+        """The law of a case: S from ``params``, T_ref the case's ``reference_temperature``."""
+        return cls(value, params["sutherland_temperature"], reference_temperature, name=name)
+
+
 def case_keys():
     """The ``[fluid]`` keys of the transport laws: ``(shared, own, derived)``, each key mapped
     to ``(default, converter)``.  ``shared``: every law's parameter keys, for all coefficients;
@@ -156,7 +214,8 @@ def transport_from_case(fc):
 class Transport:
     """η (``viscosity``), ζ (``bulk_viscosity``) and κ (``conductivity``).
 
-    Each may be a number or a :class:`PowerLaw`; a number takes the shared exponents and
+    Each may be a number or a law (:class:`PowerLaw`, :class:`Sutherland`, :data:`LAWS`); a
+    number takes the shared exponents and
     references given here (``Transport(0.02, conductivity=0.03, temperature_exponent=0.7)`` is
     η, κ ∝ T^0.7)."""
 
@@ -168,7 +227,9 @@ class Transport:
                       reference_temperature=reference_temperature)
 
         def law(name, value):
-            return value if isinstance(value, PowerLaw) else PowerLaw(value, name=name, **shared)
+            if isinstance(value, tuple(LAWS.values())):
+                return value
+            return PowerLaw(value, name=name, **shared)
 
         self.eta_law = law("viscosity", viscosity)
         self.zeta_law = law("bulk_viscosity", bulk_viscosity)
