@@ -109,7 +109,7 @@ def test_dispersion_peaks_zeros_and_lobes(results):
         assert printed(float(speed[0]), "0.9998") and float(speed[-1]) < 1e-90
         zeros = {("cubic-spline", 1): "12.566", ("quintic-spline", 1): "18.850",
                  ("cubic-spline", 2): "11.384", ("quintic-spline", 2): "16.745",
-                 ("cubic-spline", 3): "12.566", ("quintic-spline", 3): "18.844"}
+                 ("cubic-spline", 3): "12.566", ("quintic-spline", 3): "18.850"}
         for (kernel, d), text in zeros.items():
             assert printed(float(ds.first_zero.sel(kernel=kernel, d=d)), text), (kernel, d)
         assert float(ds.first_zero.sel(kernel="cubic-spline", d=1)) == pytest.approx(4 * np.pi, abs=1e-3)

@@ -137,9 +137,33 @@ def test_zeros_and_negative_lobes():
     assert lucy.fhat_zero(1) == (None, None, None)
     for d in (2, 3):
         zero, tol, lobe = lucy.fhat_zero(d)
-        assert lucy.fhat(zero, d) == pytest.approx(0.0, abs=1e-12) and tol == 1e-12 and lobe[1] < 0
+        # a simple zero: fixed to the band where |f̂| < 1e-14, a few 1e-11 wide at its slope
+        assert lucy.fhat(zero, d) == pytest.approx(0.0, abs=1e-12) and 1e-12 <= tol < 1e-10 and lobe[1] < 0
         assert lucy.fhat(zero - 0.05, d) > 0 > lucy.fhat(zero + 0.05, d)
         assert f"{zero:.{2 if d == 2 else 3}f}" == {2: "15.79", 3: "9.558"}[d]   # docs/theory/interpolant.md#kernels
+
+
+def test_a_zero_of_high_odd_order_is_fixed_only_to_its_round_off_band():
+    """sinc⁵(κ/5) changes sign at 5π through a fifth-order zero, so |f̂| < 1e-14 over
+    |κ − 5π| < 5π (1e-14)^{1/5} = 0.0249: fhat_zero reports that band's centre and half-width
+    (it reported a sign change of round-off 0.009 from 5π as fixed to 1e-12), the same whatever
+    the search range, and the lobe beyond it."""
+    from inthydro.smoothing.base import Kernel
+
+    class Sinc5(Kernel):
+        name = "sinc5"
+
+        def _fhat(self, kappa, d):
+            x = np.asarray(kappa, dtype=float) / 5.0
+            # round-off of a closed form's cancellations, as a piecewise kernel's f̂ carries
+            return np.sinc(x / np.pi) ** 5 + 1e-16 * np.cos(37.0 * x)
+
+    width = 5 * math.pi * 1e-14 ** 0.2
+    near, far = Sinc5(1.0).fhat_zero(1, 30.0), Sinc5(1.0).fhat_zero(1, 100.0)
+    assert near == far
+    assert near.zero == pytest.approx(5 * math.pi, abs=1e-3 * width)
+    assert near.tolerance == pytest.approx(width, rel=2e-2)
+    assert near.lobe[1] < 0 and 5 * math.pi < near.lobe[0] < 10 * math.pi
 
 
 def test_spectral_kernel_is_the_exact_gradient_limit():

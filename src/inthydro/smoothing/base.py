@@ -198,11 +198,13 @@ class Kernel:
         """First zero of ``f̂`` and its deepest negative lobe, ``κ = k r0`` in ``(0, kmax_r0]``.
 
         Returns ``FhatZeros(zero, tolerance, lobe)``: ``zero`` the first ``κ`` where ``f̂``
-        vanishes, a sign change (to 1e-12) or an even-order zero such as the fourth-order ones of
-        ``sinc^4`` (then fixed only to ``tolerance``, the half-width of the band where ``f̂`` is
-        below 1e-14); ``lobe = (κ_min, f̂_min)`` the minimum of ``f̂`` where it is negative; each
-        None where there is none in the range.  These are the modes that the interpolant
-        ``i k f̂`` cannot see or sees with the wrong sign.
+        vanishes, a sign change or an even-order zero such as the fourth-order ones of
+        ``sinc^4``; a zero of high order (sinc⁴'s, or the fifth-order sign change of sinc⁵) is
+        fixed only to within the band where ``|f̂|`` is below 1e-14, so ``zero`` is that band's
+        centre and ``tolerance`` its half-width (1e-12 at least: a simple zero's);
+        ``lobe = (κ_min, f̂_min)`` the minimum of ``f̂`` where it is negative; each None where
+        there is none in the range.  These are the modes that the interpolant ``i k f̂``
+        cannot see or sees with the wrong sign.
         """
         from scipy import optimize
 
@@ -210,33 +212,41 @@ class Kernel:
         # a fixed resolution in κ, so that a narrow negative dip is found whatever kmax_r0 is
         kap = np.linspace(0.0, kmax_r0, int(math.ceil(kmax_r0 / self.ZERO_SEARCH_STEP)) + 1)[1:]
         fh = self._fhat(kap, d)
+        tau = 1e-14
+        value = lambda x: float(self._fhat(np.array(x), d))  # noqa: E731
+
+        def band(x0, i):
+            """Centre and half-width of the band around the zero ``x0`` (near sample ``i``)
+            where ``|f̂| <= tau``, from the nearest samples outside it on either side."""
+            outside = np.abs(fh) > tau
+            left, right = np.nonzero(outside[:i])[0], np.nonzero(outside[i:])[0]
+            g = lambda x: abs(value(x)) - tau  # noqa: E731
+            lo = optimize.brentq(g, kap[left[-1]], x0, xtol=1e-14) if left.size and g(x0) < 0 else x0
+            hi = (optimize.brentq(g, x0, kap[i + right[0]], xtol=1e-14)
+                  if right.size and g(x0) < 0 else x0)
+            if hi - lo <= 2e-12:
+                return x0, 1e-12
+            return 0.5 * (lo + hi), 0.5 * (hi - lo)
+
         zero, tol = None, None
         neg = np.nonzero(fh < 0)[0]
         end = neg[0] if neg.size else kap.size
         # double zeros (f̂ touching 0 without changing sign, as sinc^4 does) before any sign change
         interior = np.nonzero((fh[1:-1] < fh[:-2]) & (fh[1:-1] <= fh[2:]))[0] + 1
         for i in interior[interior < end]:
-            res = optimize.minimize_scalar(lambda x: float(self._fhat(np.array(x), d)),
-                                           bounds=(kap[i - 1], kap[i + 1]), method="bounded",
-                                           options={"xatol": 1e-12})
-            tau = 1e-14
-            if not (fh[i:] > 1e-10).any():   # f̂ stays near round-off from here on (the gaussian
+            res = optimize.minimize_scalar(value, bounds=(kap[i - 1], kap[i + 1]),
+                                           method="bounded", options={"xatol": 1e-12})
+            if not (np.abs(fh[i:]) > 1e-10).any():   # f̂ stays near round-off from here on (the gaussian
                 break                        # underflows, a smooth kernel decays): no zero can
             #                                  be told apart from rounding there
             if abs(res.fun) < 1e-13:
-                # an even-order zero is flat, fixed only to within the band where f̂ is below
-                # round-off: report its centre and half-width
-                x0 = float(res.x)
-                g = lambda x: float(self._fhat(np.array(x), d)) - tau
-                lo = optimize.brentq(g, kap[:i][fh[:i] > tau][-1], x0, xtol=1e-14)
-                hi = optimize.brentq(g, x0, kap[i:][fh[i:] > tau][0], xtol=1e-14)
-                zero, tol = 0.5 * (lo + hi), 0.5 * (hi - lo)
+                # an even-order zero is flat, fixed only to within the band where |f̂| is
+                # below round-off: report its centre and half-width
+                zero, tol = band(float(res.x), i)
                 break
         if zero is None and neg.size:
             i = neg[0]
-            zero = optimize.brentq(lambda x: float(self._fhat(np.array(x), d)), kap[i - 1], kap[i],
-                                   xtol=1e-13)
-            tol = 1e-12
+            zero, tol = band(optimize.brentq(value, kap[i - 1], kap[i], xtol=1e-13), i)
         lobe = None
         i = int(np.argmin(fh))
         if fh[i] < 0:
