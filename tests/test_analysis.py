@@ -83,6 +83,7 @@ def test_eq6_measured_c2_matches_the_moments(results):
         assert float(rel.drop_sel(kernel="exponential").max()) < 1e-9
         listed = {"exponential": ("1", "0.5", "0.3333"), "gaussian": ("0.25",) * 3,
                   "cubic-spline": ("0.04167", "0.03954", "0.0375"),
+                  "quartic-spline": ("0.03333", "0.03198", "0.03067"),
                   "quintic-spline": ("0.02778", "0.02684", "0.02593"),
                   "wendland-c2": ("0.04762", "0.03472", "0.03333"),
                   "wendland-c4": ("0.03333", "0.02652", "0.02564"),
@@ -94,7 +95,8 @@ def test_eq6_measured_c2_matches_the_moments(results):
 
 def test_dispersion_peaks_zeros_and_lobes(results):
     with data(results, "dispersion") as ds:
-        peaks = {"cubic-spline": ("2.13", "3.48"), "quintic-spline": ("2.60", "4.25"),
+        peaks = {"cubic-spline": ("2.13", "3.48"), "quartic-spline": ("2.37", "3.88"),
+                 "quintic-spline": ("2.60", "4.25"),
                  "wendland-c2": ("2.28", "3.73"), "wendland-c4": ("2.61", "4.28"),
                  "wendland-c6": ("2.91", "4.78"), "gaussian": ("0.858", "1.43")}
         for kernel, (height, at) in peaks.items():
@@ -109,7 +111,9 @@ def test_dispersion_peaks_zeros_and_lobes(results):
         assert printed(float(speed[0]), "0.9998") and float(speed[-1]) < 1e-90
         zeros = {("cubic-spline", 1): "12.566", ("quintic-spline", 1): "18.850",
                  ("cubic-spline", 2): "11.384", ("quintic-spline", 2): "16.745",
-                 ("cubic-spline", 3): "12.566", ("quintic-spline", 3): "18.850"}
+                 ("cubic-spline", 3): "12.566", ("quintic-spline", 3): "18.850",
+                 ("quartic-spline", 1): "15.708", ("quartic-spline", 2): "20.891",
+                 ("quartic-spline", 3): "15.708"}
         for (kernel, d), text in zeros.items():
             assert printed(float(ds.first_zero.sel(kernel=kernel, d=d)), text), (kernel, d)
         assert float(ds.first_zero.sel(kernel="cubic-spline", d=1)) == pytest.approx(4 * np.pi, abs=1e-3)
@@ -117,6 +121,11 @@ def test_dispersion_peaks_zeros_and_lobes(results):
         assert printed(float(ds.lobe_at.sel(kernel="cubic-spline", d=2)), "14.70")
         assert printed(float(ds.lobe_min.sel(kernel="quintic-spline", d=2)), "-2.5e-5")
         assert printed(float(ds.lobe_at.sel(kernel="quintic-spline", d=2)), "22.88")
+        # sinc⁵ changes sign in 1D (5π), sinc⁴ and sinc⁶ only touch zero there
+        assert float(ds.first_zero.sel(kernel="quartic-spline", d=1)) == pytest.approx(5 * np.pi, abs=1e-3)
+        assert printed(float(ds.lobe_min.sel(kernel="quartic-spline", d=1)), "-4.8e-4")
+        assert printed(float(ds.lobe_at.sel(kernel="quartic-spline", d=1)), "22.465")
+        assert np.isnan(ds.lobe_min.sel(kernel=["cubic-spline", "quintic-spline"], d=1)).all()
         positive = ["gaussian", "exponential", "wendland-c2", "wendland-c4", "wendland-c6"]
         assert np.isnan(ds.first_zero.sel(kernel=positive)).all()
         assert np.isnan(ds.lobe_min.sel(kernel=positive)).all()
@@ -134,6 +143,8 @@ def test_dispersion_peaks_zeros_and_lobes(results):
             assert list(frozen.sel(kernel=kernel, d=1).values) == [0, 0, 0, 1]
             for d in (2, 3):
                 assert list(frozen.sel(kernel=kernel, d=d).values) == [0, 0, 1, 1]
+        for d, expected in ((1, [0, 0, 0, 1]), (2, [0, 0, 0, 1]), (3, [0, 0, 1, 1])):
+            assert list(frozen.sel(kernel="quartic-spline", d=d).values) == expected, d
         assert frozen.sel(kernel=positive).sum() == 0
         assert 11.384 / (np.sqrt(2) * np.pi) == pytest.approx(2.6, abs=0.05)   # the 2D diagonal
 
@@ -155,7 +166,7 @@ def test_r0_convergence_orders_and_the_c2_constant(results):
         assert printed(kh_orders.min(), "1.945") and printed(kh_orders.max(), "1.990")
         assert kh.kernel.values[kh_orders.argmin()] == "exponential"
         assert kh.kernel.values[kh_orders.argmax()] == "lucy"
-        assert len(kh.kernel) == 8    # "all eight kernels"
+        assert len(kh.kernel) == 9    # "all nine kernels"
         q = kh["cells_per_r0"].values
         assert printed(q[0], "0.64") and printed(q[-1], "0.08")
         at = kh["scaled_error"].isel(r0_index=2).values

@@ -98,11 +98,16 @@ def test_closed_values_from_the_paper_and_literature():
     for d in DIMS:
         assert inthydro.kernel("exponential", 2.0).c2(d) == pytest.approx(1 / d, rel=1e-14)
         assert inthydro.kernel("gaussian", 2.0).c2(d) == pytest.approx(0.25, rel=1e-14)
-    # 1D B-splines are box functions convolved: f̂ = sinc^4(κ/4), sinc^6(κ/6) with r0 the support
+    # 1D B-splines are box functions convolved: f̂ = sinc^4(κ/4), sinc^5(κ/5), sinc^6(κ/6) with r0
+    # the support, and c2 = ⟨x²⟩/2 = n h²/24 for n boxes of width h = 2 r0/n: 1/24, 1/30, 1/36
     kap = np.linspace(0.0, 40.0, 401)
     sinc = lambda x: np.sinc(x / np.pi)
     np.testing.assert_allclose(inthydro.kernel("cubic-spline", 1.0).fhat(kap, 1), sinc(kap / 4) ** 4,
                                atol=1e-14)
+    np.testing.assert_allclose(inthydro.kernel("quartic-spline", 1.0).fhat(kap, 1),
+                               sinc(kap / 5) ** 5, atol=1e-14)
+    for name, n in (("cubic-spline", 4), ("quartic-spline", 5), ("quintic-spline", 6)):
+        assert inthydro.kernel(name, 0.7).c2(1) == pytest.approx(1 / (6 * n), rel=1e-13), name
     np.testing.assert_allclose(inthydro.kernel("quintic-spline", 1.0).fhat(kap, 1),
                                sinc(kap / 6) ** 6, atol=1e-14)
     # Lucy (1977): (1 + 3q)(1 - q)^3 normalized by 5/4, 5/π, 105/(16π) (the constants of LAMMPS's

@@ -121,7 +121,7 @@ REFUSED = [
      f"model.backend='fftw': must be one of {', '.join(sorted(_REGISTRY))} (did you mean "
      "'pyfftw'?)"),
     (("name = \"gaussian\"", "name = \"gausian\""),
-     "kernel.name='gausian': must be one of exponential, gaussian, cubic-spline, quintic-spline, "
+     "kernel.name='gausian': must be one of exponential, gaussian, cubic-spline, quartic-spline, quintic-spline, "
      "wendland-c2, wendland-c4, wendland-c6, lucy, spectral (did you mean 'gaussian'?)"),
 ]
 

@@ -1,5 +1,5 @@
-"""The kernel library: exponential (the paper's Eqs. 30–32), Gaussian, the SPH spline,
-Wendland and Lucy kernels, and the spectral limit.
+"""The kernel library: exponential (the paper's Eqs. 30–32), Gaussian, the SPH B-splines (M4,
+M5, M6), Wendland and Lucy kernels, and the spectral limit.
 
 Conventions (docs/theory/interpolant.md#kernels): for the exponential and Gaussian kernels r0 is the
 decay length; for compact kernels r0 is the support radius, ``f = 0`` for ``r >= r0``.
@@ -195,6 +195,18 @@ class CubicSpline(PiecewisePolynomial):
 
     def _pieces(self, d):
         return truncated_powers([(1.0, 1.0, 3), (-4.0, 0.5, 3)])
+
+
+@register_kernel
+class QuarticSpline(PiecewisePolynomial):
+    """The M5 quartic B-spline of SPH (Schoenberg 1946; Monaghan, Rep. Prog. Phys. 68, 1703,
+    2005, §2.1), ``(5/2 − q)⁴ − 5 (3/2 − q)⁴ + 10 (1/2 − q)⁴`` on ``q = r/h`` (each term where
+    its base is positive), support radius r0 (``h = r0/2.5``)."""
+
+    name = "quartic-spline"
+
+    def _pieces(self, d):
+        return truncated_powers([(1.0, 1.0, 4), (-5.0, 0.6, 4), (10.0, 0.2, 4)])
 
 
 @register_kernel
