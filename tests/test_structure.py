@@ -16,7 +16,7 @@ import xarray as xr
 
 from inthydro.fluctuations.structure import (FLAG_U, MIN_RUN_TAU, dynamic_structure, error_uncertainty, flags,
                                             gaussian_modes_error, independent_modes_error, integrated_time,
-                                            mean_and_error, static_structure)
+                                            markov_modes_error, mean_and_error, static_structure)
 
 
 def frames_dataset(fields, length, dt=0.1, units=None):
@@ -335,6 +335,88 @@ def test_gaussian_shell_errors_their_own_uncertainty_and_the_z_scores(m, decay, 
     assert abs(z2.mean() - (1 + predicted)) < 3 * z2.std() / math.sqrt(seeds), (z2.mean(), predicted)
 
 
+def two_stage_modes(rng, n, m):
+    """``m`` modes of a three-field vector AR(1), ``z' = E z + ξ`` (complex circular ξ of unit
+    covariance): a damped oscillation (|λ| = 0.9, a phase of 0.6 per frame: sound) and a slow
+    real decay (λ = 0.99: a heat mode), mixed into every field, so that ``|z_0|²`` decorrelates
+    in two stages as a fluid's density does.  Returns the series ``(n, 3, m)``, ``E`` and the
+    stationary covariance ``C`` (``C = E C E† + 1``, scipy's discrete Lyapunov solver)."""
+    from scipy.linalg import solve_discrete_lyapunov
+
+    lam = np.array([0.9 * np.exp(0.6j), 0.9 * np.exp(-0.6j), 0.99])
+    V = np.array([[1.0, 1.0, 0.3], [0.8j, -0.8j, 0.1], [0.3, 0.3, 1.0]])
+    E = V @ np.diag(lam) @ np.linalg.inv(V)
+    C = solve_discrete_lyapunov(E, np.eye(3))
+    L = np.linalg.cholesky(C)
+    z = np.empty((n, 3, m), dtype=complex)
+    white = lambda *s: (rng.normal(size=s) + 1j * rng.normal(size=s)) / math.sqrt(2)  # noqa: E731
+    z[0] = L @ white(3, m)
+    xi = white(n, 3, m)
+    for t in range(1, n):
+        z[t] = E @ z[t - 1] + xi[t]
+    return z, E, C
+
+
+def test_markov_errors_are_unbiased_where_the_window_cuts_a_slow_tail():
+    """Modes whose ``|z_0|²`` decorrelates in two stages (:func:`two_stage_modes`: τ = 10.5
+    frames, the slow decay's exponential time 50 frames, and 11 % of σ² beyond 10 τ), 4000
+    frames, 300 seeds of 4 modes: the exact error of the shell mean by Isserlis from ``F(t) =
+    E^t C``, summed lag by lag (not the function's closed form).  The Markov estimate
+    (:func:`markov_modes_error`, jackknife bias-corrected) has ``⟨σ̂²/σ²⟩`` = 1 within 3 of its
+    sampling error; Sokal's 10 τ window (:func:`gaussian_modes_error`) reads it more than 5 %
+    low (the slow tail beyond the window); the scatter of the Markov ``σ̂²`` is its jackknife
+    ``4u²`` within 35 %, and the z-scores of the shell means have variance ``1 + 4u²`` within
+    3 of its sampling error."""
+    rng = np.random.default_rng(41)
+    n, m, seeds = 4000, 4, 300
+    z, E, C = two_stage_modes(rng, n, m * seeds)
+    lags = np.arange(n)
+    F00 = np.array([(np.linalg.matrix_power(E, t) @ C)[0, 0] for t in range(n)])
+    sigma = exact_error_of_mean(lambda t: np.abs(F00[t]) ** 2 / m, n)
+    groups = np.repeat(np.arange(seeds), m)
+    weight = np.full(m * seeds, 1.0 / m)
+    err, tau, closed, W, m_eff, u = markov_modes_error(z, [(0, 0)], groups, weight, seeds)
+    window = gaussian_modes_error(z, [(0, 0)], groups, weight, seeds)[0][0]
+    err, u = err[0], u[0]
+    assert closed.all() and (W == 0).all() and np.allclose(m_eff, m)
+    ratio, low = (err / sigma) ** 2, (window / sigma) ** 2
+    assert abs(ratio.mean() - 1) < 3 * ratio.std() / math.sqrt(seeds), ratio.mean()
+    assert low.mean() < 0.95 and ratio.mean() - low.mean() > 3 * (ratio - low).std() / math.sqrt(seeds)
+    predicted = (4 * u ** 2).mean()
+    assert abs(ratio.var() / predicted - 1) < 0.35, (ratio.var(), predicted)
+    shell = (np.abs(z[:, 0]) ** 2 - C[0, 0].real).reshape(n, seeds, m).mean(axis=(0, 2))
+    z2 = (shell / err) ** 2
+    expected = 1 + 4 * (u ** 2).mean()
+    assert abs(z2.mean() - expected) < 3 * z2.std() / math.sqrt(seeds), (z2.mean(), expected)
+
+
+def test_markov_errors_refuse_a_fit_that_is_not_stationary_and_a_state_not_whole(rng):
+    """A mode growing from frame to frame (a fitted |λ| ≥ 1) has no Markov estimate (None: the
+    caller falls back to the window); static_structure's ``errors`` chooses the Markov estimate
+    only where the frames say that the fields hold the state (ρ, v, T of an integral or
+    navier-stokes run), refuses it for a subset in one line, and names the one it used."""
+    n = 400
+    grow = np.cumsum(rng.normal(size=(n, 1, 2)) + 1j * rng.normal(size=(n, 1, 2)), axis=0) \
+        * np.exp(0.01 * np.arange(n))[:, None, None]
+    assert markov_modes_error(grow, [(0, 0)], np.zeros(2, dtype=int), np.full(2, 0.5), 1) is None
+    shape, length = (8, 8), (1.0, 1.0)
+    fields = {f: rng.normal(size=(200,) + shape) for f in ("rho", "vx", "vy", "T")}
+    plain = frames_dataset(fields, length)
+    assert static_structure(plain, per_mode=False).attrs["errors"] == "window"
+    ran = plain.assign_attrs(model_equations="integral", model_energy=1)
+    assert static_structure(ran, per_mode=False).attrs["errors"] == "markov"
+    assert static_structure(ran, per_mode=False, errors="window").attrs["errors"] == "window"
+    assert static_structure(ran, fields=["rho", "vx", "vy"], per_mode=False).attrs["errors"] == "window"
+    with pytest.raises(ValueError, match=r"^errors='markov': fields=\['rho'\] do not hold"):
+        static_structure(ran, fields=["rho"], errors="markov")
+    with pytest.raises(ValueError, match=r"^errors='sokal': must be one of auto, markov, window$"):
+        static_structure(ran, errors="sokal")
+    isothermal = plain.drop_vars("T").assign_attrs(model_equations="navier-stokes", model_energy=0)
+    assert static_structure(isothermal, per_mode=False).attrs["errors"] == "markov"
+    sph = plain.assign_attrs(model_equations="sph", model_energy=0)
+    assert static_structure(sph, per_mode=False).attrs["errors"] == "window"
+
+
 def test_gaussian_errors_of_a_cross_pair():
     """Two correlated fields ``(z_0, z_1) = L(x, y)`` of the same AR(1) modes (L lower triangular,
     correlation 0.6): the cross series ``Re(z_0 z_1*)`` has by Isserlis' theorem the
@@ -558,6 +640,8 @@ def test_the_command_writes_the_structure_factors_with_units_and_a_figure(tmp_pa
     (["--fields", "rho,p"], "fields='p': not a field"),
     (["--discard", "10"], "discard=10: beyond the run's frames"),
     (["--dynamic", "--fields", "rho,vx"], "--dynamic takes one field"),
+    (["--dynamic", "--errors", "window"], "errors='window': only without --dynamic"),
+    (["--errors", "markov"], "errors='markov': fields=['rho', 'vx', 'T'] do not hold"),
 ])
 def test_the_command_refuses_bad_input_in_one_line(tmp_path, run_file, capsys, extra, message):
     from inthydro.cli import main

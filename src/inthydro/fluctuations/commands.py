@@ -57,6 +57,9 @@ def _cmd_structure(args):
         names = fields or [f for f in DEFAULT_FIELDS if f in GridFrames(args.file).names]
         check_expected(expected, names, "dynamic" if args.dynamic else "static")
     if args.dynamic:
+        if args.errors is not None:
+            raise ValueError(f"errors={args.errors!r}: only without --dynamic (the static "
+                             "structure factors' errors)")
         if fields is not None and len(fields) != 1:
             raise ValueError(f"fields={args.fields!r}: --dynamic takes one field")
         modes = [_mode(m) for m in args.mode] or None
@@ -65,7 +68,8 @@ def _cmd_structure(args):
     else:
         if args.mode or args.segment is not None:
             raise ValueError("mode/segment: only with --dynamic")
-        S = static_structure(args.file, fields, args.discard, per_mode=not args.shells_only)
+        S = static_structure(args.file, fields, args.discard, per_mode=not args.shells_only,
+                             errors=args.errors or "auto")
     status = _run_status(args.file)
     if status and status != "completed":
         warnings.warn(f"file={str(args.file)!r}: the run's status is {status!r}; its last "
@@ -98,6 +102,9 @@ def register(add):
     p.add_argument("--segment", type=int, metavar="FRAMES",
                    help="--dynamic: frames per segment (default: a quarter of them)")
     p.add_argument("--shells-only", action="store_true", help="no per-wavevector values")
+    p.add_argument("--errors", choices=("auto", "markov", "window"), default=None,
+                   help="static: how the shells' errors are estimated (default auto: markov "
+                        "where the fields hold the run's state, else Sokal's window)")
     p.add_argument("--expected", metavar="FIELD=VALUE,...",
                    help="horizontal lines on the figure at these S_AA")
     p.add_argument("--out", required=True, metavar="S.nc", help="the structure factors (netCDF)")

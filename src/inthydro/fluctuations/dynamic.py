@@ -286,4 +286,8 @@ def record(run, fields=("rho",)):
     coords["time"] = ("time", np.array(run.times, dtype=float), {"units": "1"})
     data = {name: (("time",) + tuple(reversed(axes)), np.transpose(frames[:, c], order),
                    {"units": "1"}) for c, name in enumerate(fields)}
-    return xr.Dataset(data, coords=coords)
+    # the case's model, as a run's file records it: what tells static_structure that the
+    # fields hold the state (its Markov errors)
+    attrs = {"model_equations": run.case["model"]["equations"],
+             "model_energy": int(bool(run.case["model"]["energy"]))}
+    return xr.Dataset(data, coords=coords, attrs=attrs)

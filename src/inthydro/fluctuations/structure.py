@@ -50,10 +50,25 @@ S_i M_i S_i)⟩ (1 + ε/2)``, ``M = ¼[[S_bb, S_ab*], [S_ab, S_aa]]`` (``(4/n)�
 ``ε/2`` the lag window's second-order term), ``S`` the window's estimate, its quartic mean's
 noise bias divided out as a χ²'s ``(1 + ε)(1 + 2ε)(1 + 3ε)``; ``u = √(var σ̂²)/(2σ̂²)``
 (in the tests 15 to 20 % below the error's measured scatter where ``ε ≤ 0.16``; 1.8 times
-below it on the shipped case's slow shells at 56 to 170 τ, docs/results.md).  A shell quantity
-whose run is shorter than ``MIN_RUN_TAU`` = 150 τ or whose ``u`` exceeds ``FLAG_U`` = 0.25 is flagged
+below it on the shipped case's slow shells at 56 to 170 τ, record
+analysis/records/structure_errors_kB0.0001_t500_window.nc).  A shell quantity whose run is
+shorter than ``MIN_RUN_TAU`` = 150 τ or whose ``u`` exceeds ``FLAG_U`` = 0.25 is flagged
 (``*_flag`` = 1; 2 where no window closed, whose error is then underestimated) and the function
-warns.  ``u`` makes the z-scores ``(S − S_true)/stderr``
+warns.
+
+*Markov.*  Where the fields hold each mode's whole state (ρ, every velocity component and, with
+the energy equation, T, of an integral or navier-stokes run: :func:`holds_state`), the per-mode
+dynamics — linear, stepped or exact — make each mode's amplitudes a Markov chain from frame to
+frame, ``ẑ(s + 1) = E ẑ(s) + noise``, so that ``F(t) = E^t C0`` with ``E = C1 C0⁻¹`` from the
+lag-0 and lag-1 moments alone (:func:`markov_modes_error`, ``errors="markov"``, the default
+there).  Then Isserlis' ``A(t)`` is known at every lag, and its sum in closed form over ``E``'s
+eigenvalues: no window cuts off the slow heat or shear mode's tail, which the 10 τ window
+misses (on the shipped case the windowed σ² read 2.2 to 4.5 % low on the density's shells,
+docs/results.md; 14 % on tests/test_structure.py's two-stage modes).  The
+plug-in is high by O(τ/n) (σ² is convex in the fitted E); a delete-one jackknife over
+:data:`JACKKNIFE_BLOCKS` blocks of frames corrects it and gives ``u``.  ``_window`` is 0 there.
+
+``u`` makes the z-scores ``(S − S_true)/stderr``
 heavy-tailed, Student-like with ``ν = 1/(2u²)`` degrees of freedom and variance ``ν/(ν − 2) ≈
 1 + 4u²``: docs/results.md measures the coverage on the shipped case.  The per-wavevector
 errors use the frame-to-frame variance of each mode and the ``τ`` of its shell (an isotropic
@@ -98,7 +113,8 @@ SOKAL_C = 10.0
 #: a shell quantity is flagged where its error's relative uncertainty (``_u``) is above this
 FLAG_U = 0.25
 #: a shell quantity is flagged where the run is shorter than this many of its estimated tau: below
-#: it the error's measured scatter exceeded its u by 1.8 (docs/results.md, structure_errors)
+#: it the error's measured scatter exceeded its u by 1.5 on the shipped case's slow shells, and
+#: its z variance its 1 + 4u² (docs/results.md, structure_errors)
 MIN_RUN_TAU = 150.0
 #: at least this many frames after the transient
 MIN_FRAMES = 4
@@ -276,6 +292,105 @@ def gaussian_modes_error(z, pairs, group, weight, groups, c=SOKAL_C, real=None):
                 * (1 + e / 2) / ((1 + e) * (1 + 2 * e) * (1 + 3 * e))
             u[p, g] = math.sqrt(max(var, 0.0)) / (2.0 * sigma2) if sigma2 > 0 else np.inf
     return err, np.maximum(tau, 1.0 / n), closed, W, m_eff, u
+
+
+#: the blocks of the delete-one jackknife of :func:`markov_modes_error`'s error (its ``u``)
+JACKKNIFE_BLOCKS = 20
+
+
+def _markov_sums(pairs, group, weight, groups, real, C0, C1):
+    """σ² per pair and group and A(0), from each mode's ``C0 = ⟨z z†⟩`` and ``C1 = ⟨z(s + 1)
+    z(s)†⟩`` (``(m, f, f)``): ``F(t) = E^t C0``, ``E = C1 C0⁻¹`` (module docstring, *Markov*),
+    ``Σ_{t ≥ 1}`` in closed form over ``E``'s eigenvalues.  None where some ``|λ| ≥ 1``."""
+    # fields without fluctuations in every mode (an isothermal run's T) are left out of the fit
+    live = np.flatnonzero(np.einsum("mii->mi", C0).real.min(axis=0) > 0)
+    where = {k: j for j, k in enumerate(live)}
+    c0 = C0[:, live][:, :, live]
+    E = C1[:, live][:, :, live] @ np.linalg.inv(c0)
+    lam, V = np.linalg.eig(E)
+    if not np.all(np.abs(lam) < 1.0 - 1e-12):
+        return None
+    G = V[:, :, :, None] * np.linalg.solve(V, c0)[:, None, :, :]     # F(t) = Σ_k λ_k^t G_k
+    G = np.moveaxis(G, 2, 1)                                          # (m, k, x, y)
+    r = lam[:, :, None] * np.conj(lam)[:, None, :]
+    geo = r / (1.0 - r)                                               # Σ_{t ≥ 1} r^t
+    w2 = weight ** 2 * (1.0 if real is None else np.where(real, 2.0, 1.0))
+    sigma2 = np.zeros((len(pairs), groups))
+    a0 = np.zeros((len(pairs), groups))
+    for p, (a, b) in enumerate(pairs):
+        if a not in where or b not in where:
+            continue
+        ia, ib = where[a], where[b]
+        zero = 0.5 * (c0[:, ia, ib] * np.conj(c0[:, ib, ia])
+                      + c0[:, ia, ia] * np.conj(c0[:, ib, ib])).real
+        tail = 0.5 * (np.einsum("mk,ml,mkl->m", G[:, :, ia, ib], np.conj(G[:, :, ib, ia]), geo)
+                      + np.einsum("mk,ml,mkl->m", G[:, :, ia, ia], np.conj(G[:, :, ib, ib]),
+                                  geo)).real
+        sigma2[p] = np.bincount(group, weights=w2 * (zero + 2.0 * tail), minlength=groups)
+        a0[p] = np.bincount(group, weights=w2 * zero, minlength=groups)
+    return sigma2, a0
+
+
+def markov_modes_error(z, pairs, group, weight, groups, real=None, blocks=JACKKNIFE_BLOCKS):
+    """The errors of :func:`gaussian_modes_error` for modes whose amplitudes ``z`` ``(n,
+    fields, m)`` hold the whole state of each mode (every field the dynamics has), so that each
+    mode is a Markov chain from frame to frame: linear per-mode dynamics, stepped or exact, give
+    ``z(s + 1) = E z(s) + noise`` (module docstring, *Markov*).  ``F(t) = E^t C0`` with ``C0``,
+    ``C1`` the amplitudes' lag-0 and lag-1 second moments and ``E = C1 C0⁻¹``, so that Isserlis'
+    ``A(t)`` is known at every lag, its tail included, from two moments that hold every frame:
+    no window truncates the slow heat or shear mode's tail, and the noise of lags ≥ 2 is not
+    summed.  ``u``: the delete-one jackknife over ``blocks`` contiguous blocks of frames.
+    Returns ``(error, τ, closed, W, m_eff, u)`` as :func:`gaussian_modes_error` does (``W`` =
+    0: no window), or None where the fit is not stationary (some ``|λ| ≥ 1``)."""
+    z = np.asarray(z, dtype=complex)
+    n, f, m = z.shape
+    group = np.asarray(group)
+    weight = np.asarray(weight, dtype=float)
+    blocks = max(2, min(int(blocks), n // 2))
+    edges = np.linspace(0, n, blocks + 1).astype(int)
+    # per block: Σ z z† over its frames, Σ z(s + 1) z(s)† over its pairs (s, s + 1) with s in it
+    s0 = np.empty((blocks, m, f, f), dtype=complex)
+    s1 = np.empty((blocks, m, f, f), dtype=complex)
+    count1 = np.empty(blocks)
+    for j, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
+        x = z[lo:hi]
+        s0[j] = np.einsum("sam,sbm->mab", x, np.conj(x))
+        top = min(hi, n - 1)
+        s1[j] = np.einsum("sam,sbm->mab", z[lo + 1:top + 1], np.conj(z[lo:top]))
+        count1[j] = top - lo
+    frames0 = np.diff(edges).astype(float)
+
+    def estimate(leave=None):
+        use = np.ones(blocks, dtype=bool)
+        if leave is not None:
+            use[leave] = False
+        C0 = s0[use].sum(axis=0) / frames0[use].sum()
+        C1 = s1[use].sum(axis=0) / count1[use].sum()
+        return _markov_sums(pairs, group, weight, groups, real, C0, C1)
+
+    whole = estimate()
+    if whole is None:
+        return None
+    sigma2, a0 = whole
+    parts = [estimate(j) for j in range(blocks)]
+    if any(p is None for p in parts):
+        return None
+    jack = np.array([p[0] for p in parts])                        # (blocks, pairs, groups)
+    var = (blocks - 1) / blocks * ((jack - jack.mean(axis=0)) ** 2).sum(axis=0)
+    # the jackknife's bias correction: σ² is a convex function of the fitted E (its geometric
+    # sums), high by O(τ/n) on the plug-in, which the blocks' estimates measure
+    sigma2 = blocks * sigma2 - (blocks - 1) * jack.mean(axis=0)
+    positive = sigma2 > 0
+    safe = np.where(positive, sigma2, 1.0)
+    err = np.sqrt(np.maximum(sigma2, 0.0) / n)
+    tau = np.where(a0 > 0, sigma2 / (2.0 * np.where(a0 > 0, a0, 1.0)), 0.5)
+    u = np.where(positive, np.sqrt(var) / (2.0 * safe), 0.0)
+    w2 = np.bincount(group, weights=weight ** 2, minlength=groups)
+    w4 = np.bincount(group, weights=weight ** 4, minlength=groups)
+    m_eff = w2 ** 2 / np.where(w4 > 0, w4, 1.0)
+    shape = sigma2.shape
+    return (err, np.maximum(tau, 1.0 / n), np.ones(shape, dtype=bool), np.zeros(shape, dtype=int),
+            np.broadcast_to(m_eff, (groups,)).copy(), u)
 
 
 def mean_and_error(x, tau=None, window=False):
@@ -480,7 +595,25 @@ def _series_modes(wv, length):
     return rows[keep], column[keep], weight[keep] * scale[column[keep]]
 
 
-def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False, per_mode=True):
+#: how static_structure estimates the shells' errors (its ``errors``)
+ERROR_METHODS = ("auto", "markov", "window")
+
+
+def holds_state(frames, names):
+    """Whether ``names`` are every field of the run's state (ρ, each velocity component, and T
+    with the energy equation) of a model whose state that is (``integral``, ``navier-stokes``;
+    the SPH forms have σ besides), by the frames' case attributes: what makes each mode a
+    Markov chain from frame to frame (:func:`markov_modes_error`).  False where the frames do
+    not say which model made them."""
+    attrs = frames.ds.attrs
+    if attrs.get("model_equations") not in ("integral", "navier-stokes") or "model_energy" not in attrs:
+        return False
+    state = {"rho", *(f"v{ax}" for ax in frames.axes)} | ({"T"} if int(attrs["model_energy"]) else set())
+    return state <= set(names)
+
+
+def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False, per_mode=True,
+                     errors="auto"):
     """The static structure factors ``S_AB(k)`` of a run's frames (module docstring;
     docs/theory/fluctuations.md#structure-factors), as an xarray Dataset.
 
@@ -490,6 +623,12 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     wavevector only, ``S_A_B_imag_mode``: ``S_AB(−k) = S_AB(k)*`` makes the imaginary part odd in
     ``k``, so that its shell average is 0 identically (it is not reported there).
     ``discard``: the transient, a time: frames before ``t_first + discard`` are left out.
+    ``errors``: how the shells' errors are estimated (module docstring, *Errors*): ``window``
+    (:func:`gaussian_modes_error`: each lag's correlation estimated, summed over Sokal's
+    window), ``markov`` (:func:`markov_modes_error`: every lag from the lag-0 and lag-1
+    moments of each mode's whole state; needs ``fields`` to hold it, :func:`holds_state`), or
+    ``auto`` (``markov`` where the fields hold the state, else ``window``); the Dataset's
+    ``errors`` attribute names the one used.
 
     On the shells (dimension ``k``): each quantity with ``_stderr`` (standard error, from the
     frames' scatter and their integrated autocorrelation time), ``_tau`` (that time, in frames),
@@ -499,8 +638,17 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     ``k_upper``.  Per wavevector (``per_mode``; dimensions ``k_z, k_y, k_x`` of the run's axes,
     centred on k = 0): ``*_mode`` and ``*_mode_stderr``, ``nyquist`` and ``shell``.  Units from
     the file's: ``[A][B][length]^d``."""
+    if errors not in ERROR_METHODS:
+        raise ValueError(f"errors={errors!r}: must be one of {', '.join(ERROR_METHODS)}")
     frames = GridFrames(source)
     names = _fields(frames, fields)
+    full = holds_state(frames, names)
+    if errors == "markov" and not full:
+        raise ValueError(f"errors='markov': fields={names!r} do not hold the run's whole state "
+                         "(rho, every velocity component and T with the energy equation, of an "
+                         "integral or navier-stokes run): its modes are not Markov chains; use "
+                         "errors='window'")
+    method = "markov" if errors == "markov" or (errors == "auto" and full) else "window"
     index = _frames_after(frames, discard)
     wv = Wavevectors(frames, include_nyquist)
     if wv.shells.size == 0:
@@ -531,9 +679,13 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
             square += (values ** 2).sum(axis=0)
     shape = (len(pairs), wv.shells.size)
     mean = series.mean(axis=0)
-    err, tau, closed, window, m_eff, u = gaussian_modes_error(
-        amplitudes, [(where[a], where[b]) for a, b in pairs], column, weight, wv.shells.size,
-        real=np.isclose(weight * wv.counts[column], 1.0))       # weight 1/modes: k = −k
+    args = (amplitudes, [(where[a], where[b]) for a, b in pairs], column, weight, wv.shells.size)
+    real = np.isclose(weight * wv.counts[column], 1.0)          # weight 1/modes: k = −k
+    found = markov_modes_error(*args, real=real) if method == "markov" else None
+    if found is None:                   # the window's estimate, or the fit was not stationary
+        method = "window"
+        found = gaussian_modes_error(*args, real=real)
+    err, tau, closed, window, m_eff, u = found
     flag = np.where(closed, np.where((u > FLAG_U) | (n < MIN_RUN_TAU * tau), 1, 0), 2).astype(np.int8)
     if not closed.all():
         warnings.warn(f"static_structure: {n} frames are too few for the correlation time of "
@@ -613,7 +765,7 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     out.attrs.update(fields=" ".join(names), frames=int(n), time_first=float(t[0]),
                      time_last=float(t[-1]), discard=float(discard), cell_volume=frames.cell_volume,
                      cells=int(math.prod(frames.shape)), dk=wv.dk, isotropic_kmax=wv.isotropic_kmax,
-                     include_nyquist=int(bool(include_nyquist)), kind="static",
+                     include_nyquist=int(bool(include_nyquist)), kind="static", errors=method,
                      convention="S_AB(k) = dV <dA(k) dB(k)*> / N, A(k) = sum_x A(x) exp(-i k.x); "
                                 "shells (n - 1/2) dk <= |k| < (n + 1/2) dk; docs/theory/fluctuations.md#structure-factors")
     return out
