@@ -14,7 +14,15 @@ over its modes, and ``τ = ½ + Σ_{t ≥ 1} ρ(t)`` in frames.  The z-score of 
 static_structure's ``_u``, so ``z`` is Student-like with ``ν = 1/(2u²)`` and ``E z² ≈ ν/(ν − 2)``,
 averaged over the seeds (``z_var_expected``).  ``stderr_exact``: the exact error of the n-frame
 mean (linear theory), ``z_exact`` the z-scores with it (their variance is 1 but for the seeds'
-sampling); ``z_log = ln(S/S_eq)/(stderr/S)``, the error judged as relative.  ``--t-end`` reruns
+sampling); ``z_log = ln(S/S_eq)/(stderr/S)``, the error judged as relative; ``z_about_mean =
+(S − S̄)/stderr`` about the mean over the seeds (scaled by ``√(N/(N − 1))`` for the mean's own
+share), which judges the error as what it claims to be, the scatter of S, apart from any
+difference between the run's mean and S_eq (the temperature's nonlinearity at this k_B).
+``static_structure``'s errors are its default, the Markov estimate from each mode's lag-0 and
+lag-1 moments (the fields hold the state); ``--errors window`` reruns the study with Sokal's
+window (records ``structure_errors[_t<t_end>]_window.nc``), ``--boltzmann`` at another k_B
+(``structure_errors_kB<k_B>[...].nc``: the case's former 1e-4, where the frames' T is nonlinear
+enough to show).  ``--t-end`` reruns
 the study on runs of another length (record ``structure_errors_t<t_end>.nc``).
 
 Too slow for the analysis tests at its default 800 seeds (about 12 minutes on 2 cores; ``--t-end
@@ -46,11 +54,12 @@ FIRST_SEED = 100
 LAGS = 40000                       # frames: ρ(t) < 1e-30 beyond, for the slowest shell
 
 
-def seed_values(seed, sets=()):
+def seed_values(seed, sets=(), errors="auto"):
     """S_AA, stderr, tau, window, flag, u of every shell and field for one seed: (6, field, k);
-    ``sets``: further ``key=value`` settings of the case (``time.t_end``)."""
+    ``sets``: further ``key=value`` settings of the case (``time.t_end``); ``errors``:
+    static_structure's."""
     run = build(load(CASE, [f"fluctuations.seed={seed}", *sets])[0])
-    S = static_structure(dy.record(run, FIELDS), per_mode=False)
+    S = static_structure(dy.record(run, FIELDS), per_mode=False, errors=errors)
     return np.array([[S[f"S_{f}_{f}{x}"].values for f in FIELDS]
                      for x in ("", "_stderr", "_tau", "_window", "_flag", "_u")], dtype=float), S
 
@@ -60,12 +69,12 @@ def _one_thread():
     os.environ["INTHYDRO_THREADS"] = "1"
 
 
-def _quiet_values(seed, sets):
+def _quiet_values(seed, sets, errors):
     """:func:`seed_values`' array, without the flag's warning (once per seed)."""
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return seed_values(seed, sets)[0]
+        return seed_values(seed, sets, errors)[0]
 
 
 def exact(run, frames, n=None):
@@ -114,24 +123,30 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=None,
                     help="the run's length (default: the case's, 2000); the record is named "
                          "structure_errors_t<t_end>.nc when given")
+    ap.add_argument("--boltzmann", type=float, default=None,
+                    help="the case's k_B instead of its own (record structure_errors_kB<k_B>...)")
+    ap.add_argument("--errors", choices=("auto", "window"), default="auto",
+                    help="static_structure's errors (default: auto, the Markov estimate here)")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     seeds = np.arange(args.first_seed, args.first_seed + args.seeds)
     sets = [] if args.t_end is None else [f"time.t_end={args.t_end!r}"]
+    kB = [] if args.boltzmann is None else [f"fluctuations.boltzmann={args.boltzmann!r}"]
+    sets += kB
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")          # the flag's warning
-        first = seed_values(int(seeds[0]), sets)[1]
+        first = seed_values(int(seeds[0]), sets, args.errors)[1]
     # each seed a run of its own, in processes started afresh (a fork of this one, which has
     # run FFTW's and numba's threads, can deadlock), each on one thread
     spawn = multiprocessing.get_context("spawn")
     with spawn.Pool(args.processes, initializer=_one_thread) as pool:
-        rows = pool.starmap(_quiet_values, [(int(seed), sets) for seed in seeds])
+        rows = pool.starmap(_quiet_values, [(int(seed), sets, args.errors) for seed in seeds])
     values = np.array(rows)                                    # (seed, 6, field, k)
-    run = build(load(CASE)[0])
+    run = build(load(CASE, kB)[0])
     n = int(first.attrs["frames"])
     S_eq, tau_exact, slowest, stderr_exact = exact(
-        run, dy.record(build(load(CASE, ["time.t_end=2.0"])[0]), FIELDS), n)
+        run, dy.record(build(load(CASE, ["time.t_end=2.0", *kB])[0]), FIELDS), n)
     z = (values[:, 0] - S_eq[None, :, None]) / values[:, 1]
     flag = values[:, 4].astype(np.int8)
     m_eff = first.independent_modes.values
@@ -161,10 +176,15 @@ def main(argv=None):
                      {"long_name": "(S - S_eq)/stderr_exact"}),
          "z_log": (("seed", "field", "k"), np.log(values[:, 0] / S_eq[None, :, None])
                    / (values[:, 1] / values[:, 0]),
-                   {"long_name": "ln(S/S_eq)/u_S, u_S = stderr/S: the error judged as relative"})},
+                   {"long_name": "ln(S/S_eq)/u_S, u_S = stderr/S: the error judged as relative"}),
+         "z_about_mean": (("seed", "field", "k"),
+                          (values[:, 0] - values[:, 0].mean(axis=0)) / values[:, 1]
+                          * np.sqrt(len(seeds) / (len(seeds) - 1.0)),
+                          {"long_name": "(S - mean over seeds)/stderr * sqrt(N/(N - 1))"})},
         coords={"seed": seeds, "field": FIELDS, "k": first.k.values})
     ds.attrs.update(title="Coverage of the static structure factor's errors on the shipped case",
-                    case=CASE.name, frames=n, flag_u=FLAG_U,
+                    case=CASE.name, frames=n, flag_u=FLAG_U, errors=first.attrs["errors"],
+                    boltzmann=float(run.case["fluctuations"]["boltzmann"]),
                     t_end=float(run.case["time"]["t_end"] if args.t_end is None else args.t_end))
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
@@ -179,7 +199,9 @@ def main(argv=None):
         a.set_ylabel(what)
     ax[0].legend()
     fig.tight_layout()
-    stem = "structure_errors" + ("" if args.t_end is None else f"_t{args.t_end:g}")
+    stem = ("structure_errors" + ("" if args.boltzmann is None else f"_kB{args.boltzmann:g}")
+            + ("" if args.t_end is None else f"_t{args.t_end:g}")
+            + ("" if args.errors == "auto" else f"_{args.errors}"))
     nc, png = args.out / f"{stem}.nc", args.out / f"{stem}.png"
     ds.to_netcdf(nc)
     fig.savefig(png, dpi=110)
@@ -192,6 +214,7 @@ def main(argv=None):
     print("flagged\n", ds.flagged.values)
     print("mean z^2 with the exact error\n", (ds.z_exact ** 2).mean("seed").values)
     print("mean z_log^2\n", (ds.z_log ** 2).mean("seed").values)
+    print("mean z^2 about the seeds' mean\n", (ds.z_about_mean ** 2).mean("seed").values)
     return ds
 
 

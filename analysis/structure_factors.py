@@ -3,7 +3,7 @@ every kernel and the reference, and the density's S(k, ω) at three k with the s
 unsmoothed predictions (docs/theory/fluctuations.md).
 
 All runs are the case equilibrium_fluctuations_2d (ideal gas, γ = 5/3, η = 0.045, κ = 0.1,
-k_B = 1e-4, the exact Ornstein-Uhlenbeck update from an equilibrium start), recorded in memory.
+k_B = 1e-6, the exact Ornstein-Uhlenbeck update from an equilibrium start), recorded in memory.
 Static: 32² cells, 1001 frames 2 apart, k_B = 1e-8, the integral model with the exponential, gaussian and
 Wendland C4 kernels at r0 = 0.42 and the navier-stokes reference; S/S_eq of ρ, v_x, v_y, T on
 the |k| shells, S_eq = ρ0 k_B T0/c_T², k_B T0/ρ0, k_B T0²/(ρ0 c_v). Dynamic: the case as shipped
@@ -29,7 +29,7 @@ MODELS = ["exponential", "gaussian", "wendland-c4", "navier-stokes"]
 FIELDS = ["rho", "vx", "vy", "T"]
 #: k_B = 1e-8: the OU update evolves the conserved amplitudes exactly, but v = j/ρ and T(ρ, e) of
 #: the frames are nonlinear in them, which biases S_vv and S_TT by O(k_B/(ΔV ρ0 c²)): 0.8 % at
-#: the case's k_B = 1e-4 on 32² cells, 1e-6 % here
+#: k_B = 1e-4 on 32² cells (the case's former k_B), 1e-6 % here
 STATIC = ["grid.shape=[32, 32]", "time.t_end=2000.0", "time.dt=2.0", "output.every=2.0",
           "fluctuations.boltzmann=1e-8"]
 #: a shell enters the statistics when the run is this many of its slowest decay times long

@@ -273,8 +273,8 @@ def test_structure_factors_static_flat_and_the_smoothed_lines(results):
         used = np.broadcast_to(relaxed[:, None, :], ds.static_z.shape)
         assert int(used.sum()) == 276
         largest = float(np.abs(ds.static_z.values[used]).max())
-        assert printed(largest, "3.08")
-        assert printed(1 - (1 - math.erfc(largest / math.sqrt(2))) ** 276, "0.43")
+        assert printed(largest, "3.09")
+        assert printed(1 - (1 - math.erfc(largest / math.sqrt(2))) ** 276, "0.42")
         assert printed(float(ds.static_ratio.values[used].mean()), "0.9989")
         gauss = ds.relaxed.sel(model="gaussian").values.astype(bool)
         assert int((~gauss).sum()) == 15 and printed(float(ds.k.values[gauss].max()), "6.09")
@@ -297,18 +297,18 @@ def test_structure_factors_static_flat_and_the_smoothed_lines(results):
             got += [row.fitted.sel(line="ratio"), row.fitted_stderr.sel(line="ratio")]
             assert all(printed(float(g), t) for g, t in zip(got, texts)), (k2, got)
             assert printed(float(row.hydrodynamic.sel(line="ratio")), "0.667")
-        assert printed(float(np.abs(ds.z_hydrodynamic).max()), "1.8")
+        assert printed(float(np.abs(ds.z_hydrodynamic).max()), "1.7")
         width_and_place = ds.z_unsmoothed.sel(line=["thermal", "frequency", "damping"])
         assert printed(float(np.abs(width_and_place).min()), "19")
         assert int(np.argmin(np.abs(width_and_place.values))) == 0         # the central width, |k|² = 5
         position = np.abs(ds.z_unsmoothed.sel(line="frequency"))
-        assert printed(float(position.min()), "227") and printed(float(position.max()), "2155")
+        assert printed(float(position.min()), "227") and printed(float(position.max()), "2154")
         diff = ds.exact - ds.hydrodynamic
         assert printed(float(100 * np.abs(diff / ds.hydrodynamic).sel(line="frequency").max()), "0.17")
         widths = np.abs(diff / ds.fitted_stderr).sel(line=["thermal", "damping"])
         assert float(widths.max()) < 0.05
         assert printed(float(np.abs(diff / ds.fitted_stderr).sel(line="ratio").max()), "0.45")
-        assert printed(float(ds.exact.sel(line="S")[0]), "1e-4")
+        assert printed(float(ds.exact.sel(line="S")[0]), "1e-6")   # k_B: S_rho_rho = rho0 k_B T0/c_T^2
 def test_sph_forms_orders_constants_and_the_monaghan_limit(results):
     with data(results, "sph_forms") as ds:
         tg, kh = ds.sel(flow="taylor_green"), ds.sel(flow="kelvin_helmholtz")
@@ -367,8 +367,9 @@ def _coverage(ds, slow_k=(1.21, 6.03, 7.07)):
 
 def test_structure_errors_record_and_what_results_md_says_of_it():
     """The committed records of analysis/structure_errors.py (800 seeds of the shipped case at
-    t = 2000, and at t = 500): the numbers docs/results.md prints of them, and two of the
-    shipped record's seeds re-derived bit for bit (the script as it is, on this code)."""
+    t = 2000, and at t = 500; and at the case's former k_B = 1e-4 with the Markov errors and
+    with Sokal's window, t = 2000 and 500): the numbers docs/results.md prints of them, and two
+    of the shipped record's seeds re-derived bit for bit (the script as it is, on this code)."""
     sys.path.insert(0, str(ANALYSIS))
     try:
         import structure_errors
@@ -387,47 +388,70 @@ def test_structure_errors_record_and_what_results_md_says_of_it():
     assert int(ds.attrs["frames"]) == 4001 and int(short.attrs["frames"]) == 1001
     assert [int(m) for m in ds.independent_modes.values] == [4, 6, 8, 16, 14, 10, 2]
     assert printed(float(ds.tau_exact.min()), "2.1") and printed(float(ds.tau_exact.max()), "17.9")
+    assert ds.attrs["errors"] == short.attrs["errors"] == "markov"
+    assert float(ds.attrs["boltzmann"]) == float(short.attrs["boltzmann"]) == 1e-6
     long, brief = _coverage(ds), _coverage(short)
     a, slow, other = long["all"], long["slow"], long["other"]
-    assert printed(a["z"][0], "1.043") and printed(a["z"][1], "0.014")
-    assert printed(a["z_exact"][0], "1.024") and printed(a["z_exact"][1], "0.013")
-    assert printed(a["diff"][0], "0.020") and printed(a["diff"][1], "0.004")
-    assert printed(a["expected"] - 1, "0.010") and printed(a["scatter"], "1.21")
-    assert printed(100 * a["cover1"], "67.7") and printed(100 * a["cover2"], "95.0")
+    # the shipped case (k_B = 1e-6, Markov errors): z variance 1 within its sampling error
+    assert printed(a["z"][0], "1.014") and printed(a["z"][1], "0.013")
+    assert abs(a["z"][0] - 1) < 2 * a["z"][1]
+    assert printed(a["z_exact"][0], "1.004") and printed(a["z_exact"][1], "0.013")
+    assert printed(a["diff"][0], "0.010") and printed(a["diff"][1], "0.004")
+    assert printed(a["expected"] - 1, "0.011") and printed(a["scatter"], "1.05")
+    assert printed(100 * a["cover1"], "68.6") and printed(100 * a["cover2"], "95.3")
     assert printed(100 * math.erf(1 / math.sqrt(2)), "68.3") and printed(100 * math.erf(math.sqrt(2)), "95.4")
-    assert printed(100 * a["flagged"], "0.04")
+    assert printed(100 * a["flagged"], "0.01")
     assert (ds.flag.values > 0).sum() == (ds.flag.values[:, :, 6] > 0).sum() > 0   # |k| = 7.07 only
     assert printed(float(ds.k.values[6]), "7.07")
     assert printed(slow["run"][0], "224") and printed(slow["run"][1], "682")
     assert printed(float(ds.run_over_tau.max()), "1882")
-    assert printed(slow["z"][0], "1.048") and printed(slow["z"][1], "0.022")
-    assert printed((slow["z"][0] - 1) / slow["z"][1], "2.2")
-    assert printed(slow["z_exact"][0], "1.006") and printed(slow["z_exact"][1], "0.020")
-    assert printed(slow["diff"][0], "0.042") and printed(slow["diff"][1], "0.009")
-    assert printed(slow["expected"] - 1, "0.021") and printed(slow["scatter"], "1.32")
-    assert printed(other["z"][0], "1.040") and printed(other["z"][1], "0.017")
-    assert printed(other["z_exact"][0], "1.037") and printed(other["z_exact"][1], "0.017")
-    # what the exact errors leave: the temperature, a nonlinear function of the conserved state
-    zx2 = ds.z_exact.values ** 2
-    per_field = zx2.mean(axis=2)                                   # (seed, field)
+    assert printed(slow["z"][0], "1.020") and printed(slow["z"][1], "0.021")
+    assert abs(slow["z"][0] - 1) < 2 * slow["z"][1]
+    assert printed(slow["z_exact"][0], "0.998") and printed(slow["z_exact"][1], "0.020")
+    assert printed(slow["diff"][0], "0.023") and printed(slow["diff"][1], "0.009")
+    assert printed(slow["expected"] - 1, "0.023") and printed(slow["scatter"], "1.10")
+    assert printed(other["z"][0], "1.010") and printed(other["z"][1], "0.016")
+    per_field = (ds.z.values ** 2).mean(axis=2)                    # (seed, field)
     fields = list(ds.field.values)
     T, rho = fields.index("T"), fields.index("rho")
-    assert printed(float(per_field[:, T].mean()), "1.070")
+    assert printed(float(per_field[:, T].mean()), "1.033")
     assert printed(float(per_field[:, T].std() / math.sqrt(800)), "0.021")
-    assert printed(float(per_field[:, rho].mean()), "1.011")
-    assert printed(float(per_field[:, rho].std() / math.sqrt(800)), "0.020")
-    assert printed(float(per_field[:, fields.index("vx")].mean()), "1.016")
-    assert printed(float(per_field[:, fields.index("vy")].mean()), "0.997")
-    assert printed(float(ds.z_exact.values[:, T].mean()), "0.096")
-    assert printed(float(ds.z_exact.values[:, rho].mean()), "-0.003")
-    assert printed(float(ds.z_exact.values[:, fields.index("vx")].mean()), "0.07")
+    r2 = (ds.stderr.values / ds.stderr_exact.values[None]) ** 2
+    assert printed(100 * (r2.mean() - 1), "0.6")
+    # the case's former k_B = 1e-4, Markov and Sokal's window on the same seeds
+    former = xr.open_dataset(RECORDS / "structure_errors_kB0.0001.nc").load()
+    window = xr.open_dataset(RECORDS / "structure_errors_kB0.0001_window.nc").load()
+    window_t500 = xr.open_dataset(RECORDS / "structure_errors_kB0.0001_t500_window.nc").load()
+    assert (former.seed.values == ds.seed.values).all() and (window.seed.values == ds.seed.values).all()
+    fa, wa = _coverage(former), _coverage(window)
+    assert printed(fa["all"]["z"][0], "1.028") and printed(wa["all"]["z"][0], "1.043")
+    assert printed(wa["all"]["z"][1], "0.014") and printed(wa["slow"]["z"][0], "1.048")
+    assert printed(wa["slow"]["z"][1], "0.022") and printed(fa["slow"]["z"][0], "1.026")
+    wr2 = (window.stderr.values / window.stderr_exact.values[None]) ** 2
+    assert printed(100 * (wr2.mean() - 1), "-1.0")
+    rho_rows = 100 * (wr2[:, rho].mean(axis=0) - 1)
+    assert printed(rho_rows.min(), "-4.5") and printed(rho_rows.max(), "-2.2")
+    fr2 = (former.stderr.values / former.stderr_exact.values[None]) ** 2
+    assert printed(100 * (fr2.mean() - 1), "0.4")
+    # the temperature's nonlinearity: its z variance, paired over the same seeds
+    fT = (former.z.values[:, T] ** 2).mean(axis=1) - per_field[:, T]
+    assert printed(float((former.z.values[:, T] ** 2).mean()), "1.067")
+    assert printed(float(fT.mean()), "0.034") and printed(float(fT.std() / math.sqrt(800)), "0.005")
+    fx = (former.z_exact.values[:, T] ** 2).mean(axis=1) - (ds.z_exact.values[:, T] ** 2).mean(axis=1)
+    assert printed(float(fx.mean()), "0.045") and printed(float(fx.std() / math.sqrt(800)), "0.005")
+    assert printed(float(former.z_exact.values[:, T].mean()), "0.096")
+    assert printed(float(ds.z_exact.values[:, T].mean()), "0.002")
     # the shorter run
     bs, bo = brief["slow"], brief["other"]
     assert printed(bs["run"][0], "56") and printed(float(short.run_over_tau.max()), "471")
-    assert printed(bs["z"][0], "1.116") and printed(bs["z"][1], "0.026")
-    assert printed(bs["z_exact"][0], "1.027") and printed(bs["z_exact"][1], "0.022")
-    assert printed(bs["diff"][0], "0.089") and printed(bs["diff"][1], "0.017")
-    assert printed(bs["expected"] - 1, "0.066") and printed(bs["scatter"], "1.83")
-    assert printed(100 * bs["flagged"], "72") and printed(100 * bo["flagged"], "0.01")
+    assert printed(bs["z"][0], "1.065") and printed(bs["z"][1], "0.025")
+    assert printed(bs["z_exact"][0], "1.023") and printed(bs["z_exact"][1], "0.021")
+    assert printed(bs["expected"] - 1, "0.080") and printed(bs["scatter"], "1.50")
+    assert printed(100 * bs["flagged"], "78") and printed(100 * bo["flagged"], "0.00")
     assert printed(bo["run"][0], "193") and printed(bo["run"][1], "471")
-    assert printed(bo["z"][0], "1.036") and printed(bo["z"][1], "0.016")
+    assert printed(bo["z"][0], "1.024") and printed(bo["z"][1], "0.016")
+    sr2 = (short.stderr.values / short.stderr_exact.values[None]) ** 2
+    slow_k = np.isin(np.round(short.k.values, 2), (1.21, 6.03, 7.07))
+    assert printed(100 * (sr2[:, :, slow_k].mean() - 1), "6.8")
+    wb = _coverage(window_t500)["slow"]
+    assert printed(wb["z"][0], "1.116") and printed(wb["z"][1], "0.026")

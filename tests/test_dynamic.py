@@ -26,8 +26,12 @@ T_END, BLOCKS, SEGMENT = 4000.0, 16, 250
 LINES = ("thermal", "frequency", "damping", "ratio")
 
 
+#: the case's own k_B
+KB = load(CASE, [])[0]["fluctuations"]["boltzmann"]
+
+
 def _modes(model, rho0=1.0, T0=1.0):
-    return LinearFluctuations(model, 1e-4, rho0, T0)
+    return LinearFluctuations(model, KB, rho0, T0)
 
 
 @pytest.fixture(scope="module")
@@ -158,4 +162,5 @@ def test_the_shipped_equilibrium_cases_run(name, t_end, tmp_path, capsys):
         dV = math.prod(float(ds[a][1] - ds[a][0]) for a in ("x", "y", "z") if a in ds.dims)
         rho = ds["rho"].isel(time=-1).values
         share = ((rho.shape[0] - 1) ** rho.ndim - 1) / rho.size
-        assert float(rho.var()) * dV / share == pytest.approx(1e-4, rel=3 * math.sqrt(2 / rho.size))
+        kB = load(case, [])[0]["fluctuations"]["boltzmann"]
+        assert float(rho.var()) * dV / share == pytest.approx(kB, rel=3 * math.sqrt(2 / rho.size))

@@ -126,12 +126,13 @@ def test_what_results_md_and_the_case_say_of_the_record():
     assert _printed(100 * float(a["level_worst"]), "1.28")
     assert a["integral-rk3-dt0.1_worst_shell_T"] == 7
     assert _printed(100 * NONLINEAR_LEVEL, "1.6")
-    shipped = ds.isel(run=int(np.flatnonzero((ds.series.values == "integral-rk3")
-                                             & np.isclose(ds.boltzmann.values, 1e-4))[0]))
-    rms = float(shipped.cell_rms)
+    # k_B = 1e-4 on the case's grid (its former k_B, which its comment cites; it runs at 1e-6)
+    former = ds.isel(run=int(np.flatnonzero((ds.series.values == "integral-rk3")
+                                            & np.isclose(ds.boltzmann.values, 1e-4))[0]))
+    rms = float(former.cell_rms)
     assert _printed(100 * rms, "1.74") and rms > NONLINEAR_LEVEL
     assert _printed(1e-4 * (NONLINEAR_LEVEL / rms) ** 2, "8e-5")
-    assert _printed(100 * (float(shipped.linear.sel(field="rho", shell=0)) - 1), "-21")
+    assert _printed(100 * (float(former.linear.sel(field="rho", shell=0)) - 1), "-21")
     case = CASE.read_text()
     for phrase in ("1.6 %", "1.74 %", "k_B <= 8e-5", "-21 %"):
         assert phrase in case
