@@ -361,3 +361,33 @@ def test_the_wcsph_taylor_green_case_is_the_sph_benchmark(tmp_path, capsys):
     decay = math.exp(-8 * math.pi**2 / 100 * 0.1)
     assert abs(speeds["navier-stokes"] / decay - 1) < 0.01
     assert speeds["integral"] > speeds["navier-stokes"]
+
+
+@pytest.mark.parametrize("sets", [[], ["model.dealias=true", "fluid.viscosity_temperature_exponent=0.7"],
+                                  ["model.equations=navier-stokes"],
+                                  ["model.equations=navier-stokes", "model.energy=false"]],
+                         ids=["integral", "integral-dealiased-varying", "navier-stokes", "ns-isothermal"])
+def test_every_registered_models_fft_count_is_what_its_rhs_transforms(sets):
+    """The FFT count a model's spec registers (ModelSpec.fft_count, as cases.build reads the
+    spec) is the transforms' own count of one rhs evaluation, and of one with random fluxes
+    where the model folds them in; a spec that has not measured its count says None (the SPH
+    forms, whose convolutions the transforms do not count alone)."""
+    from inthydro.models.catalog import MODELS, model_spec
+
+    run = build(load(CASES / "taylor_green_2d.toml", ["grid.shape=[16, 12]", *sets])[0])
+    spec = model_spec(run.case["model"]["equations"])
+    F = run.model.transforms
+    F.reset_counts()
+    run.model.rhs(run.state)
+    assert spec.fft_count(run.model) == F.counts
+    if spec.name == "integral":
+        from inthydro.fluctuations.noise import RandomFluxes
+        from inthydro.fluctuations.stream import generator
+        from inthydro.integrators import Equation
+        equation = Equation(run.model.rhs, RandomFluxes(run.model, 1e-6), generator(1))
+        z = equation.sample()
+        F.reset_counts()
+        equation.increment(run.state, z, 0.01)            # one rhs with the fluxes folded in
+        assert spec.fft_count(run.model, random=True) == F.counts
+    assert set(MODELS) == {"integral", "navier-stokes", "sph"}
+    assert MODELS["sph"].fft_count(None) is None
