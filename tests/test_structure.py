@@ -391,10 +391,24 @@ def test_markov_errors_are_unbiased_where_the_window_cuts_a_slow_tail():
 
 
 def test_markov_errors_refuse_a_fit_that_is_not_stationary_and_a_state_not_whole(rng):
-    """A mode growing from frame to frame (a fitted |λ| ≥ 1) has no Markov estimate (None: the
-    caller falls back to the window); static_structure's ``errors`` chooses the Markov estimate
+    """A mode growing from frame to frame (a fitted |λ| ≥ 1), or a field that fluctuates in some
+    modes only, has no Markov estimate (None: the caller falls back to the window), and a mode
+    without any fluctuation changes no error; static_structure's ``errors`` chooses the Markov estimate
     only where the frames say that the fields hold the state (ρ, v, T of an integral or
     navier-stokes run), refuses it for a subset in one line, and names the one it used."""
+    z, _, _ = two_stage_modes(np.random.default_rng(3), 2000, 4)
+    group, weight = np.array([0, 0, 1, 1]), np.full(4, 0.5)
+    base = markov_modes_error(z, [(0, 0), (0, 1)], group, weight, 2)
+    # a mode without any fluctuation (a Nyquist mode the model removes) changes nothing
+    still = np.concatenate([z, np.zeros((2000, 3, 1))], axis=2)
+    with_it = markov_modes_error(still, [(0, 0), (0, 1)], np.array([0, 0, 1, 1, 1]),
+                                 np.full(5, 0.5), 2)
+    for i in (0, 1, 5):                                      # error, τ, u (not m_eff)
+        np.testing.assert_allclose(with_it[i], base[i], rtol=1e-12, atol=0)
+    # a field that fluctuates in some modes only: no mode's whole state is known
+    part = z.copy()
+    part[:, 2, 0] = 0
+    assert markov_modes_error(part, [(0, 0)], group, weight, 2) is None
     n = 400
     grow = np.cumsum(rng.normal(size=(n, 1, 2)) + 1j * rng.normal(size=(n, 1, 2)), axis=0) \
         * np.exp(0.01 * np.arange(n))[:, None, None]

@@ -301,12 +301,24 @@ JACKKNIFE_BLOCKS = 20
 def _markov_sums(pairs, group, weight, groups, real, C0, C1):
     """σ² per pair and group and A(0), from each mode's ``C0 = ⟨z z†⟩`` and ``C1 = ⟨z(s + 1)
     z(s)†⟩`` (``(m, f, f)``): ``F(t) = E^t C0``, ``E = C1 C0⁻¹`` (module docstring, *Markov*),
-    ``Σ_{t ≥ 1}`` in closed form over ``E``'s eigenvalues.  None where some ``|λ| ≥ 1``."""
-    # fields without fluctuations in every mode (an isothermal run's T) are left out of the fit
-    live = np.flatnonzero(np.einsum("mii->mi", C0).real.min(axis=0) > 0)
+    ``Σ_{t ≥ 1}`` in closed form over ``E``'s eigenvalues.  None where some ``|λ| ≥ 1``, or where
+    a field fluctuates in some modes and not in others (no mode's whole state is then known)."""
+    diag = np.einsum("mii->mi", C0).real > 0                           # (m, f)
+    # modes without any fluctuation (a Nyquist mode the model removes) add nothing; fields
+    # without fluctuations in every other mode (an isothermal run's T) are left out of the fit
+    moving = np.flatnonzero(diag.any(axis=1))
+    if not moving.size:
+        return np.zeros((len(pairs), groups)), np.zeros((len(pairs), groups))
+    diag = diag[moving]
+    if (diag.any(axis=0) & ~diag.all(axis=0)).any():
+        return None
+    live = np.flatnonzero(diag.all(axis=0))
     where = {k: j for j, k in enumerate(live)}
-    c0 = C0[:, live][:, :, live]
-    E = C1[:, live][:, :, live] @ np.linalg.inv(c0)
+    group = np.asarray(group)[moving]
+    weight = np.asarray(weight, dtype=float)[moving]
+    real = None if real is None else np.asarray(real)[moving]
+    c0 = C0[moving][:, live][:, :, live]
+    E = C1[moving][:, live][:, :, live] @ np.linalg.inv(c0)
     lam, V = np.linalg.eig(E)
     if not np.all(np.abs(lam) < 1.0 - 1e-12):
         return None
@@ -341,7 +353,8 @@ def markov_modes_error(z, pairs, group, weight, groups, real=None, blocks=JACKKN
     no window truncates the slow heat or shear mode's tail, and the noise of lags ≥ 2 is not
     summed.  ``u``: the delete-one jackknife over ``blocks`` contiguous blocks of frames.
     Returns ``(error, τ, closed, W, m_eff, u)`` as :func:`gaussian_modes_error` does (``W`` =
-    0: no window), or None where the fit is not stationary (some ``|λ| ≥ 1``)."""
+    0: no window), or None where the fit is not stationary (some ``|λ| ≥ 1``) or a field
+    fluctuates in some modes only (:func:`_markov_sums`): the caller then takes the window's."""
     z = np.asarray(z, dtype=complex)
     n, f, m = z.shape
     group = np.asarray(group)
@@ -383,8 +396,9 @@ def markov_modes_error(z, pairs, group, weight, groups, real=None, blocks=JACKKN
     positive = sigma2 > 0
     safe = np.where(positive, sigma2, 1.0)
     err = np.sqrt(np.maximum(sigma2, 0.0) / n)
-    tau = np.where(a0 > 0, sigma2 / (2.0 * np.where(a0 > 0, a0, 1.0)), 0.5)
-    u = np.where(positive, np.sqrt(var) / (2.0 * safe), 0.0)
+    tau = np.where(positive & (a0 > 0), sigma2 / (2.0 * np.where(a0 > 0, a0, 1.0)), 0.5)
+    # a series that fluctuates but whose corrected σ² is not positive has no error to trust
+    u = np.where(positive, np.sqrt(var) / (2.0 * safe), np.where(a0 > 0, np.inf, 0.0))
     w2 = np.bincount(group, weights=weight ** 2, minlength=groups)
     w4 = np.bincount(group, weights=weight ** 4, minlength=groups)
     m_eff = w2 ** 2 / np.where(w4 > 0, w4, 1.0)
