@@ -693,3 +693,23 @@ def test_the_command_refuses_non_uniform_frames_for_dynamic(tmp_path, run_file, 
                  "--out", str(tmp_path / "D.nc")]) == 2
     err = capsys.readouterr().err
     assert "not uniformly spaced" in err and err.count("\n") == 1
+
+
+def test_the_thinned_series_keep_which_modes_are_their_own_conjugates(monkeypatch, rng):
+    """Where the series would exceed the cap, each shell keeps an evenly spread, reweighted subset
+    of its modes: a kept mode that is its own conjugate (the Nyquist modes, with
+    include_nyquist) is still marked real, as in the full set (the flag was read from the
+    reweighted weights and lost)."""
+    import inthydro.fluctuations.structure as structure
+    from inthydro.fluctuations.structure import Wavevectors, _series_modes
+    from inthydro.io.frames import GridFrames
+
+    ds = frames_dataset({"rho": rng.normal(size=(4, 8, 8))}, (1.0, 1.0))
+    wv = Wavevectors(GridFrames(ds), include_nyquist=True)
+    rows, _, _, real = _series_modes(wv, 1)
+    assert real.any() and not real.all()
+    monkeypatch.setattr(structure, "SERIES_VALUES", 3 * wv.shells.size)
+    thin_rows, _, _, thin_real = _series_modes(wv, 1)
+    assert thin_rows.size < rows.size and thin_real.any()
+    full = dict(zip(rows.tolist(), real.tolist()))
+    assert [full[r] for r in thin_rows.tolist()] == thin_real.tolist()

@@ -592,11 +592,13 @@ def _series_modes(wv, length):
     """The distinct modes whose series (``length`` values each) estimate the shells' τ
     (:meth:`Wavevectors.distinct`): all of them, or where they would hold more than
     :data:`SERIES_VALUES` values an evenly spread subset of each shell, reweighted so that each
-    shell's ``Σ w²`` is kept."""
+    shell's ``Σ w²`` is kept; with each kept mode's flag of being its own conjugate (its weight
+    ``1/modes`` before any reweighting: a real amplitude)."""
     rows, column, weight = wv.distinct()
+    real = np.isclose(weight * wv.counts[column], 1.0)              # weight 1/modes: k = −k
     cap = max(1, SERIES_VALUES // (length * wv.shells.size))
     if rows.size * length <= SERIES_VALUES:
-        return rows, column, weight
+        return rows, column, weight, real
     keep = []
     for j in range(wv.shells.size):
         members = np.flatnonzero(column == j)
@@ -606,7 +608,7 @@ def _series_modes(wv, length):
     full = np.bincount(column, weights=weight ** 2, minlength=wv.shells.size)
     part = np.bincount(column[keep], weights=weight[keep] ** 2, minlength=wv.shells.size)
     scale = np.sqrt(full / np.where(part > 0, part, 1.0))
-    return rows[keep], column[keep], weight[keep] * scale[column[keep]]
+    return rows[keep], column[keep], weight[keep] * scale[column[keep]], real[keep]
 
 
 #: how static_structure estimates the shells' errors (its ``errors``)
@@ -678,7 +680,7 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     where = {name: i for i, name in enumerate(names)}
     # complex amplitudes (2 values each), their zero-padded transforms (4) and a pair's two
     # correlation temporaries (measured: 2.2 times the cap when these counted 4)
-    rows, column, weight = _series_modes(wv, 8 * n * len(names))
+    rows, column, weight, real = _series_modes(wv, 8 * n * len(names))
     amplitudes = np.empty((n, len(names), rows.size), dtype=complex)
     for start, spec in _spectra(frames, names, index):
         values = np.empty((spec.shape[0], len(parts)) + frames.shape)
@@ -694,7 +696,6 @@ def static_structure(source, fields=None, discard=0.0, *, include_nyquist=False,
     shape = (len(pairs), wv.shells.size)
     mean = series.mean(axis=0)
     args = (amplitudes, [(where[a], where[b]) for a, b in pairs], column, weight, wv.shells.size)
-    real = np.isclose(weight * wv.counts[column], 1.0)          # weight 1/modes: k = −k
     found = markov_modes_error(*args, real=real) if method == "markov" else None
     if found is None:                   # the window's estimate, or the fit was not stationary
         method = "window"
