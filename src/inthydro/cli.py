@@ -36,7 +36,7 @@ def kernel_table(kmax_r0: float = 30.0) -> str:
                          f"{zero_s:>16} {lobe_s:>32}")
     lines.append(f"(zeros and lobes searched for k*r0 <= {kmax_r0:g}; "
                  "sigma^2 = <r^2>/d, c2 = M3/(2d(d+2)); "
-                 "an even-order zero is fixed only to ± the band where |fhat| < 1e-14)")
+                 "a zero of high order is fixed only to ± the band where |fhat| < 1e-14)")
     return "\n".join(lines)
 
 
