@@ -26,7 +26,6 @@ from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
-from scipy import special
 
 from .._checks import finite_number
 
@@ -50,6 +49,7 @@ def radial_wave(d: int, x):
     if d == 1:
         return np.cos(x)
     if d == 2:
+        from scipy import special       # here, not at import: the package's start-up
         return special.j0(x)
     return np.sinc(x / np.pi)
 

@@ -41,7 +41,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy import special
 
 from .._checks import did_you_mean, finite_number
 from .base import DIMENSIONS, kernel_names
@@ -65,8 +64,9 @@ class CodeKernel:
     scale: dict = field(default_factory=dict)
     #: the code truncates at ``cutoff · h`` (None: at our support, or nowhere)
     cutoff: float | None = None
-    #: ``∫ W_code d^d r`` by closed form, where it is not ``scale[d]``
-    integral: dict = field(default_factory=dict)
+    #: ``∫ W_code d^d r`` by closed form, where it is not ``scale[d]``: ``{d: value}``, or a
+    #: function of d (evaluated when asked for, so that the module imports no special functions)
+    integral: dict | Callable = field(default_factory=dict)
     #: the code's ``dW/dr (r, h, d)`` where the code computes it separately (None: not recorded)
     dW: Callable | None = None
     #: dimensions the code has the kernel in but that we cannot map, and why
@@ -78,6 +78,8 @@ class CodeKernel:
         return self.scale.get(d, 1.0)
 
     def integral_in(self, d) -> float:
+        if callable(self.integral):
+            return self.integral(d)
         return self.integral.get(d, self.scale_in(d))
 
 
@@ -120,6 +122,13 @@ def _pysph_wendland(factors, profile):
     return W
 
 
+def _gaussian_mass_within_3h(d):
+    """``P(d/2, 9)``: the mass of the untruncated unit gaussian inside r = 3h in d dimensions (the
+    regularized lower incomplete gamma function; scipy's, imported here when first asked for)."""
+    from scipy import special
+    return float(special.gammainc(d / 2, 9.0))
+
+
 def _pysph_gaussian(r, h, d):   # Gaussian.kernel: (1/sqrt(pi))^d exp(-q^2) h^-d for q < 3
     return _sigma(d, h, {d: math.pi ** (-d / 2)}) * _piecewise(r, h, [(0.0, 3.0, lambda q: np.exp(-q * q))])
 
@@ -145,7 +154,7 @@ PYSPH = (
                                lambda q: (1 - 0.5 * q) ** 8 * (4 * q**3 + 6.25 * q * q + 4 * q + 1))),
     CodeKernel(("Gaussian",), "gaussian", 1.0, (1, 2, 3), _pysph_gaussian, cutoff=3.0,
                # the mass of the untruncated gaussian inside r = 3h: P(d/2, 9)
-               integral={d: float(special.gammainc(d / 2, 9.0)) for d in DIMENSIONS},
+               integral=_gaussian_mass_within_3h,
                note="truncated at 3h, normalised as the untruncated gaussian: integral P(d/2, 9)"),
 )
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import integrate
 
 from .._checks import finite_number
 from .base import Kernel, radial_fourier_quadrature, sphere_measure
@@ -75,6 +74,7 @@ class ProfileKernel(Kernel):
 
     def _integrate(self, g, d):
         upper = self.truncation(d)
+        from scipy import integrate     # here, not at import: the package's start-up
         value, _ = integrate.quad(g, 0.0, upper, limit=500, epsabs=0.0, epsrel=1e-13)
         return value
 
