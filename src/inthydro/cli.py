@@ -15,7 +15,7 @@ import warnings
 from . import __version__
 from .parallel import launched_rank, launched_ranks
 from .smoothing import kernel, kernel_names
-from .study import REFERENCES
+from .study.names import REFERENCES
 
 
 def kernel_table(kmax_r0: float = 30.0) -> str:

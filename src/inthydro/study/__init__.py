@@ -16,13 +16,21 @@ Errors are absolute: ``L2 = sqrt(mean((a - b)²))`` and ``L∞ = max |a - b|`` o
 points, which leaves no residual; :func:`~.fit.summary` prints such an order without ±).
 
 The modules, one job each: :mod:`.sweep` (the study), :mod:`.runs` (the process pool and the
-cache of finished runs), :mod:`.references`, :mod:`.fit`, :mod:`.plot`.
+cache of finished runs), :mod:`.references`, :mod:`.fit`, :mod:`.plot`, :mod:`.names` (the
+names a study takes).  Each name below is imported from its module when first asked for, so that
+importing the package (as the command line does for :data:`~.names.REFERENCES`) costs nothing.
 """
-from .fit import fit_order
-from .plot import plot_study
-from .references import REFERENCES, analytic_state, resample
-from .runs import run_final_state
-from .sweep import converge, is_study
+from importlib import import_module
 
-__all__ = ["converge", "is_study", "fit_order", "plot_study", "REFERENCES", "analytic_state",
-           "resample", "run_final_state"]
+#: each public name and the module that defines it
+_WHERE = {"converge": "sweep", "is_study": "sweep", "fit_order": "fit", "plot_study": "plot",
+          "REFERENCES": "names", "analytic_state": "references", "resample": "references",
+          "run_final_state": "runs"}
+
+__all__ = list(_WHERE)
+
+
+def __getattr__(name):
+    if name in _WHERE:
+        return getattr(import_module(f".{_WHERE[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

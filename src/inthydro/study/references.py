@@ -7,10 +7,7 @@ import math
 import numpy as np
 
 from ..cases.initial import background
-
-#: ``navier-stokes`` (the reference model on the same grid), ``analytic`` (the exact linear
-#: mode of a wave case), ``finest`` (the smallest-r0, largest-n run, resampled)
-REFERENCES = ("navier-stokes", "analytic", "finest")
+from .names import REFERENCES
 
 #: the initial conditions with a closed-form linear solution
 ANALYTIC = ("sound_wave", "shear_wave")
