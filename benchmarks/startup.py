@@ -16,8 +16,8 @@ runs, interleaved round by round so that a busy moment hits every row alike):
                               kernels' load from numba's cache (a warm-up run first fills it)
 
 with each time against a target of 0.5 s (a command should answer at once) and against
-``python -c pass``.  Then ``python -X importtime -c "import inthydro.cli"``: the modules with the largest cumulative import
-time (one run; its times are the interpreter's own report, in ms).
+``python -c pass``.  Then ``python -X importtime -c "import inthydro.cli"``: the modules with
+the largest cumulative import time (one run; its times are the interpreter's own report, in ms).
 """
 import argparse
 import os
