@@ -163,6 +163,14 @@ def flags(window, closed, n, m_eff=1.0):
     return np.where(closed, out, 2).astype(np.int8)
 
 
+def independent_modes(group, weight, groups):
+    """``m_eff = (Σ w²)²/Σ w⁴`` per group: the number of independent series a weighted average
+    of ``group``'s members counts as (1.0 where a group has no weight)."""
+    w2 = np.bincount(group, weights=weight ** 2, minlength=groups)
+    w4 = np.bincount(group, weights=weight ** 4, minlength=groups)
+    return w2 ** 2 / np.where(w4 > 0, w4, 1.0)
+
+
 def independent_modes_error(u, group, weight, groups, c=SOKAL_C):
     """Standard error of ``x_g(t) = Σ_{i ∈ g} w_i u_i(t)``, a weighted average of independent
     series (the columns of ``u``, ``(n, m)``; ``group`` ``(m,)`` in ``0..groups-1``, ``weight`` the
@@ -186,9 +194,7 @@ def independent_modes_error(u, group, weight, groups, c=SOKAL_C):
     one_hot = np.zeros((u.shape[1], groups))
     one_hot[np.arange(u.shape[1]), group] = weight ** 2
     A = (raw @ one_hot) / (n - np.arange(n))[:, None]                   # (n, groups)
-    w2 = np.bincount(group, weights=weight ** 2, minlength=groups)
-    w4 = np.bincount(group, weights=weight ** 4, minlength=groups)
-    m_eff = w2 ** 2 / np.where(w4 > 0, w4, 1.0)
+    m_eff = independent_modes(group, weight, groups)
     a0 = A[0]
     live = a0 > 0
     top = max(1, (n // 2 - 1) // 2)                                   # 2W + 1 <= n/2
@@ -240,9 +246,7 @@ def gaussian_modes_error(z, pairs, group, weight, groups, c=SOKAL_C, real=None):
         return np.fft.ifft(spec[:, a] * np.conj(spec[:, b]), axis=0)[:top + 1] * scale[:, None]
 
     auto = {a: correlation(a, a) for a in sorted({f for p in pairs for f in p})}
-    w2 = np.bincount(group, weights=weight ** 2, minlength=groups)
-    w4 = np.bincount(group, weights=weight ** 4, minlength=groups)
-    m_eff = w2 ** 2 / np.where(w4 > 0, w4, 1.0)
+    m_eff = independent_modes(group, weight, groups)
     shape = (len(pairs), groups)
     err, tau, u = np.zeros(shape), np.full(shape, 0.5), np.zeros(shape)
     closed, W = np.ones(shape, dtype=bool), np.zeros(shape, dtype=int)
@@ -399,12 +403,10 @@ def markov_modes_error(z, pairs, group, weight, groups, real=None, blocks=JACKKN
     tau = np.where(positive & (a0 > 0), sigma2 / (2.0 * np.where(a0 > 0, a0, 1.0)), 0.5)
     # a series that fluctuates but whose corrected σ² is not positive has no error to trust
     u = np.where(positive, np.sqrt(var) / (2.0 * safe), np.where(a0 > 0, np.inf, 0.0))
-    w2 = np.bincount(group, weights=weight ** 2, minlength=groups)
-    w4 = np.bincount(group, weights=weight ** 4, minlength=groups)
-    m_eff = w2 ** 2 / np.where(w4 > 0, w4, 1.0)
+    m_eff = independent_modes(group, weight, groups)
     shape = sigma2.shape
     return (err, np.maximum(tau, 1.0 / n), np.ones(shape, dtype=bool), np.zeros(shape, dtype=int),
-            np.broadcast_to(m_eff, (groups,)).copy(), u)
+            m_eff, u)
 
 
 def mean_and_error(x, tau=None, window=False):

@@ -17,7 +17,7 @@ new shape is one class in this module: the case schema (:func:`case_keys`) and t
 from __future__ import annotations
 
 from .._checks import finite_number
-from ..keys import OPTIONAL, positive, real
+from ..keys import OPTIONAL, choice, positive, real
 
 #: the coefficients of the transport laws, by their case keys (``fluid.viscosity``, ...)
 COEFFICIENTS = ("viscosity", "bulk_viscosity", "conductivity")
@@ -172,14 +172,8 @@ def case_keys():
             own[f"{c}_{key}"] = (OPTIONAL, convert)
             derived[f"{c}_{key}"] = key
     for c in COEFFICIENTS:
-        own[f"{c}_law"] = (OPTIONAL, _law_choice)
+        own[f"{c}_law"] = (OPTIONAL, choice(*LAWS))
     return shared, own, derived
-
-
-def _law_choice(key, value):
-    if not isinstance(value, str) or value not in LAWS:
-        raise ValueError(f"{key}={value!r}: must be one of {', '.join(LAWS)}")
-    return value
 
 
 def transport_from_case(fc):

@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from .equation import Equation, takes_out  # noqa: F401  (takes_out: the steppers' import)
+from .equation import Equation
 
 #: the kinds of scheme and the parts of the equation each needs beside the drift (module doc)
 KINDS = {"deterministic": (), "stochastic": ("noise",), "exponential": ("linear",)}

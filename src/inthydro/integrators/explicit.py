@@ -12,7 +12,8 @@ import numpy as np
 
 from ..models.fused import axpy
 from ..tableaus import RK4, SSP_RK3, SSP_RK43
-from .base import add_scheme, takes_out
+from .base import add_scheme
+from .equation import takes_out
 
 
 @add_scheme("rk4", kind="deterministic", tableau=RK4)

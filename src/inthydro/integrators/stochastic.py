@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..tableaus import STOCHASTIC_STAGES
-from .base import add_scheme, takes_out
+from .base import add_scheme
+from .equation import takes_out
 
 
 def stochastic_stages(stages):
