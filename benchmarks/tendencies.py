@@ -451,7 +451,7 @@ def evaluate(spec):
     """``(key, arrays, info)`` of one configuration; :class:`Skip` where it is none."""
     import numpy as np
     from inthydro import cases
-    from inthydro.integrators.base import takes_out
+    from inthydro.integrators.equation import takes_out
     from inthydro.tableaus import STOCHASTIC_STAGES
 
     os.environ["INTHYDRO_THREADS"] = str(spec.threads)
