@@ -240,3 +240,21 @@ def test_pyfftw_threads_sleep_between_transforms():
     assert (spin, left) == (0, "None")
     spin, left = _libgomp_spin_count({"OMP_WAIT_POLICY": "ACTIVE"})
     assert spin > 0 and left == "ACTIVE"
+
+
+def test_threads_follow_the_grid_size_unless_set(monkeypatch):
+    """One thread per POINTS_PER_THREAD points of the grid, at least one, at most the cores
+    (benchmarks/threads.py measured a second thread as a loss up to 128², a gain from 192² and
+    32³); $INTHYDRO_THREADS overrides the rule, and the transforms take it by default."""
+    monkeypatch.delenv(fft.ENV_THREADS, raising=False)
+    monkeypatch.setattr(fft, "available_cores", lambda: 8)
+    per = fft.POINTS_PER_THREAD
+    assert [fft.threads_for(n) for n in (1, 32 ** 2, 128 ** 2, 2 * per - 1, 2 * per)] \
+        == [1, 1, 1, 1, 2]
+    assert [fft.threads_for(n) for n in (256 ** 2, 64 ** 3, 512 ** 2)] == [4, 8, 8]
+    assert fft.make_transforms((128, 128), "numpy").threads == 1
+    assert fft.make_transforms((64, 64, 64), "numpy").threads == 8
+    assert fft.make_transforms((64, 64, 64), "numpy", threads=3).threads == 3
+    monkeypatch.setenv(fft.ENV_THREADS, "3")
+    assert fft.threads_for(32 ** 2) == fft.threads_for(512 ** 2) == 3
+

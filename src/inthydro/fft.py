@@ -102,6 +102,23 @@ def env_threads() -> int | None:
     return int(value) if value.isdigit() and int(value) > 0 else None
 
 
+#: grid points of one process per thread of its transforms and kernels: a thread with fewer
+#: waits more than it works.  Measured on this project's 2-core machine (one RK4 step of both
+#: models, fused kernels, pyfftw; benchmarks/records/threads.txt): two threads took 1.50-1.67x
+#: the time of one on 32², 0.93-1.22x on 64² and 128² (16384 points), and 0.58-0.88x from 192²
+#: and 32³ (32768) up.
+POINTS_PER_THREAD = 1 << 14
+
+
+def threads_for(points) -> int:
+    """The threads a run of ``points`` grid points (one process's block) gives its transforms
+    and fused kernels: ``$INTHYDRO_THREADS`` when set, else one per :data:`POINTS_PER_THREAD`
+    points, at least one and at most :func:`available_cores`."""
+    if env_threads():
+        return env_threads()
+    return max(1, min(available_cores(), int(points) // POINTS_PER_THREAD))
+
+
 def available_cores() -> int:
     """Cores this process may use: ``$INTHYDRO_THREADS`` when set (a parallel study gives each
     worker one), else the CPU affinity."""
@@ -133,7 +150,7 @@ class Transforms:
         #: the shapes of this process's blocks (the global ones unless distributed)
         self.local_shape, self.local_spectral_shape = self.shape, self.spectral_shape
         self.axes = tuple(range(-self.ndim, 0))
-        self.threads = threads or available_cores()
+        self.threads = threads or threads_for(math.prod(self.shape))
         self.counts = {"forward": 0, "inverse": 0}
         self._workspaces = {}
 
@@ -351,8 +368,9 @@ class _ChunkedPlan:
 @register_backend("pyfftw", priority=20)
 class PyfftwTransforms(Transforms):
     """FFTW through pyfftw: one plan per batch shape, built once (``FFTW_MEASURE`` unless
-    ``$INTHYDRO_FFTW_EFFORT`` names another effort), aligned buffers, threads = available cores,
-    wisdom loaded from and saved to :func:`wisdom_path`.  The input is copied into the plan's
+    ``$INTHYDRO_FFTW_EFFORT`` names another effort), aligned buffers, threads by the grid's
+    size (:func:`threads_for`), wisdom loaded from and saved to :func:`wisdom_path`.  The
+    input is copied into the plan's
     own array (the inverse scaled by 1/N in that same pass, unless ``normalized = False``); the
     result is written straight into a fresh aligned array, or into ``out`` where the plan can
     take it.  The inverse workspaces are in place (:meth:`Transforms.workspace`)."""
@@ -524,6 +542,8 @@ class MPIFFTTransforms(Transforms):
             layout = MPILayout(self.shape, comm=MPI.COMM_SELF, threads=self.threads,
                                effort=fftw_effort())
         self.layout = layout
+        if threads is None:     # the threads the layout's PFFT was planned with
+            self.threads = layout.fft_options["threads"]
         self.local_shape = layout.local_shape
         self.local_spectral_shape = layout.local_spectral_shape
         transfers = [t for t in layout.pfft.transfer if t.comm.Get_size() > 1]

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exponential import exponential_fields
-from ..fft import available_cores, fftw_effort, make_transforms
+from ..fft import fftw_effort, make_transforms, threads_for
 from ..fluctuations.equilibrium import equilibrium_sample
 from ..fluctuations.noise import RandomFluxes
 from ..fluctuations.pairs import PairFluxes, pair_count
@@ -23,7 +23,7 @@ from ..integrators.equation import Equation
 from ..interpolant import Interpolant
 from ..models.catalog import ModelContext, model_spec
 from ..models.state import StateLayout
-from ..parallel import make_layout
+from ..parallel import launched_ranks, make_layout
 from ..simulation import Simulation, listed_times, output_times
 from ..smoothing import conventions, kernel
 from .initial import INITIAL, background
@@ -81,7 +81,7 @@ def build(case):
         length = length * len(shape)
     if len(length) != len(shape):
         raise ValueError(f"grid.length={g['length']!r}: must be one number or {len(shape)} numbers")
-    layout = make_layout(tuple(shape), threads=available_cores(),
+    layout = make_layout(tuple(shape), threads=threads_for(math.prod(shape) // launched_ranks()),
                          effort=fftw_effort())
     if layout.distributed:
         _check_distributed(case, layout)
