@@ -1,4 +1,5 @@
 """Case files, ``inthydro run`` and its netCDF output."""
+import importlib.metadata
 import math
 import subprocess
 import sys
@@ -57,6 +58,7 @@ def test_each_case_runs_and_writes_what_xarray_reads(name, tmp_path, capsys):
         assert tomllib.loads(ds.attrs["case"]) == case
         assert ds.attrs["case_file"] == text
         assert ds.attrs["inthydro_version"] == inthydro.__version__
+        assert inthydro.__version__ == importlib.metadata.version("inthydro")
         assert ds.attrs["status"] == "completed"
         mass = ds["mass"].values
         assert np.all(np.abs(mass - mass[0]) <= 1e-12 * mass[0])

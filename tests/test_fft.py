@@ -258,3 +258,15 @@ def test_threads_follow_the_grid_size_unless_set(monkeypatch):
     monkeypatch.setenv(fft.ENV_THREADS, "3")
     assert fft.threads_for(32 ** 2) == fft.threads_for(512 ** 2) == 3
 
+
+def test_pyfftw_leaves_scipy_fftpack_to_whoever_imports_it():
+    """pyfftw's package imports its scipy.fftpack interface when scipy is there (0.13 s of
+    start-up): inthydro loads it without, and scipy.fftpack imports as usual after."""
+    if "pyfftw" not in fft.backends():
+        pytest.skip("pyfftw not installed")
+    code = ("import sys\nfrom inthydro import fft\npyfftw = fft._import_pyfftw()\n"
+            "print('scipy.fftpack' in sys.modules, hasattr(pyfftw.interfaces, 'scipy_fftpack'))\n"
+            "import scipy.fftpack\nprint(scipy.fftpack.fft([1.0, 0.0])[1].real)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert run.stdout.split() == ["False", "False", "1.0"]

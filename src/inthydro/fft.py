@@ -266,17 +266,23 @@ def wisdom_path() -> Path:
 
 _WISDOM_LOCK = threading.Lock()
 _WISDOM_LOADED = False
+#: ``(path, wisdom)``: what the wisdom file holds as far as this process knows (loaded or last
+#: saved): a plan that FFTW made from it adds nothing, and the file is not written again (8 ms
+#: a plan)
+_WISDOM_KNOWN = None
 
 
 def _load_wisdom(pyfftw):
-    global _WISDOM_LOADED
+    global _WISDOM_LOADED, _WISDOM_KNOWN
     with _WISDOM_LOCK:
         if _WISDOM_LOADED:
             return
         _WISDOM_LOADED = True
         try:
             with open(wisdom_path(), "rb") as fh:
-                pyfftw.import_wisdom(pickle.load(fh))
+                wisdom = pickle.load(fh)
+            pyfftw.import_wisdom(wisdom)
+            _WISDOM_KNOWN = (wisdom_path(), pyfftw.export_wisdom())
         except FileNotFoundError:
             pass
         except Exception as exc:  # a corrupt cache must not stop a run
@@ -284,13 +290,18 @@ def _load_wisdom(pyfftw):
 
 
 def _save_wisdom(pyfftw):
+    global _WISDOM_KNOWN
     path = wisdom_path()
     with _WISDOM_LOCK:
+        wisdom = pyfftw.export_wisdom()
+        if (path, wisdom) == _WISDOM_KNOWN:
+            return
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             with tempfile.NamedTemporaryFile("wb", dir=path.parent, delete=False) as fh:
-                pickle.dump(pyfftw.export_wisdom(), fh)
+                pickle.dump(wisdom, fh)
             os.replace(fh.name, path)
+            _WISDOM_KNOWN = (path, wisdom)
         except OSError as exc:
             warnings.warn(f"could not save FFTW wisdom to {path}: {exc}")
 
@@ -305,12 +316,23 @@ def _import_pyfftw():
     60 ms spinning, 24 ms passive (threads=1: 24 ms either way).  libgomp reads the variable
     once, when pyfftw loads it; an ``OMP_WAIT_POLICY`` the user set is kept, and ours is removed
     again after the import, so nothing else in the process or its children sees it."""
-    if "pyfftw" not in sys.modules and "OMP_WAIT_POLICY" not in os.environ:
-        os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    if "pyfftw" not in sys.modules:
+        policy = "OMP_WAIT_POLICY" not in os.environ
+        if policy:
+            os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+        # pyfftw's package imports its scipy.fftpack interface when scipy is there (0.13 s
+        # of scipy.fft, unused here): it is told that scipy.fftpack is missing, and a later
+        # ``import scipy.fftpack`` of anyone else's imports it as usual
+        hidden = "scipy.fftpack" not in sys.modules
+        if hidden:
+            sys.modules["scipy.fftpack"] = None
         try:
             import pyfftw
         finally:
-            del os.environ["OMP_WAIT_POLICY"]
+            if policy:
+                del os.environ["OMP_WAIT_POLICY"]
+            if hidden:
+                del sys.modules["scipy.fftpack"]
     import pyfftw
     return pyfftw
 

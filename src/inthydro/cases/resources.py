@@ -76,10 +76,11 @@ def size(n):
         n /= 1000
 
 
-#: resident memory of the fused kernels (:mod:`inthydro.models.fused`): numba's compiled code
-#: and LLVM, once per process whatever the grid (measured: 56 MB for the reference's kernels;
-#: 45 MB for classic_rk4's ``fused.axpy`` alone, which every RK4 run loads)
-FUSED_BYTES = 64 << 20
+#: resident memory of the fused kernels (:mod:`inthydro.models.fused`): numba itself, its
+#: compiled code and LLVM, once per process whatever the grid (measured: numba's import 64 MB,
+#: which a run pays at its first step; then 56 MB for the reference's kernels, 45-71 MB for
+#: classic_rk4's ``fused.axpy`` alone, which every RK4 run loads)
+FUSED_BYTES = 128 << 20
 
 
 def check_memory(case, batch_fields, state_fields=None, layout=None):

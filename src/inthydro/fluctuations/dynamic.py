@@ -35,7 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
-from scipy.linalg import expm
+
+from ..models.linear import expm
 
 
 def drift_at(modes, wavevectors):

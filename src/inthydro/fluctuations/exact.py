@@ -25,10 +25,9 @@ import math
 import warnings
 
 import numpy as np
-from scipy.linalg import expm
 
 from ..integrators.base import add_scheme
-from ..models.linear import mean_state
+from ..models.linear import expm, mean_state
 from .modes import LinearFluctuations
 from .noise import RandomFluxes
 

@@ -11,7 +11,7 @@ random stress by its independent components and the heat current per unit ``1/âˆ
 agree to round-off): no primitives, amplitudes, combined noise or ``(d, d, N)`` stress formed
 apart.  The numpy path stays the reference and the one for every other configuration.  Blocks
 of :data:`~inthydro.models.fused.BLOCK` points, one field at a time within a block, as in
-:mod:`inthydro.models.fused`, whose import sets numba's threads.
+:mod:`inthydro.models.fused`, which loads numba and sets its threads.
 """
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ def diagonal_flags(d):
 
 
 if AVAILABLE:
-    from numba import prange
+    from ..models.fused import prange
 
     @_fused.Kernel
     def random_fluxes(d, y, cv, T0, zA, zB, wA, wB, diagonal, o_heat, kT_per_T, eta, zeta1,

@@ -38,7 +38,6 @@ import math
 import warnings
 
 import numpy as np
-from scipy.linalg import solve_continuous_lyapunov
 
 from .._checks import finite_number
 from .noise import unit_noise_layout
@@ -262,6 +261,7 @@ def stationary_covariance(modes, noise):
     :func:`pair_noise_covariance`) produces under the model's own linear drift ``L(k)``: the
     solution of ``L S + S L† = −Q`` per evolved mode, ``(*spectral_shape, n, n)`` complex; NaN on
     the modes without drift (k = 0, the removed modes)."""
+    from scipy.linalg import solve_continuous_lyapunov   # only here: 0.25 s to import
     L = modes.drift()
     S = np.full(L.shape, np.nan, dtype=complex)
     for idx in zip(*np.nonzero(modes.evolved)):

@@ -20,30 +20,34 @@ outputs sharing θ, σ and the pressure factors, and the spectral products are
 ``d² + d(d+1)/2 + 4d + 1`` outputs of 9 inputs; one numba pass writes them all.  On a single 10-input expression at 128³
 numexpr and numba ran level (44 ms and 41 ms, numpy 69 ms), so the gain is in the fusion.
 
-Threads: every call runs on at most the threads of the model's transforms (:func:`threads`),
-within numba's own limit (``NUMBA_NUM_THREADS``, the cores by default).  The ``workqueue``
-threading layer is chosen in numba's configuration, before any kernel runs, unless
-``NUMBA_THREADING_LAYER`` says otherwise: its idle threads sleep, and do not take the cores
-FFTW needs (see :func:`inthydro.fft._import_pyfftw`).  Nothing is written into ``os.environ``.
+Threads: every call runs on at most the threads of the model's transforms (:func:`threads`;
+by default :func:`inthydro.fft.threads_for` of the grid), within numba's own limit
+(``NUMBA_NUM_THREADS``, the cores by default).  The ``workqueue`` threading layer is chosen in
+numba's configuration, before any kernel runs, unless ``NUMBA_THREADING_LAYER`` says otherwise:
+its idle threads sleep, and do not take the cores FFTW needs (see
+:func:`inthydro.fft._import_pyfftw`).  Nothing is written into ``os.environ``.
+
+numba is imported when a kernel is first compiled or called (:func:`load`), not when this
+module or a model is: its import (0.35 s on this project's machine) and its first kernel's load
+from the disk cache (0.5-0.8 s) would be most of a short run's start-up, and a command that
+steps nothing needs neither.  Until then the kernels' helpers are :func:`njit` placeholders
+and ``prange`` is ``range``; :func:`_bind` puts numba's objects in their place in a kernels'
+module before its first compilation.
 """
 from __future__ import annotations
 
+import importlib.util
 import os
+import sys
 import types
 from collections import namedtuple
 
-try:
-    import numba
-    from numba import njit, prange
-except ImportError:  # pragma: no cover - numba is optional: the numpy path runs
-    numba = None
-
-if numba is not None and "NUMBA_THREADING_LAYER" not in os.environ:
-    numba.config.THREADING_LAYER = "workqueue"      # read at the first parallel launch
-
 import numpy as np
 
-AVAILABLE = numba is not None
+#: whether numba is installed: it is imported only when a kernel is first compiled or run
+#: (:func:`load`), so that a command, or a run up to its first frame, does without its import
+#: (0.35 s) and its first kernel's load from the cache (0.5-0.8 s more; benchmarks/startup.py)
+AVAILABLE = importlib.util.find_spec("numba") is not None
 #: points per block of a kernel (its scratch: a few blocks of float64, in L1)
 BLOCK = 512
 #: chunks of blocks a kernel's threads share at most, each chunk allocating the kernel's scratch
@@ -82,10 +86,88 @@ def cached():
     return "" in found and len(found) > 1
 
 
+class _Jit:
+    """A helper of the kernels, compiled by ``numba.njit(**options)`` when a kernel that calls
+    it is first compiled (:func:`_bind`)."""
+
+    def __init__(self, function, options):
+        self.function, self.options, self.dispatcher = function, options, None
+        self.__doc__, self.__name__ = function.__doc__, function.__name__
+
+    def compiled(self):
+        if self.dispatcher is None:
+            self.dispatcher = load().njit(**self.options)(self.function)
+            _bind(self.function.__globals__)
+        return self.dispatcher
+
+    def __call__(self, *args):
+        return self.compiled()(*args)
+
+
+def njit(**options):
+    """``numba.njit(**options)``, deferred until numba is loaded (:class:`_Jit`)."""
+    return lambda function: _Jit(function, options)
+
+
+#: the name ``prange`` of the kernels' modules until they are compiled (then ``numba.prange``)
+prange = range
+_BOUND = set()
+#: [True] once :func:`load` has configured numba
+_LOADED = []
+
+
+def _bind(namespace):
+    """Put numba's objects in place of the deferred ones in a kernels' module and in this one
+    (whose helpers a kernel may call as ``_fused.helper``): the helpers (:class:`_Jit`) as
+    their dispatchers, ``prange`` as ``numba.prange`` (numba reads a kernel's globals when it
+    compiles it)."""
+    if namespace is not globals():
+        _bind(globals())
+    if id(namespace) in _BOUND:
+        return
+    _BOUND.add(id(namespace))
+    if namespace.get("prange") is range:
+        namespace["prange"] = load().prange
+    for name, value in list(namespace.items()):
+        if isinstance(value, _Jit):
+            namespace[name] = value.compiled()
+
+
+def load():
+    """numba, imported on first need, its ``workqueue`` threading layer chosen unless
+    ``NUMBA_THREADING_LAYER`` names another (read at the first parallel launch)."""
+    import numba
+    if not _LOADED:
+        if "NUMBA_THREADING_LAYER" not in os.environ:
+            numba.config.THREADING_LAYER = "workqueue"
+        _LOADED.append(True)
+    return numba
+
+
+def __getattr__(name):
+    if name == "numba" and AVAILABLE:      # ``fused.numba``: the module, loaded on first need
+        return load()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def numba_threads():
+    """numba's own limit on threads (``NUMBA_NUM_THREADS``, else the CPU affinity), read from
+    numba once it is loaded, else computed as numba does, without its import."""
+    if "numba" in sys.modules:
+        return sys.modules["numba"].config.NUMBA_NUM_THREADS
+    value = os.environ.get("NUMBA_NUM_THREADS")
+    if value:
+        return int(value)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def threads(n):
     """Run the next kernels on at most ``n`` threads (numba's own limit at import caps it)."""
     if AVAILABLE:
-        numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+        load().set_num_threads(max(1, min(int(n), numba_threads())))
 
 
 def parallel(threads, points):
@@ -94,7 +176,7 @@ def parallel(threads, points):
     their serial ones (no thread launch)."""
     if not AVAILABLE:
         return False
-    threads = min(int(threads), numba.config.NUMBA_NUM_THREADS)
+    threads = min(int(threads), numba_threads())
     return threads > 1 and points >= threads * PARALLEL_POINTS
 
 
@@ -102,23 +184,63 @@ class Kernel:
     """A kernel compiled two ways, each on its first call and cached on disk apart:
     :attr:`parallel` (``prange`` over numba's threads) and :attr:`serial` (``prange`` as
     ``range``: no thread launch).  The two run the same operations on every point in the same
-    order: their results are the same to the bit.  :meth:`on` picks one for a model."""
+    order: their results are the same to the bit.  :meth:`on` picks one for a model; numba is
+    imported when one is first compiled or called (:func:`load`), not before."""
 
     def __init__(self, function):
         self.__doc__ = function.__doc__
         self.__name__ = function.__name__
-        self.parallel = njit(parallel=True, cache=True, fastmath=False, nogil=True)(function)
-        # a function of its own name: numba's disk cache is keyed by the function's qualified
-        # name and its bytecode, not by the compilation's flags
-        serial = types.FunctionType(function.__code__, function.__globals__,
-                                    function.__name__ + "_serial", function.__defaults__,
-                                    function.__closure__)
-        serial.__qualname__ = function.__qualname__ + "_serial"
-        self.serial = njit(cache=True, fastmath=False, nogil=True)(serial)
+        self.function = function
+        self._compiled = {}
+
+    def compiled(self, parallel):
+        """The parallel (True) or serial compilation, made (numba loaded) on first need."""
+        dispatcher = self._compiled.get(parallel)
+        if dispatcher is None:
+            function = self.function
+            _bind(function.__globals__)
+            if parallel:
+                dispatcher = load().njit(parallel=True, cache=True, fastmath=False,
+                                         nogil=True)(function)
+            else:
+                # a function of its own name: numba's disk cache is keyed by the function's
+                # qualified name and its bytecode, not by the compilation's flags
+                serial = types.FunctionType(function.__code__, function.__globals__,
+                                            function.__name__ + "_serial",
+                                            function.__defaults__, function.__closure__)
+                serial.__qualname__ = function.__qualname__ + "_serial"
+                dispatcher = load().njit(cache=True, fastmath=False, nogil=True)(serial)
+            self._compiled[parallel] = dispatcher
+        return dispatcher
+
+    @property
+    def parallel(self):
+        return self.compiled(True)
+
+    @property
+    def serial(self):
+        return self.compiled(False)
 
     def on(self, threads, points):
-        """The compilation for ``threads`` threads over ``points`` points (:func:`parallel`)."""
-        return self.parallel if parallel(threads, points) else self.serial
+        """The compilation for ``threads`` threads over ``points`` points (:func:`parallel`),
+        as a callable that makes it at its first call: a model built and never stepped
+        imports no numba."""
+        return _Deferred(self, parallel(threads, points))
+
+
+class _Deferred:
+    """One compilation of a :class:`Kernel`, made at the first call (:meth:`Kernel.on`)."""
+
+    __slots__ = ("kernel", "parallel", "dispatcher")
+
+    def __init__(self, kernel, parallel):
+        self.kernel, self.parallel, self.dispatcher = kernel, parallel, None
+
+    def __call__(self, *args):
+        dispatcher = self.dispatcher
+        if dispatcher is None:
+            dispatcher = self.dispatcher = self.kernel.compiled(self.parallel)
+        return dispatcher(*args)
 
 
 #: where a kernel finds the fields of a forward batch: the row offset of ρ, v, j, e, T (< 0:
@@ -161,8 +283,9 @@ def axpy(out, y, c, x):
     arrays = (out, y, x)
     if (AVAILABLE and all(a.dtype == np.float64 and a.flags.c_contiguous for a in arrays)
             and out.shape == y.shape == x.shape):
-        _axpy.on(numba.get_num_threads(), out.size)(out.reshape(-1), y.reshape(-1), float(c),
-                                                    x.reshape(-1))
+        numba = load()
+        _axpy.compiled(parallel(numba.get_num_threads(), out.size))(
+            out.reshape(-1), y.reshape(-1), float(c), x.reshape(-1))
         return out
     if out is y:
         out += c * x

@@ -31,7 +31,6 @@ equation), each the drift of one mode along ``m̂`` — and each transverse velo
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
 from .._checks import finite_number
 
@@ -102,6 +101,14 @@ def isothermal_matrix(k_eff, rho0, c2, viscosity=0.0, bulk_viscosity=0.0):
 def transverse_rate(k_eff, rho0, viscosity):
     """``λ = -η0 k_eff² / ρ0`` of a shear mode."""
     return -viscosity * k_eff**2 / rho0
+
+
+def expm(matrix):
+    """The matrix exponential (``scipy.linalg.expm``), imported at its first use: scipy.linalg
+    takes 0.25 s to import, which a run that uses no exponential would pay at start-up."""
+    from scipy.linalg import expm as scipy_expm
+
+    return scipy_expm(matrix)
 
 
 def evolve(k_eff, t, amplitudes, **params):

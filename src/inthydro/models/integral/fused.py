@@ -24,7 +24,7 @@ Slots = namedtuple("Slots", "Irho Ev Dj Ie G V divG")
 RandomSlots = namedtuple("RandomSlots", "Sig Q divSig divQ")
 
 if AVAILABLE:
-    from numba import prange
+    from ..fused import prange
 
     from ..fused import (chunk_blocks, chunk_count, force_and_work, i_dot, row_block,
                          row_blocks, scratch_size, strain, times_im)

@@ -21,7 +21,7 @@ First = namedtuple("First", "j v T")
 Gas = namedtuple("Gas", "cv T0")
 
 if AVAILABLE:
-    from numba import prange
+    from ..fused import prange
 
     from ..fused import (chunk_blocks, chunk_count, i_dot, ideal_gas_T, row_block, row_blocks,
                          scratch_size, strain)
