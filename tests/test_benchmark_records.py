@@ -121,3 +121,31 @@ def test_what_readme_says_of_its_records():
     assert sum(cost <= 1.5 for cost in costs) == 2
     dedalus = [float(r[3]) for r in _rows("benchmarks/records/vs_dedalus.txt", "error")]
     assert len(dedalus) == 6 and (min(dedalus), max(dedalus)) == (45.6, 70.0)
+
+
+def test_what_docs_say_of_threads_and_start_up():
+    """docs/performance.md's Threads and Start-up, read against their records: every core took
+    1.50-1.67 times one thread's step at 32² and 0.93-1.22 at 64² and 128², where the rule takes
+    one thread; the rule's two threads take 0.58-0.88 of one thread's time from 192² and 32³ up;
+    no grid is slower by default than on one thread (the benchmark's own count); --help 0.253 s,
+    a 32² run's first frame 0.420 s after its start, its first step 0.980 s (medians)."""
+    rows = _rows("benchmarks/records/threads.txt", "grid")
+    assert len(rows) == 18
+    median = lambda row, column: float(row[column])  # noqa: E731  (default/1: 6, all/1: 8)
+    small = {r[0]: [] for r in rows}
+    for row in rows:
+        small[row[0]].append(row)
+    span = lambda values: (min(values), max(values))  # noqa: E731
+    assert span([median(r, 8) for r in small["32x32"]]) == (1.50, 1.67)
+    assert span([median(r, 8) for g in ("64x64", "128x128") for r in small[g]]) == (0.93, 1.22)
+    assert all(r[2] == "1" for g in ("32x32", "64x64", "128x128") for r in small[g])
+    two = [r for r in rows if r[2] == "2"]
+    assert len(two) == 12 and span([median(r, 6) for r in two]) == (0.58, 0.88)
+    text = (REPO / "benchmarks/records/threads.txt").read_text()
+    assert "0 grid(s) slower by default than on one thread" in text
+    startup = {line[:28].strip(): line[28:].split()
+               for line in (REPO / "benchmarks/records/startup.txt").read_text().splitlines()
+               if not line.startswith("#") and len(line) > 28}
+    assert startup["inthydro --help"][0] == "0.253"
+    assert startup["… to its first frame"][0] == "0.420"
+    assert startup["… its first step"][0] == "0.980"

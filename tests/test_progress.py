@@ -95,3 +95,32 @@ def test_a_terminal_says_compiling_until_the_first_step_is_done_then_the_real_ra
 def test_quiet_prints_nothing():
     assert _report(tty=True, quiet=True) == "" and _report(tty=False, quiet=True) == ""
     assert _run(io.StringIO(), quiet=True) == ""
+
+
+def test_the_summary_says_start_up_first_step_and_the_rest():
+    """``timings``: the first frame's age of the process (from /proc), the first step (numba's
+    load) and the other steps apart, from the run's own clock."""
+    clock = Clock()
+    p = Progress(stream=io.StringIO(), tty=False, clock=clock)
+    assert p.timings() == ""
+    p.start(0.0, 0, 1.0)
+    p.ready()
+    clock.now += 0.75
+    p.update(0.1, 1, 0.1, 0.0)
+    for step in range(2, 11):
+        clock.now += 0.01
+        p.update(0.1 * step, step, 0.1, 0.0)
+    text = p.timings()
+    assert re.fullmatch(r"first frame \d+\.\d\d s after the start, first step 0\.75 s, "
+                        r"9 more steps 0\.09 s", text), text
+    age = float(text.split()[2])
+    assert 0 < age < 600                # this process's age: started with the test session
+
+
+def test_process_age_is_this_process_s():
+    import subprocess
+    import sys
+    run = subprocess.run([sys.executable, "-c", "import time; time.sleep(0.3)\n"
+                          "from inthydro.progress import process_age; print(process_age())"],
+                         capture_output=True, text=True, check=True)
+    assert 0.3 <= float(run.stdout) < 5.0

@@ -93,7 +93,9 @@ def _cmd_run(args):
               file=sys.stderr)
         return _interrupted_status(stop)
     if not args.quiet and root:
-        print(f"inthydro: {args.case}: {steps} step{'' if steps == 1 else 's'}, written to {out}")
+        took = progress.timings()
+        print(f"inthydro: {args.case}: {steps} step{'' if steps == 1 else 's'}, written to {out}"
+              + (f" ({took})" if took else ""))
     return 0
 
 

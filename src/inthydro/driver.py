@@ -223,6 +223,8 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
     with writer:
         if not append:
             frame(t, y, step)
+        if progress is not None:
+            progress.ready()
 
         taken = {"h": run.simulation.dt_limit(y)}     # the last step's size, for the log
 

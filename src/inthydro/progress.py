@@ -12,6 +12,7 @@ the fused kernels in it (about a minute).  Until the rate is known the report sa
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 
@@ -21,6 +22,19 @@ def _clock(seconds):
     h, rest = divmod(seconds, 3600)
     m, s = divmod(rest, 60)
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+def process_age():
+    """Seconds since this process started (Linux's ``/proc``, in its clock ticks of 10 ms),
+    or None where that is not known."""
+    try:
+        with open("/proc/self/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()     # the name may hold spaces
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return uptime - int(fields[19]) / os.sysconf("SC_CLK_TCK")      # field 22: starttime
+    except (OSError, ValueError, IndexError, AttributeError):   # pragma: no cover - not Linux
+        return None
 
 
 #: what a report says while the rate is unknown (before the first step has completed): the
@@ -56,6 +70,10 @@ class Progress:
         self._written = None        # (t, step) of the last log line
         self._pending = None        # ((t, step), text): a log line held until the next report
         self._latest = None         # (key, frame, t, step, dt, drift, now): the last report
+        #: (process age, clock) when the first frame was written; the clock after the first
+        #: step and at the last report (:meth:`timings`)
+        self._ready = self._first = None
+        self._end = None
 
     def start(self, t, step, t_end):
         """The run (or its restarted part) goes from time ``t``, after ``step`` steps, to
@@ -64,6 +82,33 @@ class Progress:
         self._ref = None
         if self.tty and not self.quiet:
             self._draw(t, f"t = {t:.6g}/{t_end:.6g}  step {step}  {self.warming}")
+
+    def ready(self):
+        """The first frame is written: what follows is stepping (:meth:`timings`)."""
+        self._ready = (process_age(), self.clock())
+
+    def timings(self):
+        """What the run took, as the summary says it: ``first frame 0.42 s after the start,
+        first step 0.61 s, 99 more steps 1.20 s`` — the start-up (imports, plans, the initial
+        state and its frame), the first step (which loads the kernels: numba and its cache)
+        and the rest; "" before :meth:`ready`."""
+        if self._ready is None:
+            return ""
+        age, ready = self._ready
+        parts = [] if age is None else [f"first frame {age:.2f} s after the start"]
+        if self._first is not None:
+            step, at = self._first
+            parts.append(f"first step {at - ready:.2f} s")
+            end_step, end = self._end
+            if end_step > step:
+                more = end_step - step
+                parts.append(f"{more} more step{'' if more == 1 else 's'} {end - at:.2f} s")
+        return ", ".join(parts)
+
+    def _stepped(self, step, now):
+        if self._first is None:
+            self._first = (step, now)
+        self._end = (step, now)
 
     def _done(self, t):
         if not self.t_end > self.t_start:
@@ -113,6 +158,7 @@ class Progress:
         if self.quiet:
             return
         now = self.clock()
+        self._stepped(step, now)
         if self.tty:
             if frame or now - self._last >= 1.0 / self.refresh:
                 self._draw(t, self.line(t, step, dt, drift, now))
