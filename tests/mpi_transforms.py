@@ -58,7 +58,8 @@ for dec in sys.argv[2:]:
             key = f"{dec}_{model}"
             out[f"{key}_rhs"] = rhs
             results[key] = {"exchanges": per_step, "field_transforms": fields,
-                            "transposes": T.transposes, "ranks": run.grid.layout.size}
+                            "transposes": T.transposes, "ranks": run.grid.layout.size,
+                            "fused": bool(run.model.fused)}
 if out:
     np.savez(sys.argv[1], **out)
     Path(sys.argv[1]).with_suffix(".json").write_text(json.dumps(results))

@@ -21,6 +21,7 @@ import inthydro
 import inthydro.cases
 from inthydro.cli import main
 from inthydro.fft import backends
+from inthydro.models import fused
 from inthydro.parallel import Layout, _process_grid
 
 from test_cases import CASES
@@ -48,6 +49,9 @@ RUNS = [
     ("tg3_lattice", TG3, ["grid.shape=[8, 8, 6]", "kernel.r0=1.2", "kernel.quadrature='lattice'"],
      "1x2"),
     ("tg3_reference", TG3, ["grid.shape=[8, 6, 6]", "model.equations='navier-stokes'"], "1x2"),
+    # η ∝ T^0.7: the numpy path (the others run the fused kernels on each rank's block)
+    ("tg2_varying", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "fluid.temperature_exponent=0.7"],
+     "slab"),
 ]
 
 #: (model, grid) of tests/mpi_transforms.py's tendencies
@@ -262,7 +266,8 @@ def test_batched_transforms_are_numpys_with_one_exchange_per_transpose(transform
 @pytest.mark.parametrize("dec", ["slab", "1x2", "2x1", "pencil"])
 @pytest.mark.parametrize("model", ["integral", "navier-stokes"])
 def test_distributed_tendency_and_exchanges_per_step(transforms, dec, model):
-    """Each model's tendency on the decomposition is the serial one to 1e-13 of its largest
+    """Each model's tendency on the decomposition, its fused kernels run on each rank's block
+    where numba is installed, is the serial one to 1e-13 of its largest
     component (measured 1.1e-14 integral, 2.0e-14 reference; pencil: 4 ranks, 2x2), and an RK4
     step costs one all-to-all per transpose for each of its batched transforms
     — the integral model's rhs makes 2 (a forward and an inverse batch), the reference's 4 —
@@ -274,6 +279,7 @@ def test_distributed_tendency_and_exchanges_per_step(transforms, dec, model):
     rhs = transforms[f"{dec}_{model}_rhs"]
     assert np.max(np.abs(rhs - serial)) <= 1e-13 * np.max(np.abs(serial))
     info = transforms[f"{dec}_{model}"]
+    assert info["fused"] == run.model.fused == fused.AVAILABLE  # each rank's block, fused
     count = run.model.fft_count()
     assert info["field_transforms"] == 4 * (count["forward"] + count["inverse"])
     batches = 2 if model == "integral" else 4

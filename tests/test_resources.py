@@ -103,7 +103,8 @@ class _Ranks:
 def test_a_run_that_fits_across_ranks_is_not_refused(monkeypatch):
     """8192² (about 55 GB serially) on a machine of 24 GB: refused on one rank, and on 4 ranks
     that share one node; accepted on 4 ranks on 4 nodes, each rank then needing a quarter of
-    the points' memory plus rank 0's gathered frame (7 fields) and one field more."""
+    the points' memory plus rank 0's gathered frame (7 fields) and one field more, and numba's
+    (each rank runs the fused kernels on its block)."""
     from inthydro.cases import resources
     monkeypatch.setattr(resources, "available_memory", lambda: 24 * 10**9)
     case = resolve({"grid": {"shape": [8192, 8192]}, "kernel": {"r0": 0.01},
@@ -116,4 +117,5 @@ def test_a_run_that_fits_across_ranks_is_not_refused(monkeypatch):
         resources.check_memory(case, 25, layout=_Ranks((8192, 8192), 4, 4))
     serial = 8192**2 * bytes_per_point(2, 25)
     need = resources.check_memory(case, 25, layout=_Ranks((8192, 8192), 4, 1))
-    assert need == serial / 4 + 8 * 8192**2 * (6 + 1)
+    from inthydro.models.fused import AVAILABLE
+    assert need == serial / 4 + 8 * 8192**2 * (6 + 1) + (FUSED_BYTES if AVAILABLE else 0)

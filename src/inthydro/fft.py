@@ -655,6 +655,9 @@ class MPIFFTTransforms(Transforms):
         # the plan copies its input into its own arrays first: the caller's is not destroyed
         return self._run("inverse", ahat, out, self.local_shape, normalize=True)
 
+    def _inverse_unnormalized(self, ahat, out):
+        return self._run("inverse", ahat, out, self.local_shape, normalize=False)
+
 
 if _mpi4py_fft_installed():
     register_backend(DISTRIBUTED, priority=-10)(MPIFFTTransforms)

@@ -79,25 +79,27 @@ def size(n):
 #: resident memory of the fused kernels (:mod:`inthydro.models.fused`): numba itself, its
 #: compiled code and LLVM, once per process whatever the grid (measured: numba's import 64 MB,
 #: which a run pays at its first step; then 56 MB for the reference's kernels, 45-71 MB for
-#: classic_rk4's ``fused.axpy`` alone, which every RK4 run loads)
+#: classic_rk4's ``fused.axpy`` alone, which every RK4 run loads; the first run after an
+#: install, which compiles them, peaks about 80 MB higher still)
 FUSED_BYTES = 128 << 20
 
 
 def check_memory(case, batch_fields, state_fields=None, layout=None):
     """Refuse a grid whose run would need more memory than is available; return the estimated
-    peak of this process, bytes (with :data:`FUSED_BYTES` when numba is installed and the run
-    is one process's: the model may run fused kernels).
+    peak of this process, bytes (with :data:`FUSED_BYTES`, a process's, when numba is installed:
+    the model may run fused kernels, on one process's grid or on a rank's block).
 
     On a distributed ``layout`` (:mod:`inthydro.parallel`) each rank needs
     :func:`bytes_per_point` for the points of its block (the largest block of any rank), each
     batch field ``16`` bytes a point more per transpose (the arrays a transform's all-to-all
     sends and receives), and rank 0 a gathered frame and one field more (the writer gathers
     field by field); the ranks on one node share its memory, so their sum is what must fit."""
+    from ..models.fused import AVAILABLE
     shape = case["grid"]["shape"]
+    fused = FUSED_BYTES if AVAILABLE else 0
     if layout is None or not layout.distributed:
-        from ..models.fused import AVAILABLE
         need = math.prod(shape) * bytes_per_point(len(shape), batch_fields, state_fields)
-        need += FUSED_BYTES if AVAILABLE else 0
+        need += fused
         have = available_memory()
         if have is not None and need > have:
             raise ValueError(f"grid.shape={shape!r}: the run needs about {size(need)} of memory, "
@@ -106,7 +108,7 @@ def check_memory(case, batch_fields, state_fields=None, layout=None):
     from ..fft import transposes_of
     points = layout.max(math.prod(layout.local_shape))
     per_point = bytes_per_point(len(shape), batch_fields, state_fields)
-    per_rank = points * (per_point + 16 * transposes_of(layout) * batch_fields)
+    per_rank = points * (per_point + 16 * transposes_of(layout) * batch_fields) + fused
     root = frame_bytes(case) + 8 * math.prod(shape)
     ranks = layout.node_ranks()
     need = ranks * per_rank + root

@@ -310,16 +310,15 @@ def terms_of(eos):
 def pressure_terms(model, fused, also=True, needs=""):
     """The pressure terms (:func:`terms_of`) the fused kernels take for ``model``, or None where
     the numpy path runs: numba installed, constant η, ζ, κ, pressure terms ``(c ρ + offset) h``
-    with ``h = T`` or 1, one process's fields (the kernels index the whole grid: Nyquist planes,
-    slabs), and ``also`` (a model's own condition, ``needs`` saying what it is).  ``fused``:
-    None takes the kernels where they apply, False never, True requires them (else a one-line
-    ValueError)."""
+    with ``h = T`` or 1, and ``also`` (a model's own condition, ``needs`` saying what it is);
+    on a distributed grid each rank's kernels run over its own block (they are pointwise, in
+    physical or in spectral space).  ``fused``: None takes the kernels where they apply, False
+    never, True requires them (else a one-line ValueError)."""
     terms = terms_of(model.eos) if AVAILABLE else None
-    applies = (terms is not None and model.transport.constant
-               and not model.grid.layout.distributed and also)
+    applies = terms is not None and model.transport.constant and also
     if fused and not applies:
         why = "numba is not installed" if not AVAILABLE else (
-            "it needs one process's fields, constant transport and pressure terms "
+            "it needs constant transport and pressure terms "
             f"(c rho + offset) h, h = T or 1{needs}")
         raise ValueError(f"fused={fused!r}: no fused kernel for {model!r}: {why}")
     return terms if applies and fused is not False else None

@@ -14,6 +14,8 @@ All forward transforms are one batched call and all inverse ones another.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .. import fused as _fused
@@ -214,7 +216,7 @@ class IntegralModel(FluidModel):
         if terms is None:
             return None
         tr = self.transport
-        threads, points = self.transforms.threads, self.grid.size
+        threads, points = self.transforms.threads, math.prod(self.grid.local_shape)
         kernel = {
             "parallel": _fused.parallel(threads, points),
             "spectral": _kernels.integral_spectral.on(threads, points),
@@ -224,7 +226,10 @@ class IntegralModel(FluidModel):
             "lap": np.ascontiguousarray(self._laplacian).reshape(-1),
             "terms": terms,
             "transport": _fused.Transport(tr.viscosity, tr.bulk_viscosity, tr.conductivity),
-            "nyquist": _fused.NyquistRemover(self.grid, self.state.size, threads),
+            # the Nyquist modes in one pass over the whole grid; a distributed grid's
+            # checkerboard means are summed over the ranks (Grid.remove_nyquist)
+            "nyquist": None if self.grid.layout.distributed else
+            _fused.NyquistRemover(self.grid, self.state.size, threads),
             # the inverse's 1/N, folded into the products (no scaling pass of its own)
             "scale": 1.0 / self.grid.size,
             "index": symmetric_index(self.ndim),
@@ -333,7 +338,7 @@ class IntegralModel(FluidModel):
                 self._assemble(out[:, sl], sl)
         if self.dealias:
             return I.inverse(I.forward(out) * self.grid.dealias_mask, out=out)
-        if kernel is not None:
+        if kernel is not None and kernel["nyquist"] is not None:
             return kernel["nyquist"](out)
         return self.grid.remove_nyquist(out)
 

@@ -18,6 +18,8 @@ the strain rate ``E_ab = (∂_a v_b + ∂_b v_a)/2`` alone, and a constant κ's 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...fft import make_transforms
@@ -117,7 +119,7 @@ class NavierStokesModel(FluidModel):
             return None
         tr, first = self.transport, self._first
         index = symmetric_index(self.ndim)
-        threads, points = self.transforms.threads, self.grid.size
+        threads, points = self.transforms.threads, math.prod(self.grid.local_shape)
         return {"parallel": _fused.parallel(threads, points),
                 "fill": _fused.fill.on(threads, points),
                 "spectral": _kernels.ns_spectral.on(threads, points),
