@@ -166,8 +166,8 @@ def test_an_interrupt_during_a_frame_waits_for_the_whole_frame(tmp_path, monkeyp
     """Ctrl-C (or SIGTERM) arriving while a frame is written is raised once the frame, its
     fields and its diagnostics are all on disk: the file never holds a frame's time and step
     without the rest of it."""
+    import os
     import signal
-    import threading
 
     from inthydro.io import netcdf
 
@@ -178,9 +178,7 @@ def test_an_interrupt_during_a_frame_waits_for_the_whole_frame(tmp_path, monkeyp
     original = netcdf.FrameWriter._write_samples
 
     def interrupted(self):          # the signal comes after the fields, before the diagnostics
-        # to this thread: os.kill's process-directed signal may be taken by another thread
-        # (numba's, FFTW's) and handled only after the frame, when the machine is busy
-        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGINT)
         original(self)
 
     with pytest.raises(KeyboardInterrupt):
