@@ -181,15 +181,21 @@ def test_an_interrupt_during_a_frame_waits_for_the_whole_frame(tmp_path, monkeyp
         os.kill(os.getpid(), signal.SIGINT)
         original(self)
 
-    with pytest.raises(KeyboardInterrupt):
-        with FrameWriter(out, run.model, case) as writer:
-            writer.sample(0.0, 0, diagnostics(run.model, run.state))
-            writer.write(0.0, run.state, 0)
-            monkeypatch.setattr(netcdf.FrameWriter, "_write_samples", interrupted)
-            writer.sample(0.1, 7, diagnostics(run.model, run.state))
-            writer.write(0.1, run.state, 7)
-            raise AssertionError("the interrupt was not raised after the frame")
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # Ctrl-C as Python has it in a terminal, whatever this process inherited: a shell without
+    # job control starts a background job with SIGINT ignored, which a frame rightly keeps
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with FrameWriter(out, run.model, case) as writer:
+                writer.sample(0.0, 0, diagnostics(run.model, run.state))
+                writer.write(0.0, run.state, 0)
+                monkeypatch.setattr(netcdf.FrameWriter, "_write_samples", interrupted)
+                writer.sample(0.1, 7, diagnostics(run.model, run.state))
+                writer.write(0.1, run.state, 7)
+                raise AssertionError("the interrupt was not raised after the frame")
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     with netCDF4.Dataset(out) as ds:
         assert ds.status == "interrupted" and list(ds["step"][:]) == [0, 7]
         assert list(ds["diagnostics_step"][:]) == [0, 7]
