@@ -49,6 +49,11 @@ RUNS = [
     ("tg3_lattice", TG3, ["grid.shape=[8, 8, 6]", "kernel.r0=1.2", "kernel.quadrature='lattice'"],
      "1x2"),
     ("tg3_reference", TG3, ["grid.shape=[8, 6, 6]", "model.equations='navier-stokes'"], "1x2"),
+    # the exponential integrators: per-mode operators of each rank's spectral block
+    ("tg2_etdrk4", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "time.integrator='etdrk4'",
+                         "time.dt=0.02"], "slab"),
+    ("tg3_if_rk4", TG3, ["grid.shape=[8, 6, 10]", "model.equations='navier-stokes'",
+                         "time.integrator='if-rk4'", "time.dt=0.02"], "1x2"),
     # η ∝ T^0.7: the numpy path (the others run the fused kernels on each rank's block)
     ("tg2_varying", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "fluid.temperature_exponent=0.7"],
      "slab"),
@@ -222,12 +227,12 @@ def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
     assert lines == ["inthydro: error: fluctuations.enabled=true: not supported on a run on 2 "
                      "ranks (run it on one)"], bad.stderr
     assert not (tmp_path / "b.nc").exists()
-    stiff = _mpirun(["-m", "inthydro.cli", *case, "--out", "c.nc", "--set",
-                     "time.integrator='etdrk4'"], tmp_path, check=False)
-    lines = [line for line in stiff.stderr.splitlines() if line.startswith("inthydro: error:")]
-    assert stiff.returncode == 2 and lines == [
-        "inthydro: error: time.integrator='etdrk4': not supported on a run on 2 ranks yet (its "
-        "per-mode operators are one process's; run it on one)"], stiff.stderr
+    sph = _mpirun(["-m", "inthydro.cli", *case, "--out", "c.nc", "--set",
+                   "model.equations='sph'"], tmp_path, check=False)
+    lines = [line for line in sph.stderr.splitlines() if line.startswith("inthydro: error:")]
+    assert sph.returncode == 2 and lines == [
+        "inthydro: error: model.equations='sph': not supported on a run on 2 ranks (run it on "
+        "one)"], sph.stderr
     assert not (tmp_path / "c.nc").exists()
 
 

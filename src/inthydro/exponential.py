@@ -452,7 +452,7 @@ class MeanStateSplit:
                 "linear": lin, "z": {}, "N": {},
                 "stage": np.empty(shape, dtype=complex), "sum": np.empty(shape, dtype=complex),
                 "tmp": np.empty(lin.spectral_shape, dtype=complex),
-                "field": _aligned_empty((lin.size,) + self.model.grid.shape, float)}
+                "field": _aligned_empty((lin.size,) + self.model.grid.local_shape, float)}
         for name, wanted in (("z", kept), ("N", evaluated)):
             for i in wanted:
                 if i not in self._buffers[name]:
@@ -492,11 +492,12 @@ class MeanStateSplit:
         c = eos.sound_speed(rho, T)
         c0 = float(np.sqrt(eos.sound_speed_squared(rho0, T0)))
         nu = lambda r, t: (4.0 / 3.0 * tr.eta(r, t) + tr.zeta(r, t)) / r  # noqa: E731
-        rates = {"advective": (float(np.max(flow)) + float(np.max(np.abs(c - c0)))) * k,
-                 "viscous": float(np.max(np.abs(nu(rho, T) - nu(rho0, T0)))) * k * k}
+        largest = lambda a: float(model.grid.layout.max(np.max(a)))  # noqa: E731  (all ranks)
+        rates = {"advective": (largest(flow) + largest(np.abs(c - c0))) * k,
+                 "viscous": largest(np.abs(nu(rho, T) - nu(rho0, T0))) * k * k}
         if model.energy:
             chi = lambda r, t: tr.kappa(r, t) / (r * eos.cv)  # noqa: E731
-            rates["thermal"] = float(np.max(np.abs(chi(rho, T) - chi(rho0, T0)))) * k * k
+            rates["thermal"] = largest(np.abs(chi(rho, T) - chi(rho0, T0))) * k * k
         return rates
 
 

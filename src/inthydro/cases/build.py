@@ -216,17 +216,13 @@ CFL = 0.5
 def _check_distributed(case, layout):
     """Refuse, on a run over several ranks, what is not distributed yet: the fluctuations
     (their random stream is one process's), a model whose spec is not ``distributed`` (the SPH
-    forms), the exponential integrators and 1D grids."""
+    forms) and 1D grids."""
     where = f"a run on {layout.size} ranks"
     if case["fluctuations"]["enabled"]:
         raise ValueError(f"fluctuations.enabled=true: not supported on {where} (run it on one)")
     name = case["model"]["equations"]
     if not model_spec(name).distributed:
         raise ValueError(f"model.equations={name!r}: not supported on {where} (run it on one)")
-    integrator = case["time"]["integrator"]
-    if scheme(integrator).kind == "exponential":
-        raise ValueError(f"time.integrator={integrator!r}: not supported on {where} yet (its "
-                         "per-mode operators are one process's; run it on one)")
 
 
 def _check_model(case, spec, state):

@@ -125,7 +125,8 @@ def mean_state(model, y):
     """``(ρ0, v0, T0)`` of the box averages of a state ``y``: the state a linearization is about
     (the totals are conserved, so in a run it does not move)."""
     d = model.ndim
-    mean = y.reshape(y.shape[0], -1).mean(axis=1)
+    # over every rank's block on a distributed grid (the same numbers as numpy's mean serially)
+    mean = model.grid.layout.sum(y.reshape(y.shape[0], -1).sum(axis=1)) / model.grid.size
     rho0, j0 = float(mean[0]), mean[1:d + 1]
     v0 = j0 / rho0
     if model.energy:
@@ -168,7 +169,7 @@ class Linearization:
         self.variables = ("rho", *(f"v{ax}" for ax in model.grid.axes)) + (("T",) if self.energy else ())
         self.size = n = len(self.variables)
         grid = model.grid
-        kept = grid.remove_nyquist_modes(np.ones(grid.spectral_shape)) > 0
+        kept = grid.remove_nyquist_modes(np.ones(grid.local_spectral_shape)) > 0
         self.wavevectors = np.where(kept, np.asarray(model.wavevectors, dtype=float), 0.0)
         self.evolved = np.sum(self.wavevectors ** 2, axis=0) > 0
         self.dP_drho = float(eos.dP_drho(rho0, T0))
