@@ -11,7 +11,8 @@ reference) and the advection ``−i m·v0`` by the mean flow, taken to the conse
 as data (:data:`TABLEAUS`), each ``(equation, dt) -> step`` like the Runge–Kutta steppers of
 :mod:`inthydro.integrators`, for the equation with its linear part split off
 (:class:`MeanStateSplit`, :func:`split_equation`); their coefficients are the functions
-``φ_k(c Δt L)`` per wavevector (:func:`phi_functions`).
+``φ_k(c Δt L)`` per wavevector (:func:`phi_functions`).  On a distributed grid each rank holds
+the operators of its own spectral block; the mean state and the rate bounds are the whole grid's.
 """
 from __future__ import annotations
 
@@ -512,8 +513,8 @@ def _aligned_empty(shape, dtype, align=64):
 
 
 class _SpectralIO:
-    """The exponential steppers' transforms, all in one place (a distributed layout replaces
-    this): batches of the ``n`` conserved fields in the transforms' own workspaces
+    """The exponential steppers' transforms, all in one place (on a distributed grid, of the
+    rank's blocks): batches of the ``n`` conserved fields in the transforms' own workspaces
     (:meth:`~inthydro.fft.Transforms.workspace`), so that nothing is allocated per transform
     and the plans read and write their own aligned arrays."""
 
