@@ -226,7 +226,7 @@ class Transforms:
 
 @register_backend("scipy", priority=10)
 class ScipyTransforms(Transforms):
-    """``scipy.fft.rfftn``/``irfftn`` with ``workers`` = available cores."""
+    """``scipy.fft.rfftn``/``irfftn``, ``workers`` the transforms' threads (:func:`threads_for`)."""
 
     def _forward(self, a, out):
         import scipy.fft
