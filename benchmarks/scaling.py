@@ -12,7 +12,9 @@ core), each rank running this file with ``--worker``, and prints
    distributed transforms on one rank: the model's ``fft_rate`` here) and the pointwise work
    (the 1-rank step less its transforms, seconds per point);
 3. an all-to-all between the 2 ranks at 8 B … 4 MB per message, fitted to ``α + m/β``;
-4. the model (:mod:`inthydro.scaling`) with those parameters against the measured 2-rank steps;
+4. the model (:mod:`inthydro.scaling`) with those parameters against the measured 2-rank steps,
+   and the 1-rank step of the distributed code against the serial code's (pyfftw, the same
+   case and fused kernels, in the same process): the penalty of one rank;
 5. the batch chunk sizes' cost per field (why chunks stop at 64 kB messages, inthydro.fft);
 6. the predicted table for 8–4096 ranks at 512³–2048³ on :data:`inthydro.scaling.HDR_CLUSTER`
    (the pointwise work per point taken from here), as docs/performance.md quotes it.
@@ -38,11 +40,11 @@ CONFIGS = [("integral", (256, 256)), ("navier-stokes", (256, 256)), ("integral",
            ("navier-stokes", (128, 128, 128))]
 
 
-def _case(model, shape):
+def _case(model, shape, backend="mpi4py-fft"):
     from inthydro.cases import build, load
     case, _ = load(CASES / f"taylor_green_{len(shape)}d.toml",
                    [f"grid.shape={list(shape)}", f"model.equations='{model}'",
-                    "model.backend='mpi4py-fft'", "time.dt=1e-3"])
+                    f"model.backend='{backend}'", "time.dt=1e-3"])
     return build(case)
 
 
@@ -129,7 +131,7 @@ def _chunks(shape, repeat=3):
 def worker(path, quick):
     """One rank's measurements, written by rank 0 to ``path`` as JSON."""
     from inthydro.fft import MPIFFTTransforms
-    results = {"steps": {}, "transforms": {}, "batches": {}, "exchanges": {}}
+    results = {"steps": {}, "transforms": {}, "batches": {}, "exchanges": {}, "serial": {}}
     layout = None
     for model, shape in CONFIGS[:4] if quick else CONFIGS:
         run = _case(model, shape)
@@ -144,6 +146,9 @@ def worker(path, quick):
         results["exchanges"][key] = T.exchanges / (T.counts["forward"] + T.counts["inverse"]) \
             * 4 * sum(batches(run.model))                           # per step
         results["transforms"][key] = _time_transforms(T, layout, 2 if big else 4)
+        if layout.size == 1:        # the serial code (pyfftw), the same steps, for the ratio
+            results["serial"][key] = _time_steps(_case(model, shape, "pyfftw"),
+                                                 1 if big else 3, 2 if big else 3)
     if layout.size > 1:
         results["alltoall"] = _alltoall(layout.comm)
         results["chunks"] = {"256x256": _chunks((256, 256)), "64x64x64": _chunks((64, 64, 64))}
@@ -204,7 +209,7 @@ def main():
     print("\nmeasured and modelled seconds per RK4 step (model: this machine's FFT rate per "
           "grid, pointwise, alpha, beta):")
     print(f"  {'case':26s} {'1 rank':>9s} {'2 ranks':>9s} {'model 2':>9s} {'exch/step':>9s} "
-          f"{'1/field':>7s} {'1/batch':>7s}")
+          f"{'1/field':>7s} {'1/batch':>7s} {'serial':>9s} {'1r/serial':>9s}")
     for key, step in one["steps"].items():
         model, grid = key.split()
         shape = tuple(int(n) for n in grid.split("x"))
@@ -212,8 +217,10 @@ def main():
         spec = shape if len(shape) == 3 else shape + (1,)
         t2 = scaling.step_time(spec, 2, "slab", one["batches"][key], pointwise[key], here)
         was, batched = 4 * sum(one["batches"][key]), 4 * len(one["batches"][key])
+        serial = one["serial"][key]
         print(f"  {key:26s} {step:9.4f} {two['steps'][key]:9.4f} {t2['total']:9.4f} "
-              f"{round(two['exchanges'][key]):9d} {was:7d} {batched:7d}")
+              f"{round(two['exchanges'][key]):9d} {was:7d} {batched:7d} {serial:9.4f} "
+              f"{step / serial:9.2f}")
 
     print("\nforward + inverse of 16 fields on 2 ranks, µs per field, by fields per chunk:")
     for grid, by in two["chunks"].items():
