@@ -392,10 +392,10 @@ class PyfftwTransforms(Transforms):
     """FFTW through pyfftw: one plan per batch shape, built once (``FFTW_MEASURE`` unless
     ``$INTHYDRO_FFTW_EFFORT`` names another effort), aligned buffers, threads by the grid's
     size (:func:`threads_for`), wisdom loaded from and saved to :func:`wisdom_path`.  The
-    input is copied into the plan's
-    own array (the inverse scaled by 1/N in that same pass, unless ``normalized = False``); the
-    result is written straight into a fresh aligned array, or into ``out`` where the plan can
-    take it.  The inverse workspaces are in place (:meth:`Transforms.workspace`)."""
+    input is copied into the plan's own array (the inverse scaled by 1/N in that same pass,
+    unless ``normalized = False``); the result is written straight into a fresh aligned array,
+    or into ``out`` where the plan can take it.  The inverse workspaces are in place
+    (:meth:`Transforms.workspace`)."""
 
     def __init__(self, shape, threads=None):
         super().__init__(shape, threads)
