@@ -6,6 +6,7 @@ import math
 import warnings
 
 from .._checks import distinct_outputs, figure_path, require_extension
+from .names import ERROR_METHODS
 
 
 def _expected(text):
@@ -102,7 +103,7 @@ def register(add):
     p.add_argument("--segment", type=int, metavar="FRAMES",
                    help="--dynamic: frames per segment (default: a quarter of them)")
     p.add_argument("--shells-only", action="store_true", help="no per-wavevector values")
-    p.add_argument("--errors", choices=("auto", "markov", "window"), default=None,
+    p.add_argument("--errors", choices=ERROR_METHODS, default=None,
                    help="static: how the shells' errors are estimated (default auto: markov "
                         "where the fields hold the run's state, else Sokal's window)")
     p.add_argument("--expected", metavar="FIELD=VALUE,...",

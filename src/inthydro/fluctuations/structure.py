@@ -105,6 +105,7 @@ import xarray as xr
 
 from .._checks import finite_number
 from ..io.frames import GridFrames
+from .names import ERROR_METHODS
 
 #: the fields a structure factor uses by default, in this order, where the run has them
 DEFAULT_FIELDS = ("rho", "vx", "vy", "vz", "T")
@@ -611,10 +612,6 @@ def _series_modes(wv, length):
     part = np.bincount(column[keep], weights=weight[keep] ** 2, minlength=wv.shells.size)
     scale = np.sqrt(full / np.where(part > 0, part, 1.0))
     return rows[keep], column[keep], weight[keep] * scale[column[keep]], real[keep]
-
-
-#: how static_structure estimates the shells' errors (its ``errors``)
-ERROR_METHODS = ("auto", "markov", "window")
 
 
 def holds_state(frames, names):
