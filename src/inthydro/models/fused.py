@@ -112,8 +112,8 @@ def njit(**options):
 #: the name ``prange`` of the kernels' modules until they are compiled (then ``numba.prange``)
 prange = range
 _BOUND = set()
-#: [True] once :func:`load` has configured numba
-_LOADED = []
+#: whether :func:`load` has configured numba
+_CONFIGURED = False
 
 
 def _bind(namespace):
@@ -136,11 +136,12 @@ def _bind(namespace):
 def load():
     """numba, imported on first need, its ``workqueue`` threading layer chosen unless
     ``NUMBA_THREADING_LAYER`` names another (read at the first parallel launch)."""
+    global _CONFIGURED
     import numba
-    if not _LOADED:
+    if not _CONFIGURED:
         if "NUMBA_THREADING_LAYER" not in os.environ:
             numba.config.THREADING_LAYER = "workqueue"
-        _LOADED.append(True)
+        _CONFIGURED = True
     return numba
 
 
