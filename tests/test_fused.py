@@ -12,7 +12,7 @@ from inthydro.fluid import IdealGas, LinearEOS, PowerLaw, Tait, Transport, VanDe
 from inthydro.models import fused
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
-from inthydro.integrators import classic_rk4
+from inthydro.integrators import classic_rk4, ssp_rk3
 
 import os
 
@@ -180,6 +180,35 @@ def test_buffered_rk4_is_the_formula(rng):
         assert step(y0, out) is out
         np.testing.assert_array_equal(out, got)
     assert calls == [True] * 12
+
+
+def test_buffered_ssp_rk3_is_the_formula_to_the_bit(rng):
+    """SSP-RK3's buffered step, with an rhs that writes into out= and one that does not, is
+    Shu & Osher's formula as numpy evaluates it, to the bit (the same operations in the same
+    order), ``y`` left alone, ``step(y, out)`` writing into out."""
+    A = rng.standard_normal((5, 5))
+    y0 = rng.standard_normal((5, 3))
+    dt = 0.1
+    y1 = y0 + dt * (A @ y0)
+    y2 = 0.75 * y0 + 0.25 * (y1 + dt * (A @ y1))
+    want = (1.0 / 3.0) * y0 + (2.0 / 3.0) * (y2 + dt * (A @ y2))
+    calls = []
+
+    def writes(y, out=None):
+        calls.append(out is not None)
+        return np.matmul(A, y, out=out)
+
+    for rhs in (lambda y: A @ y, writes):
+        step = ssp_rk3(rhs, dt)
+        keep = y0.copy()
+        for _ in range(2):                       # the second step reuses the buffers
+            got = step(y0)
+            np.testing.assert_array_equal(y0, keep)
+            np.testing.assert_array_equal(got, want)
+        out = np.empty_like(y0)
+        assert step(y0, out) is out
+        np.testing.assert_array_equal(out, want)
+    assert calls == [True] * 9
 
 
 @pytest.mark.skipif(fused.AVAILABLE and fused.numba.config.NUMBA_NUM_THREADS < 2,

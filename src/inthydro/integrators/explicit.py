@@ -66,12 +66,40 @@ def classic_rk4(rhs, dt):
 @add_scheme("ssp-rk3", kind="deterministic", tableau=SSP_RK3)
 def ssp_rk3(rhs, dt):
     """Third-order strong-stability-preserving Runge–Kutta, Shu & Osher (J. Comput. Phys. 77,
-    439, 1988), Eq. 2.18; Gottlieb, Shu & Tadmor (SIAM Rev. 43, 89, 2001): three evaluations."""
+    439, 1988), Eq. 2.18; Gottlieb, Shu & Tadmor (SIAM Rev. 43, 89, 2001): three evaluations,
+    ``y1 = y + Δt f(y)``, ``y2 = ¾ y + ¼ (y1 + Δt f(y1))``, ``⅓ y + ⅔ (y2 + Δt f(y2))``.
 
-    def step(y):
-        y1 = y + dt * rhs(y)
-        y2 = 0.75 * y + 0.25 * (y1 + dt * rhs(y1))
-        return (1.0 / 3.0) * y + (2.0 / 3.0) * (y2 + dt * rhs(y2))
+    For an ndarray ``y`` the step keeps two state-sized buffers (the stage and its ``k``) as
+    :func:`classic_rk4` does, the same operations in the same order as the formula (the same
+    numbers to the bit); any other ``y`` steps as the formula reads."""
+    writes = takes_out(rhs)
+    buffers = {}
+
+    def evaluate(x, k):
+        if writes:
+            return rhs(x, out=k)
+        np.copyto(k, rhs(x))
+        return k
+
+    def step(y, out=None):
+        if not isinstance(y, np.ndarray):
+            y1 = y + dt * rhs(y)
+            y2 = 0.75 * y + 0.25 * (y1 + dt * rhs(y1))
+            return (1.0 / 3.0) * y + (2.0 / 3.0) * (y2 + dt * rhs(y2))
+        key = (y.shape, y.dtype)
+        if key not in buffers:
+            buffers.clear()
+            buffers[key] = tuple(np.empty(y.shape, y.dtype) for _ in range(2))
+        x, k = buffers[key]
+        axpy(x, y, dt, evaluate(y, k))                          # y1
+        for a, b, stage_out in ((0.75, 0.25, x), (1.0 / 3.0, 2.0 / 3.0, None)):
+            axpy(k, x, dt, evaluate(x, k))                      # y_i + Δt f(y_i)
+            k *= b
+            if stage_out is None:
+                stage_out = out if out is not None else np.empty(y.shape, y.dtype)
+            np.multiply(y, a, out=stage_out)
+            stage_out += k
+        return stage_out
 
     return step
 
