@@ -226,17 +226,21 @@ class ModeStatistics:
 
 def _check_static(stats_, level=2e-3):
     """The static structure factors at their equilibrium values at every k (module doc), their
-    all-k means within 3σ of them with σ below ``level`` (≪ 1 %), cross terms 0; the fitted
-    change of S from k = 0 to k_max 0 within 3σ for each field and within 1 % pooled over the
-    fields, where 3σ < 1 %: the test resolves a 1 % tilt."""
+    all-k means (16 parts: 4 autos, 6 cross terms' real and imaginary parts) within the
+    family-wise bound (3.8σ for 16) of them with σ below ``level`` (≪ 1 %), cross terms 0; the
+    fitted change of S from k = 0 to k_max 0 within the family-wise bound for each part and
+    within 1 % pooled over the fields, where 3σ < 1 %: the test resolves a 1 % tilt.  (Each part
+    at 3σ alone, two families of 16 would fail 8 % of realizations by chance: measured over 120
+    seeds of the reference, 12.5 % with the counter-based normals, 5.8 % with the chunked
+    PCG64 ones.)"""
     stats_.check_modes()
     stats_.check_shells()
     mean, err = stats_.all_k()
     expected = stats_.expected()
-    assert np.all(np.abs(mean - expected) < 3 * err), (mean - expected) / err
+    assert np.all(np.abs(mean - expected) < family_bound(mean.size) * err), (mean - expected) / err
     assert np.all(err[stats_.auto] < level), err[stats_.auto]
     b, berr = stats_.slopes()
-    assert np.all(np.abs(b) < 3 * berr), b / berr
+    assert np.all(np.abs(b) < family_bound(b.size) * berr), b / berr
     pooled, perr = stats_.pooled_auto_slope()
     assert 3 * perr < 0.01, perr
     assert abs(pooled) < 3 * perr, (pooled, perr)
