@@ -40,7 +40,10 @@ CASE = Path(__file__).resolve().parent.parent / "cases" / "equilibrium_fluctuati
 BOLTZMANN = [1e-6, 1e-5, 5e-5, 1e-4, 2e-4, 4e-4, 7e-4]
 SEED = 31
 T_END, DISCARD = 2000.0, 100.0
-COMMON = [f"time.t_end={T_END}", "output.every=0.5", f"fluctuations.seed={SEED}"]
+#: the chunked PCG64 streams: the record's realizations, bit for bit (the default counter-based
+#: normals draw others of the same statistics)
+COMMON = [f"time.t_end={T_END}", "output.every=0.5", f"fluctuations.seed={SEED}",
+          "fluctuations.generator=pcg64"]
 #: (label, extra settings, k_B values): the stepper under study and the two controls
 SERIES = [("integral-rk3", ["time.integrator=rk3-stochastic"], BOLTZMANN),
           ("integral-rk3-dt0.1", ["time.integrator=rk3-stochastic", "time.dt=0.1"],

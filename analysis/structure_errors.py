@@ -52,13 +52,16 @@ CASE = Path(__file__).resolve().parent.parent / "cases" / "equilibrium_fluctuati
 FIELDS = ["rho", "vx", "vy", "T"]
 FIRST_SEED = 100
 LAGS = 40000                       # frames: ρ(t) < 1e-30 beyond, for the slowest shell
+#: the records were made with the chunked PCG64 streams, which this setting reproduces bit for
+#: bit (the default counter-based normals draw other realizations of the same statistics)
+GENERATOR = "fluctuations.generator=pcg64"
 
 
 def seed_values(seed, sets=(), errors="auto"):
     """S_AA, stderr, tau, window, flag, u of every shell and field for one seed: (6, field, k);
     ``sets``: further ``key=value`` settings of the case (``time.t_end``); ``errors``:
     static_structure's."""
-    run = build(load(CASE, [f"fluctuations.seed={seed}", *sets])[0])
+    run = build(load(CASE, [GENERATOR, f"fluctuations.seed={seed}", *sets])[0])
     S = static_structure(dy.record(run, FIELDS), per_mode=False, errors=errors)
     return np.array([[S[f"S_{f}_{f}{x}"].values for f in FIELDS]
                      for x in ("", "_stderr", "_tau", "_window", "_flag", "_u")], dtype=float), S
@@ -143,10 +146,10 @@ def main(argv=None):
     with spawn.Pool(args.processes, initializer=_one_thread) as pool:
         rows = pool.starmap(_quiet_values, [(int(seed), sets, args.errors) for seed in seeds])
     values = np.array(rows)                                    # (seed, 6, field, k)
-    run = build(load(CASE, kB)[0])
+    run = build(load(CASE, [GENERATOR, *kB])[0])
     n = int(first.attrs["frames"])
     S_eq, tau_exact, slowest, stderr_exact = exact(
-        run, dy.record(build(load(CASE, ["time.t_end=2.0", *kB])[0]), FIELDS), n)
+        run, dy.record(build(load(CASE, [GENERATOR, "time.t_end=2.0", *kB])[0]), FIELDS), n)
     z = (values[:, 0] - S_eq[None, :, None]) / values[:, 1]
     flag = values[:, 4].astype(np.int8)
     m_eff = first.independent_modes.values

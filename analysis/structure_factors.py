@@ -29,9 +29,11 @@ MODELS = ["exponential", "gaussian", "wendland-c4", "navier-stokes"]
 FIELDS = ["rho", "vx", "vy", "T"]
 #: k_B = 1e-8: the OU update evolves the conserved amplitudes exactly, but v = j/ρ and T(ρ, e) of
 #: the frames are nonlinear in them, which biases S_vv and S_TT by O(k_B/(ΔV ρ0 c²)): 0.8 % at
-#: k_B = 1e-4 on 32² cells (the case's former k_B), 1e-6 % here
+#: k_B = 1e-4 on 32² cells (the case's former k_B), 1e-6 % here; generator = pcg64: the chunked
+#: PCG64 streams, whose realizations docs/results.md quotes, bit for bit (the default
+#: counter-based normals draw others of the same statistics)
 STATIC = ["grid.shape=[32, 32]", "time.t_end=2000.0", "time.dt=2.0", "output.every=2.0",
-          "fluctuations.boltzmann=1e-8"]
+          "fluctuations.boltzmann=1e-8", "fluctuations.generator=pcg64"]
 #: a shell enters the statistics when the run is this many of its slowest decay times long
 RELAXED = 50.0
 GROUPS = {5: [(1, 2), (2, 1), (1, -2), (2, -1)],
@@ -95,7 +97,7 @@ def main(argv=None):
                                    "ensemble's)", "units": "1"})},
         coords={"model": MODELS, "field": FIELDS, "k": shells})
 
-    run = build(load(CASE, [f"time.t_end={T_END}"])[0])
+    run = build(load(CASE, [f"time.t_end={T_END}", "fluctuations.generator=pcg64"])[0])
     kernel = run.model.interp.kernel
     modes = LinearFluctuations(run.model, run.case["fluctuations"]["boltzmann"], 1.0, 1.0)
     keys = list(GROUPS)

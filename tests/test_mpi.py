@@ -57,7 +57,27 @@ RUNS = [
     # η ∝ T^0.7: the numpy path (the others run the fused kernels on each rank's block)
     ("tg2_varying", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "fluid.temperature_exponent=0.7"],
      "slab"),
+] + [
+    # fluctuating: the same realization on any rank count (counter-based normals; the chunked
+    # PCG64 streams cut to each rank's block), from an equilibrium start, the stochastic
+    # Runge-Kutta scheme with the fused random fluxes, and the exact update
+    (name, case, sets + ["fluctuations.enabled=true", "fluctuations.boltzmann=1e-4",
+                         "fluctuations.seed=7"], dec) for name, case, sets, dec in [
+        ("tg2_fluct", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "time.dt=0.01",
+                            "time.integrator='rk3-stochastic'", "fluctuations.start='equilibrium'"],
+         "slab"),
+        ("tg3_fluct_pcg64", TG3, ["grid.shape=[8, 6, 10]", "model.equations='navier-stokes'",
+                                  "time.dt=0.02", "time.integrator='rk3-stochastic'",
+                                  "fluctuations.start='equilibrium'",
+                                  "fluctuations.generator='pcg64'"], "1x2"),
+        ("tg2_ou", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "time.dt=0.05",
+                         "time.integrator='ornstein-uhlenbeck'"], "slab"),
+        ("tg2_ou_pcg64", TG2, ["grid.shape=[12, 10]", "model.equations='navier-stokes'",
+                               "time.dt=0.05", "time.integrator='ornstein-uhlenbeck'",
+                               "fluctuations.generator='pcg64'"], "slab")]
 ]
+#: runs of :data:`RUNS` also made on 4 ranks (3D: a 2x2 process grid)
+RUNS_4 = {"tg2_fluct": "slab", "tg3_fluct_pcg64": "pencil", "tg3_continuum": "pencil"}
 
 #: (model, grid) of tests/mpi_transforms.py's tendencies
 RUNS_MODELS = (("integral", [8, 6, 10]), ("navier-stokes", [8, 10, 6]))
@@ -105,6 +125,9 @@ def _assert_same_file(a_path, b_path, frames=slice(None)):
         for name in a.variables:
             var = a[name]
             if var.dimensions[:1] != ("time",) or name in ("time", "step"):
+                continue
+            if var.dtype is str:            # the random stream's state: the same text
+                assert list(var[frames]) == list(b[name][frames]), name
                 continue
             x, y = np.asarray(var[frames]), np.asarray(b[name][frames])
             assert x.shape == y.shape, name
@@ -185,6 +208,10 @@ def distributed(tmp_path_factory):
                  "restart": str(tmp / "half_serial.nc")})
     (tmp / "jobs.json").write_text(json.dumps(jobs))
     _mpirun([str(HERE / "mpi_runs.py"), str(tmp / "jobs.json")], tmp)
+    four = [{"case": case, "set": SHORT + sets, "out": str(tmp / f"{name}_mpi4.nc"),
+             "decomposition": RUNS_4[name]} for name, case, sets, _ in RUNS if name in RUNS_4]
+    (tmp / "jobs4.json").write_text(json.dumps(four))
+    _mpirun([str(HERE / "mpi_runs.py"), str(tmp / "jobs4.json")], tmp, n=4)
     for name, case, sets, _ in RUNS:
         _serial(case, SHORT + sets, tmp / f"{name}_serial.nc")
     _serial(RUNS[0][1], SHORT + RUNS[0][2], tmp / "rest_serial.nc", restart=tmp / "half_mpi.nc")
@@ -195,6 +222,14 @@ def distributed(tmp_path_factory):
 @pytest.mark.parametrize("name", [run[0] for run in RUNS])
 def test_two_ranks_write_the_serial_file(distributed, name):
     _assert_same_file(distributed / f"{name}_serial.nc", distributed / f"{name}_mpi.nc")
+
+
+@needs_mpi
+@pytest.mark.parametrize("name", list(RUNS_4))
+def test_four_ranks_write_the_serial_file(distributed, name):
+    """A fluctuating run on 4 ranks (in 3D a 2x2 process grid, pencils) is the serial run
+    too: the same realization, the same frames to 1e-13 of each field's scale."""
+    _assert_same_file(distributed / f"{name}_serial.nc", distributed / f"{name}_mpi4.nc")
 
 
 @needs_mpi
@@ -219,12 +254,12 @@ def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
     # one warning (the lattice's r0 check, r0 < dx), one progress line per frame: rank 0's
     assert done.stderr.count("inthydro: warning: kernel.r0=0.5") == 1, done.stderr
     assert done.stderr.count("frame written: t = 0.05/0.05") == 1, done.stderr
-    bad = _mpirun(["-m", "inthydro.cli", *case, "--out", "b.nc", "--set",
-                   "fluctuations.enabled=true", "--set", "time.integrator='euler-maruyama'"],
-                  tmp_path, check=False)
+    bad = _mpirun(["-m", "inthydro.cli", *case, "--out", "b.nc", *_sets([
+        "fluctuations.enabled=true", "fluctuations.boltzmann=1e-6", "fluctuations.noise='pair'",
+        "time.integrator='euler-maruyama'"])], tmp_path, check=False)
     assert bad.returncode != 0
     lines = [line for line in bad.stderr.splitlines() if line.startswith("inthydro: error:")]
-    assert lines == ["inthydro: error: fluctuations.enabled=true: not supported on a run on 2 "
+    assert lines == ["inthydro: error: fluctuations.noise='pair': not supported on a run on 2 "
                      "ranks (run it on one)"], bad.stderr
     assert not (tmp_path / "b.nc").exists()
     sph = _mpirun(["-m", "inthydro.cli", *case, "--out", "c.nc", "--set",

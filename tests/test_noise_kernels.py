@@ -13,6 +13,7 @@ from inthydro.fluctuations import kernels, stream
 from inthydro.fluctuations.noise import RandomFluxes
 from inthydro.fluid import IdealGas, Tait, Transport, VanDerWaals
 from inthydro.models.layout import symmetric_pairs
+from inthydro.parallel import Layout
 from inthydro.models.integral import IntegralModel
 from inthydro.models.navier_stokes import NavierStokesModel
 from inthydro.integrators import Equation, stochastic_stages
@@ -45,10 +46,10 @@ def _state(model, rng):
 
 
 def test_unit_noise_follows_its_chunk_rule_on_any_number_of_threads():
-    """A sample of several chunks (and a short last one) is, chunk i, the normals of
-    ``Generator(PCG64(SeedSequence(k_i)))`` with ``k_i`` the i-th pair of words the run's
-    Generator draws — on 1, 2 and 3 threads alike, the run's Generator advanced by exactly
-    those draws (what a restart restores)."""
+    """``generator = "pcg64"``: a sample of several chunks (and a short last one) is, chunk i,
+    the normals of ``Generator(PCG64(SeedSequence(k_i)))`` with ``k_i`` the i-th pair of words
+    the run's Generator draws — on 1, 2 and 3 threads alike, the run's Generator advanced by
+    exactly those draws (what a restart restores)."""
     shape = (3, 5, 4001)                          # 60015 numbers: chunks of CHUNK and a rest
     n = math.prod(shape)
     chunks = -(-n // stream.CHUNK)
@@ -62,11 +63,13 @@ def test_unit_noise_follows_its_chunk_rule_on_any_number_of_threads():
     for threads in (1, 2, 3):
         run = stream.generator(11)
         out = np.empty(shape)
-        assert stream.UnitNormals(threads).draw(run, shape, out=out) is out
+        normals = stream.ChunkedPCG64(Layout(shape[1:]), threads)
+        assert normals.draw(run, shape[0], out=out) is out
         np.testing.assert_array_equal(out, want)
         assert run.bit_generator.state == after
     with pytest.raises(ValueError, match="must be a C-contiguous float64 array of shape"):
-        stream.UnitNormals(2).draw(stream.generator(1), shape, out=np.empty(shape)[..., ::2])
+        stream.ChunkedPCG64(Layout(shape[1:]), 2).draw(stream.generator(1), shape[0],
+                                                       out=np.empty(shape)[..., ::2])
 
 
 @needs_numba

@@ -160,7 +160,8 @@ def build(case):
         # a k_B too large overflows the sample: bad_state names what it made, without numpy's
         # warnings before the error
         with np.errstate(over="ignore", invalid="ignore"):
-            state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng)
+            state = equilibrium_sample(model, state, noise.fluxes.boltzmann, noise.rng,
+                                       noise.fluxes.normals)
             bad = model.bad_state(state)
         if bad is not None:
             raise ValueError(f"fluctuations.boltzmann={noise.fluxes.boltzmann!r}: the equilibrium "
@@ -214,12 +215,13 @@ CFL = 0.5
 
 
 def _check_distributed(case, layout):
-    """Refuse, on a run over several ranks, what is not distributed yet: the fluctuations
-    (their random stream is one process's), a model whose spec is not ``distributed`` (the SPH
-    forms) and 1D grids."""
+    """Refuse, on a run over several ranks, what is not distributed yet: the paper's pair noise
+    (its pairs of cells cross the ranks' blocks), a model whose spec is not ``distributed``
+    (the SPH forms) and 1D grids."""
     where = f"a run on {layout.size} ranks"
-    if case["fluctuations"]["enabled"]:
-        raise ValueError(f"fluctuations.enabled=true: not supported on {where} (run it on one)")
+    xc = case["fluctuations"]
+    if xc["enabled"] and xc["noise"] == "pair":
+        raise ValueError(f"fluctuations.noise='pair': not supported on {where} (run it on one)")
     name = case["model"]["equations"]
     if not model_spec(name).distributed:
         raise ValueError(f"model.equations={name!r}: not supported on {where} (run it on one)")
@@ -254,15 +256,16 @@ def _fluctuations(xc, model):
     """The :class:`~inthydro.integrators.equation.Equation` of ``[fluctuations]`` (None when not
     enabled): the model's rhs, its random fluxes with ``k_B = boltzmann`` — through the
     interpolant, or the paper's pair noise of Eqs. 42–44 when ``noise = "pair"`` (lattice
-    quadrature only) — and a numpy Generator on the PCG64 bit generator seeded with ``seed``
-    (docs/theory/fluctuations.md#fluctuations)."""
+    quadrature only) — their unit normals by ``generator`` — and a numpy Generator on the
+    PCG64 bit generator seeded with ``seed`` (docs/theory/fluctuations.md#random-stream)."""
     if not xc["enabled"]:
         return None
     if "boltzmann" not in xc:
         raise ValueError("fluctuations.boltzmann: missing (required when fluctuations.enabled "
                          "= true)")
     form = xc["noise"]
-    fluxes = (PairFluxes if form == "pair" else RandomFluxes)(model, xc["boltzmann"])
+    fluxes = (PairFluxes if form == "pair" else RandomFluxes)(model, xc["boltzmann"],
+                                                               generator=xc["generator"])
     rng = generator(xc["seed"])
     return Equation(model.rhs, fluxes, rng)
 

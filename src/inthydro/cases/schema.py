@@ -18,6 +18,7 @@ from ..interpolant import QUADRATURES, WEIGHTS
 from ..models.catalog import MODELS, model_names, model_sections
 from ..integrators.registry import names as integrator_names
 from ..fluid.transport import case_keys as transport_keys
+from ..fluctuations.names import GENERATORS
 from .build import EOS
 
 _ints = list_of(integer, "an integer or a list of integers")
@@ -130,7 +131,8 @@ SCHEMA = {
              "cfl": (OPTIONAL, _cfl), "integrator": ("rk4", choice(*integrator_names()))},
     "fluctuations": {"enabled": (False, boolean), "boltzmann": (OPTIONAL, positive),
                      "seed": (0, _seed), "start": ("initial", choice("initial", "equilibrium")),
-                     "noise": ("interpolant", choice("interpolant", "pair"))},
+                     "noise": ("interpolant", choice("interpolant", "pair")),
+                     "generator": (GENERATORS[0], choice(*GENERATORS))},
     "output": {"every": (OPTIONAL, positive), "times": (OPTIONAL, _times),
                "diagnostics_every": (10, counting),
                "title": ("", string), "units": ("nondimensional", choice("nondimensional", "SI"))},

@@ -14,24 +14,35 @@ from __future__ import annotations
 
 import numpy as np
 
+from .stream import DEFAULT, unit_normals
 
-def equilibrium_sample(model, y, boltzmann, rng):
-    """``y`` plus a sample of the local equilibrium fluctuations (module doc), drawn from the numpy
-    Generator ``rng``, on the modes the model evolves (:meth:`~inthydro.models.base.FluidModel.project`).
-    The totals of ρ and j are those of ``y`` (the sample's means are removed); the total energy
-    grows by the fluctuations' own, ``≈ (d/2 + 1/2) N k_B T`` for an ideal gas, as it must."""
+
+def equilibrium_sample(model, y, boltzmann, rng, normals=None):
+    """``y`` plus a sample of the local equilibrium fluctuations (module doc), drawn with the
+    numpy Generator ``rng`` by ``normals`` (a :class:`~inthydro.fluctuations.stream.Normals`
+    of the model's grid; by default the run's default generator), on the modes the model
+    evolves (:meth:`~inthydro.models.base.FluidModel.project`).  The totals of ρ and j are
+    those of ``y`` (the sample's means are removed); the total energy grows by the
+    fluctuations' own, ``≈ (d/2 + 1/2) N k_B T`` for an ideal gas, as it must.  On a
+    distributed grid ``y`` is this process's block, and so is the result."""
     grid, eos = model.grid, model.eos
+    layout = grid.layout
+    if normals is None:
+        normals = unit_normals(DEFAULT, layout)
     rho, v, T = model.primitives(y)
     dV, d = grid.cell_volume, model.ndim
     cT2 = eos.dP_drho(rho, T)
-    if not np.all(cT2 > 0):
-        raise ValueError(f"fluctuations.start='equilibrium': (dP/drho)_T = {np.min(cT2):.6g} <= 0 "
-                         "somewhere: no equilibrium density fluctuations there")
-    z = rng.standard_normal((d + 2,) + grid.shape)
+    if not layout.all(np.all(cT2 > 0)):
+        raise ValueError(f"fluctuations.start='equilibrium': (dP/drho)_T = "
+                         f"{layout.min(float(np.min(cT2))):.6g} <= 0 somewhere: no equilibrium "
+                         "density fluctuations there")
+    z = normals.plain(rng, d + 2)
     drho = np.sqrt(rho * boltzmann * T / (cT2 * dV)) * z[0]
     dv = np.sqrt(boltzmann * T / (rho * dV)) * z[1:d + 1]
     dT = np.sqrt(boltzmann * T * T / (rho * eos.cv * dV)) * z[d + 1] if model.energy else 0.0
-    drho -= drho.mean()
+    drho -= layout.sum(float(drho.sum())) / grid.size
     out = model.conserved(rho + drho, v + dv, T + dT)
-    out[1:d + 1] -= (out[1:d + 1] - y[1:d + 1]).mean(axis=tuple(range(1, d + 1)), keepdims=True)
+    axes = tuple(range(1, d + 1))
+    change = layout.sum((out[1:d + 1] - y[1:d + 1]).sum(axis=axes, keepdims=True)) / grid.size
+    out[1:d + 1] -= change
     return model.project(out)

@@ -42,7 +42,7 @@ def ornstein_uhlenbeck(equation, dt):
     """The exact per-mode exponential update of the equations linearized about the mean state
     of the first state it steps (module doc; Gillespie, Phys. Rev. E 54, 2084, 1996): static and
     dynamic statistics exact for any Δt; one sample of unit noise per cell and conserved field
-    per step, drawn from ``equation.rng``.
+    per step, drawn with ``equation.rng`` by the random fluxes' unit normals (``normals.plain``).
 
     ``equation`` is an :class:`~inthydro.integrators.equation.Equation` with its noise; its drift (the model's
     nonlinear rhs) is *not* used — the model (``equation.fluxes.model``) and ``k_B``
@@ -66,8 +66,9 @@ def ornstein_uhlenbeck(equation, dt):
                              f"{np.array2string(v0, precision=6)} is not 0; the exact update "
                              "linearizes about a fluid at rest")
         rho, v, T = model.primitives(y)
-        far = max(float(np.max(np.abs(rho / rho0 - 1.0))), float(np.max(np.abs(T / T0 - 1.0))),
-                  float(np.max(np.sqrt(np.sum(v * v, axis=0)))) / c)
+        far = grid.layout.max(max(float(np.max(np.abs(rho / rho0 - 1.0))),
+                                  float(np.max(np.abs(T / T0 - 1.0))),
+                                  float(np.max(np.sqrt(np.sum(v * v, axis=0)))) / c))
         if far > FAR_FROM_UNIFORM:
             warnings.warn(f"integrator='ornstein-uhlenbeck': the state is far from its uniform "
                           f"mean (largest |δρ/ρ0|, |δT/T0|, |v|/c = {far:.3g}); the exact update "
@@ -97,7 +98,7 @@ def ornstein_uhlenbeck(equation, dt):
             cache["E"], cache["R"] = operators(y)
         E, R = cache["E"], cache["R"]
         yhat = transforms.forward(y)
-        noise = transforms.forward(equation.rng.standard_normal(y.shape))
+        noise = transforms.forward(fluxes.normals.plain(equation.rng, y.shape[0]))
         out = np.einsum("ab...,b...->a...", E, yhat) + np.einsum("ab...,b...->a...", R, noise)
         return transforms.inverse(out)
 

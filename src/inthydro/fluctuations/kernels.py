@@ -28,19 +28,19 @@ BLOCK = _fused.BLOCK
 
 def applies(model):
     """Whether :func:`random_fluxes` applies to ``model``: numba installed, constant η, ζ, κ,
-    one process's fields, and T the ideal gas's ``u/(ρ c_v)`` or an isothermal model's T0 (any
-    equation of state: the noise does not see the pressure)."""
+    and T the ideal gas's ``u/(ρ c_v)`` or an isothermal model's T0 (any equation of state: the
+    noise does not see the pressure).  Pointwise, it runs on a process's block of a
+    distributed grid as on the whole."""
     from ..fluid.eos import IdealGas
 
-    return bool(AVAILABLE and model.transport.constant and not model.grid.layout.distributed
+    return bool(AVAILABLE and model.transport.constant
                 and (not model.energy or type(model.eos) is IdealGas))
 
 
 def refuse(model):
     """The one-line ValueError of ``fused=True`` where :func:`applies` does not hold."""
     why = "numba is not installed" if not AVAILABLE else (
-        "it needs one process's fields, constant transport and, with the energy equation, "
-        "the ideal gas")
+        "it needs constant transport and, with the energy equation, the ideal gas")
     return ValueError(f"fused=True: no fused random fluxes for {model!r}: {why}")
 
 

@@ -5,3 +5,8 @@ benchmarks/startup.py)."""
 #: how :func:`~.structure.static_structure` estimates the shells' errors (its ``errors``):
 #: ``auto``, ``markov`` (each mode's Markov chain), ``window`` (Sokal's window)
 ERROR_METHODS = ("auto", "markov", "window")
+
+#: the generators of unit normals a case's ``fluctuations.generator`` names
+#: (:data:`~.stream.NORMALS`, in this order): ``philox`` (counter-based, the default) and
+#: ``pcg64`` (the chunked PCG64 streams of runs before it)
+GENERATORS = ("philox", "pcg64")

@@ -23,9 +23,9 @@ which has the covariance above in any d (``ζ' = ζ`` in 3D, ``ζ + η/3`` in 2D
 1D, where S̃ = 0).  The heat current takes d more normals per cell (none when isothermal or
 κ = 0).
 
-The unit noise is drawn on the transforms' threads (:class:`~.stream.UnitNormals`: fixed chunks,
-each its own PCG64 stream seeded from the run's Generator, the same numbers for any thread
-count).  Where the models' fused kernels apply (constant η, ζ, κ; the ideal gas or isothermal),
+The unit noise is drawn on the transforms' threads by the run's generator of unit normals
+(:mod:`.stream`: by default counter-based, the same numbers for any count of threads or
+ranks).  Where the models' fused kernels apply (constant η, ζ, κ; the ideal gas or isothermal),
 :meth:`RandomFluxes.packed` forms the fluxes in one pass (:mod:`.kernels`); the numpy path
 (:meth:`RandomFluxes.fluxes`) is the reference.
 """
@@ -41,7 +41,7 @@ from ..models import fused as _fused
 from ..models.layout import symmetric_pairs
 from ..tableaus import weighted_noise
 from . import kernels
-from .stream import UnitNormals
+from .stream import DEFAULT, unit_normals
 
 
 class UnitNoiseLayout(NamedTuple):
@@ -74,14 +74,16 @@ class RandomFluxes:
     *grid.shape)``), :meth:`tendency` the model's tendency of ``(Σ, Q)`` built from it at a
     state, per unit ``1/√Δt``.  ``fused``: None forms the fluxes with the fused kernel
     (:mod:`.kernels`) where it applies, False never, True requires it (else a one-line
-    ValueError); :attr:`fused` says which runs."""
+    ValueError); :attr:`fused` says which runs.  ``generator``: the unit normals' (a name of
+    :data:`~.stream.NORMALS`), :attr:`normals`."""
 
-    def __init__(self, model, boltzmann, fused=None):
+    def __init__(self, model, boltzmann, fused=None, generator=DEFAULT):
         self.model = model
         self.boltzmann = finite_number("boltzmann", boltzmann, above=0)
         (self._pairs, self._viscous, self._heat, self._stress_size,
          self.components) = unit_noise_layout(model)
-        self._normals = UnitNormals(getattr(model.transforms, "threads", 1))
+        self.normals = unit_normals(generator, model.grid.layout,
+                                    getattr(model.transforms, "threads", 1))
         if fused and not kernels.applies(model):
             raise kernels.refuse(model)
         self.fused = fused is not False and kernels.applies(model)
@@ -92,9 +94,10 @@ class RandomFluxes:
         return f"RandomFluxes({self.model!r}, boltzmann={self.boltzmann!r})"
 
     def sample(self, rng, out=None):
-        """Unit white noise for one evaluation, drawn from the numpy Generator ``rng`` on the
-        transforms' threads (:class:`~.stream.UnitNormals`), into ``out`` when given."""
-        return self._normals.draw(rng, (self.components,) + self.model.grid.shape, out=out)
+        """Unit white noise for one evaluation, this process's block ``(components,
+        *grid.local_shape)``, drawn with the numpy Generator ``rng`` by :attr:`normals`, into
+        ``out`` when given."""
+        return self.normals.draw(rng, self.components, out=out)
 
     def fluxes(self, y, z, scale=1.0):
         """``(v, Σ, Q)`` at state ``y`` for unit noise ``z``, per unit ``1/√Δt`` (times
@@ -152,7 +155,7 @@ class RandomFluxes:
 
     def _empty(self):
         """New arrays for :meth:`packed`'s ``(Σ, Q)`` (None where there is none)."""
-        shape, d = self.model.grid.shape, self.model.ndim
+        shape, d = self.model.grid.local_shape, self.model.ndim
         return (np.empty((len(self._pairs),) + shape) if self._viscous else None,
                 np.empty((d,) + shape) if self._heat else None)
 
@@ -169,7 +172,7 @@ class RandomFluxes:
         zA = _fused.flat(np.ascontiguousarray(samples[0], dtype=np.float64))
         zB = _fused.flat(np.ascontiguousarray(samples[1], dtype=np.float64)) \
             if len(samples) > 1 else none
-        threads, points = model.transforms.threads, model.grid.size
+        threads, points = model.transforms.threads, math.prod(model.grid.local_shape)
         if _fused.parallel(threads, points):
             _fused.threads(threads)
         kernels.random_fluxes.on(threads, points)(

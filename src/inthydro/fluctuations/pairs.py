@@ -41,6 +41,7 @@ import numpy as np
 
 from .._checks import finite_number
 from .noise import unit_noise_layout
+from .stream import DEFAULT, unit_normals
 
 #: the pair noise's variance is ∝ w², so the pairs are cut where w falls below 1e-9 of its scale
 #: (w² below 1e-18, the criterion the lattice kernel applies to w itself)
@@ -121,13 +122,14 @@ class PairFluxes:
     #: ``increment`` does): the steppers take the drift and the noise apart
     increment = None
 
-    def __init__(self, model, boltzmann):
+    def __init__(self, model, boltzmann, generator=DEFAULT):
         self.interp = _check_lattice(model)
         self.model = model
         self.boltzmann = finite_number("boltzmann", boltzmann, above=0)
         (self._pairs, self._viscous, self._heat, self._stress_size,
          self.components) = unit_noise_layout(model)
         self.offsets = PairOffsets(self.interp)
+        self.normals = unit_normals(generator, model.grid.layout)
         n = len(self.offsets)
         self._batches = [slice(i, min(i + BATCH, n)) for i in range(0, n, BATCH)]
 
@@ -135,12 +137,12 @@ class PairFluxes:
         return f"PairFluxes({self.model!r}, boltzmann={self.boltzmann!r})"
 
     def sample(self, rng, out=None):
-        """Unit white noise for one evaluation, drawn from the numpy Generator ``rng`` (into
-        ``out`` when given: the same numbers)."""
-        shape = (len(self.offsets), self.components) + self.model.grid.shape
-        if out is not None:
-            return rng.standard_normal(out=out.reshape(shape))
-        return rng.standard_normal(shape)
+        """Unit white noise for one evaluation, drawn with the numpy Generator ``rng`` by
+        :attr:`normals` (``plain``: with ``generator = "pcg64"``, ``rng.standard_normal``), into
+        ``out`` when given: the same numbers."""
+        n, shape = len(self.offsets) * self.components, self.model.grid.shape
+        flat = self.normals.plain(rng, n, None if out is None else out.reshape((n,) + shape))
+        return flat.reshape((len(self.offsets), self.components) + shape)
 
     def tendency(self, y, z):
         """``d y/dt`` of the pair noise at state ``y`` for unit noise ``z``, per unit ``1/√Δt``,
