@@ -32,10 +32,13 @@ of its own.
 The second table times, on the same grids and models (first backend), one step of ``rk3-stochastic``
 (Donev et al. 2010: SSP-RK3's three stages, two noise samples per step, the random fluxes folded
 into each stage's rhs: docs/theory/fluctuations.md#fluctuations) against one deterministic
-``ssp-rk3`` step, interleaved, and gives fluctuating/deterministic per round (target ≤ 1.5): the
+``ssp-rk3`` step, interleaved, and gives fluctuating/deterministic per round (target ≤ 1.3): the
 cost of the noise — its normals (``2 (d(d+1)/2 + d)`` per cell per step), its amplitudes and the
 random fluxes' transforms (none more for the reference; ``d(d+1)/2 + d`` forward and ``d + 1``
-inverse per stage for the integral model).
+inverse per stage for the integral model).  The normals are the default counter-based ones
+(``fluctuations.generator = "philox"``); the same step with the chunked PCG64 streams of earlier
+runs (``"pcg64"``) is timed in the same rounds, and ``pcg64/philox`` is its step over the
+default's.
 """
 import argparse
 import math
@@ -233,20 +236,23 @@ def main():
                       f"{against}".rstrip(), flush=True)
     print()
     print(f"{'grid':>11} {'model':>13} {'backend':>7} {'ssp-rk3 ms':>10} {'rk3-stoch ms':>12}  "
-          "fluct/det [q1-q3] (target <= 1.5)")
+          f"{'fluct/det [q1-q3] (target <= 1.3)':<34} pcg64/philox [q1-q3]")
     for shape, name, model, y in fluctuating:
         grid_name = "x".join(map(str, shape))
-        equation = Equation(model.rhs, RandomFluxes(model, 1e-6),
-                                      np.random.default_rng(0))
-        calls = {"det": lambda s=ssp_rk3(model.rhs, 1e-4), y=y: s(y),
-                 "fluct": lambda s=rk3_stochastic(equation, 1e-4), y=y: s(y)}
+        steps = {"fluct": "philox", "fluct pcg64": "pcg64"}
+        calls = {"det": lambda s=ssp_rk3(model.rhs, 1e-4), y=y: s(y)}
+        for key, stream in steps.items():
+            equation = Equation(model.rhs, RandomFluxes(model, 1e-6, generator=stream),
+                                np.random.default_rng(0))
+            calls[key] = lambda s=rk3_stochastic(equation, 1e-4), y=y: s(y)
         t = interleaved(calls, args.repeat)
         ratio = per_round(t["fluct"], t["det"])
         warnings += warnings_for(f"{grid_name} {name} fluctuating/deterministic", ratio,
                                  at_least=1.0)
         print(f"{grid_name:>11} {name:>13} {model.transforms.name:>7} "
               f"{1e3 * Spread.of(t['det']).median:10.2f} {1e3 * Spread.of(t['fluct']).median:12.2f}  "
-              f"{Spread.of(ratio).text()}", flush=True)
+              f"{Spread.of(ratio).text():<34} "
+              f"{Spread.of(per_round(t['fluct pcg64'], t['fluct'])).text()}", flush=True)
     for line in warnings:
         print(line)
     print(f"{len(warnings)} warning(s); {args.repeat} interleaved rounds per (grid, model)")

@@ -83,12 +83,14 @@ def test_what_docs_scaling_says_of_its_record():
 
 def test_what_readme_says_of_its_records():
     """docs/performance.md's Speed section, read against the records it quotes: 148 and 108 transforms a 3D
-    step; a step takes 1.50 to 1.99 times its floor; the pass floor's bound is 1.19 to 1.28,
-    0.02 to 0.11 below 1.3, and a step adds 2.5 to 4.0 times the passes' time to its floor; at
-    128³ the floor takes 0.9 s (reference) and 1.3 s (integral), floor times bound 1.1 and 1.6 s;
-    one 256² forward transform 0.299 and 0.222 ms; every 256³ run fits in 12 GB (10.2–10.7 GB); a
-    fluctuating
-    step costs 1.36 to 1.68 deterministic ones, at most 1.5 in two of the six cases; Dedalus is
+    step; a step takes 1.62 to 2.23 times its floor; the pass floor's bound is 1.22 to 1.32,
+    at most 0.08 below 1.3, 0.02 past it at 64³ (0.31 and 0.32 of the floor), and a step adds 2.8
+    to 3.7 times the passes' time to its floor; at 128³ the floor takes 0.6 s (reference) and 0.9
+    s (integral), floor times bound 0.8 and 1.1 s; one 256² forward transform 0.143 and 0.103 ms;
+    every 256³ run fits in 12 GB (10.2–10.7 GB); a fluctuating step costs 1.23 to 1.63
+    deterministic ones, at most 1.3 in two of the six cases (the reference's at 256² and 128³),
+    the chunked PCG64 streams 1.07 to 1.18 times the counter-based normals' step; the integral
+    model's 23 transforms an evaluation and 8 more for its noise make 1.35; Dedalus is
     45.6 to 70.0 times slower at equal error, 10 or more at every error."""
     rows = _rows("benchmarks/records/step.txt", "grid")
     assert len(rows) == 6
@@ -96,29 +98,37 @@ def test_what_readme_says_of_its_records():
     assert {row[4] for row in rows if row[0].count("x") == 2} == {"148", "108"}
     assert by["64x64x64", "integral"][4] == "148" and by["64x64x64", "navier-stokes"][4] == "108"
     ratios = [float(row[9]) for row in rows]                       # step/floor (median)
-    assert (min(ratios), max(ratios)) == (1.50, 1.99)
+    assert (min(ratios), max(ratios)) == (1.62, 2.23)
     bounds = [float(row[12]) for row in rows]                      # (floor + passes)/floor
-    assert (min(bounds), max(bounds)) == (1.19, 1.28)
+    assert (min(bounds), max(bounds)) == (1.22, 1.32)
     assert all(b < r for b, r in zip(bounds, ratios))
     below = [round(1.3 - b, 2) for b in bounds]
-    assert (min(below), max(below)) == (0.02, 0.11)
+    assert max(below) == 0.08 and min(below) == -0.02
+    assert sorted(round(float(by["64x64x64", n][12]) - 1, 2) for n in ("integral", "navier-stokes")) \
+        == [0.31, 0.32]
     added = [(float(row[8]) - float(row[7])) / float(row[11]) for row in rows]  # over passes
-    assert (round(min(added), 1), round(max(added), 1)) == (2.5, 4.0)
+    assert (round(min(added), 1), round(max(added), 1)) == (2.8, 3.7)
     for row in rows:
         assert row[-1] == ("fits" if row[0].count("x") == 2 else "-"), row
     sizes = [float(row[-2]) for row in rows if row[0].count("x") == 2]    # 256³ GB
     assert (min(sizes), max(sizes)) == (10.2, 10.7)       # docs/api.md's paragraph on the fused kernels
     large = {name: by["128x128x128", name] for name in ("navier-stokes", "integral")}
     assert {n: round(float(r[7]) / 1000, 1) for n, r in large.items()} == {
-        "navier-stokes": 0.9, "integral": 1.3}                      # floors, s
+        "navier-stokes": 0.6, "integral": 0.9}                      # floors, s
     assert {n: round(float(r[7]) * float(r[12]) / 1000, 1) for n, r in large.items()} == {
-        "navier-stokes": 1.1, "integral": 1.6}                      # floor × bound, s
-    assert (by["256x256", "integral"][5], by["256x256", "navier-stokes"][5]) == ("0.299", "0.222")
+        "navier-stokes": 0.8, "integral": 1.1}                      # floor × bound, s
+    assert (by["256x256", "integral"][5], by["256x256", "navier-stokes"][5]) == ("0.143", "0.103")
     fluctuating = _rows("benchmarks/records/step.txt", "grid", nth=1)
     assert len(fluctuating) == 6
     costs = [float(row[5]) for row in fluctuating]
-    assert (min(costs), max(costs)) == (1.36, 1.68)
-    assert sum(cost <= 1.5 for cost in costs) == 2
+    assert (min(costs), max(costs)) == (1.23, 1.63)
+    assert [(r[0], r[1]) for r in fluctuating if float(r[5]) <= 1.3] == [
+        ("256x256", "navier-stokes"), ("128x128x128", "navier-stokes")]
+    against = [float(row[7]) for row in fluctuating]                # pcg64/philox
+    assert (min(against), max(against)) == (1.07, 1.18)
+    per_rhs = int(by["256x256", "integral"][4]) // 4                # RK4: four evaluations
+    noise = 2 * 3 // 2 + 2 + 2 + 1                                   # d(d+1)/2 + d fwd, d + 1 inv
+    assert (per_rhs, noise, round((per_rhs + noise) / per_rhs, 2)) == (23, 8, 1.35)
     dedalus = [float(r[3]) for r in _rows("benchmarks/records/vs_dedalus.txt", "error")]
     assert len(dedalus) == 6 and (min(dedalus), max(dedalus)) == (45.6, 70.0)
 
