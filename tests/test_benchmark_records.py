@@ -27,6 +27,7 @@ def test_records_are_quoted():
     the other test vacuous)."""
     named = {record for _, record, _ in quotes()}
     assert {"benchmarks/records/step.txt", "benchmarks/records/stiff.txt",
+            "benchmarks/records/profile.txt",
             "benchmarks/records/vs_dedalus.txt"} <= named
 
 
@@ -132,6 +133,32 @@ def test_what_readme_says_of_its_records():
     dedalus = [float(r[3]) for r in _rows("benchmarks/records/vs_dedalus.txt", "error")]
     assert len(dedalus) == 6 and (min(dedalus), max(dedalus)) == (45.6, 70.0)
 
+
+def test_what_docs_say_of_the_profile_of_a_step():
+    """docs/performance.md's profile, read against its record: step/bound 1.31 to 1.87, nearest
+    at 128³; the transforms in a step at their floor (−0.05 to 0.12 of the bound), the pointwise
+    passes 0.29 to 0.91; the kernels 1.3 to 3.2 times their own least traffic, the assembly 2.2
+    to 2.8, ns_flux 3.0 to 3.2; the passes as made move 1.65 to 1.84 times the bound's least
+    traffic; step/(floor + own) 1.15 to 1.65, 1.15 at 128³."""
+    rows = [r for r in _rows("benchmarks/records/profile.txt", "grid") if "x" in r[0]]
+    assert len(rows) == 6
+    span = lambda values: (min(values), max(values))  # noqa: E731
+    ratio = {(r[0], r[1]): float(r[4]) for r in rows}
+    assert span(ratio.values()) == (1.31, 1.87)
+    assert min(ratio, key=ratio.get)[0] == "128x128x128"
+    assert span([float(r[14]) for r in rows]) == (-0.05, 0.12)       # fft excess / bound
+    assert span([float(r[15]) for r in rows]) == (0.29, 0.91)        # pointwise excess / bound
+    kernels = [(name, float(x.strip("()x"))) for r in rows
+               for name, x in zip(r[16::2], r[17::2])]
+    assert span([x for _, x in kernels]) == (1.3, 3.2)
+    assert span([x for n, x in kernels if n.startswith("integral_assemble=")]) == (2.2, 2.8)
+    assert span([x for n, x in kernels if n.startswith("ns_flux=")]) == (3.0, 3.2)
+    own = [float(r[12]) / float(r[11]) for r in rows]                 # own / passes
+    assert (round(min(own), 2), round(max(own), 2)) == (1.65, 1.84)
+    against = {(r[0], r[1]): float(r[13]) for r in rows}              # step / (floor + own)
+    assert span(against.values()) == (1.15, 1.65)
+    assert [k for k, v in against.items() if v <= 1.15] == [
+        ("128x128x128", "integral"), ("128x128x128", "navier-stokes")]
 
 def test_what_docs_say_of_threads_and_start_up():
     """docs/performance.md's Threads and Start-up, read against their records: every core took
