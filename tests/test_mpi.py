@@ -271,6 +271,39 @@ def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
     assert not (tmp_path / "c.nc").exists()
 
 
+@needs_mpi
+def test_a_study_on_several_ranks_is_the_serial_study(tmp_path):
+    """``mpirun -n 2 inthydro converge``: the runs split between the ranks (each on one
+    process, its results met in the study's cache), rank 0 writing the study and printing;
+    the same errors and orders as the serial study (each run's own round-off: to 1e-12 of
+    each error), the same cached runs; a refused case is one error line, no file."""
+    import xarray as xr
+    args = ["converge", TG2, "--r0", "0.5,0.4,0.3", "--n", "16", "--quiet",
+            *_sets(["time.t_end=0.1", "output.every=0.1"])]
+    assert main(args + ["--out", str(tmp_path / "serial.nc")]) == 0
+    done = _mpirun(["-m", "inthydro.cli", *args, "--out", "mpi.nc"], tmp_path)
+    # quiet: nothing of ours (colorama, which numba imports, resets the colours at exit on the
+    # pseudo-terminal mpirun gives a rank's stdout)
+    assert "inthydro" not in done.stdout and "error" not in done.stderr, done.stderr
+    with xr.open_dataset(tmp_path / "serial.nc") as a, xr.open_dataset(tmp_path / "mpi.nc") as b:
+        errors = [name for name in a.data_vars if name.startswith("error_")]
+        assert errors and set(a.data_vars) == set(b.data_vars)
+        for name in errors:
+            np.testing.assert_allclose(b[name].values, a[name].values, rtol=1e-12, atol=0)
+        assert float(b.run_time.min()) > 0
+    assert len(list((tmp_path / "mpi.nc.runs").glob("*.npz"))) == 4      # 3 runs, 1 reference
+    loud = _mpirun(["-m", "inthydro.cli", *[a for a in args if a != "--quiet"], "--out",
+                    "loud.nc"], tmp_path)
+    assert loud.stdout.count("inthydro: study written to loud.nc") == 1, loud.stdout
+    assert "4 runs: 0 from" in loud.stderr and "(2 on each of 2 ranks, about)" in loud.stderr
+    bad = _mpirun(["-m", "inthydro.cli", "converge", TG2, "--r0", "0.5,0.4", "--n", "16",
+                   "--quiet", "--out", "bad.nc", *_sets(["time.t_end=0.1", "fluid.gamma=0.5"])],
+                  tmp_path, check=False)
+    lines = [line for line in bad.stderr.splitlines() if line.startswith("inthydro: error:")]
+    assert bad.returncode != 0 and len(lines) == 1 and "fluid.gamma=0.5" in lines[0], bad.stderr
+    assert not (tmp_path / "bad.nc").exists()
+
+
 @pytest.fixture(scope="module")
 def transforms(tmp_path_factory):
     """tests/mpi_transforms.py on 2 ranks (slab, 1x2, 2x1) and on 4 (pencil: a 2x2 process

@@ -285,3 +285,58 @@ def test_workers_are_as_many_as_the_memory_allows(tmp_path, monkeypatch):
                    overrides=["time.t_end=0.1", "grid.shape=[16]"], log=lines.append)
     assert lines[0].startswith("1 worker(s): a run needs about ") and lines[0].endswith(
         "15 kB available")
+
+
+
+class TwoRanks:
+    """A :class:`~inthydro.parallel.World` of two ranks as rank ``rank`` sees it, without MPI:
+    at ``allgather`` the other rank's work is done (``other_work()``) and its value is
+    ``other``."""
+
+    def __init__(self, rank, other=None, other_work=lambda: None):
+        self.rank, self.size, self.other, self.other_work = rank, 2, other, other_work
+        self.is_root = rank == 0
+
+    def share(self, items):
+        return list(items)[self.rank::2]
+
+    def barrier(self):
+        pass
+
+    def allgather(self, value):
+        self.other_work()
+        return [value, self.other] if self.rank == 0 else [self.other, value]
+
+
+def test_the_ranks_share_a_studys_runs_and_every_rank_raises_a_ranks_failure(tmp_path,
+                                                                             monkeypatch):
+    """``run_all`` on rank r of 2 runs the to-do runs ``r, r + 2, …`` of the list (the cached
+    ones not at all), takes the other rank's from the cache, and raises on every rank when any
+    rank failed — the failing rank named — so that no rank waits for one that stopped."""
+    from inthydro.study import runs
+    cases = [{"grid": {"n": i}} for i in range(5)]
+    cache = runs.RunCache(tmp_path / "cache")
+    state = lambda n: (np.full(3, float(n)), 0.1)  # noqa: E731
+    ran = []
+
+    def run(case):
+        ran.append(case["grid"]["n"])
+        return state(case["grid"]["n"])
+    monkeypatch.setattr(runs, "run_final_state", run)
+    cache.put(cases[2], *state(2))                      # cached: runs 0, 1, 3, 4 to do
+    other = lambda: [cache.put(cases[n], *state(n)) for n in (1, 4)]  # noqa: E731
+    results = runs.run_all(cases, cache, 1, world=TwoRanks(0, other_work=other))
+    assert ran == [0, 3]                                 # rank 0's share of [0, 1, 3, 4]
+    assert [float(y[0]) for y, _ in results] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    cache.clear()
+    ran.clear()
+    with pytest.raises(ValueError, match=r"^rank 1 of the study failed: ValueError: boom$"):
+        runs.run_all(cases, cache, 1, world=TwoRanks(0, other="ValueError: boom"))
+    assert ran == [0, 2, 4]                              # its own share, then the raise
+
+    def fails(case):
+        raise ValueError(f"run {case['grid']['n']} blew up")
+    monkeypatch.setattr(runs, "run_final_state", fails)
+    cache.clear()
+    with pytest.raises(ValueError, match=r"^run 1 blew up$"):   # its own error, as it was
+        runs.run_all(cases, cache, 1, world=TwoRanks(1))

@@ -42,6 +42,9 @@ def kernel_table(kmax_r0: float = 30.0) -> str:
 
 #: the farthest ``kernels --kmax`` searches: the search samples f̂ every 0.005 in k r0
 KMAX_LIMIT = 100.0
+#: the commands that run under ``mpirun`` on several ranks: ``run`` distributed over the grid,
+#: ``converge`` its runs split between the ranks (the others read or write files on one process)
+ON_RANKS = ("run", "converge")
 
 
 def _cmd_kernels(args):
@@ -129,7 +132,7 @@ def _cmd_converge(args):
     ds = converge(args.case, args.r0, args.n, args.kernel, args.quadrature, args.reference,
                   _once_each(args.set), args.out, plot=args.plot, resume=args.resume,
                   overwrite=args.overwrite, log=log)
-    if not args.quiet:
+    if not args.quiet and launched_rank() == 0:      # under mpirun, rank 0 tells
         for line in summary(ds):
             print(line)
         print(f"inthydro: study written to {args.out}" + (f", plot to {args.plot}" if args.plot else ""))
@@ -249,9 +252,10 @@ def main(argv=None):
         warnings.simplefilter("ignore")
     previous = signal.signal(signal.SIGTERM, _on_signal)
     try:
-        if launched_ranks() > 1 and args.command != "run":
-            raise ValueError(f"command={args.command!r}: runs on one process; only 'inthydro "
-                             f"run' is distributed (mpirun -n {launched_ranks()})")
+        if launched_ranks() > 1 and args.command not in ON_RANKS:
+            raise ValueError(f"command={args.command!r}: runs on one process; 'inthydro run' is "
+                             f"distributed and 'inthydro converge' splits its runs between the "
+                             f"ranks (mpirun -n {launched_ranks()})")
         return args.func(args)
     except (ValueError, OSError) as exc:
         if args.debug:

@@ -306,11 +306,49 @@ class MPILayout(Layout):
         return result
 
 
-def make_layout(shape, decomposition=None, threads=1, effort=None):
+class World:
+    """The processes ``mpirun`` started, for work that is split between them rather than
+    distributed over a grid (a study's runs, one after another on each rank): this one's
+    ``rank`` of ``size``, a :meth:`barrier` and :meth:`allgather`.  One process (no ``mpirun``,
+    or one rank) is rank 0 of 1, and mpi4py is not imported."""
+
+    def __init__(self):
+        self.comm, self.rank, self.size = None, 0, 1
+        if launched_ranks() > 1:
+            try:
+                from mpi4py import MPI
+            except ImportError:
+                raise ValueError(f"mpirun -n {launched_ranks()}: work on several ranks needs "
+                                 "mpi4py (pip install -e \".[mpi]\")") from None
+            self.comm = MPI.COMM_WORLD
+            self.rank, self.size = self.comm.Get_rank(), self.comm.Get_size()
+
+    def __repr__(self):
+        return f"World(rank={self.rank}, size={self.size})"
+
+    @property
+    def is_root(self) -> bool:
+        return self.rank == 0
+
+    def share(self, items):
+        """This rank's part of ``items``: every ``size``-th one from the ``rank``-th."""
+        return list(items)[self.rank::self.size]
+
+    def barrier(self):
+        if self.comm is not None:
+            self.comm.Barrier()
+
+    def allgather(self, value):
+        """Every rank's ``value`` (picklable), in rank order, on every rank."""
+        return [value] if self.comm is None else self.comm.allgather(value)
+
+
+def make_layout(shape, decomposition=None, threads=1, effort=None, serial=False):
     """The layout of a run on ``shape``: serial unless this process is one of several ranks
-    started by ``mpirun``, then an :class:`MPILayout` over ``COMM_WORLD`` with
-    ``decomposition`` (default ``$INTHYDRO_DECOMPOSITION``, else ``slab``)."""
-    if launched_ranks() == 1:
+    started by ``mpirun`` (and not ``serial``: a run of this process alone, such as a study's,
+    one a rank), then an :class:`MPILayout` over ``COMM_WORLD`` with ``decomposition``
+    (default ``$INTHYDRO_DECOMPOSITION``, else ``slab``)."""
+    if serial or launched_ranks() == 1:
         return Layout(shape)
     decomposition = decomposition or os.environ.get(ENV_DECOMPOSITION) or "slab"
     try:
@@ -324,4 +362,4 @@ def make_layout(shape, decomposition=None, threads=1, effort=None):
     return layout
 
 
-__all__ = ["Layout", "MPILayout", "make_layout", "launched_rank", "launched_ranks"]
+__all__ = ["Layout", "MPILayout", "World", "make_layout", "launched_rank", "launched_ranks"]

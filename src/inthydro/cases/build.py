@@ -64,10 +64,12 @@ class Run:
     memory: float = 0.0
 
 
-def build(case):
+def build(case, serial=False):
     """The :class:`Run` of a resolved case (see :mod:`inthydro.cases.schema`).  Defaults that
     depend on other keys are written into ``case``: ``time.cfl = 0.5`` when no ``dt`` is given,
     ``output.every = t_end``, ``kernel.r0`` from ``kernel.h`` in ``kernel.convention``.
+    ``serial``: the run of this process alone even under ``mpirun`` (a study's runs, split
+    between the ranks), else distributed over the ranks ``mpirun`` started.
 
     Everything that can be checked from the case is checked before any array is allocated: the
     number of frames and the memory of the run (:mod:`.resources`), a kernel wider than half the
@@ -81,8 +83,9 @@ def build(case):
         length = length * len(shape)
     if len(length) != len(shape):
         raise ValueError(f"grid.length={g['length']!r}: must be one number or {len(shape)} numbers")
-    layout = make_layout(tuple(shape), threads=threads_for(math.prod(shape) // launched_ranks()),
-                         effort=fftw_effort())
+    ranks = 1 if serial else launched_ranks()
+    layout = make_layout(tuple(shape), threads=threads_for(math.prod(shape) // ranks),
+                         effort=fftw_effort(), serial=serial)
     if layout.distributed:
         _check_distributed(case, layout)
     grid = Grid(tuple(shape), tuple(length), layout=layout)

@@ -1,6 +1,7 @@
 """The runs of a study: each resolved case marched to ``t_end`` in a process pool (one FFT thread
-per worker), each result cached under its case and the package version so that a resumed study
-re-uses what is finished."""
+per worker) — under ``mpirun``, split between the ranks, each rank's share one after another —
+each result cached under its case and the package version so that a resumed study re-uses what
+is finished, and so that the ranks' results meet in the cache."""
 from __future__ import annotations
 
 import hashlib
@@ -16,12 +17,13 @@ from .._checks import cache_dir
 from ..cases import build, dumps
 from ..models.catalog import model_spec
 from ..fft import available_cores
+from ..parallel import World
 
 
 def run_final_state(case):
-    """March a resolved case to ``t_end``: ``(final state, seconds)``."""
+    """March a resolved case to ``t_end`` on this process alone: ``(final state, seconds)``."""
     t0 = time.perf_counter()
-    run = build(case)
+    run = build(case, serial=True)
     y, _ = run.simulation.advance(run.state, run.times[0], run.times[-1])
     return y, time.perf_counter() - t0
 
@@ -74,9 +76,17 @@ class RunCache:
             self.folder.rmdir()
 
 
-def run_all(cases, cache, workers=None, log=None):
+def run_all(cases, cache, workers=None, log=None, world=None):
     """Final states ``(state, seconds)`` of every case (a list of resolved cases), taken from
-    ``cache`` (a :class:`RunCache`) where it has them, the others run and added to it."""
+    ``cache`` (a :class:`RunCache`) where it has them, the others run and added to it.
+
+    ``world`` (a :class:`~inthydro.parallel.World` of several ranks): the runs to do are split
+    between the ranks (:meth:`~inthydro.parallel.World.share`), each rank running its share
+    on ``workers`` and putting it in the cache (a folder every rank sees); once every rank is
+    done, each takes the others' from the cache.  A rank's failure is raised on every rank,
+    the lowest rank's first: no rank waits for one that stopped."""
+    world = world or World()
+    world.barrier()                 # the cache as it was before any rank adds to it
     results, todo = {}, []
     for i, case in enumerate(cases):
         hit = cache.get(case)
@@ -84,13 +94,34 @@ def run_all(cases, cache, workers=None, log=None):
             todo.append(i)
         else:
             results[i] = hit
+    world.barrier()                 # every rank's list made before any rank's first run ends
     if log is not None:
-        log(f"{len(cases)} runs: {len(cases) - len(todo)} from {cache.folder}, {len(todo)} to do")
-    for done, (i, result) in enumerate(_finished(cases, todo, workers or available_cores()), 1):
-        results[i] = result
-        cache.put(cases[i], *result)
-        if log is not None:
-            log(f"run {done}/{len(todo)} done in {result[1]:.1f} s: {describe(cases[i])}")
+        shared = f" ({len(world.share(todo))} on each of {world.size} ranks, about)" \
+            if world.size > 1 else ""
+        log(f"{len(cases)} runs: {len(cases) - len(todo)} from {cache.folder}, {len(todo)} to do"
+            f"{shared}")
+    mine = world.share(todo)
+    failed = None
+    try:
+        for done, (i, result) in enumerate(_finished(cases, mine, workers or available_cores()),
+                                           1):
+            results[i] = result
+            cache.put(cases[i], *result)
+            if log is not None:
+                log(f"run {done}/{len(mine)} done in {result[1]:.1f} s: {describe(cases[i])}")
+    except Exception as exc:        # noqa: BLE001 - raised on every rank below
+        if world.size == 1:
+            raise
+        failed = exc
+    errors = world.allgather(None if failed is None else f"{type(failed).__name__}: {failed}")
+    if failed is not None:
+        raise failed
+    for rank, error in enumerate(errors):
+        if error is not None:
+            raise ValueError(f"rank {rank} of the study failed: {error}")
+    for i in todo:
+        if i not in results:
+            results[i] = cache.get(cases[i])
     return [results[i] for i in range(len(cases))]
 
 

@@ -7,7 +7,8 @@ the output file and figure.  A study whose output exists is continued only when 
 (``resume``: the finished runs cached in ``STUDY.nc.runs/`` are re-used and the study and the
 figure it drew written again) or started afresh (``overwrite``: the cache is cleared); nothing
 else replaces a file.  Runs go to as many workers as there are cores, fewer when their memory
-would not fit.  A case of an SPH form (``model.equations = "sph"``) is swept and read by its own
+would not fit; under ``mpirun`` they are split between the ranks, each run on one process
+(:func:`~.runs.run_all`), and rank 0 writes the study.  A case of an SPH form (``model.equations = "sph"``) is swept and read by its own
 model; its navier-stokes reference is the same fluid without the form.
 """
 from __future__ import annotations
@@ -23,6 +24,7 @@ from .._checks import figure_path, writable_path
 from ..cases import build, dumps, load, parse_set, resolve
 from ..cases.resources import available_memory, size
 from ..fft import available_cores
+from ..parallel import World
 from ..smoothing import conventions
 from ..io.netcdf import STUDY_SOURCE as SOURCE
 from .fit import add_orders
@@ -176,22 +178,25 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
                          "its own finest; give more than one r0 or n")
     models, memory = {}, 0
     for c in all_cases:   # validate every case before any run starts
-        run = build(c)
+        run = build(c, serial=True)
         memory = max(memory, run.memory)
         if c["model"]["equations"] == "navier-stokes":
             models[c["grid"]["shape"][0]] = run.model
         del run
-    models.update({n: build(variant("navier-stokes", grid_case[n])).model
+    models.update({n: build(variant("navier-stokes", grid_case[n]), serial=True).model
                    for n in ns if n not in models})
-    if overwrite:
-        cache.clear()
-    workers = workers or available_cores()
+    world = World()
+    if not world.is_root:
+        log = None                                   # rank 0 tells
+    if overwrite and world.is_root:
+        cache.clear()                                # before any rank looks in it (run_all)
+    workers = workers or (available_cores() if world.size == 1 else 1)
     room = available_memory()
     if room is not None and workers > 1 and workers * memory > room:
         workers = max(1, int(room // memory))
         if log is not None:
             log(f"{workers} worker(s): a run needs about {size(memory)}, {size(room)} available")
-    results = run_all(all_cases, cache, workers, log)
+    results = run_all(all_cases, cache, workers, log, world)
     finals = dict(zip(integral, results[:len(cases)]))
     ref_finals = dict(zip(ref_cases, results[len(cases):]))
 
@@ -206,7 +211,7 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
         if run not in own:
             with warnings.catch_warnings():     # the build's warnings were shown before the runs
                 warnings.simplefilter("ignore")
-                own[run] = build(cases[integral.index(run)]).model
+                own[run] = build(cases[integral.index(run)], serial=True).model
         return own[run].fields(y)
 
     shape = (len(kernels), len(quadratures), len(r0s), len(ns))
@@ -249,11 +254,12 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
                      "reference": reference, "case": dumps(base), "source": SOURCE})
     if plot is not None:
         ds.attrs["figure"] = os.path.abspath(plot)     # what a resumed study may draw again
-    if out is not None:
+    if out is not None and world.is_root:
         tmp = Path(f"{os.fspath(out)}.tmp")
         ds.to_netcdf(tmp)
         os.replace(tmp, out)
-    if plot is not None:
+    if plot is not None and world.is_root:
         from .plot import plot_study
         plot_study(ds, plot)
+    world.barrier()                                  # the files are there when any rank returns
     return ds
