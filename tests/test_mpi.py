@@ -76,8 +76,23 @@ RUNS = [
                                "time.dt=0.05", "time.integrator='ornstein-uhlenbeck'",
                                "fluctuations.generator='pcg64'"], "slab")]
 ]
+WCSPH = str(CASES / "taylor_green_wcsph_2d.toml")
+RUNS += [
+    # the SPH forms' limits: spectral products, and Monaghan's pair sum over each rank's block
+    # with the halo of the kernel's reach from its neighbours (slab, 1x2 and 2x1 in 3D)
+    ("sph_monaghan", WCSPH, ["grid.shape=[24, 20]", "model.equations='sph'",
+                             "sph.viscosity='monaghan'",
+                             "sph.viscosity_alpha=0.5", "fluid.viscosity=0.0"], "slab"),
+    ("sph_summation", WCSPH, ["grid.shape=[20, 16]", "model.equations='sph'",
+                              "sph.pressure='sum-over-product'",
+                              "sph.density='summation'", "sph.viscosity='morris'"], "slab"),
+    ("sph3_monaghan", TG3, ["grid.shape=[12, 12, 8]", "model.equations='sph'",
+                            "model.energy=false", "kernel.r0=0.5", "sph.viscosity='monaghan'",
+                            "fluid.viscosity=0.0", "fluid.conductivity=0.0"], "1x2"),
+]
 #: runs of :data:`RUNS` also made on 4 ranks (3D: a 2x2 process grid)
-RUNS_4 = {"tg2_fluct": "slab", "tg3_fluct_pcg64": "pencil", "tg3_continuum": "pencil"}
+RUNS_4 = {"tg2_fluct": "slab", "tg3_fluct_pcg64": "pencil", "tg3_continuum": "pencil",
+          "sph_monaghan": "slab", "sph3_monaghan": "pencil"}
 
 #: (model, grid) of tests/mpi_transforms.py's tendencies
 RUNS_MODELS = (("integral", [8, 6, 10]), ("navier-stokes", [8, 10, 6]))
@@ -111,7 +126,9 @@ def _assert_same_file(a_path, b_path, frames=slice(None)):
     scale of a velocity component is the flow's, the largest |v_a| over all components (vz of
     the 3D Taylor–Green vortex is 1e-3 of the others: 4e-15 of its own size, 6e-17 of the
     flow's), of a total momentum the mass times that (the totals are zero to round-off), of
-    the rest (ρ, T, p, e and the other diagnostics, none near zero) its own largest value."""
+    the rest (ρ, T, p, e and the other diagnostics, none near zero) its own largest value — of
+    p at least ``c² max ρ`` with ``c² = ptp(p)/ptp(ρ)``, the factor by which a stiff equation
+    of state carries ρ's round-off into p (100 in the SPH cases, whose |p| is 0.5)."""
     with netCDF4.Dataset(a_path) as a, netCDF4.Dataset(b_path) as b:
         assert list(a.variables) == list(b.variables)
         assert {k: len(v) for k, v in a.dimensions.items()} == \
@@ -132,6 +149,9 @@ def _assert_same_file(a_path, b_path, frames=slice(None)):
             x, y = np.asarray(var[frames]), np.asarray(b[name][frames])
             assert x.shape == y.shape, name
             scale = flow if name in velocity else np.max(np.abs(x))
+            if name == "p" and np.ptp(a["rho"][frames]) > 0:      # p = P(ρ) carries ρ's error
+                rho = np.asarray(a["rho"][frames])
+                scale = max(scale, np.ptp(x) / np.ptp(rho) * np.max(np.abs(rho)))
             assert np.max(np.abs(x - y)) <= 1e-13 * scale, name
         if frames == slice(None):
             mass = float(np.max(np.abs(a["mass"][:])))
@@ -262,13 +282,24 @@ def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
     assert lines == ["inthydro: error: fluctuations.noise='pair': not supported on a run on 2 "
                      "ranks (run it on one)"], bad.stderr
     assert not (tmp_path / "b.nc").exists()
-    sph = _mpirun(["-m", "inthydro.cli", *case, "--out", "c.nc", "--set",
-                   "model.equations='sph'"], tmp_path, check=False)
-    lines = [line for line in sph.stderr.splitlines() if line.startswith("inthydro: error:")]
-    assert sph.returncode == 2 and lines == [
-        "inthydro: error: model.equations='sph': not supported on a run on 2 ranks (run it on "
-        "one)"], sph.stderr
+    one = _mpirun(["-m", "inthydro.cli", "run", str(CASES / "sound_wave_1d.toml"), "--out",
+                   "c.nc"], tmp_path, check=False)
+    lines = [line for line in one.stderr.splitlines() if line.startswith("inthydro: error:")]
+    assert one.returncode == 2 and lines == [
+        "inthydro: error: grid.shape=(64,): a distributed run needs 2 or 3 axes"], one.stderr
     assert not (tmp_path / "c.nc").exists()
+    # Monaghan's pair sum needs its reach from the neighbouring blocks: refused where a block
+    # is narrower than that (on 4 ranks: a kernel within half the box reaches at most half a
+    # block's worth past 2), before anything runs
+    wide = _mpirun(["-m", "inthydro.cli", "run", WCSPH, "--out", "d.nc", *_sets([
+        "grid.shape=[8, 24]", "model.equations='sph'", "sph.viscosity='monaghan'",
+        "fluid.viscosity=0.0", "kernel.h=0.15"])], tmp_path, n=4, check=False)
+    lines = [line for line in wide.stderr.splitlines() if line.startswith("inthydro: error:")]
+    assert wide.returncode == 2 and lines == [
+        "inthydro: error: sph.viscosity='monaghan': a reach of 3 points along axis 0 is more "
+        "than the smallest block (2 points) on 4 ranks; use fewer ranks or another "
+        "decomposition"], wide.stderr
+    assert not (tmp_path / "d.nc").exists()
 
 
 @needs_mpi

@@ -459,14 +459,28 @@ def test_particles_of_the_summation_limit_carry_sigma_as_their_mass():
     np.testing.assert_allclose(state.rho.values, 1.0 + fhat * (want - 1.0), rtol=1e-12)
 
 
-def test_the_sph_form_is_refused_on_several_ranks():
-    """Not distributed yet: refused naming its key, before any array is allocated."""
+def test_the_sph_form_runs_on_several_ranks_and_its_halo_folds_what_it_pads(rng):
+    """Distributed (tests/test_mpi.py runs it on 2 and 4 ranks): not refused on several ranks;
+    the halo Monaghan's pair sum takes — :meth:`Layout.pad`, the periodic neighbourhood — and
+    the fold of its reactions (:meth:`Layout.fold`) are adjoint, ``⟨pad a, b⟩ = ⟨a, fold b⟩``,
+    so that what a pair gives to a point in the margin reaches the point it stands for."""
     import tomllib
     from types import SimpleNamespace
 
     from inthydro.cases import resolve
     from inthydro.cases.build import _check_distributed
+    from inthydro.parallel import Layout
 
     case = resolve(tomllib.loads(CASE))
-    with pytest.raises(ValueError, match=r"^model.equations='sph': not supported on a run on 2 "):
-        _check_distributed(case, SimpleNamespace(size=2))
+    _check_distributed(case, SimpleNamespace(size=2))
+    for shape, reach in (((7, 6), (3, 2)), ((5, 4, 6), (2, 0, 3))):
+        layout = Layout(shape)
+        a = rng.standard_normal((2,) + shape)
+        padded = layout.pad(a, reach)
+        assert padded.shape == (2,) + tuple(n + 2 * r for n, r in zip(shape, reach))
+        np.testing.assert_array_equal(padded, np.pad(a, ((0, 0),) + tuple((r, r) for r in reach),
+                                                     mode="wrap"))
+        b = rng.standard_normal(padded.shape)
+        folded = layout.fold(b.copy(), reach)
+        assert folded.shape == a.shape
+        assert float(np.sum(padded * b)) == pytest.approx(float(np.sum(a * folded)), rel=1e-13)

@@ -57,10 +57,12 @@ class Convolutions:
 
     @property
     def max_wavenumber(self):
-        """The largest ``|k|`` the exact gradient applies."""
-        return float(np.sqrt(np.max(np.sum(np.abs(self.gradient) ** 2, axis=0))))
+        """The largest ``|k|`` the exact gradient applies (over every rank's block)."""
+        local = float(np.max(np.sum(np.abs(self.gradient) ** 2, axis=0)))
+        return float(np.sqrt(self.grid.layout.max(local)))
 
     @property
     def max_laplacian(self):
-        """``max Λ``, the largest rate factor of the Morris viscosity."""
-        return float(np.max(-self.laplacian))
+        """``max Λ``, the largest rate factor of the Morris viscosity (over every rank's
+        block)."""
+        return float(self.grid.layout.max(float(np.max(-self.laplacian))))

@@ -47,6 +47,22 @@ def launched_ranks() -> int:
     return 1
 
 
+def _fold_axis(padded, ax, r):
+    """Fold the margins of width ``r`` of axis ``ax`` of a periodically padded array back onto
+    its body (the serial grid's wrap): the array without those margins."""
+    N = padded.shape[ax] - 2 * r
+    body = np.take(padded, range(r, r + N), axis=ax)
+    lo = np.take(padded, range(0, r), axis=ax)
+    hi = np.take(padded, range(r + N, 2 * r + N), axis=ax)
+    idx_lo = [slice(None)] * padded.ndim
+    idx_lo[ax] = slice(N - r, N)
+    idx_hi = [slice(None)] * padded.ndim
+    idx_hi[ax] = slice(0, r)
+    body[tuple(idx_lo)] += lo
+    body[tuple(idx_hi)] += hi
+    return body
+
+
 def _spectral_shape(shape):
     return tuple(shape[:-1]) + (shape[-1] // 2 + 1,)
 
@@ -143,6 +159,29 @@ class Layout:
     def node_ranks(self) -> int:
         """How many of the ranks share this process's node (its memory)."""
         return 1
+
+    # ---- halos: the periodic neighbourhood of a block ------------------------------------
+    def check_halo(self, reach):
+        """Refuse, with a one-line error on every rank, a halo of ``reach[i]`` points along
+        axis i that this layout cannot give (:meth:`pad`): none on one process."""
+
+    def pad(self, a, reach):
+        """``a`` (leading axes, then this rank's block) padded by ``reach[i]`` points at both
+        ends of grid axis i with the periodic grid's values there (from the neighbouring
+        blocks on a distributed grid): the fields at ``r − s`` for ``|s_i| <= reach[i]`` as
+        views.  The serial grid's is ``np.pad(…, mode="wrap")``."""
+        lead = a.ndim - self.ndim
+        return np.pad(a, ((0, 0),) * lead + tuple((r, r) for r in reach), mode="wrap")
+
+    def fold(self, padded, reach):
+        """The inverse of :meth:`pad` for sums: a padded array's values in the margins added to
+        the points of the periodic grid they stand for (on other ranks' blocks, sent there),
+        the block returned."""
+        lead = padded.ndim - self.ndim
+        for axis, r in enumerate(reach):
+            if r:
+                padded = _fold_axis(padded, lead + axis, r)
+        return padded
 
     def barrier(self):
         """Wait until every rank is here."""
@@ -252,6 +291,80 @@ class MPILayout(Layout):
             comm = self.comm.Split(colors.index(others(self.local_slice)), self.rank)
             self._axis_comms[axis] = comm
         return comm
+
+    def _neighbours(self, axis):
+        """``(comm, left, right)`` along ``axis``: the ranks that cut it and this rank's
+        periodic neighbours among them, by the blocks' starts."""
+        found = self._axis_comms.get(("neighbours", axis))
+        if found is None:
+            comm = self._axis_comm(axis)
+            starts = comm.allgather(self.local_slice[axis].start)
+            order = sorted(range(len(starts)), key=starts.__getitem__)
+            at = order.index(comm.Get_rank())
+            found = comm, order[at - 1], order[(at + 1) % len(order)]
+            self._axis_comms[("neighbours", axis)] = found
+        return found
+
+    def check_halo(self, reach):
+        """Refuse, on every rank, a halo wider than the smallest block along its axis (the
+        neighbours' points would not be enough)."""
+        for axis, r in enumerate(reach):
+            n = int(self.min(self.local_shape[axis]))
+            if r > n:
+                raise ValueError(f"a reach of {r} points along axis {axis} is more than the "
+                                 f"smallest block ({n} points) on {self.size} ranks; use fewer "
+                                 "ranks or another decomposition")
+
+    def pad(self, a, reach):
+        self.check_halo(reach)
+        lead = a.ndim - self.ndim
+        for axis, r in enumerate(reach):
+            ax = lead + axis
+            comm = self._axis_comm(axis)
+            if r == 0:
+                continue
+            if comm.Get_size() == 1:
+                width = [(0, 0)] * a.ndim
+                width[ax] = (r, r)
+                a = np.pad(a, width, mode="wrap")
+                continue
+            comm, left, right = self._neighbours(axis)
+            n = a.shape[ax]
+            first = np.ascontiguousarray(np.take(a, range(0, r), axis=ax))
+            last = np.ascontiguousarray(np.take(a, range(n - r, n), axis=ax))
+            below, above = np.empty_like(last), np.empty_like(first)
+            comm.Sendrecv(last, dest=right, recvbuf=below, source=left)
+            comm.Sendrecv(first, dest=left, recvbuf=above, source=right)
+            a = np.concatenate([below, a, above], axis=ax)
+        return a
+
+    def fold(self, padded, reach):
+        lead = padded.ndim - self.ndim
+        for axis in reversed(range(self.ndim)):       # the last padded first: corners too
+            r = reach[axis]
+            if r == 0:
+                continue
+            ax = lead + axis
+            comm = self._axis_comm(axis)
+            if comm.Get_size() == 1:
+                padded = _fold_axis(padded, ax, r)
+                continue
+            comm, left, right = self._neighbours(axis)
+            N = padded.shape[ax] - 2 * r
+            lo = np.ascontiguousarray(np.take(padded, range(0, r), axis=ax))
+            hi = np.ascontiguousarray(np.take(padded, range(r + N, 2 * r + N), axis=ax))
+            from_right, from_left = np.empty_like(lo), np.empty_like(hi)
+            comm.Sendrecv(lo, dest=left, recvbuf=from_right, source=right)
+            comm.Sendrecv(hi, dest=right, recvbuf=from_left, source=left)
+            body = np.take(padded, range(r, r + N), axis=ax)
+            end = [slice(None)] * padded.ndim
+            end[ax] = slice(N - r, N)
+            start = [slice(None)] * padded.ndim
+            start[ax] = slice(0, r)
+            body[tuple(end)] += from_right
+            body[tuple(start)] += from_left
+            padded = body
+        return padded
 
     def axis_sum(self, partial, axis):
         comm = self._axis_comm(axis)

@@ -100,6 +100,7 @@ class MonaghanPairs:
             raise ValueError("viscosity='monaghan': kernel 'spectral' (a delta function) has no "
                              "pair weights")
         self.alpha, self.h = alpha, h
+        self.layout = grid.layout
         d = grid.ndim
         cutoff = kernel.truncation(d, rtol) * kernel.r0
         reach = [int(math.floor(cutoff / dx)) for dx in grid.spacing]
@@ -108,6 +109,10 @@ class MonaghanPairs:
                              "less than the box")
         #: the largest offset per axis, in cells
         self.reach = tuple(reach)
+        try:                                        # the neighbours' points it needs
+            grid.layout.check_halo(self.reach)
+        except ValueError as exc:
+            raise ValueError(f"viscosity='monaghan': {exc}") from None
         self.pairs = []
         for n in itertools.product(*[range(-r, r + 1) for r in reach]):
             if n <= (0,) * d:                 # half the offsets: each pair once
@@ -125,11 +130,12 @@ class MonaghanPairs:
     def force(self, sigma, v, rho, c):
         """The force density (``(d, *shape)``) of the class doc at fields σ, v, ρ_SPH, c.
 
-        The fields are padded periodically by the reach once, so that the fields at ``r − s``
-        are a view; the reactions go into a padded sum folded back at the end."""
+        The fields are padded periodically by the reach once (:meth:`~inthydro.parallel.Layout.pad`:
+        on a distributed grid from the neighbouring ranks' blocks), so that the fields at
+        ``r − s`` are a view; the reactions go into a padded sum folded back at the end
+        (:meth:`~inthydro.parallel.Layout.fold`, onto the ranks they belong to)."""
         d, shape, R = sigma.ndim, sigma.shape, self.reach
-        pad = ((0, 0),) + tuple((r, r) for r in R)
-        fields = np.pad(np.concatenate([sigma[None], rho[None], c[None], v]), pad, mode="wrap")
+        fields = self.layout.pad(np.concatenate([sigma[None], rho[None], c[None], v]), R)
         out = np.zeros(v.shape)
         back = np.zeros((d,) + tuple(N + 2 * r for N, r in zip(shape, R)))
         for n, s, w in self.pairs:
@@ -146,21 +152,7 @@ class MonaghanPairs:
                 if s[a]:
                     out[a] += s[a] * P
                     back[(a,) + window] += s[a] * P             # the reaction on r − s
-        # fold the padded reactions back onto the periodic grid
-        for axis, (N, r) in enumerate(zip(shape, R)):
-            if r == 0:
-                continue
-            ax = axis + 1
-            body = np.take(back, range(r, r + N), axis=ax)
-            lo = np.take(back, range(0, r), axis=ax)
-            hi = np.take(back, range(r + N, 2 * r + N), axis=ax)
-            idx_lo = [slice(None)] * back.ndim
-            idx_lo[ax] = slice(N - r, N)
-            idx_hi = [slice(None)] * back.ndim
-            idx_hi[ax] = slice(0, r)
-            body[tuple(idx_lo)] += lo
-            body[tuple(idx_hi)] += hi
-            back = body
+        back = self.layout.fold(back, R)
         return out - back
 
 
@@ -249,20 +241,24 @@ class SPHModel(FluidModel):
     def gradient(self, a):
         return self.interp.grad(a)
 
-    def bad_state(self, y):
-        """None for finite values with ``σ > 0`` and ``ρ_SPH > 0`` admitted by the equation of
-        state, else ``(what, index)`` of the first offending point."""
+    def _bad_point(self, y):
+        """:meth:`~inthydro.models.base.FluidModel.bad_state` on this process's block: None for
+        finite values with ``σ > 0`` and ``ρ_SPH > 0`` admitted by the equation of state, else
+        ``(key, what, local index)`` of the first offending point (the key orders the checks)."""
         names = self._state.names(self.grid.axes)
         finite = np.isfinite(y)
-        if not finite.all():
+        if not self.grid.layout.all(finite.all()):
+            if finite.all():
+                return None
             comp, *index = np.argwhere(~finite)[0]
-            return f"{names[comp]} = {y[(comp, *index)]}", tuple(index)
-        rho = self.density(y)
-        for name, field in (("sigma", y[0]), ("rho", rho)):
+            return (0, int(comp)), f"{names[comp]} = {y[(comp, *index)]}", tuple(index)
+        rho = self.density(y)                 # a transform with summation: on every rank
+        for key, (name, field) in enumerate((("sigma", y[0]), ("rho", rho)), 1):
             if (field <= 0).any():
                 index = tuple(np.argwhere(field <= 0)[0])
-                return f"{name} = {field[index]:.6g}", index
-        return self.eos.violation(rho, self._state.temperature)
+                return (key, 0), f"{name} = {field[index]:.6g}", index
+        found = self.eos.violation(rho, self._state.temperature)
+        return None if found is None else ((3, 0), *found)
 
     def rates(self, y):
         """As :meth:`FluidModel.rates` with the exact ``|k|`` of the advection, ``c max|k f̂|``
@@ -270,13 +266,16 @@ class SPHModel(FluidModel):
         Monaghan's."""
         rho, v, T = self.primitives(y)
         c = self.eos.sound_speed(rho, T)
-        speed = float(np.max(np.sqrt(np.sum(v * v, axis=0))))
+        local = [float(np.max(np.sqrt(np.sum(v * v, axis=0)))), float(np.max(c)),
+                 float(np.max(self.mu / rho)), float(np.max(c * y[0] / rho))]
+        speed, c_max, nu_max, pair_max = (float(x) for x in
+                                          self.grid.layout.max(np.array(local)))
         kf = self.interp.max_wavenumber
-        rates = {"acoustic": speed * self.max_wavenumber + float(np.max(c)) * kf,
-                 "viscous": float(np.max(self.mu / rho)) * self.conv.max_laplacian}
+        rates = {"acoustic": speed * self.max_wavenumber + c_max * kf,
+                 "viscous": nu_max * self.conv.max_laplacian}
         if self.monaghan is not None:
             m = self.monaghan
-            rates["viscous"] += m.alpha * m.h * float(np.max(c * y[0] / rho)) * m.rate_factor
+            rates["viscous"] += m.alpha * m.h * pair_max * m.rate_factor
         return rates
 
     # ---- right-hand side --------------------------------------------------------------------

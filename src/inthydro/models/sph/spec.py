@@ -47,7 +47,7 @@ SPEC = register_model(ModelSpec(
     fft_count=lambda model, random=False: None,
     section=SECTION,
     check=_check,
-    distributed=False,
+    distributed=True,
     restartable=False,
     exponential=False,
     state_fields=lambda ctx: ctx.state.size + (ctx.case["sph"]["density"] == "continuity")))
