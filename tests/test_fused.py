@@ -152,46 +152,32 @@ def test_nyquist_remover_is_the_grids(shape, rng):
     assert np.abs(grid.remove_nyquist_modes(spectrum.copy()) - spectrum).max() <= 1e-13
 
 
-def test_buffered_rk4_is_the_formula(rng):
-    """With an rhs that writes into out= and one that does not: the step of Kutta's formula
-    to round-off, y left alone, and step(y, out) writing into out."""
-    A = rng.standard_normal((5, 5))
-    y0 = rng.standard_normal((5, 3))
-    dt = 0.1
+def _rk4_formula(A, y0, dt):
     k1 = A @ y0
     k2 = A @ (y0 + 0.5 * dt * k1)
     k3 = A @ (y0 + 0.5 * dt * k2)
     k4 = A @ (y0 + dt * k3)
-    want = y0 + dt / 6 * (k1 + 2 * (k2 + k3) + k4)
-    calls = []
-
-    def writes(y, out=None):
-        calls.append(out is not None)
-        return np.matmul(A, y, out=out)
-
-    for rhs in (lambda y: A @ y, writes):
-        step = classic_rk4(rhs, dt)
-        keep = y0.copy()
-        for _ in range(2):                       # the second step reuses the buffers
-            got = step(y0)
-            np.testing.assert_array_equal(y0, keep)
-            assert np.abs(got - want).max() <= 1e-15 * np.abs(want).max()
-        out = np.empty_like(y0)
-        assert step(y0, out) is out
-        np.testing.assert_array_equal(out, got)
-    assert calls == [True] * 12
+    return y0 + dt / 6 * (k1 + 2 * (k2 + k3) + k4)
 
 
-def test_buffered_ssp_rk3_is_the_formula_to_the_bit(rng):
-    """SSP-RK3's buffered step, with an rhs that writes into out= and one that does not, is
-    Shu & Osher's formula as numpy evaluates it, to the bit (the same operations in the same
-    order), ``y`` left alone, ``step(y, out)`` writing into out."""
+def _ssp_rk3_formula(A, y0, dt):
+    y1 = y0 + dt * (A @ y0)
+    y2 = 0.75 * y0 + 0.25 * (y1 + dt * (A @ y1))
+    return (1.0 / 3.0) * y0 + (2.0 / 3.0) * (y2 + dt * (A @ y2))
+
+
+@pytest.mark.parametrize("stepper, formula, evaluations, tolerance", [
+    (classic_rk4, _rk4_formula, 4, 1e-15),      # Kutta's formula, to round-off
+    (ssp_rk3, _ssp_rk3_formula, 3, 0.0)])       # Shu & Osher's, to the bit: the same operations
+def test_buffered_steppers_are_their_formulas(rng, stepper, formula, evaluations, tolerance):
+    """RK4's and SSP-RK3's buffered steps, with an rhs that writes into out= and one that does
+    not: their formulas as numpy evaluates them (SSP-RK3 to the bit, the same operations in the
+    same order; RK4 to round-off, its sums in another order), ``y`` left alone, the buffers
+    reused, ``step(y, out)`` writing into out."""
     A = rng.standard_normal((5, 5))
     y0 = rng.standard_normal((5, 3))
     dt = 0.1
-    y1 = y0 + dt * (A @ y0)
-    y2 = 0.75 * y0 + 0.25 * (y1 + dt * (A @ y1))
-    want = (1.0 / 3.0) * y0 + (2.0 / 3.0) * (y2 + dt * (A @ y2))
+    want = formula(A, y0, dt)
     calls = []
 
     def writes(y, out=None):
@@ -199,16 +185,16 @@ def test_buffered_ssp_rk3_is_the_formula_to_the_bit(rng):
         return np.matmul(A, y, out=out)
 
     for rhs in (lambda y: A @ y, writes):
-        step = ssp_rk3(rhs, dt)
+        step = stepper(rhs, dt)
         keep = y0.copy()
         for _ in range(2):                       # the second step reuses the buffers
             got = step(y0)
             np.testing.assert_array_equal(y0, keep)
-            np.testing.assert_array_equal(got, want)
+            assert np.abs(got - want).max() <= tolerance * np.abs(want).max()
         out = np.empty_like(y0)
         assert step(y0, out) is out
-        np.testing.assert_array_equal(out, want)
-    assert calls == [True] * 9
+        np.testing.assert_array_equal(out, got)
+    assert calls == [True] * (3 * evaluations)
 
 
 @pytest.mark.skipif(fused.AVAILABLE and fused.numba.config.NUMBA_NUM_THREADS < 2,

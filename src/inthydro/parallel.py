@@ -47,20 +47,32 @@ def launched_ranks() -> int:
     return 1
 
 
-def _fold_axis(padded, ax, r):
-    """Fold the margins of width ``r`` of axis ``ax`` of a periodically padded array back onto
-    its body (the serial grid's wrap): the array without those margins."""
+def _margins(padded, ax, r):
+    """The two margins of width ``r`` of axis ``ax`` of a padded array: ``(low, high)``."""
+    n = padded.shape[ax]
+    return np.take(padded, range(0, r), axis=ax), np.take(padded, range(n - r, n), axis=ax)
+
+
+def _body_plus(padded, ax, r, to_end, to_start):
+    """The padded array without its margins along ``ax``, ``to_end`` added to its last ``r``
+    points and ``to_start`` to its first ``r``."""
     N = padded.shape[ax] - 2 * r
     body = np.take(padded, range(r, r + N), axis=ax)
-    lo = np.take(padded, range(0, r), axis=ax)
-    hi = np.take(padded, range(r + N, 2 * r + N), axis=ax)
-    idx_lo = [slice(None)] * padded.ndim
-    idx_lo[ax] = slice(N - r, N)
-    idx_hi = [slice(None)] * padded.ndim
-    idx_hi[ax] = slice(0, r)
-    body[tuple(idx_lo)] += lo
-    body[tuple(idx_hi)] += hi
+    end = [slice(None)] * padded.ndim
+    end[ax] = slice(N - r, N)
+    start = [slice(None)] * padded.ndim
+    start[ax] = slice(0, r)
+    body[tuple(end)] += to_end
+    body[tuple(start)] += to_start
     return body
+
+
+def _fold_axis(padded, ax, r):
+    """Fold the margins of width ``r`` of axis ``ax`` of a periodically padded array back onto
+    its body (the serial grid's wrap): the low margin stands for the last points, the high
+    one for the first."""
+    low, high = _margins(padded, ax, r)
+    return _body_plus(padded, ax, r, low, high)
 
 
 def _spectral_shape(shape):
@@ -329,9 +341,7 @@ class MPILayout(Layout):
                 a = np.pad(a, width, mode="wrap")
                 continue
             comm, left, right = self._neighbours(axis)
-            n = a.shape[ax]
-            first = np.ascontiguousarray(np.take(a, range(0, r), axis=ax))
-            last = np.ascontiguousarray(np.take(a, range(n - r, n), axis=ax))
+            first, last = (np.ascontiguousarray(m) for m in _margins(a, ax, r))
             below, above = np.empty_like(last), np.empty_like(first)
             comm.Sendrecv(last, dest=right, recvbuf=below, source=left)
             comm.Sendrecv(first, dest=left, recvbuf=above, source=right)
@@ -350,20 +360,11 @@ class MPILayout(Layout):
                 padded = _fold_axis(padded, ax, r)
                 continue
             comm, left, right = self._neighbours(axis)
-            N = padded.shape[ax] - 2 * r
-            lo = np.ascontiguousarray(np.take(padded, range(0, r), axis=ax))
-            hi = np.ascontiguousarray(np.take(padded, range(r + N, 2 * r + N), axis=ax))
+            lo, hi = (np.ascontiguousarray(m) for m in _margins(padded, ax, r))
             from_right, from_left = np.empty_like(lo), np.empty_like(hi)
             comm.Sendrecv(lo, dest=left, recvbuf=from_right, source=right)
             comm.Sendrecv(hi, dest=right, recvbuf=from_left, source=left)
-            body = np.take(padded, range(r, r + N), axis=ax)
-            end = [slice(None)] * padded.ndim
-            end[ax] = slice(N - r, N)
-            start = [slice(None)] * padded.ndim
-            start[ax] = slice(0, r)
-            body[tuple(end)] += from_right
-            body[tuple(start)] += from_left
-            padded = body
+            padded = _body_plus(padded, ax, r, from_right, from_left)
         return padded
 
     def axis_sum(self, partial, axis):

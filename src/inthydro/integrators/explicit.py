@@ -16,6 +16,34 @@ from .base import add_scheme
 from .equation import takes_out
 
 
+def _evaluator(rhs):
+    """``evaluate(x, k)``: ``rhs(x)`` written into ``k`` and returned — by ``out=`` where the
+    rhs takes it, else copied."""
+    if takes_out(rhs):
+        return lambda x, k: rhs(x, out=k)
+
+    def evaluate(x, k):
+        np.copyto(k, rhs(x))
+        return k
+
+    return evaluate
+
+
+class _Buffers:
+    """``count`` state-sized arrays a stepper keeps from one call to the next (:meth:`of`),
+    made anew for a state of another shape or dtype."""
+
+    def __init__(self, count):
+        self.count, self.key, self.arrays = count, None, ()
+
+    def of(self, y):
+        key = (y.shape, y.dtype)
+        if key != self.key:
+            self.key = key
+            self.arrays = tuple(np.empty(y.shape, y.dtype) for _ in range(self.count))
+        return self.arrays
+
+
 @add_scheme("rk4", kind="deterministic", tableau=RK4)
 def classic_rk4(rhs, dt):
     """The classical fourth-order Runge–Kutta method (Kutta 1901; Hairer, Nørsett & Wanner,
@@ -28,14 +56,7 @@ def classic_rk4(rhs, dt):
     is one pass (:func:`~inthydro.models.fused.axpy`).  Any other ``y``
     (an object with ``+`` and scalar ``*``) steps as the formula reads."""
     half = 0.5 * dt
-    writes = takes_out(rhs)
-    buffers = {}
-
-    def evaluate(x, k):
-        if writes:
-            return rhs(x, out=k)
-        np.copyto(k, rhs(x))
-        return k
+    evaluate, buffers = _evaluator(rhs), _Buffers(3)
 
     def step(y, out=None):
         if not isinstance(y, np.ndarray):
@@ -44,11 +65,7 @@ def classic_rk4(rhs, dt):
             k3 = rhs(y + half * k2)
             k4 = rhs(y + dt * k3)
             return y + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-        key = (y.shape, y.dtype)
-        if key not in buffers:
-            buffers.clear()
-            buffers[key] = tuple(np.empty(y.shape, y.dtype) for _ in range(3))
-        x, total, k = buffers[key]
+        x, total, k = buffers.of(y)
         evaluate(y, total)                                      # k1
         axpy(x, y, half, total)
         for c in (half, dt):                                    # k2 and k3
@@ -72,25 +89,14 @@ def ssp_rk3(rhs, dt):
     For an ndarray ``y`` the step keeps two state-sized buffers (the stage and its ``k``) as
     :func:`classic_rk4` does, the same operations in the same order as the formula (the same
     numbers to the bit); any other ``y`` steps as the formula reads."""
-    writes = takes_out(rhs)
-    buffers = {}
-
-    def evaluate(x, k):
-        if writes:
-            return rhs(x, out=k)
-        np.copyto(k, rhs(x))
-        return k
+    evaluate, buffers = _evaluator(rhs), _Buffers(2)
 
     def step(y, out=None):
         if not isinstance(y, np.ndarray):
             y1 = y + dt * rhs(y)
             y2 = 0.75 * y + 0.25 * (y1 + dt * rhs(y1))
             return (1.0 / 3.0) * y + (2.0 / 3.0) * (y2 + dt * rhs(y2))
-        key = (y.shape, y.dtype)
-        if key not in buffers:
-            buffers.clear()
-            buffers[key] = tuple(np.empty(y.shape, y.dtype) for _ in range(2))
-        x, k = buffers[key]
+        x, k = buffers.of(y)
         axpy(x, y, dt, evaluate(y, k))                          # y1
         for a, b, stage_out in ((0.75, 0.25, x), (1.0 / 3.0, 2.0 / 3.0, None)):
             axpy(k, x, dt, evaluate(x, k))                      # y_i + Δt f(y_i)
