@@ -34,8 +34,8 @@ The second table times, on the same grids and models (first backend), one step o
 into each stage's rhs: docs/theory/fluctuations.md#fluctuations) against one deterministic
 ``ssp-rk3`` step, interleaved, and gives fluctuating/deterministic per round (target ≤ 1.3): the
 cost of the noise — its normals (``2 (d(d+1)/2 + d)`` per cell per step), its amplitudes and the
-random fluxes' transforms (none more for the reference; ``d(d+1)/2 + d`` forward and ``d + 1``
-inverse per stage for the integral model).  The normals are the default counter-based ones
+random fluxes' transforms (none more for the reference; ``d(d+1)/2 + d`` forward and 1 inverse
+per stage for the integral model, whose I·Σ joins its viscous force's transform).  The normals are the default counter-based ones
 (``fluctuations.generator = "philox"``); the same step with the chunked PCG64 streams of earlier
 runs (``"pcg64"``) is timed in the same rounds, and ``pcg64/philox`` is its step over the
 default's.

@@ -339,8 +339,9 @@ def test_the_random_fluxes_folded_into_the_rhs_equal_the_two_apart(name, transpo
     """``model.rhs(y, random=(Σ, Q))`` — the random fluxes folded into one evaluation, which the
     steppers use — is ``rhs(y) + random_flux_tendency(v, Σ, Q)`` to round-off, for a van der
     Waals fluid on a nonlinear state; and the integral model's evaluation takes the documented
-    ``d(d+1)/2 + d`` forward and ``d + 1`` inverse transforms more (fewer without heat current),
-    the reference's none more."""
+    ``d(d+1)/2 + d`` forward and ``1`` inverse transforms more with constant coefficients (I·Σ
+    in the viscous force's transform), ``d + 1`` with state-dependent ones (fewer without heat
+    current), the reference's none more."""
     from inthydro.fluid import VanDerWaals
 
     grid = Grid((16, 12))
@@ -370,7 +371,9 @@ def test_the_random_fluxes_folded_into_the_rhs_equal_the_two_apart(name, transpo
         assert F.counts == deterministic
     else:
         d, heat_fields = 2, heat is not None
-        more = {"forward": d * (d + 1) // 2 + d * heat_fields, "inverse": d + heat_fields}
+        folded = transport != "state-dependent"
+        more = {"forward": d * (d + 1) // 2 + d * heat_fields,
+                "inverse": d * (not folded) + heat_fields}
         expected = {k: deterministic[k] + more[k] for k in more}
         assert F.counts == expected == model.fft_count(random=True)
     # the stepper's increment is the folded evaluation, and the two apart for another drift

@@ -186,7 +186,9 @@ class RandomFluxes:
         """``Δt f(y) + √Δt g(y) z`` in one evaluation of the model's rhs, the random fluxes
         folded into its own (``model.rhs(y, random=(Σ, Q))``): the same as the drift and
         :meth:`tendency` apart, to round-off, with fewer transforms (none more for the
-        reference, ``d(d+1)/2 + d`` forward and ``d + 1`` inverse for the integral model).
+        reference; ``d(d+1)/2 + d`` forward and 1 inverse for the integral model with constant
+        coefficients, whose I·Σ joins the viscous force's transform, ``d + 1`` with
+        state-dependent ones).
         ``z`` and ``weights`` as in :meth:`packed` (the stage's ``w_A z_A + w_B z_B``); written
         into ``out`` (shape of ``y``, not ``y``) when given.  The fluxes go straight into the
         model's forward batch where it offers one (``model.random_batch()``), else into

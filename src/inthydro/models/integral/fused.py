@@ -20,7 +20,8 @@ from ..fused import AVAILABLE, BLOCK, Kernel
 #: strain rate E (by independent components), I_a[j_b], I[e], I[T], the viscous force, I·I[T]
 #: (< 0: not formed)
 Slots = namedtuple("Slots", "Irho Ev Dj Ie G V divG")
-#: the random fluxes' rows: Σ and Q in the forward batch, I·Σ and I·Q in the inverse (< 0: none)
+#: the random fluxes' rows: Σ and Q in the forward batch, I·Σ and I·Q in the inverse (< 0: none;
+#: ``divSig`` the viscous force's own rows, ``Slots.V``: I·Σ added to that force's spectrum)
 RandomSlots = namedtuple("RandomSlots", "Sig Q divSig divQ")
 
 if AVAILABLE:
@@ -84,7 +85,13 @@ if AVAILABLE:
                     hat0 = hat[i_T, p0:p1]
                     for pt in range(nb):
                         out0[pt] = (lap0[pt] * hat0[pt]) * scale
-                if o_divSig >= 0:                    # I·Σ (docs/theory/fluctuations.md#fluctuations)
+                if o_divSig >= 0 and o_divSig == o_V:    # I·Σ into the viscous force
+                    for b in range(d):                  # (θ's scratch is free by now)
+                        i_dot(theta, m, hat, i_Sig, index[:, b], p0, p1)
+                        out0 = out[o_V + b, p0:p1]
+                        for pt in range(nb):
+                            out0[pt] += theta[pt] * scale
+                elif o_divSig >= 0:                  # I·Σ (docs/theory/fluctuations.md#fluctuations)
                     for b in range(d):
                         out0 = out[o_divSig + b, p0:p1]
                         i_dot(out0, m, hat, i_Sig, index[:, b], p0, p1)
@@ -241,8 +248,13 @@ if AVAILABLE:
                         out0[pt] += kappa * inv0[pt]
                 # random fluxes (docs/theory/fluctuations.md#fluctuations): I·Σ, and the work
                 # v·(I·Σ) + Σ:I[v] plus I·Q
+                # (I·Σ folded into the viscous force, o_divSig = o_V: its force and work came
+                # with that force's; Σ:I[v] is left)
                 if o_divSig >= 0:
-                    force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work, energy)
+                    folded = o_divSig == o_V
+                    if not folded:
+                        force_and_work(out, inv, fwd, o_divSig, i_v, d, p0, p1, s, work,
+                                       energy)
                     if energy:
                         divj[:] = 0.0                # free by now: Σ:I[v] = Σ:E
                         for a in range(d):
@@ -252,8 +264,12 @@ if AVAILABLE:
                                 for pt in range(nb):
                                     divj[pt] += fwd0[pt] * inv0[pt]
                         out0 = out[d + 1, p0:p1]
-                        for pt in range(nb):
-                            out0[pt] += work[pt] + divj[pt]
+                        if folded:
+                            for pt in range(nb):
+                                out0[pt] += divj[pt]
+                        else:
+                            for pt in range(nb):
+                                out0[pt] += work[pt] + divj[pt]
                 if o_divQ >= 0:
                     out0 = out[d + 1, p0:p1]
                     inv0 = inv[o_divQ, p0 + s:p1 + s]

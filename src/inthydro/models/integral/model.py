@@ -112,10 +112,15 @@ class BatchLayout:
                 fwd.add(f"h{m}")
                 inv.add(f"Ih{m}", d)
         self.random = bool(random)
+        #: I·Σ of the random stress goes into the viscous force's spectrum, one inverse
+        #: transform for both, where that force is not scaled point by point (constant η, ζ)
+        self.fold_stress = (self.random and tr.viscous and not self.split
+                            and eta_s is None and zeta_s is None)
         if self.random:
             if tr.viscous:
                 fwd.add("Sig", d * (d + 1) // 2)
-                inv.add("divSig", d)
+                if not self.fold_stress:
+                    inv.add("divSig", d)
             if self.heat:
                 fwd.add("Q", d)
                 inv.add("divQ")
@@ -168,9 +173,11 @@ class IntegralModel(FluidModel):
     a density-dependent η or ζ ``+1`` forward and ``+d`` inverse (its temperature factor is a
     constant at T0, and s v enters only the energy equation), η and ζ of different shapes
     ``+d`` inverse; dealiasing ``+(d+1)`` each way.  An evaluation with random fluxes
-(``rhs(y, random=…)``, docs/theory/fluctuations.md#fluctuations) adds ``d(d+1)/2`` forward (Σ) and
-``d`` inverse (I·Σ) when viscous, and ``d`` forward (Q) and 1 inverse (I·Q) with a heat current: 7 +
-16 becomes 12 + 19 in 2D.  :meth:`fft_count` returns the numbers for this instance.
+(``rhs(y, random=…)``, docs/theory/fluctuations.md#fluctuations) adds ``d(d+1)/2`` forward (Σ)
+when viscous — and ``d`` inverse (I·Σ) where η or ζ depends on the state; with constant ones
+I·Σ goes into the viscous force's spectrum, inverse-transformed with it — and ``d`` forward (Q)
+and 1 inverse (I·Q) with a heat current: 7 + 16 becomes 12 + 17 in 2D.  :meth:`fft_count`
+returns the numbers for this instance.
 
     The batches live in the transforms' workspaces, shared by every model on the same transforms
     and batch size: evaluations may follow one another but must not run concurrently.
@@ -251,7 +258,9 @@ class IntegralModel(FluidModel):
                     slots=_kernels.Slots(*map(inv.start, ("Irho", "Ev", "Dj", "Ie", "G", "V",
                                                           "divG"))),
                     random=_kernels.RandomSlots(fwd.start("Sig"), fwd.start("Q"),
-                                                inv.start("divSig"), inv.start("divQ")),
+                                                inv.start("V" if "divSig" not in inv
+                                                          and "Sig" in fwd else "divSig"),
+                                                inv.start("divQ")),
                     padded=_fused.padded(inv_out, inv_in))
 
     def __repr__(self):
@@ -509,11 +518,19 @@ class IntegralModel(FluidModel):
                 grad_into(f"Ih{m}", hat(f"h{m}"))
         if "Sig" in fwd:                                          # I·Σ and I·Q (docs/theory/fluctuations.md#fluctuations)
             sig, index = hat("Sig"), symmetric_pairs(d)[1]
-            force = slot("divSig")
-            for b in range(d):
-                np.multiply(M[0], sig[index[0, b]], out=force[b])
-                for a in range(1, d):
-                    force[b] += M[a] * sig[index[a, b]]
+            if "divSig" in inv:
+                force = slot("divSig")
+                for b in range(d):
+                    np.multiply(M[0], sig[index[0, b]], out=force[b])
+                    for a in range(1, d):
+                        force[b] += M[a] * sig[index[a, b]]
+            else:                    # into the viscous force: one inverse transform for both
+                V = slot("V")
+                for b in range(d):
+                    divergence = M[0] * sig[index[0, b]]
+                    for a in range(1, d):
+                        divergence += M[a] * sig[index[a, b]]
+                    V[b] += divergence
         if "Q" in fwd:
             div_into("divQ", hat("Q"))
 
@@ -598,13 +615,16 @@ class IntegralModel(FluidModel):
             else:
                 de += kappa0 * (f(f"s{i}") * got("divG") + dot(got("G"), got(f"Is{i}")))
         # random fluxes (docs/theory/fluctuations.md#fluctuations): I·Σ, and the work v·(I·Σ) +
-        # Σ:I[v] plus I·Q
-        if "divSig" in self._inv:
-            force = got("divSig")
-            mom += force
-            if energy:                      # Σ from the batch: Σ_ab = Sig[index[a, b]]
-                stress = f("Sig")[symmetric_index(d)]
-                de += dot(v, force) + double_dot(stress, E)       # Σ:I[v] = Σ:E
+        # Σ:I[v] plus I·Q; I·Σ folded into the viscous force has come with it, and its work
+        if "Sig" in self._fwd:
+            stress = f("Sig")[symmetric_index(d)] if energy else None   # Σ_ab = Sig[index[a, b]]
+            if "divSig" in self._inv:
+                force = got("divSig")
+                mom += force
+                if energy:
+                    de += dot(v, force) + double_dot(stress, E)       # Σ:I[v] = Σ:E
+            elif energy:
+                de += double_dot(stress, E)
         if "divQ" in self._inv:
             de += got("divQ")
 
