@@ -84,52 +84,59 @@ def test_what_docs_scaling_says_of_its_record():
 
 def test_what_readme_says_of_its_records():
     """docs/performance.md's Speed section, read against the records it quotes: 148 and 108 transforms a 3D
-    step; a step takes 1.62 to 2.23 times its floor; the pass floor's bound is 1.22 to 1.32,
-    at most 0.08 below 1.3, 0.02 past it at 64³ (0.31 and 0.32 of the floor), and a step adds 2.8
-    to 3.7 times the passes' time to its floor; at 128³ the floor takes 0.6 s (reference) and 0.9
-    s (integral), floor times bound 0.8 and 1.1 s; one 256² forward transform 0.143 and 0.103 ms;
-    every 256³ run fits in 12 GB (10.2–10.7 GB); a fluctuating step costs 1.23 to 1.63
-    deterministic ones, at most 1.3 in two of the six cases (the reference's at 256² and 128³),
-    the chunked PCG64 streams 1.07 to 1.18 times the counter-based normals' step; the integral
-    model's 23 transforms an evaluation and 8 more for its noise make 1.35; Dedalus is
-    45.6 to 70.0 times slower at equal error, 10 or more at every error."""
+    step; a step takes 1.61 to 2.31 times its floor; the pass floor's bound is 1.22 to 1.32, at
+    most 0.08 below 1.3 and at or past it for the reference at 256² (0.32 of the floor) and the
+    integral model at 64³ (0.30), and a step adds 2.6 to 4.3 times the passes' time to its
+    floor; at 128³ the floor takes 0.6 s (reference) and 0.8 s (integral), floor times bound 0.7
+    and 1.0 s; one 256² forward transform 0.111 and 0.104 ms; every 256³ run fits in 12 GB
+    (10.2–10.7 GB); a fluctuating step costs 1.25 to 1.49 deterministic ones, at most 1.3 in one
+    of the six cases (the reference's at 128³), the chunked PCG64 streams 1.09 to 1.23 times the
+    counter-based normals' step; the integral model's 23 transforms an evaluation and 6 more for
+    its noise make 1.26; Dedalus is 45.6 to 70.0 times slower at equal error, 10 or more at every
+    error."""
     rows = _rows("benchmarks/records/step.txt", "grid")
     assert len(rows) == 6
     by = {(row[0], row[1]): row for row in rows}
     assert {row[4] for row in rows if row[0].count("x") == 2} == {"148", "108"}
     assert by["64x64x64", "integral"][4] == "148" and by["64x64x64", "navier-stokes"][4] == "108"
     ratios = [float(row[9]) for row in rows]                       # step/floor (median)
-    assert (min(ratios), max(ratios)) == (1.62, 2.23)
+    assert (min(ratios), max(ratios)) == (1.61, 2.31)
     bounds = [float(row[12]) for row in rows]                      # (floor + passes)/floor
     assert (min(bounds), max(bounds)) == (1.22, 1.32)
     assert all(b < r for b, r in zip(bounds, ratios))
-    below = [round(1.3 - b, 2) for b in bounds]
-    assert max(below) == 0.08 and min(below) == -0.02
-    assert sorted(round(float(by["64x64x64", n][12]) - 1, 2) for n in ("integral", "navier-stokes")) \
-        == [0.31, 0.32]
+    assert max(round(1.3 - b, 2) for b in bounds) == 0.08
+    assert [(r[0], r[1], float(r[12])) for r in rows if float(r[12]) >= 1.3] == [
+        ("256x256", "navier-stokes", 1.32), ("64x64x64", "integral", 1.30)]
     added = [(float(row[8]) - float(row[7])) / float(row[11]) for row in rows]  # over passes
-    assert (round(min(added), 1), round(max(added), 1)) == (2.8, 3.7)
+    assert (round(min(added), 1), round(max(added), 1)) == (2.6, 4.3)
     for row in rows:
         assert row[-1] == ("fits" if row[0].count("x") == 2 else "-"), row
     sizes = [float(row[-2]) for row in rows if row[0].count("x") == 2]    # 256³ GB
     assert (min(sizes), max(sizes)) == (10.2, 10.7)       # docs/api.md's paragraph on the fused kernels
     large = {name: by["128x128x128", name] for name in ("navier-stokes", "integral")}
     assert {n: round(float(r[7]) / 1000, 1) for n, r in large.items()} == {
-        "navier-stokes": 0.6, "integral": 0.9}                      # floors, s
+        "navier-stokes": 0.6, "integral": 0.8}                      # floors, s
     assert {n: round(float(r[7]) * float(r[12]) / 1000, 1) for n, r in large.items()} == {
-        "navier-stokes": 0.8, "integral": 1.1}                      # floor × bound, s
-    assert (by["256x256", "integral"][5], by["256x256", "navier-stokes"][5]) == ("0.143", "0.103")
+        "navier-stokes": 0.7, "integral": 1.0}                      # floor × bound, s
+    assert (by["256x256", "integral"][5], by["256x256", "navier-stokes"][5]) == ("0.111", "0.104")
     fluctuating = _rows("benchmarks/records/step.txt", "grid", nth=1)
     assert len(fluctuating) == 6
     costs = [float(row[5]) for row in fluctuating]
-    assert (min(costs), max(costs)) == (1.23, 1.63)
+    assert (min(costs), max(costs)) == (1.25, 1.49)
     assert [(r[0], r[1]) for r in fluctuating if float(r[5]) <= 1.3] == [
-        ("256x256", "navier-stokes"), ("128x128x128", "navier-stokes")]
+        ("128x128x128", "navier-stokes")]
     against = [float(row[7]) for row in fluctuating]                # pcg64/philox
-    assert (min(against), max(against)) == (1.07, 1.18)
+    assert (min(against), max(against)) == (1.09, 1.23)
     per_rhs = int(by["256x256", "integral"][4]) // 4                # RK4: four evaluations
-    noise = 2 * 3 // 2 + 2 + 2 + 1                                   # d(d+1)/2 + d fwd, d + 1 inv
-    assert (per_rhs, noise, round((per_rhs + noise) / per_rhs, 2)) == (23, 8, 1.35)
+    from inthydro import Grid, Interpolant, kernel
+    from inthydro.fluid import IdealGas, Transport
+    from inthydro.models.integral import IntegralModel
+    model = IntegralModel(Interpolant(Grid((16, 16)), kernel("gaussian", 0.5)),
+                          IdealGas(1.0, 5 / 3), Transport(0.01, 0.005, 0.02))  # step.py's fluid
+    plain, noisy = model.fft_count(), model.fft_count(random=True)
+    noise = sum(noisy.values()) - sum(plain.values())               # d(d+1)/2 + d fwd, I·Q inv
+    assert sum(plain.values()) == per_rhs
+    assert (per_rhs, noise, round((per_rhs + noise) / per_rhs, 2)) == (23, 6, 1.26)
     dedalus = [float(r[3]) for r in _rows("benchmarks/records/vs_dedalus.txt", "error")]
     assert len(dedalus) == 6 and (min(dedalus), max(dedalus)) == (45.6, 70.0)
 
