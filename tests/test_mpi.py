@@ -303,6 +303,33 @@ def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
 
 
 @needs_mpi
+def test_the_file_commands_under_mpirun_are_rank_0s(tmp_path):
+    """``structure`` and ``particles`` under ``mpirun -n 2``: rank 0 does the work alone (the
+    particles' run its own process's), the other rank returns at once — one file, one line
+    printed, the serial command's numbers (the same structure factors of a fluctuating run's
+    file to 1e-12; the same particles)."""
+    import xarray as xr
+    fluct = next(sets for name, _, sets, _ in RUNS if name == "tg2_fluct")
+    _serial(TG2, fluct + ["time.t_end=0.1", "output.every=0.02"], tmp_path / "f.nc")
+    done = _mpirun(["-m", "inthydro.cli", "structure", "f.nc", "--out", "s_mpi.nc"], tmp_path)
+    assert done.stdout.count("inthydro: ") == 1, done.stdout
+    assert main(["structure", str(tmp_path / "f.nc"), "--out", str(tmp_path / "s_serial.nc"),
+                 "--quiet"]) == 0
+    with xr.open_dataset(tmp_path / "s_serial.nc") as a, xr.open_dataset(tmp_path / "s_mpi.nc") as b:
+        names = [n for n in a.data_vars if n.startswith("S_")]
+        assert names and set(names) <= set(b.data_vars)
+        for name in names:
+            np.testing.assert_allclose(b[name].values, a[name].values, rtol=1e-12, atol=0)
+    sets = _sets(["grid.shape=[16, 12]", "kernel.r0=0.4"])
+    done = _mpirun(["-m", "inthydro.cli", "particles", TG2, *sets, "--spacing", "0.7853981633974483",
+                    "--format", "csv", "--out", "p_mpi.csv"], tmp_path)
+    assert done.stdout.count("inthydro: ") == 1, done.stdout
+    assert main(["particles", TG2, *sets, "--spacing", "0.7853981633974483", "--format", "csv", "--out",
+                 str(tmp_path / "p_serial.csv")]) == 0
+    assert (tmp_path / "p_mpi.csv").read_text() == (tmp_path / "p_serial.csv").read_text()
+
+
+@needs_mpi
 def test_a_study_on_several_ranks_is_the_serial_study(tmp_path):
     """``mpirun -n 2 inthydro converge``: the runs split between the ranks (each on one
     process, its results met in the study's cache), rank 0 writing the study and printing;

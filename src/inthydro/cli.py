@@ -43,7 +43,9 @@ def kernel_table(kmax_r0: float = 30.0) -> str:
 #: the farthest ``kernels --kmax`` searches: the search samples f̂ every 0.005 in k r0
 KMAX_LIMIT = 100.0
 #: the commands that run under ``mpirun`` on several ranks: ``run`` distributed over the grid,
-#: ``converge`` its runs split between the ranks (the others read or write files on one process)
+#: ``converge`` its runs split between the ranks; the others read and write files on one
+#: process, and under ``mpirun`` rank 0 does their work alone (any run they build is its own:
+#: ``build(case, serial=True)``), the other ranks returning at once
 ON_RANKS = ("run", "converge")
 
 
@@ -252,10 +254,8 @@ def main(argv=None):
         warnings.simplefilter("ignore")
     previous = signal.signal(signal.SIGTERM, _on_signal)
     try:
-        if launched_ranks() > 1 and args.command not in ON_RANKS:
-            raise ValueError(f"command={args.command!r}: runs on one process; 'inthydro run' is "
-                             f"distributed and 'inthydro converge' splits its runs between the "
-                             f"ranks (mpirun -n {launched_ranks()})")
+        if launched_ranks() > 1 and args.command not in ON_RANKS and not root:
+            return 0                # the command's work is one process's: rank 0 does it
         return args.func(args)
     except (ValueError, OSError) as exc:
         if args.debug:

@@ -126,7 +126,7 @@ def _cmd_particles(args):
         raise ValueError(f"h={args.h!r}: must be a number > 0")
     distinct_outputs([("out", args.out, args.overwrite)], [("case", args.case)])
     case, _ = load(args.case, args.set)
-    run = build(case)
+    run = build(case, serial=True)          # this process's alone, also under mpirun
     check_size(run.grid, args.spacing, args.out)
     h = args.h if args.h is not None else _smoothing_length(case, args)
     state = particle_state(run, args.spacing, args.layout, args.jitter, args.seed, h)
