@@ -219,8 +219,9 @@ CFL = 0.5
 
 def _check_distributed(case, layout):
     """Refuse, on a run over several ranks, what is not distributed yet: the paper's pair noise
-    (its pairs of cells cross the ranks' blocks), a model whose spec is not ``distributed``
-    (the SPH forms) and 1D grids."""
+    (its pairs of cells cross the ranks' blocks) and a model whose spec is not
+    ``distributed`` (every registered one is, the SPH forms too); 1D grids are refused by the
+    layout (mpi4py-fft has no 1D transform)."""
     where = f"a run on {layout.size} ranks"
     xc = case["fluctuations"]
     if xc["enabled"] and xc["noise"] == "pair":
