@@ -269,6 +269,9 @@ class MPILayout(Layout):
         self.local_spectral_slice = tuple(self.pfft.local_slice(True))
         self._slices = comm.allgather(self.local_slice)
         self._axis_comms = {}
+        #: by axis, ``(comm, left, right)`` (:meth:`_neighbours`); the reaches :meth:`pad` has
+        #: checked (:meth:`check_halo`)
+        self._neighbour_ranks, self._halos = {}, set()
 
     # ---- collectives ----------------------------------------------------------------------
     def _reduce(self, x, op):
@@ -307,14 +310,14 @@ class MPILayout(Layout):
     def _neighbours(self, axis):
         """``(comm, left, right)`` along ``axis``: the ranks that cut it and this rank's
         periodic neighbours among them, by the blocks' starts."""
-        found = self._axis_comms.get(("neighbours", axis))
+        found = self._neighbour_ranks.get(axis)
         if found is None:
             comm = self._axis_comm(axis)
             starts = comm.allgather(self.local_slice[axis].start)
             order = sorted(range(len(starts)), key=starts.__getitem__)
             at = order.index(comm.Get_rank())
             found = comm, order[at - 1], order[(at + 1) % len(order)]
-            self._axis_comms[("neighbours", axis)] = found
+            self._neighbour_ranks[axis] = found
         return found
 
     def check_halo(self, reach):
@@ -327,20 +330,29 @@ class MPILayout(Layout):
                                  f"smallest block ({n} points) on {self.size} ranks; use fewer "
                                  "ranks or another decomposition")
 
+    def _halo_axes(self, reach, lead, reverse=False):
+        """``(array axis, r, neighbours)`` of each grid axis with a reach ``r > 0`` (in reverse
+        order for :meth:`fold`): ``neighbours`` :meth:`_neighbours`' triple where the axis is
+        cut, None where this rank holds it whole."""
+        axes = reversed(range(self.ndim)) if reverse else range(self.ndim)
+        for axis in axes:
+            r = reach[axis]
+            if r:
+                cut = self._axis_comm(axis).Get_size() > 1
+                yield lead + axis, r, (self._neighbours(axis) if cut else None)
+
     def pad(self, a, reach):
-        self.check_halo(reach)
-        lead = a.ndim - self.ndim
-        for axis, r in enumerate(reach):
-            ax = lead + axis
-            comm = self._axis_comm(axis)
-            if r == 0:
-                continue
-            if comm.Get_size() == 1:
+        reach = tuple(int(r) for r in reach)
+        if reach not in self._halos:               # a collective: once per reach
+            self.check_halo(reach)
+            self._halos.add(reach)
+        for ax, r, near in self._halo_axes(reach, a.ndim - self.ndim):
+            if near is None:
                 width = [(0, 0)] * a.ndim
                 width[ax] = (r, r)
                 a = np.pad(a, width, mode="wrap")
                 continue
-            comm, left, right = self._neighbours(axis)
+            comm, left, right = near
             first, last = (np.ascontiguousarray(m) for m in _margins(a, ax, r))
             below, above = np.empty_like(last), np.empty_like(first)
             comm.Sendrecv(last, dest=right, recvbuf=below, source=left)
@@ -349,17 +361,12 @@ class MPILayout(Layout):
         return a
 
     def fold(self, padded, reach):
-        lead = padded.ndim - self.ndim
-        for axis in reversed(range(self.ndim)):       # the last padded first: corners too
-            r = reach[axis]
-            if r == 0:
-                continue
-            ax = lead + axis
-            comm = self._axis_comm(axis)
-            if comm.Get_size() == 1:
+        # the last padded first: the corners go back through the edges they were padded from
+        for ax, r, near in self._halo_axes(reach, padded.ndim - self.ndim, reverse=True):
+            if near is None:
                 padded = _fold_axis(padded, ax, r)
                 continue
-            comm, left, right = self._neighbours(axis)
+            comm, left, right = near
             lo, hi = (np.ascontiguousarray(m) for m in _margins(padded, ax, r))
             from_right, from_left = np.empty_like(lo), np.empty_like(hi)
             comm.Sendrecv(lo, dest=left, recvbuf=from_right, source=right)

@@ -83,8 +83,9 @@ def run_all(cases, cache, workers=None, log=None, world=None):
     ``world`` (a :class:`~inthydro.parallel.World` of several ranks): the runs to do are split
     between the ranks (:meth:`~inthydro.parallel.World.share`), each rank running its share
     on ``workers`` and putting it in the cache (a folder every rank sees); once every rank is
-    done, each takes the others' from the cache.  A rank's failure is raised on every rank,
-    the lowest rank's first: no rank waits for one that stopped."""
+    done, each takes the others' from the cache.  A failure stops the study on every rank, no
+    rank waiting for one that stopped: a rank that failed raises its own error, the others
+    the lowest failing rank's."""
     world = world or World()
     world.barrier()                 # the cache as it was before any rank adds to it
     results, todo = {}, []
@@ -110,8 +111,6 @@ def run_all(cases, cache, workers=None, log=None, world=None):
             if log is not None:
                 log(f"run {done}/{len(mine)} done in {result[1]:.1f} s: {describe(cases[i])}")
     except Exception as exc:        # noqa: BLE001 - raised on every rank below
-        if world.size == 1:
-            raise
         failed = exc
     errors = world.allgather(None if failed is None else f"{type(failed).__name__}: {failed}")
     if failed is not None:

@@ -8,8 +8,9 @@ the output file and figure.  A study whose output exists is continued only when 
 figure it drew written again) or started afresh (``overwrite``: the cache is cleared); nothing
 else replaces a file.  Runs go to as many workers as there are cores, fewer when their memory
 would not fit; under ``mpirun`` they are split between the ranks, each run on one process
-(:func:`~.runs.run_all`), and rank 0 writes the study.  A case of an SPH form (``model.equations = "sph"``) is swept and read by its own
-model; its navier-stokes reference is the same fluid without the form.
+(:func:`~.runs.run_all`), and rank 0 writes the study.  A case of an SPH form
+(``model.equations = "sph"``) is swept and read by its own model; its navier-stokes reference
+is the same fluid without the form.
 """
 from __future__ import annotations
 
