@@ -129,7 +129,8 @@ class PairFluxes:
         (self._pairs, self._viscous, self._heat, self._stress_size,
          self.components) = unit_noise_layout(model)
         self.offsets = PairOffsets(self.interp)
-        self.normals = unit_normals(generator, model.grid.layout)
+        self.normals = unit_normals(generator, model.grid.layout,
+                                    getattr(model.transforms, "threads", 1))
         n = len(self.offsets)
         self._batches = [slice(i, min(i + BATCH, n)) for i in range(0, n, BATCH)]
 

@@ -73,6 +73,12 @@ def _out(out, shape):
     return out
 
 
+def _chunk(key):
+    """The stream of one chunk of :class:`ChunkedPCG64`'s samples: ``Generator(PCG64(
+    SeedSequence(key)))``, ``key`` the chunk's pair of 64-bit words."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(key)))
+
+
 class Normals:
     """Unit normals of the grid of ``layout`` (its whole shape; this process's block,
     ``layout.local_slice``), drawn on up to ``threads`` threads: :meth:`draw` a sample of
@@ -173,8 +179,7 @@ class ChunkedPCG64(Normals):
         def fill(block):
             for i in block:
                 part = flat[i * CHUNK:(i + 1) * CHUNK]
-                stream = np.random.PCG64(np.random.SeedSequence(keys[i]))
-                np.random.Generator(stream).standard_normal(out=part)
+                _chunk(keys[i]).standard_normal(out=part)
 
         workers = min(self.threads, chunks)
         if workers <= 1:
@@ -203,8 +208,7 @@ class ChunkedPCG64(Normals):
         bounds = np.flatnonzero(np.diff(chunk_of)) + 1
         for lo, hi in zip(np.r_[0, bounds], np.r_[bounds, index.size]):
             i = int(chunk_of[lo])
-            numbers = np.random.Generator(np.random.PCG64(np.random.SeedSequence(keys[i])))
-            whole = numbers.standard_normal(int(index[hi - 1]) - i * CHUNK + 1)
+            whole = _chunk(keys[i]).standard_normal(int(index[hi - 1]) - i * CHUNK + 1)
             flat[lo:hi] = whole[index[lo:hi] - i * CHUNK]
         return out
 
