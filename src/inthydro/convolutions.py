@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from .smoothing.base import gauss_legendre
+from .smoothing.cut import value_fhat
 
 
 def morris_symbol(kernel, k, ndim, nodes=12):
@@ -48,8 +49,9 @@ class Convolutions:
         g, ker = interpolant.grid, interpolant.kernel
         self.grid, self.kernel = g, ker
         mask = g.dealias_mask if interpolant.dealias else 1.0
-        #: ``f̂(|k|)`` on the half spectrum
-        self.smoothing = ker.fhat(g.kmag, g.ndim) * mask
+        #: ``f̂(|k|)`` on the half spectrum (a cut kernel's value kernel,
+        #: :func:`~inthydro.smoothing.cut.value_fhat`)
+        self.smoothing = value_fhat(ker, g.kmag, g.ndim) * mask
         #: ``−Λ(|k|)``, the Morris weight's smoothed Laplacian
         self.laplacian = -morris_symbol(ker, g.kmag, g.ndim) * mask
         #: ``i k_a``, shape ``(ndim, *spectral_shape)``
