@@ -71,6 +71,14 @@ def positive(key, value):
     return value
 
 
+def nonnegative(key, value):
+    """A finite number >= 0."""
+    value = real(key, value)
+    if not value >= 0:
+        raise ValueError(f"{key}={value!r}: must be >= 0")
+    return value
+
+
 def counting(key, value):
     """An integer >= 1."""
     value = integer(key, value)

@@ -26,6 +26,7 @@ from ..models.state import StateLayout
 from ..parallel import launched_ranks, make_layout
 from ..simulation import Simulation, listed_times, output_times
 from ..smoothing import conventions, kernel
+from ..smoothing.cut import cut
 from .initial import INITIAL, background
 from .resources import check_frames, check_memory, check_steps
 
@@ -286,7 +287,8 @@ def _our_kernel(kc, ndim):
 
 
 def _kernel(kc, name, grid):
-    """The case's kernel, our ``name`` with ``kernel.r0``, refused when it is wider than half
+    """The case's kernel, our ``name`` with ``kernel.r0`` (cut at ``kernel.cutoff`` h as a code
+    cuts it, :mod:`inthydro.smoothing.cut`), refused when it is wider than half
     the box (it would reach its own periodic images), with a warning when it removes most of the
     box's longest wave or when the lattice quadrature samples it on fewer than one point per r0
     (Eq. 45)."""
@@ -298,6 +300,11 @@ def _kernel(kc, name, grid):
         raise ValueError(f"r0={r0!r}: the kernel is wider than half the box ({half:.6g}): it "
                          "reaches its own periodic images, and the flow is smoothed away")
     ker = kernel(name, r0)
+    if "cutoff" in kc:              # in units of the code's h (r0 in our convention)
+        if ker.support is not None:
+            raise ValueError(f"cutoff={kc['cutoff']!r}: kernel {name!r} has a compact support "
+                             f"({ker.support:g} r0) of its own; only an unbounded kernel is cut")
+        ker = cut(ker, kc["cutoff"] * kc.get("h", r0) / r0)
     k_box = 2 * math.pi / max(grid.length)
     kept = float(ker.fhat(k_box, grid.ndim))
     if kept < 0.5:

@@ -115,13 +115,20 @@ def taylor_green(grid, eos, p):
     ``p = p0 + ρ0U²k_x²/8 [cos 2k_x x/k_x² + cos 2k_y y/k_y² + (cos 2k_x x/(k_x²+k_z²) +
     cos 2k_y y/(k_y²+k_z²)) cos 2k_z z]`` (in a box of 2π: ``p0 + ρ0U²/16 (cos 2x + cos 2y)
     (cos 2z + 2)``); ``ρ = ρ0`` and T from ``P(ρ0, T) = p`` — for a barotropic equation of
-    state ``T = T0`` and ρ from ``P(ρ) = p``."""
+    state ``T = T0`` and ρ from ``P(ρ) = p``.
+
+    ``shift`` (box fractions, one per axis or one for all) moves the vortex: the fields are those
+    above at ``x − shift·L``; ``shift = 0.25`` is PySPH's example vortex,
+    ``u = −U cos 2πx sin 2πy``.  ``uniform_density = true`` starts at ``ρ = ρ0``, ``T = T0``
+    everywhere, without the vortex's pressure, as weakly compressible SPH codes start it (their
+    equation of state gives ``P(ρ0)``)."""
     if grid.ndim not in (2, 3):
         raise ValueError(f"initial.type='taylor_green': needs a 2D or 3D grid, got shape {grid.shape}")
     rho0, T0, p0 = background(eos, p)
     U = np.float64(p["amplitude"])
     k = [2 * math.pi / L for L in grid.length]
-    x = [kk * X for kk, X in zip(k, grid.mesh(sparse=False))]
+    x = [kk * (X - s * L) for kk, X, s, L in
+         zip(k, grid.mesh(sparse=False), _per_axis("shift", p.get("shift", [0.0]), grid.ndim), grid.length)]
     rho = np.full(grid.local_shape, rho0)
     v = np.zeros((grid.ndim,) + grid.local_shape)
     ratio = k[0] / k[1]
@@ -136,10 +143,22 @@ def taylor_green(grid, eos, p):
         pressure = p0 + rho0 * U**2 * kx2 / 8 * (
             np.cos(2 * x[0]) / kx2 + np.cos(2 * x[1]) / ky2
             + (np.cos(2 * x[0]) / (kx2 + kz2) + np.cos(2 * x[1]) / (ky2 + kz2)) * np.cos(2 * x[2]))
+    if p.get("uniform_density", False):
+        return rho, v, np.full(grid.local_shape, T0)
     if eos.barotropic:
         T = np.full(grid.local_shape, T0)
         return solve_density(eos, pressure, T, rho), v, T
     return rho, v, solve_temperature(eos, rho, pressure, T0)
+
+
+def _per_axis(key, values, ndim):
+    """One value per axis from one value or a list of ``ndim``, else refused naming the key."""
+    values = list(values)
+    if len(values) == 1:
+        return values * ndim
+    if len(values) != ndim:
+        raise ValueError(f"initial.{key}={values!r}: give one value or {ndim} (one per axis)")
+    return values
 
 
 @initial_condition("heat_pulse")

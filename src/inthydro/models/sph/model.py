@@ -22,7 +22,13 @@ model is barotropic and isothermal: ``p = P(ρ_SPH, T0)``.  Right-hand sides:
 * viscosity ``morris``: ``a += (μ/ρ) (Δ_F[Z v] − v Δ_F[Z])``, ``Z = σ/ρ``,
   ``Δ_F[X] = 2 ∫ F(r − r') [X(r) − X(r')] dr'`` with ``F = f'/r``, the multiplier ``−Λ(k)``
   (:mod:`inthydro.convolutions`); ``monaghan``: Monaghan's artificial viscosity, its pair sum
-  over the grid's offsets inside the kernel (:class:`MonaghanPairs`), the switch kept.
+  over the grid's offsets inside the kernel (:class:`~.pairs.MonaghanPairs`), the switch kept;
+  ``laminar``: PySPH's ``LaminarViscosity``,
+  ``σ a = Σ_s ΔV σσ' 4ν r f'(r)/(r² + η h²) (v − v')/(ρ + ρ')`` (:class:`~.pairs.DensityPairs`);
+* XSPH (``xsph = ε``): the particles move with ``v̂ = v + (σ v̂ − j)/σ``,
+  ``σ(v̂ − v) = −2ε Σ_s ΔV σσ' f(r) (v − v')/(ρ + ρ')``; σ, j and ρ are advected by v̂:
+  ``∂t σ = −∇·(σv̂)``, ``∂t j_b = −(v_b ∇·(σv̂) + σv̂_a ∂_a v_b) + σ a_b``,
+  ``∂t ρ = −v̂·∇ρ + v·I[σ] − I·j``.
 
 Mass ``∫σ`` and momentum ``∫j`` are conserved to round-off by every form (each term is a pair of an
 antisymmetric or a symmetric operator, docs/theory/particles.md#sph-limits); ρ_SPH's total is not a
@@ -30,21 +36,20 @@ conserved quantity.
 """
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
 
 from ...convolutions import Convolutions
+from ...smoothing.cut import value
 from ..base import FluidModel
 from ..layout import dot
 from ..state import StateLayout
+from .pairs import LAMINAR_ETA, MONAGHAN_EPSILON, DensityPairs, MonaghanPairs
 
 PRESSURE = ("symmetric", "sum-over-product")
-VISCOSITY = ("none", "morris", "monaghan")
+VISCOSITY = ("none", "morris", "monaghan", "laminar")
 DENSITY = ("continuity", "summation")
-#: Monaghan's regularization ``μ_ij = h v_ij·r_ij / (r_ij² + ε h²)``
-MONAGHAN_EPSILON = 0.01
 
 
 def _choice(name, value, allowed):
@@ -82,80 +87,6 @@ class SPHStateLayout(StateLayout):
         return np.concatenate(parts)
 
 
-class MonaghanPairs:
-    """Monaghan's artificial viscosity as a pair sum over the grid's offsets ``s`` inside the
-    kernel: the force density on the fluid at r,
-
-    ``Σ_s ΔV σ(r) σ(r−s) α h c̄ min(0, v_ij·s) / (ρ̄ (s² + ε h²)) f'(|s|) s/|s|``,
-
-    ``v_ij = v(r) − v(r−s)``, ``c̄``, ``ρ̄`` the pair's means — ``Σ_j m_j`` read as ``Σ_j ΔV σ_j``
-    (the lattice quadrature of the continuum integral, docs/theory/interpolant.md#lattice-quadrature
-    and docs/theory/particles.md#sph-limits). Each pair is formed once and given to both points with
-    opposite signs: momentum is conserved to round-off.  Offsets beyond
-    ``kernel.truncation(d, rtol)`` (where W has fallen below ``rtol`` of its scale; the support of a
-    compact kernel) are dropped."""
-
-    def __init__(self, grid, kernel, alpha, h, rtol=1e-8):
-        if kernel.name == "spectral":
-            raise ValueError("viscosity='monaghan': kernel 'spectral' (a delta function) has no "
-                             "pair weights")
-        self.alpha, self.h = alpha, h
-        self.layout = grid.layout
-        d = grid.ndim
-        cutoff = kernel.truncation(d, rtol) * kernel.r0
-        reach = [int(math.floor(cutoff / dx)) for dx in grid.spacing]
-        if any(r >= N for r, N in zip(reach, grid.shape)):
-            raise ValueError(f"viscosity='monaghan': the kernel's reach {cutoff:.4g} is not "
-                             "less than the box")
-        #: the largest offset per axis, in cells
-        self.reach = tuple(reach)
-        try:                                        # the neighbours' points it needs
-            grid.layout.check_halo(self.reach)
-        except ValueError as exc:
-            raise ValueError(f"viscosity='monaghan': {exc}") from None
-        self.pairs = []
-        for n in itertools.product(*[range(-r, r + 1) for r in reach]):
-            if n <= (0,) * d:                 # half the offsets: each pair once
-                continue
-            s = np.array(n, dtype=float) * np.array(grid.spacing)
-            r = float(np.sqrt(s @ s))
-            if r >= cutoff:
-                continue
-            dW = -float(kernel.W(r, d))              # f'(r) = −W (Eq. 3)
-            weight = grid.cell_volume * dW / (r * (r * r + MONAGHAN_EPSILON * h * h))
-            self.pairs.append((n, s, weight))
-        #: ``Σ_s ΔV |f'(s)| s / (s² + ε h²)`` over all offsets: bounds the operator's rate
-        self.rate_factor = 2 * sum(abs(w) * float(s @ s) for _, s, w in self.pairs)
-
-    def force(self, sigma, v, rho, c):
-        """The force density (``(d, *shape)``) of the class doc at fields σ, v, ρ_SPH, c.
-
-        The fields are padded periodically by the reach once (:meth:`~inthydro.parallel.Layout.pad`:
-        on a distributed grid from the neighbouring ranks' blocks), so that the fields at
-        ``r − s`` are a view; the reactions go into a padded sum folded back at the end
-        (:meth:`~inthydro.parallel.Layout.fold`, onto the ranks they belong to)."""
-        d, shape, R = sigma.ndim, sigma.shape, self.reach
-        fields = self.layout.pad(np.concatenate([sigma[None], rho[None], c[None], v]), R)
-        out = np.zeros(v.shape)
-        back = np.zeros((d,) + tuple(N + 2 * r for N, r in zip(shape, R)))
-        for n, s, w in self.pairs:
-            window = tuple(slice(r - m, r - m + N) for r, m, N in zip(R, n, shape))
-            other = fields[(slice(None),) + window]          # the fields at r − s
-            x = (v[0] - other[3]) * s[0]
-            for a in range(1, d):
-                x += (v[a] - other[3 + a]) * s[a]
-            np.minimum(x, 0.0, out=x)
-            # σ_i σ_j c̄ / ρ̄ = σ_i σ_j (c_i + c_j)/(ρ_i + ρ_j)
-            P = ((self.alpha * self.h * w) * (sigma * other[0])
-                 * ((c + other[2]) / (rho + other[1])) * x)
-            for a in range(d):
-                if s[a]:
-                    out[a] += s[a] * P
-                    back[(a,) + window] += s[a] * P             # the reaction on r − s
-        back = self.layout.fold(back, R)
-        return out - back
-
-
 class SPHModel(FluidModel):
     """The continuum limit of an SPH scheme (docs/theory/particles.md#sph-limits) on the
     interpolant's grid.
@@ -168,7 +99,11 @@ class SPHModel(FluidModel):
     temperature : T0 (the model is isothermal)
     pressure, viscosity, density : the forms (:data:`PRESSURE`, :data:`VISCOSITY`,
         :data:`DENSITY`)
-    alpha : Monaghan's α; h : the smoothing length of Monaghan's ``μ_ij`` (the code's h)
+    alpha : Monaghan's α; h : the code's smoothing length (Monaghan's ``μ_ij``, the laminar
+        viscosity's ``η h²``)
+    xsph : XSPH's ε (``XSPHCorrection(eps)``): the particles move with
+        ``v̂ = v − ε Σ_j m_j v_ij W_ij/ρ̄_ij``, 0 for ``dr/dt = v``
+    rest_density : ρ0 of the laminar viscosity's ``ν = η/ρ0``
     """
 
     #: its linear modes are the SPH forms' own (docs/theory/particles.md#sph-limits), not the
@@ -176,7 +111,8 @@ class SPHModel(FluidModel):
     linear_modes = False
 
     def __init__(self, interpolant, eos, transport, temperature, pressure="symmetric",
-                 viscosity="none", density="continuity", alpha=1.0, h=None):
+                 viscosity="none", density="continuity", alpha=1.0, h=None, xsph=0.0,
+                 rest_density=1.0):
         self.pressure_form = _choice("pressure", pressure, PRESSURE)
         self.viscosity_form = _choice("viscosity", viscosity, VISCOSITY)
         self.density_form = _choice("density", density, DENSITY)
@@ -187,31 +123,54 @@ class SPHModel(FluidModel):
         self.conv = Convolutions(interpolant)
         self._state = SPHStateLayout(self.grid.ndim, temperature, density == "continuity")
         self.eos, self.transport = self._state.fluid(eos, transport)
-        if viscosity == "morris" and not self.transport.eta_law.constant:
-            raise ValueError("viscosity='morris': needs a constant fluid.viscosity (μ_i + μ_j "
-                             "of a state-dependent μ is not implemented)")
+        if viscosity in ("morris", "laminar") and not self.transport.eta_law.constant:
+            raise ValueError(f"viscosity={viscosity!r}: needs a constant fluid.viscosity (μ_i + "
+                             "μ_j of a state-dependent μ is not implemented)")
         self.mu = self.transport.viscosity if viscosity == "morris" else 0.0
+        h = interpolant.kernel.r0 if h is None else float(h)
         self.monaghan = None
         if viscosity == "monaghan":
             if not (alpha > 0 and math.isfinite(alpha)):
                 raise ValueError(f"viscosity_alpha={alpha!r}: must be > 0")
-            h = interpolant.kernel.r0 if h is None else h
-            self.monaghan = MonaghanPairs(self.grid, interpolant.kernel, float(alpha), float(h))
+            self.monaghan = MonaghanPairs(self.grid, interpolant.kernel, float(alpha), h)
+        self.xsph = float(xsph)
+        self.nu = self.transport.viscosity / rest_density if viscosity == "laminar" else 0.0
+        self.pairs = self._density_pairs(interpolant.kernel, h)
         self.wavevectors = interpolant.multiplier.imag
         self.max_wavenumber = self.conv.max_wavenumber
+
+    def _density_pairs(self, kernel, h):
+        """The pair sums of PySPH's laminar viscosity and of XSPH (:class:`DensityPairs`), or
+        None: ``K = 4ν r f'(r)/(r² + η h²)`` and ``K = −2ε f(r)`` with the code's value kernel."""
+        d = self.grid.ndim
+        weights = {}
+        if self.nu:
+            a = LAMINAR_ETA * h * h
+            weights["viscous"] = lambda r: -4.0 * self.nu * r * kernel.W(r, d) / (r * r + a)
+        if self.xsph:
+            weights["xsph"] = lambda r: -2.0 * self.xsph * value(kernel, r, d)
+        if not weights:
+            return None
+        return DensityPairs(self.grid, kernel, weights, " and ".join(
+            (["viscosity='laminar'"] if self.nu else []) + (["xsph"] if self.xsph else [])))
 
     @staticmethod
     def batch_fields(d, forms):
         """Grid fields one evaluation holds in its transforms (for the memory estimate), for
         ``forms`` an ``[sph]`` section: forward σ, j, v, the pressure fields, [ρ], [Z, Z v];
         inverse ∇·j, ∂v, I[σ], I of each pressure field, [I·j, ∇ρ], [Δ_F Z, Δ_F(Z v)]; the
-        tendency; Monaghan's pair fields."""
+        tendency; Monaghan's pair fields; [σ v̂] with XSPH; the laminar viscosity's and XSPH's
+        padded fields and sums."""
         n_p = 1 if forms["pressure"] == "symmetric" else 2
         cont = forms["density"] == "continuity"
         mu = forms["viscosity"] == "morris"
-        forward = 1 + 2 * d + n_p + cont + mu * (1 + d)
+        xsph = bool(forms.get("xsph", 0.0))
+        forward = 1 + 2 * d + n_p + cont + mu * (1 + d) + d * xsph
         inverse = 1 + d * d + d + d * n_p + cont * (1 + d) + mu * (1 + d)
-        return forward + inverse + (d + 1 + cont) + 6 * (forms["viscosity"] == "monaghan")
+        n_pairs = (forms["viscosity"] == "laminar") + xsph
+        pairs = (2 + d + 2 * d * n_pairs) if n_pairs else 0
+        return (forward + inverse + (d + 1 + cont) + 6 * (forms["viscosity"] == "monaghan")
+                + pairs)
 
     def __repr__(self):
         return (f"SPHModel({self.interp!r}, {self.eos!r}, pressure={self.pressure_form!r}, "
@@ -262,20 +221,26 @@ class SPHModel(FluidModel):
 
     def rates(self, y):
         """As :meth:`FluidModel.rates` with the exact ``|k|`` of the advection, ``c max|k f̂|``
-        for sound, ``max(μ/ρ) max Λ`` for Morris's viscosity and the pair sum's bound for
-        Monaghan's."""
+        for sound, ``max(μ/ρ) max Λ`` for Morris's viscosity and the pair sums' bounds for
+        Monaghan's and the laminar one (``σ_j/(ρ_i + ρ_j)`` taken as ``max(σ/ρ)/2``); XSPH moves
+        the particles at most ``2ε max(σ/ρ) max|v|`` faster than v."""
         rho, v, T = self.primitives(y)
         c = self.eos.sound_speed(rho, T)
         local = [float(np.max(np.sqrt(np.sum(v * v, axis=0)))), float(np.max(c)),
-                 float(np.max(self.mu / rho)), float(np.max(c * y[0] / rho))]
-        speed, c_max, nu_max, pair_max = (float(x) for x in
-                                          self.grid.layout.max(np.array(local)))
+                 float(np.max(self.mu / rho)), float(np.max(c * y[0] / rho)),
+                 float(np.max(y[0] / rho))]
+        speed, c_max, nu_max, pair_max, ratio = (float(x) for x in
+                                                 self.grid.layout.max(np.array(local)))
         kf = self.interp.max_wavenumber
+        if self.xsph:
+            speed *= 1.0 + 2.0 * abs(self.xsph) * ratio
         rates = {"acoustic": speed * self.max_wavenumber + c_max * kf,
                  "viscous": nu_max * self.conv.max_laplacian}
         if self.monaghan is not None:
             m = self.monaghan
             rates["viscous"] += m.alpha * m.h * pair_max * m.rate_factor
+        if self.nu:
+            rates["viscous"] += 0.5 * ratio * self.pairs.rate("viscous")
         return rates
 
     # ---- right-hand side --------------------------------------------------------------------
@@ -288,6 +253,9 @@ class SPHModel(FluidModel):
         v = j / sigma
         rho = self.density(y)
         T0 = self._state.temperature
+        pairs = None if self.pairs is None else self.pairs.sums(sigma, rho, v)
+        # the particles' flux σ v̂ (XSPH: σ v̂ = j + σ(v̂ − v)), what advects σ, j and ρ
+        flux = j + pairs["xsph"] if self.xsph else j
         p = self.eos.pressure(rho, T0)
         if self.pressure_form == "symmetric":
             X = [sigma * p / rho**2]
@@ -299,13 +267,16 @@ class SPHModel(FluidModel):
             fields.append(rho[None])
         if self.mu:
             fields += [Z[None], Z * v]
+        if self.xsph:
+            fields.append(flux)
         hat = I.forward(np.concatenate(fields))
         s_hat, j_hat, v_hat = hat[0], hat[1:d + 1], hat[d + 1:2 * d + 1]
+        flux_hat = hat[-d:] if self.xsph else j_hat
         n = 2 * d + 1
         x_hat = hat[n:n + len(X)]
         n += len(X)
         G, M = C.gradient, I.multiplier
-        back = [dot(G, j_hat)[None],                               # ∇·j
+        back = [dot(G, flux_hat)[None],                            # ∇·(σ v̂)
                 (G[:, None] * v_hat[None]).reshape((d * d,) + s_hat.shape),   # ∂_a v_b
                 M * s_hat]                                          # I[σ]
         back += [M * xh for xh in x_hat]                            # I[X]
@@ -328,7 +299,8 @@ class SPHModel(FluidModel):
         out = np.empty_like(y)
         if self._state.continuity:
             div_I_j, grad_rho = got[m], got[m + 1:m + 1 + d]
-            out[d + 1] = -dot(v, grad_rho) + dot(v, I_sigma) - div_I_j
+            carried = flux / sigma if self.xsph else v              # v̂
+            out[d + 1] = -dot(carried, grad_rho) + dot(v, I_sigma) - div_I_j
             m += 1 + d
         if self.mu:
             lap_Z, lap_Zv = got[m], got[m + 1:m + 1 + d]
@@ -337,8 +309,10 @@ class SPHModel(FluidModel):
         force = sigma * acc
         if self.monaghan is not None:
             force += self.monaghan.force(sigma, v, rho, self.eos.sound_speed(rho, T0))
+        if self.nu:
+            force += pairs["viscous"]
         for b in range(d):
-            out[1 + b] = -(v[b] * div_j + dot(j, Dv[:, b])) + force[b]
+            out[1 + b] = -(v[b] * div_j + dot(flux, Dv[:, b])) + force[b]
         return self.project(out)
 
 

@@ -3,7 +3,7 @@
 case's ``[sph]`` section."""
 from __future__ import annotations
 
-from ...keys import choice, positive
+from ...keys import choice, nonnegative, positive
 from ..registry import ModelSpec, register_model
 from .model import DENSITY, PRESSURE, VISCOSITY, SPHModel
 
@@ -11,7 +11,8 @@ from .model import DENSITY, PRESSURE, VISCOSITY, SPHModel
 SECTION = {"pressure": ("symmetric", choice(*PRESSURE)),
            "viscosity": ("none", choice(*VISCOSITY)),
            "density": ("continuity", choice(*DENSITY)),
-           "viscosity_alpha": (1.0, positive)}
+           "viscosity_alpha": (1.0, positive),
+           "xsph": (0.0, nonnegative)}
 
 
 def _check(case, state):
@@ -27,7 +28,7 @@ def _check(case, state):
     if case["fluctuations"]["enabled"]:
         raise ValueError("fluctuations.enabled=true: model.equations='sph' has no random fluxes")
     unused = [k for k in ("bulk_viscosity",) if fc[k]]
-    if sc["viscosity"] != "morris" and fc["viscosity"]:
+    if sc["viscosity"] not in ("morris", "laminar") and fc["viscosity"]:
         unused.insert(0, "viscosity")
     return [f"fluid.{key}={fc[key]!r}: model.equations='sph' with sph.viscosity="
             f"{sc['viscosity']!r} does not use it" for key in unused]
@@ -37,7 +38,7 @@ def _build(ctx):
     sc, kc = ctx.case["sph"], ctx.case["kernel"]
     return SPHModel(ctx.interpolant, ctx.eos, ctx.transport, ctx.state.temperature,
                     sc["pressure"], sc["viscosity"], sc["density"], sc["viscosity_alpha"],
-                    kc.get("h", kc["r0"]))
+                    kc.get("h", kc["r0"]), sc["xsph"], ctx.case["fluid"]["rest_density"])
 
 
 SPEC = register_model(ModelSpec(

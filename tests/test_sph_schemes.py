@@ -1,0 +1,256 @@
+"""The pair terms of PySPH's schemes in the SPH limit (docs/theory/particles.md#pysph-schemes):
+the laminar viscosity and XSPH as lattice pair sums, held to independent direct sums, to their
+continuum multipliers and to exact conservation; kernels cut as the codes cut them; PySPH's
+vortex as the initial state."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate, special
+
+from inthydro import Grid, Interpolant, kernel
+from inthydro.fluid import Tait, Transport
+from inthydro.integrators import classic_rk4
+from inthydro.models.sph import LAMINAR_ETA, SPHModel
+from inthydro.smoothing.cut import CutKernel
+
+
+def _model(grid, ker, **forms):
+    eos = Tait(1.0, 10.0, 7.0)
+    return SPHModel(Interpolant(grid, ker), eos, Transport(0.07), 1.0, **forms)
+
+
+def _state(grid, amplitude=0.3):
+    X, Y = grid.mesh(sparse=False)
+    sigma = 1.0 + 0.05 * np.cos(X) * np.cos(Y)
+    rho = 1.0 + 0.04 * np.sin(Y + 0.3)
+    v = amplitude * np.stack([np.sin(X) * np.cos(Y) + 0.5 * np.cos(Y), 0.3 * np.sin(2 * X)])
+    return sigma, rho, v
+
+
+@pytest.mark.parametrize("name", ["quintic-spline", "cut-gaussian"])
+def test_laminar_and_xsph_pair_sums_are_the_direct_double_sums(name):
+    """``Σ_s ΔV K(s) σσ'(v − v')/(ρ + ρ')`` of the model (each pair once, reactions folded back)
+    equals the same sum written out over every offset of the periodic 24² grid (nearest images),
+    both K of the scheme: ``4ν r f'(r)/(r² + η h²)`` and ``−2ε f(r)``, f the code's value kernel
+    (for PySPH's gaussian, cut at 3h, the untruncated one inside)."""
+    N, L = 24, 2 * np.pi
+    grid = Grid((N, N), (L, L))
+    dx = L / N
+    h = 2.2 * dx
+    ker = (kernel("quintic-spline", 3 * h) if name == "quintic-spline"
+           else CutKernel(kernel("gaussian", h), 3.0))
+    model = _model(grid, ker, viscosity="laminar", xsph=0.5, h=h)
+    sigma, rho, v = _state(grid)
+    got = model.pairs.sums(sigma, rho, v)
+    nu, eps = model.nu, model.xsph
+    n = np.arange(N)
+    wrapped = (n + N // 2) % N - N // 2
+    direct = {"viscous": np.zeros_like(v), "xsph": np.zeros_like(v)}
+    g = kernel("gaussian", h)
+    for p in range(N):
+        for q in range(N):
+            r = math.hypot(wrapped[p] * dx, wrapped[q] * dx)
+            if r == 0.0 or r >= 3 * h:
+                continue
+            if name == "quintic-spline":
+                f, W = float(ker.f(r, 2)), float(ker.W(r, 2))
+            else:                                   # PySPH: exp(−q²)/(π h²), its own gradient
+                f, W = float(g.f(r, 2)), float(g.W(r, 2))
+            sj, rj, vj = (np.roll(A, (p, q), axis=(-2, -1)) for A in (sigma, rho, v))
+            weight = dx * dx * sigma * sj / (rho + rj) * (v - vj)
+            direct["viscous"] += -4 * nu * r * W / (r * r + LAMINAR_ETA * h * h) * weight
+            direct["xsph"] += -2 * eps * f * weight
+    for key in direct:
+        scale = np.abs(direct[key]).max()
+        np.testing.assert_allclose(got[key], direct[key], rtol=0, atol=1e-12 * scale)
+
+
+def _radial(g, R):
+    """``2π ∫_0^R g(r) r dr`` (2D), adaptive quadrature."""
+    return 2 * np.pi * integrate.quad(lambda r: g(r) * r, 0.0, R, limit=400, epsabs=1e-15,
+                                      epsrel=1e-12)[0]
+
+
+def test_laminar_viscosity_damps_a_shear_wave_at_its_continuum_rate():
+    """About rest at ``σ = ρ = 1`` the laminar viscosity of a shear wave ``v_y = cos kx`` is
+    ``2ν ∫ K̃(s) (1 − cos k·s) d²s v_y`` with ``K̃ = −r W/(r² + η h²) ≤ 0``
+    (``4ν/(ρ + ρ') = 2ν``): the continuum integral by radial quadrature (``1 − J0(k r)``).  The
+    model's lattice sum converges to it as Δx falls at fixed h = L/16: its relative error at two
+    k is below 1e-4 at Δx = h/4 and below 1e-5 at h/8, at least ten times smaller (measured
+    6.4e-5, 2.9e-6: the regularization ``η h²`` puts a feature of width 0.1 h at r = 0 that the
+    lattice resolves only as Δx → 0.1 h).  At small k the rate is ``ν k²`` times
+    ``(1/2)∫ r³ W/(r² + η h²) d²r``, 0.990 of the unregularized ν k² here."""
+    h, L = 1 / 16, 1.0
+    ker = kernel("quintic-spline", 3 * h)
+    a = LAMINAR_ETA * h * h
+    K = lambda r: -r * float(ker.W(r, 2)) / (r * r + a)          # noqa: E731
+    errors = []
+    for N in (64, 128):
+        grid = Grid((N, N), (L, L))
+        model = _model(grid, ker, viscosity="laminar", h=h)
+        X, _ = grid.mesh(sparse=False)
+        one = np.ones((N, N))
+        worst = 0.0
+        for mode in (1, 3):
+            k = 2 * np.pi * mode / L
+            v = np.stack([np.zeros((N, N)), np.cos(k * X)])
+            got = model.pairs.sums(one, one, v)["viscous"][1]
+            rate = 2 * model.nu * _radial(lambda r: K(r) * (1 - special.j0(k * r)), 3 * h)
+            worst = max(worst, float(np.max(np.abs(got / (rate * v[1]) - 1)[np.abs(v[1]) > 0.5])))
+        errors.append(worst)
+    assert errors[0] < 1e-4 and errors[1] < 1e-5 and errors[1] < errors[0] / 10
+    small = 0.5 * _radial(lambda r: r**3 * float(ker.W(r, 2)) / (r * r + a), 3 * h)
+    assert 0.985 < small < 0.995
+
+
+def test_xsph_moves_a_shear_wave_by_its_smoothing_multiplier():
+    """At ``σ = ρ = ρ0`` XSPH's ``σ(v̂ − v) = −2ε Σ ΔV f σσ'(v − v')/(ρ + ρ')`` is
+    ``−ε ρ0 (1 − f̂(k)) v`` for a shear wave of amplitude 1: the lattice sum holds it to 3e-8 at
+    Δx = h/4 with the quintic for k h ≤ 1.8 (measured 1.6e-8), and to a thirtieth of that at
+    h/8 (measured 1/57: the sum of a C⁴ kernel converges at about the sixth order)."""
+    L, rho0, h = 1.0, 1.3, 1 / 32
+    ker = kernel("quintic-spline", 3 * h)
+    errors = []
+    for N in (128, 256):
+        grid = Grid((N, N), (L, L))
+        model = _model(grid, ker, xsph=0.5, h=h)
+        X, _ = grid.mesh(sparse=False)
+        c = np.full((N, N), rho0)
+        worst = 0.0
+        for mode in (1, 4, 9):
+            k = 2 * np.pi * mode / L
+            v = np.stack([np.zeros((N, N)), np.cos(k * X)])
+            got = model.pairs.sums(c, c, v)["xsph"][1]
+            want = -0.5 * rho0 * (1 - float(ker.fhat(k, 2))) * v[1]
+            worst = max(worst, float(np.abs(got - want).max()))
+        errors.append(worst)
+    assert errors[0] < 3e-8 * rho0 and errors[1] < errors[0] / 30
+
+
+def test_laminar_and_xsph_conserve_mass_and_momentum_to_round_off():
+    """With PySPH's laminar viscosity and XSPH the totals ``∫σ``, ``∫j`` stay to 1e-13 of
+    ``∫|σ|``, ``∫|j|`` over ten rk4 steps (every pair term antisymmetric; the advection by v̂ a pair
+    of the antisymmetric spectral derivative)."""
+    grid = Grid((20, 18), (2 * np.pi, 2 * np.pi))
+    for density in ("continuity", "summation"):
+        model = _model(grid, kernel("quintic-spline", 1.3), viscosity="laminar", xsph=0.5,
+                       density=density, h=1.3 / 3)
+        sigma, rho, v = _state(grid, 0.5)
+        y = model.project(model.conserved(sigma, v, 1.0))
+        n = grid.ndim + 1
+        before = model.totals(y)[:n]
+        step = classic_rk4(model.rhs, 0.005)
+        for _ in range(10):
+            y = step(y)
+        scale = np.abs(y[:n]).reshape(n, -1).sum(axis=1) * grid.cell_volume
+        assert np.all(np.abs(model.totals(y)[:n] - before) <= 1e-13 * scale)
+
+
+def test_xsph_advects_the_particle_fields_by_the_smoothed_velocity():
+    """XSPH changes only what carries the fields: σ's rate is ``−∇·(σ v̂)`` with
+    ``σ v̂ = j + σ(v̂ − v)`` from the pair sum, and so the difference of the model's σ rate with and
+    without XSPH is minus the spectral divergence of that pair sum."""
+    grid = Grid((24, 24), (2 * np.pi, 2 * np.pi))
+    ker = kernel("quintic-spline", 1.2)
+    with_x = _model(grid, ker, xsph=0.5, h=0.4)
+    without = _model(grid, ker, h=0.4)
+    sigma, rho, v = _state(grid)
+    y = np.concatenate([sigma[None], sigma * v, rho[None]])
+    shift = with_x.pairs.sums(sigma, rho, v)["xsph"]
+    T = with_x.interp.transforms
+    div = T.inverse(sum(g * T.forward(s) for g, s in zip(with_x.conv.gradient, shift)))
+    got = with_x.rhs(y)[0] - without.rhs(y)[0]
+    np.testing.assert_allclose(got, with_x.project(-div), rtol=0, atol=1e-13)
+
+
+# ---- kernels cut as the codes cut them ----------------------------------------------------------
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_a_cut_gaussian_has_the_mass_of_its_pieces(d):
+    """PySPH's gaussian cut at R = 3h: its value kernel holds the mass ``P(d/2, 9)`` inside R (the
+    regularized incomplete gamma function), its gradient's kernel ``f − f(R)`` inside R that less
+    ``f(R) V_R``: both transforms at k = 0 to 1e-12."""
+    h = 0.1
+    g, c = kernel("gaussian", h), CutKernel(kernel("gaussian", h), 3.0)
+    P = special.gammainc(d / 2, 9.0)
+    V = math.pi ** (d / 2) / math.gamma(d / 2 + 1) * (3 * h) ** d
+    assert float(c.value_fhat(0.0, d)) == pytest.approx(P, abs=1e-12)
+    assert float(c.fhat(0.0, d)) == pytest.approx(P - float(g.f(3 * h, d)) * V, abs=1e-12)
+    assert c.missing_mass(d) == pytest.approx(1 - P + float(g.f(3 * h, d)) * V, abs=1e-12)
+
+
+def test_the_cut_gaussians_missing_weights_are_the_ones_the_theory_page_prints():
+    """docs/theory/interpolant.md#cut-kernels: the gradient misses ``10 e^{−9} = 1.23e-3`` of its
+    small-k weight in 2D, 4.4e-4 in 1D, 2.9e-3 in 3D; the value kernel 1.2e-4 in 2D."""
+    c = CutKernel(kernel("gaussian", 1.0), 3.0)
+    assert c.missing_mass(2) == pytest.approx(10 * math.exp(-9), rel=1e-12)
+    assert round(c.missing_mass(2), 5) == 1.23e-3
+    assert round(c.missing_mass(1), 5) == 4.4e-4 and round(c.missing_mass(3), 4) == 2.9e-3
+    assert round(1 - float(c.value_fhat(0.0, 2)), 5) == 1.2e-4
+
+
+def test_a_cut_gaussian_transforms_are_its_hankel_integrals_and_its_gradient_the_codes():
+    """In 2D the transforms are ``2π ∫_0^R f(r) J0(kr) r dr`` (value) and the same of
+    ``f − f(R)`` (gradient), by scipy's adaptive quadrature to 1e-10; W is the untruncated
+    gaussian's inside R (PySPH's ``dwdq``: no ring at the cut) and 0 beyond."""
+    h, R = 0.1, 0.3
+    g, c = kernel("gaussian", h), CutKernel(kernel("gaussian", h), 3.0)
+    fR = float(g.f(R, 2))
+    for k in (0.0, 7.0, 25.0, 60.0, 140.0):
+        value = _radial(lambda r: float(g.f(r, 2)) * special.j0(k * r), R)
+        grad = _radial(lambda r: (float(g.f(r, 2)) - fR) * special.j0(k * r), R)
+        assert float(c.value_fhat(k, 2)) == pytest.approx(value, abs=1e-10)
+        assert float(c.fhat(k, 2)) == pytest.approx(grad, abs=1e-10)
+    r = np.array([0.05, 0.2, 0.299, 0.301, 0.5])
+    np.testing.assert_allclose(c.W(r, 2), np.where(r < R, g.W(r, 2), 0.0), rtol=1e-14, atol=0)
+    np.testing.assert_allclose(c.value(r, 2), np.where(r < R, g.f(r, 2), 0.0), rtol=1e-14, atol=0)
+
+
+def test_a_case_cuts_its_kernel_at_the_codes_radius(tmp_path, capsys):
+    """``kernel.cutoff`` (units of the code's h) cuts the case's gaussian; the compact quintic is
+    refused in one line naming the key, exit status 2, nothing written."""
+    from inthydro.cases import build, load
+    from inthydro.cli import main
+
+    path = tmp_path / "tg.toml"
+    path.write_text('[grid]\nshape = [32, 32]\nlength = 1.0\n[kernel]\nconvention = "pysph"\n'
+                    'name = "Gaussian"\nh = 0.0625\ncutoff = 3.0\n[model]\nequations = "sph"\n'
+                    'energy = false\n[fluid]\neos = "linear"\nsound_speed = 10.0\n'
+                    '[initial]\ntype = "taylor_green"\namplitude = 1.0\n[time]\nt_end = 0.01\n')
+    case, *_ = load(path)
+    ker = build(case).model.interp.kernel
+    assert isinstance(ker, CutKernel) and ker.support == pytest.approx(3.0)
+    out = tmp_path / "out.nc"
+    status = main(["run", str(path), "--set", 'kernel.name="QuinticSpline"', "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and not out.exists()
+    assert err[-1].startswith("inthydro: error: kernel.cutoff=3.0: kernel 'quintic-spline'")
+
+
+# ---- PySPH's vortex ----------------------------------------------------------------------------
+def test_the_shifted_vortex_is_pysphs_and_starts_at_the_rest_density():
+    """``initial.shift = 0.25`` with ``uniform_density`` is PySPH's ``exact_solution`` at t = 0,
+    ``u = −cos 2πx sin 2πy``, ``v = sin 2πx cos 2πy``, at ``ρ = ρ0`` (to round-off); a shift of
+    the wrong length is refused naming the key."""
+    from inthydro.cases import build, load
+
+    text = ('[grid]\nshape = [24, 20]\nlength = 1.0\n[model]\nequations = "navier-stokes"\n'
+            'energy = false\n[fluid]\neos = "tait"\nsound_speed = 10.0\n[initial]\n'
+            'type = "taylor_green"\namplitude = 1.0\nshift = 0.25\nuniform_density = true\n'
+            '[time]\nt_end = 0.1\n')
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        path = f"{tmp}/tg.toml"
+        with open(path, "w") as fh:
+            fh.write(text)
+        run = build(load(path)[0])
+        rho, v, _ = run.model.primitives(run.state)
+        X, Y = run.grid.mesh(sparse=False)
+        tau = 2 * np.pi
+        np.testing.assert_allclose(v[0], -np.cos(tau * X) * np.sin(tau * Y), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(v[1], np.sin(tau * X) * np.cos(tau * Y), rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(rho, 1.0)
+        with pytest.raises(ValueError, match=r"initial.shift=\[0.25, 0.25, 0.25\]"):
+            build(load(path, ["initial.shift=[0.25, 0.25, 0.25]"])[0])
