@@ -258,3 +258,47 @@ def test_columns_of_other_names_are_named_not_dropped_silently(tmp_path, tg_file
     assert main(["compare", str(tg_file), str(snap), "--time", "0", "--weight", "count",
                  "--columns", "vx=u,vy=v", "--out", str(tmp_path / "f.nc")]) == 0
     assert "speed_l1" in capsys.readouterr().out
+
+
+def test_the_error_budget_is_three_distances_at_the_same_particles(tmp_path, tg_file, capsys):
+    """``compare RUN SNAPSHOT --reference REF``: ``budget_particle`` is compare's own L2 against RUN,
+    ``budget_total`` the L2 of ``compare REF SNAPSHOT`` (each field, to 1e-14), ``budget_smoothing``
+    the L2 of RUN sampled at the particles against REF; the velocity's is ``√Σ L2²``, and the
+    three obey the triangle inequality.  RUN is the integral laws' Taylor–Green, REF the same
+    flow's navier-stokes (``--set model.equations=navier-stokes`` of the same case), the snapshot
+    the integral run's start jittered (so every distance is nonzero); RUN at the particles is
+    written as a snapshot with the particles' weights ``m/ρ``."""
+    ns = tmp_path / "ns.nc"
+    assert main(["run", TG, "--quiet", "--out", str(ns), *SMALL,
+                 "--set", "model.equations=navier-stokes"]) == 0
+    start = _particles(tmp_path, "pysph", ".hdf5", "--layout", "perturbed", "--jitter", "0.5")
+    out, alone, lim = tmp_path / "budget.nc", tmp_path / "total.nc", tmp_path / "lim.nc"
+    common = ["--time", "0.1", "--weight", "volume"]
+    assert main(["compare", str(tg_file), str(start), *common, "--out", str(out),
+                 "--reference", str(ns)]) == 0
+    printed = capsys.readouterr().out
+    assert main(["compare", str(ns), str(start), *common, "--out", str(alone), "--quiet"]) == 0
+    from inthydro.particles import sample, write_snapshot
+    snap = read_snapshot(start)
+    stand_in = snap.copy()
+    values = sample(str(tg_file), snap, time=0.1)
+    for f in ("rho", "vx", "vy", "p", "T"):
+        stand_in[f] = values[f]
+    stand_in["m"] = snap["m"] * values["rho"] / snap["rho"]          # the same weights m/ρ
+    write_snapshot(stand_in, tmp_path / "at.hdf5", "pysph")
+    assert main(["compare", str(ns), str(tmp_path / "at.hdf5"), *common, "--out", str(lim),
+                 "--quiet"]) == 0
+    with xr.open_dataset(out) as b, xr.open_dataset(alone) as t, xr.open_dataset(lim) as s:
+        fields = list(b.field.values)
+        assert fields == ["rho", "vx", "vy", "p", "T"]
+        np.testing.assert_allclose(b.budget_particle, b.l2, rtol=1e-14)
+        np.testing.assert_allclose(b.budget_total, t.l2.sel(field=fields), rtol=1e-14)
+        np.testing.assert_allclose(b.budget_smoothing, s.l2.sel(field=fields), rtol=1e-14)
+        v = [fields.index("vx"), fields.index("vy")]
+        for key in ("particle", "smoothing", "total"):
+            want = np.sqrt(np.sum(b[f"budget_{key}"].values[v] ** 2))
+            assert float(b[f"velocity_{key}"]) == pytest.approx(want, rel=1e-14)
+        e, d, total = (float(b[f"velocity_{k}"]) for k in ("particle", "smoothing", "total"))
+        assert min(e, d, total) > 0 and abs(total - e) <= d <= total + e
+        assert b.attrs["reference"] == str(ns)
+    assert "error budget against" in printed and "velocity" in printed.splitlines()[-2]

@@ -77,13 +77,14 @@ def _cmd_compare(args):
 
     require_extension("out", args.out, (".nc",), "the errors' file (netCDF)")
     distinct_outputs([("out", args.out, args.overwrite), ("plot", args.plot, args.overwrite)],
-             [("file", args.file), ("snapshot", args.points)])
+             [("file", args.file), ("snapshot", args.points)]
+             + ([("reference", args.reference)] if args.reference else []))
     if args.plot:
         figure_path("plot", args.plot, args.overwrite)
     elif args.field is not None:
         raise ValueError(f"field={args.field!r}: the field of the figure, which needs --plot")
     errors = compare(args.file, _read_points(args), _time(args), weight=args.weight,
-                     interpolate=args.interpolate)
+                     interpolate=args.interpolate, reference=args.reference)
     if args.plot:           # every option checked before anything is written
         comparison_field(errors, args.field)
     errors.to_netcdf(args.out)
@@ -106,11 +107,29 @@ def summary(errors):
     sph = [f"{k} {float(errors[k]):.4e}" for k in ("speed_l1", "speed_linf", "p_l1") if k in errors]
     if sph:
         lines.append("SPH Taylor-Green metrics (equal weights): " + ", ".join(sph))
+    if "budget_total" in errors:
+        lines += budget(errors)
     missing = errors.attrs.get("not_compared", "")
     if missing:
         lines.append(f"not in the snapshot, not compared: {missing} (read a column of another "
                      "name with --columns, e.g. vx=u)")
     return "\n".join(lines)
+
+
+def budget(errors):
+    """The error budget's lines (``compare --reference``): L2 per field and of the velocity."""
+    lines = [f"error budget against {errors.attrs['reference']} (L2): particle = snapshot - run, "
+             "smoothing = run - reference, total = snapshot - reference",
+             f"{'field':<8} {'particle':>11} {'smoothing':>11} {'total':>11}"]
+    for i, f in enumerate(errors["field"].values):
+        lines.append(f"{f:<8} " + " ".join(f"{float(errors[k][i]):11.4e}"
+                                           for k in ("budget_particle", "budget_smoothing",
+                                                     "budget_total")))
+    if "velocity_total" in errors:
+        lines.append(f"{'velocity':<8} " + " ".join(
+            f"{float(errors[k]):11.4e}" for k in ("velocity_particle", "velocity_smoothing",
+                                                   "velocity_total")))
+    return lines
 
 
 def _cmd_particles(args):
@@ -178,6 +197,10 @@ def register(add):
 
     p = add("compare", help="a particle snapshot's errors against a run at the particles' positions")
     _run_and_points(p, "the particle snapshot", "ERRORS.nc", "the errors (netCDF)", metavar="snapshot")
+    p.add_argument("--reference", metavar="REF.nc",
+                   help="a second run (e.g. navier-stokes beside the limit of the particle "
+                        "code's scheme): print and store the error budget, particle (snapshot - "
+                        "run), smoothing (run - reference) and total (snapshot - reference)")
     p.add_argument("--plot", metavar="FIG.png", help="particles coloured by error over the reference")
     p.add_argument("--field", help="the field of the figure (default: the speed)")
     p.add_argument("--weight", default="volume", choices=("volume", "mass", "count"),

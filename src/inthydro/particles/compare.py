@@ -56,7 +56,7 @@ def _norms(err, w):
             float(np.max(np.abs(err))))
 
 
-def compare(run, snapshot, time=None, *, weight="volume", interpolate=None):
+def compare(run, snapshot, time=None, *, weight="volume", interpolate=None, reference=None):
     """Errors of ``snapshot`` (a particle Dataset) against ``run`` (a run's file or Dataset):
     a Dataset with ``l1, l2, linf, rel_l1, rel_l2, rel_linf`` on the ``field`` dimension, the SPH
     metrics ``speed_l1, speed_linf, p_l1`` where the fields exist, and per particle the positions,
@@ -66,8 +66,17 @@ def compare(run, snapshot, time=None, *, weight="volume", interpolate=None):
     reference was read from: one where a frame is at ``time``, two or four where ``interpolate``
     reads between them), ``method`` (how the fields were evaluated at the particles),
     ``interpolation`` (``none``, ``linear`` or ``cubic``), ``weight`` (of the norms),
-    ``particles`` (their count) and ``not_compared`` (the run's fields the snapshot lacks)."""
+    ``particles`` (their count) and ``not_compared`` (the run's fields the snapshot lacks).
+
+    ``reference`` (a second run, e.g. navier-stokes beside the limit of the particle code's
+    scheme in ``run``) adds the error budget at the same particles and weights, per field on the
+    ``field`` dimension and for the velocity vector (``velocity_*``, ``√Σ_a L2(v_a)²``):
+    ``budget_particle`` (the snapshot against ``run``: the ``l2`` column), ``budget_smoothing``
+    (``run`` against ``reference``) and ``budget_total`` (the snapshot against ``reference``), three
+    distances between the same points, so ``|total − particle| ≤ smoothing ≤ total + particle``."""
     ref = sample(run, snapshot, time, interpolate=interpolate)
+    other = None if reference is None else sample(reference, snapshot, time,
+                                                  interpolate=interpolate)
     fields = [f for f in FIELDS if f in ref and f in snapshot]
     if not fields:
         raise ValueError(f"snapshot: none of the run's fields {', '.join(f for f in FIELDS if f in ref)} "
@@ -76,6 +85,9 @@ def compare(run, snapshot, time=None, *, weight="volume", interpolate=None):
     axes = [ax for ax in ("x", "y", "z") if ax in ref]
     out = xr.Dataset({ax: ref[ax] for ax in axes})
     table = {key: [] for key in ("l1", "l2", "linf", "rel_l1", "rel_l2", "rel_linf")}
+    if other is not None:
+        fields = [f for f in fields if f in other]
+        table.update({key: [] for key in BUDGET})
     for f in fields:
         a = np.asarray(snapshot[f], dtype=float)
         b = ref[f].values
@@ -90,10 +102,19 @@ def compare(run, snapshot, time=None, *, weight="volume", interpolate=None):
             table[f"rel_{key}"].append(e / s if s > 0 else np.nan)
         out[f"{f}_ref"] = ("particle", b, ref[f].attrs)
         out[f"{f}_error"] = ("particle", err, ref[f].attrs)
+        if other is not None:
+            c = other[f].values
+            for key, e in zip(BUDGET, (err, b - c, a - c)):
+                table[key].append(_norms(e, w)[1])
     out = out.assign_coords(field=fields)
     for key, values in table.items():
         out[key] = ("field", np.array(values))
     vel = [f"v{ax}" for ax in axes]
+    if other is not None and all(v in fields for v in vel):
+        rows = [fields.index(v) for v in vel]
+        for key in BUDGET:
+            out[key.replace("budget", "velocity")] = float(np.sqrt(sum(table[key][i] ** 2
+                                                                       for i in rows)))
     if all(v in fields for v in vel):        # PySPH's metrics: equal weights, np.average
         s = np.sqrt(sum(np.asarray(snapshot[v], dtype=float) ** 2 for v in vel))
         s_ref = np.sqrt(sum(ref[v].values ** 2 for v in vel))
@@ -111,12 +132,24 @@ def compare(run, snapshot, time=None, *, weight="volume", interpolate=None):
             out[key].attrs["long_name"] = text
     out.attrs.update({k: v for k, v in ref.attrs.items() if k in ("time", "frames", "method",
                                                                   "interpolation")})
+    if reference is not None:
+        out.attrs["reference"] = str(reference) if not isinstance(reference, xr.Dataset) else \
+            reference.attrs.get("source", "dataset")
     out.attrs.update(weight=weight, particles=int(snapshot.sizes["particle"]),
                      not_compared=", ".join(f for f in FIELDS if f in ref and f not in snapshot))
     return out
 
 
+#: the error budget's columns with a ``reference`` (:func:`compare`)
+BUDGET = ("budget_particle", "budget_smoothing", "budget_total")
+
 METRICS = {
+    "budget_particle": "L2 of the snapshot against the run (the particle error)",
+    "budget_smoothing": "L2 of the run against the reference at the particles (the smoothing error)",
+    "budget_total": "L2 of the snapshot against the reference (the whole error)",
+    "velocity_particle": "sqrt(sum over axes of budget_particle(v)^2)",
+    "velocity_smoothing": "sqrt(sum over axes of budget_smoothing(v)^2)",
+    "velocity_total": "sqrt(sum over axes of budget_total(v)^2)",
     "l1": "weighted mean of |a - a_ref|", "l2": "weighted rms of a - a_ref",
     "linf": "max |a - a_ref|", "rel_l1": "l1 / weighted mean |a_ref|",
     "rel_l2": "l2 / weighted rms a_ref", "rel_linf": "linf / max |a_ref|",
