@@ -338,9 +338,9 @@ def test_a_case_runs_the_sph_form_and_writes_rho_and_sigma(tmp_path, capsys):
            "sph.viscosity_alpha=-1": "sph.viscosity_alpha=-1",
            "time.integrator=etdrk4": "time.integrator='etdrk4': the exponential integrators "
                                      "linearize the integral model or the reference, not "
-                                     "model.equations='sph'",
-           "model.equations=integral": "[sph]: read only by model.equations = \"sph\", not "
-                                       "'integral'; drop the section"}
+                                     "model.equations='sph'"}
+    # (an override of model.equations drops the file's [sph]: tests/test_sph_schemes.py holds
+    # that, and the refusal of an [sph] key given with another model)
     for override, message in bad.items():
         capsys.readouterr()
         assert main(["run", str(case), "--out", str(tmp_path / "x.nc"), "--set", override]) == 2

@@ -229,7 +229,9 @@ def resolve(raw, overrides=()):
     An override of ``time.dt`` replaces a ``time.cfl`` of the file (and the other way round); an
     override of ``[]`` removes a :data:`CLEARABLE` key (and leaves its exclusive partner).  A
     model's own section (:data:`MODEL_SECTIONS`: ``[sph]``) is resolved for that model only and
-    refused with another; a key that moved (:data:`MOVED`, ``model.form``) is refused naming
+    refused with another — except that an override of ``model.equations`` drops the file's
+    sections of the other models (``--set model.equations=navier-stokes`` runs the reference of a
+    case of the SPH limit), not one an override gives; a key that moved (:data:`MOVED`, ``model.form``) is refused naming
     its new place."""
     raw = {s: dict(v) if isinstance(v, dict) else v for s, v in raw.items()}
     overridden = set()
@@ -246,6 +248,11 @@ def resolve(raw, overrides=()):
             raw[section].pop(other, None)
         raw[section][key] = value
         overridden.add((section, key))
+    if ("model", "equations") in overridden:      # the file's section of the model it replaces
+        chosen = raw["model"]["equations"]
+        for section, model in MODEL_SECTIONS.items():
+            if model != chosen and not any(s == section for s, _ in overridden):
+                raw.pop(section, None)
     resolved = {}
     for section, entries in raw.items():
         if section not in SCHEMA:
