@@ -107,10 +107,12 @@ def _sets(sets):
     return [a for s in sets for a in ("--set", s)]
 
 
-def continuum_runs(workdir, grid=GRID):
-    """The scheme's limit and navier-stokes, frames at t_end: ``(limit.nc, ns.nc)``."""
+def continuum_runs(workdir, grid=GRID, cut=False):
+    """The scheme's limit and navier-stokes, frames at t_end: ``(limit.nc, ns.nc)``; ``cut``:
+    the limit of PySPH's gaussian as PySPH cuts it at 3h (``kernel.cutoff = 3``)."""
     out = []
-    for name, sets in (("limit", LIMIT_SETS), ("ns", NS_SETS)):
+    limit = LIMIT_SETS + (["kernel.cutoff=3.0"] if cut else [])
+    for name, sets in (("limit", limit), ("ns", NS_SETS)):
         path = workdir / f"{name}.nc"
         inthydro("run", CASE, *_sets(CASE_SETS + [f"grid.shape=[{grid},{grid}]"] + sets),
                  "--out", path, "--quiet", "--overwrite")
@@ -254,12 +256,13 @@ def limit_at(limit, snapshot, workdir, name):
     return path
 
 
-def decomposition(workdir, sides=SIDES, t_end=T_END, cfl=CFL, grid=GRID):
-    """The table: per spacing, the particle run's error against the limit and against
-    navier-stokes, and the limit's own distance to navier-stokes at the same particles."""
+def decomposition(workdir, sides=SIDES, t_end=T_END, cfl=CFL, grid=GRID, cut=False):
+    """The table: per spacing, the particle run's error against the limit (``cut``: of the
+    kernel cut at 3h) and against navier-stokes, and the limit's own distance to navier-stokes
+    at the same particles."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    limit, ns = continuum_runs(workdir, grid)
+    limit, ns = continuum_runs(workdir, grid, cut)
     rows = []
     for n in sides:
         dp = 1.0 / n
@@ -278,6 +281,24 @@ def decomposition(workdir, sides=SIDES, t_end=T_END, cfl=CFL, grid=GRID):
     overall = math.log(e[0] / e[-1]) / math.log(dps[0] / dps[-1]) if len(e) > 1 else math.nan
     return {"h": H, "t_end": t_end, "cfl": cfl, "grid": grid, "rows": rows, "orders": orders,
             "order": overall}
+
+
+#: the floor study: particles per side, PySPH's dt in units of CFL h/(c0 + U)
+FLOOR_SIDES, FLOOR_CFLS = (32, 48), (CFL, CFL / 2)
+
+
+def floor(workdir, sides=FLOOR_SIDES, cfls=FLOOR_CFLS):
+    """What is left finer than h/2: the particle error against the limit of the untruncated
+    gaussian and of PySPH's cut one, at PySPH's dt and at dt/2 — ``{"untruncated"|"cut":
+    {cfl: [error per side]}}``."""
+    out = {}
+    for cut in (False, True):
+        key = "cut" if cut else "untruncated"
+        out[key] = {}
+        for cfl in cfls:
+            t = decomposition(Path(workdir) / f"{key}_{cfl}", sides, cfl=cfl, cut=cut)
+            out[key][repr(cfl)] = [r["error_limit"] for r in t["rows"]]
+    return {"sides": list(sides), "cfls": [repr(c) for c in cfls], "errors": out}
 
 
 def format_table(table):
@@ -324,11 +345,18 @@ def main(argv=None):
     p.add_argument("--t-end", type=float, default=T_END, help=argparse.SUPPRESS)
     p.add_argument("--pysph-run", nargs=2, metavar=("START", "OUTDIR"), help=argparse.SUPPRESS)
     p.add_argument("--json", help="write the table as JSON")
+    p.add_argument("--floor", metavar="JSON", help="run the floor study instead (h/2, h/3 at "
+                                                   "dt and dt/2, both limits) and write it")
     p.add_argument("--plot", help="write the figure (PNG)")
     args = p.parse_args(argv)
     if args.pysph_run:                 # one PySPH run (pysph_process): print its snapshot, dt
         snapshot, dt = run_pysph(*args.pysph_run, t_end=args.t_end, cfl=args.cfl)
         print(snapshot, repr(dt))
+        return 0
+    if args.floor:
+        study = floor(args.workdir)
+        Path(args.floor).write_text(json.dumps(study, indent=1))
+        print(json.dumps(study["errors"], indent=1))
         return 0
     sides = tuple(int(s) for s in args.sides.split(","))
     table = decomposition(args.workdir, sides, t_end=args.t_end, cfl=args.cfl)

@@ -101,3 +101,155 @@ def test_docs_table_is_this_table(table):
     for value in (rows[0]["error_limit"], rows[1]["error_limit"], rows[2]["error_limit"],
                   rows[2]["error_ns"], rows[2]["limit_ns"], table["order"]):
         assert any(_agree(a, value) for a in shown), value
+
+
+# ---- PySPH's own example, scheme by scheme (examples/pysph_schemes.py, docs/particles.md §6) ------
+RECORD = REPO / "examples" / "records" / "pysph_schemes.json"
+
+
+def _schemes():
+    spec = importlib.util.spec_from_file_location("pysph_schemes",
+                                                  REPO / "examples" / "pysph_schemes.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory):
+    """The cheapest two schemes, wcsph and tvf, at h/Δp = 1.5 and 2 at PySPH's own dt and at
+    h/Δp = 2 at dt/2, run here (PySPH's example itself, unchanged) against their limits; and the
+    tvf particles at dt against the limit without the shift (τ = 0)."""
+    ex = _schemes()
+    work = tmp_path_factory.mktemp("schemes")
+    rows = []
+    for scheme in ("wcsph", "tvf"):
+        rows += ex.table(scheme, work, sides=(24, 32), factors=(1.0,))
+        rows += ex.table(scheme, work, sides=(32,), factors=(0.5,))
+    unshifted = ex.continuum("tvf", work, ex.DT, shift=0.0)
+    snapshot = sorted((work / "tvf_32_1").glob("taylor_green_*.hdf5"))[-1]
+    ns = work / "tvf_ns.nc"
+    no_shift = ex.budget(unshifted, ns, snapshot, work / "tvf_no_shift.nc")[0]
+    return rows, no_shift
+
+
+def _row(rows, scheme, n, factor):
+    (row,) = [r for r in rows if (r["scheme"], r["particles_per_side"], r["dt_factor"])
+              == (scheme, n, factor)]
+    return row
+
+
+def test_pysphs_schemes_converge_to_their_limits_at_their_time_step(live):
+    """At the example's dt the particle error of wcsph and tvf is below a tenth of the smoothing
+    error at h/Δp = 1.5 and 2 (the limit is the target a finer PySPH run approaches, not
+    navier-stokes); what is left at h/2 is PySPH's time error: halving dt lowers it at least 3
+    and at most 6 times for wcsph (its PEC midpoint rule, second order: measured 4.7) and 1.7 to
+    2.5 times for tvf (first order: measured 2.0); the tvf particles are 3 times
+    farther from the limit without the shift (τ = 0) than from the limit with τ = dt/2; the three
+    distances of each row obey the triangle inequality."""
+    rows, no_shift = live
+    for r in rows:
+        assert abs(r["total"] - r["particle"]) <= r["smoothing"] * (1 + 1e-12)
+        assert r["smoothing"] <= (r["total"] + r["particle"]) * (1 + 1e-12)
+        if r["dt_factor"] == 1.0:
+            assert r["particle"] < r["smoothing"] / 10
+    for scheme, (lo, hi) in (("wcsph", (3.0, 6.0)), ("tvf", (1.7, 2.5))):
+        gain = _row(rows, scheme, 32, 1.0)["particle"] / _row(rows, scheme, 32, 0.5)["particle"]
+        assert lo < gain < hi, (scheme, gain)
+    assert no_shift > 3 * _row(rows, "tvf", 32, 1.0)["particle"]
+
+
+def test_the_recorded_table_is_what_this_code_computes(live):
+    """examples/records/pysph_schemes.json (the example's full table, every scheme, spacing and
+    dt) holds the rows run here to 1e-6 (PySPH and inthydro are deterministic on one thread)."""
+    import json
+
+    record = json.loads(RECORD.read_text())
+    rows, _ = live
+    for r in rows:
+        want = _row(record, r["scheme"], r["particles_per_side"], r["dt_factor"])
+        for key in ("particle", "smoothing", "total", "dt"):
+            assert r[key] == pytest.approx(want[key], rel=1e-6), (r, key)
+
+
+def test_the_records_statements_hold():
+    """docs/particles.md §6's statements on the record: at h/1.5 and finer the particle error of
+    wcsph and tvf is below a tenth of the smoothing error at every dt; EDAC's smoothing error is
+    9 to 11 times smaller than wcsph's; at dt0 from h/2 to h/3 the error falls by less than 12%
+    for every scheme; at h/3 halving dt divides it by 3 to 5 for wcsph (second order) and by 1.7
+    to 2.3 for tvf and edac (first order); at Δp = h the particle error exceeds the smoothing
+    error; the prose's numbers are the record's."""
+    import json
+
+    record = json.loads(RECORD.read_text())
+    for r in record:
+        if r["scheme"] in ("wcsph", "tvf") and r["h_over_spacing"] >= 1.5:
+            assert r["particle"] < r["smoothing"] / 10, r
+        if r["particles_per_side"] == 16:
+            assert r["particle"] > r["smoothing"], r
+    edac, wcsph = (_row(record, s, 48, 1.0)["smoothing"] for s in ("edac", "wcsph"))
+    assert 9 < wcsph / edac < 11
+    for scheme, (lo, hi) in (("wcsph", (3, 5)), ("tvf", (1.7, 2.3)), ("edac", (1.7, 2.3))):
+        assert _row(record, scheme, 32, 1.0)["particle"] < 1.12 * _row(record, scheme, 48, 1.0)[
+            "particle"]
+        e = [_row(record, scheme, 48, f)["particle"] for f in (1.0, 0.5, 0.25)]
+        assert all(lo < a / b < hi for a, b in zip(e, e[1:])), (scheme, e)
+    text = (REPO / "docs" / "particles.md").read_text()
+    prose = re.search(r"<!-- scheme-numbers -->(.*?)<!-- /scheme-numbers -->", text, re.S)[1]
+    values = [r["particle"] for r in record]
+    for shown in (n for n in NUMBER.findall(prose) if "e" in n):    # not h/1.5
+        assert any(_agree(shown, v) for v in values), shown
+
+
+def test_docs_print_the_recorded_scheme_table():
+    """docs/particles.md, section 6, prints format_table of the record, number by number."""
+    import json
+
+    text = (REPO / "docs" / "particles.md").read_text()
+    record = json.loads(RECORD.read_text())
+    printed = _schemes().format_table(record)
+    header = printed.splitlines()[0]
+    start = text.index(header)
+    docs = text[start:text.index("```", start)].strip()
+    assert len(docs.splitlines()) == len(printed.splitlines())
+    values = [[_schemes().H, _schemes().T_END], []] + [
+        [r["h_over_spacing"], r["dt_factor"], r["particle"], r["smoothing"], r["total"]]
+        for r in record]
+    for got, want, raw in zip(docs.splitlines(), printed.splitlines(), values):
+        assert NUMBER.sub("#", got) == NUMBER.sub("#", want), (got, want)
+        shown = NUMBER.findall(got)
+        assert len(shown) == len(raw) and all(map(_agree, shown, raw)), (got, raw)
+
+
+# ---- the floor finer than h/2 (docs/particles.md §5, examples/records/pysph_gaussian_floor.json) --
+FLOOR = REPO / "examples" / "records" / "pysph_gaussian_floor.json"
+
+
+def test_the_floor_is_the_cut_and_pysphs_time_step():
+    """The recorded floor study: at h/3 halving PySPH's dt lowers the error against the
+    untruncated limit by less than 1.4 (the cut holds it) and against the cut limit by more than
+    1.6, which is below the other at every row; the h/3 row at dt/2 against the cut limit,
+    recomputed here, is the record's to 1e-6; docs/particles.md prints the record."""
+    import json
+
+    record = json.loads(FLOOR.read_text())
+    sides, cfls, e = record["sides"], record["cfls"], record["errors"]
+    i = sides.index(48)
+    full, cut = e["untruncated"], e["cut"]
+    assert full[cfls[0]][i] / full[cfls[1]][i] < 1.4
+    assert cut[cfls[0]][i] / cut[cfls[1]][i] > 1.6
+    assert all(c < f for cfl in cfls for c, f in zip(cut[cfl], full[cfl]))
+    ex = _example()
+    import tempfile
+    with tempfile.TemporaryDirectory() as work:
+        t = ex.decomposition(work, sides=(48,), cfl=float(cfls[1]), cut=True)
+    assert t["rows"][0]["error_limit"] == pytest.approx(cut[cfls[1]][i], rel=1e-6)
+    text = (REPO / "docs" / "particles.md").read_text()
+    block = re.search(r"<!-- floor-numbers -->(.*?)<!-- /floor-numbers -->", text, re.S)[1]
+    lines = [line for line in block.strip().splitlines()[2:]]
+    want = [(n, c) for n in sides for c in cfls]
+    assert len(lines) == len(want)
+    for line, (n, c) in zip(lines, want):
+        shown = NUMBER.findall(line)
+        j = sides.index(n)
+        assert _agree(shown[0], full[c][j]) and _agree(shown[1], cut[c][j]), line

@@ -44,7 +44,7 @@ def test_laminar_and_xsph_pair_sums_are_the_direct_double_sums(name):
            else CutKernel(kernel("gaussian", h), 3.0))
     model = _model(grid, ker, viscosity="laminar", xsph=0.5, h=h)
     sigma, rho, v = _state(grid)
-    got = model.pairs.sums(sigma, rho, v)
+    got = model.pair_sums(sigma, rho, v)
     nu, eps = model.nu, model.xsph
     n = np.arange(N)
     wrapped = (n + N // 2) % N - N // 2
@@ -97,7 +97,7 @@ def test_laminar_viscosity_damps_a_shear_wave_at_its_continuum_rate():
         for mode in (1, 3):
             k = 2 * np.pi * mode / L
             v = np.stack([np.zeros((N, N)), np.cos(k * X)])
-            got = model.pairs.sums(one, one, v)["viscous"][1]
+            got = model.pair_sums(one, one, v)["viscous"][1]
             rate = 2 * model.nu * _radial(lambda r: K(r) * (1 - special.j0(k * r)), 3 * h)
             worst = max(worst, float(np.max(np.abs(got / (rate * v[1]) - 1)[np.abs(v[1]) > 0.5])))
         errors.append(worst)
@@ -123,7 +123,7 @@ def test_xsph_moves_a_shear_wave_by_its_smoothing_multiplier():
         for mode in (1, 4, 9):
             k = 2 * np.pi * mode / L
             v = np.stack([np.zeros((N, N)), np.cos(k * X)])
-            got = model.pairs.sums(c, c, v)["xsph"][1]
+            got = model.pair_sums(c, c, v)["xsph"][1]
             want = -0.5 * rho0 * (1 - float(ker.fhat(k, 2))) * v[1]
             worst = max(worst, float(np.abs(got - want).max()))
         errors.append(worst)
@@ -159,7 +159,7 @@ def test_xsph_advects_the_particle_fields_by_the_smoothed_velocity():
     without = _model(grid, ker, h=0.4)
     sigma, rho, v = _state(grid)
     y = np.concatenate([sigma[None], sigma * v, rho[None]])
-    shift = with_x.pairs.sums(sigma, rho, v)["xsph"]
+    shift = with_x.pair_sums(sigma, rho, v)["xsph"]
     T = with_x.interp.transforms
     div = T.inverse(sum(g * T.forward(s) for g, s in zip(with_x.conv.gradient, shift)))
     got = with_x.rhs(y)[0] - without.rhs(y)[0]
@@ -254,3 +254,184 @@ def test_the_shifted_vortex_is_pysphs_and_starts_at_the_rest_density():
         np.testing.assert_array_equal(rho, 1.0)
         with pytest.raises(ValueError, match=r"initial.shift=\[0.25, 0.25, 0.25\]"):
             build(load(path, ["initial.shift=[0.25, 0.25, 0.25]"])[0])
+
+
+def test_the_reference_of_a_limit_case_is_one_override_away():
+    """``--set model.equations=navier-stokes`` on a case of the SPH limit drops the file's
+    ``[sph]`` (the model it replaces reads it), so the same file gives the navier-stokes
+    reference; an ``[sph]`` key given by an override with it is still refused, naming the
+    section."""
+    from pathlib import Path
+
+    from inthydro.cases import build, load
+    from inthydro.models.navier_stokes import NavierStokesModel
+
+    path = Path(__file__).resolve().parent.parent / "cases" / "pysph_taylor_green_wcsph.toml"
+    case, *_ = load(path, ["model.equations=navier-stokes", "grid.shape=[16, 16]"])
+    assert "sph" not in case and isinstance(build(case).model, NavierStokesModel)
+    with pytest.raises(ValueError, match=r"^\[sph\]: read only by model.equations = \"sph\""):
+        load(path, ["model.equations=navier-stokes", "sph.xsph=0.1"])
+
+
+# ---- the transport-velocity schemes (TVF, EDAC) ---------------------------------------------------
+def _pysph_tvf_direct(grid, ker, sigma, v, p_state, *, h, c0, nu, pb, tau, nu_e=None):
+    """PySPH's ``pysph.sph.wc.transport_velocity`` (and ``edac``) per-particle formulas, written
+    out over every pair of the grid's points as particles of mass 1 and number density σ (so
+    ``Σ_j → Σ_offsets ΔV σ_j``, ``V_i = 1/Σ_j W_ij``, ``ρ_i = Σ_j W_ij``): SummationDensity,
+    StateEquation (``p = c0²(ρ − 1)``, or the given EDAC pressure), the pressure gradient with
+    its background pressure, the viscosity, the artificial stress with ``ṽ = v + τ â``, and
+    EDACEquation's rate.  Returns the force density ``σ a``, the flux ``σ ṽ`` and the EDAC rate."""
+    N = grid.shape[0]
+    dx = grid.spacing[0]
+    n = np.arange(N)
+    wrapped = (n + N // 2) % N - N // 2
+    offsets = []
+    for a in range(N):
+        for b in range(N):
+            s = np.array([wrapped[a] * dx, wrapped[b] * dx])
+            r = float(np.hypot(*s))
+            if r < 3 * h:
+                offsets.append(((a, b), s, r))
+    roll = lambda A, ab: np.roll(A, ab, axis=(-2, -1))            # noqa: E731  (A at r − s)
+    rho = sum(dx * dx * roll(sigma, ab) * float(ker.f(r, 2)) for ab, _, r in offsets)
+    V = 1.0 / rho
+    p = c0 * c0 * (rho - 1.0) if p_state is None else p_state
+    DW = lambda s, r: (-float(ker.W(r, 2)) / r * s if r > 0 else np.zeros(2))  # noqa: E731
+    a_hat = np.zeros_like(v)
+    for ab, s, r in offsets:
+        dw = DW(s, r)
+        w = dx * dx * roll(sigma, ab) * (V**2 + roll(V, ab) ** 2)
+        a_hat += -pb * w * dw[:, None, None]
+    u_hat = v + tau * a_hat
+    A = rho * v[:, None] * (u_hat - v)[None, :]
+    acc = np.zeros_like(v)
+    rate = np.zeros_like(sigma)
+    for ab, s, r in offsets:
+        if r == 0:
+            continue
+        dw = DW(s, r)
+        rj, pj, vj, Aj, Vj = (roll(X, ab) for X in (rho, p, v, A, V))
+        w = dx * dx * roll(sigma, ab) * (V**2 + Vj**2)
+        pij = (rj * p + rho * pj) / (rho + rj)
+        acc += -w * pij * dw[:, None, None]
+        etaij = 2 * (nu * rho) * (nu * rj) / (nu * rho + nu * rj)
+        Fij = float(s @ dw)
+        acc += w * etaij * Fij / (r * r + 0.01 * h * h) * (v - vj)
+        acc += w * 0.5 * np.einsum("ab...,b->a...", A + Aj, dw)
+        if nu_e is not None:
+            rate += dx * dx * roll(sigma, ab) * rho / rj * c0 * c0 * np.einsum(
+                "a...,a->...", v - vj, dw)
+            eta_e = 2 * nu_e * rho * rj / (rho + rj)
+            rate += w * eta_e * Fij / (r * r + 0.01 * h * h) * (p - pj)
+    return sigma * acc, sigma * u_hat, rate
+
+
+@pytest.mark.parametrize("scheme", ["tvf", "edac"])
+def test_the_transport_velocity_terms_are_pysphs_formulas_summed_over_the_grid(scheme):
+    """The model's force density, particle flux and EDAC rate (``TransportVelocity.terms``) against
+    PySPH's per-particle formulas summed directly over every pair of a 32² grid's points
+    (:func:`_pysph_tvf_direct`: V, ρ by SummationDensity on the lattice, every term as PySPH
+    writes it): the same to 2e-6 of each term's largest value — the lattice sums of the quintic at
+    h = 4Δx against the model's spectral ``f * σ`` and interpolants (measured 2.4e-8 for the force,
+    4e-9 for the flux, 5e-7 for the EDAC rate, whose damping has the ``η h²`` feature; the shift's
+    artificial stress is 1e-2 of the force here).  EDAC without its average pressure here (the
+    next test holds that)."""
+    from inthydro.fluid import LinearEOS
+
+    N, L = 32, 2 * np.pi
+    grid = Grid((N, N), (L, L))
+    h = 4 * L / N
+    ker = kernel("quintic-spline", 3 * h)
+    c0, nu, pb, tau = 2.0, 0.07, 4.0, 0.05
+    edac = {"viscosity": 0.03, "sound_speed": c0, "average": False} if scheme == "edac" else None
+    model = SPHModel(Interpolant(grid, ker), LinearEOS(1.0, c0), Transport(nu), 1.0,
+                     pressure="adami", viscosity="adami", density="summation", h=h,
+                     background_pressure=pb, shift_time=tau, edac=edac)
+    X, Y = grid.mesh(sparse=False)
+    sigma = 1.0 + 0.05 * np.cos(X) * np.cos(Y)
+    v = 0.3 * np.stack([np.sin(X) * np.cos(Y) + 0.5 * np.cos(Y), 0.3 * np.sin(2 * X)])
+    p = 0.2 * np.cos(X + 2 * Y) if edac else None
+    y = np.concatenate([sigma[None], sigma * v] + ([p[None]] if edac else []))
+    got = model.transport_velocity.terms(y)
+    force, flux, rate = _pysph_tvf_direct(grid, ker, sigma, v, p, h=h, c0=c0, nu=nu, pb=pb,
+                                          tau=tau, nu_e=edac and edac["viscosity"])
+    for name, want in (("force", force), ("flux", flux)):
+        np.testing.assert_allclose(got[name], want, rtol=0, atol=2e-6 * np.abs(want).max())
+    if edac:
+        np.testing.assert_allclose(got["pressure_rate"], rate, rtol=0,
+                                   atol=2e-6 * np.abs(rate).max())
+
+
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_the_support_balls_symbol_is_its_fourier_integral(d):
+    """``ball_symbol``, the multiplier of EDAC's average over the kernel's support: the transform
+    of the ball's indicator, ``S_d ∫_0^R Ω_d(kr) r^{d−1} dr`` by adaptive quadrature, to 1e-12 at
+    six k (the small-k series included)."""
+    from inthydro.convolutions import ball_symbol
+    from inthydro.smoothing.base import radial_wave, sphere_measure
+
+    R = 0.3
+    for k in (0.0, 1e-4, 2.0, 11.0, 40.0, 95.0):
+        want = sphere_measure(d) * integrate.quad(lambda r: radial_wave(d, k * r) * r ** (d - 1),
+                                                  0, R, limit=400, epsabs=1e-15)[0]
+        assert float(ball_symbol(R, k, d)) == pytest.approx(want, rel=1e-12, abs=1e-15)
+
+
+def test_edacs_averaged_pressure_exerts_no_force_when_the_pressure_is_uniform():
+    """With Basa, Quinlan & Lastiwka's average, ``p̄_ij − p_avg,i`` vanishes for a uniform p
+    whatever the particles' density: the EDAC force at ``p = 3`` with the average is the force
+    at ``p = 0`` (its viscosity and stress alone), to 1e-12 of the pressure pair's size, on a
+    nonuniform σ; without the average a uniform p pushes (its pair sum does not vanish)."""
+    from inthydro.fluid import LinearEOS
+
+    N, L = 24, 2 * np.pi
+    grid = Grid((N, N), (L, L))
+    h = 3 * L / N
+    ker = kernel("quintic-spline", 3 * h)
+    X, Y = grid.mesh(sparse=False)
+    sigma = 1.0 + 0.1 * np.cos(X) * np.cos(Y)
+    v = 0.3 * np.stack([np.sin(X) * np.cos(Y), 0.3 * np.sin(2 * X)])
+
+    def force(p, average):
+        edac = {"viscosity": 0.03, "sound_speed": 2.0, "average": average}
+        model = SPHModel(Interpolant(grid, ker), LinearEOS(1.0, 2.0), Transport(0.05), 1.0,
+                         pressure="adami", viscosity="adami", density="summation", h=h,
+                         background_pressure=4.0, shift_time=0.05, edac=edac)
+        y = np.concatenate([sigma[None], sigma * v, np.full((1, N, N), float(p))])
+        return model.transport_velocity.terms(y)["force"]
+
+    base, pushed = force(0.0, True), force(3.0, False) - force(0.0, False)
+    assert np.abs(pushed).max() > 1e-2
+    np.testing.assert_allclose(force(3.0, True), base, rtol=0, atol=1e-12 * np.abs(pushed).max())
+
+
+@pytest.mark.parametrize("scheme", ["tvf", "edac"])
+def test_the_transport_velocity_schemes_conserve_mass_and_momentum(scheme):
+    """TVF, and EDAC without its average pressure, keep ``∫σ`` and ``∫j`` to 1e-13 of ``∫|σ|``,
+    ``∫|j|`` over ten rk4 steps (the pair sums antisymmetric, the artificial stress pairs
+    ``X I[Y] + Y I[X]`` of one interpolant); EDAC's average pressure is not a pair term and moves
+    the momentum (by more than 1e-6 here), as it does PySPH's."""
+    from inthydro.fluid import LinearEOS
+
+    grid = Grid((20, 18), (2 * np.pi, 2 * np.pi))
+    X, Y = grid.mesh(sparse=False)
+    for average in ((False, True) if scheme == "edac" else (False,)):
+        edac = ({"viscosity": 0.03, "sound_speed": 2.0, "average": average}
+                if scheme == "edac" else None)
+        model = SPHModel(Interpolant(grid, kernel("quintic-spline", 1.3)), LinearEOS(1.0, 2.0),
+                         Transport(0.05), 1.0, pressure="adami", viscosity="adami",
+                         density="summation", h=1.3 / 3, background_pressure=4.0,
+                         shift_time=0.05, edac=edac)
+        sigma, _, v = _state(grid, 0.5)
+        parts = [sigma[None], sigma * v] + ([(0.3 * np.cos(X + 2 * Y + 0.4) + 0.2 * np.sin(2 * X))[None]]
+                                          if edac else [])
+        y = model.project(np.concatenate(parts))
+        n = grid.ndim + 1
+        before = model.totals(y)[:n]
+        step = classic_rk4(model.rhs, 0.005)
+        for _ in range(10):
+            y = step(y)
+        scale = np.abs(y[:n]).reshape(n, -1).sum(axis=1) * grid.cell_volume
+        drift = np.abs(model.totals(y)[:n] - before) / scale
+        assert drift[0] <= 1e-13
+        assert (drift[1:].max() > 1e-6) if average else (drift[1:].max() <= 1e-13)

@@ -39,6 +39,24 @@ def morris_symbol(kernel, k, ndim, nodes=12):
     return (2.0 * np.cumsum(pieces))[inverse].reshape(k.shape)
 
 
+def ball_symbol(radius, k, ndim):
+    """``χ̂(k)``, the transform of the indicator of the ball ``|s| < radius`` (its volume at
+    k = 0): ``2 sin(kR)/k`` in 1D, ``2πR J1(kR)/k`` in 2D, ``4π (sin kR − kR cos kR)/k³`` in 3D."""
+    from scipy import special
+    k = np.asarray(k, dtype=float)
+    x = k * radius
+    small = x < 1e-3
+    xs = np.where(small, 1.0, x)
+    if ndim == 1:
+        shape = np.where(small, 1.0 - x * x / 6, np.sin(xs) / xs)
+        return 2 * radius * shape
+    if ndim == 2:
+        shape = np.where(small, 1.0 - x * x / 8, 2 * special.j1(xs) / xs)
+        return np.pi * radius ** 2 * shape
+    shape = np.where(small, 1.0 - x * x / 10, 3 * (np.sin(xs) - xs * np.cos(xs)) / xs ** 3)
+    return 4.0 / 3.0 * np.pi * radius ** 3 * shape
+
+
 class Convolutions:
     """The multipliers of the module doc for ``interpolant``'s grid and kernel."""
 

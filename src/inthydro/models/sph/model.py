@@ -24,7 +24,7 @@ model is barotropic and isothermal: ``p = P(ρ_SPH, T0)``.  Right-hand sides:
   (:mod:`inthydro.convolutions`); ``monaghan``: Monaghan's artificial viscosity, its pair sum
   over the grid's offsets inside the kernel (:class:`~.pairs.MonaghanPairs`), the switch kept;
   ``laminar``: PySPH's ``LaminarViscosity``,
-  ``σ a = Σ_s ΔV σσ' 4ν r f'(r)/(r² + η h²) (v − v')/(ρ + ρ')`` (:class:`~.pairs.DensityPairs`);
+  ``σ a = Σ_s ΔV σσ' 4ν r f'(r)/(r² + η h²) (v − v')/(ρ + ρ')`` (:class:`~.pairs.PairSums`);
 * XSPH (``xsph = ε``): the particles move with ``v̂ = v + (σ v̂ − j)/σ``,
   ``σ(v̂ − v) = −2ε Σ_s ΔV σσ' f(r) (v − v')/(ρ + ρ')``; σ, j and ρ are advected by v̂:
   ``∂t σ = −∇·(σv̂)``, ``∂t j_b = −(v_b ∇·(σv̂) + σv̂_a ∂_a v_b) + σ a_b``,
@@ -45,10 +45,12 @@ from ...smoothing.cut import value
 from ..base import FluidModel
 from ..layout import dot
 from ..state import StateLayout
-from .pairs import LAMINAR_ETA, MONAGHAN_EPSILON, DensityPairs, MonaghanPairs
+from .transport import TransportVelocity
+from .pairs import (LAMINAR_ETA, MONAGHAN_EPSILON, MonaghanPairs, PairSums, PairTerm,
+                    density_pair)
 
-PRESSURE = ("symmetric", "sum-over-product")
-VISCOSITY = ("none", "morris", "monaghan", "laminar")
+PRESSURE = ("symmetric", "sum-over-product", "adami")
+VISCOSITY = ("none", "morris", "monaghan", "laminar", "adami")
 DENSITY = ("continuity", "summation")
 
 
@@ -59,19 +61,24 @@ def _choice(name, value, allowed):
 
 
 class SPHStateLayout(StateLayout):
-    """``(σ, j[, ρ_SPH])`` of an isothermal SPH limit at ``temperature``: ``continuity`` keeps
-    the SPH density as a field of the state (index ``d + 1``)."""
+    """``(σ, j[, ρ_SPH][, p])`` of an isothermal SPH limit at ``temperature``: ``continuity``
+    keeps the SPH density as a field of the state (index ``d + 1``), ``pressure`` (EDAC) the
+    pressure (last; then the particles start at ``rest_density``)."""
 
-    def __init__(self, ndim, temperature, continuity=True):
+    def __init__(self, ndim, temperature, continuity=True, pressure=False, rest_density=1.0):
         super().__init__(ndim, temperature)
         self.continuity = bool(continuity)
-        self.size = ndim + 1 + self.continuity
+        self.pressure = bool(pressure)
+        self.rest_density = rest_density
+        self.size = ndim + 1 + self.continuity + self.pressure
 
     def __repr__(self):
-        return f"SPHStateLayout({self.ndim}, {self.temperature}, continuity={self.continuity})"
+        return (f"SPHStateLayout({self.ndim}, {self.temperature}, continuity={self.continuity}"
+                + (", pressure=True)" if self.pressure else ")"))
 
     def names(self, axes):
-        return ["sigma"] + [f"j{ax}" for ax in axes] + (["rho"] if self.continuity else [])
+        return (["sigma"] + [f"j{ax}" for ax in axes] + (["rho"] if self.continuity else [])
+                + (["p"] if self.pressure else []))
 
     def velocity_and_temperature(self, eos, y, v=None, T=None):
         d = self.ndim
@@ -82,7 +89,12 @@ class SPHStateLayout(StateLayout):
         return v, T
 
     def conserved(self, eos, rho, v, T):
-        """Particles on a lattice with ``m = ρ Δp^d`` and ``ρ_i = ρ``: ``σ = ρ_SPH = ρ``."""
+        """Particles on a lattice with ``m = ρ Δp^d`` and ``ρ_i = ρ``: ``σ = ρ_SPH = ρ``; with a
+        pressure of its own (EDAC) the particles start at the rest density and ρ gives only the
+        pressure, ``p = P(ρ)``."""
+        if self.pressure:
+            sigma = np.full(rho.shape, float(self.rest_density))
+            return np.concatenate([sigma[None], sigma * v, eos.pressure(rho, T)[None]])
         parts = [rho[None], rho * v] + ([rho[None]] if self.continuity else [])
         return np.concatenate(parts)
 
@@ -103,7 +115,11 @@ class SPHModel(FluidModel):
         viscosity's ``η h²``)
     xsph : XSPH's ε (``XSPHCorrection(eps)``): the particles move with
         ``v̂ = v − ε Σ_j m_j v_ij W_ij/ρ̄_ij``, 0 for ``dr/dt = v``
-    rest_density : ρ0 of the laminar viscosity's ``ν = η/ρ0``
+    rest_density : ρ0 of the laminar and Adami viscosities' ``ν = η/ρ0`` (and EDAC's start)
+    edac : None, or ``{"viscosity": ν_e, "sound_speed": c, "average": bool}``: the pressure
+        a field of the state, evolved by EDAC's equation (:mod:`.transport`)
+    background_pressure, shift_time : p_b and τ of the transport velocity ``ṽ = v + τ â``
+        (pressure ``adami``, :mod:`.transport`)
     """
 
     #: its linear modes are the SPH forms' own (docs/theory/particles.md#sph-limits), not the
@@ -112,7 +128,7 @@ class SPHModel(FluidModel):
 
     def __init__(self, interpolant, eos, transport, temperature, pressure="symmetric",
                  viscosity="none", density="continuity", alpha=1.0, h=None, xsph=0.0,
-                 rest_density=1.0):
+                 rest_density=1.0, background_pressure=0.0, shift_time=0.0, edac=None):
         self.pressure_form = _choice("pressure", pressure, PRESSURE)
         self.viscosity_form = _choice("viscosity", viscosity, VISCOSITY)
         self.density_form = _choice("density", density, DENSITY)
@@ -121,9 +137,26 @@ class SPHModel(FluidModel):
         self.transforms = interpolant.transforms
         self.dealias = interpolant.dealias
         self.conv = Convolutions(interpolant)
-        self._state = SPHStateLayout(self.grid.ndim, temperature, density == "continuity")
+        if edac is not None and pressure != "adami":
+            raise ValueError(f"edac: the EDAC pressure equation needs pressure='adami', not "
+                             f"{pressure!r}")
+        self._state = SPHStateLayout(self.grid.ndim, temperature, density == "continuity",
+                                     edac is not None, rest_density)
         self.eos, self.transport = self._state.fluid(eos, transport)
-        if viscosity in ("morris", "laminar") and not self.transport.eta_law.constant:
+        adami = pressure == "adami"
+        if adami != (viscosity == "adami") and viscosity != "none":
+            raise ValueError(f"viscosity={viscosity!r}: the transport-velocity forms go together "
+                             "(pressure='adami' takes viscosity 'adami' or 'none', and the other "
+                             f"pressures not 'adami'), not with pressure={pressure!r}")
+        if adami and (density != "summation" or xsph):
+            raise ValueError(f"pressure='adami': needs density='summation' and no xsph (its "
+                             f"volumes are the number density's), not density={density!r}, "
+                             f"xsph={xsph!r}")
+        if not adami and (background_pressure or shift_time):
+            raise ValueError(f"shift_time={shift_time!r}, background_pressure="
+                             f"{background_pressure!r}: the transport velocity needs "
+                             "pressure='adami'")
+        if viscosity in ("morris", "laminar", "adami") and not self.transport.eta_law.constant:
             raise ValueError(f"viscosity={viscosity!r}: needs a constant fluid.viscosity (μ_i + "
                              "μ_j of a state-dependent μ is not implemented)")
         self.mu = self.transport.viscosity if viscosity == "morris" else 0.0
@@ -136,23 +169,38 @@ class SPHModel(FluidModel):
         self.xsph = float(xsph)
         self.nu = self.transport.viscosity / rest_density if viscosity == "laminar" else 0.0
         self.pairs = self._density_pairs(interpolant.kernel, h)
+        self.transport_velocity = None
+        if adami:
+            nu = self.transport.viscosity / rest_density if viscosity == "adami" else 0.0
+            self.transport_velocity = TransportVelocity(self, interpolant.kernel, nu, h,
+                                                        background_pressure, shift_time, edac)
         self.wavevectors = interpolant.multiplier.imag
         self.max_wavenumber = self.conv.max_wavenumber
 
     def _density_pairs(self, kernel, h):
-        """The pair sums of PySPH's laminar viscosity and of XSPH (:class:`DensityPairs`), or
-        None: ``K = 4ν r f'(r)/(r² + η h²)`` and ``K = −2ε f(r)`` with the code's value kernel."""
+        """The pair sums of PySPH's laminar viscosity and of XSPH (:class:`~.pairs.PairSums` on
+        ``σσ'/(ρ + ρ')``), or None: ``K = 4ν r f'(r)/(r² + η h²)`` and ``K = −2ε f(r)`` with the
+        code's value kernel."""
         d = self.grid.ndim
-        weights = {}
+        terms = []
         if self.nu:
             a = LAMINAR_ETA * h * h
-            weights["viscous"] = lambda r: -4.0 * self.nu * r * kernel.W(r, d) / (r * r + a)
+            terms.append(PairTerm("viscous", "density", lambda r: -4.0 * self.nu * r
+                                  * kernel.W(r, d) / (r * r + a), "v"))
         if self.xsph:
-            weights["xsph"] = lambda r: -2.0 * self.xsph * value(kernel, r, d)
-        if not weights:
+            terms.append(PairTerm("xsph", "density",
+                                  lambda r: -2.0 * self.xsph * value(kernel, r, d), "v"))
+        if not terms:
             return None
-        return DensityPairs(self.grid, kernel, weights, " and ".join(
+        return PairSums(self.grid, kernel, terms, " and ".join(
             (["viscosity='laminar'"] if self.nu else []) + (["xsph"] if self.xsph else [])))
+
+    def pair_sums(self, sigma, rho, v):
+        """The lattice pair sums at σ, ρ_SPH, v: ``{"viscous": σ a, "xsph": σ(v̂ − v)}`` (those the
+        scheme has), or None."""
+        if self.pairs is None:
+            return None
+        return self.pairs.sums({"sigma": sigma, "rho": rho}, {"density": density_pair}, {"v": v})
 
     @staticmethod
     def batch_fields(d, forms):
@@ -169,6 +217,8 @@ class SPHModel(FluidModel):
         inverse = 1 + d * d + d + d * n_p + cont * (1 + d) + mu * (1 + d)
         n_pairs = (forms["viscosity"] == "laminar") + xsph
         pairs = (2 + d + 2 * d * n_pairs) if n_pairs else 0
+        if forms["pressure"] == "adami":     # pair fields and sums, the shift, the stress
+            return 2 * (2 * d + 1) + d * d + (3 + d) + 4 * d + 2 + 2 * d + 4 * d * d + (d + 1)
         return (forward + inverse + (d + 1 + cont) + 6 * (forms["viscosity"] == "monaghan")
                 + pairs)
 
@@ -192,9 +242,12 @@ class SPHModel(FluidModel):
         return super().field_names() + ["sigma"]
 
     def fields(self, y):
-        """``rho`` (ρ_SPH), ``vx…``, ``T``, ``p = P(ρ_SPH)`` and ``sigma``."""
+        """``rho`` (ρ_SPH), ``vx…``, ``T``, ``p = P(ρ_SPH)`` (EDAC: the state's p) and
+        ``sigma``."""
         out = super().fields(y)
         out["sigma"] = y[0]
+        if self._state.pressure:
+            out["p"] = y[-1]
         return out
 
     def gradient(self, a):
@@ -234,6 +287,9 @@ class SPHModel(FluidModel):
         kf = self.interp.max_wavenumber
         if self.xsph:
             speed *= 1.0 + 2.0 * abs(self.xsph) * ratio
+        tv = self.transport_velocity
+        if tv is not None:
+            speed += tv.speed(y)
         rates = {"acoustic": speed * self.max_wavenumber + c_max * kf,
                  "viscous": nu_max * self.conv.max_laplacian}
         if self.monaghan is not None:
@@ -241,6 +297,8 @@ class SPHModel(FluidModel):
             rates["viscous"] += m.alpha * m.h * pair_max * m.rate_factor
         if self.nu:
             rates["viscous"] += 0.5 * ratio * self.pairs.rate("viscous")
+        if tv is not None and tv.nu:
+            rates["viscous"] += 0.5 * ratio * tv.pairs.rate("viscous")
         return rates
 
     # ---- right-hand side --------------------------------------------------------------------
@@ -248,12 +306,14 @@ class SPHModel(FluidModel):
         """``d/dt y`` of the module doc, projected on the model's modes."""
         if random is not None:
             raise ValueError("random: the SPH forms have no random fluxes")
+        if self.transport_velocity is not None:
+            return self.transport_velocity.rhs(y)
         d, I, C = self.ndim, self.interp, self.conv
         sigma, j = y[0], y[1:d + 1]
         v = j / sigma
         rho = self.density(y)
         T0 = self._state.temperature
-        pairs = None if self.pairs is None else self.pairs.sums(sigma, rho, v)
+        pairs = self.pair_sums(sigma, rho, v)
         # the particles' flux σ v̂ (XSPH: σ v̂ = j + σ(v̂ − v)), what advects σ, j and ρ
         flux = j + pairs["xsph"] if self.xsph else j
         p = self.eos.pressure(rho, T0)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -114,41 +115,84 @@ class MonaghanPairs(LatticePairs):
         return out - self.fold(back)
 
 
-class DensityPairs(LatticePairs):
-    """Pair sums ``B_K[σ, ρ, u](r) = Σ_s ΔV K(|s|) σ(r) σ(r−s) (u(r) − u(r−s)) / (ρ(r) + ρ(r−s))``
-    for several radial weights K at once (the limit of ``Σ_j m_j σ_i K(r_ij) u_ij/(ρ_i + ρ_j)``):
-    PySPH's ``LaminarViscosity``, ``K = 4ν r f'(r)/(r² + η h²)``, and ``XSPHCorrection``,
-    ``K = −2ε f(r)`` (``1/ρ̄_ij = 2/(ρ_i + ρ_j)``).  Each is antisymmetric in its points: ``∫ B = 0``
-    to round-off.
+class PairTerm(NamedTuple):
+    """One pair sum of :class:`PairSums`: ``Σ_s C(r, r − s) ΔV K(|s|) D``, the coefficient C
+    symmetric in its two points, ``D = u(r) − u(r − s)`` for an ``operand`` u (``difference``,
+    the shape of u) or ``D = s/|s|`` (``operand = None``: ``gradient``, d components)."""
+    name: str
+    coefficient: str
+    weight: Callable
+    operand: str | None = None
 
-    ``weights`` maps a name to ``K(r)`` (vectorized, physical units)."""
 
-    def __init__(self, grid, kernel, weights, name, rtol=1e-8):
+class PairSums(LatticePairs):
+    """Pair sums whose weights do not factor into one-point fields (the module doc), several at
+    once: ``terms`` (:class:`PairTerm`) name a coefficient, a radial weight ``K(r)`` (vectorized,
+    physical units) and an operand.  Each is antisymmetric in its points (C symmetric, D odd):
+    ``∫`` of each is 0 to round-off.
+
+    PySPH's ``LaminarViscosity`` is ``K = 4ν r f'(r)/(r² + η h²)`` on ``C = σσ'/(ρ + ρ')``, D the
+    velocity difference; ``XSPHCorrection`` ``K = −2ε f`` on the same C; the transport-velocity
+    pressure ``K = −f'`` on ``C = σσ'(1/ρ² + 1/ρ'²) p̄``, D = ŝ."""
+
+    def __init__(self, grid, kernel, terms, name, rtol=1e-8):
         super().__init__(grid, kernel, name, rtol)
+        self.terms = tuple(terms)
         r = np.array([r for _, _, r in self.offsets])
-        #: name -> ``ΔV K(|s|)`` per offset
-        self.weights = {key: self.cell_volume * np.asarray(K(r), dtype=float)
-                        for key, K in weights.items()}
+        #: name -> ``ΔV K(|s|)`` per offset (times ``s/|s|`` for a gradient term)
+        self.weights = {}
+        for t in self.terms:
+            w = self.cell_volume * np.asarray(t.weight(r), dtype=float)
+            if t.operand is None:
+                w = w[:, None] * np.array([s / r for _, s, r in self.offsets])
+            self.weights[t.name] = w
 
     def rate(self, name):
         """``2 Σ_s ΔV |K(s)|`` over all offsets, the largest rate of ``u ↦ Σ_s ΔV K (u − u_s)``."""
         return 2.0 * float(np.sum(np.abs(self.weights[name])))
 
-    def sums(self, sigma, rho, u):
-        """``{name: B_K}`` (each ``u.shape``) at fields σ, ρ and ``u`` (``(d, *shape)``)."""
-        d, shape = sigma.ndim, sigma.shape
-        fields = self.pad(np.concatenate([sigma[None], rho[None], u]))
-        names = list(self.weights)
-        out = {key: np.zeros(u.shape) for key in names}
-        back = self.padded_zeros(len(names) * d, shape)
+    def sums(self, fields, coefficients, operands=None):
+        """``{name: the term's sum}`` at the one-point ``fields`` (name -> array of the grid's
+        shape), the ``coefficients`` (name -> ``C(here, there)``, each a dict of the fields at r
+        and at r − s) and the ``operands`` (name -> ``(c, *shape)``)."""
+        operands = operands or {}
+        if set(fields) & set(operands):
+            raise ValueError(f"operands {sorted(set(fields) & set(operands))}: also fields")
+        names = list(fields) + list(operands)
+        parts = [fields[k][None] for k in fields] + [operands[k] for k in operands]
+        sizes = [1] * len(fields) + [len(operands[k]) for k in operands]
+        starts = np.cumsum([0] + sizes)
+        here_all = np.concatenate(parts)
+        shape = here_all.shape[1:]
+        d = len(shape)
+        padded = self.pad(here_all)
+        here = {k: here_all[starts[i]] if i < len(fields) else here_all[starts[i]:starts[i + 1]]
+                for i, k in enumerate(names)}
+        width = {t.name: (d if t.operand is None else len(operands[t.operand])) for t in self.terms}
+        out = {t.name: np.zeros((width[t.name],) + shape) for t in self.terms}
+        slots = np.cumsum([0] + [width[t.name] for t in self.terms])
+        back = self.padded_zeros(int(slots[-1]), shape)
         for i, (n, _, _) in enumerate(self.offsets):
             window = self.window(n, shape)
-            other = fields[(slice(None),) + window]          # the fields at r − s
-            g = sigma * other[0] / (rho + other[1])
-            du = u - other[2:]
-            for m, key in enumerate(names):
-                P = (self.weights[key][i] * g) * du
-                out[key] += P
-                back[(slice(m * d, (m + 1) * d),) + window] += P    # the reaction on r − s
+            other = padded[(slice(None),) + window]          # the fields at r − s
+            there = {k: other[starts[m]] if m < len(fields) else other[starts[m]:starts[m + 1]]
+                     for m, k in enumerate(names)}
+            C = {}
+            for m, t in enumerate(self.terms):
+                if t.coefficient not in C:
+                    C[t.coefficient] = coefficients[t.coefficient](here, there)
+                w = self.weights[t.name][i]
+                if t.operand is None:
+                    P = C[t.coefficient][None] * w.reshape((d,) + (1,) * d)
+                else:
+                    P = (w * C[t.coefficient]) * (here[t.operand] - there[t.operand])
+                out[t.name] += P
+                back[(slice(slots[m], slots[m + 1]),) + window] += P   # the reaction on r − s
         back = self.fold(back)
-        return {key: out[key] - back[m * d:(m + 1) * d] for m, key in enumerate(names)}
+        return {t.name: out[t.name] - back[slots[m]:slots[m + 1]]
+                for m, t in enumerate(self.terms)}
+
+
+def density_pair(here, there):
+    """``σσ'/(ρ + ρ')``: the pair weight of PySPH's laminar viscosity and of XSPH."""
+    return here["sigma"] * there["sigma"] / (here["rho"] + there["rho"])

@@ -3,7 +3,7 @@
 case's ``[sph]`` section."""
 from __future__ import annotations
 
-from ...keys import choice, nonnegative, positive
+from ...keys import boolean, choice, nonnegative, positive
 from ..registry import ModelSpec, register_model
 from .model import DENSITY, PRESSURE, VISCOSITY, SPHModel
 
@@ -12,7 +12,12 @@ SECTION = {"pressure": ("symmetric", choice(*PRESSURE)),
            "viscosity": ("none", choice(*VISCOSITY)),
            "density": ("continuity", choice(*DENSITY)),
            "viscosity_alpha": (1.0, positive),
-           "xsph": (0.0, nonnegative)}
+           "xsph": (0.0, nonnegative),
+           "background_pressure": (0.0, nonnegative),
+           "shift_time": (0.0, nonnegative),
+           "edac": (False, boolean),
+           "edac_alpha": (0.5, positive),
+           "average_pressure": (True, boolean)}
 
 
 def _check(case, state):
@@ -28,17 +33,29 @@ def _check(case, state):
     if case["fluctuations"]["enabled"]:
         raise ValueError("fluctuations.enabled=true: model.equations='sph' has no random fluxes")
     unused = [k for k in ("bulk_viscosity",) if fc[k]]
-    if sc["viscosity"] not in ("morris", "laminar") and fc["viscosity"]:
+    if sc["viscosity"] not in ("morris", "laminar", "adami") and fc["viscosity"]:
         unused.insert(0, "viscosity")
     return [f"fluid.{key}={fc[key]!r}: model.equations='sph' with sph.viscosity="
             f"{sc['viscosity']!r} does not use it" for key in unused]
 
 
+def _edac(sc, fc, h):
+    """EDAC's options (``sph.edac``): ν_e = ``edac_alpha h c/8`` as PySPH's ``EDACScheme`` sets
+    it, c = ``fluid.sound_speed``; None without."""
+    if not sc["edac"]:
+        return None
+    c = fc["sound_speed"]
+    return {"viscosity": sc["edac_alpha"] * h * c / 8.0, "sound_speed": c,
+            "average": sc["average_pressure"]}
+
+
 def _build(ctx):
-    sc, kc = ctx.case["sph"], ctx.case["kernel"]
+    sc, kc, fc = ctx.case["sph"], ctx.case["kernel"], ctx.case["fluid"]
+    h = kc.get("h", kc["r0"])
     return SPHModel(ctx.interpolant, ctx.eos, ctx.transport, ctx.state.temperature,
                     sc["pressure"], sc["viscosity"], sc["density"], sc["viscosity_alpha"],
-                    kc.get("h", kc["r0"]), sc["xsph"], ctx.case["fluid"]["rest_density"])
+                    h, sc["xsph"], fc["rest_density"], sc["background_pressure"],
+                    sc["shift_time"], _edac(sc, fc, h))
 
 
 SPEC = register_model(ModelSpec(
@@ -51,4 +68,5 @@ SPEC = register_model(ModelSpec(
     distributed=True,
     restartable=False,
     exponential=False,
-    state_fields=lambda ctx: ctx.state.size + (ctx.case["sph"]["density"] == "continuity")))
+    state_fields=lambda ctx: ctx.state.size + (ctx.case["sph"]["density"] == "continuity")
+    + ctx.case["sph"]["edac"]))
