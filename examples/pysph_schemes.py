@@ -87,16 +87,23 @@ def continuum(scheme, workdir, dt=None, grid=64, t_end=T_END, shift=None):
 
 
 def pysph(scheme, n, dt, outdir, t_end=T_END):
-    """PySPH's own Taylor–Green example at ``n`` particles a side, h = 1/16, the fixed ``dt``:
-    the path of its last output file."""
+    """PySPH's own Taylor–Green example at ``n`` particles a side, h = 1/16, the fixed ``dt``,
+    started in a process of its own: a function that waits for it and returns the path of its
+    last output file."""
     outdir = Path(outdir)
     cmd = [sys.executable, "-m", "pysph.examples.taylor_green", "--scheme", scheme,
            "--nx", str(n), "--hdx", repr(n * H), "--tf", repr(t_end), "--timestep", repr(dt),
            "-d", str(outdir), "-q", "--no-openmp"]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-    files = sorted(glob.glob(str(outdir / "taylor_green_*.hdf5")),
-                   key=lambda p: int(Path(p).stem.rsplit("_", 1)[1]))
-    return Path(files[-1])
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    def result():
+        out, _ = proc.communicate()
+        if proc.returncode:
+            raise RuntimeError(f"{' '.join(cmd)}: exit status {proc.returncode}\n{out}")
+        files = sorted(glob.glob(str(outdir / "taylor_green_*.hdf5")),
+                       key=lambda p: int(Path(p).stem.rsplit("_", 1)[1]))
+        return Path(files[-1])
+    return result
 
 
 def budget(limit, ns, snapshot, out):
@@ -112,13 +119,19 @@ def table(scheme, workdir, sides=SIDES, factors=FACTORS, t_end=T_END, grid=64):
     errors."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
+    # PySPH's runs go on beside the limits' (the first compiles the scheme; the rest wait for it)
+    first = pysph(scheme, sides[0], DT * factors[0], workdir / f"{scheme}_{sides[0]}_"
+                  f"{factors[0]:g}", t_end)
     ns = continuum(scheme, workdir, None, grid, t_end)
+    first = first()
+    runs = {(n, f): pysph(scheme, n, DT * f, workdir / f"{scheme}_{n}_{f:g}", t_end)
+            for f in factors for n in sides if (n, f) != (sides[0], factors[0])}
     rows = []
     for factor in factors:
         dt = DT * factor
         limit = continuum(scheme, workdir, dt, grid, t_end)
         for n in sides:
-            snap = pysph(scheme, n, dt, workdir / f"{scheme}_{n}_{factor:g}", t_end)
+            snap = first if (n, factor) == (sides[0], factors[0]) else runs[n, factor]()
             e, d, total = budget(limit, ns, snap, workdir / f"{scheme}_{n}_{factor:g}.nc")
             rows.append({"scheme": scheme, "particles_per_side": n, "h_over_spacing": n * H,
                          "dt": dt, "dt_factor": factor, "particle": e, "smoothing": d,

@@ -17,6 +17,20 @@ def assert_conserved(model, y, dt, steps, stepper=None):
     return y
 
 
+def mass_momentum_drift(model, y, dt, steps=10):
+    """The relative drifts of ``∫σ`` (or ∫ρ) and ``∫j`` over ``steps`` RK4 steps from ``y``, each
+    relative to ``∫|component|`` at the end: ``(d + 1,)``."""
+    from inthydro.integrators import classic_rk4
+
+    n = model.grid.ndim + 1
+    before = model.totals(y)[:n]
+    step = classic_rk4(model.rhs, dt)
+    for _ in range(steps):
+        y = step(y)
+    scale = np.abs(y[:n]).reshape(n, -1).sum(axis=1) * model.grid.cell_volume
+    return np.abs(model.totals(y)[:n] - before) / scale
+
+
 def run_mode_1d(model, k, amplitudes, dt, steps):
     """Start a 1D model at rest plus ``(δρ, δv, δT) cos(kx)`` about ρ0 = T0 = 1, march ``steps``
     RK4 steps of ``dt``, and return the complex amplitudes of δρ, δv, δT (e^{ikx} convention)."""

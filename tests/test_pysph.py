@@ -25,12 +25,16 @@ else:
                                         "and pip install --no-build-isolation pysph==1.0b2)")
 
 
-def _example():
-    spec = importlib.util.spec_from_file_location("pysph_taylor_green",
-                                                  REPO / "examples" / "pysph_taylor_green.py")
+def _load(name):
+    """``examples/NAME.py`` as a module."""
+    spec = importlib.util.spec_from_file_location(name, REPO / "examples" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def _example():
+    return _load("pysph_taylor_green")
 
 
 @pytest.fixture(scope="module")
@@ -108,11 +112,7 @@ RECORD = REPO / "examples" / "records" / "pysph_schemes.json"
 
 
 def _schemes():
-    spec = importlib.util.spec_from_file_location("pysph_schemes",
-                                                  REPO / "examples" / "pysph_schemes.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return _load("pysph_schemes")
 
 
 @pytest.fixture(scope="module")

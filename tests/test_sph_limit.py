@@ -14,6 +14,8 @@ from inthydro.models.sph import (MONAGHAN_EPSILON, SPHModel, mode_matrix, monagh
                                  monaghan_viscosity)
 from inthydro.integrators import classic_rk4
 
+from helpers import mass_momentum_drift
+
 RHO0 = 1.1
 FORMS = [(p, v, d) for p in ("symmetric", "sum-over-product") for v in ("none", "morris")
          for d in ("continuity", "summation")]
@@ -148,13 +150,7 @@ def test_mass_and_momentum_are_conserved_to_round_off(viscosity):
                          Transport(0.05), 1.0, pressure, viscosity, density, alpha=0.8)
         rho, v = _flow(grid, 0.5)
         y = model.project(model.conserved(rho, v, 1.0))
-        n = grid.ndim + 1
-        before = model.totals(y)[:n]
-        step = classic_rk4(model.rhs, 0.02)
-        for _ in range(10):
-            y = step(y)
-        scale = np.abs(y[:n]).reshape(n, -1).sum(axis=1) * grid.cell_volume
-        assert np.all(np.abs(model.totals(y)[:n] - before) <= 1e-13 * scale)
+        assert np.all(mass_momentum_drift(model, y, 0.02) <= 1e-13)
 
 
 def test_summation_density_is_the_smoothed_mass_density():

@@ -12,9 +12,10 @@ from scipy import integrate, special
 
 from inthydro import Grid, Interpolant, kernel
 from inthydro.fluid import Tait, Transport
-from inthydro.integrators import classic_rk4
 from inthydro.models.sph import LAMINAR_ETA, SPHModel
 from inthydro.smoothing.cut import CutKernel
+
+from helpers import mass_momentum_drift
 
 
 def _model(grid, ker, **forms):
@@ -140,13 +141,7 @@ def test_laminar_and_xsph_conserve_mass_and_momentum_to_round_off():
                        density=density, h=1.3 / 3)
         sigma, rho, v = _state(grid, 0.5)
         y = model.project(model.conserved(sigma, v, 1.0))
-        n = grid.ndim + 1
-        before = model.totals(y)[:n]
-        step = classic_rk4(model.rhs, 0.005)
-        for _ in range(10):
-            y = step(y)
-        scale = np.abs(y[:n]).reshape(n, -1).sum(axis=1) * grid.cell_volume
-        assert np.all(np.abs(model.totals(y)[:n] - before) <= 1e-13 * scale)
+        assert np.all(mass_momentum_drift(model, y, 0.005) <= 1e-13)
 
 
 def test_xsph_advects_the_particle_fields_by_the_smoothed_velocity():
@@ -423,15 +418,8 @@ def test_the_transport_velocity_schemes_conserve_mass_and_momentum(scheme):
                          density="summation", h=1.3 / 3, background_pressure=4.0,
                          shift_time=0.05, edac=edac)
         sigma, _, v = _state(grid, 0.5)
-        parts = [sigma[None], sigma * v] + ([(0.3 * np.cos(X + 2 * Y + 0.4) + 0.2 * np.sin(2 * X))[None]]
-                                          if edac else [])
-        y = model.project(np.concatenate(parts))
-        n = grid.ndim + 1
-        before = model.totals(y)[:n]
-        step = classic_rk4(model.rhs, 0.005)
-        for _ in range(10):
-            y = step(y)
-        scale = np.abs(y[:n]).reshape(n, -1).sum(axis=1) * grid.cell_volume
-        drift = np.abs(model.totals(y)[:n] - before) / scale
+        p = 0.3 * np.cos(X + 2 * Y + 0.4) + 0.2 * np.sin(2 * X)
+        parts = [sigma[None], sigma * v] + ([p[None]] if edac else [])
+        drift = mass_momentum_drift(model, model.project(np.concatenate(parts)), 0.005)
         assert drift[0] <= 1e-13
         assert (drift[1:].max() > 1e-6) if average else (drift[1:].max() <= 1e-13)
