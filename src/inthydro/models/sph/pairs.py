@@ -151,11 +151,13 @@ class PairSums(LatticePairs):
         """``2 Σ_s ΔV |K(s)|`` over all offsets, the largest rate of ``u ↦ Σ_s ΔV K (u − u_s)``."""
         return 2.0 * float(np.sum(np.abs(self.weights[name])))
 
-    def sums(self, fields, coefficients, operands=None):
+    def sums(self, fields, coefficients, operands=None, only=None):
         """``{name: the term's sum}`` at the one-point ``fields`` (name -> array of the grid's
         shape), the ``coefficients`` (name -> ``C(here, there)``, each a dict of the fields at r
-        and at r − s) and the ``operands`` (name -> ``(c, *shape)``)."""
+        and at r − s) and the ``operands`` (name -> ``(c, *shape)``); ``only``: the names of the
+        terms to sum (default: all; each sum is the same whichever others are summed)."""
         operands = operands or {}
+        terms = [t for t in self.terms if only is None or t.name in only]
         if set(fields) & set(operands):
             raise ValueError(f"operands {sorted(set(fields) & set(operands))}: also fields")
         names = list(fields) + list(operands)
@@ -168,9 +170,9 @@ class PairSums(LatticePairs):
         padded = self.pad(here_all)
         here = {k: here_all[starts[i]] if i < len(fields) else here_all[starts[i]:starts[i + 1]]
                 for i, k in enumerate(names)}
-        width = {t.name: (d if t.operand is None else len(operands[t.operand])) for t in self.terms}
-        out = {t.name: np.zeros((width[t.name],) + shape) for t in self.terms}
-        slots = np.cumsum([0] + [width[t.name] for t in self.terms])
+        width = {t.name: (d if t.operand is None else len(operands[t.operand])) for t in terms}
+        out = {t.name: np.zeros((width[t.name],) + shape) for t in terms}
+        slots = np.cumsum([0] + [width[t.name] for t in terms])
         back = self.padded_zeros(int(slots[-1]), shape)
         for i, (n, _, _) in enumerate(self.offsets):
             window = self.window(n, shape)
@@ -178,7 +180,7 @@ class PairSums(LatticePairs):
             there = {k: other[starts[m]] if m < len(fields) else other[starts[m]:starts[m + 1]]
                      for m, k in enumerate(names)}
             C = {}
-            for m, t in enumerate(self.terms):
+            for m, t in enumerate(terms):
                 if t.coefficient not in C:
                     C[t.coefficient] = coefficients[t.coefficient](here, there)
                 w = self.weights[t.name][i]
@@ -190,7 +192,7 @@ class PairSums(LatticePairs):
                 back[(slice(slots[m], slots[m + 1]),) + window] += P   # the reaction on r − s
         back = self.fold(back)
         return {t.name: out[t.name] - back[slots[m]:slots[m + 1]]
-                for m, t in enumerate(self.terms)}
+                for m, t in enumerate(terms)}
 
 
 def density_pair(here, there):

@@ -77,8 +77,12 @@ class TransportVelocity:
         a = LAMINAR_ETA * h * h
         # −f' = W: the pressure, and beside it in the same sum (so that a uniform pressure less
         # its average cancels to round-off) ``−σ (I[σ]/ρ² + I[σ/ρ²])``, the background's weight
-        terms = [PairTerm("pressure", "pressure", lambda r: kernel.W(r, d)),
-                 PairTerm("volume", "volume", lambda r: kernel.W(r, d))]
+        #: whether the particles are shifted (and the artificial stress is on)
+        self.shifted = bool(self.pb and self.tau)
+        average = edac is not None and edac.get("average", True)
+        terms = [PairTerm("pressure", "pressure", lambda r: kernel.W(r, d))]
+        if self.shifted or average:
+            terms.append(PairTerm("volume", "volume", lambda r: kernel.W(r, d)))
         if self.nu:
             terms.append(PairTerm("viscous", "viscous", lambda r: -4.0 * self.nu * r
                                   * kernel.W(r, d) / (r * r + a), "v"))
@@ -86,14 +90,12 @@ class TransportVelocity:
             nu_e = float(edac["viscosity"])
             terms.append(PairTerm("damping", "viscous", lambda r: -4.0 * nu_e * r
                                   * kernel.W(r, d) / (r * r + a), "q"))
-            if edac.get("average", True):
+            if average:
                 g = model.grid
                 R = kernel.truncation(d) * kernel.r0
                 #: the support ball's multiplier χ̂ (``ComputeAveragePressure``'s neighbours)
                 self.ball = ball_symbol(R, g.kmag, d)
         self.pairs = PairSums(model.grid, kernel, terms, "sph.pressure='adami'")
-        #: whether the particles are shifted (and the artificial stress is on)
-        self.shifted = bool(self.pb and self.tau)
 
     def rhs(self, y):
         """``d/dt (σ, j[, p])`` of the module doc (summation density), projected on the model's
@@ -115,14 +117,14 @@ class TransportVelocity:
         p = y[d + 1] if edac else m.eos.pressure(rho, m.state.temperature)
         sums = self._sums(sigma, rho, p, v)
         force = sums["pressure"] + sums["viscous"] if self.nu else sums["pressure"]
-        volume = sums["volume"] / sigma              # −(I[σ]/ρ² + I[σ/ρ²]) by the pair sum
         flux = j
         if edac and self.edac.get("average", True):
             T = I.transforms
             ratio = T.inverse(self.ball * T.forward(np.stack([sigma * p, sigma])))
             force = force - (ratio[0] / ratio[1]) * sums["volume"]
         if self.shifted:
-            du = (self.tau * self.pb) * volume                  # ṽ − v = τ â
+            # ṽ − v = τ â, â = p_b Σ/σ with Σ = −σ(I[σ]/ρ² + I[σ/ρ²]) by the pair sum
+            du = (self.tau * self.pb) * (sums["volume"] / sigma)
             flux = j + sigma * du
             A = rho * v[:, None] * du[None, :]                  # A_ab = ρ v_a (ṽ_b − v_b)
             X = np.concatenate([(sigma * A).reshape((d * d,) + sigma.shape),
@@ -173,13 +175,14 @@ class TransportVelocity:
         rho = m.density(y)
         d = m.ndim
         p = y[d + 1] if self.edac is not None else m.eos.pressure(rho, m.state.temperature)
-        a_hat = self.pb * self._sums(y[0], rho, p, y[1:d + 1] / y[0])["volume"] / y[0]
+        volume = self._sums(y[0], rho, p, y[1:d + 1] / y[0], ("volume",))["volume"]
+        a_hat = self.pb * volume / y[0]
         local = float(np.max(np.sqrt(np.sum(a_hat * a_hat, axis=0))))
         return self.tau * float(m.grid.layout.max(local))
 
-    def _sums(self, sigma, rho, p, v):
-        """The pair sums at σ, ρ, p, v (:class:`~.pairs.PairSums`)."""
+    def _sums(self, sigma, rho, p, v, only=None):
+        """The pair sums at σ, ρ, p, v (:class:`~.pairs.PairSums`; ``only`` those terms)."""
         operands = {"v": v, "q": p[None]} if self.edac is not None else {"v": v}
         return self.pairs.sums({"sigma": sigma, "rho": rho, "p": p},
                                {"pressure": pressure_pair, "volume": volume_pair,
-                                "viscous": viscous_pair}, operands)
+                                "viscous": viscous_pair}, operands, only)
