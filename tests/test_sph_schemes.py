@@ -423,3 +423,21 @@ def test_the_transport_velocity_schemes_conserve_mass_and_momentum(scheme):
         drift = mass_momentum_drift(model, model.project(np.concatenate(parts)), 0.005)
         assert drift[0] <= 1e-13
         assert (drift[1:].max() > 1e-6) if average else (drift[1:].max() <= 1e-13)
+
+
+def test_a_runs_drift_is_of_its_conserved_totals_only(capsys):
+    """The progress line's drift is that of ∫σ and ∫j: with continuity density and XSPH, whose
+    ρ_SPH total moves (it is not conserved), a run of PySPH's wcsph limit reports a drift at
+    round-off (below 1e-14), not ρ_SPH's."""
+    import re
+    from pathlib import Path
+
+    from inthydro.cli import main
+
+    path = Path(__file__).resolve().parent.parent / "cases" / "pysph_taylor_green_wcsph.toml"
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        assert main(["run", str(path), "--set", "grid.shape=[32, 32]", "--set", "time.t_end=0.02",
+                     "--set", "output.times=[0.02]", "--out", f"{tmp}/d.nc"]) == 0
+    drifts = [float(x) for x in re.findall(r"drift (\S+)", capsys.readouterr().err)]
+    assert drifts and max(drifts) < 1e-14

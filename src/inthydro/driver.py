@@ -194,15 +194,17 @@ def run_case(path, overrides=(), out=None, overwrite=False, restart=None, progre
         y, t, step = run.state, run.times[0], 0
     targets = [target for target in run.times if target > t * (1 + 1e-12) + 1e-300]
     check_disk(case, out, len(targets) + (not append))
-    # drift relative to ∫|ρ|, ∫|j| (all components together: one may vanish) and ∫|e|
-    scale = model.totals(np.abs(y))
+    # drift relative to ∫|ρ|, ∫|j| (all components together: one may vanish) and ∫|e|, of the
+    # conserved totals only (an SPH limit's state also holds ρ_SPH or EDAC's p, which are not)
+    conserved = model.ndim + 1 + bool(model.energy)
+    scale = model.totals(np.abs(y))[:conserved]
     scale[1:model.ndim + 1] = scale[1:model.ndim + 1].sum()
     scale[scale == 0] = 1.0
-    totals0 = model.totals(y)
+    totals0 = model.totals(y)[:conserved]
 
     def drift(y):
         """The largest relative drift of the conserved totals since this run began."""
-        return float(np.max(np.abs(model.totals(y) - totals0) / scale))
+        return float(np.max(np.abs(model.totals(y)[:conserved] - totals0) / scale))
 
     if append:
         writer = FrameWriter.append(out, model, case, text, history=history)
