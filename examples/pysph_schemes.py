@@ -2,7 +2,7 @@
 fixed h (docs/theory/particles.md#pysph-schemes): the particle error, the smoothing error and
 their sum, as PySPH's particles get finer and its time step smaller (docs/particles.md, section 6).
 
-For each scheme (``wcsph``, ``tvf``, ``edac``) this runs
+For each scheme (``wcsph``, ``tvf``, ``edac``, ``isph``) this runs
 
 1. the limit, ``cases/pysph_taylor_green_<scheme>.toml`` to t_end with a frame at t_end (for the
    transport-velocity schemes once per time step: their limit holds PySPH's shift time, dt/2 for
@@ -11,7 +11,7 @@ For each scheme (``wcsph``, ``tvf``, ``edac``) this runs
 2. PySPH's ``pysph/examples/taylor_green.py`` itself, unchanged, in a process of its own:
    ``python -m pysph.examples.taylor_green --scheme S --nx N --hdx N h --tf t_end --timestep dt``
    at h = 1/16 and N = 16, 24, 32, 48 (Δp = h, h/1.5, h/2, h/3), at the example's own
-   ``dt = 0.25 h/(c0 + U)`` and at dt/2, dt/4;
+   ``dt = 0.25 h/(c0 + U)`` (isph: ``0.25 h/U``) and at dt/2, dt/4;
 3. ``inthydro compare LIMIT.nc SNAPSHOT --reference NS.nc`` on PySPH's last output file: the rms
    velocity error at the particles (volume weights) against the limit (the particle error),
    of the limit against navier-stokes (the smoothing error) and against navier-stokes (total).
@@ -38,13 +38,20 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parent.parent
 H = 1.0 / 16
 C0, U = 10.0, 1.0
-#: PySPH's example: ``dt = 0.25 h/(c0 + U)`` (its viscous and force limits are larger here)
+#: PySPH's example: ``dt = 0.25 h/(c0 + U)`` (its viscous and force limits are larger here) for
+#: the weakly compressible schemes, ``0.25 h/U`` for the incompressible ones
 DT = 0.25 * H / (C0 + U)
+DT_INCOMPRESSIBLE = 0.25 * H / U
 T_END = 0.1
 SIDES = (16, 24, 32, 48)
 FACTORS = (1.0, 0.5, 0.25)
 #: scheme -> the shift time of its limit per unit of PySPH's dt (None: the limit has none)
-SHIFT = {"wcsph": None, "tvf": 0.5, "edac": 1.0}
+SHIFT = {"wcsph": None, "tvf": 0.5, "edac": 1.0, "isph": None}
+
+
+def dt0(scheme):
+    """The example's own time step for ``scheme``."""
+    return DT_INCOMPRESSIBLE if scheme.endswith("isph") else DT
 
 
 def case(scheme):
@@ -120,15 +127,15 @@ def table(scheme, workdir, sides=SIDES, factors=FACTORS, t_end=T_END, grid=64):
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     # PySPH's runs go on beside the limits' (the first compiles the scheme; the rest wait for it)
-    first = pysph(scheme, sides[0], DT * factors[0], workdir / f"{scheme}_{sides[0]}_"
+    first = pysph(scheme, sides[0], dt0(scheme) * factors[0], workdir / f"{scheme}_{sides[0]}_"
                   f"{factors[0]:g}", t_end)
     ns = continuum(scheme, workdir, None, grid, t_end)
     first = first()
-    runs = {(n, f): pysph(scheme, n, DT * f, workdir / f"{scheme}_{n}_{f:g}", t_end)
+    runs = {(n, f): pysph(scheme, n, dt0(scheme) * f, workdir / f"{scheme}_{n}_{f:g}", t_end)
             for f in factors for n in sides if (n, f) != (sides[0], factors[0])}
     rows = []
     for factor in factors:
-        dt = DT * factor
+        dt = dt0(scheme) * factor
         limit = continuum(scheme, workdir, dt, grid, t_end)
         for n in sides:
             snap = first if (n, factor) == (sides[0], factors[0]) else runs[n, factor]()

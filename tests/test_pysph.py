@@ -178,7 +178,8 @@ def test_the_records_statements_hold():
     9 to 11 times smaller than wcsph's; at dt0 from h/2 to h/3 the error falls by less than 12%
     for every scheme; at h/3 halving dt divides it by 3 to 5 for wcsph (second order) and by 1.7
     to 2.3 for tvf and edac (first order); at Δp = h the particle error exceeds the smoothing
-    error; the prose's numbers are the record's."""
+    error; PySPH's ISPH moves away from its limit as Δp shrinks at a fixed dt and towards it as dt
+    falls; the prose's numbers are the record's."""
     import json
 
     record = json.loads(RECORD.read_text())
@@ -194,6 +195,13 @@ def test_the_records_statements_hold():
             "particle"]
         e = [_row(record, scheme, 48, f)["particle"] for f in (1.0, 0.5, 0.25)]
         assert all(lo < a / b < hi for a, b in zip(e, e[1:])), (scheme, e)
+    # PySPH's ISPH: at every dt its error at h/3 is more than five times that at h/1.5, and
+    # halving dt divides it by 1.3 to 2.3 at every spacing from h/1.5 (about first order)
+    for f in (1.0, 0.5, 0.25):
+        assert _row(record, "isph", 48, f)["particle"] > 5 * _row(record, "isph", 24, f)["particle"]
+    for n in (24, 32, 48):
+        e = [_row(record, "isph", n, f)["particle"] for f in (1.0, 0.5, 0.25)]
+        assert all(1.3 < a / b < 2.3 for a, b in zip(e, e[1:])), (n, e)
     text = (REPO / "docs" / "particles.md").read_text()
     prose = re.search(r"<!-- scheme-numbers -->(.*?)<!-- /scheme-numbers -->", text, re.S)[1]
     values = [r["particle"] for r in record]

@@ -12,6 +12,7 @@ from scipy import integrate, special
 
 from inthydro import Grid, Interpolant, kernel
 from inthydro.fluid import Tait, Transport
+from inthydro.integrators import classic_rk4
 from inthydro.models.sph import LAMINAR_ETA, SPHModel
 from inthydro.smoothing.cut import CutKernel
 
@@ -441,3 +442,51 @@ def test_a_runs_drift_is_of_its_conserved_totals_only(capsys):
                      "--set", "output.times=[0.02]", "--out", f"{tmp}/d.nc"]) == 0
     drifts = [float(x) for x in re.findall(r"drift (\S+)", capsys.readouterr().err)]
     assert drifts and max(drifts) < 1e-14
+
+
+def test_the_incompressible_limit_decays_a_vortex_at_its_viscositys_rate():
+    """With the exact projection (``sph.incompressible``) the Taylor–Green vortex keeps its shape
+    and decays at the rate of PySPH's laminar viscosity for its wavevector,
+    ``γ = −2ν Σ_s ΔV K̃(s) (1 − cos k·s)`` (σ = ρ = 1; the advection is a gradient, projected out
+    to round-off): the model at t = 0.1 is ``v0 e^{−γt}`` to 1e-12, and ``∫σ`` stays."""
+    from inthydro.fluid import LinearEOS
+
+    N, L, h, nu = 64, 1.0, 1 / 16, 0.01
+    grid = Grid((N, N), (L, L))
+    ker = kernel("quintic-spline", 3 * h)
+    model = SPHModel(Interpolant(grid, ker), LinearEOS(1.0, 10.0), Transport(nu), 1.0,
+                     viscosity="laminar", density="summation", h=h, incompressible=True)
+    X, Y = grid.mesh(sparse=False)
+    k = 2 * np.pi
+    v0 = np.stack([-np.cos(k * X) * np.sin(k * Y), np.sin(k * X) * np.cos(k * Y)])
+    y = np.concatenate([np.ones((1, N, N)), v0])
+    step = classic_rk4(model.rhs, 2e-3)
+    for _ in range(50):
+        y = step(y)
+    a = LAMINAR_ETA * h * h
+    gamma = 0.0
+    dx = L / N
+    for n, s, r in model.pairs.offsets:                  # each half offset stands for ±s
+        Kt = -r * float(ker.W(r, 2)) / (r * r + a)
+        gamma += -2 * nu * 2 * dx * dx * Kt * (1 - np.cos(k * s[0] + k * s[1]))
+    np.testing.assert_allclose(y[1:], v0 * np.exp(-gamma * 0.1), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(y[0], 1.0)
+
+
+def test_the_incompressible_limits_pressure_is_the_vortexs():
+    """The pressure the projection removes, for the Taylor–Green vortex of amplitude U at ρ0 = 1,
+    is the incompressible Euler pressure ``−(U²/4)(cos 2kx + cos 2ky)`` (PySPH's
+    ``exact_solution`` at t = 0; the viscous rate is solenoidal), to 1e-12."""
+    from inthydro.fluid import LinearEOS
+
+    N, L, h = 32, 1.0, 1 / 8
+    grid = Grid((N, N), (L, L))
+    model = SPHModel(Interpolant(grid, kernel("quintic-spline", 3 * h)), LinearEOS(1.0, 10.0),
+                     Transport(0.01), 1.0, viscosity="laminar", density="summation", h=h,
+                     incompressible=True)
+    X, Y = grid.mesh(sparse=False)
+    k = 2 * np.pi
+    v0 = np.stack([-np.cos(k * X) * np.sin(k * Y), np.sin(k * X) * np.cos(k * Y)])
+    p = model.fields(np.concatenate([np.ones((1, N, N)), v0]))["p"]
+    np.testing.assert_allclose(p, -0.25 * (np.cos(2 * k * X) + np.cos(2 * k * Y)), rtol=0,
+                               atol=1e-12)

@@ -126,7 +126,8 @@ def compare(run, snapshot, time=None, *, weight="volume", interpolate=None, refe
         p = np.asarray(snapshot["p"], dtype=float)
         p_ref = ref["p"].values
         p, p_ref = p - p.mean(), p_ref - p_ref.mean()
-        out["p_l1"] = np.mean(np.abs(p - p_ref)) / np.abs(p_ref).max()
+        top = np.abs(p_ref).max()
+        out["p_l1"] = np.mean(np.abs(p - p_ref)) / top if top > 0 else np.nan
     for key, text in METRICS.items():
         if key in out:
             out[key].attrs["long_name"] = text

@@ -118,6 +118,9 @@ class SPHModel(FluidModel):
     rest_density : ρ0 of the laminar and Adami viscosities' ``ν = η/ρ0`` (and EDAC's start)
     edac : None, or ``{"viscosity": ν_e, "sound_speed": c, "average": bool}``: the pressure
         a field of the state, evolved by EDAC's equation (:mod:`.transport`)
+    incompressible : the exact projection with the smoothed operators (the incompressible SPH
+        schemes' limit, docs/theory/particles.md#pysph-schemes): the rate of j projected on
+        ``∇·j = 0``, the equation of state's pressure not used
     background_pressure, shift_time : p_b and τ of the transport velocity ``ṽ = v + τ â``
         (pressure ``adami``, :mod:`.transport`)
     """
@@ -128,7 +131,8 @@ class SPHModel(FluidModel):
 
     def __init__(self, interpolant, eos, transport, temperature, pressure="symmetric",
                  viscosity="none", density="continuity", alpha=1.0, h=None, xsph=0.0,
-                 rest_density=1.0, background_pressure=0.0, shift_time=0.0, edac=None):
+                 rest_density=1.0, background_pressure=0.0, shift_time=0.0, edac=None,
+                 incompressible=False):
         self.pressure_form = _choice("pressure", pressure, PRESSURE)
         self.viscosity_form = _choice("viscosity", viscosity, VISCOSITY)
         self.density_form = _choice("density", density, DENSITY)
@@ -169,6 +173,11 @@ class SPHModel(FluidModel):
         self.xsph = float(xsph)
         self.nu = self.transport.viscosity / rest_density if viscosity == "laminar" else 0.0
         self.pairs = self._density_pairs(interpolant.kernel, h)
+        self.incompressible = bool(incompressible)
+        if self.incompressible and (adami or density != "summation" or xsph):
+            raise ValueError(f"incompressible=True: needs pressure other than 'adami', "
+                             f"density='summation' and no xsph, not pressure={pressure!r}, "
+                             f"density={density!r}, xsph={xsph!r}")
         self.transport_velocity = None
         if adami:
             nu = self.transport.viscosity / rest_density if viscosity == "adami" else 0.0
@@ -242,12 +251,14 @@ class SPHModel(FluidModel):
         return super().field_names() + ["sigma"]
 
     def fields(self, y):
-        """``rho`` (ρ_SPH), ``vx…``, ``T``, ``p = P(ρ_SPH)`` (EDAC: the state's p) and
-        ``sigma``."""
+        """``rho`` (ρ_SPH), ``vx…``, ``T``, ``p = P(ρ_SPH)`` (EDAC: the state's p; incompressible:
+        ``P(ρ0)`` plus the projection's pressure) and ``sigma``."""
         out = super().fields(y)
         out["sigma"] = y[0]
         if self._state.pressure:
             out["p"] = y[-1]
+        if self.incompressible:
+            out["p"] = self.incompressible_pressure(y)
         return out
 
     def gradient(self, a):
@@ -308,6 +319,8 @@ class SPHModel(FluidModel):
             raise ValueError("random: the SPH forms have no random fluxes")
         if self.transport_velocity is not None:
             return self.transport_velocity.rhs(y)
+        if self.incompressible:
+            return self._incompressible_rhs(y)[0]
         d, I, C = self.ndim, self.interp, self.conv
         sigma, j = y[0], y[1:d + 1]
         v = j / sigma
@@ -374,6 +387,45 @@ class SPHModel(FluidModel):
         for b in range(d):
             out[1 + b] = -(v[b] * div_j + dot(flux, Dv[:, b])) + force[b]
         return self.project(out)
+
+
+    def _incompressible_rhs(self, y):
+        """``∂t j = P[−(v_b ∇·j + j_a ∂_a v_b) + σ a_viscous]``, P the Leray projection on the
+        exact wavevectors (``1 − k kᵀ/|k|²``): the limit of a projection with the smoothed
+        gradient ``i k f̂`` and divergence ``i k f̂·``, which is the same projection wherever
+        ``f̂ ≠ 0``; ``∂t σ = −∇·j = 0``."""
+        d, I, C = self.ndim, self.interp, self.conv
+        sigma, j = y[0], y[1:d + 1]
+        v = j / sigma
+        rho = self.density(y)
+        hat = I.forward(np.concatenate([j, v]))
+        G = C.gradient
+        back = [dot(G, hat[:d])[None], (G[:, None] * hat[None, d:]).reshape((d * d,)
+                                                                             + hat.shape[1:])]
+        got = I.inverse(np.concatenate(back))
+        div_j, Dv = got[0], got[1:].reshape((d, d) + sigma.shape)
+        force = np.zeros_like(j)
+        pairs = self.pair_sums(sigma, rho, v)
+        if pairs is not None:
+            force += pairs["viscous"]
+        if self.mu:
+            Z = sigma / rho
+            lap = I.inverse(C.laplacian * I.forward(np.concatenate([Z[None], Z * v])))
+            force += sigma * (self.mu / rho) * (lap[1:] - v * lap[0])
+        rate = np.stack([-(v[b] * div_j + dot(j, Dv[:, b])) + force[b] for b in range(d)])
+        r_hat = I.forward(rate)
+        k2 = -np.sum(G * G, axis=0).real
+        phi = dot(G, r_hat) / np.where(k2 > 0, -k2, 1.0)       # R = ∇φ + solenoidal
+        out = np.zeros_like(y)
+        out[1:d + 1] = I.inverse(r_hat - G * phi[None])          # R − ∇φ = R − k (k·R)/|k|²
+        return self.project(out), phi
+
+    def incompressible_pressure(self, y):
+        """The pressure of the incompressible limit: ``p = P(ρ0) + φ``, φ (mean 0) the potential of
+        the rate's gradient part that the projection removes (``∂t j = R − ∇p``)."""
+        phi = self._incompressible_rhs(y)[1]
+        return (self.eos.pressure(self.density(y), self._state.temperature)
+                + self.interp.inverse(phi[None])[0])
 
 
 def mode_matrix(k, k_eff, smoothing, laplacian, rho0, c2, p0, viscosity=0.0,

@@ -17,7 +17,8 @@ SECTION = {"pressure": ("symmetric", choice(*PRESSURE)),
            "shift_time": (0.0, nonnegative),
            "edac": (False, boolean),
            "edac_alpha": (0.5, positive),
-           "average_pressure": (True, boolean)}
+           "average_pressure": (True, boolean),
+           "incompressible": (False, boolean)}
 
 
 def _check(case, state):
@@ -55,7 +56,7 @@ def _build(ctx):
     return SPHModel(ctx.interpolant, ctx.eos, ctx.transport, ctx.state.temperature,
                     sc["pressure"], sc["viscosity"], sc["density"], sc["viscosity_alpha"],
                     h, sc["xsph"], fc["rest_density"], sc["background_pressure"],
-                    sc["shift_time"], _edac(sc, fc, h))
+                    sc["shift_time"], _edac(sc, fc, h), sc["incompressible"])
 
 
 SPEC = register_model(ModelSpec(
