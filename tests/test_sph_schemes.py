@@ -490,3 +490,26 @@ def test_the_incompressible_limits_pressure_is_the_vortexs():
     p = model.fields(np.concatenate([np.ones((1, N, N)), v0]))["p"]
     np.testing.assert_allclose(p, -0.25 * (np.cos(2 * k * X) + np.cos(2 * k * Y)), rtol=0,
                                atol=1e-12)
+
+
+@pytest.mark.parametrize("override, message", [
+    ("sph.pressure='adami'", "sph.viscosity='laminar': the transport-velocity forms go together"),
+    ("sph.shift_time=0.1", "sph.shift_time=0.1, background_pressure=0.0, edac=False: the "
+                           "transport velocity and EDAC need pressure='adami'"),
+    ("sph.incompressible=true", "sph.incompressible=True: needs pressure other than 'adami', "
+                                "density='summation' and no xsph"),
+    ("sph.xsph=-0.5", "sph.xsph=-0.5: must be >= 0")])
+def test_forms_that_do_not_go_together_are_refused_in_one_line(override, message, tmp_path,
+                                                                capsys):
+    """A scheme's options that do not go together are refused before the run, in one line naming
+    the key, exit status 2, nothing written."""
+    from pathlib import Path
+
+    from inthydro.cli import main
+
+    path = Path(__file__).resolve().parent.parent / "cases" / "pysph_taylor_green_wcsph.toml"
+    out = tmp_path / "x.nc"
+    assert main(["run", str(path), "--set", override, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("inthydro: error: " + message), err
+    assert not out.exists()

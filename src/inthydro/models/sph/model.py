@@ -60,6 +60,29 @@ def _choice(name, value, allowed):
     return value
 
 
+def _check_forms(pressure, viscosity, density, xsph, background_pressure, shift_time, edac,
+                 incompressible):
+    """The forms that go together, or a ``ValueError`` naming the option: the transport-velocity
+    forms (``adami`` pressure and viscosity, the shift, EDAC) with summation density and without
+    XSPH; the incompressible projection with summation density, another pressure, no XSPH."""
+    adami = pressure == "adami"
+    if adami != (viscosity == "adami") and viscosity != "none":
+        raise ValueError(f"viscosity={viscosity!r}: the transport-velocity forms go together "
+                         "(pressure='adami' takes viscosity 'adami' or 'none', and the other "
+                         f"pressures not 'adami'), not with pressure={pressure!r}")
+    if adami and (density != "summation" or xsph):
+        raise ValueError(f"pressure='adami': needs density='summation' and no xsph (its volumes "
+                         f"are the number density's), not density={density!r}, xsph={xsph!r}")
+    if not adami and (background_pressure or shift_time or edac is not None):
+        raise ValueError(f"shift_time={shift_time!r}, background_pressure={background_pressure!r}, "
+                         f"edac={edac is not None}: the transport velocity and EDAC need "
+                         "pressure='adami'")
+    if incompressible and (adami or density != "summation" or xsph):
+        raise ValueError(f"incompressible=True: needs pressure other than 'adami', "
+                         f"density='summation' and no xsph, not pressure={pressure!r}, "
+                         f"density={density!r}, xsph={xsph!r}")
+
+
 class SPHStateLayout(StateLayout):
     """``(σ, j[, ρ_SPH][, p])`` of an isothermal SPH limit at ``temperature``: ``continuity``
     keeps the SPH density as a field of the state (index ``d + 1``), ``pressure`` (EDAC) the
@@ -141,25 +164,11 @@ class SPHModel(FluidModel):
         self.transforms = interpolant.transforms
         self.dealias = interpolant.dealias
         self.conv = Convolutions(interpolant)
-        if edac is not None and pressure != "adami":
-            raise ValueError(f"edac: the EDAC pressure equation needs pressure='adami', not "
-                             f"{pressure!r}")
+        _check_forms(pressure, viscosity, density, xsph, background_pressure, shift_time, edac,
+                     incompressible)
         self._state = SPHStateLayout(self.grid.ndim, temperature, density == "continuity",
                                      edac is not None, rest_density)
         self.eos, self.transport = self._state.fluid(eos, transport)
-        adami = pressure == "adami"
-        if adami != (viscosity == "adami") and viscosity != "none":
-            raise ValueError(f"viscosity={viscosity!r}: the transport-velocity forms go together "
-                             "(pressure='adami' takes viscosity 'adami' or 'none', and the other "
-                             f"pressures not 'adami'), not with pressure={pressure!r}")
-        if adami and (density != "summation" or xsph):
-            raise ValueError(f"pressure='adami': needs density='summation' and no xsph (its "
-                             f"volumes are the number density's), not density={density!r}, "
-                             f"xsph={xsph!r}")
-        if not adami and (background_pressure or shift_time):
-            raise ValueError(f"shift_time={shift_time!r}, background_pressure="
-                             f"{background_pressure!r}: the transport velocity needs "
-                             "pressure='adami'")
         if viscosity in ("morris", "laminar", "adami") and not self.transport.eta_law.constant:
             raise ValueError(f"viscosity={viscosity!r}: needs a constant fluid.viscosity (μ_i + "
                              "μ_j of a state-dependent μ is not implemented)")
@@ -174,12 +183,8 @@ class SPHModel(FluidModel):
         self.nu = self.transport.viscosity / rest_density if viscosity == "laminar" else 0.0
         self.pairs = self._density_pairs(interpolant.kernel, h)
         self.incompressible = bool(incompressible)
-        if self.incompressible and (adami or density != "summation" or xsph):
-            raise ValueError(f"incompressible=True: needs pressure other than 'adami', "
-                             f"density='summation' and no xsph, not pressure={pressure!r}, "
-                             f"density={density!r}, xsph={xsph!r}")
         self.transport_velocity = None
-        if adami:
+        if pressure == "adami":
             nu = self.transport.viscosity / rest_density if viscosity == "adami" else 0.0
             self.transport_velocity = TransportVelocity(self, interpolant.kernel, nu, h,
                                                         background_pressure, shift_time, edac)
