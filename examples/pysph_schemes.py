@@ -93,12 +93,31 @@ def continuum(scheme, workdir, dt=None, grid=64, t_end=T_END, shift=None):
     return path
 
 
-def pysph(scheme, n, dt, outdir, t_end=T_END):
+def run_started(argv):
+    """PySPH's example with its particles' transport velocity started at their velocity
+    (``uhat = u``, ``vhat = v``; the example leaves it at 0): ``--started`` of :func:`main`."""
+    from pysph.examples.taylor_green import TaylorGreen
+
+    class Started(TaylorGreen):
+        def create_particles(self):
+            arrays = super().create_particles()
+            for fluid in arrays:
+                if "uhat" in fluid.properties:
+                    fluid.uhat[:] = fluid.u
+                    fluid.vhat[:] = fluid.v
+            return arrays
+
+    Started(fname="taylor_green").run(argv)           # its files named as the example's
+
+
+def pysph(scheme, n, dt, outdir, t_end=T_END, started=False):
     """PySPH's own Taylor–Green example at ``n`` particles a side, h = 1/16, the fixed ``dt``,
-    started in a process of its own: a function that waits for it and returns the path of its
-    last output file."""
+    started in a process of its own (``started``: with its transport velocity at v,
+    :func:`run_started`): a function that waits for it and returns the path of its last output
+    file."""
     outdir = Path(outdir)
-    cmd = [sys.executable, "-m", "pysph.examples.taylor_green", "--scheme", scheme,
+    entry = [__file__, "--started"] if started else ["-m", "pysph.examples.taylor_green"]
+    cmd = [sys.executable, *entry, "--scheme", scheme,
            "--nx", str(n), "--hdx", repr(n * H), "--tf", repr(t_end), "--timestep", repr(dt),
            "-d", str(outdir), "-q", "--no-openmp"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -121,17 +140,19 @@ def budget(limit, ns, snapshot, out):
         return tuple(float(e[f"velocity_{k}"]) for k in ("particle", "smoothing", "total"))
 
 
-def table(scheme, workdir, sides=SIDES, factors=FACTORS, t_end=T_END, grid=64):
+def table(scheme, workdir, sides=SIDES, factors=FACTORS, t_end=T_END, grid=64, started=False):
     """The rows of one scheme: per time step (a fraction of PySPH's) and spacing, the three
-    errors."""
+    errors (``started``: PySPH's transport velocity started at v, :func:`run_started`)."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     # PySPH's runs go on beside the limits' (the first compiles the scheme; the rest wait for it)
+    tag = "_started" if started else ""
     first = pysph(scheme, sides[0], dt0(scheme) * factors[0], workdir / f"{scheme}_{sides[0]}_"
-                  f"{factors[0]:g}", t_end)
+                  f"{factors[0]:g}{tag}", t_end, started)
     ns = continuum(scheme, workdir, None, grid, t_end)
     first = first()
-    runs = {(n, f): pysph(scheme, n, dt0(scheme) * f, workdir / f"{scheme}_{n}_{f:g}", t_end)
+    runs = {(n, f): pysph(scheme, n, dt0(scheme) * f, workdir / f"{scheme}_{n}_{f:g}{tag}", t_end,
+                          started)
             for f in factors for n in sides if (n, f) != (sides[0], factors[0])}
     rows = []
     for factor in factors:
@@ -139,7 +160,7 @@ def table(scheme, workdir, sides=SIDES, factors=FACTORS, t_end=T_END, grid=64):
         limit = continuum(scheme, workdir, dt, grid, t_end)
         for n in sides:
             snap = first if (n, factor) == (sides[0], factors[0]) else runs[n, factor]()
-            e, d, total = budget(limit, ns, snap, workdir / f"{scheme}_{n}_{factor:g}.nc")
+            e, d, total = budget(limit, ns, snap, workdir / f"{scheme}_{n}_{factor:g}{tag}.nc")
             rows.append({"scheme": scheme, "particles_per_side": n, "h_over_spacing": n * H,
                          "dt": dt, "dt_factor": factor, "particle": e, "smoothing": d,
                          "total": total})
@@ -158,6 +179,10 @@ def format_table(rows):
 
 
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--started"]:          # one run of PySPH's example, ũ started at v
+        run_started(argv[1:])
+        return 0
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--workdir", default="out/pysph_schemes", help="where the runs go")
     p.add_argument("--schemes", default=",".join(SHIFT), help="comma-separated (default: all)")
@@ -166,11 +191,14 @@ def main(argv=None):
     p.add_argument("--factors", default=",".join(map(repr, FACTORS)),
                    help="PySPH's dt in units of its example's, comma-separated (default 1,0.5,0.25)")
     p.add_argument("--json", help="write the rows as JSON")
+    p.add_argument("--start-transport-velocity", action="store_true",
+                   help="start PySPH's transport velocity at v (its example leaves it at 0)")
     args = p.parse_args(argv)
     rows = []
     for scheme in args.schemes.split(","):
         rows += table(scheme, args.workdir, tuple(int(s) for s in args.sides.split(",")),
-                      tuple(float(f) for f in args.factors.split(",")))
+                      tuple(float(f) for f in args.factors.split(",")),
+                      started=args.start_transport_velocity)
     print(format_table(rows))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))

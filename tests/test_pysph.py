@@ -130,7 +130,8 @@ def live(tmp_path_factory):
     snapshot = sorted((work / "tvf_32_1").glob("taylor_green_*.hdf5"))[-1]
     ns = work / "tvf_ns.nc"
     no_shift = ex.budget(unshifted, ns, snapshot, work / "tvf_no_shift.nc")[0]
-    return rows, no_shift
+    started = ex.table("tvf", work, sides=(32,), factors=(1.0,), started=True)[0]["particle"]
+    return rows, no_shift, started
 
 
 def _row(rows, scheme, n, factor):
@@ -145,9 +146,10 @@ def test_pysphs_schemes_converge_to_their_limits_at_their_time_step(live):
     navier-stokes); what is left at h/2 is PySPH's time error: halving dt lowers it at least 3
     and at most 6 times for wcsph (its PEC midpoint rule, second order: measured 4.7) and 1.7 to
     2.5 times for tvf (first order: measured 2.0); the tvf particles are 3 times
-    farther from the limit without the shift (τ = 0) than from the limit with τ = dt/2; the three
-    distances of each row obey the triangle inequality."""
-    rows, no_shift = live
+    farther from the limit without the shift (τ = 0) than from the limit with τ = dt/2; with its
+    transport velocity started at v instead of 0 tvf comes closer to its limit; the three distances
+    of each row obey the triangle inequality."""
+    rows, no_shift, started = live
     for r in rows:
         assert abs(r["total"] - r["particle"]) <= r["smoothing"] * (1 + 1e-12)
         assert r["smoothing"] <= (r["total"] + r["particle"]) * (1 + 1e-12)
@@ -157,6 +159,9 @@ def test_pysphs_schemes_converge_to_their_limits_at_their_time_step(live):
         gain = _row(rows, scheme, 32, 1.0)["particle"] / _row(rows, scheme, 32, 0.5)["particle"]
         assert lo < gain < hi, (scheme, gain)
     assert no_shift > 3 * _row(rows, "tvf", 32, 1.0)["particle"]
+    # tvf's transport velocity started at v (PySPH's example leaves it at 0): the spurious first
+    # kick gone, its error at h/2 is less than 0.8 of the example's (measured 0.69; 0.45 at h/3)
+    assert started < 0.8 * _row(rows, "tvf", 32, 1.0)["particle"]
 
 
 def test_the_recorded_table_is_what_this_code_computes(live):
@@ -165,7 +170,7 @@ def test_the_recorded_table_is_what_this_code_computes(live):
     import json
 
     record = json.loads(RECORD.read_text())
-    rows, _ = live
+    rows = live[0]
     for r in rows:
         want = _row(record, r["scheme"], r["particles_per_side"], r["dt_factor"])
         for key in ("particle", "smoothing", "total", "dt"):
