@@ -47,6 +47,19 @@ def launched_ranks() -> int:
     return 1
 
 
+def _exchange(near, a, axis, r):
+    """The margins of width ``r`` of ``a`` along ``axis`` traded with the neighbours ``near =
+    (comm, left, right)``: ``(the left neighbour's last, the right neighbour's first)`` — what
+    :meth:`MPILayout.pad` puts before and after a block, and what :meth:`MPILayout.fold` adds
+    back onto its first and last points."""
+    comm, left, right = near
+    first, last = (np.ascontiguousarray(m) for m in _margins(a, axis, r))
+    from_left, from_right = np.empty_like(last), np.empty_like(first)
+    comm.Sendrecv(last, dest=right, recvbuf=from_left, source=left)
+    comm.Sendrecv(first, dest=left, recvbuf=from_right, source=right)
+    return from_left, from_right
+
+
 def _margins(padded, ax, r):
     """The two margins of width ``r`` of axis ``ax`` of a padded array: ``(low, high)``."""
     n = padded.shape[ax]
@@ -352,11 +365,7 @@ class MPILayout(Layout):
                 width[ax] = (r, r)
                 a = np.pad(a, width, mode="wrap")
                 continue
-            comm, left, right = near
-            first, last = (np.ascontiguousarray(m) for m in _margins(a, ax, r))
-            below, above = np.empty_like(last), np.empty_like(first)
-            comm.Sendrecv(last, dest=right, recvbuf=below, source=left)
-            comm.Sendrecv(first, dest=left, recvbuf=above, source=right)
+            below, above = _exchange(near, a, ax, r)
             a = np.concatenate([below, a, above], axis=ax)
         return a
 
@@ -366,11 +375,7 @@ class MPILayout(Layout):
             if near is None:
                 padded = _fold_axis(padded, ax, r)
                 continue
-            comm, left, right = near
-            lo, hi = (np.ascontiguousarray(m) for m in _margins(padded, ax, r))
-            from_right, from_left = np.empty_like(lo), np.empty_like(hi)
-            comm.Sendrecv(lo, dest=left, recvbuf=from_right, source=right)
-            comm.Sendrecv(hi, dest=right, recvbuf=from_left, source=left)
+            from_left, from_right = _exchange(near, padded, ax, r)
             padded = _body_plus(padded, ax, r, from_right, from_left)
         return padded
 
