@@ -23,7 +23,6 @@ from __future__ import annotations
 import numpy as np
 
 from .smoothing.base import gauss_legendre
-from .smoothing.cut import value_fhat
 
 
 def morris_symbol(kernel, k, ndim, nodes=12):
@@ -68,8 +67,8 @@ class Convolutions:
         self.grid, self.kernel = g, ker
         mask = g.dealias_mask if interpolant.dealias else 1.0
         #: ``f̂(|k|)`` on the half spectrum (a cut kernel's value kernel,
-        #: :func:`~inthydro.smoothing.cut.value_fhat`)
-        self.smoothing = value_fhat(ker, g.kmag, g.ndim) * mask
+        #: :meth:`~inthydro.smoothing.base.Kernel.value_fhat`)
+        self.smoothing = ker.value_fhat(g.kmag, g.ndim) * mask
         #: ``−Λ(|k|)``, the Morris weight's smoothed Laplacian
         self.laplacian = -morris_symbol(ker, g.kmag, g.ndim) * mask
         #: ``i k_a``, shape ``(ndim, *spectral_shape)``

@@ -174,6 +174,15 @@ class Kernel:
         kappa = np.abs(np.asarray(k, dtype=float)) * self.r0
         return self._fhat(kappa, d)
 
+    def value(self, r, ndim):
+        """The kernel a code's pair values ``W_ij`` use (summation density, XSPH): f itself,
+        except for a kernel cut as a code cuts it (:class:`~inthydro.smoothing.cut.CutKernel`)."""
+        return self.f(r, ndim)
+
+    def value_fhat(self, k, ndim):
+        """The transform of :meth:`value`: ``f̂``, except for a cut kernel."""
+        return self.fhat(k, ndim)
+
     def moment(self, n, ndim) -> float:
         """Dimensionless moment ``M_n`` of Eq. 2, ``∫ |r|^n W d^d r = r0^{n-1} M_n`` (n >= 1)."""
         d = check_ndim(ndim)

@@ -101,19 +101,3 @@ class CutKernel(Kernel):
 def cut(base, radius):
     """``base`` cut at ``radius`` r0 (:class:`CutKernel`); ``radius = None`` gives ``base``."""
     return base if radius is None else CutKernel(base, radius)
-
-
-def value_fhat(kernel, k, ndim):
-    """The value kernel's transform: :meth:`CutKernel.value_fhat` for a cut kernel, ``f̂``
-    otherwise (a kernel's values and gradients are one kernel's)."""
-    if isinstance(kernel, CutKernel):
-        return kernel.value_fhat(k, ndim)
-    return kernel.fhat(k, ndim)
-
-
-def value(kernel, r, ndim):
-    """The value kernel: :meth:`CutKernel.value` for a cut kernel, ``f`` otherwise."""
-    if isinstance(kernel, CutKernel):
-        return kernel.value(r, ndim)
-    return kernel.f(r, ndim)
-

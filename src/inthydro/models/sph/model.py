@@ -41,7 +41,6 @@ import math
 import numpy as np
 
 from ...convolutions import Convolutions
-from ...smoothing.cut import value
 from ..base import FluidModel
 from ..layout import dot
 from ..state import StateLayout
@@ -203,7 +202,7 @@ class SPHModel(FluidModel):
                                   * kernel.W(r, d) / (r * r + a), "v"))
         if self.xsph:
             terms.append(PairTerm("xsph", "density",
-                                  lambda r: -2.0 * self.xsph * value(kernel, r, d), "v"))
+                                  lambda r: -2.0 * self.xsph * kernel.value(r, d), "v"))
         if not terms:
             return None
         return PairSums(self.grid, kernel, terms, " and ".join(
