@@ -45,8 +45,8 @@ from ..base import FluidModel
 from ..layout import dot
 from ..state import StateLayout
 from .transport import TransportVelocity
-from .pairs import (LAMINAR_ETA, MONAGHAN_EPSILON, MonaghanPairs, PairSums, PairTerm,
-                    density_pair)
+from .pairs import (MONAGHAN_EPSILON, MonaghanPairs, PairSums, PairTerm, density_pair,
+                    laminar_weight)
 
 PRESSURE = ("symmetric", "sum-over-product", "adami")
 VISCOSITY = ("none", "morris", "monaghan", "laminar", "adami")
@@ -197,9 +197,8 @@ class SPHModel(FluidModel):
         d = self.grid.ndim
         terms = []
         if self.nu:
-            a = LAMINAR_ETA * h * h
-            terms.append(PairTerm("viscous", "density", lambda r: -4.0 * self.nu * r
-                                  * kernel.W(r, d) / (r * r + a), "v"))
+            terms.append(PairTerm("viscous", "density", laminar_weight(kernel, d, h, self.nu),
+                                  "v"))
         if self.xsph:
             terms.append(PairTerm("xsph", "density",
                                   lambda r: -2.0 * self.xsph * kernel.value(r, d), "v"))

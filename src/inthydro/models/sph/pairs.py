@@ -195,6 +195,14 @@ class PairSums(LatticePairs):
                 for m, t in enumerate(terms)}
 
 
+def laminar_weight(kernel, ndim, h, nu):
+    """``K(r) = 4ν r f'(r)/(r² + η h²)`` (``f' = −W``, η = :data:`LAMINAR_ETA`): PySPH's
+    ``4ν r_ij·∇_i W_ij/(r_ij² + 0.01 h²)``, the radial weight of its laminar viscosity, of the
+    transport-velocity viscosity and of EDAC's pressure damping (each with its own ν)."""
+    a = LAMINAR_ETA * h * h
+    return lambda r: -4.0 * nu * r * kernel.W(r, ndim) / (r * r + a)
+
+
 def density_pair(here, there):
     """``σσ'/(ρ + ρ')``: the pair weight of PySPH's laminar viscosity and of XSPH."""
     return here["sigma"] * there["sigma"] / (here["rho"] + there["rho"])

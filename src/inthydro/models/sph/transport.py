@@ -40,7 +40,7 @@ import numpy as np
 
 from ...convolutions import ball_symbol
 from ..layout import dot
-from .pairs import LAMINAR_ETA, PairSums, PairTerm
+from .pairs import PairSums, PairTerm, laminar_weight
 
 
 def pressure_pair(here, there):
@@ -74,22 +74,20 @@ class TransportVelocity:
         self.nu, self.pb, self.tau = float(nu), float(background_pressure), float(shift_time)
         self.edac = edac
         d = model.grid.ndim
-        a = LAMINAR_ETA * h * h
-        # −f' = W: the pressure, and beside it in the same sum (so that a uniform pressure less
-        # its average cancels to round-off) ``−σ (I[σ]/ρ² + I[σ/ρ²])``, the background's weight
         #: whether the particles are shifted (and the artificial stress is on)
         self.shifted = bool(self.pb and self.tau)
         average = edac is not None and edac.get("average", True)
+        # −f' = W: the pressure, and beside it in the same sum (so that a uniform pressure less
+        # its average cancels to round-off) ``−σ (I[σ]/ρ² + I[σ/ρ²])``, the background's weight
         terms = [PairTerm("pressure", "pressure", lambda r: kernel.W(r, d))]
         if self.shifted or average:
             terms.append(PairTerm("volume", "volume", lambda r: kernel.W(r, d)))
         if self.nu:
-            terms.append(PairTerm("viscous", "viscous", lambda r: -4.0 * self.nu * r
-                                  * kernel.W(r, d) / (r * r + a), "v"))
+            terms.append(PairTerm("viscous", "viscous", laminar_weight(kernel, d, h, self.nu),
+                                  "v"))
         if edac is not None:
-            nu_e = float(edac["viscosity"])
-            terms.append(PairTerm("damping", "viscous", lambda r: -4.0 * nu_e * r
-                                  * kernel.W(r, d) / (r * r + a), "q"))
+            terms.append(PairTerm("damping", "viscous",
+                                  laminar_weight(kernel, d, h, float(edac["viscosity"])), "q"))
             if average:
                 g = model.grid
                 R = kernel.truncation(d) * kernel.r0
