@@ -28,6 +28,7 @@ from ..fft import available_cores
 from ..parallel import World
 from ..smoothing import conventions
 from ..io.netcdf import STUDY_SOURCE as SOURCE
+from ..models.catalog import model_sections
 from .fit import add_orders
 from .references import analytic_state, check_reference, resample
 from .runs import RunCache, run_all, user_cache
@@ -159,8 +160,9 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
     def variant(equations, *changes):
         c = {s: dict(v) for s, v in base.items()}
         c["model"]["equations"] = equations
-        if equations == "navier-stokes":   # the reference has no SPH form: the same fluid without
-            c.pop("sph", None)             # it (isothermal, as the form is: model.energy=false)
+        for section, model in model_sections().items():   # the other models' own sections: the
+            if model != equations:                          # reference runs the same fluid
+                c.pop(section, None)                        # without them (model.energy kept)
         for (section, key), value in (item for change in changes for item in change.items()):
             c[section][key] = value
         return resolve(c)
