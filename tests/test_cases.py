@@ -367,8 +367,11 @@ def test_the_wcsph_taylor_green_case_is_the_sph_benchmark(tmp_path, capsys):
 
 @pytest.mark.parametrize("sets", [[], ["model.dealias=true", "fluid.viscosity_temperature_exponent=0.7"],
                                   ["model.equations=navier-stokes"],
-                                  ["model.equations=navier-stokes", "model.energy=false"]],
-                         ids=["integral", "integral-dealiased-varying", "navier-stokes", "ns-isothermal"])
+                                  ["model.equations=navier-stokes", "model.energy=false"],
+                                  ["model.energy=false", "integral.form=hamiltonian",
+                                   "fluid.conductivity=0"]],
+                         ids=["integral", "integral-dealiased-varying", "navier-stokes", "ns-isothermal",
+                              "integral-hamiltonian"])
 def test_every_registered_models_fft_count_is_what_its_rhs_transforms(sets):
     """The FFT count a model's spec registers (ModelSpec.fft_count, as cases.build reads the
     spec) is the transforms' own count of one rhs evaluation, and of one with random fluxes

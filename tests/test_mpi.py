@@ -74,7 +74,12 @@ RUNS = [
                          "time.integrator='ornstein-uhlenbeck'"], "slab"),
         ("tg2_ou_pcg64", TG2, ["grid.shape=[12, 10]", "model.equations='navier-stokes'",
                                "time.dt=0.05", "time.integrator='ornstein-uhlenbeck'",
-                               "fluctuations.generator='pcg64'"], "slab")]
+                               "fluctuations.generator='pcg64'"], "slab"),
+        # the Hamiltonian form: its momentum projection sums over the ranks
+        ("tg2_hamiltonian", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "time.dt=0.01",
+                                  "model.energy=false", "fluid.conductivity=0",
+                                  "integral.form='hamiltonian'", "time.integrator='rk3-stochastic'",
+                                  "fluctuations.start='equilibrium'"], "slab")]
 ]
 WCSPH = str(CASES / "taylor_green_wcsph_2d.toml")
 RUNS += [

@@ -199,7 +199,7 @@ def _check_linear(case, spec, model, y):
     model's; the reference showed no such dynamic excess, and the exact update
     (ornstein-uhlenbeck) is linear whatever k_B)."""
     xc, integrator = case["fluctuations"], case["time"]["integrator"]
-    level = spec.nonlinear_level
+    level = spec.nonlinear_level_of(case)
     if integrator == "ornstein-uhlenbeck" or level is None or xc["noise"] != "interpolant":
         return
     kB = xc["boltzmann"]

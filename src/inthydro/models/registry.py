@@ -59,7 +59,8 @@ class ModelSpec:
     the exponential integrators and the exact update stand on.  ``state_fields(ctx)``: the
     components of its state (default: the fluid's).  ``nonlinear_level``: the cell rms of δρ/ρ0
     above which a nonlinear stochastic stepper was measured to bias its structure factors by 1 %
-    (None: not measured).  ``fft_count(model, random)``: its single-field transforms per
+    (None: not measured), or a function of the resolved case that gives it
+    (:meth:`nonlinear_level_of`).  ``fft_count(model, random)``: its single-field transforms per
     evaluation, ``(forward, inverse)``."""
     name: str
     build: Callable
@@ -75,7 +76,12 @@ class ModelSpec:
     restartable: bool = True
     exponential: bool = True
     state_fields: Callable | None = None
-    nonlinear_level: float | None = None
+    nonlinear_level: float | Callable | None = None
+
+    def nonlinear_level_of(self, case):
+        """:attr:`nonlinear_level` for the resolved ``case`` (None: none applies)."""
+        level = self.nonlinear_level
+        return level(case) if callable(level) else level
 
     @property
     def own_section(self):

@@ -2,7 +2,9 @@
 interpolant of the case's kernel (:class:`~.model.IntegralModel`)."""
 from __future__ import annotations
 
+from ...keys import choice
 from ..registry import ModelSpec, register_model
+from .hamiltonian import HamiltonianModel, hamiltonian_refusal
 from .model import BatchLayout, IntegralModel
 
 #: The equilibrium cell rms of δρ/ρ0 above which ``rk3-stochastic`` biases this model's all-k
@@ -12,16 +14,57 @@ from .model import BatchLayout, IntegralModel
 NONLINEAR_LEVEL = 0.016
 
 
+#: the ``[integral]`` section: ``form``, the pair form of Eqs. 10–11 (every model) or its
+#: reversible part in Hamiltonian form (isothermal; docs/theory/fluctuations.md#finite-amplitude)
+SECTION = {"form": ("pairs", choice("pairs", "hamiltonian"))}
+
+
+def _hamiltonian(ctx):
+    return ctx.case["integral"]["form"] == "hamiltonian"
+
+
+def _check(case, state):
+    """``form = "hamiltonian"`` is refused where it does not apply: with the energy equation, a
+    pressure that is not ``c ρ + const``, state-dependent viscosities, the pair noise."""
+    if case["integral"]["form"] != "hamiltonian":
+        return []
+    if state.energy:
+        raise ValueError("integral.form='hamiltonian': needs model.energy=false (the Hamiltonian "
+                         "form is written for the isothermal laws)")
+    if case["fluctuations"]["enabled"] and case["fluctuations"]["noise"] != "interpolant":
+        raise ValueError(f"fluctuations.noise={case['fluctuations']['noise']!r}: "
+                         "integral.form='hamiltonian' takes noise = 'interpolant'")
+    return []
+
+
+def _build(ctx):
+    if _hamiltonian(ctx):
+        return HamiltonianModel(ctx.interpolant, ctx.eos, ctx.transport, ctx.state.temperature)
+    return IntegralModel(ctx.interpolant, ctx.eos, ctx.transport, isothermal=ctx.state.temperature)
+
+
 def _layout(ctx, random=False):
     return BatchLayout(ctx.ndim, ctx.eos_m, ctx.transport_m, ctx.state.energy, random=random)
 
 
+def _fields(ctx, random):
+    if _hamiltonian(ctx):
+        refusal = hamiltonian_refusal(ctx.eos_m, ctx.transport_m)
+        if refusal:
+            raise ValueError(refusal)
+        return HamiltonianModel.batch_fields(ctx.ndim, random)
+    return _layout(ctx, random).fields(ctx.dealias)
+
+
 SPEC = register_model(ModelSpec(
     name="integral",
-    build=lambda ctx: IntegralModel(ctx.interpolant, ctx.eos, ctx.transport,
-                                    isothermal=ctx.state.temperature),
-    work_fields=lambda ctx: _layout(ctx).fields(ctx.dealias),
-    noise_fields=lambda ctx: _layout(ctx, random=True).fields(ctx.dealias),
+    build=_build,
+    work_fields=lambda ctx: _fields(ctx, False),
+    noise_fields=lambda ctx: _fields(ctx, True),
+    section=SECTION,
+    check=_check,
     fft_count=lambda model, random=False: model.fft_count(random),
     noises=("interpolant", "pair"),
-    nonlinear_level=NONLINEAR_LEVEL))
+    # the pair form's measured level; the Hamiltonian form keeps its Gibbs measure (none)
+    nonlinear_level=lambda case: None if case["integral"]["form"] == "hamiltonian"
+    else NONLINEAR_LEVEL))
