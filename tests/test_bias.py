@@ -169,6 +169,26 @@ def test_an_unstable_step_and_an_unknown_scheme_are_refused():
         discrete_covariance(modes, "rk3-stochastic", -0.1)
 
 
+def test_neutral_modes_take_the_covariance_and_the_others_are_unchanged():
+    """A wide kernel (gaussian r0 = 1.2 on 16² of 2π, weak damping): its corner modes are within
+    NEUTRAL_MARGIN of neutral at dt = 0.05, which is refused; ``neutral=True`` gives them C
+    exactly and solves the others (their diagonal within 5 % of C at this dt)."""
+    model = _model((16, 16), 1.2, (0.05, 0.02, 0.07))
+    modes = LinearFluctuations(model, 1e-6, RHO0, T0)
+    with pytest.raises(ValueError, match="no stationary covariance"):
+        discrete_covariance(modes, "rk3-stochastic", 0.05)
+    got = discrete_covariance(modes, "rk3-stochastic", 0.05, neutral=True)
+    A, _ = step_maps(modes.drift(), "rk3-stochastic", 0.05)
+    radius = np.where(modes.evolved, spectral_radius(A), 0.0)
+    neutral = radius >= 1 - 1e-10
+    assert neutral.any() and (~neutral & modes.evolved).any()
+    np.testing.assert_array_equal(got[neutral], np.broadcast_to(modes.covariance,
+                                                                got[neutral].shape))
+    far = modes.evolved & ~neutral
+    assert np.all(np.abs(np.diagonal(got[far], axis1=-2, axis2=-1) / np.diag(modes.covariance)
+                         - 1) < 0.05)
+
+
 # ---- the measured bias of the real model ---------------------------------------------------
 #: k_B: the cells' relative fluctuations sqrt(C/ΔV)/value are ~2e-3 (δρ/ρ0, δT/T0, |v|/c), so
 #: the nonlinear terms change a mode's drift by ~0.2 % of itself, and the structure factor —

@@ -149,7 +149,7 @@ def solve_discrete_lyapunov(A, Q):
 NEUTRAL_MARGIN = 1e-10
 
 
-def discrete_covariance(modes, scheme, dt):
+def discrete_covariance(modes, scheme, dt, neutral=False):
     """The stationary covariance ``C_Δt`` of the stochastic stepper ``scheme`` (a name in
     :data:`STOCHASTIC_STAGES`: ``euler-maruyama`` or ``rk3-stochastic``) at step ``dt`` for the
     linearized equations ``modes`` (a :class:`LinearFluctuations`), per wavevector of the half
@@ -164,12 +164,19 @@ def discrete_covariance(modes, scheme, dt):
     P_j† + A C A† − C``), so that a small bias keeps its digits.  Zero on the modes the model
     does not evolve (as the drift and the noise).  A ``ValueError`` where the step is unstable
     at an evolved mode (spectral radius of ``A`` ≥ 1 − :data:`NEUTRAL_MARGIN`: no stationary
-    state), naming the worst mode."""
+    state), naming the worst mode — unless ``neutral``: then the modes within the margin of 1
+    whose drift is that small (every rate times Δt below 1e-3, the nearly undamped modes of a
+    wide kernel) take ``C`` itself, their bias being of the order of that product cubed."""
     L = modes.drift()
     Q = modes.noise_covariance(L)
     A, P = step_maps(L, scheme, dt)
     evolved = modes.evolved
     radius = np.where(evolved, spectral_radius(A), 0.0)
+    exact = np.zeros_like(evolved)
+    if neutral:
+        exact = evolved & (radius >= 1.0 - NEUTRAL_MARGIN) & (
+            dt * np.max(np.abs(L), axis=(-2, -1)) < 1e-3)
+        radius = np.where(exact, 0.0, radius)
     if radius.max() >= 1.0 - NEUTRAL_MARGIN:
         worst = np.unravel_index(np.argmax(radius), radius.shape)
         m = modes.wavevectors[(slice(None),) + worst]
@@ -177,9 +184,11 @@ def discrete_covariance(modes, scheme, dt):
                          f"of the half spectrum (|m| = {np.sqrt(np.sum(m * m)):.6g}: spectral radius "
                          f"{radius.max():.12g} of its step, >= 1 - {NEUTRAL_MARGIN:g}); no "
                          "stationary covariance")
-    A, P, Q = A[evolved], [p[evolved] for p in P], Q[evolved]
     C = modes.covariance
-    residual = dt * sum(p @ Q @ _adjoint(p) for p in P) + A @ C @ _adjoint(A) - C
     out = np.zeros(L.shape, dtype=complex)
+    out[exact] = C
+    evolved = evolved & ~exact
+    A, P, Q = A[evolved], [p[evolved] for p in P], Q[evolved]
+    residual = dt * sum(p @ Q @ _adjoint(p) for p in P) + A @ C @ _adjoint(A) - C
     out[evolved] = C + solve_discrete_lyapunov(A, residual)
     return out
