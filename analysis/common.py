@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 
@@ -32,3 +33,15 @@ def save(ds, fig, args):
     os.replace(tmp, args.nc)
     fig.savefig(args.png, dpi=110)
     print(f"wrote {args.nc} and {args.png}")
+
+
+def full_spectrum(model, half):
+    """A real per-mode quantity of the half spectrum (rfft along the last axis) on every grid
+    mode (its value at −k is its value at k)."""
+    n = model.grid.shape[-1]
+    idx = [np.arange(s) for s in model.grid.shape]
+    mesh = np.meshgrid(*idx, indexing="ij")
+    last = mesh[-1]
+    upper = last > n // 2                          # only −k is in the half spectrum
+    index = tuple(np.where(upper, (-m) % s, m) for m, s in zip(mesh[:-1], model.grid.shape[:-1]))
+    return half[index + (np.where(upper, n - last, last),)]

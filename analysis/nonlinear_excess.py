@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from common import parse, save
+from common import full_spectrum, parse, save
 from inthydro.cases import build, load
 from inthydro.fluctuations import dynamic as dy
 from inthydro.fluctuations.modes import LinearFluctuations, cell_rms, discrete_covariance
@@ -53,18 +53,6 @@ SERIES = [("integral-rk3", ["time.integrator=rk3-stochastic"], BOLTZMANN),
                                  "time.dt=0.1"], [1e-4, BOLTZMANN[-1]])]
 FIELDS = ["rho", "v", "T"]
 THRESHOLD = 0.01
-
-
-def full_spectrum(model, half):
-    """A real per-mode quantity of the half spectrum (rfft along the last axis) on every grid
-    mode (its value at −k is its value at k)."""
-    n = model.grid.shape[-1]
-    idx = [np.arange(s) for s in model.grid.shape]
-    mesh = np.meshgrid(*idx, indexing="ij")
-    last = mesh[-1]
-    upper = last > n // 2                          # only −k is in the half spectrum
-    index = tuple(np.where(upper, (-m) % s, m) for m, s in zip(mesh[:-1], model.grid.shape[:-1]))
-    return half[index + (np.where(upper, n - last, last),)]
 
 
 def measure(label, sets, kB):

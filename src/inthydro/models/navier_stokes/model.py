@@ -60,7 +60,7 @@ class NavierStokesModel(FluidModel):
     """
 
     def __init__(self, grid, eos, transport, transforms=None, backend=None, dealias=False,
-                 isothermal=None, fused=None):
+                 isothermal=None, fused=None, multiplier=None):
         if transforms is None:
             transforms = make_transforms(grid.shape, backend, layout=grid.layout)
         self.grid = grid
@@ -70,7 +70,7 @@ class NavierStokesModel(FluidModel):
         self.transport = transport
         self.transforms = transforms
         self.dealias = bool(dealias)
-        ik = grid.gradient_multiplier(self.dealias)
+        ik = grid.gradient_multiplier(self.dealias) if multiplier is None else multiplier
         self._ik = ik
         #: the wavevector ``k`` of the spectral derivative, 0 at the Nyquist entry of an even
         #: axis (and outside the 2/3 band when dealiased): ``(d, *spectral_shape)``

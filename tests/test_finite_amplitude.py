@@ -1,0 +1,269 @@
+"""Fluctuations at finite amplitude (docs/theory/fluctuations.md#finite-amplitude): the shipped
+case at a 5 % cell rms keeps the Gibbs measure of its Hamiltonian form shell by shell, within the
+errors of its own frames, where the pair form leaves it; and docs/results.md's numbers from the
+record of analysis/finite_amplitude.py."""
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from inthydro.cases import build, load
+from inthydro.cases.build import CaseWarning
+from inthydro.fluctuations import dynamic as dy
+from inthydro.fluctuations.gibbs import isothermal_cell
+from inthydro.fluctuations.structure import static_structure
+
+ROOT = Path(__file__).resolve().parent.parent
+CASE = ROOT / "cases" / "equilibrium_fluctuations_finite_2d.toml"
+#: the shortened run of the test (the case runs to 1000) and its discarded start
+T_END, DISCARD = 250.0, 20.0
+#: the high shells, |k| >= 15, where f̂ < 0.07 at r0 = Δx: where the pair form's excess grows
+HIGH = 15.0
+
+
+def _measure(form):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run = build(load(CASE, [f"time.t_end={T_END}", f"integral.form={form}"])[0])
+    warned = [w for w in caught if issubclass(w.category, CaseWarning)]
+    frames = dy.record(run, ("rho", "vx", "vy"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")       # the slow shells' flag 1: their errors are wider
+        st = static_structure(frames, discard=DISCARD, errors="markov", per_mode=False)
+    kB = run.case["fluctuations"]["boltzmann"]
+    gibbs = isothermal_cell(kB, run.grid.cell_volume, 1.0)
+    return st, {"S_rho_rho": gibbs[0] * kB, "S_vx_vx": gibbs[1] * kB, "S_vy_vy": gibbs[1] * kB}, \
+        warned
+
+
+@pytest.fixture(scope="module")
+def forms():
+    return {form: _measure(form) for form in ("hamiltonian", "pairs")}
+
+
+def _high(st, name, expected):
+    """The modes-weighted mean of S/S_Gibbs − 1 over the high shells and its error (the shells'
+    errors independent)."""
+    k, m = st.k.values, st.modes.values
+    sel = k >= HIGH
+    S, e = st[name].values[sel], st[name + "_stderr"].values[sel]
+    w = m[sel] / m[sel].sum()
+    return float(w @ S) / expected - 1, float(np.sqrt(w ** 2 @ e ** 2)) / expected
+
+
+def test_the_hamiltonian_form_keeps_the_gibbs_measure_shell_by_shell(forms):
+    """Every shell of S_ρρ, S_vxvx, S_vyvy within the family-wise 1 % bound of the Gibbs value
+    (its z-score against the frames' own Markov error, 3 × 21 shells: |z| < 3.78), the high
+    shells' mean within 3σ, and no nonlinear-stepper warning."""
+    st, expected, warned = forms["hamiltonian"]
+    assert not warned
+    bound = norm.isf(0.01 / (2 * 3 * st.k.size))
+    for name, ref in expected.items():
+        z = (st[name].values - ref) / st[name + "_stderr"].values
+        assert np.all(np.abs(z) < bound), (name, z)
+        excess, error = _high(st, name, ref)
+        assert abs(excess) < 3 * error, (name, excess, error)
+        assert error < 0.05
+
+
+def test_the_pair_form_leaves_it_on_the_high_shells(forms):
+    """The same run in pair form: the high shells' mean more than 5σ and 10 % above the Gibbs
+    value in every field, and inthydro run warns of it."""
+    st, expected, warned = forms["pairs"]
+    assert len(warned) == 1 and "biases the integral model" in str(warned[0].message)
+    for name, ref in expected.items():
+        excess, error = _high(st, name, ref)
+        assert excess > max(5 * error, 0.10), (name, excess, error)
+
+
+# ---- the record of analysis/finite_amplitude.py and what docs/results.md says of it -----------
+RESULTS = ROOT / "docs" / "results.md"
+
+
+def _printed(value, text):
+    """``value`` rounds to ``text`` at the precision ``text`` is printed with."""
+    if "e" in text:
+        digits = len(text.split("e")[0].split(".")[1]) if "." in text.split("e")[0] else 0
+        return f"{value:.{digits}e}" == f"{float(text):.{digits}e}"
+    digits = len(text.split(".")[1]) if "." in text else 0
+    return f"{value:.{digits}f}" == text.replace("+", "") or f"{value:+.{digits}f}" == text
+
+
+@pytest.fixture(scope="module")
+def record():
+    import xarray as xr
+    with xr.open_dataset(ROOT / "analysis" / "records" / "finite_amplitude.nc") as ds:
+        return ds.load()
+
+
+@pytest.fixture(scope="module")
+def section():
+    text = RESULTS.read_text()
+    return text[text.index("— `finite_amplitude`"):text.index("## SPH forms")]
+
+
+def _run(ds, series, ratio, level):
+    sel = np.flatnonzero((ds.series.values == series) & (ds.ratio.values == ratio)
+                         & np.isclose(ds.level.values, level))
+    assert sel.size == 1
+    return ds.isel(run=int(sel[0]))
+
+
+def _relative(run, field, gibbs):
+    """All-k S over (the linear Δt prediction × the Gibbs value) − 1, and its error, in %."""
+    lin = float(run.linear.sel(field=field, shell=0))
+    g = float(run.gibbs.sel(gibbs_field=field)) if gibbs else 1.0
+    return (100 * (float(run.S.sel(window="all", field=field, shell=0)) / (lin * g) - 1),
+            100 * float(run.S_stderr.sel(window="all", field=field, shell=0)) / (lin * g))
+
+
+def _table(section, header):
+    lines = section[section.index(header):].splitlines()[2:]
+    return [[c.strip() for c in line.strip("|").split("|")] for line in
+            lines[:lines.index("")]]
+
+
+LEVELS = [0.005, 0.01, 0.02, 0.05, 0.1]
+
+
+def test_the_tables_are_the_records(record, section):
+    rows = _table(section, "| cell rms (%) | pair form ρρ")
+    assert [float(r[0]) for r in rows] == [100 * lv for lv in LEVELS]
+    for row, level in zip(rows, LEVELS):
+        cells = iter(row[1:])
+        for series, ratio in (("integral-isothermal", 1), ("hamiltonian", 1),
+                              ("navier-stokes-isothermal", 0)):
+            run = _run(record, series, ratio, level)
+            for field in ("rho", "v"):
+                text = next(cells)
+                value, err = text.split(" (")[0].split(" ± ")
+                got = _relative(run, field, gibbs=True)
+                assert _printed(got[0], value) and _printed(got[1], err), (series, level, text)
+                assert ("fails at t = " in text) == (field == "rho" and np.isfinite(float(run.failed)))
+    rows = _table(section, "| cell rms (%) | ρρ | TT")
+    for row, level in zip(rows, LEVELS):
+        cells = iter(row[1:])
+        for series, ratio in (("integral", 1), ("navier-stokes", 0)):
+            run = _run(record, series, ratio, level)
+            for field in ("rho", "T"):
+                value, err = next(cells).split(" (")[0].split(" ± ")
+                got = _relative(run, field, gibbs=False)
+                assert _printed(got[0], value) and _printed(got[1], err), (series, level)
+
+
+def test_the_pair_form_leaves_and_the_hamiltonian_form_keeps_the_gibbs_values(record, section):
+    """The statements of the section, from the record."""
+    pairs5, pairs2 = (_run(record, "integral-isothermal", 1, lv) for lv in (0.05, 0.02))
+    assert _printed(_relative(pairs2, "rho", True)[0], "1.0")
+    assert _printed(_relative(pairs5, "rho", True)[0], "8")
+    energy5 = _run(record, "integral", 1, 0.05)
+    assert _printed(_relative(energy5, "rho", False)[0], "10.6")
+    assert _printed(_relative(energy5, "T", False)[0], "16.0")
+    band = (pairs5.S_band - pairs5.linear_band).sel(window="all", field="v").values
+    for value, text in zip(band[:3], ("0.7", "2.9", "32")):
+        assert _printed(100 * value, text)
+    np.testing.assert_allclose(pairs5.band_upper.values[:4], [1.0, 0.5, 0.1, 0.01])
+    halves = [float(pairs5.S_band.sel(window=w, field="v")[2]) for w in ("first", "second")]
+    assert _printed(halves[0], "1.32") and _printed(halves[1], "1.33")
+    for series, texts in (("integral", ("1.71", "5.29")), ("integral-isothermal", ("1.59", "3.87"))):
+        run = _run(record, series, 2, 0.05)
+        for w, text in zip(("first", "second"), texts):
+            assert _printed(float(run.S_band.sel(window=w, field="v")[-1]), text)
+    # failures: the pair form's 30 runs, the reference's, none of the Hamiltonian form's
+    failed = {(str(s), int(r), float(lv)): float(t) for s, r, lv, t in zip(
+        record.series.values, record.ratio.values, record.level.values, record.failed.values)
+        if np.isfinite(t)}
+    assert failed == {("integral-isothermal", 2, 0.05): 178.5, ("integral-isothermal", 4, 0.05): 845.5,
+                      ("integral-isothermal", 1, 0.1): 80.0, ("integral-isothermal", 2, 0.1): 45.0,
+                      ("integral-isothermal", 4, 0.1): 171.5, ("integral", 2, 0.05): 750.0,
+                      ("integral", 2, 0.1): 89.0, ("integral", 4, 0.1): 293.5,
+                      ("navier-stokes", 0, 0.1): 318.5}
+    assert ((record.series.values == "integral") | (record.series.values
+                                                     == "integral-isothermal")).sum() == 30
+    ref5 = _run(record, "navier-stokes-isothermal", 0, 0.05)
+    assert _printed(_relative(ref5, "rho", True)[0], "+0.84")
+    assert _printed(_relative(_run(record, "navier-stokes-isothermal", 0, 0.1), "rho", True)[0], "+3.1")
+    for series in ("navier-stokes", "navier-stokes-isothermal"):
+        for level in LEVELS[:4]:
+            run = _run(record, series, 0, level)
+            for field in ("rho", "v", "T"):
+                if field == "T" and series.endswith("isothermal"):
+                    continue
+                S = float(run.S.sel(window="all", field=field, shell=0))
+                assert abs(S / float(run.linear.sel(field=field, shell=0)) - 1) < 0.009
+    # the Hamiltonian form at r0 = Δx: all-k within 0.4 % and 1.5 errors, shells within 2.7
+    for level in LEVELS:
+        run = _run(record, "hamiltonian", 1, level)
+        assert not np.isfinite(float(run.failed))
+        for field in ("rho", "v"):
+            value, err = _relative(run, field, True)
+            assert abs(value) < 0.4 and abs(value) < 1.5 * err
+            g = float(run.gibbs.sel(gibbs_field=field))
+            S = run.S.sel(window="all", field=field).values[1:]
+            e = run.S_stderr.sel(window="all", field=field).values[1:]
+            assert np.all(np.abs(S / (run.linear.sel(field=field).values[1:] * g) - 1)
+                          < 2.7 * e / (run.linear.sel(field=field).values[1:] * g))
+        if level == 0.1:
+            assert all(abs(_relative(run, f, True)[0]) < 0.3 for f in ("rho", "v"))
+            assert _printed(100 * (1 - float(run.gibbs.sel(gibbs_field="rho"))), "1.6")
+    for ratio in (2, 4):
+        assert not np.isfinite(float(_run(record, "hamiltonian", ratio, 0.1).failed))
+
+
+def test_the_ensemble_of_the_wide_kernels(record, section):
+    """Six seeds: the Hamiltonian form's 20 band values within 3.52 errors of the Gibbs values
+    (below the family-wise 5 % bound of Student's t with 5 degrees of freedom, 5.6), the pair
+    form's slowest band at r0 = 2Δx 13 errors above."""
+    from scipy.stats import t
+    ens = record.ensemble
+    gibbs = _run(record, "hamiltonian", 1, 0.05).gibbs
+    n = ens.seed.size
+    assert n == 6 and _printed(t.isf(0.025 / 20, n - 1), "5.6")
+    worst = 0.0
+    for field in ("rho", "v"):
+        x = ens.sel(ensemble_series="hamiltonian", field=field).values
+        z = (x.mean(axis=1) - float(gibbs.sel(gibbs_field=field))) / (
+            x.std(axis=1, ddof=1) / math.sqrt(n))
+        worst = max(worst, float(np.abs(z).max()))
+    assert _printed(worst, "3.52") and worst < t.isf(0.025 / 20, n - 1)
+    x = ens.sel(ensemble_series="integral-isothermal", ensemble_ratio=2, field="v").values[:, -1]
+    mean, err = x.mean(), x.std(ddof=1) / math.sqrt(n)
+    assert _printed(mean, "3.55") and _printed(err, "0.19")
+    assert _printed((mean - float(gibbs.sel(gibbs_field="v"))) / err, "13")
+    assert "within 3.52 of their errors" in section and "3.55 ± 0.19 (13 errors above)" in section
+
+
+def test_the_mechanism_numbers(record, section):
+    a = record.attrs
+    assert _printed(a["pairs_dH_dt"], "1.0e-03") and _printed(a["pairs_divergence"], "-1.1e-04")
+    assert abs(a["bracket_dH_dt"]) < 1e-15 and abs(a["bracket_divergence"]) < 1e-9
+    assert _printed(a["hamiltonian_dH_dt"], "5e-07") and _printed(a["hamiltonian_divergence"], "-1e-06")
+    for text in ("1.0e-03", "-1.1e-04", "-2e-17", "1e-11", "5e-07", "-1e-06"):
+        assert text in section
+    flux = _run(record, "integral-isothermal-flux", 2, 0.05)
+    assert _printed(float(flux.S_band.sel(window="all", field="v")[0]), "1.23")
+    assert _printed(float(flux.S_band_stderr.sel(window="all", field="v")[0]), "0.03")
+    assert _printed(float(flux.S.sel(window="all", field="v", shell=0)), "1.28")
+
+
+def test_the_case_and_the_theory_say_what_the_record_and_the_kernel_give(record):
+    """The case's comment: its k_B gives a 5.0 % cell rms, the pair form's all-k 1.07 and 1.09
+    (ρρ, vv, r0 = Δx, 5 %), f̂ = 0.5 at |k| = 8.5."""
+    from inthydro.fluctuations.modes import LinearFluctuations, cell_rms
+    run = build(load(CASE, ["time.t_end=0.5"])[0])
+    kB = run.case["fluctuations"]["boltzmann"]
+    rms = cell_rms(LinearFluctuations(run.model, kB, 1.0, 1.0), run.grid)
+    assert _printed(100 * rms, "5.0")
+    pairs = _run(record, "integral-isothermal", 1, 0.05)
+    assert math.isclose(float(pairs.boltzmann), kB, rel_tol=1e-3)
+    values = [float(pairs.S.sel(window="all", field=f, shell=0)) for f in ("rho", "v")]
+    assert _printed(values[0], "1.07") and _printed(values[1], "1.09")
+    r0 = run.case["kernel"]["r0"]
+    assert _printed(2 * math.sqrt(math.log(2)) / r0, "8.5")
+    assert float(run.model.interp.kernel.fhat(np.array(8.48), 2)) == pytest.approx(0.5, abs=2e-3)
+    text = CASE.read_text()
+    for phrase in ("5.0 %", "0.9960 and 1.0027", "1.07 and 1.09", "|k| = 8.5"):
+        assert phrase in text
