@@ -44,6 +44,10 @@ class NavierStokesModel(FluidModel):
         projects each tendency on the kept modes.
     isothermal : None, or the fixed temperature T0 of a model without an energy equation
         (as for the integral model, :class:`~.state.StateLayout`)
+    multiplier : the derivative's ``i m(k)`` (``(d, *spectral_shape)``, real ``m`` odd in k);
+        None, the grid's spectral ``i k``.  The interpolant's (``Interpolant.multiplier``) makes
+        these fluxes' divergences interpolated, ``∂_t q = −I·F(q)``: the flux-form control of
+        analysis/finite_amplitude.py, not a model of its own
 
     Every tendency is on the modes the model evolves (:meth:`project`): its spectrum has no
     Nyquist entry of an even axis (docs/theory/laws.md#nyquist).
