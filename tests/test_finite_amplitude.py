@@ -267,3 +267,46 @@ def test_the_case_and_the_theory_say_what_the_record_and_the_kernel_give(record)
     text = CASE.read_text()
     for phrase in ("5.0 %", "0.9960 and 1.0027", "1.07 and 1.09", "|k| = 8.5"):
         assert phrase in text
+
+
+def test_the_sound_lines_and_what_results_md_says_of_them():
+    """analysis/finite_dynamics.py's record: at 0.5 % the Hamiltonian form's lines within 2.2
+    errors of the linear ones (frequencies within 0.81 %, widths 1.51 errors), the reference's
+    frequencies at k = 3-6 1.4-4.0 % low within 2.8 errors; from 0.5 % to 5 % (paired jackknife)
+    the Hamiltonian form's ω_B up 0.30-0.42 % (8.4 errors at k = 4), its b up 1.40 ± 0.28 % at
+    k = 6, the pair form's and the reference's ω_B by 0.14 % at most; the sum rule's 0.20 %."""
+    import sys
+    import xarray as xr
+    sys.path.insert(0, str(ROOT / "analysis"))
+    try:
+        from finite_dynamics import PAIRS, change
+    finally:
+        sys.path.remove(str(ROOT / "analysis"))
+    with xr.open_dataset(ROOT / "analysis" / "records" / "finite_dynamics.nc") as ds:
+        ds = ds.load()
+    assert list(ds.form.values) == ["hamiltonian", "hamiltonian", "pairs", "navier-stokes",
+                                    "navier-stokes"]
+    z = {n: ds[n].values / ds[n + "_err"].values for n in ("frequency_shift", "width_shift")}
+    assert np.abs(z["frequency_shift"][0]).max() < 2.2 and np.abs(z["width_shift"][0]).max() < 1.51
+    assert _printed(100 * np.abs(ds.frequency_shift.values[0]).max(), "0.81")
+    low = -100 * ds.frequency_shift.values[3, 2:]
+    assert _printed(low.min(), "1.4") and _printed(low.max(), "4.0")
+    assert np.abs(z["frequency_shift"][3]).max() < 2.8
+    d, e = change(ds, "frequency_shift", *PAIRS["hamiltonian"])
+    assert _printed(100 * d.min(), "0.30") and _printed(100 * d.max(), "0.42")
+    assert _printed((d / e)[3], "8.4")
+    d, e = change(ds, "width_shift", *PAIRS["hamiltonian"])
+    assert _printed(100 * d[-1], "1.40") and _printed(100 * e[-1], "0.28")
+    for form in ("pairs", "navier-stokes"):
+        d, _ = change(ds, "frequency_shift", *PAIRS[form])
+        assert 100 * np.abs(d).max() < 0.145
+    kB = float(ds.boltzmann.values[1])
+    S = isothermal_cell(kB, (2 * math.pi / 32) ** 2, 1.0)[0]
+    assert _printed(S, "0.9960") and _printed(100 * (1 / math.sqrt(S) - 1), "0.20")
+    np.testing.assert_allclose(ds.m.values[0] / ds.k.values, [0.99, 0.96, 0.92, 0.86, 0.71],
+                               atol=0.006)
+    section = RESULTS.read_text()
+    section = section[section.index("— `finite_dynamics`"):section.index("## SPH forms")]
+    for phrase in ("0.30 to 0.42 %", "8.4 errors", "1.40 ± 0.28 %", "0.14 % at most", "0.20 %",
+                   "within 0.81 %", "1.4 to 4.0 %", "within 2.8 errors", "within 2.2 of"):
+        assert phrase in section, phrase
