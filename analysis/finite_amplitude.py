@@ -344,26 +344,26 @@ def figure(ds, args):
                         e.std(axis=0, ddof=1) / np.sqrt(e.shape[0]), fmt="o-" if i == 0 else "s:",
                         color=f"C{j + 1}", capsize=2, ms=4,
                         label=f"{series}, r0 = {ratio}Δx, {e.shape[0]} seeds")
-    ax.axhline(1.0, color="k", lw=0.6)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("f̂ in the band (geometric centre)")
-    ax.set_ylabel("S_vv/S_eq, 5 %, t = 300 after 20")
-    ax.legend(fontsize=6)
+    _band_axes(ax, "S_vv/S_eq, 5 %, t = 300 after 20")
     ax = axes[2]
     for series, style in (("integral", "-"), ("integral-isothermal", "--"), ("hamiltonian", ":")):
         r = _run(ds, series, 2, 0.05)
         for w, mk in (("first", "o"), ("second", "s")):
             ax.plot(centers, ds.S_band.sel(window=w, field="v").values[r], style, marker=mk, ms=4,
                     label=f"{series}, {w} half")
+    _band_axes(ax, "S_vv/S_eq by half of the run, r0 = 2Δx, 5 %")
+    fig.tight_layout()
+    save(ds, fig, args)
+
+
+def _band_axes(ax, ylabel):
+    """A panel of S/S_eq against the f̂ bands: both axes logarithmic, 1 marked."""
     ax.axhline(1.0, color="k", lw=0.6)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("f̂ in the band (geometric centre)")
-    ax.set_ylabel("S_vv/S_eq by half of the run, r0 = 2Δx, 5 %")
+    ax.set_ylabel(ylabel)
     ax.legend(fontsize=6)
-    fig.tight_layout()
-    save(ds, fig, args)
 
 
 if __name__ == "__main__":
