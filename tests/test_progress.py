@@ -2,7 +2,7 @@
 import io
 import re
 
-from inthydro.progress import Progress
+from inthydro.progress import Progress, process_age
 
 
 class Clock:
@@ -104,7 +104,9 @@ def test_the_summary_says_start_up_first_step_and_the_rest():
     p = Progress(stream=io.StringIO(), tty=False, clock=clock)
     assert p.timings() == ""
     p.start(0.0, 0, 1.0)
+    before = process_age()
     p.ready()
+    after = process_age()
     clock.now += 0.75
     p.update(0.1, 1, 0.1, 0.0)
     for step in range(2, 11):
@@ -114,7 +116,9 @@ def test_the_summary_says_start_up_first_step_and_the_rest():
     assert re.fullmatch(r"first frame \d+\.\d\d s after the start, first step 0\.75 s, "
                         r"9 more steps 0\.09 s", text), text
     age = float(text.split()[2])
-    assert 0 < age < 600                # this process's age: started with the test session
+    # this process's age when the first frame was ready (printed to 0.01 s), however long the
+    # test session has run
+    assert before - 0.005 <= age <= after + 0.005, (before, age, after)
 
 
 def test_process_age_is_this_process_s():
