@@ -211,3 +211,25 @@ def test_nonlinear_flow_converges_to_the_reference_at_second_order_in_r0():
               for r0 in (0.2, 0.1, 0.05)]
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert abs(orders[1] - 2) < 0.15 and orders[1] > orders[0] > 1.7, orders
+
+
+def test_H_drifts_only_by_the_steppers_error():
+    """Inviscid, from a 5 % state: the bracket's H (``free_energy``) changes over t = 1 of RK4 by
+    an amount that falls at least 16-fold when dt halves (28 here: the stepper's error alone, the
+    semi-discrete dH/dt being 0), while the pair form's change, 2.2e-4, does not move with dt
+    (its own dH/dt ≠ 0)."""
+    from inthydro.integrators import classic_rk4
+
+    bracket, _, pairs = _models(10)
+    y0 = _state(pairs, 0.05, seed=7)
+
+    def change(model, dt):
+        step, y = classic_rk4(model.rhs, dt), y0.copy()
+        for _ in range(round(1.0 / dt)):
+            y = step(y)
+        return abs(bracket.free_energy(y) - bracket.free_energy(y0))
+
+    coarse, fine = change(bracket, 0.1), change(bracket, 0.05)
+    assert coarse / fine > 16, coarse / fine
+    p_coarse, p_fine = change(pairs, 0.1), change(pairs, 0.05)
+    assert p_fine > 100 * fine and abs(p_coarse / p_fine - 1) < 0.05
