@@ -24,8 +24,9 @@ def _hamiltonian(ctx):
 
 
 def _check(case, state):
-    """``form = "hamiltonian"`` is refused where it does not apply: with the energy equation, a
-    pressure that is not ``c ρ + const``, state-dependent viscosities, the pair noise."""
+    """``form = "hamiltonian"`` is refused where it does not apply: with the energy equation or
+    the pair noise here; a pressure that is not ``c ρ + const`` and state-dependent viscosities
+    by :func:`_fields` (:func:`~.hamiltonian.hamiltonian_refusal`)."""
     if case["integral"]["form"] != "hamiltonian":
         return []
     if state.energy:
@@ -48,6 +49,9 @@ def _layout(ctx, random=False):
 
 
 def _fields(ctx, random):
+    """Grid fields of one evaluation (the memory estimate, before anything is allocated).  The
+    Hamiltonian form's fluid is refused here, the first call that holds the fluid as the model
+    will (``_check`` sees the case and the state layout only)."""
     if _hamiltonian(ctx):
         refusal = hamiltonian_refusal(ctx.eos_m, ctx.transport_m)
         if refusal:
