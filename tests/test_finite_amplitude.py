@@ -310,3 +310,33 @@ def test_the_sound_lines_and_what_results_md_says_of_them():
     for phrase in ("0.30 to 0.42 %", "8.4 errors", "1.40 ± 0.28 %", "0.14 % at most", "0.20 %",
                    "within 0.81 %", "1.4 to 4.0 %", "within 2.8 errors", "within 2.2 of"):
         assert phrase in section, phrase
+
+
+def test_the_shipped_case_is_flat_in_k_over_eight_seeds():
+    """analysis/finite_flatness.py's record: all-k −0.12 ± 0.12 % (ρρ), −0.09 ± 0.08 % (vv) of
+    the Gibbs values; every shell within 2.7 errors (median 0.30 %, the t₇ family-wise 5 % bound
+    5.2); the fitted change across k +0.35 ± 0.30 % and +0.24 ± 0.32 %, 3σ below 1 %."""
+    import xarray as xr
+    from scipy.stats import t
+    with xr.open_dataset(ROOT / "analysis" / "records" / "finite_flatness.nc") as ds:
+        ds = ds.load()
+    n = ds.seed.size
+    values = ds.excess.values
+    np.testing.assert_allclose(ds["mean"].values, values.mean(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(ds.stderr.values, values.std(axis=0, ddof=1) / math.sqrt(n),
+                               rtol=1e-12)
+    mean, err = 100 * ds["mean"].values, 100 * ds.stderr.values
+    for i, (m, e) in enumerate((("-0.12", "0.12"), ("-0.09", "0.08"))):
+        assert _printed(mean[i, 0], m) and _printed(err[i, 0], e)
+    z = ds["mean"].values[:, 1:] / ds.stderr.values[:, 1:]
+    bound = t.isf(0.025 / z.size, n - 1)
+    assert np.abs(z).max() < 2.7 < bound and _printed(bound, "5.2") and n == 8
+    assert _printed(np.median(err[:, 1:]), "0.30")
+    for f, (c, e) in (("rho", ("+0.35", "0.30")), ("v", ("+0.24", "0.32"))):
+        change, error = 100 * ds.attrs[f + "_change"], 100 * ds.attrs[f + "_change_err"]
+        assert _printed(change, c) and _printed(error, e)
+        assert abs(change) < 3 * error < 1.0           # consistent with flat, resolved to 1 %
+    section = RESULTS.read_text()
+    for phrase in ("−0.12 ± 0.12 %", "−0.09 ± 0.08 %", "within 2.7 of its", "median error 0.30 %",
+                   "+0.35 ± 0.30 %", "+0.24 ± 0.32 %", "at 5.2"):
+        assert phrase in section, phrase
