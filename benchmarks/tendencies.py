@@ -29,6 +29,8 @@ The overrides span
   different shapes (η and ζ formed apart);
 * fluctuations (``rk3-stochastic``, a fixed seed): the interpolant's random fluxes (both
   models) and the paper's pair noise (integral model, lattice quadrature);
+* the Hamiltonian form of the isothermal integral laws (``integral.form``), with and without
+  the random fluxes, for the fluids and transports it takes;
 * the fused (numba) and the numpy path: where ``cases.build`` gives a fused model (or fused
   random fluxes) a twin of it is built with ``fused=False`` on the same interpolant/transforms
   (the models' and :class:`~inthydro.fluctuations.noise.RandomFluxes`' own keyword), and
@@ -317,6 +319,37 @@ def enumerate_specs(backends):
                             items += [("dealias", int(dealias)), ("noise", noise)]
                             for backend in one(tag, d):
                                 add("fluctuating", items, d, grid, backend, model, extra)
+
+    # the Hamiltonian form of the isothermal integral laws ([integral] form; numpy only): the
+    # fluids and transports it takes (the others are refused and skipped), with and without noise
+    for d, grids in GRIDS.items():
+        for gname, shape, length in grids:
+            gitems, grid = _grid_items(d, gname, shape, length)
+            for eos in ("ideal", "linear"):
+                for tr in ("const", "zero", "shear", "no-shear"):
+                    for noise in ("none", "interpolant"):
+                        tag = f"hamiltonian|{noise}|{d}|{gname}|{eos}|{tr}"
+                        dealias = _pick(tag, "dealias", [False, True])
+                        name, quad, weight = kernel_choice(tag, d)
+                        items = [("model", "integral"), *gitems, ("eos", eos), ("transport", tr),
+                                 ("energy", 0), ("form", "hamiltonian"), ("kernel", name),
+                                 ("quadrature", quad), ("weight", weight),
+                                 ("dealias", int(dealias)), ("noise", noise)]
+                        extra = fluid_sets(eos, tr) + [
+                            "model.energy=false", "fluid.conductivity=0",
+                            "integral.form=\"hamiltonian\"", f"model.dealias={_toml(dealias)}",
+                            f"kernel.r0={R0}", f"kernel.name={_toml(name)}",
+                            f"kernel.quadrature={_toml(quad)}", f"kernel.weight={_toml(weight)}"]
+                        if noise != "none":
+                            extra += ["time.integrator=\"rk3-stochastic\"",
+                                      "fluctuations.enabled=true",
+                                      f"fluctuations.boltzmann={BOLTZMANN}",
+                                      f"fluctuations.seed={NOISE_SEED}",
+                                      "fluctuations.start=\"initial\""]
+                        group = "deterministic" if noise == "none" else "fluctuating"
+                        for backend in one(tag, d):
+                            add(group, items, d, grid, backend, "integral", extra,
+                                fused_twin=False)
 
     # the code kernels of every kernel.convention, through kernel.h (2D)
     gitems, grid = _grid_items(2, *GRIDS[2][0])

@@ -233,3 +233,14 @@ def test_H_drifts_only_by_the_steppers_error():
     assert coarse / fine > 16, coarse / fine
     p_coarse, p_fine = change(pairs, 0.1), change(pairs, 0.05)
     assert p_fine > 100 * fine and abs(p_coarse / p_fine - 1) < 0.05
+
+
+def test_dealiased_fft_count_counts_the_projections():
+    """Dealiased, u, φ and the tendency are projected on the 2/3-rule modes, a transform there
+    and back each: 2(d + 1) more each way than the count without (the transforms' own count)."""
+    _, model, _ = _models(12, viscosity=0.05, dealias=True)
+    y = _state(model, 0.05)
+    F = model.transforms
+    F.reset_counts()
+    model.rhs(y)
+    assert model.fft_count() == {"forward": 15, "inverse": 15} == F.counts

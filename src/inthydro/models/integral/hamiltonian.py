@@ -31,7 +31,8 @@ barotropic ``P = c ρ + const`` (the ideal gas at T0, the linear law) and consta
 Transforms per evaluation: forward ``2d + 1 + d²`` (ρu, u, φ, ``j_a u_b``; ``u = v`` on the
 evolved modes, :meth:`HamiltonianModel.rhs`) — 9 in 2D — plus ``d(d+1)/2`` for a random stress;
 inverse ``1 + 2d + d²`` (``D·(ρu)``, ``D φ``, ``D u``, the divergence of the momentum and viscous
-fluxes) — 9 in 2D.
+fluxes) — 9 in 2D; dealiased, ``2(d + 1)`` more each way (the 2/3-rule projections of u, φ and
+the tendency, each a transform there and back).
 """
 from __future__ import annotations
 
@@ -107,9 +108,11 @@ class HamiltonianModel(FluidModel):
         return self.interp.grad(a)
 
     def fft_count(self, random=False):
-        """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call."""
+        """``{"forward": n, "inverse": m}`` transforms per :meth:`rhs` call; dealiased, the
+        projections of u, φ and the tendency on the 2/3-rule modes add ``2(d + 1)`` each way."""
         fwd, inv = self._layouts[random]
-        return {"forward": fwd.size, "inverse": inv.size}
+        extra = 2 * (self.ndim + 1) if self.dealias else 0
+        return {"forward": fwd.size + extra, "inverse": inv.size + extra}
 
     def chemical_potential(self, rho):
         """``μ(ρ) = c ln ρ``, ``dμ = dP/ρ`` for ``P = c ρ + const`` (up to a constant, which no
