@@ -69,13 +69,33 @@ WINDOWS = ["all", "first", "second"]
 BANDS = [1.0, 0.5, 0.1, 1e-2, 1e-3, 0.0]
 
 
+def boltzmann_for(sets, level, case=CASE):
+    """k_B whose expected equilibrium cell rms of δρ/ρ0 is ``level`` for ``case`` with ``sets``:
+    the rms goes as √k_B, so one probe built at k_B = 1 (a uniform start) gives it."""
+    probe = build(load(case, list(sets) + ["fluctuations.boltzmann=1.0",
+                                           "fluctuations.start=initial", "time.t_end=0.5"])[0])
+    return (level / cell_rms(LinearFluctuations(probe.model, 1.0, 1.0, 1.0), probe.grid)) ** 2
+
+
 def settings(sets, ratio, level):
-    """The case overrides of one run (k_B from the level: the cell rms ∝ √k_B)."""
+    """The case overrides of one run, and its k_B (from the level)."""
     out = COMMON + list(sets) + [f"kernel.r0={(ratio or 1) * DX!r}"]
-    probe = build(load(CASE, out + ["fluctuations.boltzmann=1.0", "fluctuations.start=initial",
-                                    "time.t_end=0.5"])[0])
-    rms1 = cell_rms(LinearFluctuations(probe.model, 1.0, 1.0, 1.0), probe.grid)
-    return out + [f"fluctuations.boltzmann={(level / rms1) ** 2!r}"], (level / rms1) ** 2
+    kB = boltzmann_for(out, level)
+    return out + [f"fluctuations.boltzmann={kB!r}"], kB
+
+
+def linear_prediction(model, modes, shells, dt):
+    """The stepper's linear Δt prediction of S/S_eq (``discrete_covariance``, its nearly
+    neutral modes at C) as :meth:`Shells.of_modes` rows for ρρ, vv and TT (NaN when
+    isothermal)."""
+    eq = np.diag(modes.covariance)
+    cdt = discrete_covariance(modes, "rk3-stochastic", dt, neutral=True)
+    pred = np.real(np.diagonal(cdt, axis1=-2, axis2=-1)) / eq
+    rows = [shells.of_modes(full_spectrum(model, pred[..., 0])),
+            shells.of_modes(full_spectrum(model, 0.5 * (pred[..., 1] + pred[..., 2])))]
+    rows.append(shells.of_modes(full_spectrum(model, pred[..., 3])) if model.energy
+                else np.full(rows[0].shape, np.nan))
+    return np.array(rows)
 
 
 class Shells:
@@ -183,12 +203,7 @@ def measure(job):
             have = ~np.isnan(series[0, f])
             mean, err, _, _ = mean_and_error(series[sel, f][:, have])
             out[w, 0, f, have], out[w, 1, f, have] = mean, err
-    Cdt = discrete_covariance(modes, "rk3-stochastic", DT, neutral=True)
-    pred = np.real(np.diagonal(Cdt, axis1=-2, axis2=-1)) / eq
-    linear = [shells.of_modes(full_spectrum(model, pred[..., 0])),
-              shells.of_modes(full_spectrum(model, 0.5 * (pred[..., 1] + pred[..., 2])))]
-    linear.append(shells.of_modes(full_spectrum(model, pred[..., 3])) if energy
-                  else np.full(width, np.nan))
+    linear = linear_prediction(model, modes, shells, DT)
     gibbs = isothermal_cell(kB, grid.cell_volume, modes.dP_drho, ndim=2) if not energy \
         else (np.nan, np.nan)
     rms = float(np.sqrt(np.mean((y[0] - y[0].mean()) ** 2)))
@@ -197,7 +212,7 @@ def measure(job):
           f"v {out[0, 0, 1, 0]:.4f} T {out[0, 0, 2, 0]:.4f}"
           + (f"  failed at t={failed}" if np.isfinite(failed) else ""), flush=True)
     return dict(label=label + ("-flux" if control else ""), ratio=ratio or 0, level=level,
-                boltzmann=kB, ratio_values=out, linear=np.array(linear), failed=failed,
+                boltzmann=kB, ratio_values=out, linear=linear, failed=failed,
                 start=start,
                 fhat=shells.of_modes(fhat), gibbs=np.array(gibbs), rms_end=rms,
                 shells=shells.shells, count=shells.count, band_count=shells.band_count)
@@ -214,12 +229,9 @@ def mechanism():
             "time.integrator=rk3-stochastic", "time.dt=0.05", "fluctuations.seed=5"]
     out = {}
     for form in ("pairs", "bracket", "hamiltonian"):
-        name = "hamiltonian" if form == "bracket" else form
-        probe = build(load(CASE, sets + [f"integral.form={name}", "fluctuations.start=initial",
-                                         "fluctuations.boltzmann=1.0", "time.t_end=0.5"])[0])
-        rms1 = cell_rms(LinearFluctuations(probe.model, 1.0, 1.0, 1.0), probe.grid)
-        run = build(load(CASE, sets + [f"integral.form={name}",
-                                       f"fluctuations.boltzmann={(0.05 / rms1) ** 2!r}"])[0])
+        form_sets = sets + [f"integral.form={'hamiltonian' if form == 'bracket' else form}"]
+        kB = boltzmann_for(form_sets, 0.05)
+        run = build(load(CASE, form_sets + [f"fluctuations.boltzmann={kB!r}"])[0])
         model, y = run.model, run.state
         model.conserve_momentum = form != "bracket"
         f = model.rhs(y)

@@ -31,7 +31,7 @@ from scipy.optimize import least_squares
 
 from common import parse, save
 from inthydro.cases import build, load
-from inthydro.fluctuations.modes import LinearFluctuations, cell_rms
+from finite_amplitude import boltzmann_for
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "equilibrium_fluctuations_finite_2d.toml"
 WAVENUMBERS = [1, 2, 3, 4, 6]
@@ -44,9 +44,7 @@ DISCARD, BLOCKS = 20.0, 10
 
 def frames(form, level):
     """The density modes (k, 0), (0, k) of every frame after the discard: ``(time, k, 2)``."""
-    probe = build(load(CASE, ["fluctuations.start=initial", "fluctuations.boltzmann=1.0",
-                              "time.t_end=0.5"])[0])
-    kB = (level / cell_rms(LinearFluctuations(probe.model, 1.0, 1.0, 1.0), probe.grid)) ** 2
+    kB = boltzmann_for([], level, CASE)
     model_sets = (["model.equations=navier-stokes"] if form == "navier-stokes"
                   else [f"integral.form={form}"])
     run = build(load(CASE, model_sets + [f"fluctuations.boltzmann={kB!r}"])[0])

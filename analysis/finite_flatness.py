@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from common import full_spectrum, parse, save
-from finite_amplitude import DISCARD, Shells
+from common import parse, save
+from finite_amplitude import DISCARD, Shells, linear_prediction
 from inthydro.cases import build, load
 from inthydro.fluctuations.gibbs import isothermal_cell
-from inthydro.fluctuations.modes import LinearFluctuations, discrete_covariance
+from inthydro.fluctuations.modes import LinearFluctuations
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "equilibrium_fluctuations_finite_2d.toml"
 SEEDS = [21, 22, 23, 24, 25, 26, 27, 28]
@@ -38,10 +38,7 @@ def measure(seed):
     shells = Shells(grid)
     n = len(shells.shells) + 1
     gibbs = isothermal_cell(kB, grid.cell_volume, modes.dP_drho, ndim=grid.ndim)
-    pred = np.real(np.diagonal(discrete_covariance(modes, "rk3-stochastic", run.simulation.dt,
-                                                   neutral=True), axis1=-2, axis2=-1)) / eq
-    linear = [shells.of_modes(full_spectrum(model, pred[..., 0]))[:n],
-              shells.of_modes(full_spectrum(model, 0.5 * (pred[..., 1] + pred[..., 2])))[:n]]
+    linear = linear_prediction(model, modes, shells, run.simulation.dt)[:2, :n]
     sums, frames = np.zeros((2, n)), 0
     y, t, step = run.state, run.times[0], 0
     for target in run.times[1:]:
@@ -52,7 +49,7 @@ def measure(seed):
             sums[0] += shells.means(rho, eq[0])[:n]
             sums[1] += 0.5 * (shells.means(v[0], eq[1]) + shells.means(v[1], eq[2]))[:n]
             frames += 1
-    out = sums / frames / (np.array(linear) * np.array(gibbs)[:, None]) - 1
+    out = sums / frames / (linear * np.array(gibbs)[:, None]) - 1
     print(f"seed {seed}: all-k rho {100 * out[0, 0]:+.2f} %, v {100 * out[1, 0]:+.2f} %", flush=True)
     return out, shells.shells, shells.count
 
