@@ -68,3 +68,14 @@ def smooth_state(model):
     v = np.stack([0.3 * np.sin(X) * np.cos(Y) + 0.1, -0.3 * np.cos(X) * np.sin(Y) + 0.05 * np.cos(2 * X)])
     T = 1.0 + 0.1 * np.cos(X + Y)
     return model.conserved(rho, v, T)
+
+
+def printed(value, text):
+    """``value`` rounds to ``text`` at the precision ``text`` is printed with (digits after the
+    point, or significant digits in e-notation; a leading ``+`` printed as the sign)."""
+    if "e" in text:
+        mantissa, exponent = text.split("e")
+        digits = len(mantissa.split(".")[1]) if "." in mantissa else 0
+        return f"{value:.{digits}e}" == f"{float(text):.{digits}e}"
+    digits = len(text.split(".")[1]) if "." in text else 0
+    return f"{value:{'+' if text.startswith('+') else ''}.{digits}f}" == text

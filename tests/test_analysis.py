@@ -13,20 +13,11 @@ import xarray as xr
 
 import inthydro
 
+from helpers import printed
+
 ANALYSIS = Path(__file__).resolve().parent.parent / "analysis"
 SCRIPTS = ["eq6_operator", "dispersion", "r0_convergence", "eq45_window", "lattice_vs_continuum",
            "aliasing", "conservation", "structure_factors", "sph_forms"]
-
-
-def printed(value, text):
-    """``value`` rounds to ``text`` at the precision ``text`` is printed with (digits after the
-    point, or significant digits in e-notation)."""
-    if "e" in text:
-        mantissa, exponent = text.split("e")
-        digits = len(mantissa.split(".")[1]) if "." in mantissa else 0
-        return f"{value:.{digits}e}" == f"{float(text):.{digits}e}"
-    digits = len(text.split(".")[1]) if "." in text else 0
-    return f"{value:.{digits}f}" == text
 
 
 #: the scripts' order of launch: the longest first, so that the cores finish together

@@ -16,6 +16,8 @@ from inthydro.fluctuations import dynamic as dy
 from inthydro.fluctuations.gibbs import isothermal_cell
 from inthydro.fluctuations.structure import static_structure
 
+from helpers import printed
+
 ROOT = Path(__file__).resolve().parent.parent
 CASE = ROOT / "cases" / "equilibrium_fluctuations_finite_2d.toml"
 #: the shortened run of the test (the case runs to 1000) and its discarded start
@@ -83,15 +85,6 @@ def test_the_pair_form_leaves_it_on_the_high_shells(forms):
 RESULTS = ROOT / "docs" / "results.md"
 
 
-def _printed(value, text):
-    """``value`` rounds to ``text`` at the precision ``text`` is printed with."""
-    if "e" in text:
-        digits = len(text.split("e")[0].split(".")[1]) if "." in text.split("e")[0] else 0
-        return f"{value:.{digits}e}" == f"{float(text):.{digits}e}"
-    digits = len(text.split(".")[1]) if "." in text else 0
-    return f"{value:.{digits}f}" == text.replace("+", "") or f"{value:+.{digits}f}" == text
-
-
 @pytest.fixture(scope="module")
 def record():
     import xarray as xr
@@ -141,7 +134,7 @@ def test_the_tables_are_the_records(record, section):
                 text = next(cells)
                 value, err = text.split(" (")[0].split(" ± ")
                 got = _relative(run, field, gibbs=True)
-                assert _printed(got[0], value) and _printed(got[1], err), (series, level, text)
+                assert printed(got[0], value) and printed(got[1], err), (series, level, text)
                 assert ("fails at t = " in text) == (field == "rho" and np.isfinite(float(run.failed)))
     rows = _table(section, "| cell rms (%) | ρρ | TT")
     for row, level in zip(rows, LEVELS):
@@ -151,27 +144,27 @@ def test_the_tables_are_the_records(record, section):
             for field in ("rho", "T"):
                 value, err = next(cells).split(" (")[0].split(" ± ")
                 got = _relative(run, field, gibbs=False)
-                assert _printed(got[0], value) and _printed(got[1], err), (series, level)
+                assert printed(got[0], value) and printed(got[1], err), (series, level)
 
 
 def test_the_pair_form_leaves_and_the_hamiltonian_form_keeps_the_gibbs_values(record, section):
     """The statements of the section, from the record."""
     pairs5, pairs2 = (_run(record, "integral-isothermal", 1, lv) for lv in (0.05, 0.02))
-    assert _printed(_relative(pairs2, "rho", True)[0], "1.0")
-    assert _printed(_relative(pairs5, "rho", True)[0], "8")
+    assert printed(_relative(pairs2, "rho", True)[0], "1.0")
+    assert printed(_relative(pairs5, "rho", True)[0], "8")
     energy5 = _run(record, "integral", 1, 0.05)
-    assert _printed(_relative(energy5, "rho", False)[0], "10.6")
-    assert _printed(_relative(energy5, "T", False)[0], "16.0")
+    assert printed(_relative(energy5, "rho", False)[0], "10.6")
+    assert printed(_relative(energy5, "T", False)[0], "16.0")
     band = (pairs5.S_band - pairs5.linear_band).sel(window="all", field="v").values
     for value, text in zip(band[:3], ("0.7", "2.9", "32")):
-        assert _printed(100 * value, text)
+        assert printed(100 * value, text)
     np.testing.assert_allclose(pairs5.band_upper.values[:4], [1.0, 0.5, 0.1, 0.01])
     halves = [float(pairs5.S_band.sel(window=w, field="v")[2]) for w in ("first", "second")]
-    assert _printed(halves[0], "1.32") and _printed(halves[1], "1.33")
+    assert printed(halves[0], "1.32") and printed(halves[1], "1.33")
     for series, texts in (("integral", ("1.71", "5.29")), ("integral-isothermal", ("1.59", "3.87"))):
         run = _run(record, series, 2, 0.05)
         for w, text in zip(("first", "second"), texts):
-            assert _printed(float(run.S_band.sel(window=w, field="v")[-1]), text)
+            assert printed(float(run.S_band.sel(window=w, field="v")[-1]), text)
     # failures: the pair form's 30 runs, the reference's, none of the Hamiltonian form's
     failed = {(str(s), int(r), float(lv)): float(t) for s, r, lv, t in zip(
         record.series.values, record.ratio.values, record.level.values, record.failed.values)
@@ -184,8 +177,8 @@ def test_the_pair_form_leaves_and_the_hamiltonian_form_keeps_the_gibbs_values(re
     assert ((record.series.values == "integral") | (record.series.values
                                                      == "integral-isothermal")).sum() == 30
     ref5 = _run(record, "navier-stokes-isothermal", 0, 0.05)
-    assert _printed(_relative(ref5, "rho", True)[0], "+0.84")
-    assert _printed(_relative(_run(record, "navier-stokes-isothermal", 0, 0.1), "rho", True)[0], "+3.1")
+    assert printed(_relative(ref5, "rho", True)[0], "+0.84")
+    assert printed(_relative(_run(record, "navier-stokes-isothermal", 0, 0.1), "rho", True)[0], "+3.1")
     for series in ("navier-stokes", "navier-stokes-isothermal"):
         for level in LEVELS[:4]:
             run = _run(record, series, 0, level)
@@ -208,7 +201,7 @@ def test_the_pair_form_leaves_and_the_hamiltonian_form_keeps_the_gibbs_values(re
                           < 2.7 * e / (run.linear.sel(field=field).values[1:] * g))
         if level == 0.1:
             assert all(abs(_relative(run, f, True)[0]) < 0.3 for f in ("rho", "v"))
-            assert _printed(100 * (1 - float(run.gibbs.sel(gibbs_field="rho"))), "1.6")
+            assert printed(100 * (1 - float(run.gibbs.sel(gibbs_field="rho"))), "1.6")
     for ratio in (2, 4):
         assert not np.isfinite(float(_run(record, "hamiltonian", ratio, 0.1).failed))
 
@@ -221,32 +214,32 @@ def test_the_ensemble_of_the_wide_kernels(record, section):
     ens = record.ensemble
     gibbs = _run(record, "hamiltonian", 1, 0.05).gibbs
     n = ens.seed.size
-    assert n == 6 and _printed(t.isf(0.025 / 20, n - 1), "5.6")
+    assert n == 6 and printed(t.isf(0.025 / 20, n - 1), "5.6")
     worst = 0.0
     for field in ("rho", "v"):
         x = ens.sel(ensemble_series="hamiltonian", field=field).values
         z = (x.mean(axis=1) - float(gibbs.sel(gibbs_field=field))) / (
             x.std(axis=1, ddof=1) / math.sqrt(n))
         worst = max(worst, float(np.abs(z).max()))
-    assert _printed(worst, "3.52") and worst < t.isf(0.025 / 20, n - 1)
+    assert printed(worst, "3.52") and worst < t.isf(0.025 / 20, n - 1)
     x = ens.sel(ensemble_series="integral-isothermal", ensemble_ratio=2, field="v").values[:, -1]
     mean, err = x.mean(), x.std(ddof=1) / math.sqrt(n)
-    assert _printed(mean, "3.55") and _printed(err, "0.19")
-    assert _printed((mean - float(gibbs.sel(gibbs_field="v"))) / err, "13")
+    assert printed(mean, "3.55") and printed(err, "0.19")
+    assert printed((mean - float(gibbs.sel(gibbs_field="v"))) / err, "13")
     assert "within 3.52 of their errors" in section and "3.55 ± 0.19 (13 errors above)" in section
 
 
 def test_the_mechanism_numbers(record, section):
     a = record.attrs
-    assert _printed(a["pairs_dH_dt"], "1.0e-03") and _printed(a["pairs_divergence"], "-1.1e-04")
+    assert printed(a["pairs_dH_dt"], "1.0e-03") and printed(a["pairs_divergence"], "-1.1e-04")
     assert abs(a["bracket_dH_dt"]) < 1e-15 and abs(a["bracket_divergence"]) < 1e-9
-    assert _printed(a["hamiltonian_dH_dt"], "5e-07") and _printed(a["hamiltonian_divergence"], "-1e-06")
+    assert printed(a["hamiltonian_dH_dt"], "5e-07") and printed(a["hamiltonian_divergence"], "-1e-06")
     for text in ("1.0e-03", "-1.1e-04", "-2e-17", "1e-11", "5e-07", "-1e-06"):
         assert text in section
     flux = _run(record, "integral-isothermal-flux", 2, 0.05)
-    assert _printed(float(flux.S_band.sel(window="all", field="v")[0]), "1.23")
-    assert _printed(float(flux.S_band_stderr.sel(window="all", field="v")[0]), "0.03")
-    assert _printed(float(flux.S.sel(window="all", field="v", shell=0)), "1.28")
+    assert printed(float(flux.S_band.sel(window="all", field="v")[0]), "1.23")
+    assert printed(float(flux.S_band_stderr.sel(window="all", field="v")[0]), "0.03")
+    assert printed(float(flux.S.sel(window="all", field="v", shell=0)), "1.28")
 
 
 def test_the_case_and_the_theory_say_what_the_record_and_the_kernel_give(record):
@@ -256,13 +249,13 @@ def test_the_case_and_the_theory_say_what_the_record_and_the_kernel_give(record)
     run = build(load(CASE, ["time.t_end=0.5"])[0])
     kB = run.case["fluctuations"]["boltzmann"]
     rms = cell_rms(LinearFluctuations(run.model, kB, 1.0, 1.0), run.grid)
-    assert _printed(100 * rms, "5.0")
+    assert printed(100 * rms, "5.0")
     pairs = _run(record, "integral-isothermal", 1, 0.05)
     assert math.isclose(float(pairs.boltzmann), kB, rel_tol=1e-3)
     values = [float(pairs.S.sel(window="all", field=f, shell=0)) for f in ("rho", "v")]
-    assert _printed(values[0], "1.07") and _printed(values[1], "1.09")
+    assert printed(values[0], "1.07") and printed(values[1], "1.09")
     r0 = run.case["kernel"]["r0"]
-    assert _printed(2 * math.sqrt(math.log(2)) / r0, "8.5")
+    assert printed(2 * math.sqrt(math.log(2)) / r0, "8.5")
     assert float(run.model.interp.kernel.fhat(np.array(8.48), 2)) == pytest.approx(0.5, abs=2e-3)
     text = CASE.read_text()
     for phrase in ("5.0 %", "0.9960 and 1.0027", "1.07 and 1.09", "|k| = 8.5"):
@@ -288,21 +281,21 @@ def test_the_sound_lines_and_what_results_md_says_of_them():
                                     "navier-stokes"]
     z = {n: ds[n].values / ds[n + "_err"].values for n in ("frequency_shift", "width_shift")}
     assert np.abs(z["frequency_shift"][0]).max() < 2.2 and np.abs(z["width_shift"][0]).max() < 1.51
-    assert _printed(100 * np.abs(ds.frequency_shift.values[0]).max(), "0.81")
+    assert printed(100 * np.abs(ds.frequency_shift.values[0]).max(), "0.81")
     low = -100 * ds.frequency_shift.values[3, 2:]
-    assert _printed(low.min(), "1.4") and _printed(low.max(), "4.0")
+    assert printed(low.min(), "1.4") and printed(low.max(), "4.0")
     assert np.abs(z["frequency_shift"][3]).max() < 2.8
     d, e = change(ds, "frequency_shift", *PAIRS["hamiltonian"])
-    assert _printed(100 * d.min(), "0.30") and _printed(100 * d.max(), "0.42")
-    assert _printed((d / e)[3], "8.4")
+    assert printed(100 * d.min(), "0.30") and printed(100 * d.max(), "0.42")
+    assert printed((d / e)[3], "8.4")
     d, e = change(ds, "width_shift", *PAIRS["hamiltonian"])
-    assert _printed(100 * d[-1], "1.40") and _printed(100 * e[-1], "0.28")
+    assert printed(100 * d[-1], "1.40") and printed(100 * e[-1], "0.28")
     for form in ("pairs", "navier-stokes"):
         d, _ = change(ds, "frequency_shift", *PAIRS[form])
         assert 100 * np.abs(d).max() < 0.145
     kB = float(ds.boltzmann.values[1])
     S = isothermal_cell(kB, (2 * math.pi / 32) ** 2, 1.0)[0]
-    assert _printed(S, "0.9960") and _printed(100 * (1 / math.sqrt(S) - 1), "0.20")
+    assert printed(S, "0.9960") and printed(100 * (1 / math.sqrt(S) - 1), "0.20")
     np.testing.assert_allclose(ds.m.values[0] / ds.k.values, [0.99, 0.96, 0.92, 0.86, 0.71],
                                atol=0.006)
     section = RESULTS.read_text()
@@ -327,14 +320,14 @@ def test_the_shipped_case_is_flat_in_k_over_eight_seeds():
                                rtol=1e-12)
     mean, err = 100 * ds["mean"].values, 100 * ds.stderr.values
     for i, (m, e) in enumerate((("-0.12", "0.12"), ("-0.09", "0.08"))):
-        assert _printed(mean[i, 0], m) and _printed(err[i, 0], e)
+        assert printed(mean[i, 0], m) and printed(err[i, 0], e)
     z = ds["mean"].values[:, 1:] / ds.stderr.values[:, 1:]
     bound = t.isf(0.025 / z.size, n - 1)
-    assert np.abs(z).max() < 2.7 < bound and _printed(bound, "5.2") and n == 8
-    assert _printed(np.median(err[:, 1:]), "0.30")
+    assert np.abs(z).max() < 2.7 < bound and printed(bound, "5.2") and n == 8
+    assert printed(np.median(err[:, 1:]), "0.30")
     for f, (c, e) in (("rho", ("+0.35", "0.30")), ("v", ("+0.24", "0.32"))):
         change, error = 100 * ds.attrs[f + "_change"], 100 * ds.attrs[f + "_change_err"]
-        assert _printed(change, c) and _printed(error, e)
+        assert printed(change, c) and printed(error, e)
         assert abs(change) < 3 * error < 1.0           # consistent with flat, resolved to 1 %
     section = RESULTS.read_text()
     for phrase in ("−0.12 ± 0.12 %", "−0.09 ± 0.08 %", "within 2.7 of its", "median error 0.30 %",

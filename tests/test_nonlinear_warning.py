@@ -14,6 +14,8 @@ from inthydro.cases.build import CaseWarning, expected_cell_rms
 from inthydro.models.integral.spec import NONLINEAR_LEVEL
 from inthydro.cli import main
 
+from helpers import printed
+
 ROOT = Path(__file__).resolve().parent.parent
 CASE = ROOT / "cases" / "equilibrium_fluctuations_2d.toml"
 RK3 = ["time.integrator=rk3-stochastic", "time.t_end=0.5"]
@@ -80,15 +82,6 @@ def test_the_level_is_the_records_measurement():
     assert NONLINEAR_LEVEL == pytest.approx(np.floor(1000 * level) / 1000, abs=1e-12)
 
 
-def _printed(value, text):
-    digits = len(text.split(".")[1]) if "." in text else 0
-    if "e" in text:
-        mantissa, exponent = text.split("e")
-        digits = len(mantissa.split(".")[1]) if "." in mantissa else 0
-        return f"{value:.{digits}e}" == f"{float(text):.{digits}e}"
-    return f"{value:.{digits}f}" == text
-
-
 def test_what_results_md_and_the_case_say_of_the_record():
     """docs/results.md's nonlinear_excess section and the shipped case's comment, from the record."""
     with xr.open_dataset(ROOT / "analysis" / "records" / "nonlinear_excess.nc") as ds:
@@ -105,34 +98,34 @@ def test_what_results_md_and_the_case_say_of_the_record():
         run = (ds.series.values == rows[cells[0]]) & np.isclose(ds.boltzmann.values, float(cells[1]))
         assert run.sum() == 1
         r = ds.isel(run=int(np.flatnonzero(run)[0]))
-        assert _printed(100 * float(r.cell_rms), cells[2])
+        assert printed(100 * float(r.cell_rms), cells[2])
         for f, lin, ex in (("rho", cells[3], cells[4]), ("T", cells[5], cells[6])):
-            assert _printed(float(r.linear.sel(field=f, shell=0)), lin)
+            assert printed(float(r.linear.sel(field=f, shell=0)), lin)
             value, err = ex.split(" ± ")
-            assert _printed(100 * float(r.excess.sel(field=f, shell=0)), value.replace("+", ""))
-            assert _printed(100 * float(r.ratio_stderr.sel(field=f, shell=0)), err)
+            assert printed(100 * float(r.excess.sel(field=f, shell=0)), value.replace("+", ""))
+            assert printed(100 * float(r.ratio_stderr.sel(field=f, shell=0)), err)
     a = ds.attrs
     for key, text_value in (("integral-rk3-dt0.1_all_T_b", "38.7"), ("integral-rk3-dt0.1_all_T_b_err", "4.2"),
                             ("integral-rk3-dt0.1_all_rho_b", "22.8"), ("integral-rk3-dt0.1_all_rho_b_err", "3.7"),
                             ("integral-rk3_all_T_b", "31.6"), ("integral-rk3_all_T_b_err", "3.8"),
                             ("integral-rk3_all_rho_b", "17.1"), ("integral-rk3_all_rho_b_err", "2.7")):
-        assert _printed(float(a[key]), text_value), key
+        assert printed(float(a[key]), text_value), key
     for key in ("integral-rk3", "integral-rk3-dt0.1"):
         for f in ("rho", "T"):
             assert abs(a[f"{key}_all_{f}_a"]) < 2 * a[f"{key}_all_{f}_a_err"]
-    assert _printed(100 * float(a["level_all"]), "1.61")
+    assert printed(100 * float(a["level_all"]), "1.61")
     assert float(a["level_all"]) == a["integral-rk3-dt0.1_all_T_level"]
-    assert _printed(100 * float(a["integral-rk3_all_T_level"]), "1.78")
-    assert _printed(100 * float(a["level_worst"]), "1.28")
+    assert printed(100 * float(a["integral-rk3_all_T_level"]), "1.78")
+    assert printed(100 * float(a["level_worst"]), "1.28")
     assert a["integral-rk3-dt0.1_worst_shell_T"] == 7
-    assert _printed(100 * NONLINEAR_LEVEL, "1.6")
+    assert printed(100 * NONLINEAR_LEVEL, "1.6")
     # k_B = 1e-4 on the case's grid (its former k_B, which its comment cites; it runs at 1e-6)
     former = ds.isel(run=int(np.flatnonzero((ds.series.values == "integral-rk3")
                                             & np.isclose(ds.boltzmann.values, 1e-4))[0]))
     rms = float(former.cell_rms)
-    assert _printed(100 * rms, "1.74") and rms > NONLINEAR_LEVEL
-    assert _printed(1e-4 * (NONLINEAR_LEVEL / rms) ** 2, "8e-5")
-    assert _printed(100 * (float(former.linear.sel(field="rho", shell=0)) - 1), "-21")
+    assert printed(100 * rms, "1.74") and rms > NONLINEAR_LEVEL
+    assert printed(1e-4 * (NONLINEAR_LEVEL / rms) ** 2, "8e-5")
+    assert printed(100 * (float(former.linear.sel(field="rho", shell=0)) - 1), "-21")
     case = CASE.read_text()
     for phrase in ("1.6 %", "1.74 %", "k_B <= 8e-5", "-21 %"):
         assert phrase in case
