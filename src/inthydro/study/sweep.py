@@ -28,7 +28,6 @@ from ..fft import available_cores
 from ..parallel import World
 from ..smoothing import conventions
 from ..io.netcdf import STUDY_SOURCE as SOURCE
-from ..models.catalog import model_sections
 from .fit import add_orders
 from .references import analytic_state, check_reference, resample
 from .runs import RunCache, run_all, user_cache
@@ -159,13 +158,11 @@ def converge(case_path, r0s, ns=None, kernels=None, quadratures=None, reference=
 
     def variant(equations, *changes):
         c = {s: dict(v) for s, v in base.items()}
-        c["model"]["equations"] = equations
-        for section, model in model_sections().items():   # the other models' own sections: the
-            if model != equations:                          # reference runs the same fluid
-                c.pop(section, None)                        # without them (model.energy kept)
         for (section, key), value in (item for change in changes for item in change.items()):
             c[section][key] = value
-        return resolve(c)
+        # the model as an override: resolve drops the other models' own sections ([sph],
+        # [integral]), so the reference runs the same fluid without them (model.energy kept)
+        return resolve(c, [("model", "equations", equations)])
 
     grid_case = {n: {("grid", "shape"): shapes[n]} for n in ns}
     integral = [(kn, q, r0, n) for kn in kernels for q in quadratures for r0 in r0s for n in ns]

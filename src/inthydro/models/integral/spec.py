@@ -19,15 +19,16 @@ NONLINEAR_LEVEL = 0.016
 SECTION = {"form": ("pairs", choice("pairs", "hamiltonian"))}
 
 
-def _hamiltonian(ctx):
-    return ctx.case["integral"]["form"] == "hamiltonian"
+def _hamiltonian(case):
+    """Whether the resolved case runs the Hamiltonian form."""
+    return case["integral"]["form"] == "hamiltonian"
 
 
 def _check(case, state):
     """``form = "hamiltonian"`` is refused where it does not apply: with the energy equation or
     the pair noise here; a pressure that is not ``c ρ + const`` and state-dependent viscosities
     by :func:`_fields` (:func:`~.hamiltonian.hamiltonian_refusal`)."""
-    if case["integral"]["form"] != "hamiltonian":
+    if not _hamiltonian(case):
         return []
     if state.energy:
         raise ValueError("integral.form='hamiltonian': needs model.energy=false (the Hamiltonian "
@@ -39,7 +40,7 @@ def _check(case, state):
 
 
 def _build(ctx):
-    if _hamiltonian(ctx):
+    if _hamiltonian(ctx.case):
         return HamiltonianModel(ctx.interpolant, ctx.eos, ctx.transport, ctx.state.temperature)
     return IntegralModel(ctx.interpolant, ctx.eos, ctx.transport, isothermal=ctx.state.temperature)
 
@@ -52,7 +53,7 @@ def _fields(ctx, random):
     """Grid fields of one evaluation (the memory estimate, before anything is allocated).  The
     Hamiltonian form's fluid is refused here, the first call that holds the fluid as the model
     will (``_check`` sees the case and the state layout only)."""
-    if _hamiltonian(ctx):
+    if _hamiltonian(ctx.case):
         refusal = hamiltonian_refusal(ctx.eos_m, ctx.transport_m)
         if refusal:
             raise ValueError(refusal)
@@ -70,5 +71,4 @@ SPEC = register_model(ModelSpec(
     fft_count=lambda model, random=False: model.fft_count(random),
     noises=("interpolant", "pair"),
     # the pair form's measured level; the Hamiltonian form keeps its Gibbs measure (none)
-    nonlinear_level=lambda case: None if case["integral"]["form"] == "hamiltonian"
-    else NONLINEAR_LEVEL))
+    nonlinear_level=lambda case: None if _hamiltonian(case) else NONLINEAR_LEVEL))
