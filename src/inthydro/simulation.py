@@ -100,7 +100,10 @@ class Simulation:
         """March ``y`` from time ``t`` to exactly ``target``; return ``(y, step)``.
 
         ``step`` counts steps across calls; ``on_step(y, t, step, h)`` is called after each.
+        A model with a once-a-step operation (``model.remap_interval``) is stepped to each
+        multiple of that interval exactly and remapped there (:func:`next_remap`).
         Raises :class:`RunFailure` with the last good state when a step yields a bad one."""
+        every = getattr(self.model, "remap_interval", None)
         while t < target:
             limit = self.dt_limit(y)
             if math.isinf(limit):  # nothing moves: no flow, no sound, no diffusion
@@ -108,10 +111,14 @@ class Simulation:
             if not (math.isfinite(limit) and limit > 0):
                 raise RunFailure(f"t={t:.9g}, step {step}: time step {limit!r} is not a positive "
                                  "number", t, step, y)
-            h, lands = next_step(t, target, limit)
+            remap_at = None if every is None else next_remap(t, every)
+            end = target if remap_at is None else min(target, remap_at)
+            h, lands = next_step(t, end, limit)
             y_new = self._stepper(h)(y)
+            if lands and end == remap_at:
+                y_new = self.model.remap(y_new)
             bad = self.model.bad_state(y_new)
-            t_new = target if lands else t + h
+            t_new = end if lands else t + h
             if bad is not None:
                 what, index = bad
                 raise RunFailure(f"t={t_new:.9g}, step {step + 1}: non-physical state, {what} at "
@@ -121,6 +128,13 @@ class Simulation:
             if on_step is not None:
                 on_step(y, t, step, h)
         return y, step
+
+
+def next_remap(t, every):
+    """The first multiple ``n * every`` after ``t`` (n ≥ 1; a ``t`` within 1e-12 of a step of a
+    multiple is on it): where a model's once-a-step operation is applied next."""
+    n = math.floor(t / every * (1.0 + 1e-12) + 1e-12) + 1
+    return n * every
 
 
 def listed_times(t_end, times):

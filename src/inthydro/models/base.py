@@ -35,6 +35,13 @@ class FluidModel:
     #: Eqs. 10–12 with the model's ``wavevectors``) is the model's own: what the exponential
     #: integrators, the linear fluctuations and the exact update stand on
     linear_modes = True
+    #: a scheme's once-a-step operation (a remap of the state, not a rate: GTVF's density
+    #: correction) is applied by :meth:`remap` at every multiple of this time; None: none
+    remap_interval = None
+
+    def remap(self, y):
+        """The state after the scheme's once-a-step operation (none here)."""
+        return y
 
     @property
     def ndim(self):
