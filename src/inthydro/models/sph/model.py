@@ -44,13 +44,14 @@ from ...convolutions import Convolutions
 from ..base import FluidModel
 from ..layout import dot
 from ..state import StateLayout
+from .gtvf import GeneralizedTransportVelocity
 from .transport import TransportVelocity
 from .pairs import (MONAGHAN_EPSILON, MonaghanPairs, PairSums, PairTerm, density_pair,
                     laminar_weight)
 
 PRESSURE = ("symmetric", "sum-over-product", "adami")
 VISCOSITY = ("none", "morris", "monaghan", "laminar", "adami")
-DENSITY = ("continuity", "summation")
+DENSITY = ("continuity", "summation", "gtvf")
 
 
 def _choice(name, value, allowed):
@@ -60,10 +61,22 @@ def _choice(name, value, allowed):
 
 
 def _check_forms(pressure, viscosity, density, xsph, background_pressure, shift_time, edac,
-                 incompressible):
+                 incompressible, density_correction=0.0):
     """The forms that go together, or a ``ValueError`` naming the option: the transport-velocity
     forms (``adami`` pressure and viscosity, the shift, EDAC) with summation density and without
-    XSPH; the incompressible projection with summation density, another pressure, no XSPH."""
+    XSPH; GTVF's (``gtvf`` density, its shift and correction) with the symmetric pressure, the
+    laminar viscosity or none, no XSPH; the incompressible projection with summation density,
+    another pressure, no XSPH."""
+    if density == "gtvf":
+        if pressure != "symmetric" or viscosity not in ("laminar", "none") or xsph \
+                or edac is not None or incompressible:
+            raise ValueError(f"density='gtvf': GTVF's forms need pressure='symmetric', viscosity "
+                             f"'laminar' or 'none', no xsph, edac or incompressible, not "
+                             f"pressure={pressure!r}, viscosity={viscosity!r}, xsph={xsph!r}")
+        return
+    if density_correction:
+        raise ValueError(f"density_correction={density_correction!r}: GTVF's density correction "
+                         "needs density='gtvf'")
     adami = pressure == "adami"
     if adami != (viscosity == "adami") and viscosity != "none":
         raise ValueError(f"viscosity={viscosity!r}: the transport-velocity forms go together "
@@ -75,7 +88,7 @@ def _check_forms(pressure, viscosity, density, xsph, background_pressure, shift_
     if not adami and (background_pressure or shift_time or edac is not None):
         raise ValueError(f"shift_time={shift_time!r}, background_pressure={background_pressure!r}, "
                          f"edac={edac is not None}: the transport velocity and EDAC need "
-                         "pressure='adami'")
+                         "pressure='adami' (or GTVF's, density='gtvf')")
     if incompressible and (adami or density != "summation" or xsph):
         raise ValueError(f"incompressible=True: needs pressure other than 'adami', "
                          f"density='summation' and no xsph, not pressure={pressure!r}, "
@@ -154,7 +167,7 @@ class SPHModel(FluidModel):
     def __init__(self, interpolant, eos, transport, temperature, pressure="symmetric",
                  viscosity="none", density="continuity", alpha=1.0, h=None, xsph=0.0,
                  rest_density=1.0, background_pressure=0.0, shift_time=0.0, edac=None,
-                 incompressible=False):
+                 incompressible=False, density_correction=0.0):
         self.pressure_form = _choice("pressure", pressure, PRESSURE)
         self.viscosity_form = _choice("viscosity", viscosity, VISCOSITY)
         self.density_form = _choice("density", density, DENSITY)
@@ -164,8 +177,8 @@ class SPHModel(FluidModel):
         self.dealias = interpolant.dealias
         self.conv = Convolutions(interpolant)
         _check_forms(pressure, viscosity, density, xsph, background_pressure, shift_time, edac,
-                     incompressible)
-        self._state = SPHStateLayout(self.grid.ndim, temperature, density == "continuity",
+                     incompressible, density_correction)
+        self._state = SPHStateLayout(self.grid.ndim, temperature, density != "summation",
                                      edac is not None, rest_density)
         self.eos, self.transport = self._state.fluid(eos, transport)
         if viscosity in ("morris", "laminar", "adami") and not self.transport.eta_law.constant:
@@ -187,8 +200,18 @@ class SPHModel(FluidModel):
             nu = self.transport.viscosity / rest_density if viscosity == "adami" else 0.0
             self.transport_velocity = TransportVelocity(self, interpolant.kernel, nu, h,
                                                         background_pressure, shift_time, edac)
+        elif density == "gtvf":
+            self.transport_velocity = GeneralizedTransportVelocity(
+                self, interpolant.kernel, background_pressure, shift_time)
+        #: GTVF's ``CorrectDensity`` is applied at every multiple of this time (None: no remap)
+        self.remap_interval = float(density_correction) or None
         self.wavevectors = interpolant.multiplier.imag
         self.max_wavenumber = self.conv.max_wavenumber
+
+    def remap(self, y):
+        """The state after the scheme's once-a-step operation (GTVF's ``CorrectDensity``), at
+        every multiple of :attr:`remap_interval`."""
+        return y if self.remap_interval is None else self.transport_velocity.correct(y)
 
     def _density_pairs(self, kernel, h):
         """The pair sums of PySPH's laminar viscosity and of XSPH (:class:`~.pairs.PairSums` on
@@ -229,6 +252,9 @@ class SPHModel(FluidModel):
         inverse = 1 + d * d + d + d * n_p + cont * (1 + d) + mu * (1 + d)
         n_pairs = (forms["viscosity"] == "laminar") + xsph
         pairs = (2 + d + 2 * d * n_pairs) if n_pairs else 0
+        if forms["density"] == "gtvf":       # σ̂, the shift; forward, inverse; pairs; tendency
+            return (1 + 2 * d) + (3 * d + 3 + d * d) + (1 + d * d + 3 * d + 1 + 2 * d) \
+                + pairs + (d + 2)
         if forms["pressure"] == "adami":     # pair fields and sums, the shift, the stress
             return 2 * (2 * d + 1) + d * d + (3 + d) + 4 * d + 2 + 2 * d + 4 * d * d + (d + 1)
         return (forward + inverse + (d + 1 + cont) + 6 * (forms["viscosity"] == "monaghan")

@@ -15,6 +15,7 @@ SECTION = {"pressure": ("symmetric", choice(*PRESSURE)),
            "xsph": (0.0, nonnegative),
            "background_pressure": (0.0, nonnegative),
            "shift_time": (0.0, nonnegative),
+           "density_correction": (0.0, nonnegative),
            "edac": (False, boolean),
            "edac_alpha": (0.5, positive),
            "average_pressure": (True, boolean),
@@ -56,7 +57,8 @@ def _build(ctx):
     return SPHModel(ctx.interpolant, ctx.eos, ctx.transport, ctx.state.temperature,
                     sc["pressure"], sc["viscosity"], sc["density"], sc["viscosity_alpha"],
                     h, sc["xsph"], fc["rest_density"], sc["background_pressure"],
-                    sc["shift_time"], _edac(sc, fc, h), sc["incompressible"])
+                    sc["shift_time"], _edac(sc, fc, h), sc["incompressible"],
+                    sc["density_correction"])
 
 
 SPEC = register_model(ModelSpec(
@@ -69,5 +71,5 @@ SPEC = register_model(ModelSpec(
     distributed=True,
     restartable=False,
     exponential=False,
-    state_fields=lambda ctx: ctx.state.size + (ctx.case["sph"]["density"] == "continuity")
+    state_fields=lambda ctx: ctx.state.size + (ctx.case["sph"]["density"] != "summation")
     + ctx.case["sph"]["edac"]))
