@@ -79,3 +79,31 @@ def printed(value, text):
         return f"{value:.{digits}e}" == f"{float(text):.{digits}e}"
     digits = len(text.split(".")[1]) if "." in text else 0
     return f"{value:{'+' if text.startswith('+') else ''}.{digits}f}" == text
+
+
+def lattice_offsets(grid, reach):
+    """Every offset of a 2D periodic grid's points as a pair's ``((a, b), s, |s|)`` with
+    ``|s| < reach`` (nearest images; ``(a, b)`` the roll that brings the point at ``r − s`` to
+    ``r``): what the direct pair sums of the SPH tests run over."""
+    N, dx = grid.shape[0], grid.spacing[0]
+    wrapped = (np.arange(N) + N // 2) % N - N // 2
+    offsets = []
+    for a in range(N):
+        for b in range(N):
+            s = np.array([wrapped[a] * dx, wrapped[b] * dx])
+            r = float(np.hypot(*s))
+            if r < reach:
+                offsets.append(((a, b), s, r))
+    return offsets
+
+
+def load_example(name):
+    """``examples/NAME.py`` as a module."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -91,6 +91,11 @@ RUNS += [
     ("sph_summation", WCSPH, ["grid.shape=[20, 16]", "model.equations='sph'",
                               "sph.pressure='sum-over-product'",
                               "sph.density='summation'", "sph.viscosity='morris'"], "slab"),
+    # GTVF: its laminar pair sum with the halo, and its density correction at every 0.002
+    ("sph_gtvf", WCSPH, ["grid.shape=[24, 20]", "kernel.h=0.0625", "model.equations='sph'",
+                         "sph.density='gtvf'", "sph.viscosity='laminar'",
+                         "sph.background_pressure=100.0", "sph.shift_time=0.001",
+                         "sph.density_correction=0.002"], "slab"),
     ("sph3_monaghan", TG3, ["grid.shape=[12, 12, 8]", "model.equations='sph'",
                             "model.energy=false", "kernel.r0=0.5", "sph.viscosity='monaghan'",
                             "fluid.viscosity=0.0", "fluid.conductivity=0.0"], "1x2"),

@@ -9,12 +9,13 @@ printed in docs/particles.md is this one.
 Needs PySPH (``pip install -e ".[particles]"`` and ``pip install --no-build-isolation
 pysph==1.0b2``): skipped without it, except in CI (``CI=true``), which installs it (.ci/run).
 ~20 s, plus ~25 s the first time PySPH compiles the equation set (cached in ~/.pysph)."""
-import importlib.util
 import os
 import re
 from pathlib import Path
 
 import pytest
+
+from helpers import load_example
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -25,16 +26,8 @@ else:
                                         "and pip install --no-build-isolation pysph==1.0b2)")
 
 
-def _load(name):
-    """``examples/NAME.py`` as a module."""
-    spec = importlib.util.spec_from_file_location(name, REPO / "examples" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def _example():
-    return _load("pysph_taylor_green")
+    return load_example("pysph_taylor_green")
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +105,7 @@ RECORD = REPO / "examples" / "records" / "pysph_schemes.json"
 
 
 def _schemes():
-    return _load("pysph_schemes")
+    return load_example("pysph_schemes")
 
 
 @pytest.fixture(scope="module")
@@ -173,6 +166,36 @@ def test_the_recorded_table_is_what_this_code_computes(live):
     rows = live[0]
     for r in rows:
         want = _row(record, r["scheme"], r["particles_per_side"], r["dt_factor"])
+        for key in ("particle", "smoothing", "total", "dt"):
+            assert r[key] == pytest.approx(want[key], rel=1e-6), (r, key)
+
+
+@pytest.fixture(scope="module")
+def live_gtvf(tmp_path_factory):
+    """PySPH's GTVF at h/Δp = 2 at its dt0 and dt0/2, run here against the limits of those dts,
+    and its dt0/2 particles against the dt0 limit."""
+    ex = _schemes()
+    work = tmp_path_factory.mktemp("gtvf")
+    rows = ex.table("gtvf", work, sides=(32,), factors=(1.0, 0.5))
+    snapshot = sorted((work / "gtvf_32_0.5").glob("taylor_green_*.hdf5"))[-1]
+    other = ex.budget(ex.continuum("gtvf", work, ex.DT), work / "gtvf_ns.nc", snapshot,
+                      work / "gtvf_other.nc")[0]
+    return rows, other
+
+
+def test_pysphs_gtvf_follows_the_limit_of_its_own_dt(live_gtvf):
+    """PySPH's GTVF at h/2: below a quarter of the smoothing error from the limit of its dt, at dt0
+    and at dt0/2; the dt0/2 run is more than twice as far from the dt0 limit as from its own (the
+    limit moves with dt: docs/theory/particles.md#gtvf); the rows are the record's to 1e-6."""
+    import json
+
+    rows, other = live_gtvf
+    for r in rows:
+        assert r["particle"] < r["smoothing"] / 4
+    assert other > 2 * _row(rows, "gtvf", 32, 0.5)["particle"]
+    record = json.loads(RECORD.read_text())
+    for r in rows:
+        want = _row(record, "gtvf", 32, r["dt_factor"])
         for key in ("particle", "smoothing", "total", "dt"):
             assert r[key] == pytest.approx(want[key], rel=1e-6), (r, key)
 

@@ -16,7 +16,7 @@ from inthydro.integrators import classic_rk4
 from inthydro.models.sph import LAMINAR_ETA, SPHModel
 from inthydro.smoothing.cut import CutKernel
 
-from helpers import mass_momentum_drift
+from helpers import lattice_offsets, mass_momentum_drift
 
 
 def _model(grid, ker, **forms):
@@ -277,17 +277,8 @@ def _pysph_tvf_direct(grid, ker, sigma, v, p_state, *, h, c0, nu, pb, tau, nu_e=
     StateEquation (``p = c0²(ρ − 1)``, or the given EDAC pressure), the pressure gradient with
     its background pressure, the viscosity, the artificial stress with ``ṽ = v + τ â``, and
     EDACEquation's rate.  Returns the force density ``σ a``, the flux ``σ ṽ`` and the EDAC rate."""
-    N = grid.shape[0]
     dx = grid.spacing[0]
-    n = np.arange(N)
-    wrapped = (n + N // 2) % N - N // 2
-    offsets = []
-    for a in range(N):
-        for b in range(N):
-            s = np.array([wrapped[a] * dx, wrapped[b] * dx])
-            r = float(np.hypot(*s))
-            if r < 3 * h:
-                offsets.append(((a, b), s, r))
+    offsets = lattice_offsets(grid, 3 * h)
     roll = lambda A, ab: np.roll(A, ab, axis=(-2, -1))            # noqa: E731  (A at r − s)
     rho = sum(dx * dx * roll(sigma, ab) * float(ker.f(r, 2)) for ab, _, r in offsets)
     V = 1.0 / rho
