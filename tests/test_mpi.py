@@ -70,6 +70,12 @@ RUNS = [
                                   "time.dt=0.02", "time.integrator='rk3-stochastic'",
                                   "fluctuations.start='equilibrium'",
                                   "fluctuations.generator='pcg64'"], "1x2"),
+        # the paper's pair noise: its pairs' fields from the neighbouring blocks, the flux of
+        # a pair whose first cell is the neighbour's from there
+        ("tg2_pair", TG2, ["grid.shape=[24, 24]", "kernel.name='gaussian'", "kernel.r0=0.3",
+                           "kernel.quadrature='lattice'", "time.dt=0.005",
+                           "fluctuations.noise='pair'", "time.integrator='rk3-stochastic'"],
+         "slab"),
         ("tg2_ou", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "time.dt=0.05",
                          "time.integrator='ornstein-uhlenbeck'"], "slab"),
         ("tg2_ou_pcg64", TG2, ["grid.shape=[12, 10]", "model.equations='navier-stokes'",
@@ -101,7 +107,7 @@ RUNS += [
                             "fluid.viscosity=0.0", "fluid.conductivity=0.0"], "1x2"),
 ]
 #: runs of :data:`RUNS` also made on 4 ranks (3D: a 2x2 process grid)
-RUNS_4 = {"tg2_fluct": "slab", "tg3_fluct_pcg64": "pencil", "tg3_continuum": "pencil",
+RUNS_4 = {"tg2_fluct": "slab", "tg2_pair": "slab", "tg3_fluct_pcg64": "pencil", "tg3_continuum": "pencil",
           "sph_monaghan": "slab", "sph3_monaghan": "pencil"}
 
 #: (model, grid) of tests/mpi_transforms.py's tendencies
@@ -284,13 +290,17 @@ def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
     # one warning (the lattice's r0 check, r0 < dx), one progress line per frame: rank 0's
     assert done.stderr.count("inthydro: warning: kernel.r0=0.5") == 1, done.stderr
     assert done.stderr.count("frame written: t = 0.05/0.05") == 1, done.stderr
+    # the pair noise takes its pairs' reach from the neighbouring blocks: refused where a block
+    # is narrower (the exponential kernel's pairs reach 13 points, a block has 4), before
+    # anything runs
     bad = _mpirun(["-m", "inthydro.cli", *case, "--out", "b.nc", *_sets([
         "fluctuations.enabled=true", "fluctuations.boltzmann=1e-6", "fluctuations.noise='pair'",
         "time.integrator='euler-maruyama'"])], tmp_path, check=False)
-    assert bad.returncode != 0
+    assert bad.returncode == 2
     lines = [line for line in bad.stderr.splitlines() if line.startswith("inthydro: error:")]
-    assert lines == ["inthydro: error: fluctuations.noise='pair': not supported on a run on 2 "
-                     "ranks (run it on one)"], bad.stderr
+    assert lines == ["inthydro: error: fluctuations.noise='pair': a reach of 13 points along "
+                     "axis 0 is more than the smallest block (4 points) on 2 ranks; use fewer "
+                     "ranks or another decomposition"], bad.stderr
     assert not (tmp_path / "b.nc").exists()
     one = _mpirun(["-m", "inthydro.cli", "run", str(CASES / "sound_wave_1d.toml"), "--out",
                    "c.nc"], tmp_path, check=False)

@@ -219,14 +219,10 @@ CFL = 0.5
 
 
 def _check_distributed(case, layout):
-    """Refuse, on a run over several ranks, what is not distributed yet: the paper's pair noise
-    (its pairs of cells cross the ranks' blocks) and a model whose spec is not
-    ``distributed`` (every registered one is, the SPH forms too); 1D grids are refused by the
-    layout (mpi4py-fft has no 1D transform)."""
+    """Refuse, on a run over several ranks, a model whose spec is not ``distributed`` (every
+    registered one is, the SPH forms too); 1D grids are refused by the layout (mpi4py-fft has no
+    1D transform), a reach wider than a block by the pair sums and the pair noise."""
     where = f"a run on {layout.size} ranks"
-    xc = case["fluctuations"]
-    if xc["enabled"] and xc["noise"] == "pair":
-        raise ValueError(f"fluctuations.noise='pair': not supported on {where} (run it on one)")
     name = case["model"]["equations"]
     if not model_spec(name).distributed:
         raise ValueError(f"model.equations={name!r}: not supported on {where} (run it on one)")

@@ -19,7 +19,9 @@ quadrature's own pair weight ``w = ΔV W`` (or Eq. 29's, ``kernel.weight``), pai
     ∂_t e(x)   += Σ_{s ≠ 0} w(s) ê_a [Π_ab(x, x−s) (v_b(x) + v_b(x−s))/2 + Q_a(x, x−s)],
 
 so what one cell of a pair gains the other loses: total mass (no noise), momentum and energy are
-conserved to round-off (the work term is the pair's mean velocity, as in Eq. 36).
+conserved to round-off (the work term is the pair's mean velocity, as in Eq. 36).  On a
+distributed grid the fields at ``x + s`` and the flux of the pair ``{x − s, x}`` whose first cell
+is a neighbouring rank's come from there (:meth:`PairOffsets.pad`): the same numbers as serially.
 
 Per mode about a uniform state the momentum noise has the covariance per unit time (structure
 factor normalisation, primitive amplitudes; :func:`pair_noise_covariance`)
@@ -96,16 +98,30 @@ class PairOffsets:
         self.shift, self.unit, self.weight = shifts[keep], (s / r[:, None])[keep], w[keep]
         self.grid = g
 
+        #: the largest shift per axis, in cells: how far :meth:`pad` reaches
+        self.reach = tuple(int(r) for r in np.abs(self.shift).max(axis=0)) if len(self.shift) \
+            else (0,) * d
+
     def __len__(self):
         return len(self.weight)
 
-    def indices(self, sl, sign):
-        """Flat indices of ``x + sign·s`` for every cell x and every offset of ``sl``: ``(n, N)``."""
-        g = self.grid
-        idx = np.indices(g.shape).reshape(g.ndim, -1)                       # (d, N)
-        moved = idx[None] + sign * self.shift[sl, :, None]                  # (n, d, N)
-        moved %= np.asarray(g.shape)[None, :, None]
-        return np.ravel_multi_index(tuple(np.moveaxis(moved, 1, 0)), g.shape)
+    def pad(self, a):
+        """``a`` (leading axes, then this process's block) padded by :attr:`reach` with the
+        periodic grid's values (from the neighbouring ranks' blocks on a distributed grid,
+        :meth:`~inthydro.parallel.Layout.pad`)."""
+        return self.grid.layout.pad(a, self.reach)
+
+    def at(self, padded, sl, sign, paired=False):
+        """The values at ``x + sign·s`` of a :meth:`pad`-ded ``padded`` for every cell x of this
+        process's block and every offset s of ``sl``: ``(n, *lead, N)``, N the block's points
+        (``paired``: ``padded``'s first axis is the offsets of ``sl``, each taken at its own)."""
+        local = self.grid.local_shape
+        rows = [(padded[i] if paired else padded)[
+                    (Ellipsis,) + tuple(slice(r + sign * int(k), r + sign * int(k) + n)
+                                        for r, k, n in zip(self.reach, shift, local))]
+                for i, shift in enumerate(self.shift[sl])]
+        return np.stack(rows).reshape((len(rows),) + rows[0].shape[:-len(local)]
+                                      + (math.prod(local),))
 
 
 class PairFluxes:
@@ -129,6 +145,10 @@ class PairFluxes:
         (self._pairs, self._viscous, self._heat, self._stress_size,
          self.components) = unit_noise_layout(model)
         self.offsets = PairOffsets(self.interp)
+        try:                                    # the neighbours' points the pairs reach
+            model.grid.layout.check_halo(self.offsets.reach)
+        except ValueError as exc:
+            raise ValueError(f"fluctuations.noise='pair': {exc}") from None
         self.normals = unit_normals(generator, model.grid.layout,
                                     getattr(model.transforms, "threads", 1))
         n = len(self.offsets)
@@ -141,7 +161,7 @@ class PairFluxes:
         """Unit white noise for one evaluation, drawn with the numpy Generator ``rng`` by
         :attr:`normals` (``plain``: with ``generator = "pcg64"``, ``rng.standard_normal``), into
         ``out`` when given: the same numbers."""
-        n, shape = len(self.offsets) * self.components, self.model.grid.shape
+        n, shape = len(self.offsets) * self.components, self.model.grid.local_shape
         flat = self.normals.plain(rng, n, None if out is None else out.reshape((n,) + shape))
         return flat.reshape((len(self.offsets), self.components) + shape)
 
@@ -152,28 +172,42 @@ class PairFluxes:
         out = np.zeros_like(y)
         if not self.components or not len(self.offsets):
             return out
-        N = model.grid.size
+        offsets = self.offsets
+        shape = model.grid.local_shape
+        N = math.prod(shape)
         rho, v, T = model.primitives(y)
         tr, kB, dV = model.transport, self.boltzmann, model.grid.cell_volume
-        flat = lambda a: np.broadcast_to(a, rho.shape).reshape(N)  # noqa: E731
-        T_f, v_f = flat(T), v.reshape(d, N)
-        eta = flat(tr.eta(rho, T)) if self._viscous else None
-        zeta = flat(tr.zeta(rho, T)) + eta * (2.0 / d - 2.0 / 3.0) if self._viscous else None
-        kappa = flat(tr.kappa(rho, T)) if self._heat else None
+        full = lambda a: np.broadcast_to(a, rho.shape)  # noqa: E731
+        T_f, v_f = full(T).reshape(N), v.reshape(d, N)
+        # the fields at x + s: padded once by the pairs' reach (from the neighbouring ranks)
+        fields = [full(T)]
+        if self._viscous:
+            eta = full(tr.eta(rho, T))
+            zeta = full(tr.zeta(rho, T)) + eta * (2.0 / d - 2.0 / 3.0)
+            fields += [eta, zeta]
+            eta, zeta = eta.reshape(N), zeta.reshape(N)
+        if self._heat:
+            kappa = full(tr.kappa(rho, T))
+            fields.append(kappa)
+            kappa = kappa.reshape(N)
+        there = offsets.pad(np.stack(fields))
+        if model.energy:
+            v_there = offsets.pad(v)
         zf = z.reshape(z.shape[0], self.components, N)
         mom = np.zeros((d, N))
         energy = np.zeros(N) if model.energy else None
         for sl in self._batches:
-            plus, minus = self.offsets.indices(sl, +1), self.offsets.indices(sl, -1)
-            e_hat = self.offsets.unit[sl]                                   # (n, d)
-            w = self.offsets.weight[sl][:, None]                            # (n, 1)
-            Tn = T_f[plus]
-            flux = np.zeros((plus.shape[0], d, N))                          # w ê_a Π_ab
+            moved = offsets.at(there, sl, +1)                              # (n, fields, N)
+            e_hat = offsets.unit[sl]                                        # (n, d)
+            w = offsets.weight[sl][:, None]                                 # (n, 1)
+            Tn = moved[:, 0]
+            count = Tn.shape[0]
+            flux = np.zeros((count, d, N))                                  # w ê_a Π_ab
             if self._viscous:
-                shear = np.sqrt(2.0 * kB * (T_f * eta[plus] + Tn * eta) / dV)
-                bulk = np.sqrt(2.0 * kB * (T_f * zeta[plus] + Tn * zeta) / dV)
+                shear = np.sqrt(2.0 * kB * (T_f * moved[:, 1] + Tn * eta) / dV)
+                bulk = np.sqrt(2.0 * kB * (T_f * moved[:, 2] + Tn * zeta) / dV)
                 # S (⟨S_ab S_gn⟩ = δ_ag δ_bn + δ_an δ_bg) contracted with ê: (S ê)_b, tr S
-                trace = np.zeros((plus.shape[0], N))
+                trace = np.zeros((count, N))
                 for c, (a, b) in enumerate(self._pairs):
                     zc = zf[sl, c]
                     if a == b:
@@ -188,22 +222,26 @@ class PairFluxes:
                 flux *= shear[:, None]
                 flux += e_hat[:, :, None] * iso[:, None]
                 flux *= w[:, None]
-            # the pair {x, x+s}: x gains −flux, x+s gains +flux (ê from x+s to x is +s/|s|)
-            mom += np.take_along_axis(flux, minus[:, None, :], axis=2).sum(axis=0) - flux.sum(axis=0)
+            # the pair {x, x+s}: x gains −flux, x+s gains +flux (ê from x+s to x is +s/|s|):
+            # the flux of the pair {x − s, x}, from the neighbouring ranks where x − s is theirs
+            back = offsets.at(offsets.pad(flux.reshape((count, d) + shape)), sl, -1, paired=True)
+            mom += back.sum(axis=0) - flux.sum(axis=0)
             if model.energy:
-                work = np.zeros((plus.shape[0], N))
+                work = np.zeros((count, N))
+                v_n = offsets.at(v_there, sl, +1)                            # (n, d, N)
                 for b in range(d):
-                    work += flux[:, b] * (v_f[b] + v_f[b][plus])
+                    work += flux[:, b] * (v_f[b] + v_n[:, b])
                 work *= 0.5
                 if self._heat:
-                    amp = np.sqrt(2.0 * kB * (T_f * T_f * kappa[plus] + Tn * Tn * kappa) / dV)
+                    amp = np.sqrt(2.0 * kB * (T_f * T_f * moved[:, -1] + Tn * Tn * kappa) / dV)
                     q = zf[sl, self._stress_size:]                           # (n, d, N)
                     heat = e_hat[:, 0, None] * q[:, 0]
                     for a in range(1, d):
                         heat += e_hat[:, a, None] * q[:, a]
                     work += w * amp * heat
-                energy += np.take_along_axis(work, minus, axis=1).sum(axis=0) - work.sum(axis=0)
-        shape = model.grid.shape
+                back = offsets.at(offsets.pad(work.reshape((count,) + shape)), sl, -1,
+                                  paired=True)
+                energy += back.sum(axis=0) - work.sum(axis=0)
         out[1:d + 1] = mom.reshape((d,) + shape)
         if model.energy:
             out[d + 1] = energy.reshape(shape)
