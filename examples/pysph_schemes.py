@@ -230,14 +230,14 @@ INCOMPRESSIBLE = ("iisph", "pcisph", "sisph")
 
 
 def incompressible_family(workdir, sides=SIDES, factors=(1.0, 0.5, 0.25, 0.125), t_end=T_END,
-                          grid=64):
-    """PySPH's IISPH, PCISPH and SISPH at the example's dt0 and the ``factors`` of it against
-    the ISPH limit (one for every dt): a row per scheme, dt and spacing with the three errors,
-    or, where PySPH stops, ``failure``, the last line of its error."""
+                          grid=64, schemes=INCOMPRESSIBLE):
+    """PySPH's IISPH, PCISPH and SISPH (``schemes``) at the example's dt0 and the ``factors`` of
+    it against the ISPH limit (one for every dt): a row per scheme, dt and spacing with the three
+    errors, or, where PySPH stops, ``failure``, the last line of its error."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     runs = {(s, f, n): pysph(s, n, DT_INCOMPRESSIBLE * f, workdir / f"{s}_{n}_{f:g}", t_end)
-            for s in INCOMPRESSIBLE for f in factors for n in sides}
+            for s in schemes for f in factors for n in sides}
     ns = continuum("isph", workdir, None, grid, t_end)
     limit = continuum("isph", workdir, DT_INCOMPRESSIBLE, grid, t_end)
     rows = []

@@ -257,6 +257,57 @@ def test_docs_print_the_recorded_scheme_table():
         assert len(shown) == len(raw) and all(map(_agree, shown, raw)), (got, raw)
 
 
+# ---- PySPH's other incompressible schemes (examples/records/pysph_incompressible.json) ---------
+FAMILY = REPO / "examples" / "records" / "pysph_incompressible.json"
+
+
+def test_the_incompressible_familys_record_says_what_the_docs_say():
+    """The record of IISPH, PCISPH and SISPH against the ISPH limit (dt0 … dt0/8, Δp = h … h/3):
+    SISPH runs everywhere, its error at h/2 falls by 1.7 to 2.5 at every halving of dt and at
+    h/1.5 and h/3 is within a tenth of h/2's; IISPH runs at Δp = h, is more than 100 at h/1.5
+    (growing as dt falls) and stops from h/2 on; PCISPH runs only at Δp = h and dt0;
+    docs/particles.md prints the record's table and quotes its numbers."""
+    import json
+
+    rows = {(r["scheme"], r["particles_per_side"], r["dt_factor"]): r
+            for r in json.loads(FAMILY.read_text())}
+    factors = (1.0, 0.5, 0.25, 0.125)
+    ran = {key for key, r in rows.items() if "failure" not in r}
+    assert ran == ({("sisph", n, f) for n in (16, 24, 32, 48) for f in factors}
+                   | {("iisph", n, f) for n in (16, 24) for f in factors}
+                   | {("pcisph", 16, 1.0)})
+    sisph = [rows["sisph", 32, f]["particle"] for f in factors]
+    assert all(1.7 < a / b < 2.5 for a, b in zip(sisph, sisph[1:])), sisph
+    for f, e in zip(factors, sisph):
+        for n in (24, 48):
+            assert abs(rows["sisph", n, f]["particle"] - e) < 0.1 * e
+    blown = [rows["iisph", 24, f]["particle"] for f in factors]
+    assert blown[0] > 100 and all(a < b for a, b in zip(blown, blown[1:])), blown
+    text = (REPO / "docs" / "particles.md").read_text()
+    printed = _schemes().format_family(list(rows.values()))
+    start = text.index(printed.splitlines()[0])
+    assert text[start:text.index("```", start)].strip() == printed.strip()
+    prose = re.search(r"<!-- family-numbers -->(.*?)<!-- /family-numbers -->", text, re.S)[1]
+    values = [r["particle"] for r in rows.values() if "failure" not in r]
+    for shown in (n for n in NUMBER.findall(prose) if "e" in n):
+        assert any(_agree(shown, v) for v in values), shown
+
+
+def test_pysphs_sisph_is_the_recorded_one():
+    """SISPH at h/1.5 and dt0, run here (PySPH's example itself) against the ISPH limit: the
+    record's row to 1e-6 (its solve is deterministic: two runs gave the same bits)."""
+    import json
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as work:
+        (row,) = _schemes().incompressible_family(work, sides=(24,), factors=(1.0,),
+                                                  schemes=("sisph",))
+    (want,) = [r for r in json.loads(FAMILY.read_text())
+               if (r["scheme"], r["particles_per_side"], r["dt_factor"]) == ("sisph", 24, 1.0)]
+    for key in ("particle", "smoothing", "total"):
+        assert row[key] == pytest.approx(want[key], rel=1e-6), key
+
+
 # ---- the floor finer than h/2 (docs/particles.md §5, examples/records/pysph_gaussian_floor.json) --
 FLOOR = REPO / "examples" / "records" / "pysph_gaussian_floor.json"
 
