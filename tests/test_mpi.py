@@ -87,6 +87,23 @@ RUNS = [
                                   "integral.form='hamiltonian'", "time.integrator='rk3-stochastic'",
                                   "fluctuations.start='equilibrium'"], "slab")]
 ]
+SW1 = str(CASES / "sound_wave_1d.toml")
+RUNS += [
+    # 1D grids: blocks of the line, the transforms gathering it (every model and integrator
+    # kind: the fused kernels, the exponential integrators, fluctuations, a pair sum's halo),
+    # a sound wave of δρ/ρ0 = 0.2 (nonlinear)
+    ("sw1_integral", SW1, ["initial.amplitude=0.2", "grid.shape=[48]"], "slab"),
+    ("sw1_ns_etdrk4", SW1, ["initial.amplitude=0.2", "grid.shape=[40]",
+                            "model.equations='navier-stokes'", "time.integrator='etdrk4'"],
+     "slab"),
+    ("sw1_fluct", SW1, ["initial.amplitude=0.2", "grid.shape=[32]",
+                        "fluctuations.enabled=true", "fluctuations.boltzmann=1e-4",
+                        "fluctuations.seed=7", "time.dt=0.01", "time.integrator='rk3-stochastic'",
+                        "fluctuations.start='equilibrium'"], "slab"),
+    ("sw1_sph", SW1, ["initial.amplitude=0.2", "grid.shape=[40]", "model.equations='sph'",
+                      "model.energy=false", "fluid.conductivity=0.0", "fluid.viscosity=0.0",
+                      "sph.viscosity='monaghan'"], "slab"),
+]
 WCSPH = str(CASES / "taylor_green_wcsph_2d.toml")
 RUNS += [
     # the SPH forms' limits: spectral products, and Monaghan's pair sum over each rank's block
@@ -107,18 +124,20 @@ RUNS += [
                             "fluid.viscosity=0.0", "fluid.conductivity=0.0"], "1x2"),
 ]
 #: runs of :data:`RUNS` also made on 4 ranks (3D: a 2x2 process grid)
-RUNS_4 = {"tg2_fluct": "slab", "tg2_pair": "slab", "tg3_fluct_pcg64": "pencil", "tg3_continuum": "pencil",
+RUNS_4 = {"tg2_fluct": "slab", "tg2_pair": "slab", "sw1_fluct": "slab",
+          "tg3_fluct_pcg64": "pencil", "tg3_continuum": "pencil",
           "sph_monaghan": "slab", "sph3_monaghan": "pencil"}
 
 #: (model, grid) of tests/mpi_transforms.py's tendencies
 RUNS_MODELS = (("integral", [8, 6, 10]), ("navier-stokes", [8, 10, 6]))
 
 
-def _mpirun(args, tmp_path, n=2, check=True):
-    """``mpirun -n n`` of this Python with ``args``, in ``tmp_path``: the CompletedProcess."""
+def _mpirun(args, tmp_path, n=2, check=True, env=None):
+    """``mpirun -n n`` of this Python with ``args``, in ``tmp_path`` (``env``: more variables):
+    the CompletedProcess."""
     env = dict(os.environ, INTHYDRO_THREADS="1", HDF5_USE_FILE_LOCKING="FALSE",
                PYTHONPATH=os.pathsep.join([str(Path(inthydro.__file__).parents[1]),
-                                           os.environ.get("PYTHONPATH", "")]))
+                                           os.environ.get("PYTHONPATH", "")]), **(env or {}))
     root = ["--allow-run-as-root"] if hasattr(os, "geteuid") and os.geteuid() == 0 else []
     cmd = [MPIRUN, *root, "--oversubscribe", "-n", str(n), sys.executable, *args]
     done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
@@ -152,9 +171,10 @@ def _assert_same_file(a_path, b_path, frames=slice(None)):
         for name in ("time", "step"):
             np.testing.assert_array_equal(a[name][frames], b[name][frames])
         velocity = [name for name in a.variables if name in ("vx", "vy", "vz")]
-        assert len(velocity) == sum(axis in a.variables for axis in ("x", "y", "z")) > 1
+        assert len(velocity) == sum(axis in a.variables for axis in ("x", "y", "z")) >= 1
         flow = max(float(np.max(np.abs(a[name][frames]))) for name in velocity)
-        assert flow > 0.1                  # not near zero itself: 0.36–0.39 in these runs
+        # not near zero itself: 0.36–0.39 in the 2D and 3D runs, 0.2–0.26 in the 1D sound waves
+        assert flow > 0.1
         for name in a.variables:
             var = a[name]
             if var.dimensions[:1] != ("time",) or name in ("time", "step"):
@@ -302,11 +322,14 @@ def test_only_rank_0_prints_and_unsupported_runs_are_refused(tmp_path):
                      "axis 0 is more than the smallest block (4 points) on 2 ranks; use fewer "
                      "ranks or another decomposition"], bad.stderr
     assert not (tmp_path / "b.nc").exists()
+    # a 1D grid is cut into blocks along its axis, not into pencils
     one = _mpirun(["-m", "inthydro.cli", "run", str(CASES / "sound_wave_1d.toml"), "--out",
-                   "c.nc"], tmp_path, check=False)
+                   "c.nc"], tmp_path, check=False,
+                  env={"INTHYDRO_DECOMPOSITION": "1x2"})
     lines = [line for line in one.stderr.splitlines() if line.startswith("inthydro: error:")]
     assert one.returncode == 2 and lines == [
-        "inthydro: error: grid.shape=(64,): a distributed run needs 2 or 3 axes"], one.stderr
+        "inthydro: error: INTHYDRO_DECOMPOSITION='1x2': a 1D grid is cut into blocks along its "
+        "one axis (slab)"], one.stderr
     assert not (tmp_path / "c.nc").exists()
     # Monaghan's pair sum needs its reach from the neighbouring blocks: refused where a block
     # is narrower than that (on 4 ranks: a kernel within half the box reaches at most half a

@@ -518,9 +518,43 @@ def chunk_fields(n, message_bytes):
 
 def transposes_of(layout):
     """All-to-alls between ranks of one transform on ``layout``'s process grid: 1 for a slab,
-    2 for a 3D pencil decomposition, 0 on one rank."""
+    2 for a 3D pencil decomposition, 0 on one rank; a distributed 1D grid's allgather, 1."""
     pfft = getattr(layout, "pfft", None)
-    return 0 if pfft is None else sum(t.comm.Get_size() > 1 for t in pfft.transfer)
+    if pfft is None:
+        return int(layout.distributed and layout.ndim == 1)
+    return sum(t.comm.Get_size() > 1 for t in pfft.transfer)
+
+
+class _LinePlan:
+    """The transform of ``n`` fields of a distributed 1D grid in ``direction``, with the calls
+    of a ``PFFT``'s ``forward``/``backward`` (its ``input_array``, ``output_array``,
+    ``normalize``): the blocks gathered on every rank (one allgather), the whole line transformed
+    by numpy, this rank's block kept.  Each rank transforms the whole line — a 1D grid is small:
+    what its distribution divides is the pointwise work; the result is the serial one to
+    round-off."""
+
+    def __init__(self, layout, n, direction):
+        self.comm, self.points = layout.comm, layout.shape[0]
+        self.forward = direction == "forward"
+        local, spectral = layout.local_shape[0], layout.local_spectral_shape[0]
+        self.input_array = np.empty((n, local) if self.forward else (n, spectral),
+                                    dtype=np.float64 if self.forward else np.complex128)
+        self.output_array = np.empty((n, spectral) if self.forward else (n, local),
+                                     dtype=np.complex128 if self.forward else np.float64)
+        self.keep = (layout.local_spectral_slice if self.forward else layout.local_slice)[0]
+
+    def __call__(self, a=None, normalize=True):
+        if a is not None:
+            self.input_array[...] = a
+        whole = np.concatenate(self.comm.allgather(self.input_array), axis=1)
+        if self.forward:            # unnormalized, as the PFFT's forward(normalize=False)
+            self.output_array[...] = np.fft.rfft(whole, axis=1)[:, self.keep]
+            return self.output_array
+        line = np.fft.irfft(whole, n=self.points, axis=1)
+        if not normalize:
+            line *= self.points
+        self.output_array[...] = line[:, self.keep]
+        return self.output_array
 
 
 def _same_array(a, b):
@@ -568,10 +602,13 @@ class MPIFFTTransforms(Transforms):
             self.threads = layout.fft_options["threads"]
         self.local_shape = layout.local_shape
         self.local_spectral_shape = layout.local_spectral_shape
-        transfers = [t for t in layout.pfft.transfer if t.comm.Get_size() > 1]
+        #: a 1D grid: no PFFT, the line gathered (:class:`_LinePlan`)
+        self.line = layout.pfft is None
+        transfers = [] if self.line else [t for t in layout.pfft.transfer
+                                          if t.comm.Get_size() > 1]
         #: all-to-alls between ranks per transform of a chunk (:func:`transposes_of`; a
-        #: transpose within one rank is a copy, not counted)
-        self.transposes = len(transfers)
+        #: transpose within one rank is a copy, not counted; a 1D grid's allgather)
+        self.transposes = transposes_of(layout)
         #: bytes one field sends each rank of its smallest exchange
         self.message_bytes = min((16 * math.prod(t.subshapeA) // t.comm.Get_size()
                                   for t in transfers), default=0)
@@ -595,6 +632,10 @@ class MPIFFTTransforms(Transforms):
         whose process grid is the layout's with the field axis on this process alone."""
         key = (direction, n)
         plan = self._plans.get(key)
+        if self.line:
+            if plan is None:
+                plan = self._plans[key] = _LinePlan(self.layout, n, direction)
+            return plan
         if plan is None:
             from mpi4py import MPI
             from mpi4py_fft import PFFT
@@ -614,7 +655,7 @@ class MPIFFTTransforms(Transforms):
     def chunk(self, n):
         """Fields per transform of a batch of ``n``: enough for messages of
         :attr:`MIN_MESSAGE_BYTES`, at least one, at most ``n`` (all of them without exchanges)."""
-        if not self.transposes:
+        if not self.transposes or self.line:      # a 1D grid: one gather for the batch
             return max(n, 1)
         return chunk_fields(n, self.message_bytes)
 

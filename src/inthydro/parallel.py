@@ -88,6 +88,14 @@ def _fold_axis(padded, ax, r):
     return _body_plus(padded, ax, r, low, high)
 
 
+def _block(n, parts, part):
+    """Part ``part`` of ``range(n)`` cut into ``parts`` contiguous blocks, the first ``n % parts``
+    one longer (as ``numpy.array_split``)."""
+    size, extra = divmod(n, parts)
+    start = part * size + min(part, extra)
+    return slice(start, start + size + (part < extra))
+
+
 def _spectral_shape(shape):
     return tuple(shape[:-1]) + (shape[-1] // 2 + 1,)
 
@@ -241,7 +249,9 @@ def _process_grid(text, ndim):
 class MPILayout(Layout):
     """The grid of ``shape`` distributed over the ranks of ``comm`` by mpi4py-fft's ``PFFT``
     (``decomposition``: ``slab``, ``pencil`` or a process grid, see the module doc); the
-    transforms of the run (:class:`~inthydro.fft.MPIFFTTransforms`) are that same ``PFFT``."""
+    transforms of the run (:class:`~inthydro.fft.MPIFFTTransforms`) are that same ``PFFT``.
+    A 1D grid (``slab`` only) is cut into blocks of the line and of its half spectrum, in rank
+    order; its transforms gather the line (no ``PFFT``: :attr:`pfft` is None)."""
 
     def __init__(self, shape, comm=None, decomposition="slab", threads=1, effort=None):
         from mpi4py import MPI
@@ -249,18 +259,45 @@ class MPILayout(Layout):
         from mpi4py_fft.pencil import Subcomm
 
         super().__init__(shape)
-        if self.ndim < 2:
-            raise ValueError(f"grid.shape={self.shape!r}: a distributed run needs 2 or 3 axes")
         self.comm = comm = MPI.COMM_WORLD if comm is None else comm
         self._MPI = MPI
         self.rank, self.size = comm.Get_rank(), comm.Get_size()
         self.decomposition = decomposition
-        grid = _process_grid(decomposition, self.ndim)
         kw = {"threads": threads}
         if effort:
             kw["planner_effort"] = effort
         #: the FFTW options of this layout's transforms (threads, planner effort)
         self.fft_options = kw
+        if self.ndim == 1:
+            self._line(decomposition)
+        else:
+            self._pencils(decomposition, Subcomm, PFFT)
+        self._slices = comm.allgather(self.local_slice)
+        self._spectral_slices = comm.allgather(self.local_spectral_slice)
+        self._axis_comms = {}
+        #: by axis, ``(comm, left, right)`` (:meth:`_neighbours`); the reaches :meth:`pad` has
+        #: checked (:meth:`check_halo`)
+        self._neighbour_ranks, self._halos = {}, set()
+
+    def _line(self, decomposition):
+        """A 1D grid: the line and its half spectrum cut into one block per rank, in rank order
+        (mpi4py-fft has no 1D transform: the transforms gather the line, ``fft._LinePlan``)."""
+        if decomposition not in ("slab", "pencil"):
+            raise ValueError(f"{ENV_DECOMPOSITION}={decomposition!r}: a 1D grid is cut into "
+                             "blocks along its one axis (slab)")
+        #: no mpi4py-fft PFFT (1D), nor its collapsed axes
+        self.pfft, self.collapse = None, False
+        (n,), (m,) = self.shape, self.spectral_shape
+        if m < self.size:
+            raise ValueError(f"grid.shape={self.shape!r}: too few points for {self.size} ranks "
+                             f"(its half spectrum has {m} modes)")
+        self.local_slice = (_block(n, self.size, self.rank),)
+        self.local_spectral_slice = (_block(m, self.size, self.rank),)
+
+    def _pencils(self, decomposition, Subcomm, PFFT):
+        """A 2D or 3D grid: the blocks of mpi4py-fft's ``PFFT`` on ``decomposition``."""
+        MPI, comm, kw = self._MPI, self.comm, self.fft_options
+        grid = _process_grid(decomposition, self.ndim)
         try:
             dims = list(grid) + [1] * (self.ndim - len(grid))
             subcomm = Subcomm(comm, dims)
@@ -280,11 +317,6 @@ class MPILayout(Layout):
                              f"in the {decomposition} decomposition")
         self.local_slice = tuple(self.pfft.local_slice(False))
         self.local_spectral_slice = tuple(self.pfft.local_slice(True))
-        self._slices = comm.allgather(self.local_slice)
-        self._axis_comms = {}
-        #: by axis, ``(comm, left, right)`` (:meth:`_neighbours`); the reaches :meth:`pad` has
-        #: checked (:meth:`check_halo`)
-        self._neighbour_ranks, self._halos = {}, set()
 
     # ---- collectives ----------------------------------------------------------------------
     def _reduce(self, x, op):

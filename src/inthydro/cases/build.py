@@ -220,8 +220,8 @@ CFL = 0.5
 
 def _check_distributed(case, layout):
     """Refuse, on a run over several ranks, a model whose spec is not ``distributed`` (every
-    registered one is, the SPH forms too); 1D grids are refused by the layout (mpi4py-fft has no
-    1D transform), a reach wider than a block by the pair sums and the pair noise."""
+    registered one is, the SPH forms too); a decomposition the grid cannot take is refused by
+    the layout, a reach wider than a block by the pair sums and the pair noise."""
     where = f"a run on {layout.size} ranks"
     name = case["model"]["equations"]
     if not model_spec(name).distributed:

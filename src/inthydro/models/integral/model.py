@@ -373,7 +373,7 @@ returns the numbers for this instance.
         """:meth:`_assemble` in one pass (:func:`.fused.integral_assemble`)."""
         inv, pad = k["padded"]
         k["assemble"](self.ndim, _fused.flat(self._fwd_in), inv, _fused.flat(out),
-                      self.grid.shape[-1], pad, k["fields"], k["slots"], k["terms"],
+                      self.grid.local_shape[-1], pad, k["fields"], k["slots"], k["terms"],
                       k["transport"], k["index"], k["random"])
 
     def random_flux_tendency(self, v, stress, heat=None):

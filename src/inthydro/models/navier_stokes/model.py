@@ -254,7 +254,7 @@ class NavierStokesModel(FluidModel):
         if kernel is not None:
             deriv, pad = kernel["padded"]
             kernel["flux"](self.ndim, y_flat, deriv, flat["xin"],
-                           self.grid.shape[-1], pad, kernel["strain"], kernel["index"],
+                           self.grid.local_shape[-1], pad, kernel["strain"], kernel["index"],
                            kernel["energy"], kernel["gas"], kernel["pressure"],
                            kernel["transport"], stress, sindex, heat)
         else:
