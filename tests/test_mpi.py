@@ -54,6 +54,11 @@ RUNS = [
                          "time.dt=0.02"], "slab"),
     ("tg3_if_rk4", TG3, ["grid.shape=[8, 6, 10]", "model.equations='navier-stokes'",
                          "time.integrator='if-rk4'", "time.dt=0.02"], "1x2"),
+    # the SSP Runge-Kutta schemes, the embedded one's error norm over every rank
+    ("tg2_ssp_rk3", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "time.integrator='ssp-rk3'"],
+     "slab"),
+    ("tg3_ssp_rk43", TG3, ["grid.shape=[8, 6, 10]", "model.equations='navier-stokes'",
+                           "time.integrator='ssp-rk43'"], "1x2"),
     # η ∝ T^0.7: the numpy path (the others run the fused kernels on each rank's block)
     ("tg2_varying", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "fluid.temperature_exponent=0.7"],
      "slab"),
@@ -76,6 +81,8 @@ RUNS = [
                            "kernel.quadrature='lattice'", "time.dt=0.005",
                            "fluctuations.noise='pair'", "time.integrator='rk3-stochastic'"],
          "slab"),
+        ("tg2_euler_maruyama", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "time.dt=0.002",
+                                     "time.integrator='euler-maruyama'"], "slab"),
         ("tg2_ou", TG2, ["grid.shape=[16, 12]", "kernel.r0=0.4", "time.dt=0.05",
                          "time.integrator='ornstein-uhlenbeck'"], "slab"),
         ("tg2_ou_pcg64", TG2, ["grid.shape=[12, 10]", "model.equations='navier-stokes'",
