@@ -525,6 +525,111 @@ def transposes_of(layout):
     return sum(t.comm.Get_size() > 1 for t in pfft.transfer)
 
 
+class _SlabPlan:
+    """The transform of ``n`` fields of a slab-decomposed grid in ``direction`` (physical blocks
+    along axis 0, spectral blocks along the last axis, as mpi4py-fft's slab lays them), with the
+    calls of a ``PFFT``'s ``forward``/``backward``: FFTW plans (pyfftw) of the axes a rank holds
+    whole — the real transform of axes 1…d−1 of its rows — one ``Alltoallv`` that swaps the cut
+    from axis 0 to the last axis (none on one rank), and the complex transform of axis 0 in
+    place; the inverse the other way.  Every field of the batch goes in the one exchange.  The
+    same global half spectrum as the serial backends, to round-off."""
+
+    def __init__(self, layout, n, direction, threads, effort):
+        pyfftw = _import_pyfftw()
+        self.comm, self.size = layout.comm, layout.size
+        self.forward = direction == "forward"
+        d = layout.ndim
+        spectral_last = layout.spectral_shape[-1]
+        rows = tuple(layout.local_shape)                       # (R, N1[, N2])
+        half = (n,) + rows[:-1] + (spectral_last,)              # after axes 1…d−1: (n, R, …, M)
+        block = (n,) + tuple(layout.local_spectral_shape)      # (n, N0, …, C)
+        real = pyfftw.empty_aligned((n,) + rows, dtype=np.float64)
+        self.mid = pyfftw.empty_aligned(half, dtype=np.complex128)
+        # on one rank the two are the same array: no exchange, no copy
+        self.spec = self.mid if layout.size == 1 else pyfftw.empty_aligned(block,
+                                                                            dtype=np.complex128)
+        kind = "FFTW_FORWARD" if self.forward else "FFTW_BACKWARD"
+        inner = tuple(range(2, d + 1))
+        # the forward keeps its input (the model reads its forward batch again); the inverse's
+        # intermediate is its own
+        if self.forward:
+            self.input_array, self.output_array = real, self.spec
+            self._local = pyfftw.FFTW(real, self.mid, axes=inner, direction=kind,
+                                      flags=(effort,), threads=threads)
+        else:
+            self.input_array, self.output_array = self.spec, real
+            self._local = pyfftw.FFTW(self.mid, real, axes=inner, direction=kind,
+                                      flags=(effort, "FFTW_DESTROY_INPUT"), threads=threads)
+        self._axis0 = pyfftw.FFTW(self.spec, self.spec, axes=(1,), direction=kind,
+                                  flags=(effort,), threads=threads)
+        _save_wisdom(pyfftw)
+        # the exchange: to rank j the columns of its spectral block, from rank j its rows
+        self.rows = [sl[0] for sl in layout._slices]
+        self.cols = [sl[-1] for sl in layout._spectral_slices]
+        me = layout.rank
+        per_row = math.prod(half[2:-1]) * n                   # points per (row, column) pair
+        self._counts_mid = [per_row * rows[0] * (c.stop - c.start) for c in self.cols]
+        self._counts_spec = [per_row * (r.stop - r.start) * (self.cols[me].stop
+                                                              - self.cols[me].start)
+                             for r in self.rows]
+        self._sendbuf = np.empty(sum(self._counts_mid), dtype=np.complex128)
+        self._recvbuf = np.empty(sum(self._counts_spec), dtype=np.complex128)
+        self.points = math.prod(layout.shape)
+
+    def _displacements(self, counts):
+        return [sum(counts[:j]) for j in range(len(counts))]
+
+    def _mid_to_spec(self):
+        """``mid`` (this rank's rows, the whole last axis) into ``spec`` (every row, this
+        rank's columns)."""
+        if self.size == 1:
+            return
+        pos = 0
+        for c, count in zip(self.cols, self._counts_mid):
+            self._sendbuf[pos:pos + count] = self.mid[..., c].reshape(-1)
+            pos += count
+        self.comm.Alltoallv([self._sendbuf, (self._counts_mid, self._displacements(
+            self._counts_mid))], [self._recvbuf, (self._counts_spec, self._displacements(
+                self._counts_spec))])
+        pos = 0
+        for r, count in zip(self.rows, self._counts_spec):
+            part = self.spec[:, r]
+            part[...] = self._recvbuf[pos:pos + count].reshape(part.shape)
+            pos += count
+
+    def _spec_to_mid(self):
+        """The inverse of :meth:`_mid_to_spec`."""
+        if self.size == 1:
+            return
+        pos = 0
+        for r, count in zip(self.rows, self._counts_spec):
+            self._recvbuf[pos:pos + count] = self.spec[:, r].reshape(-1)
+            pos += count
+        self.comm.Alltoallv([self._recvbuf, (self._counts_spec, self._displacements(
+            self._counts_spec))], [self._sendbuf, (self._counts_mid, self._displacements(
+                self._counts_mid))])
+        pos = 0
+        for c, count in zip(self.cols, self._counts_mid):
+            part = self.mid[..., c]
+            part[...] = self._sendbuf[pos:pos + count].reshape(part.shape)
+            pos += count
+
+    def __call__(self, a=None, normalize=True):
+        if a is not None:
+            self.input_array[...] = a
+        if self.forward:            # unnormalized, as the PFFT's forward(normalize=False)
+            self._local.execute()
+            self._mid_to_spec()
+            self._axis0.execute()
+            return self.output_array
+        self._axis0.execute()
+        self._spec_to_mid()
+        self._local.execute()
+        if normalize:
+            self.output_array *= 1.0 / self.points
+        return self.output_array
+
+
 class _LinePlan:
     """The transform of ``n`` fields of a distributed 1D grid in ``direction``, with the calls
     of a ``PFFT``'s ``forward``/``backward`` (its ``input_array``, ``output_array``,
@@ -604,6 +709,9 @@ class MPIFFTTransforms(Transforms):
         self.local_spectral_shape = layout.local_spectral_shape
         #: a 1D grid: no PFFT, the line gathered (:class:`_LinePlan`)
         self.line = layout.pfft is None
+        #: a slab decomposition (the cut along axis 0, the spectrum's along the last axis):
+        #: our own plans and one exchange (:class:`_SlabPlan`); a pencil one: mpi4py-fft's
+        self.slab = not self.line and layout.slab
         transfers = [] if self.line else [t for t in layout.pfft.transfer
                                           if t.comm.Get_size() > 1]
         #: all-to-alls between ranks per transform of a chunk (:func:`transposes_of`; a
@@ -632,9 +740,12 @@ class MPIFFTTransforms(Transforms):
         whose process grid is the layout's with the field axis on this process alone."""
         key = (direction, n)
         plan = self._plans.get(key)
-        if self.line:
+        if self.line or self.slab:
             if plan is None:
-                plan = self._plans[key] = _LinePlan(self.layout, n, direction)
+                plan = self._plans[key] = (
+                    _LinePlan(self.layout, n, direction) if self.line else
+                    _SlabPlan(self.layout, n, direction, self.threads,
+                              self.layout.fft_options.get("planner_effort", fftw_effort())))
             return plan
         if plan is None:
             from mpi4py import MPI

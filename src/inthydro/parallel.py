@@ -285,8 +285,8 @@ class MPILayout(Layout):
         if decomposition not in ("slab", "pencil"):
             raise ValueError(f"{ENV_DECOMPOSITION}={decomposition!r}: a 1D grid is cut into "
                              "blocks along its one axis (slab)")
-        #: no mpi4py-fft PFFT (1D), nor its collapsed axes
-        self.pfft, self.collapse = None, False
+        #: no mpi4py-fft PFFT (1D), nor its collapsed axes, nor slabs of several axes
+        self.pfft, self.collapse, self.slab = None, False, False
         (n,), (m,) = self.shape, self.spectral_shape
         if m < self.size:
             raise ValueError(f"grid.shape={self.shape!r}: too few points for {self.size} ranks "
@@ -317,6 +317,9 @@ class MPILayout(Layout):
                              f"in the {decomposition} decomposition")
         self.local_slice = tuple(self.pfft.local_slice(False))
         self.local_spectral_slice = tuple(self.pfft.local_slice(True))
+        #: whether the blocks are slabs: physical ones cut along axis 0 only, spectral ones
+        #: along the last axis only (what :class:`~inthydro.fft._SlabPlan` transforms)
+        self.slab = sizes[0] == self.size and (self.ndim == 2 or self.collapse)
 
     # ---- collectives ----------------------------------------------------------------------
     def _reduce(self, x, op):
