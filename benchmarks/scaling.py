@@ -14,7 +14,8 @@ core), each rank running this file with ``--worker``, and prints
 3. an all-to-all between the 2 ranks at 8 B … 4 MB per message, fitted to ``α + m/β``;
 4. the model (:mod:`inthydro.scaling`) with those parameters against the measured 2-rank steps,
    and the 1-rank step of the distributed code against the serial code's (pyfftw, the same
-   case and fused kernels, in the same process): the penalty of one rank;
+   case and fused kernels, in the same process, their steps taken in turn: the median ratio and
+   its quartiles): the penalty of one rank;
 5. the batch chunk sizes' cost per field (why chunks stop at 64 kB messages, inthydro.fft);
 6. the predicted table for 8–4096 ranks at 512³–2048³ on :data:`inthydro.scaling.HDR_CLUSTER`
    (the pointwise work per point taken from here), as docs/performance.md quotes it.
@@ -68,6 +69,23 @@ def _time_steps(run, steps, repeat):
         layout.barrier()
         rounds.append((time.perf_counter() - t0) / steps)
     return min(rounds)
+
+
+def _interleaved_ratio(run, other, pairs):
+    """The median and quartiles of ``step(run)/step(other)`` over ``pairs`` steps of each taken
+    in turn (a noisy machine's drift falls on both)."""
+    steps = [r.simulation._stepper(1e-3) for r in (run, other)]
+    ys = [step(r.state) for step, r in zip(steps, (run, other))]
+    ratios = []
+    for _ in range(pairs):
+        took = []
+        for i, step in enumerate(steps):
+            t0 = time.perf_counter()
+            ys[i] = step(ys[i])
+            took.append(time.perf_counter() - t0)
+        ratios.append(took[0] / took[1])
+    q1, median, q3 = statistics.quantiles(ratios, n=4)
+    return median, q1, q3
 
 
 def _time_transforms(T, layout, repeat):
@@ -131,7 +149,8 @@ def _chunks(shape, repeat=3):
 def worker(path, quick):
     """One rank's measurements, written by rank 0 to ``path`` as JSON."""
     from inthydro.fft import MPIFFTTransforms
-    results = {"steps": {}, "transforms": {}, "batches": {}, "exchanges": {}, "serial": {}}
+    results = {"steps": {}, "transforms": {}, "batches": {}, "exchanges": {}, "serial": {},
+               "ratio": {}}
     layout = None
     for model, shape in CONFIGS[:4] if quick else CONFIGS:
         run = _case(model, shape)
@@ -147,8 +166,9 @@ def worker(path, quick):
             * 4 * sum(batches(run.model))                           # per step
         results["transforms"][key] = _time_transforms(T, layout, 2 if big else 4)
         if layout.size == 1:        # the serial code (pyfftw), the same steps, for the ratio
-            results["serial"][key] = _time_steps(_case(model, shape, "pyfftw"),
-                                                 1 if big else 3, 2 if big else 3)
+            serial = _case(model, shape, "pyfftw")
+            results["serial"][key] = _time_steps(serial, 1 if big else 3, 2 if big else 3)
+            results["ratio"][key] = _interleaved_ratio(run, serial, 6 if big else 15)
     if layout.size > 1:
         results["alltoall"] = _alltoall(layout.comm)
         results["chunks"] = {"256x256": _chunks((256, 256)), "64x64x64": _chunks((64, 64, 64))}
@@ -209,7 +229,7 @@ def main():
     print("\nmeasured and modelled seconds per RK4 step (model: this machine's FFT rate per "
           "grid, pointwise, alpha, beta):")
     print(f"  {'case':26s} {'1 rank':>9s} {'2 ranks':>9s} {'model 2':>9s} {'exch/step':>9s} "
-          f"{'1/field':>7s} {'1/batch':>7s} {'serial':>9s} {'1r/serial':>9s}")
+          f"{'1/field':>7s} {'1/batch':>7s} {'serial':>9s} {'1r/serial':>9s}  (quartiles)")
     for key, step in one["steps"].items():
         model, grid = key.split()
         shape = tuple(int(n) for n in grid.split("x"))
@@ -218,9 +238,10 @@ def main():
         t2 = scaling.step_time(spec, 2, "slab", one["batches"][key], pointwise[key], here)
         was, batched = 4 * sum(one["batches"][key]), 4 * len(one["batches"][key])
         serial = one["serial"][key]
+        ratio, q1, q3 = one["ratio"][key]
         print(f"  {key:26s} {step:9.4f} {two['steps'][key]:9.4f} {t2['total']:9.4f} "
               f"{round(two['exchanges'][key]):9d} {was:7d} {batched:7d} {serial:9.4f} "
-              f"{step / serial:9.2f}")
+              f"{ratio:9.2f}  ({q1:.2f}-{q3:.2f})")
 
     print("\nforward + inverse of 16 fields on 2 ranks, µs per field, by fields per chunk:")
     for grid, by in two["chunks"].items():
