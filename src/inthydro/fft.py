@@ -521,7 +521,7 @@ def transposes_of(layout):
     2 for a 3D pencil decomposition, 0 on one rank; a distributed 1D grid's allgather, 1."""
     pfft = getattr(layout, "pfft", None)
     if pfft is None:
-        return int(layout.distributed and layout.ndim == 1)
+        return int(layout.distributed and len(layout.local_shape) == 1)
     return sum(t.comm.Get_size() > 1 for t in pfft.transfer)
 
 
@@ -564,55 +564,50 @@ class _SlabPlan:
                                   flags=(effort,), threads=threads)
         _save_wisdom(pyfftw)
         # the exchange: to rank j the columns of its spectral block, from rank j its rows
-        self.rows = [sl[0] for sl in layout._slices]
-        self.cols = [sl[-1] for sl in layout._spectral_slices]
-        me = layout.rank
+        rows_of = [sl[0] for sl in layout.blocks]
+        cols_of = [sl[-1] for sl in layout.spectral_blocks]
+        #: the parts of ``mid`` for each rank (its columns) and of ``spec`` from each (its rows)
+        self._columns = [(Ellipsis, c) for c in cols_of]
+        self._rows = [(slice(None), r) for r in rows_of]
+        mine = cols_of[layout.rank]
         per_row = math.prod(half[2:-1]) * n                   # points per (row, column) pair
-        self._counts_mid = [per_row * rows[0] * (c.stop - c.start) for c in self.cols]
-        self._counts_spec = [per_row * (r.stop - r.start) * (self.cols[me].stop
-                                                              - self.cols[me].start)
-                             for r in self.rows]
+        self._counts_mid = [per_row * rows[0] * (c.stop - c.start) for c in cols_of]
+        self._counts_spec = [per_row * (r.stop - r.start) * (mine.stop - mine.start)
+                             for r in rows_of]
         self._sendbuf = np.empty(sum(self._counts_mid), dtype=np.complex128)
         self._recvbuf = np.empty(sum(self._counts_spec), dtype=np.complex128)
         self.points = math.prod(layout.shape)
 
-    def _displacements(self, counts):
-        return [sum(counts[:j]) for j in range(len(counts))]
+    def _swap(self, source, outgoing, send, send_counts, target, incoming, recv, recv_counts):
+        """One ``Alltoallv``: the parts ``outgoing[j]`` of ``source`` to rank j (packed into
+        ``send``), the parts ``incoming[j]`` of ``target`` from rank j (out of ``recv``)."""
+        def displacements(counts):
+            return [sum(counts[:j]) for j in range(len(counts))]
+
+        pos = 0
+        for part, count in zip(outgoing, send_counts):
+            send[pos:pos + count] = source[part].reshape(-1)
+            pos += count
+        self.comm.Alltoallv([send, (send_counts, displacements(send_counts))],
+                            [recv, (recv_counts, displacements(recv_counts))])
+        pos = 0
+        for part, count in zip(incoming, recv_counts):
+            view = target[part]
+            view[...] = recv[pos:pos + count].reshape(view.shape)
+            pos += count
 
     def _mid_to_spec(self):
         """``mid`` (this rank's rows, the whole last axis) into ``spec`` (every row, this
-        rank's columns)."""
-        if self.size == 1:
-            return
-        pos = 0
-        for c, count in zip(self.cols, self._counts_mid):
-            self._sendbuf[pos:pos + count] = self.mid[..., c].reshape(-1)
-            pos += count
-        self.comm.Alltoallv([self._sendbuf, (self._counts_mid, self._displacements(
-            self._counts_mid))], [self._recvbuf, (self._counts_spec, self._displacements(
-                self._counts_spec))])
-        pos = 0
-        for r, count in zip(self.rows, self._counts_spec):
-            part = self.spec[:, r]
-            part[...] = self._recvbuf[pos:pos + count].reshape(part.shape)
-            pos += count
+        rank's columns); on one rank they are one array."""
+        if self.size > 1:
+            self._swap(self.mid, self._columns, self._sendbuf, self._counts_mid,
+                       self.spec, self._rows, self._recvbuf, self._counts_spec)
 
     def _spec_to_mid(self):
         """The inverse of :meth:`_mid_to_spec`."""
-        if self.size == 1:
-            return
-        pos = 0
-        for r, count in zip(self.rows, self._counts_spec):
-            self._recvbuf[pos:pos + count] = self.spec[:, r].reshape(-1)
-            pos += count
-        self.comm.Alltoallv([self._recvbuf, (self._counts_spec, self._displacements(
-            self._counts_spec))], [self._sendbuf, (self._counts_mid, self._displacements(
-                self._counts_mid))])
-        pos = 0
-        for c, count in zip(self.cols, self._counts_mid):
-            part = self.mid[..., c]
-            part[...] = self._sendbuf[pos:pos + count].reshape(part.shape)
-            pos += count
+        if self.size > 1:
+            self._swap(self.spec, self._rows, self._recvbuf, self._counts_spec,
+                       self.mid, self._columns, self._sendbuf, self._counts_mid)
 
     def __call__(self, a=None, normalize=True):
         if a is not None:

@@ -115,6 +115,7 @@ class Layout:
         self.spectral_shape = _spectral_shape(self.shape)
         self.local_slice = tuple(slice(0, n) for n in self.shape)
         self.local_spectral_slice = tuple(slice(0, n) for n in self.spectral_shape)
+        self._slices, self._spectral_slices = [self.local_slice], [self.local_spectral_slice]
 
     def __repr__(self):
         return f"{type(self).__name__}({self.shape}, ranks={self.size}, {self.decomposition})"
@@ -131,6 +132,16 @@ class Layout:
     @property
     def local_shape(self):
         return tuple(s.stop - s.start for s in self.local_slice)
+
+    @property
+    def blocks(self):
+        """Every rank's ``local_slice``, in rank order."""
+        return self._slices
+
+    @property
+    def spectral_blocks(self):
+        """Every rank's ``local_spectral_slice``, in rank order."""
+        return self._spectral_slices
 
     @property
     def local_spectral_shape(self):
