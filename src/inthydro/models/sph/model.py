@@ -25,6 +25,8 @@ model is barotropic and isothermal: ``p = P(ρ_SPH, T0)``.  Right-hand sides:
   over the grid's offsets inside the kernel (:class:`~.pairs.MonaghanPairs`), the switch kept;
   ``laminar``: PySPH's ``LaminarViscosity``,
   ``σ a = Σ_s ΔV σσ' 4ν r f'(r)/(r² + η h²) (v − v')/(ρ + ρ')`` (:class:`~.pairs.PairSums`);
+* ``gtvf`` density (PySPH's ``GTVFScheme``, :mod:`.gtvf`): ρ carried along the transport
+  velocity by ``ContinuityEquationGTVF`` and corrected once a step (:meth:`SPHModel.remap`);
 * XSPH (``xsph = ε``): the particles move with ``v̂ = v + (σ v̂ − j)/σ``,
   ``σ(v̂ − v) = −2ε Σ_s ΔV σσ' f(r) (v − v')/(ρ + ρ')``; σ, j and ρ are advected by v̂:
   ``∂t σ = −∇·(σv̂)``, ``∂t j_b = −(v_b ∇·(σv̂) + σv̂_a ∂_a v_b) + σ a_b``,
@@ -157,7 +159,10 @@ class SPHModel(FluidModel):
         schemes' limit, docs/theory/particles.md#pysph-schemes): the rate of j projected on
         ``∇·j = 0``, the equation of state's pressure not used
     background_pressure, shift_time : p_b and τ of the transport velocity ``ṽ = v + τ â``
-        (pressure ``adami``, :mod:`.transport`)
+        (pressure ``adami``, :mod:`.transport`; density ``gtvf``: p_b caps ``min(10|p|, p_b)``,
+        :mod:`.gtvf`)
+    density_correction : density ``gtvf``: the interval of ``CorrectDensity``, a remap of ρ
+        (:meth:`remap`, at every multiple of it: PySPH's dt); 0 for none
     """
 
     #: its linear modes are the SPH forms' own (docs/theory/particles.md#sph-limits), not the
