@@ -23,7 +23,8 @@ The overrides span
   ``model.dealias``; for the integral model and the sph forms the kernel (every library kernel,
   and every code kernel of ``kernel.convention`` through ``kernel.h``), ``kernel.quadrature`` and
   ``kernel.weight``, chosen by the label's hash; every ``[sph]`` pressure x viscosity x density
-  form;
+  form, and PySPH's schemes as their cases assemble them (:data:`SPH_SCHEMES`: wcsph, tvf, edac,
+  isph, gtvf);
 * every equation of state (ideal, van-der-waals, tait, linear) and six transport sets: constant
   η, ζ, κ; all zero; ζ = κ = 0; η = 0; one power law shared by the three; three laws of
   different shapes (η and ζ formed apart);
@@ -124,6 +125,20 @@ NOISE_TRANSPORT = {("integral", "interpolant"): ("const", "shear", "no-shear", "
                    ("navier-stokes", "interpolant"): ("const", "no-shear", "power")}
 SPH_FORMS = [(p, v, n) for p in ("symmetric", "sum-over-product")
              for v in ("none", "morris", "monaghan") for n in ("continuity", "summation")]
+#: PySPH's schemes as their cases assemble them (the pair sums' laminar and Adami viscosities,
+#: XSPH, the transport velocities, EDAC, the incompressible projection, GTVF's forms)
+SPH_SCHEMES = {
+    "wcsph": {"pressure": "symmetric", "viscosity": "laminar", "density": "continuity",
+              "xsph": 0.5},
+    "tvf": {"pressure": "adami", "viscosity": "adami", "density": "summation",
+            "background_pressure": 4.0, "shift_time": 0.01},
+    "edac": {"pressure": "adami", "viscosity": "adami", "density": "summation",
+             "background_pressure": 4.0, "shift_time": 0.01, "edac": True},
+    "isph": {"pressure": "symmetric", "viscosity": "laminar", "density": "summation",
+             "incompressible": True},
+    "gtvf": {"pressure": "symmetric", "viscosity": "laminar", "density": "gtvf",
+             "background_pressure": 4.0, "shift_time": 0.01, "density_correction": 0.01},
+}
 
 
 # ---- settings fixed before inthydro is imported ---------------------------------------------
@@ -287,6 +302,25 @@ def enumerate_specs(backends):
                         f"kernel.r0={R0}", f"kernel.name={_toml(name)}",
                         f"sph.pressure={_toml(pressure)}", f"sph.viscosity={_toml(viscosity)}",
                         f"sph.density={_toml(density)}", f"sph.viscosity_alpha={alpha!r}"]
+                    for backend in one(tag, d):
+                        add("sph", items, d, grid, backend, "sph", extra, fused_twin=False)
+
+    # PySPH's schemes (barotropic: linear and Tait; a compact kernel for the pair sums)
+    for d, grids in GRIDS.items():
+        for gname, shape, length in grids:
+            gitems, grid = _grid_items(d, gname, shape, length)
+            for eos in ("linear", "tait"):
+                for scheme, forms in SPH_SCHEMES.items():
+                    tag = f"sph-scheme|{d}|{gname}|{eos}|{scheme}"
+                    name = _pick(tag, "kernel", compact)
+                    dealias = _pick(tag, "dealias", [False, True])
+                    items = [("model", "sph"), *gitems, ("eos", eos), ("transport", "shear"),
+                             ("energy", 0), ("kernel", name), ("dealias", int(dealias)),
+                             ("scheme", scheme), ("noise", "none")]
+                    extra = fluid_sets(eos, "shear") + [
+                        "model.energy=false", f"model.dealias={_toml(dealias)}",
+                        f"kernel.r0={R0}", f"kernel.name={_toml(name)}"] + [
+                        f"sph.{key}={_toml(value)}" for key, value in forms.items()]
                     for backend in one(tag, d):
                         add("sph", items, d, grid, backend, "sph", extra, fused_twin=False)
 
