@@ -519,10 +519,10 @@ def chunk_fields(n, message_bytes):
 def transposes_of(layout):
     """All-to-alls between ranks of one transform on ``layout``'s process grid: 1 for a slab,
     2 for a 3D pencil decomposition, 0 on one rank; a distributed 1D grid's allgather, 1."""
+    if getattr(layout, "slab", False):     # slabs (a 1D line's allgather): one exchange
+        return int(layout.distributed)
     pfft = getattr(layout, "pfft", None)
-    if pfft is None:
-        return int(layout.distributed and len(layout.local_shape) == 1)
-    return sum(t.comm.Get_size() > 1 for t in pfft.transfer)
+    return 0 if pfft is None else sum(t.comm.Get_size() > 1 for t in pfft.transfer)
 
 
 class _SlabPlan:
@@ -702,19 +702,23 @@ class MPIFFTTransforms(Transforms):
             self.threads = layout.fft_options["threads"]
         self.local_shape = layout.local_shape
         self.local_spectral_shape = layout.local_spectral_shape
-        #: a 1D grid: no PFFT, the line gathered (:class:`_LinePlan`)
-        self.line = layout.pfft is None
-        #: a slab decomposition (the cut along axis 0, the spectrum's along the last axis):
-        #: our own plans and one exchange (:class:`_SlabPlan`); a pencil one: mpi4py-fft's
-        self.slab = not self.line and layout.slab
-        transfers = [] if self.line else [t for t in layout.pfft.transfer
-                                          if t.comm.Get_size() > 1]
+        #: slabs (the cut along axis 0, the spectrum's along the last axis): our own plans and
+        #: one exchange (:class:`_SlabPlan`; a 1D line gathered, :class:`_LinePlan`); pencils:
+        #: mpi4py-fft's
+        self.slab = layout.slab
+        self.line = layout.ndim == 1
         #: all-to-alls between ranks per transform of a chunk (:func:`transposes_of`; a
         #: transpose within one rank is a copy, not counted; a 1D grid's allgather)
         self.transposes = transposes_of(layout)
-        #: bytes one field sends each rank of its smallest exchange
-        self.message_bytes = min((16 * math.prod(t.subshapeA) // t.comm.Get_size()
-                                  for t in transfers), default=0)
+        #: bytes one field sends each rank of its smallest exchange (a slab's: its rows of the
+        #: half spectrum, over the ranks)
+        if self.slab:
+            self.message_bytes = (16 * math.prod(layout.local_shape[:-1])
+                                  * layout.spectral_shape[-1] // layout.size)
+        else:
+            self.message_bytes = min((16 * math.prod(t.subshapeA) // t.comm.Get_size()
+                                      for t in layout.pfft.transfer if t.comm.Get_size() > 1),
+                                     default=0)
         self.exchanges = 0
         self._plans = {}
 
@@ -735,7 +739,7 @@ class MPIFFTTransforms(Transforms):
         whose process grid is the layout's with the field axis on this process alone."""
         key = (direction, n)
         plan = self._plans.get(key)
-        if self.line or self.slab:
+        if self.slab:
             if plan is None:
                 plan = self._plans[key] = (
                     _LinePlan(self.layout, n, direction) if self.line else
@@ -751,8 +755,7 @@ class MPIFFTTransforms(Transforms):
             # (built this way, not by Subcomm(), so that the blocks are the layout's exactly)
             subcomm = tuple.__new__(Subcomm, (MPI.COMM_SELF, *self.layout.pfft.subcomm))
             plan = PFFT(subcomm, (n,) + self.shape, axes=tuple(range(1, self.ndim + 1)),
-                        dtype=np.float64, backend="fftw", collapse=self.layout.collapse,
-                        **self.layout.fft_options)
+                        dtype=np.float64, backend="fftw", **self.layout.fft_options)
             assert plan.shape(False) == (n,) + tuple(self.local_shape)
             assert plan.shape(True) == (n,) + tuple(self.local_spectral_shape)
             self._plans[key] = plan

@@ -261,8 +261,8 @@ class MPILayout(Layout):
     """The grid of ``shape`` distributed over the ranks of ``comm`` by mpi4py-fft's ``PFFT``
     (``decomposition``: ``slab``, ``pencil`` or a process grid, see the module doc); the
     transforms of the run (:class:`~inthydro.fft.MPIFFTTransforms`) are that same ``PFFT``.
-    A 1D grid (``slab`` only) is cut into blocks of the line and of its half spectrum, in rank
-    order; its transforms gather the line (no ``PFFT``: :attr:`pfft` is None)."""
+    Slabs (:attr:`slab`: every rank along axis 0, and a 1D line, ``slab`` only) are cut here,
+    and transformed by our own plans (no ``PFFT``: :attr:`pfft` is None)."""
 
     def __init__(self, shape, comm=None, decomposition="slab", threads=1, effort=None):
         from mpi4py import MPI
@@ -279,8 +279,8 @@ class MPILayout(Layout):
             kw["planner_effort"] = effort
         #: the FFTW options of this layout's transforms (threads, planner effort)
         self.fft_options = kw
-        if self.ndim == 1:
-            self._line(decomposition)
+        if self._is_slab(decomposition):
+            self._slabs(decomposition)
         else:
             self._pencils(decomposition, Subcomm, PFFT)
         self._slices = comm.allgather(self.local_slice)
@@ -290,36 +290,45 @@ class MPILayout(Layout):
         #: checked (:meth:`check_halo`)
         self._neighbour_ranks, self._halos = {}, set()
 
-    def _line(self, decomposition):
-        """A 1D grid: the line and its half spectrum cut into one block per rank, in rank order
-        (mpi4py-fft has no 1D transform: the transforms gather the line, ``fft._LinePlan``)."""
-        if decomposition not in ("slab", "pencil"):
-            raise ValueError(f"{ENV_DECOMPOSITION}={decomposition!r}: a 1D grid is cut into "
-                             "blocks along its one axis (slab)")
-        #: no mpi4py-fft PFFT (1D), nor its collapsed axes, nor slabs of several axes
-        self.pfft, self.collapse, self.slab = None, False, False
-        (n,), (m,) = self.shape, self.spectral_shape
-        if m < self.size:
+    def _slabs(self, decomposition):
+        """Slabs: the physical grid cut along axis 0 only, the half spectrum along its last axis
+        only, one block per rank in rank order — what :class:`~inthydro.fft._SlabPlan` (and for
+        a 1D line :class:`~inthydro.fft._LinePlan`) transforms.  No mpi4py-fft ``PFFT`` is made:
+        its plans would never run."""
+        self.pfft, self.slab = None, True
+        n, m = self.shape[0], self.spectral_shape[-1]
+        if n < self.size or m < self.size:
             raise ValueError(f"grid.shape={self.shape!r}: too few points for {self.size} ranks "
-                             f"(its half spectrum has {m} modes)")
-        self.local_slice = (_block(n, self.size, self.rank),)
-        self.local_spectral_slice = (_block(m, self.size, self.rank),)
+                             f"in the {decomposition} decomposition")
+        whole = [slice(0, k) for k in self.shape]
+        whole_spectral = [slice(0, k) for k in self.spectral_shape]
+        self.local_slice = (_block(n, self.size, self.rank), *whole[1:])
+        self.local_spectral_slice = (*whole_spectral[:-1], _block(m, self.size, self.rank))
+
+    def _is_slab(self, decomposition):
+        """Whether ``decomposition`` cuts the grid into slabs (:meth:`_slabs`): every rank along
+        axis 0; in 3D no more ranks than the half spectrum's last axis has planes (its y and z
+        transformed as one plane); a 1D line always."""
+        if self.ndim == 1:
+            if decomposition not in ("slab", "pencil"):
+                raise ValueError(f"{ENV_DECOMPOSITION}={decomposition!r}: a 1D grid is cut "
+                                 "into blocks along its one axis (slab)")
+            return True
+        dims = list(_process_grid(decomposition, self.ndim))
+        dims += [1] * (self.ndim - len(dims))
+        return (dims[0] in (-1, self.size) and all(k == 1 for k in dims[1:])
+                and (self.ndim == 2 or self.size <= self.spectral_shape[-1]))
 
     def _pencils(self, decomposition, Subcomm, PFFT):
-        """A 2D or 3D grid: the blocks of mpi4py-fft's ``PFFT`` on ``decomposition``."""
+        """A 2D or 3D grid that is not cut into slabs: the blocks of mpi4py-fft's ``PFFT`` on
+        ``decomposition``, which also transforms them."""
         MPI, comm, kw = self._MPI, self.comm, self.fft_options
         grid = _process_grid(decomposition, self.ndim)
         try:
             dims = list(grid) + [1] * (self.ndim - len(grid))
             subcomm = Subcomm(comm, dims)
-            sizes = [c.Get_size() for c in subcomm]
-            # a 3D slab cut along x: the y and z transforms as one 2D FFT (collapse), no
-            # transpose between them (a copy on one rank); its spectral blocks are then cut
-            # along z, which needs no more ranks than the half spectrum's N_z//2 + 1 planes
-            self.collapse = (self.ndim == 3 and all(n == 1 for n in sizes[1:])
-                             and sizes[0] <= self.spectral_shape[-1])
             self.pfft = PFFT(subcomm, self.shape, axes=tuple(range(self.ndim)),
-                             dtype=np.float64, backend="fftw", collapse=self.collapse, **kw)
+                             dtype=np.float64, backend="fftw", **kw)
         except (AssertionError, ValueError, TypeError, MPI.Exception) as exc:
             raise ValueError(f"{ENV_DECOMPOSITION}={decomposition!r}: mpi4py-fft cannot lay out "
                              f"grid.shape={self.shape!r} on {self.size} ranks ({exc})") from None
@@ -328,9 +337,7 @@ class MPILayout(Layout):
                              f"in the {decomposition} decomposition")
         self.local_slice = tuple(self.pfft.local_slice(False))
         self.local_spectral_slice = tuple(self.pfft.local_slice(True))
-        #: whether the blocks are slabs: physical ones cut along axis 0 only, spectral ones
-        #: along the last axis only (what :class:`~inthydro.fft._SlabPlan` transforms)
-        self.slab = sizes[0] == self.size and (self.ndim == 2 or self.collapse)
+        self.slab = False
 
     # ---- collectives ----------------------------------------------------------------------
     def _reduce(self, x, op):
