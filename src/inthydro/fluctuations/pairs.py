@@ -190,9 +190,10 @@ class PairFluxes:
             kappa = full(tr.kappa(rho, T))
             fields.append(kappa)
             kappa = kappa.reshape(N)
-        there = offsets.pad(np.stack(fields))
+        at_kappa = len(fields) - 1                   # κ's place (with heat), then v's
         if model.energy:
-            v_there = offsets.pad(v)
+            fields += list(v)
+        there = offsets.pad(np.stack(fields))
         zf = z.reshape(z.shape[0], self.components, N)
         mom = np.zeros((d, N))
         energy = np.zeros(N) if model.energy else None
@@ -228,12 +229,13 @@ class PairFluxes:
             mom += back.sum(axis=0) - flux.sum(axis=0)
             if model.energy:
                 work = np.zeros((count, N))
-                v_n = offsets.at(v_there, sl, +1)                            # (n, d, N)
+                v_n = moved[:, -d:]                                          # (n, d, N)
                 for b in range(d):
                     work += flux[:, b] * (v_f[b] + v_n[:, b])
                 work *= 0.5
                 if self._heat:
-                    amp = np.sqrt(2.0 * kB * (T_f * T_f * moved[:, -1] + Tn * Tn * kappa) / dV)
+                    amp = np.sqrt(2.0 * kB * (T_f * T_f * moved[:, at_kappa] + Tn * Tn * kappa)
+                                  / dV)
                     q = zf[sl, self._stress_size:]                           # (n, d, N)
                     heat = e_hat[:, 0, None] * q[:, 0]
                     for a in range(1, d):
